@@ -1,0 +1,56 @@
+# Two commands for a newcomer on Debian 12: `make demo` and `make test`.
+# Both install what they need (Debian packages incl. YADE, the project's venv) and are idempotent.
+
+SHELL := /bin/bash
+.DEFAULT_GOAL := help
+
+SYSTEM_PYTHON := /usr/bin/python3.11
+VENV          := .venv
+PY            := $(VENV)/bin/python
+# YADE and the Python it runs on; the rest of Debian's scientific stack YADE's scripts import.
+APT_PACKAGES  := yade python3.11 python3-venv python3-numpy python3-scipy python3-pandas
+SUDO          := $(shell [ "$$(id -u)" = 0 ] || echo sudo)
+
+.PHONY: help system-deps venv test test-fast test-yade demo clean
+
+help:
+	@echo "make demo   - set up everything and run the showcase (outputs in runs/demo/)"
+	@echo "make test   - set up everything and run the whole test suite"
+	@echo "make test-fast / test-yade - only the pure-Python tests / only the YADE tests"
+
+# Debian packages: installed only when one is missing (apt-get update first, as on a fresh machine).
+system-deps:
+	@missing=""; for p in $(APT_PACKAGES); do \
+	  dpkg-query -W -f='$${Status}' $$p 2>/dev/null | grep -q "install ok installed" || missing="$$missing $$p"; \
+	done; \
+	if [ -n "$$missing" ]; then \
+	  echo "== installing Debian packages:$$missing"; \
+	  $(SUDO) apt-get update && DEBIAN_FRONTEND=noninteractive $(SUDO) apt-get install -y $$missing; \
+	fi
+
+# The project's venv: isolated from Debian's site-packages (numba/numpy there clash with porespy),
+# exact pins from requirements.lock, the project installed editable. Rebuilt only when the pins change.
+$(VENV)/.installed: requirements.lock pyproject.toml | system-deps
+	@echo "== creating $(VENV) on $(SYSTEM_PYTHON)"
+	@rm -rf $(VENV)
+	$(SYSTEM_PYTHON) -m venv $(VENV)
+	$(PY) -m pip install --disable-pip-version-check -q -r requirements.lock
+	$(PY) -m pip install --disable-pip-version-check -q --no-deps -e .
+	@touch $@
+
+venv: $(VENV)/.installed
+
+test: venv
+	$(PY) -m pytest
+
+test-fast: venv
+	$(PY) -m pytest -m "not yade"
+
+test-yade: venv
+	$(PY) -m pytest -m yade
+
+demo: venv
+	$(PY) -m analysis.demo --out runs/demo
+
+clean:
+	rm -rf $(VENV) .pytest_cache

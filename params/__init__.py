@@ -1,0 +1,515 @@
+"""Validated parameter library: materials, DEM, liquid and formulations (TOML with provenance).
+
+The tables live beside this module (``materials.toml``, ``dem.toml``,
+``liquid.toml``, ``formulations.toml``); every number carries its unit and
+source, and is converted to SI and checked on load (:mod:`params.schema`).
+Loaders return immutable records; a malformed file raises
+:class:`ParameterError` naming file, key, value and allowed range before any
+simulation starts.
+
+Public API::
+
+    load_material(name)        -> Material
+    load_materials(path=None)  -> {name: Material}
+    load_formulation(name)     -> Formulation
+    load_formulations(path=None)
+    load_dem(path=None)        -> Record of sections (luding, timestep, ...)
+    load_liquid(path=None)     -> LiquidParams
+    load_tablets(path=None)    -> {"experimental": Record, "simulated": Record}
+    load_doe(name="thesis")    -> Record
+    water_density()            -> float [kg/m^3]
+"""
+
+from __future__ import annotations
+
+import math
+import tomllib
+from dataclasses import dataclass, field
+from functools import lru_cache
+from pathlib import Path
+from types import MappingProxyType
+from typing import Mapping
+
+from .schema import Field, ParameterError, Quantity, fail, parse_field, parse_table, positive
+
+HERE = Path(__file__).resolve().parent
+MATERIALS_FILE = HERE / "materials.toml"
+DEM_FILE = HERE / "dem.toml"
+LIQUID_FILE = HERE / "liquid.toml"
+FORMULATIONS_FILE = HERE / "formulations.toml"
+
+__all__ = [
+    "Formulation",
+    "LiquidParams",
+    "Material",
+    "ParameterError",
+    "Record",
+    "load_doe",
+    "load_dem",
+    "load_formulation",
+    "load_formulations",
+    "load_liquid",
+    "load_material",
+    "load_materials",
+    "load_tablets",
+    "water_density",
+]
+
+
+def _read(path: Path) -> dict:
+    path = Path(path)
+    try:
+        with open(path, "rb") as fh:
+            return tomllib.load(fh)
+    except FileNotFoundError:
+        raise ParameterError(f"{path}: file not found") from None
+    except tomllib.TOMLDecodeError as exc:
+        raise ParameterError(f"{path}: not valid TOML: {exc}") from None
+
+
+def _section(path, data: dict, key: str, required=True) -> dict:
+    if key not in data:
+        if required:
+            fail(path, key, None, "missing required table", f"a [{key}] table")
+        return {}
+    if not isinstance(data[key], dict):
+        fail(path, key, data[key], "expected a table", f"a [{key}] table")
+    return data[key]
+
+
+def _no_unknown(path, data: dict, allowed: set[str], prefix: str = "") -> None:
+    unknown = set(data) - allowed
+    if unknown:
+        k = sorted(unknown)[0]
+        fail(path, f"{prefix}{k}", data[k], "unknown table or key", f"one of {sorted(allowed)}")
+
+
+@dataclass(frozen=True)
+class Record:
+    """An immutable, validated table: SI values by attribute, with provenance.
+
+    Attributes are the table's keys (floats in SI, tuples for lists, strings
+    for text); ``sources``, ``sd`` and ``units`` map keys to the source text,
+    standard deviation (SI) and the unit written in the file.
+    """
+
+    name: str
+    values: Mapping
+    sources: Mapping
+    sd: Mapping
+    units: Mapping
+
+    def __getattr__(self, key):
+        values = object.__getattribute__(self, "values")
+        if key in values:
+            return values[key]
+        raise AttributeError(f"{object.__getattribute__(self, 'name')} has no parameter {key!r}")
+
+    def __getitem__(self, key):
+        return self.values[key]
+
+    def __contains__(self, key):
+        return key in self.values
+
+    def as_dict(self) -> dict:
+        """Plain ``{key: value}`` copy (SI)."""
+        return dict(self.values)
+
+
+def _record(name: str, parsed: dict) -> Record:
+    values, sources, sd, units = {}, {}, {}, {}
+    for k, v in parsed.items():
+        if isinstance(v, Quantity):
+            values[k] = v.value
+            sources[k] = v.source
+            units[k] = v.unit
+            if v.sd is not None:
+                sd[k] = v.sd
+        else:
+            values[k] = v
+    return Record(name, MappingProxyType(values), MappingProxyType(sources), MappingProxyType(sd), MappingProxyType(units))
+
+
+def _parse_record(path, prefix, raw, schema) -> Record:
+    return _record(prefix, parse_table(path, prefix, raw, schema))
+
+
+# --------------------------------------------------------------------------- materials
+
+MATERIAL_SCHEMA = {
+    "description": Field("text"),
+    "d50": positive("length"),
+    "s50": Field("dimensionless", lo=0.0, hi=1.0, lo_open=True),
+    "true_density": positive("density"),
+    "q_max": Field("dimensionless", lo=1.0),
+    "diffusivity": positive("diffusivity"),
+    "delta_r_max": Field("length", lo=0.0),
+    "rmse": Field("length", lo=0.0),
+    "d10": positive("length", required=False),
+    "d90": positive("length", required=False),
+    "friction_angle": Field("angle", lo=0.0, hi=math.pi / 2, required=False),
+}
+
+WATER_SCHEMA = {"description": Field("text"), "density": positive("density")}
+
+
+@dataclass(frozen=True)
+class Material:
+    """A particulate material (Tables 4.1, 4.2, 5.1, 5.2, 5.5), SI units.
+
+    Attributes
+    ----------
+    d50, d10, d90 : float
+        Particle diameters [m] (``d10``/``d90`` ``None`` where not measured).
+    s50 : float
+        Circularity [-].
+    true_density : float
+        [kg/m^3].
+    q_max : float
+        Maximum absorption ratio [-].
+    diffusivity : float
+        Water diffusion coefficient ``D`` [m^2/s].
+    delta_r_max, rmse : float
+        Single-particle swelling capacity and fit error of Table 4.2 [m].
+    friction_angle : float or None
+        [rad] (Table 5.5).
+    """
+
+    name: str
+    description: str
+    d50: float
+    s50: float
+    true_density: float
+    q_max: float
+    diffusivity: float
+    delta_r_max: float
+    rmse: float
+    d10: float | None = None
+    d90: float | None = None
+    friction_angle: float | None = None
+    sd: Mapping = field(default_factory=lambda: MappingProxyType({}), compare=False)
+    sources: Mapping = field(default_factory=lambda: MappingProxyType({}), compare=False)
+
+    @property
+    def r50(self) -> float:
+        """Median radius ``d50 / 2`` [m]."""
+        return self.d50 / 2.0
+
+
+def _material(path, name, raw) -> Material:
+    rec = _parse_record(path, f"material.{name}", raw, MATERIAL_SCHEMA)
+    v = dict(rec.values)
+    d10, d50, d90 = v["d10"], v["d50"], v["d90"]
+    if d10 is not None and not d10 < d50:
+        fail(path, f"material.{name}.d10", d10, "d10 must be smaller than d50", f"< d50 = {d50:g} m")
+    if d90 is not None and not d90 > d50:
+        fail(path, f"material.{name}.d90", d90, "d90 must be larger than d50", f"> d50 = {d50:g} m")
+    return Material(name=name, **v, sd=rec.sd, sources=rec.sources)
+
+
+@lru_cache(maxsize=None)
+def _materials_cached(path: Path) -> tuple:
+    data = _read(path)
+    _no_unknown(path, data, {"material", "liquid"})
+    liquids = _section(path, data, "liquid", required=False)
+    _no_unknown(path, liquids, {"water"}, "liquid.")
+    water = _parse_record(path, "liquid.water", liquids["water"], WATER_SCHEMA) if "water" in liquids else None
+    mats = _section(path, data, "material")
+    if not mats:
+        fail(path, "material", mats, "no materials defined", "at least one [material.NAME] table")
+    materials = {name: _material(path, name, raw) for name, raw in mats.items()}
+    return MappingProxyType(materials), water
+
+
+def load_materials(path: str | Path | None = None) -> Mapping[str, Material]:
+    """All materials of a materials file (default ``params/materials.toml``)."""
+    return _materials_cached(Path(path or MATERIALS_FILE).resolve())[0]
+
+
+def load_material(name: str, path: str | Path | None = None) -> Material:
+    """One validated, immutable material record by name (e.g. ``"PH101"``, ``"CCS"``)."""
+    materials = load_materials(path)
+    if name not in materials:
+        raise ParameterError(f"{path or MATERIALS_FILE}: unknown material {name!r}; known: {sorted(materials)}")
+    return materials[name]
+
+
+def water_density(path: str | Path | None = None) -> float:
+    """Density of water [kg/m^3] from ``[liquid.water]`` of the materials file."""
+    p = Path(path or MATERIALS_FILE).resolve()
+    water = _materials_cached(p)[1]
+    if water is None:
+        fail(p, "liquid.water", None, "missing required table", "a [liquid.water] table with density")
+    return water.density
+
+
+# --------------------------------------------------------------------------- DEM
+
+def _frac(**kw):
+    return Field("dimensionless", **kw)
+
+
+DEM_SCHEMA = {
+    "luding": {
+        "k1": positive("stiffness"),
+        "kp": positive("stiffness"),
+        "kc_over_k1": _frac(lo=0.0),
+        "ks_over_k1": _frac(lo=0.0, lo_open=True),
+        "phi_f": _frac(lo=0.0, hi=1.0, lo_open=True),
+        "g0": Field("damping_coefficient", lo=0.0),
+    },
+    "timestep": {
+        "compaction": positive("time"),
+        "disintegration": positive("time"),
+        "swelling_update_steps": Field("count", lo=1.0, integer=True),
+        "settling_steps": Field("count", lo=0.0, integer=True),
+    },
+    "damping": {
+        "compaction": _frac(lo=0.0, hi=1.0, hi_open=True),
+        "swelling_power_law": _frac(lo=0.0, hi=1.0, hi_open=True),
+        "swelling_model": _frac(lo=0.0, hi=1.0, hi_open=True),
+    },
+    "die": {
+        "radius": positive("length"),
+        "height": positive("length"),
+        "facet_segments": Field("count", lo=3.0, integer=True),
+    },
+    "punch": {
+        "loading_speed": positive("speed"),
+        "unloading_speed": positive("speed"),
+        "experimental_speed": positive("speed"),
+    },
+    "contact_detection": {
+        "aabb_enlarge_factor": _frac(lo=1.0),
+        "interaction_detection_factor": _frac(lo=1.0),
+    },
+    "porosity": {
+        "voxel_resolution": Field("count", lo=10.0, integer=True),
+        "box_shrink_d50": Field("count", lo=0.0),
+    },
+}
+
+PSD_SCHEMA = {"dem_d50": positive("length"), "r_rel_fuzz": _frac(lo=0.0, hi=1.0, hi_open=True)}
+
+
+@lru_cache(maxsize=None)
+def _dem_cached(path: Path) -> Record:
+    data = _read(path)
+    _no_unknown(path, data, set(DEM_SCHEMA) | {"psd"})
+    sections = {name: _parse_record(path, name, _section(path, data, name), schema) for name, schema in DEM_SCHEMA.items()}
+    lud = sections["luding"]
+    if not lud.k1 < lud.kp:
+        fail(path, "luding.k1", lud.k1, f"the Luding law needs k1 < kp (kp = {lud.kp:g} N/m)", f"(0, {lud.kp:g}) N/m")
+    psd = {name: _parse_record(path, f"psd.{name}", raw, PSD_SCHEMA) for name, raw in _section(path, data, "psd").items()}
+    sections["psd"] = MappingProxyType(psd)
+    return Record("dem", MappingProxyType(sections), MappingProxyType({}), MappingProxyType({}), MappingProxyType({}))
+
+
+def load_dem(path: str | Path | None = None) -> Record:
+    """DEM parameters (``params/dem.toml``): ``.luding``, ``.timestep``, ``.damping``, ``.die``,
+    ``.punch``, ``.contact_detection``, ``.porosity`` (records) and ``.psd`` ({material: record})."""
+    return _dem_cached(Path(path or DEM_FILE).resolve())
+
+
+# --------------------------------------------------------------------------- liquid
+
+LIQUID_WATER_SCHEMA = {
+    "surface_tension": positive("surface_tension"),
+    "viscosity": positive("viscosity"),
+    "contact_angle": Field("angle", lo=0.0, hi=math.pi / 2, hi_open=True),
+}
+POWER_LAW_SCHEMA = {"a": positive("length_per_time_power"), "b": positive("dimensionless")}
+Z_SCHEMA = {"z": positive("dimensionless"), "rmse": Field("length", lo=0.0)}
+Z_REGRESSION_SCHEMA = {
+    "ph101_prefactor": positive("dimensionless"),
+    "ph101_exponent": positive("dimensionless"),
+    "ccs_intercept": positive("dimensionless"),
+    "ccs_slope": Field("dimensionless"),
+    "reference_porosity": Field("fraction", lo=0.0, hi=1.0, lo_open=True, hi_open=True),
+}
+Z_EXPONENT_SCHEMA = {
+    "c_ccs": Field("fraction", lo=0.0, hi=1.0),
+    "eps0": Field("fraction", lo=0.0, hi=1.0, lo_open=True, hi_open=True),
+    "b": positive("dimensionless"),
+    "z": positive("dimensionless"),
+}
+FRONT_MODEL_SCHEMA = {
+    "pore_window": positive("length"),
+    "max_pore_radius": positive("length"),
+    "freeze_distance": Field("length", lo=0.0),
+    "initial_porosity_depth": Field("length", lo=0.0),
+    "cell_porosity_min": _frac(lo=0.0, hi=1.0),
+    "cell_porosity_max": _frac(lo=0.0, hi=1.0, lo_open=True),
+}
+
+
+@dataclass(frozen=True)
+class LiquidParams:
+    """Liquid-penetration parameters (``params/liquid.toml``), SI units."""
+
+    water: Record
+    power_law: Mapping
+    z_calibrated: Mapping
+    z_regression: Record
+    z_exponent_method: Mapping
+    front_model: Record
+
+
+def _named(path, data, key, schema) -> Mapping:
+    return MappingProxyType({n: _parse_record(path, f"{key}.{n}", raw, schema) for n, raw in _section(path, data, key).items()})
+
+
+@lru_cache(maxsize=None)
+def _liquid_cached(path: Path) -> LiquidParams:
+    data = _read(path)
+    keys = {"water", "power_law", "z_calibrated", "z_regression", "z_exponent_method", "front_model"}
+    _no_unknown(path, data, keys)
+    lp = LiquidParams(
+        water=_parse_record(path, "water", _section(path, data, "water"), LIQUID_WATER_SCHEMA),
+        power_law=_named(path, data, "power_law", POWER_LAW_SCHEMA),
+        z_calibrated=_named(path, data, "z_calibrated", Z_SCHEMA),
+        z_regression=_parse_record(path, "z_regression", _section(path, data, "z_regression"), Z_REGRESSION_SCHEMA),
+        z_exponent_method=_named(path, data, "z_exponent_method", Z_EXPONENT_SCHEMA),
+        front_model=_parse_record(path, "front_model", _section(path, data, "front_model"), FRONT_MODEL_SCHEMA),
+    )
+    fm = lp.front_model
+    if not fm.cell_porosity_min < fm.cell_porosity_max:
+        fail(path, "front_model.cell_porosity_min", fm.cell_porosity_min, "must be below cell_porosity_max", f"< {fm.cell_porosity_max:g}")
+    return lp
+
+
+def load_liquid(path: str | Path | None = None) -> LiquidParams:
+    """Liquid parameters: Table 6.1 water, Table 5.6 power laws, Tables 6.4/6.5 and the regressions."""
+    return _liquid_cached(Path(path or LIQUID_FILE).resolve())
+
+
+# --------------------------------------------------------------------------- formulations
+
+FORMULATION_SCHEMA = {
+    "description": Field("text"),
+    "pressure": positive("pressure"),
+    "porosity": Field("fraction", lo=0.0, hi=1.0, lo_open=True, hi_open=True),
+    "experimental_porosity": Field("fraction", lo=0.0, hi=1.0, lo_open=True, hi_open=True),
+}
+FRACTION = Field("fraction", lo=0.0, hi=1.0, lo_open=True)
+COUNT = Field("count", lo=1.0, integer=True)
+TABLET_SCHEMA = {"description": Field("text"), "diameter": positive("length"), "thickness": positive("length")}
+DOE_SCHEMA = {
+    "description": Field("text"),
+    "porosity": Field("fraction", lo=0.0, hi=1.0, lo_open=True, hi_open=True),
+    "c_ccs": Field("fraction", lo=0.0, hi=1.0, hi_open=True),
+}
+
+
+@dataclass(frozen=True)
+class Formulation:
+    """A tablet formulation (Tables 5.3, 5.4, 5.8), SI units.
+
+    Attributes
+    ----------
+    components : Mapping[str, float]
+        Mass fraction of each material [-] (sums to 1).
+    pressure : float
+        Compaction pressure [Pa] (sum convention of the thesis script).
+    porosity : float
+        Nominal porosity [-] (Table 5.3).
+    experimental_porosity, experimental_porosity_sd : float
+        Measured porosity and its standard deviation [-] (Table 5.8).
+    dem_particles : Mapping[str, int]
+        Particle counts of the thesis's DEM tablets (Table 5.4).
+    """
+
+    name: str
+    description: str
+    components: Mapping
+    pressure: float
+    porosity: float
+    experimental_porosity: float
+    experimental_porosity_sd: float | None
+    dem_particles: Mapping
+    sources: Mapping = field(default_factory=lambda: MappingProxyType({}), compare=False)
+
+    @property
+    def c_ccs(self) -> float:
+        """CCS mass fraction [-] (0 if none)."""
+        return self.components.get("CCS", 0.0)
+
+
+def _component_map(path, key, raw, fld, known: Mapping | None) -> dict:
+    if not isinstance(raw, dict) or not raw:
+        fail(path, key, raw, "expected a table {MATERIAL = {value, unit, source}, ...}", "at least one material")
+    out = {}
+    for mat, q in raw.items():
+        if known is not None and mat not in known:
+            fail(path, f"{key}.{mat}", q, "unknown material", f"one of {sorted(known)}")
+        out[mat] = parse_field(path, f"{key}.{mat}", q, fld)
+    return out
+
+
+def _formulation(path, name, raw, materials) -> Formulation:
+    prefix = f"formulation.{name}"
+    if not isinstance(raw, dict):
+        fail(path, prefix, raw, "expected a table", "a [formulation.NAME] table")
+    extra = {"components", "dem_particles"}
+    for k in extra:
+        if k not in raw:
+            fail(path, f"{prefix}.{k}", None, "missing required key", "a table of materials")
+    rec = _parse_record(path, prefix, {k: v for k, v in raw.items() if k not in extra}, FORMULATION_SCHEMA)
+    comps = _component_map(path, f"{prefix}.components", raw["components"], FRACTION, materials)
+    total = sum(q.value for q in comps.values())
+    if abs(total - 1.0) > 1e-9:
+        fail(path, f"{prefix}.components", {m: q.value for m, q in comps.items()}, f"mass fractions sum to {total:.6g}", "a sum of 1 (100 %)")
+    counts = _component_map(path, f"{prefix}.dem_particles", raw["dem_particles"], COUNT, comps)
+    sources = dict(rec.sources)
+    sources.update({f"components.{m}": q.source for m, q in comps.items()})
+    sources.update({f"dem_particles.{m}": q.source for m, q in counts.items()})
+    return Formulation(
+        name=name,
+        description=rec.description,
+        components=MappingProxyType({m: q.value for m, q in comps.items()}),
+        pressure=rec.pressure,
+        porosity=rec.porosity,
+        experimental_porosity=rec.experimental_porosity,
+        experimental_porosity_sd=rec.sd.get("experimental_porosity"),
+        dem_particles=MappingProxyType({m: int(q.value) for m, q in counts.items()}),
+        sources=MappingProxyType(sources),
+    )
+
+
+@lru_cache(maxsize=None)
+def _formulations_cached(path: Path) -> tuple:
+    data = _read(path)
+    _no_unknown(path, data, {"formulation", "tablet", "doe"})
+    materials = load_materials()
+    forms = {n: _formulation(path, n, raw, materials) for n, raw in _section(path, data, "formulation").items()}
+    tablets = _section(path, data, "tablet")
+    _no_unknown(path, tablets, {"experimental", "simulated"}, "tablet.")
+    tabs = {n: _parse_record(path, f"tablet.{n}", _section(path, tablets, n), TABLET_SCHEMA) for n in ("experimental", "simulated")}
+    does = {n: _parse_record(path, f"doe.{n}", raw, DOE_SCHEMA) for n, raw in _section(path, data, "doe").items()}
+    return MappingProxyType(forms), MappingProxyType(tabs), MappingProxyType(does)
+
+
+def load_formulations(path: str | Path | None = None) -> Mapping[str, Formulation]:
+    """All formulations (Table 5.3) by name, e.g. ``"PH101_e15"``, ``"PH101_CCS5"``."""
+    return _formulations_cached(Path(path or FORMULATIONS_FILE).resolve())[0]
+
+
+def load_formulation(name: str, path: str | Path | None = None) -> Formulation:
+    """One formulation by name."""
+    forms = load_formulations(path)
+    if name not in forms:
+        raise ParameterError(f"{path or FORMULATIONS_FILE}: unknown formulation {name!r}; known: {sorted(forms)}")
+    return forms[name]
+
+
+def load_tablets(path: str | Path | None = None) -> Mapping[str, Record]:
+    """Tablet geometry: ``{"experimental": ..., "simulated": ...}`` with diameter and thickness [m]."""
+    return _formulations_cached(Path(path or FORMULATIONS_FILE).resolve())[1]
+
+
+def load_doe(name: str = "thesis", path: str | Path | None = None) -> Record:
+    """A design-of-experiments grid (Table 6.3): levels of ``porosity`` and ``c_ccs`` [-]."""
+    does = _formulations_cached(Path(path or FORMULATIONS_FILE).resolve())[2]
+    if name not in does:
+        raise ParameterError(f"{path or FORMULATIONS_FILE}: unknown DoE {name!r}; known: {sorted(does)}")
+    return does[name]
