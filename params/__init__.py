@@ -201,9 +201,9 @@ def _material(path, name, raw) -> Material:
     v = dict(rec.values)
     d10, d50, d90 = v["d10"], v["d50"], v["d90"]
     if d10 is not None and not d10 < d50:
-        fail(path, f"material.{name}.d10", d10, "d10 must be smaller than d50", f"< d50 = {d50:g} m")
+        fail(path, f"material.{name}.d10", f"{d10:.4g} m", "d10 must be smaller than d50", f"< d50 = {d50:g} m")
     if d90 is not None and not d90 > d50:
-        fail(path, f"material.{name}.d90", d90, "d90 must be larger than d50", f"> d50 = {d50:g} m")
+        fail(path, f"material.{name}.d90", f"{d90:.4g} m", "d90 must be larger than d50", f"> d50 = {d50:g} m")
     return Material(name=name, **v, sd=rec.sd, sources=rec.sources)
 
 
@@ -299,7 +299,7 @@ def _dem_cached(path: Path) -> Record:
     sections = {name: _parse_record(path, name, _section(path, data, name), schema) for name, schema in DEM_SCHEMA.items()}
     lud = sections["luding"]
     if not lud.k1 < lud.kp:
-        fail(path, "luding.k1", lud.k1, f"the Luding law needs k1 < kp (kp = {lud.kp:g} N/m)", f"(0, {lud.kp:g}) N/m")
+        fail(path, "luding.k1", f"{lud.k1:g} N/m", f"the Luding law needs k1 < kp (kp = {lud.kp:g} N/m)", f"(0, {lud.kp:g}) N/m")
     psd = {name: _parse_record(path, f"psd.{name}", raw, PSD_SCHEMA) for name, raw in _section(path, data, "psd").items()}
     sections["psd"] = MappingProxyType(psd)
     return Record("dem", MappingProxyType(sections), MappingProxyType({}), MappingProxyType({}), MappingProxyType({}))
