@@ -54,3 +54,8 @@ demo: venv
 
 clean:
 	rm -rf $(VENV) .pytest_cache
+
+.PHONY: validate
+# Pure-model validation (seconds): closed-form swelling capacity vs Table 4.2, z regressions vs Tables 6.4/6.5.
+validate: venv
+	$(PY) -m analysis.validation foundation
