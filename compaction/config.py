@@ -1,0 +1,254 @@
+"""Validated configuration of a compaction run (checked before YADE builds anything).
+
+``yade_scripts/compact.py`` passes the ``readParamsFromTable`` values here; a
+bad value raises :class:`params.ParameterError` naming the parameter, its value
+and the allowed range, so nothing is simulated or written.
+
+Schedules
+---------
+``fast`` (default): loose fill built directly (random sequential addition),
+punches approach quickly until the bed carries load, then press at
+``load_speed`` with particle densities scaled by ``density_scale`` (a larger
+stable time step); the inertial number is checked before the run and logged
+during it.  ``thesis``: the Appendix A.2 schedule - real densities, ``dt`` from
+``params/dem.toml`` (1e-8 s), gravity settling for ``settling_steps``, punches
+at 0.02 m/s placed 0.1 mm from the bed - kept to measure the speed-up against.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import asdict, dataclass
+
+import params
+from params.schema import ParameterError
+
+from .control import CONVENTIONS, inertial_number
+
+SCHEDULES = ("fast", "thesis")
+PSDS = ("thesis", "measured")
+STATE_FORMATS = (".xml", ".xml.bz2", ".yade.gz", ".yade")
+SOURCE = "compaction parameters (readParamsFromTable / yade-batch table)"
+
+
+@dataclass(frozen=True)
+class CompactionConfig:
+    """All inputs of one compaction run, SI units."""
+
+    formulation: str
+    out: str
+    seed: int
+    schedule: str
+    scale: float
+    die_radius: float
+    sim_height: float
+    pressure: float
+    pressure_convention: str
+    psd: str
+    density_scale: float
+    load_speed: float
+    unload_speed: float
+    approach_speed: float
+    dt: float | None
+    dt_safety: float
+    damping: float
+    fill_solid_fraction: float
+    settling_steps: int
+    relax_tol: float
+    relax_max_steps: int
+    check_every: int
+    record_every: int
+    curve_voxel_resolution: int
+    voxel_resolution: int
+    max_inertial_number: float
+    touch_pressure_fraction: float
+    unload_force_fraction: float
+    threads: int
+    state_format: str
+    n_particles: dict
+
+    def as_dict(self) -> dict:
+        return asdict(self)
+
+
+def _err(key, value, allowed, problem="out of range"):
+    raise ParameterError(f"{SOURCE}: {key} = {value!r}: {problem}; allowed: {allowed}")
+
+
+def _num(p, key, lo=None, hi=None, lo_open=False, hi_open=False, integer=False, allow_none=False):
+    v = p[key]
+    if v is None and allow_none:
+        return None
+    if isinstance(v, bool) or not isinstance(v, (int, float)) or not math.isfinite(v):
+        _err(key, v, "a finite number", "expected a number")
+    left = "(" if (lo is None or lo_open) else "["
+    right = ")" if (hi is None or hi_open) else "]"
+    rng = f"{'integer' if integer else 'number'} in {left}{'-inf' if lo is None else lo}, {'inf' if hi is None else hi}{right}"
+    if lo is not None and (v < lo or (lo_open and v == lo)):
+        _err(key, v, rng)
+    if hi is not None and (v > hi or (hi_open and v == hi)):
+        _err(key, v, rng)
+    if integer and v != int(v):
+        _err(key, v, rng)
+    return int(v) if integer else float(v)
+
+
+def _choice(p, key, choices):
+    v = p[key]
+    if v not in choices:
+        _err(key, v, f"one of {list(choices)}", "unknown value")
+    return v
+
+
+DEFAULTS = dict(
+    formulation="PH101_e15",
+    out="",
+    seed=1,
+    schedule="fast",
+    scale=1.0,
+    die_radius=None,
+    sim_height=None,
+    pressure=None,
+    pressure_convention="sum",
+    psd="thesis",
+    density_scale=None,
+    load_speed=None,
+    unload_speed=None,
+    approach_speed=0.2,
+    dt=None,
+    dt_safety=0.3,
+    damping=None,
+    fill_solid_fraction=0.30,
+    settling_steps=None,
+    relax_tol=0.01,
+    relax_max_steps=20000,
+    check_every=50,
+    record_every=500,
+    curve_voxel_resolution=60,
+    voxel_resolution=None,
+    max_inertial_number=0.01,
+    touch_pressure_fraction=0.005,
+    unload_force_fraction=1e-3,
+    threads=1,
+    state_format=".xml",
+    n_particles=None,
+)
+"""Defaults of every parameter (``None``: taken from ``params/`` or the schedule)."""
+
+
+def validate(raw: dict) -> CompactionConfig:
+    """Check every parameter and fill schedule-dependent defaults.
+
+    Parameters
+    ----------
+    raw : dict
+        Parameter values by name (unknown names are errors).
+
+    Returns
+    -------
+    CompactionConfig
+    """
+    unknown = set(raw) - set(DEFAULTS)
+    if unknown:
+        k = sorted(unknown)[0]
+        _err(k, raw[k], f"parameters {sorted(DEFAULTS)}", "unknown parameter")
+    p = dict(DEFAULTS)
+    p.update(raw)
+    forms = params.load_formulations()
+    if p["formulation"] not in forms:
+        _err("formulation", p["formulation"], f"one of {sorted(forms)}", "unknown formulation")
+    form = forms[p["formulation"]]
+    dem = params.load_dem()
+    mats = params.load_materials()
+    schedule = _choice(p, "schedule", SCHEDULES)
+    thesis = schedule == "thesis"
+    for m in form.components:
+        if mats[m].friction_angle is None:
+            _err("formulation", p["formulation"], "formulations whose materials have a friction angle in params/materials.toml", f"material {m} has no friction_angle")
+        if p["psd"] == "thesis" and m not in dem.psd:
+            _err("psd", "thesis", f"'measured' for {m} (no [psd.{m}] in params/dem.toml)", "no thesis size spread for this material")
+        if p["psd"] == "measured" and (mats[m].d10 is None or mats[m].d90 is None):
+            _err("psd", "measured", f"'thesis' for {m} (no D10/D90 in params/materials.toml)", "no measured PSD for this material")
+    scale = _num(p, "scale", 0.0, 1.0, lo_open=True)
+    die_radius = _num(p, "die_radius", 0.0, 1e-2, lo_open=True, allow_none=True)
+    if die_radius is None:
+        die_radius = dem.die.radius * math.sqrt(scale)
+    sim_height = _num(p, "sim_height", 0.0, dem.die.height / 2, lo_open=True, allow_none=True)
+    if sim_height is None:
+        sim_height = 1e-3  # Appendix A.2 script: particle count for a 1 mm high cylinder
+    pressure = _num(p, "pressure", 0.0, 2e9, lo_open=True, allow_none=True)
+    pressure = form.pressure if pressure is None else pressure
+    density_scale = _num(p, "density_scale", 1.0, 1e8, allow_none=True)
+    density_scale = (1.0 if thesis else 1e4) if density_scale is None else density_scale
+    load_speed = _num(p, "load_speed", 0.0, 10.0, lo_open=True, allow_none=True)
+    load_speed = dem.punch.loading_speed if load_speed is None else load_speed
+    unload_speed = _num(p, "unload_speed", 0.0, 20.0, lo_open=True, allow_none=True)
+    unload_speed = (dem.punch.unloading_speed if thesis else 2.0 * load_speed) if unload_speed is None else unload_speed
+    damping = _num(p, "damping", 0.0, 1.0, hi_open=True, allow_none=True)
+    damping = dem.damping.compaction if damping is None else damping
+    settling = _num(p, "settling_steps", 0, 1e9, integer=True, allow_none=True)
+    settling = (int(dem.timestep.settling_steps) if thesis else 0) if settling is None else settling
+    dt = _num(p, "dt", 0.0, 1e-3, lo_open=True, allow_none=True)
+    if thesis and dt is None:
+        dt = dem.timestep.compaction
+    voxel_res = _num(p, "voxel_resolution", 10, 2000, integer=True, allow_none=True)
+    voxel_res = int(dem.porosity.voxel_resolution) if voxel_res is None else voxel_res
+    state_format = _choice(p, "state_format", STATE_FORMATS)
+    n_particles = p["n_particles"]
+    if n_particles is not None:
+        if not isinstance(n_particles, dict) or set(n_particles) != set(form.components) or not all(isinstance(v, int) and v > 0 for v in n_particles.values()):
+            _err("n_particles", n_particles, f"a dict of positive integers for {sorted(form.components)}", "bad particle counts")
+    cfg = CompactionConfig(
+        formulation=p["formulation"],
+        out=str(p["out"] or f"runs/compact_{p['formulation']}"),
+        seed=_num(p, "seed", 0, 2**32 - 1, integer=True),
+        schedule=schedule,
+        scale=scale,
+        die_radius=die_radius,
+        sim_height=sim_height,
+        pressure=pressure,
+        pressure_convention=_choice(p, "pressure_convention", CONVENTIONS),
+        psd=_choice(p, "psd", PSDS),
+        density_scale=density_scale,
+        load_speed=load_speed,
+        unload_speed=unload_speed,
+        approach_speed=_num(p, "approach_speed", 0.0, 10.0, lo_open=True),
+        dt=dt,
+        dt_safety=_num(p, "dt_safety", 0.0, 1.0, lo_open=True),
+        damping=damping,
+        fill_solid_fraction=_num(p, "fill_solid_fraction", 0.05, 0.37),
+        settling_steps=settling,
+        relax_tol=_num(p, "relax_tol", 0.0, 1.0, lo_open=True),
+        relax_max_steps=_num(p, "relax_max_steps", 0, 1e8, integer=True),
+        check_every=_num(p, "check_every", 1, 1e6, integer=True),
+        record_every=_num(p, "record_every", 1, 1e8, integer=True),
+        curve_voxel_resolution=_num(p, "curve_voxel_resolution", 0, 2000, integer=True),
+        voxel_resolution=voxel_res,
+        max_inertial_number=_num(p, "max_inertial_number", 0.0, 1.0, lo_open=True),
+        touch_pressure_fraction=_num(p, "touch_pressure_fraction", 0.0, 0.5, lo_open=True),
+        unload_force_fraction=_num(p, "unload_force_fraction", 0.0, 0.1),
+        threads=_num(p, "threads", 1, 64, integer=True),
+        state_format=state_format,
+        n_particles=n_particles,
+    )
+    if cfg.record_every % cfg.check_every:
+        _err("record_every", cfg.record_every, f"a multiple of check_every = {cfg.check_every}", "not a multiple")
+    i_pred = predicted_inertial_number(cfg)
+    if i_pred > cfg.max_inertial_number:
+        _err(
+            "load_speed",
+            cfg.load_speed,
+            f"a combination with I = 2 v / H * d * sqrt(rho * density_scale / P) <= max_inertial_number = {cfg.max_inertial_number} at 10 % of the target pressure",
+            f"inertial number {i_pred:.3g} too large (density_scale = {cfg.density_scale:g}); lower load_speed or density_scale",
+        )
+    return cfg
+
+
+def predicted_inertial_number(cfg: CompactionConfig) -> float:
+    """Inertial number of the loading stage at 10 % of the target pressure (the pre-run check)."""
+    form = params.load_formulation(cfg.formulation)
+    dem = params.load_dem()
+    mats = params.load_materials()
+    d = sum(w * (dem.psd[m].dem_d50 if m in dem.psd else mats[m].d50) for m, w in form.components.items())
+    rho = sum(w * mats[m].true_density for m, w in form.components.items()) * cfg.density_scale
+    return inertial_number(2.0 * cfg.load_speed / cfg.sim_height, d, rho, 0.1 * cfg.pressure)

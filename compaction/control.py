@@ -1,0 +1,69 @@
+"""Control quantities of a quasi-static compaction: time step, inertial number, pressures, porosity.
+
+Pressure conventions
+--------------------
+The thesis script stops loading when *each* punch carries ``comp_press * A``
+and records ``(F_upper + F_lower) / A``; Table 5.3's sigma is therefore the sum
+of both punch pressures (its default ``comp_press`` of 79.2 MPa goes with
+sigma = 162 MPa).  ``"sum"`` (default, to reproduce the thesis): loading stops
+when both punches carry ``sigma A / 2``; ``"punch"``: when both carry ``sigma A``.
+"""
+
+from __future__ import annotations
+
+import math
+
+CONVENTIONS = ("sum", "punch")
+
+
+def critical_timestep(m_min: float, k_max: float) -> float:
+    """``sqrt(m_min / k_max)`` [s]: the oscillation time scale of the stiffest, lightest contact.
+
+    With the Luding law the stiffest branch is the unloading stiffness ``kp``;
+    YADE's ``PWaveTimeStep`` does not know Luding (``kn`` is never set), so
+    the time step is set from this with a safety factor.
+    """
+    if not (m_min > 0 and k_max > 0):
+        raise ValueError(f"m_min and k_max must be > 0, got {m_min!r}, {k_max!r}")
+    return math.sqrt(m_min / k_max)
+
+
+def inertial_number(strain_rate: float, diameter: float, density: float, pressure: float) -> float:
+    """``I = gamma_dot d sqrt(rho / P)`` [-]; quasi-static for ``I`` well below 1e-2.
+
+    Parameters
+    ----------
+    strain_rate : float
+        Axial strain rate ``(v_upper + v_lower) / H`` [1/s].
+    diameter : float
+        Mean particle diameter [m].
+    density : float
+        Particle density used in the dynamics (after density scaling) [kg/m^3].
+    pressure : float
+        Confining (mean punch) pressure [Pa], > 0.
+    """
+    if pressure <= 0:
+        return math.inf
+    return abs(strain_rate) * diameter * math.sqrt(density / pressure)
+
+
+def target_punch_force(sigma: float, area: float, convention: str) -> float:
+    """Force [N] each punch must carry to reach ``sigma`` [Pa] under ``convention``."""
+    if convention not in CONVENTIONS:
+        raise ValueError(f"pressure_convention must be one of {CONVENTIONS}, got {convention!r}")
+    return sigma * area / (2.0 if convention == "sum" else 1.0)
+
+
+def reported_pressure(f_upper: float, f_lower: float, area: float, convention: str) -> float:
+    """Compaction pressure [Pa] as the convention reports it: sum of both punches, or their mean."""
+    if convention not in CONVENTIONS:
+        raise ValueError(f"pressure_convention must be one of {CONVENTIONS}, got {convention!r}")
+    total = (abs(f_upper) + abs(f_lower)) / area
+    return total if convention == "sum" else total / 2.0
+
+
+def cylinder_porosity(solid_volume: float, radius: float, height: float) -> float:
+    """``1 - V_solid / (pi R^2 H)`` [-]: the tablet's volume porosity (what experiments measure)."""
+    if height <= 0:
+        return math.nan
+    return 1.0 - solid_volume / (math.pi * radius**2 * height)

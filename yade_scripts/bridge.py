@@ -1,0 +1,118 @@
+"""YADE <-> numpy: read the scene into arrays and write portable snapshots.
+
+Imported by the scripts in ``yade_scripts/`` (inside a YADE process only).
+The snapshot NPZ needs no YADE to read: positions, radii, material ids and
+names, masses, velocities, and every real sphere-sphere contact with its
+points, normal and shear forces and overlap.
+"""
+
+from __future__ import annotations
+
+import time
+
+import numpy as np
+from yade import O
+from yade.wrapper import Sphere
+
+from analysis.outputs import atomic_path
+
+
+def sphere_ids():
+    """Ids of all sphere bodies, in body order."""
+    return np.array([b.id for b in O.bodies if b is not None and isinstance(b.shape, Sphere)], dtype=np.int64)
+
+
+def sphere_arrays(ids=None):
+    """Positions (N, 3) [m], radii (N,) [m], material ids (N,), masses (N,) [kg] of the spheres."""
+    ids = sphere_ids() if ids is None else ids
+    bodies = [O.bodies[int(i)] for i in ids]
+    pos = np.array([tuple(b.state.pos) for b in bodies], dtype=float).reshape(-1, 3)
+    rad = np.array([b.shape.radius for b in bodies], dtype=float)
+    mat = np.array([b.material.id for b in bodies], dtype=np.int64)
+    mass = np.array([b.state.mass for b in bodies], dtype=float)
+    return pos, rad, mat, mass
+
+
+def contact_arrays(ids=None):
+    """Real sphere-sphere contacts: index pairs into ``ids``, contact points, normal/shear forces, overlaps."""
+    ids = sphere_ids() if ids is None else ids
+    index = {int(b): k for k, b in enumerate(ids)}
+    pairs, points, fn, fs, overlap = [], [], [], [], []
+    for i in O.interactions:
+        if not i.isReal or i.id1 not in index or i.id2 not in index:
+            continue
+        pairs.append((index[i.id1], index[i.id2]))
+        points.append(tuple(i.geom.contactPoint))
+        fn.append(tuple(i.phys.normalForce))
+        fs.append(tuple(i.phys.shearForce))
+        overlap.append(i.geom.penetrationDepth)
+    return (
+        np.array(pairs, dtype=np.int64).reshape(-1, 2),
+        np.array(points, dtype=float).reshape(-1, 3),
+        np.array(fn, dtype=float).reshape(-1, 3),
+        np.array(fs, dtype=float).reshape(-1, 3),
+        np.array(overlap, dtype=float),
+    )
+
+
+def write_snapshot(path, material_names, extra=None):
+    """Write the spheres and their contacts to ``path`` (NPZ, atomically); returns the arrays written."""
+    ids = sphere_ids()
+    pos, rad, mat, mass = sphere_arrays(ids)
+    pairs, points, fn, fs, overlap = contact_arrays(ids)
+    vel = np.array([tuple(O.bodies[int(i)].state.vel) for i in ids], dtype=float).reshape(-1, 3)
+    data = dict(
+        body_id=ids,
+        position_m=pos,
+        radius_m=rad,
+        material_id=mat,
+        material_names=np.array(material_names),
+        mass_kg=mass,
+        velocity_m_s=vel,
+        contact_pair=pairs,
+        contact_point_m=points,
+        contact_normal_force_N=fn,
+        contact_shear_force_N=fs,
+        contact_overlap_m=overlap,
+        time_s=np.array(O.time),
+        iteration=np.array(O.iter),
+    )
+    if extra:
+        data.update({k: np.asarray(v) for k, v in extra.items()})
+    with atomic_path(path, suffix=".npz") as tmp:
+        with open(tmp, "wb") as fh:
+            np.savez_compressed(fh, **data)
+    return data
+
+
+STATE_SUFFIXES = (".xml.bz2", ".xml.gz", ".yade.gz", ".xml", ".yade")
+
+
+def save_state(path):
+    """``O.save`` to ``path`` atomically (the extension picks the format: .xml, .xml.bz2, .yade.gz)."""
+    path = str(path)
+    suffix = next((s for s in STATE_SUFFIXES if path.endswith(s)), None)
+    if suffix is None:
+        raise ValueError(f"state file {path!r} must end with one of {STATE_SUFFIXES}")
+    with atomic_path(path, suffix=suffix) as tmp:
+        O.save(str(tmp))
+
+
+class ProgressLog:
+    """Line-buffered log with percent done and ETA (written beside the outputs)."""
+
+    def __init__(self, path):
+        self.fh = open(path, "a", buffering=1)
+        self.t0 = time.time()
+
+    def __call__(self, msg, fraction=None):
+        elapsed = time.time() - self.t0
+        text = f"[{elapsed:8.1f} s] {msg}"
+        if fraction is not None and fraction > 0:
+            eta = elapsed * (1.0 - fraction) / fraction
+            text += f" | {100 * fraction:5.1f} % | ETA {eta:7.0f} s"
+        print(text, flush=True)
+        self.fh.write(text + "\n")
+
+    def close(self):
+        self.fh.close()

@@ -1,0 +1,367 @@
+"""Double-punch compaction of a DEM tablet with the Luding law (thesis section 5.2.3, Appendix A.2).
+
+Run ``yade -n -x yade_scripts/compact.py`` (default formulation) or through
+``yade-batch params/batch/compaction_thesis.table yade_scripts/compact.py``.
+Parameters come from ``readParamsFromTable`` (see ``compaction/config.py`` for
+all of them and their defaults) and are validated before the scene is built.
+
+Process: loose fill (built directly) -> both punches approach, then load at
+``load_speed`` until the target pressure (``pressure_convention``) -> unload at
+``unload_speed`` until the lower punch carries no force -> lift the upper punch
+clear -> eject (the die is removed, the tablet rests on the lower punch) ->
+relax until the unbalanced force is below ``relax_tol``.  Particle-wall
+contacts of the Luding law are linear elastic with stiffness ``kp`` (YADE sets
+the plastic limits from the two sphere radii, zero for a wall), as in the
+thesis's runs.
+
+Outputs in ``out``: ``state.xml`` (real densities restored), ``snapshot.npz``,
+``compaction.csv``, ``manifest.json``, ``log.txt``.
+"""
+
+import os
+import sys
+
+sys.path.insert(0, os.path.dirname(os.path.dirname(os.path.realpath(sys.argv[0]))))
+
+import math  # noqa: E402
+import time  # noqa: E402
+from pathlib import Path  # noqa: E402
+
+import numpy as np  # noqa: E402
+import pandas as pd  # noqa: E402
+import yade.config  # noqa: E402
+from yade import O, geom, utils  # noqa: E402
+from yade.wrapper import (  # noqa: E402
+    Bo1_Facet_Aabb,
+    Bo1_Sphere_Aabb,
+    Bo1_Wall_Aabb,
+    ForceResetter,
+    Ig2_Facet_Sphere_ScGeom,
+    Ig2_Sphere_Sphere_ScGeom,
+    Ig2_Wall_Sphere_ScGeom,
+    InsertionSortCollider,
+    InteractionLoop,
+    Ip2_LudingMat_LudingMat_LudingPhys,
+    Law2_ScGeom_LudingPhys_Basic,
+    LudingMat,
+    NewtonIntegrator,
+    PyRunner,
+)
+
+import compaction  # noqa: E402
+import params  # noqa: E402
+from analysis.outputs import manifest, write_csv, write_json  # noqa: E402
+from compaction.config import DEFAULTS, predicted_inertial_number, validate  # noqa: E402
+from yade_scripts.bridge import ProgressLog, save_state, sphere_arrays, sphere_ids, write_snapshot  # noqa: E402
+
+utils.readParamsFromTable(noTableOk=True, **DEFAULTS)
+from yade.params import table  # noqa: E402
+
+raw = {k: getattr(table, k) for k in DEFAULTS}
+if not raw["out"] and os.environ.get("YADE_BATCH"):
+    raw["out"] = f"runs/compact_{O.tags['description'] or O.tags['d.id']}"  # one folder per yade-batch job
+cfg = validate(raw)
+
+OUT = Path(cfg.out)
+OUT.mkdir(parents=True, exist_ok=True)
+log = ProgressLog(OUT / "log.txt")
+T_START = time.time()
+form = params.load_formulation(cfg.formulation)
+mats = params.load_materials()
+dem = params.load_dem()
+lud = dem.luding
+MATERIAL_NAMES = list(form.components)
+thesis = cfg.schedule == "thesis"
+
+# ----------------------------------------------------------------------------- particles
+rng = np.random.default_rng(cfg.seed)
+mean_r = {m: (dem.psd[m].dem_d50 if m in dem.psd else mats[m].d50) / 2 for m in MATERIAL_NAMES}
+if cfg.n_particles:
+    counts = dict(cfg.n_particles)
+else:
+    counts = compaction.particle_counts(form.components, {m: mats[m].true_density for m in MATERIAL_NAMES}, mean_r, form.porosity)
+    counts = {m: max(1, int(round(n * cfg.scale))) for m, n in counts.items()}
+radii, mat_index = [], []
+for k, m in enumerate(MATERIAL_NAMES):
+    if cfg.psd == "thesis":
+        r = compaction.thesis_radii(counts[m], mean_r[m], dem.psd[m].r_rel_fuzz, rng)
+    else:
+        dist = compaction.fit_lognormal(mats[m].d10, mats[m].d50, mats[m].d90)
+        r = compaction.measured_radii(counts[m], dist, rng)
+    radii.append(r)
+    mat_index.append(np.full(r.size, k))
+radii = np.concatenate(radii)
+mat_index = np.concatenate(mat_index)
+segments = int(dem.die.facet_segments)
+apothem = cfg.die_radius * math.cos(math.pi / segments)  # the facet die is a polygon inscribed in the circle
+centres, fill_h = compaction.random_loose_fill(radii, 0.999 * apothem, cfg.fill_solid_fraction, z0=0.0, rng=rng)
+solid_volume = float(np.sum(4.0 / 3.0 * np.pi * radii**3))
+AREA = math.pi * cfg.die_radius**2
+
+# ----------------------------------------------------------------------------- scene
+mat_ids = []
+for m in MATERIAL_NAMES:
+    mat_ids.append(
+        O.materials.append(
+            LudingMat(
+                k1=lud.k1,
+                kp=lud.kp,
+                kc=lud.kc_over_k1 * lud.k1,
+                ks=lud.ks_over_k1 * lud.k1,
+                PhiF=lud.phi_f,
+                G0=lud.g0,
+                frictionAngle=mats[m].friction_angle,
+                density=mats[m].true_density * cfg.density_scale,
+                label=m,
+            )
+        )
+    )
+main = MATERIAL_NAMES[int(np.argmax([form.components[m] for m in MATERIAL_NAMES]))]
+wall_mat = O.materials.append(
+    LudingMat(
+        k1=lud.k1, kp=lud.kp, kc=lud.kc_over_k1 * lud.k1, ks=lud.ks_over_k1 * lud.k1, PhiF=lud.phi_f, G0=lud.g0,
+        frictionAngle=mats[main].friction_angle, density=mats[main].true_density, label="tooling",
+    )
+)
+for c, r, k in zip(centres, radii, mat_index):
+    O.bodies.append(utils.sphere(tuple(c), float(r), material=mat_ids[int(k)]))
+die_height = dem.die.height
+die_ids = O.bodies.append(geom.facetCylinder((0, 0, die_height / 2 - 0.5 * cfg.die_radius), cfg.die_radius, die_height, segmentsNumber=segments, wallMask=4, material=wall_mat))
+gap = 0.0 if not thesis else 1e-4
+lower_id = O.bodies.append(utils.wall((0, 0, float((centres[:, 2] - radii).min()) - gap), axis=2, sense=1, material=wall_mat))
+upper_id = O.bodies.append(utils.wall((0, 0, float((centres[:, 2] + radii).max()) + gap), axis=2, sense=-1, material=wall_mat))
+if thesis:
+    # the thesis places the punches only after settling; park the upper one far above
+    O.bodies[upper_id].state.pos = (0, 0, die_height)
+
+m_min = float(np.min(4.0 / 3.0 * np.pi * radii**3 * np.array([mats[MATERIAL_NAMES[k]].true_density for k in mat_index]))) * cfg.density_scale
+dt_crit = compaction.critical_timestep(m_min, lud.kp)
+O.dt = cfg.dt if cfg.dt is not None else cfg.dt_safety * dt_crit
+if O.dt > 0.5 * dt_crit:
+    log(f"WARNING: dt = {O.dt:.3g} s exceeds 0.5 sqrt(m_min/kp) = {0.5 * dt_crit:.3g} s")
+
+fac = dem.contact_detection
+O.engines = [
+    ForceResetter(),
+    InsertionSortCollider([Bo1_Sphere_Aabb(aabbEnlargeFactor=fac.aabb_enlarge_factor), Bo1_Facet_Aabb(), Bo1_Wall_Aabb()]),
+    InteractionLoop(
+        [Ig2_Sphere_Sphere_ScGeom(interactionDetectionFactor=fac.interaction_detection_factor), Ig2_Facet_Sphere_ScGeom(), Ig2_Wall_Sphere_ScGeom()],
+        [Ip2_LudingMat_LudingMat_LudingPhys()],
+        [Law2_ScGeom_LudingPhys_Basic()],
+    ),
+    NewtonIntegrator(damping=cfg.damping, gravity=(0, 0, -9.81)),
+    PyRunner(command="controller()", iterPeriod=cfg.check_every, label="ctrl"),
+]
+ids = sphere_ids()
+d50_main = (dem.psd[main].dem_d50 if main in dem.psd else mats[main].d50)
+d_mean = float(np.mean(2 * radii))
+rho_dyn = float(np.mean([mats[MATERIAL_NAMES[k]].true_density for k in mat_index])) * cfg.density_scale
+F_TARGET = compaction.target_punch_force(cfg.pressure, AREA, cfg.pressure_convention)
+
+log(
+    f"compaction {cfg.formulation}: {dict(counts)} spheres, schedule {cfg.schedule}, target {cfg.pressure / 1e6:.1f} MPa "
+    f"({cfg.pressure_convention} convention, {F_TARGET:.3g} N per punch), die R = {cfg.die_radius * 1e3:.3f} mm"
+)
+log(f"dt = {O.dt:.3g} s = {O.dt / dt_crit:.3f} sqrt(m_min/kp) (m_min {m_min:.3g} kg incl. density scale {cfg.density_scale:g})")
+log(f"predicted inertial number at 10 % of target: {predicted_inertial_number(cfg):.3g} (limit {cfg.max_inertial_number})")
+
+
+# ----------------------------------------------------------------------------- measurements
+def punch_forces():
+    """Axial forces on the upper and lower punch [N] (0 for a punch already removed)."""
+    fu = abs(O.forces.f(upper_id)[2]) if O.bodies[upper_id] is not None else 0.0
+    return fu, abs(O.forces.f(lower_id)[2])
+
+
+def tablet_box():
+    pos, rad, _, _ = sphere_arrays(ids)
+    return (pos - rad[:, None]).min(axis=0), (pos + rad[:, None]).max(axis=0)
+
+
+def voxel_porosity(resolution):
+    """``voxelPorosity`` in the tablet's box shrunk by box_shrink_d50 * D50 on each side (thesis)."""
+    lo, hi = tablet_box()
+    shrink = dem.porosity.box_shrink_d50 * d50_main
+    start, end = lo + shrink, hi - shrink
+    if resolution <= 0 or np.any(end <= start):
+        return math.nan
+    return float(utils.voxelPorosity(int(resolution), tuple(start), tuple(end)))
+
+
+rows = []
+state = {"phase": "settle" if thesis else "approach", "t_phase": time.time(), "steps": {}, "max_I_loading": 0.0, "p_peak": 0.0}
+
+
+def record():
+    fu, fl = punch_forces()
+    upper = O.bodies[upper_id]
+    zu, vu = (upper.state.pos[2], upper.state.vel[2]) if upper is not None else (math.nan, 0.0)
+    zl, vl = O.bodies[lower_id].state.pos[2], O.bodies[lower_id].state.vel[2]
+    h = zu - zl
+    p_mean = 0.5 * (fu + fl) / AREA
+    i_num = compaction.inertial_number((vl - vu) / h if h > 0 else 0.0, d_mean, rho_dyn, p_mean) if p_mean > 0 else math.nan
+    if state["phase"] == "load" and p_mean > 0.05 * cfg.pressure and math.isfinite(i_num):
+        state["max_I_loading"] = max(state["max_I_loading"], i_num)
+    rows.append(
+        {
+            "time_s": O.time,
+            "iteration": O.iter,
+            "phase": state["phase"],
+            "z_upper_m": zu,
+            "z_lower_m": zl,
+            "force_upper_N": fu,
+            "force_lower_N": fl,
+            "pressure_upper_Pa": fu / AREA,
+            "pressure_lower_Pa": fl / AREA,
+            "pressure_reported_Pa": compaction.reported_pressure(fu, fl, AREA, cfg.pressure_convention),
+            "porosity_cylinder": compaction.cylinder_porosity(solid_volume, cfg.die_radius, h) if math.isfinite(h) and state["phase"] != "settle" else math.nan,
+            "porosity_voxel": voxel_porosity(cfg.curve_voxel_resolution) if fu + fl > 0 else math.nan,
+            "inertial_number": i_num,
+            "unbalanced_force": utils.unbalancedForce(),
+        }
+    )
+    return rows[-1]
+
+
+def set_punch_speeds(v_upper, v_lower):
+    if O.bodies[upper_id] is not None:
+        O.bodies[upper_id].state.vel = (0, 0, v_upper)
+    O.bodies[lower_id].state.vel = (0, 0, v_lower)
+
+
+def enter(phase):
+    state["steps"][state["phase"]] = O.iter - state.get("iter_phase", 0)
+    state["iter_phase"] = O.iter
+    state["phase"] = phase
+    log(f"-> {phase} at step {O.iter}")
+
+
+def fraction_done(fu, fl):
+    order = ["settle", "approach", "load", "unload", "eject", "relax", "done"]
+    base = {"settle": 0.0, "approach": 0.05, "load": 0.1, "unload": 0.85, "eject": 0.93, "relax": 0.95, "done": 1.0}
+    ph = state["phase"]
+    if ph == "load":
+        return base["load"] + 0.75 * min(1.0, min(fu, fl) / F_TARGET)
+    if ph == "settle" and cfg.settling_steps:
+        return 0.05 * min(1.0, O.iter / cfg.settling_steps)
+    return base[ph] if ph in order else 0.0
+
+
+def finish():
+    enter("done")
+    set_punch_speeds(0, 0)
+    rec = record()
+    eps_voxel = voxel_porosity(cfg.voxel_resolution)
+    lo, hi = tablet_box()
+    pos, rad, _, _ = sphere_arrays(ids)
+    r_tab = float(np.max(np.hypot(pos[:, 0], pos[:, 1]) + rad))
+    h_tab = float(hi[2] - lo[2])
+    eps_cyl = compaction.cylinder_porosity(solid_volume, r_tab, h_tab)
+    # restore real masses before saving (density scaling was for the pressing only)
+    for i in ids:
+        b = O.bodies[int(i)]
+        b.state.mass /= cfg.density_scale
+        b.state.inertia = b.state.inertia / cfg.density_scale
+    for k, mid in enumerate(mat_ids):
+        O.materials[mid].density = mats[MATERIAL_NAMES[k]].true_density
+    state_path = OUT / f"state{cfg.state_format}"
+    save_state(state_path)
+    write_snapshot(OUT / "snapshot.npz", MATERIAL_NAMES, extra={"material_index_of_body": mat_index, "lower_punch_id": lower_id})
+    write_csv(OUT / "compaction.csv", pd.DataFrame(rows))
+    wall = time.time() - T_START
+    results = {
+        "porosity_voxel_final": eps_voxel,
+        "porosity_cylinder_final": eps_cyl,
+        "tablet_height_m": h_tab,
+        "tablet_radius_m": r_tab,
+        "peak_pressure_reported_Pa": state["p_peak"],
+        "max_inertial_number_loading": state["max_I_loading"],
+        "particles": {m: int(counts[m]) for m in MATERIAL_NAMES},
+        "solid_volume_m3": solid_volume,
+        "fill_height_m": fill_h,
+        "dt_s": O.dt,
+        "dt_over_sqrt_m_min_over_kp": O.dt / dt_crit,
+        "steps_per_phase": state["steps"],
+        "lower_punch_id": lower_id,
+        "state_file": state_path.name,
+    }
+    man = manifest(
+        "compaction",
+        cfg.as_dict(),
+        seeds={"numpy": cfg.seed},
+        dem_steps=O.iter,
+        wall_s=wall,
+        extra={"yade_version": yade.config.version, "results": results, "material_names": MATERIAL_NAMES},
+    )
+    write_json(OUT / "manifest.json", man)
+    log(
+        f"done: {O.iter} steps, {wall:.1f} s wall; porosity voxel {100 * eps_voxel:.2f} %, cylinder {100 * eps_cyl:.2f} %, "
+        f"peak {state['p_peak'] / 1e6:.1f} MPa, max I while loading {state['max_I_loading']:.3g}",
+        1.0,
+    )
+    log.close()
+    O.pause()
+
+
+def controller():
+    fu, fl = punch_forces()
+    p_rep = compaction.reported_pressure(fu, fl, AREA, cfg.pressure_convention)
+    state["p_peak"] = max(state["p_peak"], p_rep)
+    ph = state["phase"]
+    if O.iter % cfg.record_every == 0:
+        rec = record()
+        log(
+            f"{ph:8s} step {O.iter:9d} P = {p_rep / 1e6:8.2f} MPa eps_cyl = {rec['porosity_cylinder']:.4f} eps_vox = {rec['porosity_voxel']:.4f} "
+            f"I = {rec['inertial_number']:.2e}",
+            fraction_done(fu, fl),
+        )
+    if ph == "settle":
+        if O.iter >= cfg.settling_steps and utils.unbalancedForce() <= 1.0:
+            lo, hi = tablet_box()
+            O.bodies[upper_id].state.pos = (0, 0, float(hi[2]) + 1e-4)
+            O.bodies[lower_id].state.pos = (0, 0, float(lo[2]) - 1e-4)
+            set_punch_speeds(-cfg.load_speed, cfg.load_speed)
+            enter("load")
+    elif ph == "approach":
+        set_punch_speeds(-cfg.approach_speed, cfg.approach_speed)
+        # jammed: both punches carry load (a force chain spans the bed) for three checks in a row
+        state["touch"] = state.get("touch", 0) + 1 if min(fu, fl) / AREA >= cfg.touch_pressure_fraction * cfg.pressure else 0
+        if state["touch"] >= 3:
+            set_punch_speeds(-cfg.load_speed, cfg.load_speed)
+            enter("load")
+    elif ph == "load":
+        if fu >= F_TARGET and fl >= F_TARGET:
+            record()
+            set_punch_speeds(cfg.unload_speed, -cfg.unload_speed)
+            enter("unload")
+    elif ph == "unload":
+        # "no force" on the lower punch: below unload_force_fraction of the target (the tablet's own
+        # weight, scaled with the density, and die-wall friction keep it from being exactly zero)
+        free = fl <= cfg.unload_force_fraction * F_TARGET
+        if free:
+            O.bodies[lower_id].state.vel = (0, 0, 0)
+        lo, hi = tablet_box()
+        if free and O.bodies[upper_id].state.pos[2] > hi[2] + 2e-4:
+            set_punch_speeds(0, 0)
+            record()
+            O.bodies.erase(upper_id)
+            for i in die_ids:
+                O.bodies.erase(i)
+            enter("eject")
+    elif ph == "eject":
+        enter("relax")
+    elif ph == "relax":
+        if utils.unbalancedForce() < cfg.relax_tol or O.iter - state["iter_phase"] >= cfg.relax_max_steps:
+            finish()
+
+
+record()
+try:
+    O.run(wait=True)
+except Exception as exc:  # a PyRunner error stops the simulation: fail loudly, keep what was written
+    log(f"FAILED: {exc}")
+    sys.exit(1)
+if state["phase"] != "done":
+    log(f"FAILED: simulation stopped in phase {state['phase']}")
+    sys.exit(1)
+utils.waitIfBatch()
