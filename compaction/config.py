@@ -28,7 +28,7 @@ from .control import CONVENTIONS, inertial_number
 SCHEDULES = ("fast", "thesis")
 PSDS = ("thesis", "measured")
 STATE_FORMATS = (".xml", ".xml.bz2", ".yade.gz", ".yade")
-SOURCE = "compaction parameters (readParamsFromTable / yade-batch table)"
+SOURCE = "readParamsFromTable / yade-batch table"
 
 
 @dataclass(frozen=True)
@@ -60,6 +60,7 @@ class CompactionConfig:
     record_every: int
     curve_voxel_resolution: int
     voxel_resolution: int
+    voxel_box_shrink_d50: float
     max_inertial_number: float
     touch_pressure_fraction: float
     unload_force_fraction: float
@@ -72,7 +73,7 @@ class CompactionConfig:
 
 
 def _err(key, value, allowed, problem="out of range"):
-    raise ParameterError(f"{SOURCE}: {key} = {value!r}: {problem}; allowed: {allowed}")
+    raise ParameterError(f"{key} = {value!r}: {problem}; allowed: {allowed}")
 
 
 def _num(p, key, lo=None, hi=None, lo_open=False, hi_open=False, integer=False, allow_none=False):
@@ -126,6 +127,7 @@ DEFAULTS = dict(
     record_every=500,
     curve_voxel_resolution=60,
     voxel_resolution=None,
+    voxel_box_shrink_d50=None,
     max_inertial_number=0.01,
     touch_pressure_fraction=0.005,
     unload_force_fraction=1e-3,
@@ -136,7 +138,18 @@ DEFAULTS = dict(
 """Defaults of every parameter (``None``: taken from ``params/`` or the schedule)."""
 
 
-def validate(raw: dict) -> CompactionConfig:
+def validate(raw: dict, source: str = SOURCE) -> CompactionConfig:
+    """Check every parameter and fill schedule-dependent defaults (see :func:`_validate`).
+
+    Errors are :class:`ParameterError` prefixed with ``compaction parameters (source)``.
+    """
+    try:
+        return _validate(raw)
+    except ParameterError as exc:
+        raise ParameterError(f"compaction parameters ({source}): {exc}") from None
+
+
+def _validate(raw: dict) -> CompactionConfig:
     """Check every parameter and fill schedule-dependent defaults.
 
     Parameters
@@ -191,8 +204,13 @@ def validate(raw: dict) -> CompactionConfig:
     dt = _num(p, "dt", 0.0, 1e-3, lo_open=True, allow_none=True)
     if thesis and dt is None:
         dt = dem.timestep.compaction
-    voxel_res = _num(p, "voxel_resolution", 10, 2000, integer=True, allow_none=True)
+    voxel_res = _num(p, "voxel_resolution", 50, 2000, integer=True, allow_none=True)
     voxel_res = int(dem.porosity.voxel_resolution) if voxel_res is None else voxel_res
+    curve_res = _num(p, "curve_voxel_resolution", 0, 2000, integer=True)
+    if 0 < curve_res < 50:
+        _err("curve_voxel_resolution", curve_res, "0 (off) or an integer in [50, 2000] (YADE's voxelPorosity refuses fewer than 50)")
+    shrink = _num(p, "voxel_box_shrink_d50", 0.0, 10.0, allow_none=True)
+    shrink = dem.porosity.box_shrink_d50 if shrink is None else shrink
     state_format = _choice(p, "state_format", STATE_FORMATS)
     n_particles = p["n_particles"]
     if n_particles is not None:
@@ -222,8 +240,9 @@ def validate(raw: dict) -> CompactionConfig:
         relax_max_steps=_num(p, "relax_max_steps", 0, 1e8, integer=True),
         check_every=_num(p, "check_every", 1, 1e6, integer=True),
         record_every=_num(p, "record_every", 1, 1e8, integer=True),
-        curve_voxel_resolution=_num(p, "curve_voxel_resolution", 0, 2000, integer=True),
+        curve_voxel_resolution=curve_res,
         voxel_resolution=voxel_res,
+        voxel_box_shrink_d50=shrink,
         max_inertial_number=_num(p, "max_inertial_number", 0.0, 1.0, lo_open=True),
         touch_pressure_fraction=_num(p, "touch_pressure_fraction", 0.0, 0.5, lo_open=True),
         unload_force_fraction=_num(p, "unload_force_fraction", 0.0, 0.1),

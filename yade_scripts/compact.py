@@ -50,6 +50,7 @@ from yade.wrapper import (  # noqa: E402
 
 import compaction  # noqa: E402
 import params  # noqa: E402
+from params import ParameterError  # noqa: E402
 from analysis.outputs import manifest, write_csv, write_json  # noqa: E402
 from compaction.config import DEFAULTS, predicted_inertial_number, validate  # noqa: E402
 from yade_scripts.bridge import ProgressLog, save_state, sphere_arrays, sphere_ids, write_snapshot  # noqa: E402
@@ -60,7 +61,11 @@ from yade.params import table  # noqa: E402
 raw = {k: getattr(table, k) for k in DEFAULTS}
 if not raw["out"] and os.environ.get("YADE_BATCH"):
     raw["out"] = f"runs/compact_{O.tags['description'] or O.tags['d.id']}"  # one folder per yade-batch job
-cfg = validate(raw)
+try:
+    cfg = validate(raw, source=os.environ.get("YADE_BATCH") or "readParamsFromTable defaults")
+except ParameterError as exc:  # before anything is built or written
+    print(f"ERROR: {exc}", file=sys.stderr)
+    sys.exit(2)
 
 OUT = Path(cfg.out)
 OUT.mkdir(parents=True, exist_ok=True)
@@ -149,7 +154,8 @@ O.engines = [
         [Ip2_LudingMat_LudingMat_LudingPhys()],
         [Law2_ScGeom_LudingPhys_Basic()],
     ),
-    NewtonIntegrator(damping=cfg.damping, gravity=(0, 0, -9.81)),
+    # gravity divided by the density scale: particles keep their real weight (the scaling slows the dynamics only)
+    NewtonIntegrator(damping=cfg.damping, gravity=(0, 0, -9.81 / cfg.density_scale)),
     PyRunner(command="controller()", iterPeriod=cfg.check_every, label="ctrl"),
 ]
 ids = sphere_ids()
@@ -181,7 +187,7 @@ def tablet_box():
 def voxel_porosity(resolution):
     """``voxelPorosity`` in the tablet's box shrunk by box_shrink_d50 * D50 on each side (thesis)."""
     lo, hi = tablet_box()
-    shrink = dem.porosity.box_shrink_d50 * d50_main
+    shrink = cfg.voxel_box_shrink_d50 * d50_main
     start, end = lo + shrink, hi - shrink
     if resolution <= 0 or np.any(end <= start):
         return math.nan
@@ -193,6 +199,8 @@ state = {"phase": "settle" if thesis else "approach", "t_phase": time.time(), "s
 
 
 def record():
+    if rows and rows[-1]["iteration"] == O.iter and rows[-1]["phase"] == state["phase"]:
+        return rows[-1]
     fu, fl = punch_forces()
     upper = O.bodies[upper_id]
     zu, vu = (upper.state.pos[2], upper.state.vel[2]) if upper is not None else (math.nan, 0.0)
@@ -332,12 +340,18 @@ def controller():
     elif ph == "load":
         if fu >= F_TARGET and fl >= F_TARGET:
             record()
+            state["z_lower_peak"] = O.bodies[lower_id].state.pos[2]
+            state["h_peak"] = O.bodies[upper_id].state.pos[2] - state["z_lower_peak"]
             set_punch_speeds(cfg.unload_speed, -cfg.unload_speed)
             enter("unload")
     elif ph == "unload":
         # "no force" on the lower punch: below unload_force_fraction of the target (the tablet's own
         # weight, scaled with the density, and die-wall friction keep it from being exactly zero)
         free = fl <= cfg.unload_force_fraction * F_TARGET
+        travelled = state["z_lower_peak"] - O.bodies[lower_id].state.pos[2]
+        if not free and travelled > 0.2 * state["h_peak"]:
+            log(f"WARNING: lower punch still carries {fl:.3g} N after moving {travelled * 1e6:.0f} um down; stopping it")
+            free = True
         if free:
             O.bodies[lower_id].state.vel = (0, 0, 0)
         lo, hi = tablet_box()

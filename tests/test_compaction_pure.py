@@ -1,0 +1,101 @@
+"""Pure-Python compaction pieces: particle counts (Table 5.4), sizes, loose fill, control quantities, config validation."""
+
+import math
+
+import numpy as np
+import pytest
+
+import compaction
+import params
+from compaction import config
+from params import ParameterError
+
+
+def test_particle_counts_reproduce_table_5_4_within_3_percent():
+    mats, dem = params.load_materials(), params.load_dem()
+    for name, f in params.load_formulations().items():
+        rho = {m: mats[m].true_density for m in f.components}
+        r = {m: dem.psd[m].dem_d50 / 2 for m in f.components}
+        counts = compaction.particle_counts(f.components, rho, r, f.porosity)
+        for m, n in f.dem_particles.items():
+            assert abs(counts[m] / n - 1) < 0.03, (name, m, counts[m], n)
+
+
+def test_mixture_density_and_volume_bias():
+    assert compaction.mixture_density({"a": 0.5, "b": 0.5}, {"a": 1000.0, "b": 2000.0}) == pytest.approx(4000 / 3)
+    rng = np.random.default_rng(3)
+    r = compaction.thesis_radii(200000, 1.0, 0.18, rng)
+    assert np.mean(r**3) == pytest.approx(compaction.solid_volume_bias(0.18), rel=2e-3)
+    assert r.min() >= 0.82 and r.max() <= 1.18
+
+
+def test_lognormal_fit_of_table_5_2():
+    ph = params.load_material("PH101")
+    dist = compaction.fit_lognormal(ph.d10, ph.d50, ph.d90)
+    assert dist.median == pytest.approx(ph.d50, rel=0.05)
+    assert dist.quantile(0.1) == pytest.approx(ph.d10, rel=0.05) and dist.quantile(0.9) == pytest.approx(ph.d90, rel=0.05)
+    num = dist.number_from_volume()
+    assert num.median == pytest.approx(dist.median * math.exp(-3 * dist.sigma**2))
+    # sampled radii: number median of the converted distribution
+    r = compaction.measured_radii(100000, dist, np.random.default_rng(0))
+    assert np.median(2 * r) == pytest.approx(num.median, rel=0.02)
+    with pytest.raises(ValueError):
+        compaction.fit_lognormal(3.0, 2.0, 1.0)
+
+
+def test_loose_fill_has_no_overlaps_and_stays_in_the_die():
+    rng = np.random.default_rng(5)
+    radii = compaction.thesis_radii(400, 39.5e-6, 0.18, rng)
+    c, h = compaction.random_loose_fill(radii, 0.4e-3, 0.3, rng=rng)
+    assert h == pytest.approx(compaction.fill_height(radii, 0.4e-3, 0.3))
+    d = np.linalg.norm(c[:, None, :] - c[None, :, :], axis=2)
+    np.fill_diagonal(d, np.inf)
+    assert np.all(d >= (radii[:, None] + radii[None, :]) * (1 - 1e-12))
+    assert np.all(np.hypot(c[:, 0], c[:, 1]) + radii <= 0.4e-3 * (1 + 1e-12))
+    assert np.all(c[:, 2] - radii >= 0) and np.all(c[:, 2] + radii <= h * (1 + 1e-12))
+    with pytest.raises(ValueError):
+        compaction.random_loose_fill(radii, 0.4e-3, 0.5)
+
+
+def test_control_quantities():
+    assert compaction.critical_timestep(4e-10, 1.4e5) == pytest.approx(math.sqrt(4e-10 / 1.4e5))
+    assert compaction.inertial_number(10.0, 1e-4, 1000.0, 1e6) == pytest.approx(10 * 1e-4 * math.sqrt(1e-3))
+    area = math.pi * 1e-6
+    # thesis: comp_press = 79.2 MPa per punch goes with sigma = 158.4 MPa in the sum convention
+    assert compaction.target_punch_force(158.4e6, area, "sum") == pytest.approx(79.2e6 * area)
+    assert compaction.target_punch_force(79.2e6, area, "punch") == pytest.approx(79.2e6 * area)
+    assert compaction.reported_pressure(79.2e6 * area, 79.2e6 * area, area, "sum") == pytest.approx(158.4e6)
+    assert compaction.reported_pressure(79.2e6 * area, 79.2e6 * area, area, "punch") == pytest.approx(79.2e6)
+    assert compaction.cylinder_porosity(0.85 * math.pi, 1.0, 1.0) == pytest.approx(0.15)
+    with pytest.raises(ValueError):
+        compaction.target_punch_force(1.0, 1.0, "mean")
+
+
+def test_config_defaults_and_schedules():
+    fast = config.validate({})
+    assert fast.formulation == "PH101_e15" and fast.pressure == pytest.approx(170e6) and fast.schedule == "fast"
+    assert fast.density_scale == 1e4 and fast.unload_speed == pytest.approx(2 * fast.load_speed)
+    assert config.predicted_inertial_number(fast) <= fast.max_inertial_number
+    thesis = config.validate({"schedule": "thesis"})
+    assert thesis.dt == 1e-8 and thesis.settling_steps == 4_000_000 and thesis.density_scale == 1.0
+    assert thesis.load_speed == 0.02 and thesis.unload_speed == 0.04
+
+
+@pytest.mark.parametrize(
+    "raw, message",
+    [
+        ({"formulation": "PH101_e99"}, r"formulation = 'PH101_e99': unknown formulation; allowed: one of"),
+        ({"pressure_convention": "mean"}, r"pressure_convention = 'mean': unknown value; allowed: one of \['sum', 'punch'\]"),
+        ({"scale": 0.0}, r"scale = 0.0: out of range; allowed: number in \(0.0, 1.0\]"),
+        ({"load_speed": 5.0}, r"load_speed = 5.0: inertial number .* too large"),
+        ({"fill_solid_fraction": 0.5}, r"fill_solid_fraction = 0.5: out of range"),
+        ({"seed": -1}, r"seed = -1: out of range"),
+        ({"colour": 1}, r"colour = 1: unknown parameter"),
+        ({"n_particles": {"CCS": 10}}, r"n_particles = .*bad particle counts"),
+        ({"record_every": 75}, r"record_every = 75: not a multiple; allowed: a multiple of check_every = 50"),
+        ({"state_format": ".vtk"}, r"state_format = '.vtk': unknown value"),
+    ],
+)
+def test_config_errors(raw, message):
+    with pytest.raises(ParameterError, match=message):
+        config.validate(raw)

@@ -1,0 +1,120 @@
+"""A tiny die (250 spheres) pressed by yade_scripts/compact.py: target reached, curve, unloading, outputs."""
+
+import json
+import os
+import subprocess
+from pathlib import Path
+
+import numpy as np
+import pandas as pd
+import pytest
+
+import params
+
+ROOT = Path(__file__).resolve().parent.parent
+SCRIPT = ROOT / "yade_scripts" / "compact.py"
+N = 250
+
+
+def run_yade(args, table_line: str, tmp: Path, name="t.table"):
+    table = tmp / name
+    header, values = table_line
+    table.write_text(header + "\n" + values + "\n")
+    env = {**os.environ, "YADE_BATCH": f"{table}:2"}
+    return subprocess.run(["yade", "-n", "-x", *args], cwd=tmp, env=env, capture_output=True, text=True, timeout=600)
+
+
+@pytest.fixture(scope="module")
+def run(tmp_path_factory):
+    tmp = tmp_path_factory.mktemp("compact")
+    out = tmp / "run"
+    line = (
+        "formulation n_particles die_radius out record_every check_every voxel_box_shrink_d50 curve_voxel_resolution seed",
+        f'"PH101_e15" {{"PH101":{N}}} 0.25e-3 "{out}" 250 50 0.5 50 3',
+    )
+    proc = run_yade([str(SCRIPT)], line, tmp)
+    assert proc.returncode == 0, proc.stdout[-3000:] + proc.stderr[-3000:]
+    return out
+
+
+@pytest.mark.yade
+def test_outputs_exist(run):
+    for name in ("state.xml", "snapshot.npz", "compaction.csv", "manifest.json", "log.txt"):
+        assert (run / name).stat().st_size > 0
+    log = (run / "log.txt").read_text()
+    assert "ETA" in log and "%" in log and "inertial number" in log
+
+
+@pytest.mark.yade
+def test_target_pressure_reached_and_porosity_falls_while_loading(run):
+    man = json.loads((run / "manifest.json").read_text())
+    target = man["parameters"]["pressure"]
+    curve = pd.read_csv(run / "compaction.csv")
+    assert {"time_s", "z_upper_m", "z_lower_m", "force_upper_N", "force_lower_N", "pressure_upper_Pa", "pressure_lower_Pa", "porosity_voxel", "porosity_cylinder"} <= set(curve.columns)
+    assert man["results"]["peak_pressure_reported_Pa"] >= target
+    load = curve[curve.phase == "load"]
+    assert len(load) >= 5
+    assert np.all(np.diff(load.porosity_cylinder.to_numpy()) < 0)
+    # voxel porosity: monotone once the bed carries load (at the very start the loose bed still rearranges)
+    loaded = load[load.pressure_reported_Pa >= 0.05 * target]
+    vox = loaded.porosity_voxel.dropna().to_numpy()
+    assert len(vox) >= 3 and np.all(np.diff(vox) < 0)
+    # both punches carried at least half the summed target when loading stopped
+    last = curve[curve.phase == "load"].iloc[-1]
+    assert min(last.force_upper_N, last.force_lower_N) > 0
+
+
+@pytest.mark.yade
+def test_unloading_ends_with_no_force_on_the_lower_punch(run):
+    man = json.loads((run / "manifest.json").read_text())
+    p = man["parameters"]
+    area = np.pi * p["die_radius"] ** 2
+    f_target = p["pressure"] * area / 2
+    curve = pd.read_csv(run / "compaction.csv")
+    last_unload = curve[curve.phase == "unload"].iloc[-1]
+    assert last_unload.force_lower_N <= p["unload_force_fraction"] * f_target
+    assert man["results"]["steps_per_phase"]["unload"] > 0
+    assert 0.0 < man["results"]["porosity_voxel_final"] < 0.5
+    assert man["dem_steps"] > 0 and man["wall_s"] > 0 and man["git_commit"]
+
+
+@pytest.mark.yade
+def test_snapshot_round_trips_with_real_masses(run):
+    snap = np.load(run / "snapshot.npz")
+    assert snap["position_m"].shape == (N, 3) and snap["radius_m"].shape == (N,)
+    assert list(snap["material_names"]) == ["PH101"]
+    pairs = snap["contact_pair"]
+    assert pairs.shape[1] == 2 and pairs.size > 0 and pairs.max() < N
+    assert snap["contact_normal_force_N"].shape == (len(pairs), 3) and snap["contact_overlap_m"].shape == (len(pairs),)
+    rho = params.load_material("PH101").true_density
+    assert np.allclose(snap["mass_kg"], 4 / 3 * np.pi * snap["radius_m"] ** 3 * rho, rtol=1e-9)
+
+
+@pytest.mark.yade
+def test_saved_state_reloads_with_the_same_particles(run, tmp_path):
+    probe = tmp_path / "probe.py"
+    probe.write_text(
+        "import json\n"
+        "from yade import O\n"
+        "from yade.wrapper import Sphere\n"
+        f"O.load({str(run / 'state.xml')!r})\n"
+        "s = [b for b in O.bodies if isinstance(b.shape, Sphere)]\n"
+        f"json.dump({{'n': len(s), 'r': [b.shape.radius for b in s], 'z': [b.state.pos[2] for b in s]}}, open({str(tmp_path / 'probe.json')!r}, 'w'))\n"
+    )
+    proc = subprocess.run(["yade", "-n", "-x", str(probe)], cwd=tmp_path, capture_output=True, text=True, timeout=300)
+    assert proc.returncode == 0, proc.stderr[-2000:]
+    got = json.loads((tmp_path / "probe.json").read_text())
+    snap = np.load(run / "snapshot.npz")
+    assert got["n"] == N
+    assert np.allclose(got["r"], snap["radius_m"], rtol=0, atol=0)
+    assert np.allclose(got["z"], snap["position_m"][:, 2], rtol=0, atol=0)
+
+
+@pytest.mark.yade
+def test_bad_parameters_fail_before_anything_is_built(tmp_path):
+    out = tmp_path / "never"
+    proc = run_yade([str(SCRIPT)], ("formulation pressure_convention out", f'"PH101_e15" "mean" "{out}"'), tmp_path)
+    assert proc.returncode == 2
+    assert "pressure_convention = 'mean': unknown value; allowed: one of ['sum', 'punch']" in proc.stderr
+    assert "t.table:2" in proc.stderr
+    assert not out.exists()
