@@ -41,6 +41,17 @@ def atomic_path(path, suffix=None):
         raise
 
 
+@contextlib.contextmanager
+def atomic_open(path, mode="w", **kwargs):
+    """Open a temporary file beside ``path`` (text UTF-8 or ``"wb"``); it replaces ``path`` on success."""
+    if "b" not in mode:
+        kwargs.setdefault("encoding", "utf-8")
+        kwargs.setdefault("newline", "")
+    with atomic_path(path, suffix=".tmp") as tmp:
+        with open(tmp, mode, **kwargs) as fh:
+            yield fh
+
+
 def write_text(path, text: str) -> Path:
     """Write ``text`` to ``path`` atomically."""
     with atomic_path(path) as tmp:
