@@ -59,3 +59,8 @@ clean:
 # Pure-model validation (seconds): closed-form swelling capacity vs Table 4.2, z regressions vs Tables 6.4/6.5.
 validate: venv
 	$(PY) -m analysis.validation foundation
+
+.PHONY: bench-compaction
+# Benchmark (not a test, ~30 min): default vs thesis compaction schedule on the same 400-sphere packing.
+bench-compaction: venv
+	$(PY) -m benchmarks.compaction

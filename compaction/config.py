@@ -7,7 +7,9 @@ and the allowed range, so nothing is simulated or written.
 Schedules
 ---------
 ``fast`` (default): loose fill built directly (random sequential addition),
-punches approach quickly until the bed carries load, then press at
+punches approach at ``approach_speed`` until the solid fraction between them
+reaches ``approach_solid_fraction`` (0.5, below random loose packing, so the
+bed is not yet loaded), then press at
 ``load_speed`` with particle densities scaled by ``density_scale`` (a larger
 stable time step); the inertial number is checked before the run and logged
 during it.  ``thesis``: the Appendix A.2 schedule - real densities, ``dt`` from
@@ -62,11 +64,13 @@ class CompactionConfig:
     voxel_resolution: int
     voxel_box_shrink_d50: float
     max_inertial_number: float
-    touch_pressure_fraction: float
+    approach_solid_fraction: float
     unload_force_fraction: float
     threads: int
     state_format: str
     n_particles: dict
+    k1: float
+    kp: float
 
     def as_dict(self) -> dict:
         return asdict(self)
@@ -129,11 +133,13 @@ DEFAULTS = dict(
     voxel_resolution=None,
     voxel_box_shrink_d50=None,
     max_inertial_number=0.01,
-    touch_pressure_fraction=0.005,
+    approach_solid_fraction=0.5,
     unload_force_fraction=1e-3,
     threads=1,
     state_format=".xml",
     n_particles=None,
+    k1=None,
+    kp=None,
 )
 """Defaults of every parameter (``None``: taken from ``params/`` or the schedule)."""
 
@@ -216,6 +222,12 @@ def _validate(raw: dict) -> CompactionConfig:
     if n_particles is not None:
         if not isinstance(n_particles, dict) or set(n_particles) != set(form.components) or not all(isinstance(v, int) and v > 0 for v in n_particles.values()):
             _err("n_particles", n_particles, f"a dict of positive integers for {sorted(form.components)}", "bad particle counts")
+    k1 = _num(p, "k1", 0.0, 1e9, lo_open=True, allow_none=True)
+    k1 = dem.luding.k1 if k1 is None else k1
+    kp = _num(p, "kp", 0.0, 1e10, lo_open=True, allow_none=True)
+    kp = dem.luding.kp if kp is None else kp
+    if not k1 < kp:
+        _err("k1", k1, f"(0, kp = {kp:g}) N/m", "the Luding law needs k1 < kp")
     cfg = CompactionConfig(
         formulation=p["formulation"],
         out=str(p["out"] or f"runs/compact_{p['formulation']}"),
@@ -244,11 +256,13 @@ def _validate(raw: dict) -> CompactionConfig:
         voxel_resolution=voxel_res,
         voxel_box_shrink_d50=shrink,
         max_inertial_number=_num(p, "max_inertial_number", 0.0, 1.0, lo_open=True),
-        touch_pressure_fraction=_num(p, "touch_pressure_fraction", 0.0, 0.5, lo_open=True),
+        approach_solid_fraction=_num(p, "approach_solid_fraction", 0.0, 0.64, lo_open=True),
         unload_force_fraction=_num(p, "unload_force_fraction", 0.0, 0.1),
         threads=_num(p, "threads", 1, 64, integer=True),
         state_format=state_format,
         n_particles=n_particles,
+        k1=k1,
+        kp=kp,
     )
     if cfg.record_every % cfg.check_every:
         _err("record_every", cfg.record_every, f"a multiple of check_every = {cfg.check_every}", "not a multiple")

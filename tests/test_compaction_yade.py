@@ -71,8 +71,12 @@ def test_unloading_ends_with_no_force_on_the_lower_punch(run):
     area = np.pi * p["die_radius"] ** 2
     f_target = p["pressure"] * area / 2
     curve = pd.read_csv(run / "compaction.csv")
-    last_unload = curve[curve.phase == "unload"].iloc[-1]
-    assert last_unload.force_lower_N <= p["unload_force_fraction"] * f_target
+    unload = curve[curve.phase == "unload"]
+    assert unload.force_lower_N.iloc[0] > 0.1 * f_target  # unloading starts from the peak
+    # the lower punch stops once it carries (almost) no force; the recorded curve shows that moment
+    stop = man["results"]["lower_punch_force_at_stop_N"]
+    assert stop is not None and stop <= p["unload_force_fraction"] * f_target
+    assert np.isclose(unload.force_lower_N, stop).any()
     assert man["results"]["steps_per_phase"]["unload"] > 0
     assert 0.0 < man["results"]["porosity_voxel_final"] < 0.5
     assert man["dem_steps"] > 0 and man["wall_s"] > 0 and man["git_commit"]

@@ -109,10 +109,10 @@ for m in MATERIAL_NAMES:
     mat_ids.append(
         O.materials.append(
             LudingMat(
-                k1=lud.k1,
-                kp=lud.kp,
-                kc=lud.kc_over_k1 * lud.k1,
-                ks=lud.ks_over_k1 * lud.k1,
+                k1=cfg.k1,
+                kp=cfg.kp,
+                kc=lud.kc_over_k1 * cfg.k1,
+                ks=lud.ks_over_k1 * cfg.k1,
                 PhiF=lud.phi_f,
                 G0=lud.g0,
                 frictionAngle=mats[m].friction_angle,
@@ -124,7 +124,7 @@ for m in MATERIAL_NAMES:
 main = MATERIAL_NAMES[int(np.argmax([form.components[m] for m in MATERIAL_NAMES]))]
 wall_mat = O.materials.append(
     LudingMat(
-        k1=lud.k1, kp=lud.kp, kc=lud.kc_over_k1 * lud.k1, ks=lud.ks_over_k1 * lud.k1, PhiF=lud.phi_f, G0=lud.g0,
+        k1=cfg.k1, kp=cfg.kp, kc=lud.kc_over_k1 * cfg.k1, ks=lud.ks_over_k1 * cfg.k1, PhiF=lud.phi_f, G0=lud.g0,
         frictionAngle=mats[main].friction_angle, density=mats[main].true_density, label="tooling",
     )
 )
@@ -140,7 +140,7 @@ if thesis:
     O.bodies[upper_id].state.pos = (0, 0, die_height)
 
 m_min = float(np.min(4.0 / 3.0 * np.pi * radii**3 * np.array([mats[MATERIAL_NAMES[k]].true_density for k in mat_index]))) * cfg.density_scale
-dt_crit = compaction.critical_timestep(m_min, lud.kp)
+dt_crit = compaction.critical_timestep(m_min, cfg.kp)
 O.dt = cfg.dt if cfg.dt is not None else cfg.dt_safety * dt_crit
 if O.dt > 0.5 * dt_crit:
     log(f"WARNING: dt = {O.dt:.3g} s exceeds 0.5 sqrt(m_min/kp) = {0.5 * dt_crit:.3g} s")
@@ -284,6 +284,7 @@ def finish():
         "tablet_radius_m": r_tab,
         "peak_pressure_reported_Pa": state["p_peak"],
         "max_inertial_number_loading": state["max_I_loading"],
+        "lower_punch_force_at_stop_N": state.get("lower_force_at_stop"),
         "particles": {m: int(counts[m]) for m in MATERIAL_NAMES},
         "solid_volume_m3": solid_volume,
         "fill_height_m": fill_h,
@@ -332,9 +333,9 @@ def controller():
             enter("load")
     elif ph == "approach":
         set_punch_speeds(-cfg.approach_speed, cfg.approach_speed)
-        # jammed: both punches carry load (a force chain spans the bed) for three checks in a row
-        state["touch"] = state.get("touch", 0) + 1 if min(fu, fl) / AREA >= cfg.touch_pressure_fraction * cfg.pressure else 0
-        if state["touch"] >= 3:
+        # fast approach through the loose fill until the bed is about to carry load
+        h = O.bodies[upper_id].state.pos[2] - O.bodies[lower_id].state.pos[2]
+        if solid_volume / (AREA * h) >= cfg.approach_solid_fraction:
             set_punch_speeds(-cfg.load_speed, cfg.load_speed)
             enter("load")
     elif ph == "load":
@@ -345,17 +346,22 @@ def controller():
             set_punch_speeds(cfg.unload_speed, -cfg.unload_speed)
             enter("unload")
     elif ph == "unload":
-        # "no force" on the lower punch: below unload_force_fraction of the target (the tablet's own
-        # weight, scaled with the density, and die-wall friction keep it from being exactly zero)
-        free = fl <= cfg.unload_force_fraction * F_TARGET
-        travelled = state["z_lower_peak"] - O.bodies[lower_id].state.pos[2]
-        if not free and travelled > 0.2 * state["h_peak"]:
-            log(f"WARNING: lower punch still carries {fl:.3g} N after moving {travelled * 1e6:.0f} um down; stopping it")
-            free = True
-        if free:
-            O.bodies[lower_id].state.vel = (0, 0, 0)
+        # "no force" on the lower punch: below unload_force_fraction of the target; once free it stays
+        # put (die-wall friction can lock part of the tablet's elastic recovery until ejection)
+        if not state.get("lower_stopped"):
+            free = fl <= cfg.unload_force_fraction * F_TARGET
+            travelled = state["z_lower_peak"] - O.bodies[lower_id].state.pos[2]
+            if not free and travelled > 0.2 * state["h_peak"]:
+                log(f"WARNING: lower punch still carries {fl:.3g} N after moving {travelled * 1e6:.0f} um down; stopping it")
+                free = True
+            if free:
+                O.bodies[lower_id].state.vel = (0, 0, 0)
+                state["lower_stopped"] = True
+                state["lower_force_at_stop"] = fl
+                record()
+                log(f"lower punch free at step {O.iter} ({fl:.3g} N)")
         lo, hi = tablet_box()
-        if free and O.bodies[upper_id].state.pos[2] > hi[2] + 2e-4:
+        if state.get("lower_stopped") and O.bodies[upper_id].state.pos[2] > hi[2] + 2e-4:
             set_punch_speeds(0, 0)
             record()
             O.bodies.erase(upper_id)

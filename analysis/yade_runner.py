@@ -1,0 +1,59 @@
+"""Run a script of ``yade_scripts/`` as its own ``yade -n -x`` process with given parameters.
+
+Parameters travel the way ``yade-batch`` passes them: a one-line table file
+and ``YADE_BATCH=file:2`` in the environment, read by ``readParamsFromTable``.
+Used by benchmarks, validation and the design-of-experiments drivers; YADE is
+never imported into this (analysis-side) interpreter.
+"""
+
+from __future__ import annotations
+
+import json
+import os
+import subprocess
+import time
+from dataclasses import dataclass
+from pathlib import Path
+
+from .outputs import PROJECT_ROOT, write_text
+
+YADE_SCRIPTS = PROJECT_ROOT / "yade_scripts"
+
+
+def table_value(v) -> str:
+    """A parameter as a yade-batch table cell (a Python expression without whitespace)."""
+    if isinstance(v, dict):
+        text = json.dumps(v, separators=(",", ":"))
+    elif isinstance(v, (str, Path)):
+        text = repr(str(v))
+    else:
+        text = repr(v)
+    if any(c.isspace() for c in text):
+        raise ValueError(f"table values cannot contain whitespace: {text!r}")
+    return text
+
+
+def write_table(path, params: dict) -> Path:
+    """Write a yade-batch table with one job (header line, value line)."""
+    names = list(params)
+    return write_text(path, " ".join(names) + "\n" + " ".join(table_value(params[n]) for n in names) + "\n")
+
+
+@dataclass
+class YadeRun:
+    returncode: int
+    wall_s: float
+    stdout_path: Path
+
+
+def run_script(script: str, params: dict, workdir, threads: int = 1, timeout: float | None = None) -> YadeRun:
+    """Run ``yade -n -j threads -x yade_scripts/<script>`` with ``params``; output goes to ``workdir/yade.out``."""
+    workdir = Path(workdir)
+    workdir.mkdir(parents=True, exist_ok=True)
+    table = write_table(workdir / "params.table", params)
+    env = {**os.environ, "YADE_BATCH": f"{table}:2", "OMP_NUM_THREADS": str(threads)}
+    out = workdir / "yade.out"
+    t0 = time.time()
+    with open(out, "w") as fh:
+        proc = subprocess.run(["yade", "-n", "-j", str(threads), "-x", str(YADE_SCRIPTS / script)], cwd=workdir, env=env, stdout=fh, stderr=subprocess.STDOUT, timeout=timeout)
+    return YadeRun(proc.returncode, time.time() - t0, out)

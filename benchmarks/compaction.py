@@ -1,0 +1,71 @@
+"""Benchmark: the default (fast) compaction schedule against the thesis's on the same small packing.
+
+``make bench-compaction`` runs both with the same seed, particles and die
+(identical loose fill), side by side in one invocation, and prints DEM steps,
+wall time, final porosity and the ratios; it writes
+``docs/validation/compaction_bench.csv`` (``schedule, dem_steps, wall_s,
+final_porosity_pct``).  The two YADE processes run concurrently on the two
+cores.  This is a benchmark, not a test: it takes about half an hour, the
+thesis schedule's 4e6 settling steps at dt = 1e-8 s being most of it.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+from concurrent.futures import ThreadPoolExecutor
+from pathlib import Path
+
+import pandas as pd
+
+from analysis.outputs import PROJECT_ROOT, write_csv
+from analysis.yade_runner import run_script
+
+PACKING = {"formulation": "PH101_e15", "n_particles": {"PH101": 400}, "die_radius": 0.35e-3, "seed": 11, "voxel_box_shrink_d50": 0.5}
+
+
+def run(workdir: Path, n_particles: int) -> pd.DataFrame:
+    packing = dict(PACKING, n_particles={"PH101": n_particles})
+    jobs = {
+        "thesis": dict(packing, schedule="thesis", out=str(workdir / "thesis"), record_every=100000, check_every=500),
+        "default": dict(packing, out=str(workdir / "default")),
+    }
+    with ThreadPoolExecutor(max_workers=2) as pool:
+        futures = {name: pool.submit(run_script, "compact.py", p, workdir / name) for name, p in jobs.items()}
+        results = {name: f.result() for name, f in futures.items()}
+    rows = []
+    for name, res in results.items():
+        if res.returncode != 0:
+            raise RuntimeError(f"{name} run failed (exit {res.returncode}); see {res.stdout_path}")
+        man = json.loads((Path(jobs[name]["out"]) / "manifest.json").read_text())
+        rows.append(
+            {
+                "schedule": name,
+                "dem_steps": man["dem_steps"],
+                "wall_s": round(man["wall_s"], 1),
+                "final_porosity_pct": round(100 * man["results"]["porosity_voxel_final"], 2),
+                "final_porosity_cylinder_pct": round(100 * man["results"]["porosity_cylinder_final"], 2),
+                "particles": n_particles,
+            }
+        )
+    return pd.DataFrame(rows)
+
+
+def main(argv=None) -> int:
+    ap = argparse.ArgumentParser(prog="python -m benchmarks.compaction")
+    ap.add_argument("--workdir", type=Path, default=PROJECT_ROOT / "runs" / "bench_compaction")
+    ap.add_argument("--particles", type=int, default=400)
+    args = ap.parse_args(argv)
+    df = run(args.workdir, args.particles)
+    write_csv(PROJECT_ROOT / "docs" / "validation" / "compaction_bench.csv", df[["schedule", "dem_steps", "wall_s", "final_porosity_pct"]])
+    t, d = df.set_index("schedule").loc["thesis"], df.set_index("schedule").loc["default"]
+    print(df.to_string(index=False))
+    print(f"\nDEM steps: thesis / default = {t.dem_steps / d.dem_steps:.1f}x;  wall time ratio {t.wall_s / d.wall_s:.1f}x")
+    print(f"final voxel porosity: default - thesis = {d.final_porosity_pct - t.final_porosity_pct:+.2f} percentage points")
+    print(f"({args.particles} PH101 spheres, die radius {PACKING['die_radius'] * 1e3} mm, voxel box shrunk by 0.5 D50; runs in {args.workdir})")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
