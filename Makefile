@@ -64,3 +64,8 @@ validate: venv
 # Benchmark (not a test, ~30 min): default vs thesis compaction schedule on the same 400-sphere packing.
 bench-compaction: venv
 	$(PY) -m benchmarks.compaction
+
+.PHONY: validate-compaction
+# Compaction validation (~30-60 min on 2 cores): Table 5.3 formulations at reduced scale + PH101 15 % at thesis scale.
+validate-compaction: venv
+	$(PY) -m analysis.validation compaction

@@ -63,7 +63,7 @@ def run_grid(jobs: dict[str, dict], workdir: Path, backend: str, parallel: int) 
         lines = ["description " + " ".join(names)]
         lines += [f"{name} " + " ".join(table_value(p[k]) for k in names) for name, p in jobs.items()]
         table = write_text(workdir / "grid.table", "\n".join(lines) + "\n")
-        subprocess.run(["yade-batch", "-j", str(parallel), "--job-threads", "1", str(table), str(YADE_SCRIPTS / "compact.py")], cwd=workdir, check=False, stdout=subprocess.DEVNULL, stderr=subprocess.STDOUT)
+        subprocess.run(["yade-batch", "-j", str(parallel), "--job-threads", "1", "--log", str(workdir / "@.log"), str(table), str(YADE_SCRIPTS / "compact.py")], cwd=workdir, check=False, stdout=subprocess.DEVNULL, stderr=subprocess.STDOUT)
     else:
         with ThreadPoolExecutor(max_workers=parallel) as pool:
             list(pool.map(lambda item: run_script("compact.py", item[1], workdir / f"{item[0]}.job"), jobs.items()))

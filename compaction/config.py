@@ -9,7 +9,9 @@ Schedules
 ``fast`` (default): loose fill built directly (random sequential addition),
 punches approach at ``approach_speed`` until the solid fraction between them
 reaches ``approach_solid_fraction`` (0.5, below random loose packing, so the
-bed is not yet loaded), then press at
+bed is not yet loaded); then, as long as a punch carries less than
+``touch_pressure_fraction`` of the target, they close at 2.5 ``load_speed``,
+and finally press at
 ``load_speed`` with particle densities scaled by ``density_scale`` (a larger
 stable time step); the inertial number is checked before the run and logged
 during it.  ``thesis``: the Appendix A.2 schedule - real densities, ``dt`` from
@@ -65,6 +67,7 @@ class CompactionConfig:
     voxel_box_shrink_d50: float
     max_inertial_number: float
     approach_solid_fraction: float
+    touch_pressure_fraction: float
     unload_force_fraction: float
     threads: int
     state_format: str
@@ -134,6 +137,7 @@ DEFAULTS = dict(
     voxel_box_shrink_d50=None,
     max_inertial_number=0.01,
     approach_solid_fraction=0.5,
+    touch_pressure_fraction=0.005,
     unload_force_fraction=1e-3,
     threads=1,
     state_format=".xml",
@@ -257,6 +261,7 @@ def _validate(raw: dict) -> CompactionConfig:
         voxel_box_shrink_d50=shrink,
         max_inertial_number=_num(p, "max_inertial_number", 0.0, 1.0, lo_open=True),
         approach_solid_fraction=_num(p, "approach_solid_fraction", 0.0, 0.64, lo_open=True),
+        touch_pressure_fraction=_num(p, "touch_pressure_fraction", 0.0, 0.5),
         unload_force_fraction=_num(p, "unload_force_fraction", 0.0, 0.1),
         threads=_num(p, "threads", 1, 64, integer=True),
         state_format=state_format,

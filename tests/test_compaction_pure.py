@@ -99,3 +99,16 @@ def test_config_defaults_and_schedules():
 def test_config_errors(raw, message):
     with pytest.raises(ParameterError, match=message):
         config.validate(raw)
+
+
+def test_thesis_batch_table_rows_validate():
+    """params/batch/compaction_thesis.table: every row is a valid compaction configuration."""
+    import ast
+
+    lines = [ln for ln in (params.HERE / "batch" / "compaction_thesis.table").read_text().splitlines() if ln.strip() and not ln.lstrip().startswith("#")]
+    header = lines[0].split()
+    rows = [dict(zip(header, ln.split())) for ln in lines[1:]]
+    assert [r["description"] for r in rows] == ["PH101_e10", "PH101_e15", "PH101_e22", "PH101_CCS2", "PH101_CCS5", "PH101_CCS8"]
+    for r in rows:
+        cfg = config.validate({k: ast.literal_eval(v) for k, v in r.items() if k != "description"})
+        assert cfg.pressure == params.load_formulation(cfg.formulation).pressure

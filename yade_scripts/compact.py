@@ -339,6 +339,10 @@ def controller():
             set_punch_speeds(-cfg.load_speed, cfg.load_speed)
             enter("load")
     elif ph == "load":
+        # until the bed carries load, close a little faster (the dynamic pressure rho v^2 stays far below the threshold)
+        v = cfg.load_speed if min(fu, fl) / AREA >= cfg.touch_pressure_fraction * cfg.pressure else min(cfg.approach_speed, 2.5 * cfg.load_speed)
+        if fu < F_TARGET or fl < F_TARGET:
+            set_punch_speeds(-v, v)
         if fu >= F_TARGET and fl >= F_TARGET:
             record()
             state["z_lower_peak"] = O.bodies[lower_id].state.pos[2]
