@@ -47,8 +47,11 @@ class YadeRun:
 
 
 def run_script(script: str, params: dict, workdir, threads: int = 1, timeout: float | None = None) -> YadeRun:
-    """Run ``yade -n -j threads -x yade_scripts/<script>`` with ``params``; output goes to ``workdir/yade.out``."""
-    workdir = Path(workdir)
+    """Run ``yade -n -j threads -x yade_scripts/<script>`` with ``params``; output goes to ``workdir/yade.out``.
+
+    The process runs in ``workdir``: give paths in ``params`` (e.g. ``out``) as absolute paths.
+    """
+    workdir = Path(workdir).resolve()
     workdir.mkdir(parents=True, exist_ok=True)
     table = write_table(workdir / "params.table", params)
     env = {**os.environ, "YADE_BATCH": f"{table}:2", "OMP_NUM_THREADS": str(threads)}

@@ -104,30 +104,17 @@ solid_volume = float(np.sum(4.0 / 3.0 * np.pi * radii**3))
 AREA = math.pi * cfg.die_radius**2
 
 # ----------------------------------------------------------------------------- scene
-mat_ids = []
-for m in MATERIAL_NAMES:
-    mat_ids.append(
-        O.materials.append(
-            LudingMat(
-                k1=cfg.k1,
-                kp=cfg.kp,
-                kc=lud.kc_over_k1 * cfg.k1,
-                ks=lud.ks_over_k1 * cfg.k1,
-                PhiF=lud.phi_f,
-                G0=lud.g0,
-                frictionAngle=mats[m].friction_angle,
-                density=mats[m].true_density * cfg.density_scale,
-                label=m,
-            )
-        )
-    )
-main = MATERIAL_NAMES[int(np.argmax([form.components[m] for m in MATERIAL_NAMES]))]
-wall_mat = O.materials.append(
-    LudingMat(
+def luding(friction_angle, density, label):
+    """A Luding material with the run's stiffnesses (all four set: an unset ks gives NaN forces)."""
+    return LudingMat(
         k1=cfg.k1, kp=cfg.kp, kc=lud.kc_over_k1 * cfg.k1, ks=lud.ks_over_k1 * cfg.k1, PhiF=lud.phi_f, G0=lud.g0,
-        frictionAngle=mats[main].friction_angle, density=mats[main].true_density, label="tooling",
+        frictionAngle=friction_angle, density=density, label=label,
     )
-)
+
+
+mat_ids = [O.materials.append(luding(mats[m].friction_angle, mats[m].true_density * cfg.density_scale, m)) for m in MATERIAL_NAMES]
+main = MATERIAL_NAMES[int(np.argmax([form.components[m] for m in MATERIAL_NAMES]))]
+wall_mat = O.materials.append(luding(mats[main].friction_angle, mats[main].true_density, "tooling"))
 for c, r, k in zip(centres, radii, mat_index):
     O.bodies.append(utils.sphere(tuple(c), float(r), material=mat_ids[int(k)]))
 die_height = dem.die.height
@@ -195,7 +182,7 @@ def voxel_porosity(resolution):
 
 
 rows = []
-state = {"phase": "settle" if thesis else "approach", "t_phase": time.time(), "steps": {}, "max_I_loading": 0.0, "p_peak": 0.0}
+state = {"phase": "settle" if thesis else "approach", "steps": {}, "max_I_loading": 0.0, "p_peak": 0.0}
 
 
 def record():
@@ -245,20 +232,20 @@ def enter(phase):
 
 
 def fraction_done(fu, fl):
-    order = ["settle", "approach", "load", "unload", "eject", "relax", "done"]
+    """Rough overall progress for the log: phases weighted, loading by the force reached."""
     base = {"settle": 0.0, "approach": 0.05, "load": 0.1, "unload": 0.85, "eject": 0.93, "relax": 0.95, "done": 1.0}
     ph = state["phase"]
     if ph == "load":
         return base["load"] + 0.75 * min(1.0, min(fu, fl) / F_TARGET)
     if ph == "settle" and cfg.settling_steps:
         return 0.05 * min(1.0, O.iter / cfg.settling_steps)
-    return base[ph] if ph in order else 0.0
+    return base.get(ph, 0.0)
 
 
 def finish():
     enter("done")
     set_punch_speeds(0, 0)
-    rec = record()
+    record()
     eps_voxel = voxel_porosity(cfg.voxel_resolution)
     lo, hi = tablet_box()
     pos, rad, _, _ = sphere_arrays(ids)
