@@ -1,0 +1,51 @@
+"""Front-face and back-face probe particles, the DEM analogue of the terahertz measurement (Appendix A.2).
+
+The thesis follows the mean height of the particles in the top layer (centre
+within one D50 of the highest centre, within ``front_halfwidth`` = 3 D50 of the
+tablet axis in x and y) and of the bottom layer (within ``back_halfwidth`` = 5 D50).
+Swelling is the rise of the front-face probe mean; it must be measured only on
+probes still attached to the tablet (the largest fragment), never on particles
+that have flown off.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+
+def select_probes(positions, d50, front_halfwidth=3.0, back_halfwidth=5.0, layer=1.0):
+    """Indices of the front-face (top) and back-face (bottom) probe particles.
+
+    Parameters
+    ----------
+    positions : (N, 3) array_like
+        Particle centres [m]; the tablet axis is along z through x = y = 0.
+    d50 : float
+        Median diameter used as the length unit [m] (PH101's in the thesis).
+    front_halfwidth, back_halfwidth : float
+        Half-width of the square probe windows in x and y [D50] (thesis: 3 and 5).
+    layer : float
+        Thickness of the probe layer below the top / above the bottom centre [D50].
+
+    Returns
+    -------
+    front, back : ndarray of int
+    """
+    p = np.asarray(positions, float)
+    z_max, z_min = p[:, 2].max(), p[:, 2].min()
+
+    def window(half):
+        return (np.abs(p[:, 0]) <= half * d50) & (np.abs(p[:, 1]) <= half * d50)
+
+    front = np.flatnonzero(window(front_halfwidth) & (p[:, 2] >= z_max - layer * d50))
+    back = np.flatnonzero(window(back_halfwidth) & (p[:, 2] <= z_min + layer * d50))
+    return front, back
+
+
+def probe_height(positions, probes, attached=None):
+    """Mean z [m] of the probe particles still attached (``attached`` mask over all particles), nan if none."""
+    p = np.asarray(positions, float)
+    idx = np.asarray(probes, dtype=np.int64)
+    if attached is not None:
+        idx = idx[np.asarray(attached, bool)[idx]]
+    return float(p[idx, 2].mean()) if idx.size else float("nan")

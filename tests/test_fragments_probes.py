@@ -1,0 +1,41 @@
+"""Fragments of the contact graph and THz-style probe particles on synthetic packings."""
+
+import numpy as np
+import pytest
+
+from analysis import fragments, probes
+
+
+def test_fragments_released_and_largest():
+    # chain 0-1-2-3, pair 4-5, singles 6 and 7
+    pairs = [[0, 1], [1, 2], [2, 3], [4, 5]]
+    mat = [0, 0, 0, 1, 0, 1, 1, 0]
+    s = fragments.fragment_summary(8, pairs, material_index=mat)
+    assert s["fragments"] == 4
+    assert s["largest_fraction"] == pytest.approx(4 / 8)
+    assert s["released_fraction"] == pytest.approx(2 / 8)
+    assert s["released_fraction_by_material"] == pytest.approx([1 / 5, 1 / 3])  # particle 7 of five, 6 of three
+    assert list(np.flatnonzero(s["in_largest"])) == [0, 1, 2, 3]
+    assert list(fragments.fragment_size_distribution(s["labels"])) == [4, 2, 1, 1]
+    vol = np.array([1, 1, 1, 1, 10, 10, 1, 1.0])
+    assert fragments.fragment_summary(8, pairs, volumes=vol)["largest_fraction"] == pytest.approx(20 / 26)
+
+
+def test_probe_selection_and_attached_height():
+    d = 1e-4
+    # a 11 x 11 x 5 lattice of spacing d centred on the axis
+    g = np.arange(-5, 6) * d
+    x, y, z = np.meshgrid(g, g, np.arange(5) * d, indexing="ij")
+    pos = np.column_stack([x.ravel(), y.ravel(), z.ravel()])
+    front, back = probes.select_probes(pos, d)
+    assert len(front) == 7 * 7 * 2 and np.all(pos[front, 2] >= 3 * d - 1e-15)  # |x|,|y| <= 3 d; top two layers within 1 d
+    assert len(back) == 11 * 11 * 2 and np.all(pos[back, 2] <= d + 1e-15)
+    h = probes.probe_height(pos, front)
+    assert h == pytest.approx(3.5 * d)
+    attached = np.ones(len(pos), bool)
+    flying = front[pos[front, 2] > 3.5 * d]
+    pos2 = pos.copy()
+    pos2[flying, 2] += 1e-3  # these flew off
+    attached[flying] = False
+    assert probes.probe_height(pos2, front, attached) == pytest.approx(3 * d)
+    assert np.isnan(probes.probe_height(pos, front, np.zeros(len(pos), bool)))
