@@ -40,17 +40,17 @@ def fragment_summary(n, pairs, material_index=None, n_materials=None, volumes=No
     Returns
     -------
     dict
-        ``fragments`` (count, released singles included), ``largest_fraction`` (by number, or by
-        volume if given), ``released_fraction`` (particles without contacts),
+        ``fragments`` (count, released singles included), ``largest_fraction`` (the largest
+        fragment's share, by number, or by volume if given), ``released_fraction`` (particles without contacts),
         ``released_fraction_by_material`` (list), ``in_largest`` (bool mask), ``labels``.
     """
     labels = fragment_labels(n, pairs)
-    sizes = np.bincount(labels, minlength=labels.max() + 1 if n else 0)
-    largest = int(np.argmax(sizes)) if n else -1
+    w = np.ones(n) if volumes is None else np.asarray(volumes, float)
+    sizes = np.bincount(labels, weights=w) if n else np.zeros(0)
+    largest = int(np.argmax(sizes)) if n else -1  # largest by number, or by solid volume if given
     in_largest = labels == largest
     degree = np.bincount(np.asarray(pairs, dtype=np.int64).ravel(), minlength=n)
     released = degree == 0
-    w = np.ones(n) if volumes is None else np.asarray(volumes, float)
     out = {
         "fragments": int(sizes.size),
         "largest_fraction": float(w[in_largest].sum() / w.sum()) if n else float("nan"),
