@@ -241,6 +241,31 @@ def plot_compaction_curves(workdir: Path, table: pd.DataFrame, path: Path) -> No
     plt.close(fig)
 
 
+def voxel_box_corner_fraction(radius=1e-3, shrink=2 * 79e-6, n=2001) -> float:
+    """Share of the thesis's voxel box (the tablet's bounding square shrunk by ``shrink``) outside the cylinder."""
+    half = radius - shrink
+    g = np.linspace(-half, half, n)
+    x, y = np.meshgrid(g, g)
+    return float(np.mean(x**2 + y**2 > radius**2))
+
+
+def bench_paragraph() -> str:
+    path = SECTIONS / "compaction_bench.csv"
+    if not path.exists():
+        return "The schedule benchmark (`make bench-compaction`) has not been run yet."
+    b = pd.read_csv(path).set_index("schedule")
+    t, d = b.loc["thesis"], b.loc["default"]
+    return (
+        "Schedule benchmark (`make bench-compaction`, `docs/validation/compaction_bench.csv`; 400 PH101 spheres, "
+        f"die radius 0.35 mm, same seeded loose fill): the thesis schedule took {int(t.dem_steps):,} DEM steps and "
+        f"{t.wall_s:.0f} s, the default {int(d.dem_steps):,} steps and {d.wall_s:.0f} s - {t.dem_steps / d.dem_steps:.0f}x "
+        f"fewer steps; final voxel porosity {t.final_porosity_pct:.2f} % (thesis schedule) against "
+        f"{d.final_porosity_pct:.2f} % (default), a difference of {d.final_porosity_pct - t.final_porosity_pct:+.2f} "
+        "percentage points. (The two runs shared the machine with other jobs, so the wall times are indicative; "
+        "the step counts are not affected.)"
+    )
+
+
 def compaction_section(workdir: Path, jobs: int = 2) -> str:
     table = compaction_runs(workdir, jobs)
     write_csv(SECTIONS / "compaction.csv", table[["formulation", "c_ccs_pct", "pressure_MPa", "experimental_porosity_pct", "simulated_porosity_pct", "particles", "dem_steps", "wall_s"]])
@@ -268,6 +293,13 @@ twice and the voxel count does not, and because the voxel box excludes the rough
 {within} of {len(table)} runs are within the 2-percentage-point target. No parameter was tuned to
 these rows: k1 and kp are the thesis's calibrated values, the particle counts follow Table 5.4's
 rule.
+
+The thesis's voxel box - the tablet's bounding square shrunk by 2 D50 - reaches outside the
+cylinder in its corners: for a 1 mm radius, {100 * voxel_box_corner_fraction():.1f} % of the box area
+lies outside the tablet and counts as pore. That inflates the voxel porosity of full-scale tablets
+by about that much and matters less for smaller dies, where the shrink takes a larger share.
+
+{bench_paragraph()}
 
 ![compaction curves](validation/compaction_curves.png)
 """

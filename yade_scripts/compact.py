@@ -351,6 +351,9 @@ def controller():
                 state["lower_force_at_stop"] = fl
                 record()
                 log(f"lower punch free at step {O.iter} ({fl:.3g} N)")
+        if state.get("lower_stopped") and fu <= cfg.unload_force_fraction * F_TARGET:
+            # the upper punch no longer touches the tablet: lift it clear at the approach speed
+            O.bodies[upper_id].state.vel = (0, 0, max(cfg.unload_speed, cfg.approach_speed))
         lo, hi = tablet_box()
         if state.get("lower_stopped") and O.bodies[upper_id].state.pos[2] > hi[2] + 2e-4:
             set_punch_speeds(0, 0)
