@@ -172,8 +172,12 @@ def _same_parameters(run: Path, params_: dict) -> bool:
     return all(have.get(k) == v for k, v in params_.items() if k != "out")
 
 
-def compaction_runs(workdir: Path, jobs: int = 2) -> pd.DataFrame:
-    """Run (or reuse, when a finished run with the same parameters exists) the validation compactions."""
+def compaction_runs(workdir: Path, jobs: int = 2, reuse_only: bool = False) -> tuple[pd.DataFrame, list]:
+    """Run (or reuse, when a finished run with the same parameters exists) the validation compactions.
+
+    With ``reuse_only`` nothing new is run: finished runs are reported and the missing ones listed.
+    Returns the table and the names of the missing runs.
+    """
     import json
     from concurrent.futures import ThreadPoolExecutor
 
@@ -187,7 +191,7 @@ def compaction_runs(workdir: Path, jobs: int = 2) -> pd.DataFrame:
     def one(item):
         name, p = item
         run = Path(p["out"])
-        if _same_parameters(run, {k: v for k, v in p.items() if k != "out"}):
+        if _same_parameters(run, {k: v for k, v in p.items() if k != "out"}) or reuse_only:
             return name
         res = run_script("compact.py", p, workdir / f"{name}.job")
         if res.returncode != 0:
@@ -196,8 +200,11 @@ def compaction_runs(workdir: Path, jobs: int = 2) -> pd.DataFrame:
 
     with ThreadPoolExecutor(max_workers=jobs) as pool:
         list(pool.map(one, plan.items()))
-    rows = []
+    rows, missing = [], []
     for name, p in plan.items():
+        if not _same_parameters(Path(p["out"]), {k: v for k, v in p.items() if k != "out"}):
+            missing.append(name)
+            continue
         man = json.loads((Path(p["out"]) / "manifest.json").read_text())
         f = params.load_formulation(p["formulation"])
         r = man["results"]
@@ -207,15 +214,16 @@ def compaction_runs(workdir: Path, jobs: int = 2) -> pd.DataFrame:
                 "c_ccs_pct": round(100 * f.c_ccs, 1),
                 "pressure_MPa": f.pressure / 1e6,
                 "experimental_porosity_pct": 100 * f.experimental_porosity,
-                "simulated_porosity_pct": round(100 * r["porosity_cylinder_final"], 2),
-                "voxel_porosity_pct": round(100 * r["porosity_voxel_final"], 2),
+                "simulated_porosity_pct": round(100 * r["porosity_voxel_final"], 2),
+                "sphere_volume_porosity_pct": round(100 * r["porosity_cylinder_final"], 2),
                 "particles": int(sum(r["particles"].values())),
                 "dem_steps": man["dem_steps"],
                 "wall_s": round(man["wall_s"], 1),
                 "run": name,
+                "git_commit": man["git_commit"][:12],
             }
         )
-    return pd.DataFrame(rows)
+    return pd.DataFrame(rows), missing
 
 
 def plot_compaction_curves(workdir: Path, table: pd.DataFrame, path: Path) -> None:
@@ -230,10 +238,10 @@ def plot_compaction_curves(workdir: Path, table: pd.DataFrame, path: Path) -> No
     for _, row in table.iterrows():
         c = pd.read_csv(workdir / row.run / "compaction.csv")
         c = c[c.phase.isin(["load", "unload"]) & (c.pressure_reported_Pa > 0)]
-        ax.plot(c.pressure_reported_Pa / 1e6, 100 * c.porosity_cylinder, lw=1.2, ls="-" if "full" in row.run else "--", label=f"{row.run} ({row.particles})")
+        ax.plot(c.pressure_reported_Pa / 1e6, 100 * c.porosity_voxel, lw=1.2, ls="-" if "full" in row.run else "--", label=f"{row.run} ({row.particles})")
         ax.plot([row.pressure_MPa], [row.experimental_porosity_pct], "k*", ms=8)
     ax.set_xlabel("compaction pressure (sum of both punches) [MPa]")
-    ax.set_ylabel("porosity between the punches [%]")
+    ax.set_ylabel("voxel porosity (curve resolution 60) [%]")
     ax.set_title("DEM compaction (lines) and Table 5.8 porosity at Table 5.3 pressure (stars)")
     ax.legend(fontsize=7)
     ax.grid(alpha=0.3)
@@ -266,13 +274,14 @@ def bench_paragraph() -> str:
     )
 
 
-def compaction_section(workdir: Path, jobs: int = 2) -> str:
-    table = compaction_runs(workdir, jobs)
+def compaction_section(workdir: Path, jobs: int = 2, reuse_only: bool = False) -> str:
+    table, missing = compaction_runs(workdir, jobs, reuse_only)
     write_csv(SECTIONS / "compaction.csv", table[["formulation", "c_ccs_pct", "pressure_MPa", "experimental_porosity_pct", "simulated_porosity_pct", "particles", "dem_steps", "wall_s"]])
     plot_compaction_curves(workdir, table, SECTIONS / "compaction_curves.png")
     table = table.assign(diff_pp=table.simulated_porosity_pct - table.experimental_porosity_pct)
     within = int((table.diff_pp.abs() <= 2.0).sum())
-    shown = table[["run", "formulation", "pressure_MPa", "experimental_porosity_pct", "simulated_porosity_pct", "diff_pp", "voxel_porosity_pct", "particles", "dem_steps", "wall_s"]]
+    shown = table[["run", "formulation", "pressure_MPa", "experimental_porosity_pct", "simulated_porosity_pct", "diff_pp", "sphere_volume_porosity_pct", "particles", "dem_steps", "wall_s", "git_commit"]]
+    missing_text = f"Not run yet (the command runs them): {', '.join(missing)}." if missing else "All planned runs are in the table."
     return f"""## Compaction (Table 5.3 / 5.8)
 
 Generated by `make validate-compaction` (`python -m analysis.validation compaction`): the six
@@ -281,14 +290,19 @@ formulations of Table 5.3 at {COMPACTION_REDUCED_SCALE:g} of the thesis particle
 (fast) schedule, thesis Luding parameters (k1 = 1e4, kp = 1.4e5 N/m), pressure in the thesis's sum
 convention. Numbers in `docs/validation/compaction.csv`; curves in `compaction_curves.png`.
 
-"Simulated porosity" is the tablet's volume porosity after ejection and relaxation,
-`1 - V_spheres / (pi R^2 H)` with R and H from the sphere extents: experiments measure porosity
-from mass and dimensions, so this is the comparable number. The thesis's voxel porosity (box
-shrunk by 2 D50, resolution 200) is shown too; the two differ because sphere overlaps are large at
-these pressures (a contact carries ~1 N against k1 = 1e4 N/m), which the volume porosity counts
-twice and the voxel count does not, and because the voxel box excludes the rough surface layer.
+"Simulated porosity" is the thesis's voxel porosity of the ejected, relaxed tablet (`voxelPorosity`,
+resolution 200, in the tablet's bounding box shrunk by 2 D50 on each side): the void fraction of the
+space the union of spheres leaves free, which is what an experimental (mass and dimensions) porosity
+measures for real particles. The naive volume porosity `1 - sum(V_sphere) / (pi R^2 H)` (R, H from the
+sphere extents) is shown as `sphere_volume_porosity_pct`: it counts every overlap twice, and the
+overlaps are huge at these pressures (a contact carries of the order of 1 N against k1 = 1e4 N/m, an
+overlap comparable with the radius), so it falls far below the voxel value and even below zero. It
+is not a usable measure with the thesis's Luding parameters.
 
 {_md_table(shown, {"pressure_MPa": ".0f", "experimental_porosity_pct": ".1f", "simulated_porosity_pct": ".2f", "diff_pp": "+.2f", "voxel_porosity_pct": ".2f", "wall_s": ".0f"})}
+
+{missing_text} Wall times were measured with other YADE jobs sharing the two cores, so they are
+upper bounds; `git_commit` is the code each run used.
 
 {within} of {len(table)} runs are within the 2-percentage-point target. No parameter was tuned to
 these rows: k1 and kp are the thesis's calibrated values, the particle counts follow Table 5.4's
@@ -327,11 +341,12 @@ def main(argv=None) -> int:
     ap.add_argument("section", choices=["foundation", "compaction", "assemble"])
     ap.add_argument("--workdir", type=Path, default=PROJECT_ROOT / "runs" / "validation_compaction")
     ap.add_argument("--jobs", type=int, default=2)
+    ap.add_argument("--reuse-only", action="store_true", help="report finished runs only, run nothing new")
     args = ap.parse_args(argv)
     if args.section == "foundation":
         print(f"wrote {write_section('foundation', foundation_section())}")
     elif args.section == "compaction":
-        print(f"wrote {write_section('compaction', compaction_section(args.workdir, args.jobs))}")
+        print(f"wrote {write_section('compaction', compaction_section(args.workdir, args.jobs, args.reuse_only))}")
     else:
         print(f"wrote {assemble()}")
     return 0
