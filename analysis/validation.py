@@ -264,10 +264,30 @@ def _inside_cylinder(eps_box: float, corner: float) -> float:
     return (eps_box - corner) / (1.0 - corner)
 
 
+def _partial_bench_text(bench_dir: Path) -> str:
+    """What an unfinished benchmark got to, read from its run folders (nothing is typed in)."""
+    import json
+    import re
+
+    man = bench_dir / "default" / "manifest.json"
+    log = bench_dir / "thesis" / "log.txt"
+    if not (man.exists() and log.exists()):
+        return "The schedule benchmark (`make bench-compaction`) has not been run yet."
+    default_steps = json.loads(man.read_text())["dem_steps"]
+    steps = [int(m.group(1)) for m in re.finditer(r"step\s+(\d+)", log.read_text())]
+    phase = re.findall(r"-> (\w+) at step", log.read_text())
+    return (
+        "The schedule benchmark (`make bench-compaction`) has not completed: in its last attempt (stopped "
+        f"unfinished) the thesis schedule's run had reached {max(steps):,} DEM steps, in phase "
+        f"'{phase[-1] if phase else 'settle'}', while the whole default run on the same packing took "
+        f"{default_steps:,} steps. The porosity comparison is still missing."
+    )
+
+
 def bench_paragraph() -> str:
     path = SECTIONS / "compaction_bench.csv"
     if not path.exists():
-        return "The schedule benchmark (`make bench-compaction`) has not been run yet."
+        return _partial_bench_text(PROJECT_ROOT / "runs" / "bench_compaction")
     b = pd.read_csv(path).set_index("schedule")
     t, d = b.loc["thesis"], b.loc["default"]
     return (
