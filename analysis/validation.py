@@ -13,7 +13,9 @@ against Tables 6.4 and 6.5.
 from __future__ import annotations
 
 import argparse
+import json
 import math
+import re
 import sys
 from pathlib import Path
 
@@ -166,8 +168,6 @@ def _same_parameters(run: Path, params_: dict) -> bool:
     man = run / "manifest.json"
     if not man.exists():
         return False
-    import json
-
     have = json.loads(man.read_text())["parameters"]
     return all(have.get(k) == v for k, v in params_.items() if k != "out")
 
@@ -178,7 +178,6 @@ def compaction_runs(workdir: Path, jobs: int = 2, reuse_only: bool = False) -> t
     With ``reuse_only`` nothing new is run: finished runs are reported and the missing ones listed.
     Returns the table and the names of the missing runs.
     """
-    import json
     from concurrent.futures import ThreadPoolExecutor
 
     from .yade_runner import run_script
@@ -266,9 +265,6 @@ def _inside_cylinder(eps_box: float, corner: float) -> float:
 
 def _partial_bench_text(bench_dir: Path) -> str:
     """What an unfinished benchmark got to, read from its run folders (nothing is typed in)."""
-    import json
-    import re
-
     man = bench_dir / "default" / "manifest.json"
     log = bench_dir / "thesis" / "log.txt"
     if not (man.exists() and log.exists()):
