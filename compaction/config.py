@@ -14,7 +14,13 @@ bed is not yet loaded); then, as long as a punch carries less than
 and finally press at
 ``load_speed`` with particle densities scaled by ``density_scale`` (a larger
 stable time step); the inertial number is checked before the run and logged
-during it.  ``thesis``: the Appendix A.2 schedule - real densities, ``dt`` from
+during it.  After ejection both schedules relax the free tablet with local
+damping ``relax_damping`` (0.5) until the unbalanced force is below
+``relax_tol`` *and* the kinetic energy has fallen below ``relax_ke_fraction``
+of its peak after ejection: with the compaction damping of 0.1 and the
+unbalanced-force test alone, a tablet ejected at real density was measured
+still breathing radially (voxel porosity swinging between 21 and 24 %) when
+the test passed.  ``thesis``: the Appendix A.2 schedule - real densities, ``dt`` from
 ``params/dem.toml`` (1e-8 s), gravity settling for ``settling_steps``, punches
 at 0.02 m/s placed 0.1 mm from the bed - kept to measure the speed-up against.
 """
@@ -60,6 +66,8 @@ class CompactionConfig:
     settling_steps: int
     relax_tol: float
     relax_max_steps: int
+    relax_damping: float
+    relax_ke_fraction: float
     check_every: int
     record_every: int
     curve_voxel_resolution: int
@@ -129,7 +137,9 @@ DEFAULTS = dict(
     fill_solid_fraction=0.30,
     settling_steps=None,
     relax_tol=0.01,
-    relax_max_steps=20000,
+    relax_max_steps=200000,
+    relax_damping=0.5,
+    relax_ke_fraction=1e-3,
     check_every=50,
     record_every=500,
     curve_voxel_resolution=60,
@@ -254,6 +264,8 @@ def _validate(raw: dict) -> CompactionConfig:
         settling_steps=settling,
         relax_tol=_num(p, "relax_tol", 0.0, 1.0, lo_open=True),
         relax_max_steps=_num(p, "relax_max_steps", 0, 1e8, integer=True),
+        relax_damping=_num(p, "relax_damping", 0.0, 1.0, hi_open=True),
+        relax_ke_fraction=_num(p, "relax_ke_fraction", 0.0, 1.0, lo_open=True),
         check_every=_num(p, "check_every", 1, 1e6, integer=True),
         record_every=_num(p, "record_every", 1, 1e8, integer=True),
         curve_voxel_resolution=curve_res,

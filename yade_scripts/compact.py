@@ -9,7 +9,8 @@ Process: loose fill (built directly) -> both punches approach, then load at
 ``load_speed`` until the target pressure (``pressure_convention``) -> unload at
 ``unload_speed`` until the lower punch carries no force -> lift the upper punch
 clear -> eject (the die is removed, the tablet rests on the lower punch) ->
-relax until the unbalanced force is below ``relax_tol``.  Particle-wall
+relax (damping ``relax_damping``) until the unbalanced force is below
+``relax_tol`` and the kinetic energy below ``relax_ke_fraction`` of its peak.  Particle-wall
 contacts of the Luding law are linear elastic with stiffness ``kp`` (YADE sets
 the plastic limits from the two sphere radii, zero for a wall), as in the
 thesis's runs.
@@ -142,7 +143,7 @@ O.engines = [
         [Law2_ScGeom_LudingPhys_Basic()],
     ),
     # gravity divided by the density scale: particles keep their real weight (the scaling slows the dynamics only)
-    NewtonIntegrator(damping=cfg.damping, gravity=(0, 0, -9.81 / cfg.density_scale)),
+    NewtonIntegrator(damping=cfg.damping, gravity=(0, 0, -9.81 / cfg.density_scale), label="newton"),
     PyRunner(command="controller()", iterPeriod=cfg.check_every, label="ctrl"),
 ]
 ids = sphere_ids()
@@ -267,6 +268,8 @@ def finish():
     results = {
         "porosity_voxel_final": eps_voxel,
         "porosity_cylinder_final": eps_cyl,
+        "porosity_voxel_in_die": state.get("porosity_voxel_in_die"),
+        "relax_settled": state.get("relax_settled"),
         "tablet_height_m": h_tab,
         "tablet_radius_m": r_tab,
         "peak_pressure_reported_Pa": state["p_peak"],
@@ -357,15 +360,26 @@ def controller():
         lo, hi = tablet_box()
         if state.get("lower_stopped") and O.bodies[upper_id].state.pos[2] > hi[2] + 2e-4:
             set_punch_speeds(0, 0)
+            # the thesis script saves here, in the die: keep that porosity too
+            state["porosity_voxel_in_die"] = voxel_porosity(cfg.voxel_resolution)
             record()
             O.bodies.erase(upper_id)
             for i in die_ids:
                 O.bodies.erase(i)
             enter("eject")
     elif ph == "eject":
+        newton.damping = cfg.relax_damping
+        state["ke_peak"] = 0.0
         enter("relax")
     elif ph == "relax":
-        if utils.unbalancedForce() < cfg.relax_tol or O.iter - state["iter_phase"] >= cfg.relax_max_steps:
+        # free tablet: converged when the forces balance and its motion (e.g. radial breathing) has died out
+        ke = utils.kineticEnergy()
+        state["ke_peak"] = max(state["ke_peak"], ke)
+        settled = utils.unbalancedForce() < cfg.relax_tol and ke <= cfg.relax_ke_fraction * state["ke_peak"]
+        if settled or O.iter - state["iter_phase"] >= cfg.relax_max_steps:
+            if not settled:
+                log(f"WARNING: relaxation stopped at relax_max_steps = {cfg.relax_max_steps} before settling")
+            state["relax_settled"] = bool(settled)
             finish()
 
 
