@@ -11,7 +11,7 @@ from __future__ import annotations
 import time
 
 import numpy as np
-from yade import O
+from yade import O, utils
 from yade.wrapper import Sphere
 
 from analysis.outputs import atomic_path
@@ -116,3 +116,17 @@ class ProgressLog:
 
     def close(self):
         self.fh.close()
+
+
+def force_collider_rerun(far_point):
+    """Make YADE's collider run at the next step.
+
+    ``InsertionSortCollider`` reruns only when a body moved more than its
+    Verlet distance or the number of bodies changed; radius growth alone never
+    triggers it, so two spheres grown into each other get no interaction
+    (``tests/test_disintegration_yade.py`` shows both).  Appending a helper body
+    (mask 0, at ``far_point``) and erasing it again changes the count.
+    """
+    helper = O.bodies.append(utils.sphere(tuple(float(v) for v in far_point), 1e-9))
+    O.bodies[helper].mask = 0
+    O.bodies.erase(helper)

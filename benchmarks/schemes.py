@@ -1,0 +1,134 @@
+"""Benchmark: quasi-static against real-time disintegration on one small compact (issue 4).
+
+``make bench`` compacts one small tablet, then swells it over the same
+physical window with six settings, two YADE processes at a time:
+
+* ``quasistatic`` (defaults), ``quasistatic_half_step`` (every macro-step bound
+  halved), ``quasistatic_half_tol`` (relaxation tolerance halved) - the
+  convergence check of the default scheme;
+* ``realtime_1e5``, ``realtime_5e4``, ``realtime_1e4`` - the thesis's scheme
+  with its radius-update intervals of Figure 5.3 (dt = 1e-6 s).
+
+It prints and writes ``docs/validation/schemes.csv`` (``scheme, particles,
+physical_time_s, dem_steps, wall_s, t_star_max, rmse_vs_quasistatic``) and a
+plot.  ``rmse_vs_quasistatic`` is the RMSE of the front-face swelling divided
+by the default quasi-static run's maximum (so curves that do not reach their
+own maximum in the window are not stretched), on the common time grid.
+A benchmark, not a test: the real-time runs take most of the time (two
+million DEM steps each for the default 2 s window).
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+from concurrent.futures import ThreadPoolExecutor
+from pathlib import Path
+
+import numpy as np
+import pandas as pd
+
+from analysis.curves import normalised_time, rmse_on_grid, time_of_max
+from analysis.outputs import PROJECT_ROOT, save_figure, write_csv
+from analysis.yade_runner import run_script
+
+COMPACT = {"formulation": "PH101_e22", "n_particles": {"PH101": 200}, "die_radius": 0.25e-3, "seed": 21, "voxel_box_shrink_d50": 0.5, "curve_voxel_resolution": 0}
+SCHEMES = {
+    "quasistatic": {},
+    "quasistatic_half_step": {"radius_step": 0.025, "front_step_d50": 0.5, "dt_max": 0.25, "dt_min": 5e-4},
+    "quasistatic_half_tol": {"relax_tol": 0.005},
+    "realtime_1e5": {"scheme": "realtime", "update_steps": 100000},
+    "realtime_5e4": {"scheme": "realtime", "update_steps": 50000},
+    "realtime_1e4": {"scheme": "realtime", "update_steps": 10000},
+}
+
+
+def run(workdir: Path, window: float, particles: int) -> tuple[pd.DataFrame, dict]:
+    workdir = workdir.resolve()
+    compact = workdir / "compact"
+    if not (compact / "manifest.json").exists():
+        p = dict(COMPACT, n_particles={"PH101": particles}, out=str(compact))
+        res = run_script("compact.py", p, workdir / "compact_job")
+        if res.returncode != 0:
+            raise RuntimeError(f"compaction failed; see {res.stdout_path}")
+    jobs = {}
+    for name, extra in SCHEMES.items():
+        out = workdir / name
+        p = dict(state=str(compact), out=str(out), end_time=window, stop="end_time", snapshot_interval=0.0, vtk=False, voxel_resolution=50, porosity_every=5, **extra)
+        jobs[name] = (p, out)
+    order = ["realtime_1e4", "realtime_5e4", "realtime_1e5", "quasistatic", "quasistatic_half_step", "quasistatic_half_tol"]
+    with ThreadPoolExecutor(max_workers=2) as pool:
+        futs = {n: pool.submit(_run_one, n, *jobs[n], workdir) for n in order}
+        series = {n: f.result() for n, f in futs.items()}
+    return summarise(series, particles), series
+
+
+def _run_one(name, p, out, workdir):
+    if not (out / "manifest.json").exists():  # finished points are reused (the bench resumes)
+        p = dict(p, resume=1) if (out / "checkpoint").exists() else p
+        res = run_script("disintegrate.py", p, workdir / f"{name}_job")
+        if res.returncode != 0:
+            raise RuntimeError(f"{name} failed (exit {res.returncode}); see {res.stdout_path}")
+    man = json.loads((out / "manifest.json").read_text())
+    ts = pd.read_csv(out / "timeseries.csv")
+    return man, ts
+
+
+def summarise(series: dict, particles: int) -> pd.DataFrame:
+    ref_man, ref = series["quasistatic"]
+    smax = float(np.nanmax(ref["swelling_m"]))
+    rows = []
+    for name, (man, ts) in series.items():
+        h0, d = man["results"]["h0_m"], man["results"]["diffusivity_for_t_star_m2_s"]
+        s = ts["swelling_m"].fillna(0.0).to_numpy()
+        t = ts["time_s"].to_numpy()
+        rows.append(
+            {
+                "scheme": name,
+                "particles": particles,
+                "physical_time_s": round(float(t[-1]), 4),
+                "dem_steps": man["dem_steps"],
+                "wall_s": round(man["wall_s"], 1),
+                "t_star_max": float(normalised_time(time_of_max(t, s, 0.01), d, h0)),
+                "rmse_vs_quasistatic": rmse_on_grid(ref["time_s"], ref["swelling_m"].fillna(0) / smax, t, s / smax),
+                "final_swelling_um": round(1e6 * float(s[-1]), 3),
+            }
+        )
+    return pd.DataFrame(rows)
+
+
+def plot(series: dict, path: Path) -> None:
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    fig, ax = plt.subplots(figsize=(6, 4))
+    for name, (_, ts) in series.items():
+        ax.plot(ts["time_s"], 1e6 * ts["swelling_m"], label=name, ls="-" if name.startswith("quasi") else "--")
+    ax.set_xlabel("time t [s]")
+    ax.set_ylabel("front-face swelling [um]")
+    ax.legend(fontsize=8)
+    save_figure(fig, path)
+    plt.close(fig)
+
+
+def main(argv=None) -> int:
+    ap = argparse.ArgumentParser(prog="python -m benchmarks.schemes")
+    ap.add_argument("--workdir", type=Path, default=PROJECT_ROOT / "runs" / "bench_schemes")
+    ap.add_argument("--window", type=float, default=2.0, help="physical time simulated by every scheme [s]")
+    ap.add_argument("--particles", type=int, default=200)
+    args = ap.parse_args(argv)
+    df, series = run(args.workdir, args.window, args.particles)
+    write_csv(PROJECT_ROOT / "docs" / "validation" / "schemes.csv", df.drop(columns=["final_swelling_um"]))
+    plot(series, PROJECT_ROOT / "docs" / "validation" / "schemes.png")
+    print(df.to_string(index=False))
+    d = df.set_index("scheme")
+    print(f"\nDEM steps realtime_1e5 / quasistatic = {d.loc['realtime_1e5', 'dem_steps'] / d.loc['quasistatic', 'dem_steps']:.0f}x")
+    print(f"({args.particles} PH101 spheres, window {args.window} s; runs in {args.workdir})")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

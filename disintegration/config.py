@@ -1,0 +1,333 @@
+"""Validated configuration of a disintegration run (checked before YADE builds anything).
+
+``yade_scripts/disintegrate.py`` passes its ``readParamsFromTable`` values to
+:func:`validate`; a bad value raises :class:`params.ParameterError` naming the
+parameter, its value and the allowed range, and nothing is simulated or
+written.  The compaction run folder given as ``state`` is checked here too
+(its manifest and state file must exist).
+
+Schemes
+-------
+``quasistatic`` (default)
+    Physical time is decoupled from DEM time.  A *macro step* advances the
+    liquid front and the radii over an adaptive physical interval (at most
+    ``radius_step`` relative radius change of any particle, ``front_step_d50``
+    D50 of front advance, ``dt_max``); then the packing relaxes with local
+    damping ``relax_damping`` until YADE's unbalanced force is below
+    ``relax_tol`` (or ``relax_max_steps``).  The waiting between swelling
+    increments is not simulated.
+``realtime``
+    The thesis's scheme (Appendix A.2.1/A.2.2): DEM step ``rt_dt`` = 1e-6 s is
+    physical time, radii are updated every ``update_steps`` steps (1e5 =
+    0.1 s in the thesis, Fig. 5.3 also 1e4 and 5e4), particle masses scaled by
+    ``3 / (4 r)`` and inertia by ``15 / (16 r)`` (r in metres, about 2e4 for
+    PH101) unless ``rt_density_scale`` gives one explicit factor.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+from dataclasses import asdict, dataclass
+from pathlib import Path
+
+import params
+from liquid import regressions
+from params.schema import ParameterError
+
+SCHEMES = ("quasistatic", "realtime")
+LIQUID_MODES = ("power_law", "model")
+Z_SOURCES = ("calibrated", "regression", "given")
+FW_POLICIES = ("initial", "each_update")
+STOPS = ("max", "end_time")
+WETTED_POROSITY = ("cells", "voxel")
+SOURCE = "readParamsFromTable / yade-batch table"
+
+DEFAULTS = dict(
+    state="runs/compact_PH101_e15",
+    out="",
+    liquid_mode="power_law",
+    z=None,
+    z_source="calibrated",
+    scheme="quasistatic",
+    fw_policy="initial",
+    fw_thesis_rules=False,
+    end_time=60.0,
+    stop="max",
+    stop_hold=0.5,
+    stop_rel_tol=0.01,
+    snapshot_interval=2.0,
+    snapshot_times=(),
+    threads=1,
+    resume=False,
+    checkpoint_every=20,
+    voxel_resolution=100,
+    voxel_box_shrink_d50=None,
+    porosity_every=1,
+    cells_every=None,
+    wetted_porosity="cells",
+    # quasistatic
+    radius_step=0.05,
+    front_step_d50=1.0,
+    dt_max=0.5,
+    dt_min=1e-3,
+    relax_tol=0.01,
+    relax_min_steps=20,
+    relax_max_steps=5000,
+    relax_chunk=25,
+    relax_damping=0.5,
+    dt_safety=0.3,
+    # realtime
+    rt_dt=1e-6,
+    update_steps=100000,
+    rt_damping=None,
+    rt_density_scale=None,
+    # safety
+    max_speed=5.0,
+    domain_margin=10.0,
+    vtk=True,
+)
+"""Defaults of every parameter (``None``: taken from ``params/`` or the compaction run)."""
+
+
+@dataclass(frozen=True)
+class DisintegrationConfig:
+    """All inputs of one disintegration run, SI units."""
+
+    state: str
+    state_file: str
+    out: str
+    formulation: str
+    liquid_mode: str
+    z: float | None
+    z_source: str
+    scheme: str
+    fw_policy: str
+    fw_thesis_rules: bool
+    end_time: float
+    stop: str
+    stop_hold: float
+    stop_rel_tol: float
+    snapshot_interval: float
+    snapshot_times: tuple
+    threads: int
+    resume: bool
+    checkpoint_every: int
+    voxel_resolution: int
+    voxel_box_shrink_d50: float
+    porosity_every: int
+    cells_every: int
+    wetted_porosity: str
+    radius_step: float
+    front_step_d50: float
+    dt_max: float
+    dt_min: float
+    relax_tol: float
+    relax_min_steps: int
+    relax_max_steps: int
+    relax_chunk: int
+    relax_damping: float
+    dt_safety: float
+    rt_dt: float
+    update_steps: int
+    rt_damping: float
+    rt_density_scale: float | None
+    max_speed: float
+    domain_margin: float
+    vtk: bool
+
+    def as_dict(self) -> dict:
+        d = asdict(self)
+        d["snapshot_times"] = list(self.snapshot_times)
+        return d
+
+    def halved(self, what: str) -> dict:
+        """Parameters of the convergence checks: ``"step"`` halves every macro-step bound, ``"tol"`` the relaxation tolerance."""
+        d = self.as_dict()
+        if what == "step":
+            d.update(radius_step=self.radius_step / 2, front_step_d50=self.front_step_d50 / 2, dt_max=self.dt_max / 2, dt_min=self.dt_min / 2)
+        elif what == "tol":
+            d.update(relax_tol=self.relax_tol / 2)
+        else:
+            raise ValueError(f"what must be 'step' or 'tol', got {what!r}")
+        return d
+
+
+def _err(key, value, allowed, problem="out of range"):
+    raise ParameterError(f"{key} = {value!r}: {problem}; allowed: {allowed}")
+
+
+def _num(p, key, lo=None, hi=None, lo_open=False, integer=False, allow_none=False):
+    v = p[key]
+    if v is None and allow_none:
+        return None
+    if isinstance(v, bool) or not isinstance(v, (int, float)) or not math.isfinite(v):
+        _err(key, v, "a finite number", "expected a number")
+    rng = f"{'integer' if integer else 'number'} in {'(' if lo_open else '['}{lo}, {'inf' if hi is None else hi}]"
+    if lo is not None and (v < lo or (lo_open and v == lo)):
+        _err(key, v, rng)
+    if hi is not None and v > hi:
+        _err(key, v, rng)
+    if integer and v != int(v):
+        _err(key, v, rng)
+    return int(v) if integer else float(v)
+
+
+def _choice(p, key, choices):
+    if p[key] not in choices:
+        _err(key, p[key], f"one of {list(choices)}", "unknown value")
+    return p[key]
+
+
+def _flag(p, key):
+    v = p[key]
+    if v in (0, 1, True, False) and not isinstance(v, float):
+        return bool(v)
+    _err(key, v, "0, 1, True or False", "expected a flag")
+
+
+def find_state_file(folder: Path) -> Path | None:
+    """The compaction state in ``folder`` (``state.xml``, ``.xml.bz2``, ``.yade.gz``, ``.yade``), or None."""
+    for name in ("state.xml", "state.xml.bz2", "state.xml.gz", "state.yade.gz", "state.yade"):
+        if (folder / name).is_file():
+            return folder / name
+    return None
+
+
+def compaction_manifest(folder) -> dict:
+    """The manifest of a compaction run folder (raises ParameterError if missing or not a compaction)."""
+    folder = Path(folder)
+    man_path = folder / "manifest.json"
+    if not man_path.is_file():
+        _err("state", str(folder), "a compaction run folder with manifest.json (written by yade_scripts/compact.py)", "no manifest.json there")
+    try:
+        man = json.loads(man_path.read_text())
+    except json.JSONDecodeError as exc:
+        _err("state", str(folder), "a readable manifest.json", f"manifest.json is not valid JSON ({exc})")
+    if man.get("kind") != "compaction":
+        _err("state", str(folder), "a compaction run folder", f"manifest kind is {man.get('kind')!r}")
+    return man
+
+
+def z_for(formulation: str, z_source: str, porosity: float) -> float:
+    """Carman-Kozeny correction factor ``z`` [-] for a formulation.
+
+    ``calibrated``: Table 6.4.  ``regression``: section 6.3.1 - ``z = 1.2293
+    eps^2.5896`` for pure PH101, and for PH101/CCS the exponent method of
+    Table 6.5 anchored at ``z_CCS(c) = 0.0097 - 0.0781 c`` at 15 % porosity.
+    """
+    liq = params.load_liquid()
+    if z_source == "calibrated":
+        if formulation not in liq.z_calibrated:
+            _err("z_source", "calibrated", f"'regression' or 'given' (Table 6.4 covers {sorted(liq.z_calibrated)})", f"no calibrated z for {formulation}")
+        return float(liq.z_calibrated[formulation].z)
+    form = params.load_formulation(formulation)
+    c = float(form.components.get("CCS", 0.0))
+    if c == 0.0:
+        return float(regressions.z_ph101(porosity))
+    return float(regressions.z_exponent_method(porosity, float(regressions.z_ccs(c))))
+
+
+def validate(raw: dict, source: str = SOURCE) -> DisintegrationConfig:
+    """Check every parameter; errors are prefixed with ``disintegration parameters (source)``."""
+    try:
+        return _validate(raw)
+    except ParameterError as exc:
+        raise ParameterError(f"disintegration parameters ({source}): {exc}") from None
+
+
+def _validate(raw: dict) -> DisintegrationConfig:
+    unknown = set(raw) - set(DEFAULTS)
+    if unknown:
+        k = sorted(unknown)[0]
+        _err(k, raw[k], f"parameters {sorted(DEFAULTS)}", "unknown parameter")
+    p = dict(DEFAULTS)
+    p.update(raw)
+    if not isinstance(p["state"], (str, Path)) or not str(p["state"]):
+        _err("state", p["state"], "the path of a compaction run folder", "expected a path")
+    folder = Path(p["state"]).resolve()
+    if not folder.is_dir():
+        _err("state", str(p["state"]), "an existing compaction run folder (run yade_scripts/compact.py first)", "no such folder")
+    man = compaction_manifest(folder)
+    state_file = find_state_file(folder)
+    if state_file is None:
+        _err("state", str(p["state"]), "a folder holding state.xml / .xml.bz2 / .yade.gz", "no state file")
+    formulation = man["parameters"]["formulation"]
+    liquid_mode = _choice(p, "liquid_mode", LIQUID_MODES)
+    liq = params.load_liquid()
+    if liquid_mode == "power_law" and formulation not in liq.power_law:
+        _err("liquid_mode", "power_law", f"'model' (Table 5.6 has power laws for {sorted(liq.power_law)})", f"no power law for {formulation}")
+    z_source = _choice(p, "z_source", Z_SOURCES)
+    z = _num(p, "z", 0.0, 10.0, lo_open=True, allow_none=True)
+    if z_source == "given" and z is None:
+        _err("z", None, "a number in (0, 10] when z_source = 'given'", "missing")
+    if z is not None and z_source != "given":
+        z_source = "given"
+    if liquid_mode == "model" and z is None:
+        form = params.load_formulation(formulation)
+        z = z_for(formulation, z_source, form.experimental_porosity)
+    scheme = _choice(p, "scheme", SCHEMES)
+    dem = params.load_dem()
+    rt_damping = _num(p, "rt_damping", 0.0, 0.99, allow_none=True)
+    if rt_damping is None:
+        rt_damping = dem.damping.swelling_model if liquid_mode == "model" else dem.damping.swelling_power_law
+    shrink = _num(p, "voxel_box_shrink_d50", 0.0, 10.0, allow_none=True)
+    if shrink is None:
+        shrink = float(man["parameters"].get("voxel_box_shrink_d50", dem.porosity.box_shrink_d50))
+    cells_every = _num(p, "cells_every", 0, 1e6, integer=True, allow_none=True)
+    if cells_every is None:
+        cells_every = 1 if liquid_mode == "model" else 5
+    if liquid_mode == "model" and cells_every != 1:
+        _err("cells_every", cells_every, "1 with liquid_mode = 'model' (the front needs the pores at every update)", "inconsistent")
+    snaps = p["snapshot_times"]
+    if not isinstance(snaps, (list, tuple)) or not all(isinstance(t, (int, float)) and not isinstance(t, bool) and 0 <= t for t in snaps):
+        _err("snapshot_times", snaps, "a list of times >= 0 [s]", "bad list")
+    out = p["out"] or str(folder.parent / f"disintegrate_{formulation}_{liquid_mode}_{scheme}")
+    cfg = DisintegrationConfig(
+        state=str(folder),
+        state_file=str(state_file),
+        out=str(out),
+        formulation=formulation,
+        liquid_mode=liquid_mode,
+        z=z,
+        z_source=z_source,
+        scheme=scheme,
+        fw_policy=_choice(p, "fw_policy", FW_POLICIES),
+        fw_thesis_rules=_flag(p, "fw_thesis_rules"),
+        end_time=_num(p, "end_time", 0.0, 1e5, lo_open=True),
+        stop=_choice(p, "stop", STOPS),
+        stop_hold=_num(p, "stop_hold", 0.0, 100.0, lo_open=True),
+        stop_rel_tol=_num(p, "stop_rel_tol", 0.0, 0.5),
+        snapshot_interval=_num(p, "snapshot_interval", 0.0, 1e5),
+        snapshot_times=tuple(sorted(float(t) for t in snaps)),
+        threads=_num(p, "threads", 1, 64, integer=True),
+        resume=_flag(p, "resume"),
+        checkpoint_every=_num(p, "checkpoint_every", 1, 1e6, integer=True),
+        voxel_resolution=_num(p, "voxel_resolution", 50, 1000, integer=True),
+        voxel_box_shrink_d50=shrink,
+        porosity_every=_num(p, "porosity_every", 0, 1e6, integer=True),
+        cells_every=cells_every,
+        wetted_porosity=_choice(p, "wetted_porosity", WETTED_POROSITY),
+        radius_step=_num(p, "radius_step", 0.0, 0.5, lo_open=True),
+        front_step_d50=_num(p, "front_step_d50", 0.0, 20.0, lo_open=True),
+        dt_max=_num(p, "dt_max", 0.0, 100.0, lo_open=True),
+        dt_min=_num(p, "dt_min", 0.0, 100.0, lo_open=True),
+        relax_tol=_num(p, "relax_tol", 0.0, 1.0, lo_open=True),
+        relax_min_steps=_num(p, "relax_min_steps", 0, 1e7, integer=True),
+        relax_max_steps=_num(p, "relax_max_steps", 1, 1e8, integer=True),
+        relax_chunk=_num(p, "relax_chunk", 1, 1e5, integer=True),
+        relax_damping=_num(p, "relax_damping", 0.0, 0.99),
+        dt_safety=_num(p, "dt_safety", 0.0, 1.0, lo_open=True),
+        rt_dt=_num(p, "rt_dt", 0.0, 1e-3, lo_open=True),
+        update_steps=_num(p, "update_steps", 1, 1e9, integer=True),
+        rt_damping=rt_damping,
+        rt_density_scale=_num(p, "rt_density_scale", 1.0, 1e9, allow_none=True),
+        max_speed=_num(p, "max_speed", 0.0, 1e3, lo_open=True),
+        domain_margin=_num(p, "domain_margin", 0.5, 100.0),
+        vtk=_flag(p, "vtk"),
+    )
+    if cfg.dt_min > cfg.dt_max:
+        _err("dt_min", cfg.dt_min, f"at most dt_max = {cfg.dt_max} s", "inconsistent")
+    if cfg.relax_min_steps > cfg.relax_max_steps:
+        _err("relax_min_steps", cfg.relax_min_steps, f"at most relax_max_steps = {cfg.relax_max_steps}", "inconsistent")
+    return cfg

@@ -1,0 +1,169 @@
+"""Per-particle swelling bookkeeping and the quasi-static macro step (pure numpy).
+
+:class:`ParticleSwelling` holds what the DEM driver needs between updates:
+dry radii, when each particle was wetted, its available-surface fraction
+``f_w`` and accumulated dimensionless time ``tau = sum f_w D dt / r0^2``;
+radii follow the exact solution of Eq. 5.4-5.5 (:mod:`swelling.model`), so an
+update of any length is exact for constant ``f_w``.
+
+:func:`choose_interval` picks the physical length of the next quasi-static
+macro step; :class:`StopRule` decides when the swelling maximum has passed.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from analysis.curves import time_of_max
+from swelling.model import curve_for, growth_rate, radius_by_material
+
+
+class ParticleSwelling:
+    """Swelling state of all particles of a tablet.
+
+    Parameters
+    ----------
+    r0 : (N,) array_like
+        Dry radii [m].
+    material_index : (N,) array_like of int
+        Index into ``materials``.
+    materials : sequence of (D, q_max, rho_s)
+        Diffusion coefficient [m^2/s], maximum absorption ratio [-] and true
+        density [kg/m^3] of each material (Table 5.1 / 4.2).
+    rho_w : float
+        Liquid density [kg/m^3].
+    """
+
+    def __init__(self, r0, material_index, materials, rho_w):
+        self.r0 = np.asarray(r0, float).copy()
+        self.material_index = np.asarray(material_index, dtype=np.int64).copy()
+        self.materials = [tuple(float(v) for v in m) for m in materials]
+        self.rho_w = float(rho_w)
+        self.curves = [curve_for(q, rho, self.rho_w) for (_, q, rho) in self.materials]
+        mat = np.array(self.materials).reshape(-1, 3)
+        self.D = mat[self.material_index, 0]
+        self.q_max = mat[self.material_index, 1]
+        self.rho_s = mat[self.material_index, 2]
+        n = self.r0.size
+        self.tau = np.zeros(n)
+        self.swell_start = np.full(n, np.nan)
+        self.f_w = np.ones(n)
+
+    @property
+    def wet(self) -> np.ndarray:
+        """Mask of wetted particles."""
+        return np.isfinite(self.swell_start)
+
+    def wet_particles(self, mask, start_times) -> int:
+        """Mark dry particles in ``mask`` as wetted at ``start_times`` [s]; returns how many."""
+        new = np.asarray(mask, bool) & ~self.wet
+        self.swell_start[new] = np.broadcast_to(np.asarray(start_times, float), self.r0.shape)[new]
+        return int(new.sum())
+
+    def advance(self, t_old: float, t_new: float) -> None:
+        """Accumulate ``tau`` over ``[t_old, t_new]`` for wetted particles (each from its own start)."""
+        w = self.wet
+        start = np.maximum(np.where(w, self.swell_start, t_new), t_old)
+        span = np.maximum(t_new - start, 0.0)
+        self.tau = self.tau + self.f_w * self.D * span / self.r0**2
+
+    def radii(self) -> np.ndarray:
+        """Current radii [m] (Eq. 5.4-5.5, exact)."""
+        return radius_by_material(self.tau, self.r0, self.material_index, self.curves)
+
+    def relative_rate(self, mask=None, at_onset=False) -> np.ndarray:
+        """``(dr/dt) / r0`` [1/s] of the particles in ``mask`` (Eq. 5.4); at their dry size if ``at_onset``."""
+        sel = np.ones(self.r0.size, bool) if mask is None else np.asarray(mask, bool)
+        r0 = self.r0[sel]
+        r = r0 if at_onset else self.radii()[sel]
+        rate = growth_rate(r, r0, self.D[sel], self.q_max[sel], self.rho_s[sel], self.rho_w, self.f_w[sel])
+        return np.maximum(rate, 0.0) / r0
+
+    def state(self) -> dict:
+        return {"tau": self.tau.copy(), "swell_start": self.swell_start.copy(), "f_w": self.f_w.copy()}
+
+    def restore(self, s: dict) -> None:
+        self.tau = np.asarray(s["tau"], float).copy()
+        self.swell_start = np.asarray(s["swell_start"], float).copy()
+        self.f_w = np.asarray(s["f_w"], float).copy()
+
+
+def choose_interval(front, swelling: ParticleSwelling, depth_of_particles, *, radius_step, front_step, dt_max, dt_min, pore=(None, None), until=math.inf):
+    """Physical length [s] of the next quasi-static macro step.
+
+    The step is the largest that keeps (i) the front advance below
+    ``front_step`` [m], (ii) the relative radius change of every wetted
+    particle, and of every dry one the front can reach in the step (at its
+    onset rate, the fastest), below ``radius_step``, (iii) the step below
+    ``dt_max``; it is at least ``dt_min`` and never passes ``until`` (an end
+    time or snapshot time).
+
+    Parameters
+    ----------
+    front : PowerLawFront or ModelFront
+    swelling : ParticleSwelling
+    depth_of_particles : (N,) array_like
+        Depth of each particle centre below the reference surface [m].
+    radius_step, front_step, dt_max, dt_min : float
+    pore : (r_c, eps)
+        Pore state for the model front.
+    until : float
+        Absolute time [s] the step must not pass.
+
+    Returns
+    -------
+    float
+    """
+    dt = float(dt_max)
+    dt = min(dt, front.time_for_advance(front_step, *pore))
+    wet = swelling.wet
+    rate = 0.0
+    if np.any(wet):
+        rate = float(swelling.relative_rate(wet).max())
+    reach = (~wet) & (np.asarray(depth_of_particles, float) <= front.depth + front_step)
+    if np.any(reach):
+        rate = max(rate, float(swelling.relative_rate(reach, at_onset=True).max()))
+    if rate > 0:
+        dt = min(dt, radius_step / rate)
+    dt = max(dt, dt_min)
+    if until > front.time:
+        dt = min(dt, until - front.time)
+    return float(dt)
+
+
+class StopRule:
+    """When has the swelling maximum passed?
+
+    The time of the maximum ``t_max`` is the first time the swelling comes
+    within ``rel_tol`` of its running maximum (:func:`analysis.curves.time_of_max`);
+    the run stops once ``t >= (1 + hold) t_max`` and the swelling has not set a
+    new maximum beyond ``rel_tol`` since.
+
+    Parameters
+    ----------
+    hold : float
+        Waiting time after the maximum, relative to ``t_max`` [-].
+    rel_tol : float
+        Relative tolerance of the maximum [-].
+    """
+
+    def __init__(self, hold=0.5, rel_tol=0.01):
+        self.hold = float(hold)
+        self.rel_tol = float(rel_tol)
+        self.t: list[float] = []
+        self.s: list[float] = []
+
+    def update(self, t: float, swelling: float) -> bool:
+        """Record a point; True if the run can stop."""
+        self.t.append(float(t))
+        self.s.append(float(swelling) if math.isfinite(swelling) else 0.0)
+        if len(self.t) < 3 or max(self.s) <= 0:
+            return False
+        t_max = self.t_max
+        return t >= (1.0 + self.hold) * t_max and t_max > 0
+
+    @property
+    def t_max(self) -> float:
+        return time_of_max(np.array(self.t), np.array(self.s), self.rel_tol) if self.t else math.nan

@@ -1,0 +1,194 @@
+"""Pure pieces of the disintegration driver: configuration, fronts, swelling bookkeeping, macro steps, checkpoints, pore cells."""
+
+import json
+import math
+
+import numpy as np
+import pandas as pd
+import pytest
+
+import params
+from disintegration import ModelFront, ParticleSwelling, PowerLawFront, StopRule, choose_interval, validate, z_for
+from disintegration.checkpoint import latest_checkpoint, read_checkpoint, write_checkpoint
+from liquid.cells import pore_cells, solid_angles
+from liquid.front import FrontIntegrator, PowerLaw
+from params import ParameterError
+from swelling.model import radius
+
+
+@pytest.fixture()
+def compact_folder(tmp_path):
+    """A fake compaction run folder (manifest + state file) - enough for validation."""
+    d = tmp_path / "compact"
+    d.mkdir()
+    (d / "state.xml").write_text("<yade/>")
+    (d / "manifest.json").write_text(json.dumps({"kind": "compaction", "parameters": {"formulation": "PH101_CCS5", "voxel_box_shrink_d50": 2.0}, "results": {}}))
+    return d
+
+
+def test_defaults_validate_with_a_compaction_folder(compact_folder):
+    cfg = validate({"state": str(compact_folder)})
+    assert cfg.scheme == "quasistatic" and cfg.liquid_mode == "power_law" and cfg.formulation == "PH101_CCS5"
+    assert cfg.rt_damping == params.load_dem().damping.swelling_power_law
+    model = validate({"state": str(compact_folder), "liquid_mode": "model"})
+    assert model.z == pytest.approx(0.00522)  # Table 6.4
+    assert model.cells_every == 1 and model.rt_damping == params.load_dem().damping.swelling_model
+
+
+@pytest.mark.parametrize(
+    "raw, words",
+    [
+        ({"scheme": "fast"}, ["scheme = 'fast'", "quasistatic", "realtime"]),
+        ({"radius_step": 0.0}, ["radius_step = 0.0", "(0.0, 0.5]"]),
+        ({"relax_tol": -1}, ["relax_tol = -1"]),
+        ({"end_time": float("nan")}, ["end_time", "finite"]),
+        ({"z_source": "given"}, ["z = None", "z_source = 'given'"]),
+        ({"cells_every": 3, "liquid_mode": "model"}, ["cells_every = 3"]),
+        ({"dt_min": 1.0, "dt_max": 0.1}, ["dt_min = 1.0", "dt_max"]),
+        ({"threads": 0}, ["threads = 0"]),
+        ({"bogus": 1}, ["bogus", "unknown parameter"]),
+    ],
+)
+def test_bad_values_name_key_value_and_range(compact_folder, raw, words):
+    with pytest.raises(ParameterError) as err:
+        validate({"state": str(compact_folder), **raw}, source="t.table:2")
+    msg = str(err.value)
+    assert "t.table:2" in msg
+    for w in words:
+        assert w in msg
+
+
+def test_missing_or_wrong_state_folder(tmp_path):
+    with pytest.raises(ParameterError, match="no such folder"):
+        validate({"state": str(tmp_path / "nope")})
+    (tmp_path / "manifest.json").write_text(json.dumps({"kind": "disintegration"}))
+    with pytest.raises(ParameterError, match="manifest kind"):
+        validate({"state": str(tmp_path)})
+
+
+def test_z_regression_follows_section_6_3_1():
+    assert z_for("PH101_e15", "regression", 0.15) == pytest.approx(1.2293 * 0.15**2.5896)
+    # PH101/CCS: exponent method anchored at z_CCS(c) at 15 % (Table 6.5 gives z(15 %) = z_CCS)
+    assert z_for("PH101_CCS5", "regression", 0.15) == pytest.approx(0.0097 - 0.0781 * 0.05, rel=1e-12)
+    with pytest.raises(ParameterError):
+        z_for("PH101_CCS5_missing", "calibrated", 0.15)
+
+
+def test_power_law_front_interface():
+    f = PowerLawFront(PowerLaw.from_mm(0.2395, 0.547))
+    dt = f.time_for_advance(1e-4)
+    f.advance(dt)
+    assert f.depth == pytest.approx(1e-4, rel=1e-12)
+    assert f.crossing_time(1e-4) == pytest.approx(dt, rel=1e-12)
+
+
+def test_model_front_crossing_times_and_advance_match_closed_form():
+    integ = FrontIntegrator(0.15, 40e-6, 0.01, 0.0723, math.radians(64.3), 1e-3)
+    f = ModelFront(integ)
+    r_c, eps = 10e-6, 0.15
+    dt = f.time_for_advance(50e-6, r_c, eps)
+    f.advance(dt, r_c, eps)
+    assert f.depth == pytest.approx(50e-6, rel=1e-10)
+    assert f.depth == pytest.approx(float(integ.closed_form(dt, r_c, eps)), rel=1e-12)
+    # L^2 is linear in time within the step: the crossing time of 25 um is a quarter of the step
+    assert f.crossing_time(25e-6) == pytest.approx(dt / 4, rel=1e-10)
+    s = f.state()
+    g = ModelFront(FrontIntegrator(0.15, 40e-6, 0.01, 0.0723, math.radians(64.3), 1e-3))
+    g.restore(s)
+    assert g.depth == f.depth and g.time == f.time
+
+
+def _pack():
+    mats = params.load_materials()
+    materials = [(mats[m].diffusivity, mats[m].q_max, mats[m].true_density) for m in ("PH101", "CCS")]
+    r0 = np.array([40e-6, 35e-6, 27e-6, 30e-6])
+    return ParticleSwelling(r0, [0, 0, 1, 1], materials, 1000.0), materials, r0
+
+
+def test_particle_swelling_is_exact_for_constant_fw_and_any_update_length():
+    sw, materials, r0 = _pack()
+    sw.f_w = np.array([0.5, 1.0, 0.3, 0.8])
+    sw.wet_particles(np.array([True, True, True, False]), np.array([0.0, 0.2, 0.1, 0.0]))
+    for a, b in [(0.0, 0.05), (0.05, 0.6), (0.6, 2.0)]:  # uneven updates, one starting before a particle is wet
+        sw.advance(a, b)
+    r = sw.radii()
+    for k, (mi, t0) in enumerate([(0, 0.0), (0, 0.2), (1, 0.1)]):
+        D, q, rho = materials[mi]
+        assert r[k] == pytest.approx(float(radius(2.0 - t0, r0[k], D, q, rho, 1000.0, sw.f_w[k])), rel=1e-10)
+    assert r[3] == r0[3]
+
+
+def test_choose_interval_respects_every_bound():
+    sw, _, r0 = _pack()
+    front = PowerLawFront(PowerLaw.from_mm(0.2395, 0.547))
+    depth = np.array([10e-6, 60e-6, 120e-6, 400e-6])
+    kw = dict(radius_step=0.05, front_step=79e-6, dt_max=0.5, dt_min=1e-4)
+    dt = choose_interval(front, sw, depth, **kw)
+    # front bound: L(dt) <= 79 um; the particles within reach (10 and 60 um deep) bound dt by their onset rate
+    assert front.law.depth(dt) <= 79e-6 * (1 + 1e-12)
+    onset = sw.relative_rate(np.array([True, True, False, False]), at_onset=True).max()
+    assert dt == pytest.approx(min(front.law.time_to_depth(79e-6), 0.05 / onset), rel=1e-12)
+    # a CCS particle within reach swells ~6x faster at onset and shortens the step
+    dt_ccs = choose_interval(front, sw, np.array([10e-6, 60e-6, 70e-6, 400e-6]), **kw)
+    assert dt_ccs == pytest.approx(0.05 / sw.relative_rate(np.array([True, True, True, False]), at_onset=True).max(), rel=1e-12)
+    assert choose_interval(front, sw, depth, **dict(kw, dt_max=1e-3)) == pytest.approx(1e-3)
+    assert choose_interval(front, sw, depth, **kw, until=1e-3) == pytest.approx(1e-3)
+    assert choose_interval(front, sw, np.full(4, 10.0), **dict(kw, front_step=1.0)) == pytest.approx(0.5)  # nothing in reach
+
+
+def test_stop_rule_waits_after_the_maximum():
+    rule = StopRule(hold=0.5, rel_tol=0.0)
+    t = np.linspace(0, 10, 101)
+    s = np.minimum(t, 4.0)  # plateau from t = 4
+    stops = [rule.update(a, b) for a, b in zip(t, s)]
+    first = t[int(np.argmax(stops))]
+    assert rule.t_max == pytest.approx(4.0) and first == pytest.approx(6.0)
+
+
+def test_checkpoint_is_atomic_and_readable(tmp_path):
+    arrays = {"tau": np.arange(3.0)}
+    ts = pd.DataFrame({"update": [0, 1], "time_s": [0.0, 0.1]})
+
+    def save(path):
+        path.write_text("state")
+
+    write_checkpoint(tmp_path, save, arrays, {"t": 0.1}, ts)
+    assert latest_checkpoint(tmp_path) == tmp_path / "checkpoint"
+    # a crash while writing the next one leaves the previous complete one
+    (tmp_path / "checkpoint.tmp").mkdir()
+    a, meta, ts2 = read_checkpoint(latest_checkpoint(tmp_path))
+    np.testing.assert_array_equal(a["tau"], arrays["tau"])
+    assert meta == {"t": 0.1} and ts2.equals(ts)
+
+    def failing(path):
+        raise OSError("disk full")
+
+    with pytest.raises(OSError):
+        write_checkpoint(tmp_path, failing, arrays, {"t": 0.2}, ts)
+    assert read_checkpoint(latest_checkpoint(tmp_path))[1] == {"t": 0.1}
+
+
+def test_pore_cells_of_a_regular_tetrahedron_of_touching_spheres():
+    r = 1e-4
+    x = np.array([[1, 1, 1], [1, -1, -1], [-1, 1, -1], [-1, -1, 1]], float) * r / np.sqrt(2)  # edge 2 r
+    np.testing.assert_allclose(solid_angles(x[None]), np.arccos(23 / 27), rtol=1e-12)
+    far = x.mean(axis=0) + [0, 0, 10 * r]  # a fifth point: Delaunay needs it only to have a second cell
+    cells = pore_cells(np.vstack([x, far]), np.full(5, r))
+    k = int(np.argmin(np.linalg.norm(cells.barycentre - x.mean(axis=0), axis=1)))
+    assert cells.inscribed_radius[k] == pytest.approx(r * (np.sqrt(6) / 2 - 1), rel=1e-12)
+    volume = (2 * r) ** 3 / (6 * np.sqrt(2))
+    assert cells.volume[k] == pytest.approx(volume, rel=1e-12)
+    assert cells.porosity[k] == pytest.approx(1 - 4 * np.arccos(23 / 27) * r**3 / 3 / volume, rel=1e-12)
+
+
+def test_solid_angles_around_interior_points_close_the_sphere():
+    rng = np.random.default_rng(3)
+    x = rng.random((300, 3))
+    cells = pore_cells(x, np.full(300, 0.01), min_volume_fraction=0.0)
+    om = np.bincount(cells.vertices.ravel(), solid_angles(x[cells.vertices]).ravel(), minlength=300)
+    inner = np.all((x > 0.25) & (x < 0.75), axis=1)
+    np.testing.assert_allclose(om[inner], 4 * np.pi, rtol=1e-9)
+    # cells tile the hull: their volumes add up to its volume
+    from scipy.spatial import ConvexHull
+
+    assert cells.volume.sum() == pytest.approx(ConvexHull(x).volume, rel=1e-9)

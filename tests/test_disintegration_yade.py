@@ -1,0 +1,173 @@
+"""A tiny compact (150 spheres) swollen by yade_scripts/disintegrate.py: front, wetting, scaling, contacts, schemes, resume."""
+
+import json
+import os
+import signal
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+import pandas as pd
+import pytest
+
+import params
+from analysis.yade_runner import run_script, write_table
+
+ROOT = Path(__file__).resolve().parent.parent
+pytestmark = pytest.mark.yade
+
+
+@pytest.fixture(scope="module")
+def compact(tmp_path_factory):
+    tmp = tmp_path_factory.mktemp("compact")
+    out = tmp / "run"
+    p = dict(formulation="PH101_e22", n_particles={"PH101": 150}, die_radius=0.22e-3, out=str(out), voxel_box_shrink_d50=0.5, curve_voxel_resolution=0, seed=5)
+    res = run_script("compact.py", p, tmp)
+    assert res.returncode == 0, res.stdout_path.read_text()[-3000:]
+    return out
+
+
+def disintegrate(compact, tmp, **extra):
+    p = dict(state=str(compact), out=str(tmp / "run"), stop="end_time", voxel_resolution=50, vtk=False, **extra)
+    res = run_script("disintegrate.py", p, tmp)
+    return res, tmp / "run"
+
+
+@pytest.fixture(scope="module")
+def quasistatic(compact, tmp_path_factory):
+    res, out = disintegrate(compact, tmp_path_factory.mktemp("qs"), end_time=0.4, snapshot_interval=0.2)
+    assert res.returncode == 0, res.stdout_path.read_text()[-3000:]
+    return out
+
+
+def snapshots(run):
+    idx = pd.read_csv(run / "snapshots" / "index.csv")
+    return [dict(np.load(run / f)) for f in idx["file"]]
+
+
+def test_power_law_front_advances_as_a_t_to_the_b(quasistatic):
+    ts = pd.read_csv(quasistatic / "timeseries.csv")
+    law = params.load_liquid().power_law["PH101_e22"]
+    assert len(ts) >= 3
+    np.testing.assert_allclose(ts["front_depth_m"], law.a * ts["time_s"] ** law.b, rtol=1e-12, atol=0)
+    assert ts["time_s"].iloc[-1] == pytest.approx(0.4)
+    assert ts["time_s"].is_monotonic_increasing and ts["update"].is_unique
+
+
+def test_wetted_particles_swell_and_dry_ones_do_not(quasistatic):
+    last = snapshots(quasistatic)[-1]
+    wet = np.isfinite(last["swell_start_s"])
+    assert 0 < wet.sum() < wet.size  # the front is inside the tablet at t = 0.4 s
+    assert np.all(last["radius_m"][wet] > last["radius0_m"][wet])
+    np.testing.assert_array_equal(last["radius_m"][~wet], last["radius0_m"][~wet])
+    depth = last["z_top_m"] - last["position_m"][:, 2]
+    d50 = params.load_dem().psd["PH101"].dem_d50
+    # wetted particles had their centre above the front; dry ones below it (up to what relaxation moved them)
+    assert np.all(depth[~wet] > last["front_depth_m"] - 0.1 * d50)
+    assert np.all(depth[wet] < last["front_depth_m"] + 0.1 * d50)
+
+
+def test_mass_and_all_inertia_components_scale_with_growth(quasistatic):
+    first, last = snapshots(quasistatic)[0], snapshots(quasistatic)[-1]
+    f = last["radius_m"] / first["radius_m"]
+    np.testing.assert_allclose(last["mass_kg"] / first["mass_kg"], f**3, rtol=1e-9)
+    np.testing.assert_allclose(last["inertia_kg_m2"] / first["inertia_kg_m2"], (f**5)[:, None] * np.ones(3), rtol=1e-9)
+
+
+def test_outputs_and_manifest(quasistatic):
+    man = json.loads((quasistatic / "manifest.json").read_text())
+    assert man["kind"] == "disintegration" and man["results"]["stop_reason"] == "end_time reached"
+    ts = pd.read_csv(quasistatic / "timeseries.csv")
+    for col in ("front_depth_m", "swelling_m", "t_star", "released_fraction", "largest_fragment_fraction", "fragments", "force_mean_N", "porosity_voxel_tablet", "relax_steps"):
+        assert col in ts.columns
+    assert ts["swelling_m"].iloc[-1] > 0
+    assert (ts["relax_steps"].iloc[1:] > 0).all()
+    snap = snapshots(quasistatic)[0]
+    assert snap["cell_radius_m"].size > 0 and np.all(snap["cell_radius_m"] >= 0)
+    assert not (quasistatic / "checkpoint").exists()
+
+
+GROW = """
+import sys
+sys.path.insert(0, {root!r})
+from yade import O, utils
+from yade.wrapper import *
+from yade_scripts.bridge import force_collider_rerun
+O.materials.append(LudingMat(k1=1e4, kp=1.4e5, kc=1e3, ks=1e3, PhiF=0.999, G0=0, frictionAngle=0.4, density=1500))
+a = O.bodies.append(utils.sphere((0, 0, 0), 1e-4))
+b = O.bodies.append(utils.sphere((3.2e-4, 0, 0), 1e-4))
+O.engines = [ForceResetter(), InsertionSortCollider([Bo1_Sphere_Aabb(aabbEnlargeFactor=1.05)]),
+    InteractionLoop([Ig2_Sphere_Sphere_ScGeom(interactionDetectionFactor=1.05)], [Ip2_LudingMat_LudingMat_LudingPhys()], [Law2_ScGeom_LudingPhys_Basic()]),
+    NewtonIntegrator(damping=0.5)]
+O.dt = 1e-7
+O.run(20, True)
+for i in (a, b):
+    O.bodies[i].shape.radius = 1.7e-4   # now overlapping by 20 um, without moving
+if {force}:
+    force_collider_rerun((1, 1, 1))
+O.run(5, True)
+real = O.interactions.has(a, b) and O.interactions[a, b].isReal
+print("CONTACT", int(real))
+"""
+
+
+@pytest.mark.parametrize("force", [False, True])
+def test_growth_made_contacts_need_a_forced_collider_run(tmp_path, force):
+    script = tmp_path / "grow.py"
+    script.write_text(GROW.format(root=str(ROOT), force=force))
+    proc = subprocess.run(["yade", "-n", "-x", str(script)], capture_output=True, text=True, timeout=120, cwd=tmp_path)
+    assert proc.returncode == 0, proc.stdout[-2000:] + proc.stderr[-2000:]
+    line = [ln for ln in proc.stdout.splitlines() if ln.startswith("CONTACT")][0]
+    # YADE's collider misses growth-made contacts unless forced; the driver forces it after every radius update
+    assert line == f"CONTACT {int(force)}"
+
+
+def test_realtime_scheme_runs_with_thesis_stepping(compact, tmp_path):
+    res, out = disintegrate(compact, tmp_path, scheme="realtime", update_steps=2000, end_time=0.01)
+    assert res.returncode == 0, res.stdout_path.read_text()[-3000:]
+    ts = pd.read_csv(out / "timeseries.csv")
+    np.testing.assert_allclose(np.diff(ts["time_s"]), 2000 * 1e-6, rtol=1e-9)
+    man = json.loads((out / "manifest.json").read_text())
+    assert man["dem_steps"] == 1 + 5 * 2000 and man["results"]["dt_s"] == pytest.approx(1e-6)
+
+
+def test_bad_parameters_fail_before_yade_builds_anything(compact, tmp_path):
+    res, out = disintegrate(compact, tmp_path, scheme="fast")
+    assert res.returncode == 2
+    text = res.stdout_path.read_text()
+    assert "scheme = 'fast'" in text and "quasistatic" in text
+    assert not out.exists()
+
+
+def test_resume_after_sigkill_gives_the_same_time_series(compact, tmp_path):
+    common = dict(end_time=0.6, dt_max=0.05, checkpoint_every=2, snapshot_interval=0.0)
+    ref_res, ref = disintegrate(compact, tmp_path / "ref", **common)
+    assert ref_res.returncode == 0, ref_res.stdout_path.read_text()[-2000:]
+    # the same run, killed mid-way
+    work = tmp_path / "killed"
+    work.mkdir()
+    p = dict(state=str(compact), out=str(work / "run"), stop="end_time", voxel_resolution=50, vtk=False, **common)
+    table = write_table(work / "params.table", p)
+    env = {**os.environ, "YADE_BATCH": f"{table}:2", "OMP_NUM_THREADS": "1"}
+    proc = subprocess.Popen(["yade", "-n", "-x", str(ROOT / "yade_scripts" / "disintegrate.py")], cwd=work, env=env, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL, start_new_session=True)
+    ts_path = work / "run" / "timeseries.csv"
+    deadline = time.time() + 300
+    while time.time() < deadline:
+        if ts_path.exists() and len(pd.read_csv(ts_path)) >= 6:
+            break
+        time.sleep(0.2)
+    os.killpg(proc.pid, signal.SIGKILL)
+    proc.wait()
+    assert not (work / "run" / "manifest.json").exists(), "the run finished before it was killed; make it longer"
+    p["resume"] = 1
+    res = run_script("disintegrate.py", p, work)
+    assert res.returncode == 0, res.stdout_path.read_text()[-2000:]
+    a, b = pd.read_csv(ref / "timeseries.csv"), pd.read_csv(work / "run" / "timeseries.csv")
+    assert list(b["update"]) == list(range(len(b)))  # no duplicated or missing rows
+    assert len(a) == len(b)
+    np.testing.assert_allclose(b["time_s"], a["time_s"], rtol=1e-9)
+    np.testing.assert_allclose(b["front_depth_m"], a["front_depth_m"], rtol=1e-9)
+    np.testing.assert_allclose(b["swelling_m"], a["swelling_m"], rtol=0.02, atol=2e-8)
+    assert "resumed from" in (work / "run" / "log.txt").read_text()

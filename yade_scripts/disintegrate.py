@@ -1,0 +1,586 @@
+"""Liquid uptake, swelling and break-up of a compacted DEM tablet (thesis 5.2.3, 6.2.2, Appendix A.2.1/A.2.2).
+
+Run ``yade -n -x yade_scripts/disintegrate.py`` (the default compaction folder
+``runs/compact_PH101_e15``) or through yade-batch; parameters come from
+``readParamsFromTable`` (all of them, with defaults and ranges, in
+``disintegration/config.py``) and are validated before YADE builds anything.
+
+The compact is reloaded, punches and die removed, gravity off.  Pore cells
+come from a triangulation of the particle centres (``liquid/cells.py``; it
+replaces ``TwoPhaseFlowEngine.initialization()``, which cannot re-triangulate
+in this YADE build - see there), so no boundary walls are needed; a domain
+``domain_margin`` tablet sizes around the tablet bounds where particles may go.  The liquid enters through
+the top face; the reference surface is the top particle centre plus the mean
+radius, fixed at t = 0 (as the appendix scripts).  A particle is wetted when
+the front passes its centre and then swells by the exact solution of
+Eq. 5.4-5.5 with ``D_eff = f_w D``; mass and the three inertia components are
+scaled by ``f^3`` and ``f^5``.  Growth alone does not make YADE's collider run
+(see ``tests/test_disintegration_yade.py``): after each radius update the body
+count is changed (a masked helper body appended and erased), which forces it.
+
+Schemes (``scheme``): ``quasistatic`` macro steps with relaxation (default) or
+the thesis's ``realtime`` stepping; see ``disintegration/config.py``.
+Outputs: docs/run_format.md.  Exit codes: 0 done, 2 bad parameters, 3 the
+simulation became invalid (NaN, exploding speeds, particles leaving the
+domain; the last good checkpoint is kept), 1 other errors.
+"""
+
+import os
+import sys
+
+sys.path.insert(0, os.path.dirname(os.path.dirname(os.path.realpath(sys.argv[0]))))
+
+import math  # noqa: E402
+import shutil  # noqa: E402
+import time  # noqa: E402
+from pathlib import Path  # noqa: E402
+
+import numpy as np  # noqa: E402
+import pandas as pd  # noqa: E402
+import yade.config  # noqa: E402
+from yade import O, export, utils  # noqa: E402
+from yade.wrapper import (  # noqa: E402
+    Bo1_Sphere_Aabb,
+    ForceResetter,
+    Ig2_Sphere_Sphere_ScGeom,
+    InsertionSortCollider,
+    InteractionLoop,
+    Ip2_LudingMat_LudingMat_LudingPhys,
+    Law2_ScGeom_LudingPhys_Basic,
+    NewtonIntegrator,
+    Sphere,
+)
+
+import params  # noqa: E402
+from analysis.curves import normalised_time  # noqa: E402
+from analysis.fragments import fragment_summary  # noqa: E402
+from analysis.outputs import atomic_path, manifest, write_csv, write_json  # noqa: E402
+from analysis.probes import probe_height, select_probes  # noqa: E402
+from disintegration.checkpoint import latest_checkpoint, read_checkpoint, write_checkpoint  # noqa: E402
+from disintegration.config import DEFAULTS, validate  # noqa: E402
+from disintegration.fronts import ModelFront, PowerLawFront  # noqa: E402
+from disintegration.macro import ParticleSwelling, StopRule, choose_interval  # noqa: E402
+from liquid.cells import pore_cells as triangulate  # noqa: E402
+from liquid.front import FrontIntegrator  # noqa: E402
+from liquid.pores import FrontPoreState, PoreSampling, wetted_porosity  # noqa: E402
+from params import ParameterError  # noqa: E402
+from swelling.surface import available_surface_fraction  # noqa: E402
+from yade_scripts.bridge import ProgressLog, contact_arrays, force_collider_rerun, save_state, sphere_arrays, sphere_ids  # noqa: E402
+
+
+class InvalidSimulation(RuntimeError):
+    """The packing became invalid; the run stops and keeps its last good checkpoint."""
+
+
+utils.readParamsFromTable(noTableOk=True, **DEFAULTS)
+from yade.params import table  # noqa: E402
+
+raw = {k: getattr(table, k) for k in DEFAULTS}
+if not raw["out"] and os.environ.get("YADE_BATCH"):
+    raw["out"] = f"runs/disintegrate_{O.tags['description'] or O.tags['d.id']}"
+try:
+    cfg = validate(raw, source=os.environ.get("YADE_BATCH") or "readParamsFromTable defaults")
+    OUT = Path(cfg.out)
+    if (OUT / "manifest.json").exists() and not cfg.resume:
+        raise ParameterError(f"out = {cfg.out!r}: a finished run is already there; allowed: a new folder, or resume=1 (which then does nothing)")
+except ParameterError as exc:
+    print(f"ERROR: {exc}", file=sys.stderr)
+    sys.exit(2)
+
+if cfg.resume and (OUT / "manifest.json").exists():
+    print(f"{OUT}: run already complete (manifest.json present); nothing to do")
+    sys.exit(0)
+
+OUT.mkdir(parents=True, exist_ok=True)
+(OUT / "snapshots").mkdir(exist_ok=True)
+log = ProgressLog(OUT / "log.txt")
+T_START = time.time()
+comp_man = __import__("json").loads((Path(cfg.state) / "manifest.json").read_text())
+MATERIAL_NAMES = list(comp_man["material_names"])
+form = params.load_formulation(cfg.formulation)
+mats = params.load_materials()
+dem = params.load_dem()
+liq = params.load_liquid()
+rho_w = params.water_density()
+main_mat = MATERIAL_NAMES[int(np.argmax([form.components[m] for m in MATERIAL_NAMES]))]
+D50 = dem.psd[main_mat].dem_d50 if main_mat in dem.psd else mats[main_mat].d50
+D_MAIN = mats[main_mat].diffusivity
+rules = PoreSampling.from_params(liq.front_model)
+resume_from = latest_checkpoint(OUT) if cfg.resume else None
+if cfg.resume and resume_from is None:
+    log("resume=1 but no complete checkpoint in the run folder: starting from the compact")
+if resume_from:
+    arrays, meta, ts_prev = read_checkpoint(resume_from)
+
+# ----------------------------------------------------------------------------- scene
+O.load(str(resume_from / "state.yade.gz") if resume_from else cfg.state_file)
+if not resume_from:
+    for b in list(O.bodies):
+        if b is not None and not isinstance(b.shape, Sphere):
+            O.bodies.erase(b.id)
+ids = sphere_ids()
+pos0, rad0, _, mass0 = sphere_arrays(ids)
+mat_index = np.array([MATERIAL_NAMES.index(O.bodies[int(i)].material.label) for i in ids], dtype=np.int64)
+
+
+def build_engines(damping):
+    fac = dem.contact_detection
+    O.engines = [
+        ForceResetter(),
+        InsertionSortCollider([Bo1_Sphere_Aabb(aabbEnlargeFactor=fac.aabb_enlarge_factor)], label="collider"),
+        InteractionLoop(
+            [Ig2_Sphere_Sphere_ScGeom(interactionDetectionFactor=fac.interaction_detection_factor)],
+            [Ip2_LudingMat_LudingMat_LudingPhys()],
+            [Law2_ScGeom_LudingPhys_Basic()],
+        ),
+        NewtonIntegrator(damping=damping, gravity=(0, 0, 0), label="newton"),
+    ]
+
+
+damping = cfg.relax_damping if cfg.scheme == "quasistatic" else cfg.rt_damping
+build_engines(damping)
+
+# the domain: particles leaving it stop the run
+if resume_from:
+    DOMAIN_LO, DOMAIN_HI, size0 = np.array(meta["domain_lo"]), np.array(meta["domain_hi"]), float(meta["size0"])
+else:
+    lo0, hi0 = (pos0 - rad0[:, None]).min(axis=0), (pos0 + rad0[:, None]).max(axis=0)
+    size0 = float(np.max(hi0 - lo0))
+    DOMAIN_LO, DOMAIN_HI = lo0 - cfg.domain_margin * size0, hi0 + cfg.domain_margin * size0
+
+
+def mass_scale_factor(radii):
+    """Density scaling of the scheme: the thesis's 3/(4 r) per particle (r in m), or one explicit factor."""
+    if cfg.rt_density_scale is not None:
+        return np.full(radii.size, cfg.rt_density_scale)
+    return 3.0 / (4.0 * radii)
+
+
+if not resume_from:
+    S = mass_scale_factor(rad0)
+    inertia_scale = 15.0 / (16.0 * rad0) if cfg.rt_density_scale is None else S
+    for k, i in enumerate(ids):
+        b = O.bodies[int(i)]
+        b.state.mass = float(b.state.mass * S[k])
+        b.state.inertia = b.state.inertia * float(inertia_scale[k])
+        b.state.vel = (0, 0, 0)
+        b.state.angVel = (0, 0, 0)
+    log(f"mass scaled per particle by {S.min():.3g}..{S.max():.3g} (thesis 3/(4r) rule)" if cfg.rt_density_scale is None else f"mass scaled by {cfg.rt_density_scale:g}")
+_, _, _, mass_now = sphere_arrays(ids)
+dt_crit = math.sqrt(float(mass_now.min()) / dem.luding.kp)
+O.dt = cfg.rt_dt if cfg.scheme == "realtime" else cfg.dt_safety * dt_crit
+if O.dt > 0.5 * dt_crit:
+    log(f"WARNING: dt = {O.dt:.3g} s exceeds 0.5 sqrt(m_min/kp) = {0.5 * dt_crit:.3g} s")
+
+
+def force_collider():
+    """Growth alone does not make the collider run: force it (bridge.force_collider_rerun)."""
+    force_collider_rerun(DOMAIN_HI + size0)
+
+
+# ----------------------------------------------------------------------------- measurements
+def tablet_box(pos, rad, mask):
+    p, r = pos[mask], rad[mask]
+    return (p - r[:, None]).min(axis=0), (p + r[:, None]).max(axis=0)
+
+
+def voxel_porosity(start, end):
+    if np.any(np.asarray(end) - np.asarray(start) <= 0):
+        return math.nan
+    return float(utils.voxelPorosity(int(cfg.voxel_resolution), tuple(map(float, start)), tuple(map(float, end))))
+
+
+def pore_cells(pos, rad, in_tab):
+    """Pore cells of the connected tablet (liquid/cells.py) whose centre lies within its particle centres' extent (thesis filter)."""
+    cells = triangulate(pos[in_tab], rad[in_tab])
+    c = cells.centre
+    inside = np.all((c >= pos[in_tab].min(axis=0)) & (c <= pos[in_tab].max(axis=0)), axis=1)
+    cells = cells.select(inside)
+    return cells.centre, cells.inscribed_radius, cells.porosity, cells.volume
+
+
+def geometry():
+    pos, rad, _, mass = sphere_arrays(ids)
+    pairs, points, fn, _, _ = contact_arrays(ids)
+    return pos, rad, mass, pairs, points, fn
+
+
+# ----------------------------------------------------------------------------- state (fresh or resumed)
+materials = [(mats[m].diffusivity, mats[m].q_max, mats[m].true_density) for m in MATERIAL_NAMES]
+if resume_from:
+    r0 = arrays["radius0_m"]
+else:
+    r0 = rad0.copy()
+swell = ParticleSwelling(r0, mat_index, materials, rho_w)
+pos, rad, mass, pairs, points, fn = geometry()
+if resume_from:
+    swell.restore({k: arrays[k] for k in ("tau", "swell_start", "f_w")})
+    probes_front, probes_back = arrays["probes_front"], arrays["probes_back"]
+    Z_TOP, H0, EPS0, Z_FRONT0, Z_BACK0 = (meta[k] for k in ("z_top", "h0", "eps0", "front_probe_z0", "back_probe_z0"))
+else:
+    swell.f_w = available_surface_fraction(pos, rad, pairs, points, thesis_rules=cfg.fw_thesis_rules)
+    probes_front, probes_back = select_probes(pos, D50)
+    Z_TOP = float(pos[:, 2].max() + rad.mean())
+    frag0 = fragment_summary(len(ids), pairs)
+    lo, hi = tablet_box(pos, rad, frag0["in_largest"])
+    H0 = float(hi[2] - lo[2])
+    sh = cfg.voxel_box_shrink_d50 * D50
+    EPS0 = voxel_porosity(lo + sh, hi - sh)
+    if not math.isfinite(EPS0):
+        EPS0 = float(comp_man["results"]["porosity_voxel_final"])
+    Z_FRONT0 = probe_height(pos, probes_front)
+    Z_BACK0 = probe_height(pos, probes_back)
+log(
+    f"disintegration {cfg.formulation}: {len(ids)} spheres, scheme {cfg.scheme}, front {cfg.liquid_mode}"
+    + (f" (z = {cfg.z:.4g}, {cfg.z_source})" if cfg.liquid_mode == "model" else "")
+    + f", eps0 = {100 * EPS0:.2f} %, H0 = {H0 * 1e6:.0f} um, dt = {O.dt:.3g} s, f_w mean {swell.f_w.mean():.3f}"
+)
+
+if cfg.liquid_mode == "power_law":
+    law = liq.power_law[cfg.formulation]
+    from liquid.front import PowerLaw
+
+    front = PowerLawFront(PowerLaw(law.a, law.b))
+else:
+    w = liq.water
+    front = ModelFront(FrontIntegrator(EPS0, float(r0.mean()), cfg.z, w.surface_tension, w.contact_angle, w.viscosity))
+pore_state = FrontPoreState(H0, rules)
+stop_rule = StopRule(cfg.stop_hold, cfg.stop_rel_tol)
+rows: list[dict] = []
+snap_rows: list[dict] = []
+counters = {"update": 0, "dem_steps": 0, "relax_steps": 0, "wall_before": 0.0, "snap_next": 0.0}
+r_c = math.nan
+eps_wet = EPS0
+if resume_from:
+    front.restore(meta["front"])
+    pore_state.r_c = meta["r_c_frozen"]
+    r_c, eps_wet = meta["r_c"], meta["eps_wet"]
+    stop_rule.t, stop_rule.s = list(meta["stop_t"]), list(meta["stop_s"])
+    counters.update(meta["counters"])
+    rows = ts_prev.to_dict("records")
+    snap_rows = list(meta["snapshots"])
+    log(f"resumed from {resume_from.name} at t = {front.time:.4g} s (update {counters['update']}, {len(rows)} rows)")
+
+t_front_bottom = front.law.time_to_depth(H0) if cfg.liquid_mode == "power_law" else math.nan
+t_expected = cfg.end_time
+if cfg.stop == "max" and math.isfinite(t_front_bottom):
+    t_expected = min(cfg.end_time, (1.0 + cfg.stop_hold) * (t_front_bottom + float(np.median(r0)) ** 2 / D_MAIN))
+
+
+def wetted_box_porosity(pos, rad, in_tab):
+    lo, hi = tablet_box(pos, rad, in_tab)
+    sh = cfg.voxel_box_shrink_d50 * D50
+    z_front = Z_TOP - front.depth
+    return voxel_porosity(lo + sh, hi - sh), voxel_porosity((lo[0] + sh, lo[1] + sh, max(z_front, lo[2] + sh)), hi - sh)
+
+
+def measure(pos, rad, pairs, fn, need_cells):
+    """One row of the time series (and the cell arrays when the triangulation ran)."""
+    global r_c, eps_wet
+    frag = fragment_summary(len(ids), pairs, mat_index, len(MATERIAL_NAMES))
+    in_tab = frag["in_largest"]
+    lo, hi = tablet_box(pos, rad, in_tab)
+    eps_tab = eps_wetv = math.nan
+    if cfg.porosity_every and counters["update"] % cfg.porosity_every == 0 or cfg.wetted_porosity == "voxel":
+        eps_tab, eps_wetv = wetted_box_porosity(pos, rad, in_tab)
+    cells = None
+    n_cells, mean_pore, eps_cells = 0, math.nan, math.nan
+    if need_cells:
+        c, cr, cp, cv = pore_cells(pos, rad, in_tab)
+        cells = (c, cr, cp, cv)
+        n_cells = int(c.shape[0])
+        keep = cr < rules.max_pore_radius
+        mean_pore = float(cr[keep].mean()) if np.any(keep) else math.nan
+        r_c = pore_state.update(c[:, 2], cr, Z_TOP, front.depth)
+        eps_cells = wetted_porosity(c[:, 2], cp, cr, Z_TOP, front.depth, EPS0, rules)
+    if cfg.liquid_mode == "model":
+        if cfg.wetted_porosity == "voxel":
+            eps_wet = EPS0 if front.depth <= rules.initial_porosity_depth or not math.isfinite(eps_wetv) else eps_wetv
+        else:
+            eps_wet = eps_cells
+        if not math.isfinite(r_c):
+            keep = cells[1] < rules.max_pore_radius
+            r_c = pore_state.r_c = float(cells[1][keep].mean())
+    fz = probe_height(pos, probes_front, in_tab)
+    bz = probe_height(pos, probes_back, in_tab)
+    swelling_m = fz - Z_FRONT0 if math.isfinite(fz) else math.nan
+    fmag = np.linalg.norm(fn, axis=1) if len(fn) else np.zeros(1)
+    row = {
+        "update": counters["update"],
+        "time_s": front.time,
+        "front_depth_m": front.depth,
+        "z_front_m": Z_TOP - front.depth,
+        "r_c_m": r_c,
+        "capillary_pressure_Pa": front.pc,
+        "permeability_m2": front.permeability,
+        "eps_wetted": eps_wet if cfg.liquid_mode == "model" else math.nan,
+        "eps_wetted_cells": eps_cells,
+        "porosity_voxel_tablet": eps_tab,
+        "porosity_voxel_wetted": eps_wetv,
+        "n_cells": n_cells,
+        "mean_pore_radius_m": mean_pore,
+        "tablet_height_m": float(hi[2] - lo[2]),
+        "tablet_radius_m": float(np.max(np.hypot(pos[in_tab, 0], pos[in_tab, 1]) + rad[in_tab])),
+        "front_probe_z_m": fz,
+        "back_probe_z_m": bz,
+        "swelling_m": swelling_m,
+        "swelling_normalised": math.nan,
+        "t_star": float(normalised_time(front.time, D_MAIN, H0)),
+        "wetted_fraction": float(swell.wet.mean()),
+        "released_fraction": frag["released_fraction"],
+        **{f"released_fraction_{m}": v for m, v in zip(MATERIAL_NAMES, frag["released_fraction_by_material"])},
+        "largest_fragment_fraction": frag["largest_fraction"],
+        "fragments": frag["fragments"],
+        "force_mean_N": float(fmag.mean()),
+        "force_max_N": float(fmag.max()),
+        "dem_steps": counters["dem_steps"],
+        "relax_steps": counters["relax_steps_last"] if "relax_steps_last" in counters else 0,
+        "unbalanced_force": float(utils.unbalancedForce()),
+        "wall_s": counters["wall_before"] + time.time() - T_START,
+    }
+    return row, frag, cells
+
+
+def check_valid(pos, rad):
+    if not (np.all(np.isfinite(pos)) and np.all(np.isfinite(rad))):
+        raise InvalidSimulation("NaN in particle positions or radii")
+    vel = np.array([tuple(O.bodies[int(i)].state.vel) for i in ids], float)
+    vmax = float(np.linalg.norm(vel, axis=1).max())
+    if vmax > cfg.max_speed:
+        raise InvalidSimulation(f"a particle moves at {vmax:.3g} m/s > max_speed = {cfg.max_speed} m/s (exploding packing)")
+    out = np.any((pos < DOMAIN_LO) | (pos > DOMAIN_HI), axis=1)
+    if np.any(out):
+        raise InvalidSimulation(f"{int(out.sum())} particle(s) left the domain (domain_margin = {cfg.domain_margin} tablet sizes)")
+
+
+def write_snapshot(pos, rad, pairs, fn_body, frag, cells):
+    k = len(snap_rows)
+    data = dict(
+        time_s=np.array(front.time),
+        front_depth_m=np.array(front.depth),
+        z_top_m=np.array(Z_TOP),
+        position_m=pos,
+        radius_m=rad,
+        radius0_m=swell.r0,
+        mass_kg=np.array([O.bodies[int(i)].state.mass for i in ids]),
+        inertia_kg_m2=np.array([tuple(O.bodies[int(i)].state.inertia) for i in ids]),
+        material_index=mat_index,
+        material_names=np.array(MATERIAL_NAMES),
+        force_N=fn_body,
+        swell_start_s=swell.swell_start,
+        f_w=swell.f_w,
+        in_largest_fragment=frag["in_largest"],
+        contact_pair=pairs,
+    )
+    if cells is not None:
+        data.update(cell_centre_m=cells[0], cell_radius_m=cells[1], cell_porosity=cells[2], cell_volume_m3=cells[3])
+    name = f"snap_{k:04d}.npz"
+    with atomic_path(OUT / "snapshots" / name, suffix=".npz") as tmp:
+        with open(tmp, "wb") as fh:
+            np.savez_compressed(fh, **data)
+    if cfg.vtk:
+        (OUT / "vtk").mkdir(exist_ok=True)
+        vtk = export.VTKExporter(str(OUT / "vtk" / f"particles_{k:04d}"))
+        vtk.exportSpheres(ids=[int(i) for i in ids], what=dict(radius="b.shape.radius", velocity="b.state.vel", material="b.material.id"))
+    snap_rows.append({"snapshot": k, "time_s": front.time, "front_depth_m": front.depth, "file": f"snapshots/{name}"})
+    write_csv(OUT / "snapshots" / "index.csv", pd.DataFrame(snap_rows))
+
+
+def body_forces():
+    return np.array([tuple(O.forces.f(int(i))) for i in ids], float).reshape(-1, 3)
+
+
+def finish_rows():
+    df = pd.DataFrame(rows)
+    if len(df):
+        smax = np.nanmax(df["swelling_m"].to_numpy()) if np.any(np.isfinite(df["swelling_m"])) else math.nan
+        df["swelling_normalised"] = df["swelling_m"] / smax if smax and math.isfinite(smax) and smax > 0 else math.nan
+    return df
+
+
+def checkpoint():
+    meta = {
+        "domain_lo": DOMAIN_LO, "domain_hi": DOMAIN_HI, "size0": size0,
+        "z_top": Z_TOP, "h0": H0, "eps0": EPS0, "front_probe_z0": Z_FRONT0, "back_probe_z0": Z_BACK0,
+        "front": front.state(), "r_c_frozen": pore_state.r_c, "r_c": r_c, "eps_wet": eps_wet,
+        "stop_t": stop_rule.t, "stop_s": stop_rule.s,
+        "counters": {**counters, "wall_before": counters["wall_before"] + time.time() - T_START},
+        "snapshots": snap_rows,
+    }
+    arrays = {"radius0_m": swell.r0, "probes_front": probes_front, "probes_back": probes_back, **swell.state()}
+    write_checkpoint(OUT, save_state, arrays, meta, pd.DataFrame(rows))
+
+
+def set_radii(new_r):
+    """Apply radii; mass x f^3 and all inertia components x f^5 (Eq. 5.10-5.12)."""
+    _, old_r, _, _ = sphere_arrays(ids)
+    f = new_r / old_r
+    for k, i in enumerate(ids):
+        if f[k] != 1.0:
+            b = O.bodies[int(i)]
+            b.shape.radius = float(new_r[k])
+            b.state.mass = float(b.state.mass * f[k] ** 3)
+            b.state.inertia = b.state.inertia * float(f[k] ** 5)
+    force_collider()
+
+
+def relax():
+    """Quasi-static relaxation: run DEM until the unbalanced force is below relax_tol (or the step cap)."""
+    n = 0
+    while n < cfg.relax_max_steps:
+        O.run(cfg.relax_chunk, True)
+        n += cfg.relax_chunk
+        if n >= cfg.relax_min_steps and utils.unbalancedForce() < cfg.relax_tol:
+            break
+    # the relaxed packing is at rest: its fictitious kinetic energy is not carried into the next step
+    # (local damping acts on forces only, so a particle pushed free would otherwise drift forever)
+    for i in ids:
+        b = O.bodies[int(i)]
+        b.state.vel = (0, 0, 0)
+        b.state.angVel = (0, 0, 0)
+    return n
+
+
+def wet_new(pos, t_old):
+    """Wet the dry particles the front has passed; their start is the exact crossing time (quasistatic) or now (realtime)."""
+    depth = Z_TOP - pos[:, 2]
+    crossed = (~swell.wet) & (depth <= front.depth)
+    if cfg.scheme == "quasistatic":
+        start = np.clip(front.crossing_time(np.maximum(depth, 0.0)), t_old, front.time)
+    else:
+        start = np.full(depth.size, front.time)
+    return swell.wet_particles(crossed, start)
+
+
+def snapshot_due(t):
+    return t + 1e-12 >= counters["snap_next"]
+
+
+def next_event_time():
+    times = [cfg.end_time]
+    if cfg.snapshot_interval > 0:
+        times.append(counters["snap_next"])
+    times += [s for s in cfg.snapshot_times if s > front.time + 1e-12]
+    return min(t for t in times if t > front.time + 1e-12) if any(t > front.time + 1e-12 for t in times) else cfg.end_time
+
+
+def bump_snapshot_clock(t):
+    future = [s for s in cfg.snapshot_times if s > t + 1e-12]
+    nxt = (math.floor(t / cfg.snapshot_interval + 1e-9) + 1) * cfg.snapshot_interval if cfg.snapshot_interval > 0 else math.inf
+    counters["snap_next"] = min([nxt] + future)
+
+
+def record_update(pos, rad, pairs, fn):
+    need_cells = cfg.liquid_mode == "model" or (cfg.cells_every and counters["update"] % cfg.cells_every == 0)
+    snap = snapshot_due(front.time) or counters["update"] == 0
+    row, frag, cells = measure(pos, rad, pairs, fn, need_cells or snap)
+    rows.append(row)
+    stop = cfg.stop == "max" and stop_rule.update(front.time, row["swelling_m"] if math.isfinite(row["swelling_m"]) else 0.0)
+    done = stop or front.time >= cfg.end_time - 1e-12
+    if snap or done:
+        write_snapshot(pos, rad, pairs, body_forces(), frag, cells)
+        bump_snapshot_clock(front.time)
+    write_csv(OUT / "timeseries.csv", finish_rows())
+    frac = min(0.99, front.time / t_expected) if t_expected > 0 else 0.0
+    log(
+        f"update {counters['update']:5d} t = {front.time:8.4f} s L = {front.depth * 1e6:7.1f} um wet {100 * row['wetted_fraction']:5.1f} % "
+        f"swelling {row['swelling_m'] * 1e6:7.2f} um released {100 * row['released_fraction']:5.2f} % relax {row['relax_steps']:5d} steps",
+        1.0 if done else frac,
+    )
+    return ("swelling maximum passed" if stop else "end_time reached") if done else None
+
+
+# ----------------------------------------------------------------------------- main loop
+stop_reason = None
+try:
+    if not rows:  # t = 0
+        counters["relax_steps_last"] = 0
+        O.run(1, True)
+        counters["dem_steps"] += 1
+        pos, rad, mass, pairs, points, fn = geometry()
+        check_valid(pos, rad)
+        stop_reason = record_update(pos, rad, pairs, fn)
+        checkpoint()
+    while stop_reason is None:
+        counters["update"] += 1
+        t_old = front.time
+        if cfg.fw_policy == "each_update" and counters["update"] > 1:
+            pos, rad, mass, pairs, points, fn = geometry()
+            fw = available_surface_fraction(pos, rad, pairs, points, thesis_rules=cfg.fw_thesis_rules)
+            swell.f_w = np.where(swell.wet, fw, swell.f_w)
+        if cfg.scheme == "quasistatic":
+            pos, _, _, _, _, _ = geometry()
+            dt = choose_interval(
+                front, swell, Z_TOP - pos[:, 2], radius_step=cfg.radius_step, front_step=cfg.front_step_d50 * D50,
+                dt_max=cfg.dt_max, dt_min=cfg.dt_min, pore=(r_c, eps_wet), until=next_event_time(),
+            )
+            front.advance(dt, r_c, eps_wet)
+            wet_new(pos, t_old)
+            swell.advance(t_old, front.time)
+            set_radii(swell.radii())
+            n = relax()
+        else:
+            n = cfg.update_steps
+            O.run(n, True)
+            front.advance(n * O.dt, r_c, eps_wet)
+            pos, _, _, _, _, _ = geometry()
+            swell.advance(t_old, front.time)  # particles wetted earlier grow from their start
+            wet_new(pos, t_old)  # newly wetted ones start now (thesis)
+            set_radii(swell.radii())
+        counters["dem_steps"] += n
+        counters["relax_steps"] += n
+        counters["relax_steps_last"] = n
+        pos, rad, mass, pairs, points, fn = geometry()
+        check_valid(pos, rad)
+        stop_reason = record_update(pos, rad, pairs, fn)
+        if stop_reason or counters["update"] % cfg.checkpoint_every == 0:
+            checkpoint()
+except InvalidSimulation as exc:
+    log(f"FAILED: {exc} at t = {front.time:.4g} s; last good checkpoint kept in {OUT / 'checkpoint'}")
+    sys.exit(3)
+except Exception as exc:
+    log(f"FAILED: {type(exc).__name__}: {exc}")
+    raise
+
+# ----------------------------------------------------------------------------- results
+df = finish_rows()
+write_csv(OUT / "timeseries.csv", df)
+t = df["time_s"].to_numpy()
+s = df["swelling_m"].fillna(0.0).to_numpy()
+from analysis.curves import time_of_max  # noqa: E402
+
+t_max = time_of_max(t, s, cfg.stop_rel_tol) if len(t) else math.nan
+rel = df["released_fraction"].to_numpy()
+t50 = float(t[np.argmax(rel >= 0.5)]) if np.any(rel >= 0.5) else None
+wall = counters["wall_before"] + time.time() - T_START
+results = {
+    "eps0": EPS0,
+    "h0_m": H0,
+    "t_max_s": t_max,
+    "t_star_max": float(normalised_time(t_max, D_MAIN, H0)),
+    "swelling_max_m": float(np.nanmax(s)) if len(s) else math.nan,
+    "released_fraction_final": float(rel[-1]),
+    "time_to_50pct_released_s": t50,
+    "stop_reason": stop_reason,
+    "updates": counters["update"],
+    "particles": {m: int((mat_index == k).sum()) for k, m in enumerate(MATERIAL_NAMES)},
+    "dt_s": O.dt,
+    "diffusivity_for_t_star_m2_s": D_MAIN,
+    "z": cfg.z,
+}
+man = manifest(
+    "disintegration",
+    cfg.as_dict(),
+    seeds={"compaction": comp_man.get("seeds")},
+    dem_steps=counters["dem_steps"],
+    wall_s=wall,
+    extra={"yade_version": yade.config.version, "results": results, "material_names": MATERIAL_NAMES, "compaction": {"path": cfg.state, "formulation": cfg.formulation}},
+)
+write_json(OUT / "manifest.json", man)
+shutil.rmtree(OUT / "checkpoint", ignore_errors=True)
+log(
+    f"done ({stop_reason}): t_max = {t_max:.3g} s, T*_max = {results['t_star_max']:.4g}, released {100 * results['released_fraction_final']:.1f} %, "
+    f"{counters['dem_steps']} DEM steps, {wall:.1f} s wall",
+    1.0,
+)
+log.close()
