@@ -1,0 +1,125 @@
+"""Virtual DoE with real YADE runs (issue 6): the tiny 2 x 2 DoE on a two-worker Dask local cluster
+(compaction + disintegration, a broken point, resume after a deleted point) and the yade-batch
+backend with its status server kept on loopback."""
+
+import json
+import os
+import shutil
+import time
+from pathlib import Path
+
+import pandas as pd
+import pytest
+
+from doe import expand, load_spec, run_sweep
+from doe.netcheck import ListenWatcher
+from doe.sweep import read_manifest, read_status
+
+ROOT = Path(__file__).resolve().parent.parent
+TINY = ROOT / "params" / "doe" / "tiny.toml"
+HAVE_DISINTEGRATE = (ROOT / "yade_scripts" / "disintegrate.py").exists()
+
+
+@pytest.mark.yade
+def test_yade_batch_backend_runs_points_and_nothing_listens_beyond_loopback(tmp_path):
+    """Two tiny compactions through yade-batch (doe/yade_batch_loopback.py): every listening socket of
+    yade-batch and its yade processes, polled every 0.2 s, is on 127.0.0.1 / ::1 - including the status
+    server, which plain yade-batch binds to all interfaces."""
+    text = TINY.read_text().replace('name = "tiny"', 'name = "tiny_yb"').replace("eps0_pct = [15, 22]", "eps0_pct = [22]")
+    text = text.replace("[doe]\n", '[doe]\nstages = ["compaction"]\n', 1).replace('method = "search"', 'method = "relation"').replace("max_compactions = 3", "max_compactions = 1")
+    spec_path = tmp_path / "tiny_yb.toml"
+    spec_path.write_text(text)
+    spec = load_spec(spec_path)
+    watchers = []
+
+    def watch(pid):
+        w = ListenWatcher(pid, 0.2)
+        w.__enter__()
+        watchers.append(w)
+
+    from doe import backends
+    from doe.sweep import Progress, prepare
+
+    out = tmp_path / "sweep"
+    pts = prepare(spec, out)
+    progress = Progress(out, [p.id for p in pts], 2, quiet=True)
+    t0 = time.time()
+    try:
+        res = backends.run_yade_batch(pts, out, progress, jobs=2, threads=1, table_dir=tmp_path / "tables", watcher=watch)
+    finally:
+        for w in watchers:
+            w.__exit__(None, None, None)
+    assert sorted(r["id"] for r in res if r["state"] == "done") == ["e22_c0", "e22_c5"], res
+    assert time.time() - t0 < 300
+    tables = sorted((tmp_path / "tables").glob("round*.table"))
+    assert [t.name for t in tables] == ["round01_compact_0.table"]
+    for pid in ("e22_c0", "e22_c5"):
+        log = out / "points" / pid / "compaction_1.job" / "yade.out"
+        assert "done:" in log.read_text()  # yade-batch's --log put the job log where the other backends put it
+        assert read_manifest(out / "points" / pid / "compaction_1")["kind"] == "compaction"
+    seen = set().union(*(w.seen for w in watchers))
+    assert sum(w.polls for w in watchers) > 5
+    exposed = [s for w in watchers for s in w.exposed()]
+    assert exposed == [], f"listening beyond loopback: {exposed}"
+    # the status server ran (so the check saw it) and was on loopback
+    assert any(9080 <= port < 11000 and addr == "127.0.0.1" for _, addr, port in seen), seen
+    (out / "listeners.json").write_text(json.dumps(sorted(seen)))
+
+
+@pytest.mark.yade
+@pytest.mark.skipif(not HAVE_DISINTEGRATE, reason="yade_scripts/disintegrate.py has not landed yet (issue 4)")
+def test_tiny_2x2_doe_on_a_dask_local_cluster_fails_one_point_and_resumes(tmp_path):
+    """The CI DoE: 2 x 2 tiny tablets, compaction + disintegration on two local Dask workers.
+
+    Run 1: one point broken on purpose (its compaction gets an invalid parameter) -> it is
+    reported failed with its log, the other three complete.  Then one completed point's
+    folder is deleted and the sweep resumed: only that point (and the still broken one) run
+    again; the others are skipped untouched.  Results, Figure 6.10 maps and the report are built.
+    """
+    pytest.importorskip("distributed")
+    spec = load_spec(TINY)
+    out = tmp_path / "doe_tiny"
+    points = expand(spec)
+    broken = points[3]
+    assert broken.id == "e22_c5"
+    broken.jobs[0].params["pressure_convention"] = "broken"  # compact.py refuses it (exit code 2)
+    t0 = time.time()
+    with ListenWatcher(os.getpid(), 0.5) as w:
+        res = run_sweep(spec, out, backend="dask", workers=2, points=points, quiet=True)
+    t_first = time.time() - t0
+    assert res["failed"] == ["e22_c5"], (res, (out / "progress.log").read_text())
+    assert res["done"] == ["e15_c0", "e15_c5", "e22_c0"]
+    assert w.exposed() == [], w.exposed()
+    st = read_status(out / "points" / "e22_c5")
+    assert st["state"] == "failed" and st["returncode"] == 2 and "pressure_convention" in Path(st["log"]).read_text()
+
+    df = pd.read_csv(out / "results.csv").set_index("point")
+    done = df.loc[["e15_c0", "e15_c5", "e22_c0"]]
+    assert (done.status == "done").all() and (df.status["e22_c5"] == "failed")
+    for col in ("pressure_MPa", "eps0_pct", "t_star_max", "t_max_s", "swelling_max_um", "released_fraction_final", "released_fraction_at_0.2s"):
+        assert done[col].notna().all(), col
+    assert (done.eps0_error_pct.abs() < 3.0).all(), done.eps0_error_pct  # tiny tablets: noisy, but near the target
+    assert (done.compactions >= 1).all() and (done.compactions <= 3).all()
+    assert (done.z > 0).all() and set(done.z_method) <= {"Table 6.4 PH101_e15", "Table 6.4 PH101_CCS5", "Table 6.4 PH101_e22"}
+    log = (out / "progress.log").read_text()
+    assert "3/4 done" in log and "1 failed" in log and "ETA" in log and "[dask] scheduler tcp://127.0.0.1:" in log
+
+    # resume after deleting one completed point
+    keep = {p: (out / "points" / p / "disintegration" / "manifest.json").read_text() for p in ("e15_c5", "e22_c0")}
+    shutil.rmtree(out / "points" / "e15_c0")
+    t0 = time.time()
+    res2 = run_sweep(spec, out, backend="dask", workers=2, points=points, quiet=True)
+    t_second = time.time() - t0
+    assert sorted(res2["skipped"]) == ["e15_c5", "e22_c0"]
+    assert res2["done"] == ["e15_c0", "e15_c5", "e22_c0"] and res2["failed"] == ["e22_c5"]
+    for p, text in keep.items():
+        assert (out / "points" / p / "disintegration" / "manifest.json").read_text() == text  # untouched
+    assert read_manifest(out / "points" / "e15_c0" / "disintegration")["kind"] == "disintegration"
+
+    from doe.maps import maps_for_sweep
+    from doe.report import build_report
+
+    pngs = maps_for_sweep(out)
+    page = build_report(out).read_text()
+    assert pngs[0].exists() and "e22_c5" in page and "Failed points" in page
+    print(f"first sweep {t_first:.0f} s, resume {t_second:.0f} s")
