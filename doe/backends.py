@@ -63,9 +63,11 @@ def _skip_completed(points, out, progress) -> tuple[list, list]:
 
 
 def _poll_running(todo_ids, out, progress) -> None:
+    """Follow the points' ``status.json`` (written by the workers) between task completions."""
     for pid in todo_ids:
-        if progress.state.get(pid) == "queued" and read_status(Path(out) / "points" / pid).get("state") == "running":
-            progress.set(pid, "running")
+        st = read_status(Path(out) / "points" / pid).get("state")
+        if st in ("running", "done", "failed") and progress.state.get(pid) != st:
+            progress.set(pid, st)
 
 
 # --------------------------------------------------------------------------- local threads

@@ -151,6 +151,8 @@ def point_row(out: Path, point, released_times=()) -> dict:
         v = res.get(src)
         row[col] = fac * float(v) if isinstance(v, (int, float)) and v is not None else NAN
     row["stop_reason"] = res.get("stop_reason", "")
+    if not row["scheme"] and dman:
+        row["scheme"] = (dman.get("parameters") or {}).get("scheme", "")
     summary = run_numbers(dis_dir, released_times) if dman else {}
     released = _released_at(dis_dir, released_times) if dman else {f"released_fraction_at_{t:g}s": NAN for t in released_times}
     for k in released:

@@ -97,7 +97,7 @@ def figure_6_10(results, path, title: str = "", method: str = "auto", n: int = 1
     failed = df[df.status == "failed"]
     xi = np.linspace(df.c_ccs_pct.min(), df.c_ccs_pct.max(), n) if df.c_ccs_pct.nunique() > 1 else np.array([df.c_ccs_pct.min() - 0.5, df.c_ccs_pct.min() + 0.5])
     yi = np.linspace(df.eps0_target_pct.min(), df.eps0_target_pct.max(), n) if df.eps0_target_pct.nunique() > 1 else np.array([df.eps0_target_pct.min() - 0.5, df.eps0_target_pct.min() + 0.5])
-    fig, axes = plt.subplots(1, 2, figsize=(11, 4.3))
+    fig, axes = plt.subplots(1, 2, figsize=(12, 4.8), layout="constrained")
     grids = {}
     for ax, (col, label, cmap) in zip(axes, PANELS):
         vals = done[col] if col in done else pd.Series(dtype=float)
@@ -118,22 +118,26 @@ def figure_6_10(results, path, title: str = "", method: str = "auto", n: int = 1
                     ax.clabel(cs, fontsize=7, fmt="%.3g")
             ok = np.isfinite(v)
             ax.scatter(x[ok], y[ok], c="k", s=18, zorder=3)
+            xmid = 0.5 * (xi[0] + xi[-1])
             for xx, yy, vv in zip(x[ok], y[ok], v[ok]):
-                ax.annotate(f"{vv:.3g}", (xx, yy), textcoords="offset points", xytext=(4, 4), fontsize=8)
+                right = xx > xmid  # label towards the inside of the map
+                ax.annotate(f"{vv:.3g}", (xx, yy), textcoords="offset points", xytext=(-5 if right else 5, 5), ha="right" if right else "left", fontsize=8,
+                            bbox=dict(boxstyle="round,pad=0.15", fc="w", ec="none", alpha=0.7), annotation_clip=False)
             if (~ok).any():
                 ax.scatter(x[~ok], y[~ok], facecolors="none", edgecolors="k", s=30, zorder=3, label="no value")
         else:
             grids[col] = np.full((len(yi), len(xi)), np.nan)
             ax.text(0.5, 0.5, "no completed point has this value", ha="center", va="center", transform=ax.transAxes)
         if len(failed):
-            ax.scatter(failed.c_ccs_pct, failed.eps0_target_pct, marker="x", c="r", s=50, zorder=4, label="failed")
-            ax.legend(fontsize=7, loc="upper right")
+            ax.scatter(failed.c_ccs_pct, failed.eps0_target_pct, marker="x", c="r", s=60, zorder=4, clip_on=False)
         ax.set_xlabel("$c_{CCS}$ [%w/w]")
         ax.set_ylabel(r"$\epsilon_0$ [%]")
         ax.set_title(label)
-        px, py = 0.06 * (xi[-1] - xi[0]), 0.06 * (yi[-1] - yi[0])
+        px, py = 0.08 * (xi[-1] - xi[0]), 0.08 * (yi[-1] - yi[0])
         ax.set_xlim(xi[0] - px, xi[-1] + px)
         ax.set_ylim(yi[0] - py, yi[-1] + py)
+    if len(failed):
+        title = (title + "; " if title else "") + "red x: failed point"
     if title:
         fig.suptitle(title)
     path = Path(path)

@@ -459,6 +459,8 @@ def _finish_status(run: PointRun, t0: float, skipped: bool) -> dict:
     if run.failed:
         write_status(run.dir, "failed", wall_s=wall, **run.failed)
         return {**res, "state": "failed", **run.failed}
+    if skipped:  # keep the wall time of the run that did the work
+        wall = read_status(run.dir).get("wall_s", wall) if read_status(run.dir).get("state") == "done" else wall
     write_status(run.dir, "done", wall_s=wall, skipped=skipped, accepted={k: str(v) for k, v in run.accepted.items()})
     return {**res, "state": "done"}
 
