@@ -34,7 +34,7 @@ import uuid
 from concurrent.futures import FIRST_COMPLETED, ThreadPoolExecutor, wait
 from pathlib import Path
 
-from analysis.outputs import PROJECT_ROOT, write_json, write_text
+from analysis.outputs import PROJECT_ROOT, write_text
 from analysis.yade_runner import YADE_SCRIPTS, table_value
 
 from .sweep import PointRun, _finish_status, point_complete, read_status, run_point, write_status
@@ -65,9 +65,10 @@ def _skip_completed(points, out, progress) -> tuple[list, list]:
 def _poll_running(todo_ids, out, progress) -> None:
     """Follow the points' ``status.json`` (written by the workers) between task completions."""
     for pid in todo_ids:
-        st = read_status(Path(out) / "points" / pid).get("state")
+        status = read_status(Path(out) / "points" / pid)
+        st = status.get("state")
         if st in ("running", "done", "failed") and progress.state.get(pid) != st:
-            progress.set(pid, st)
+            progress.set(pid, st, wall_s=status.get("wall_s") if st != "running" else None)
 
 
 # --------------------------------------------------------------------------- local threads

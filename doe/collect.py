@@ -23,7 +23,6 @@ Columns (one row per point, failed and unfinished points included with their sta
 from __future__ import annotations
 
 import json
-import math
 from pathlib import Path
 
 import numpy as np
@@ -206,7 +205,3 @@ def _spec_of(out: Path):
         return load_spec(out / "spec.toml")
     except Exception:  # noqa: BLE001 - e.g. a prior path that moved: the table does not need it
         return None
-
-
-def is_finite(x) -> bool:
-    return isinstance(x, (int, float)) and math.isfinite(x)

@@ -495,11 +495,14 @@ class Progress:
         self._last_t = 0.0
 
     def set(self, pid: str, state: str, wall_s: float | None = None, skipped: bool = False) -> None:
+        """Record a point's state; a point's wall time counts once, when it first reaches done / failed."""
+        before = self.state.get(pid)
         self.state[pid] = state
-        if state == "done" and skipped:
-            self.skipped += 1
-        elif state in ("done", "failed") and wall_s:
-            self.walls.append(wall_s)
+        if before not in ("done", "failed"):
+            if state == "done" and skipped:
+                self.skipped += 1
+            elif state in ("done", "failed") and wall_s:
+                self.walls.append(wall_s)
         self.emit()
 
     def counts(self) -> dict:
