@@ -484,7 +484,8 @@ def record_update(pos, rad, pairs, fn):
     frac = min(0.99, front.time / t_expected) if t_expected > 0 else 0.0
     log(
         f"update {counters['update']:5d} t = {front.time:8.4f} s L = {front.depth * 1e6:7.1f} um wet {100 * row['wetted_fraction']:5.1f} % "
-        f"swelling {row['swelling_m'] * 1e6:7.2f} um released {100 * row['released_fraction']:5.2f} % relax {row['relax_steps']:5d} steps",
+        f"swelling {row['swelling_m'] * 1e6:7.2f} um released {100 * row['released_fraction']:5.2f} % "
+        + (f"relax {row['relax_steps']:5d} steps" if cfg.scheme == "quasistatic" else f"{row['relax_steps']} DEM steps"),
         1.0 if done else frac,
     )
     return ("swelling maximum passed" if stop else "end_time reached") if done else None
@@ -509,7 +510,7 @@ try:
             fw = available_surface_fraction(pos, rad, pairs, points, thesis_rules=cfg.fw_thesis_rules)
             swell.f_w = np.where(swell.wet, fw, swell.f_w)
         if cfg.scheme == "quasistatic":
-            pos, _, _, _, _, _ = geometry()
+            pos = sphere_arrays(ids)[0]
             dt = choose_interval(
                 front, swell, Z_TOP - pos[:, 2], radius_step=cfg.radius_step, front_step=cfg.front_step_d50 * D50,
                 dt_max=cfg.dt_max, dt_min=cfg.dt_min, pore=(r_c, eps_wet), until=next_event_time(),
@@ -523,7 +524,7 @@ try:
             n = cfg.update_steps
             O.run(n, True)
             front.advance(n * O.dt, r_c, eps_wet)
-            pos, _, _, _, _, _ = geometry()
+            pos = sphere_arrays(ids)[0]
             swell.advance(t_old, front.time)  # particles wetted earlier grow from their start
             wet_new(pos, t_old)  # newly wetted ones start now (thesis)
             set_radii(swell.radii())

@@ -1,0 +1,85 @@
+"""End-to-end demo (``make demo``): compact a small tablet, let it take up water and swell, analyse, report.
+
+1. Compaction (``yade_scripts/compact.py``): PH101 with 5 % CCS (Table 5.3,
+   162 MPa sum convention), a reduced die (``scale``) and a 0.5 mm high
+   simulated cylinder, so the tablet has about a thousand particles.
+2. Disintegration (``yade_scripts/disintegrate.py``): the chapter-6 model
+   front (Eq. 6.1-6.4, z of Table 6.4) on the pore cells of the packing,
+   quasi-static scheme, until the swelling maximum has passed (stop rule of
+   ``disintegration.macro.StopRule``).
+3. Analysis and ``report.html`` (``analysis.report``), then a summary on stdout.
+
+Each stage is skipped when its run folder is complete and resumed from its
+checkpoint when it was interrupted, so ``make demo`` can be re-run at will.
+Run: ``python -m analysis.tablet_demo --out runs/demo``.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+import time
+from pathlib import Path
+
+from .yade_runner import run_script
+
+COMPACTION = dict(formulation="PH101_CCS5", scale=0.12, sim_height=0.5e-3, curve_voxel_resolution=0, seed=1)
+DISINTEGRATION = dict(liquid_mode="model", scheme="quasistatic", stop="max", end_time=40.0, snapshot_interval=2.0, voxel_resolution=60)
+
+
+def _stage(name, script, params, out: Path, job: Path, threads: int) -> dict:
+    man_path = out / "manifest.json"
+    if man_path.exists():
+        print(f"== {name}: complete in {out} (skipped)")
+    else:
+        resume = (out / "checkpoint").exists()
+        print(f"== {name}: running {script}{' (resuming)' if resume else ''}; progress in {out / 'log.txt'}", flush=True)
+        t0 = time.time()
+        res = run_script(script, dict(params, out=str(out), **({"resume": 1} if resume else {})), job, threads=threads)
+        if res.returncode != 0:
+            tail = res.stdout_path.read_text()[-2000:]
+            raise SystemExit(f"{name} failed (exit {res.returncode}); see {res.stdout_path}\n{tail}")
+        print(f"   done in {time.time() - t0:.0f} s")
+    return json.loads(man_path.read_text())
+
+
+def run(out: Path, threads: int = 2) -> dict:
+    out = out.resolve()
+    comp_dir, dis_dir = out / "compact", out / "disintegrate"
+    comp = _stage("compaction", "compact.py", COMPACTION, comp_dir, out / "jobs" / "compact", threads)
+    dis = _stage("disintegration", "disintegrate.py", dict(DISINTEGRATION, state=str(comp_dir)), dis_dir, out / "jobs" / "disintegrate", threads)
+    print("== analysis and report", flush=True)
+    from .report import build_report
+
+    report = build_report([dis_dir])
+    r = dis["results"]
+    summary = {
+        "formulation": COMPACTION["formulation"],
+        "particles": sum(comp["results"]["particles"].values()),
+        "porosity_voxel_compact": comp["results"]["porosity_voxel_final"],
+        "eps0": r["eps0"],
+        "t_max_s": r["t_max_s"],
+        "t_star_max": r["t_star_max"],
+        "released_fraction_final": r["released_fraction_final"],
+        "report": str(report),
+    }
+    print(
+        f"\n{summary['formulation']}: {summary['particles']} particles, compact porosity {100 * summary['porosity_voxel_compact']:.1f} % "
+        f"(voxel), swelling maximum at t = {r['t_max_s']:.2f} s (T*_max = {r['t_star_max']:.4f}), released {100 * r['released_fraction_final']:.1f} % "
+        f"({r['stop_reason']})\nfiles: {comp_dir}, {dis_dir}\nreport: {report}"
+    )
+    return summary
+
+
+def main(argv=None) -> int:
+    ap = argparse.ArgumentParser(prog="python -m analysis.tablet_demo", description=__doc__.split("\n\n")[0])
+    ap.add_argument("--out", type=Path, default=Path("runs/demo"))
+    ap.add_argument("--threads", type=int, default=2, help="OpenMP threads per YADE process")
+    args = ap.parse_args(argv)
+    run(args.out, args.threads)
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
