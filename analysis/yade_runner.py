@@ -18,6 +18,8 @@ from pathlib import Path
 from .outputs import PROJECT_ROOT, write_text
 
 YADE_SCRIPTS = PROJECT_ROOT / "yade_scripts"
+LOOPBACK = PROJECT_ROOT / "doe" / "loopback.py"
+YADE_PYTHON = "/usr/bin/python3.11"  # the interpreter of Debian's yade
 
 
 def table_value(v) -> str:
@@ -50,6 +52,8 @@ def run_script(script: str, params: dict, workdir, threads: int = 1, timeout: fl
     """Run ``yade -n -j threads -x yade_scripts/<script>`` with ``params``; output goes to ``workdir/yade.out``.
 
     The process runs in ``workdir``: give paths in ``params`` (e.g. ``out``) as absolute paths.
+    It is started through ``doe/loopback.py``, so the Python prompt and XMLRPC server every
+    yade process opens listen on 127.0.0.1 rather than on all interfaces.
     """
     workdir = Path(workdir).resolve()
     workdir.mkdir(parents=True, exist_ok=True)
@@ -58,5 +62,6 @@ def run_script(script: str, params: dict, workdir, threads: int = 1, timeout: fl
     out = workdir / "yade.out"
     t0 = time.time()
     with open(out, "w") as fh:
-        proc = subprocess.run(["yade", "-n", "-j", str(threads), "-x", str(YADE_SCRIPTS / script)], cwd=workdir, env=env, stdout=fh, stderr=subprocess.STDOUT, timeout=timeout)
+        cmd = [YADE_PYTHON, str(LOOPBACK), "yade", "-n", "-j", str(threads), "-x", str(YADE_SCRIPTS / script)]
+        proc = subprocess.run(cmd, cwd=workdir, env=env, stdout=fh, stderr=subprocess.STDOUT, timeout=timeout)
     return YadeRun(proc.returncode, time.time() - t0, out)

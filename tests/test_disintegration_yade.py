@@ -151,7 +151,7 @@ def test_resume_after_sigkill_gives_the_same_time_series(compact, tmp_path):
     p = dict(state=str(compact), out=str(work / "run"), stop="end_time", voxel_resolution=50, vtk=False, **common)
     table = write_table(work / "params.table", p)
     env = {**os.environ, "YADE_BATCH": f"{table}:2", "OMP_NUM_THREADS": "1"}
-    proc = subprocess.Popen(["yade", "-n", "-x", str(ROOT / "yade_scripts" / "disintegrate.py")], cwd=work, env=env, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL, start_new_session=True)
+    proc = subprocess.Popen(["/usr/bin/python3.11", str(ROOT / "doe" / "loopback.py"), "yade", "-n", "-x", str(ROOT / "yade_scripts" / "disintegrate.py")], cwd=work, env=env, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL, start_new_session=True)
     ts_path = work / "run" / "timeseries.csv"
     deadline = time.time() + 300
     while time.time() < deadline:
