@@ -7,8 +7,9 @@ SHELL := /bin/bash
 SYSTEM_PYTHON := /usr/bin/python3.11
 VENV          := .venv
 PY            := $(VENV)/bin/python
-# YADE and the Python it runs on; the rest of Debian's scientific stack YADE's scripts import.
-APT_PACKAGES  := yade python3.11 python3-venv python3-numpy python3-scipy python3-pandas
+# YADE and the Python it runs on; the rest of Debian's scientific stack YADE's scripts import;
+# chromium renders the HTML report headless in its test (tests/test_report.py).
+APT_PACKAGES  := yade python3.11 python3-venv python3-numpy python3-scipy python3-pandas chromium
 SUDO          := $(shell [ "$$(id -u)" = 0 ] || echo sudo)
 
 .PHONY: help system-deps venv test test-fast test-yade demo clean
@@ -17,6 +18,8 @@ help:
 	@echo "make demo   - set up everything and run the showcase (outputs in runs/demo/)"
 	@echo "make test   - set up everything and run the whole test suite"
 	@echo "make test-fast / test-yade - only the pure-Python tests / only the YADE tests"
+	@echo "make report RUN=runs/<name> - HTML report of a run folder (RUN=\"runs/a runs/b\": one comparison report in runs/a)"
+	@echo "make bench-analysis - thesis-scale pore-analysis benchmark + voxel-size convergence (docs/validation/analysis.md)"
 
 # Debian packages: installed only when one is missing (apt-get update first, as on a fresh machine).
 system-deps:
@@ -80,3 +83,16 @@ doe-tiny: venv
 # `python -m doe run params/doe/thesis.toml --scheduler tcp://HOST:8786` (docs/doe.md).
 doe-thesis: venv
 	$(PY) -m doe run params/doe/thesis.toml --backend dask --workers 2 --out runs/doe_thesis
+
+.PHONY: report
+# HTML report of disintegration (or compaction) run folders: analysis tables and figures in <run>/analysis/,
+# <run>/report.html that opens from disk. RUN="runs/a runs/b" -> one comparison report in runs/a.
+report: venv
+	@test -n "$(RUN)" || { echo 'usage: make report RUN=runs/<name>   (or RUN="runs/a runs/b")'; exit 2; }
+	$(PY) -m analysis.report $(RUN)
+
+.PHONY: bench-analysis
+# Benchmark (not a test, a few minutes): full pore analysis + report of a synthetic thesis-scale run
+# (~11,000 spheres) at the default voxel size, wall time and peak memory; then the voxel-size convergence check.
+bench-analysis: venv
+	$(PY) -m benchmarks.analysis

@@ -1,0 +1,105 @@
+"""HTML report of synthetic runs: content, offline images checked in headless Chromium, two-run comparison."""
+
+import re
+import shutil
+import subprocess
+
+import pandas as pd
+import pytest
+from synthetic_run import write_disintegration_run
+
+from analysis import report
+
+CHROMIUM = shutil.which("chromium")
+needs_chromium = pytest.mark.skipif(CHROMIUM is None, reason="Debian's chromium is not installed (`make test` installs it through system-deps)")
+
+
+def images_loaded(html_path, profile_dir):
+    """(loaded, total) images of a page after its load event, read back from headless Chromium's DOM."""
+    cmd = [
+        CHROMIUM, "--headless", "--disable-gpu", "--no-sandbox", "--no-first-run", "--disable-background-networking",
+        "--disable-component-update", f"--user-data-dir={profile_dir}", "--virtual-time-budget=5000", "--dump-dom",
+        html_path.resolve().as_uri(),
+    ]
+    dom = subprocess.run(cmd, capture_output=True, text=True, timeout=180).stdout
+    body = re.search(r"<body[^>]*>", dom)
+    assert body, f"no <body> in Chromium's DOM dump:\n{dom[:500]}"
+    total = re.search(r'data-images-total="(\d+)"', body.group(0))
+    loaded = re.search(r'data-images-loaded="(\d+)"', body.group(0))
+    assert total and loaded, f"the load-time image check did not run: {body.group(0)}"
+    return int(loaded.group(1)), int(total.group(1))
+
+
+@pytest.fixture(scope="module")
+def two_runs(tmp_path_factory):
+    base = tmp_path_factory.mktemp("report_runs")
+    a = write_disintegration_run(base / "ccs5")
+    b = write_disintegration_run(base / "ccs8", seed=2, formulation="PH101_CCS8", power_law=(0.0968e-3, 0.8739), ratio_drop=0.4)
+    return a, b
+
+
+@pytest.fixture(scope="module")
+def single_report(two_runs):
+    return report.build_report([two_runs[0].path])
+
+
+def test_single_run_report_content(two_runs, single_report):
+    run = two_runs[0]
+    assert single_report == run.path / "report.html"
+    text = single_report.read_text()
+    assert "manifest.json" in text and "parameters.formulation" in text and "PH101_CCS5" in text
+    for label in ("initial porosity", "T*_max", "time to 50 % released", "minimum PS/PS0"):
+        assert label in text
+    assert "http://" not in text and "https://" not in text  # nothing fetched from the network
+    figs = sorted((run.path / "analysis").glob("fig_*.png"))
+    assert len(figs) == 14  # every figure of the run, compaction included
+    assert text.count('<img src="data:image/png;base64,') == len(figs)
+    # the key numbers in the page are the run's (4 significant digits)
+    def shown(quantity):
+        return float(re.search(rf"<td>{re.escape(quantity)}</td><td>[^<]*</td><td class=\"num\">([^<]+)</td>", text).group(1))
+
+    assert shown("minimum PS/PS0 behind the front (0.2 mm band)") == pytest.approx(run.known["min_ps_ratio"], rel=5e-4)
+    assert shown("time to 50 % released") == pytest.approx(run.t50_released_s, rel=5e-4)
+    assert shown("initial porosity") == 0.15
+
+
+@needs_chromium
+def test_every_image_loads_in_headless_chromium(single_report, tmp_path):
+    loaded, total = images_loaded(single_report, tmp_path / "profile")
+    assert total == 14 and loaded == total
+
+
+@needs_chromium
+def test_two_runs_in_one_linked_report_and_a_missing_image_is_detected(two_runs, tmp_path):
+    a, b = two_runs
+    out = tmp_path / "compare" / "report.html"
+    # --no-voxels keeps this test short; the single-run report above draws the voxel figures
+    assert report.main([str(a.path), str(b.path), "--out", str(out), "--link-images", "--no-voxels"]) == 0
+    text = out.read_text()
+    assert "Comparison of 2 runs" in text and 'id="ccs5"' in text and 'id="ccs8"' in text
+    assert "data:image" not in text and 'src="../' in text  # relative links from the report's folder
+    compare = sorted((tmp_path / "compare" / "analysis").glob("compare_*.png"))
+    assert len(compare) == 10  # overlaid: swelling, L, Pc, K, porosity/force, released, PS/PS0, pore size, PSD, compaction
+    loaded, total = images_loaded(out, tmp_path / "profile")
+    assert total == len(compare) + 2 * 2 and loaded == total  # per run: fragment sizes and Fig. 5.13 (no voxels here)
+    # the check is not vacuous: a missing file is counted as not loaded
+    compare[0].unlink()
+    loaded, total = images_loaded(out, tmp_path / "profile")
+    assert loaded == total - 1
+
+
+def test_compaction_run_alone_and_bad_folders(two_runs, tmp_path):
+    out = report.build_report([two_runs[0].compaction_path], out=tmp_path / "c.html")
+    text = out.read_text()
+    assert "Compaction run" in text and text.count("<img") == 1 and "porosity_voxel_final" in text
+    with pytest.raises(FileNotFoundError):
+        report.build_report([tmp_path / "missing"])
+
+
+def test_building_blocks():
+    t = report.table_html(pd.DataFrame({"a": [1, 2], "b": [0.5, float("nan")], "c": ["<x>", None]}), caption="cap")
+    assert "<caption>cap</caption>" in t and "&lt;x&gt;" in t and t.count("&ndash;") == 2
+    m = report.mapping_table_html({"p": {"q": 1, "r": [1, 2]}, "s": "v"})
+    assert "p.q" in m and "p.r" in m and "[1, 2]" in m
+    html = report.page("T", [report.section_html("S", "<p>x</p>")])
+    assert html.startswith("<!DOCTYPE html>") and "data-images-loaded" in html and "<h2>S</h2>" in html
