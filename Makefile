@@ -18,6 +18,7 @@ help:
 	@echo "make demo   - set up everything and run the showcase (outputs in runs/demo/)"
 	@echo "make test   - set up everything and run the whole test suite"
 	@echo "make test-fast / test-yade - only the pure-Python tests / only the YADE tests"
+	@echo "make bench  - disintegration schemes: quasi-static default vs the thesis's real-time scheme (docs/validation/schemes.csv)"
 	@echo "make report RUN=runs/<name> - HTML report of a run folder (RUN=\"runs/a runs/b\": one comparison report in runs/a)"
 	@echo "make bench-analysis - thesis-scale pore-analysis benchmark + voxel-size convergence (docs/validation/analysis.md)"
 
@@ -52,8 +53,11 @@ test-fast: venv
 test-yade: venv
 	$(PY) -m pytest -m yade
 
+# The showcase of the pure models (seconds), then the pipeline: compact a small PH101/CCS tablet,
+# disintegrate it with the chapter-6 front to the swelling maximum, report (runs/demo/report.html).
 demo: venv
-	$(PY) -m analysis.demo --out runs/demo
+	$(PY) -m analysis.demo --out runs/demo/models
+	$(PY) -m analysis.tablet_demo --out runs/demo
 
 clean:
 	rm -rf $(VENV) .pytest_cache
@@ -96,3 +100,13 @@ report: venv
 # (~11,000 spheres) at the default voxel size, wall time and peak memory; then the voxel-size convergence check.
 bench-analysis: venv
 	$(PY) -m benchmarks.analysis
+
+.PHONY: bench validate-schemes
+# Benchmark (not a test, ~1-2 h): the quasi-static scheme, its convergence runs and the thesis's real-time scheme
+# at three update intervals over the same physical time on one small compact; then the validation section.
+bench: venv
+	$(PY) -m benchmarks.schemes
+	$(PY) -m analysis.validation schemes
+
+validate-schemes: venv
+	$(PY) -m analysis.validation schemes

@@ -33,6 +33,18 @@ def sphere_arrays(ids=None):
     return pos, rad, mat, mass
 
 
+def contact_pairs_forces(ids=None):
+    """Real sphere-sphere contacts: index pairs into ``ids`` and normal forces [N] (a lighter :func:`contact_arrays`)."""
+    ids = sphere_ids() if ids is None else ids
+    index = {int(b): k for k, b in enumerate(ids)}
+    pairs, fn = [], []
+    for i in O.interactions:
+        if i.isReal and i.id1 in index and i.id2 in index:
+            pairs.append((index[i.id1], index[i.id2]))
+            fn.append(tuple(i.phys.normalForce))
+    return np.array(pairs, dtype=np.int64).reshape(-1, 2), np.array(fn, dtype=float).reshape(-1, 3)
+
+
 def contact_arrays(ids=None):
     """Real sphere-sphere contacts: index pairs into ``ids``, contact points, normal/shear forces, overlaps."""
     ids = sphere_ids() if ids is None else ids

@@ -65,7 +65,7 @@ from liquid.front import FrontIntegrator  # noqa: E402
 from liquid.pores import FrontPoreState, PoreSampling, wetted_porosity  # noqa: E402
 from params import ParameterError  # noqa: E402
 from swelling.surface import available_surface_fraction  # noqa: E402
-from yade_scripts.bridge import ProgressLog, contact_arrays, force_collider_rerun, save_state, sphere_arrays, sphere_ids  # noqa: E402
+from yade_scripts.bridge import ProgressLog, contact_arrays, contact_pairs_forces, force_collider_rerun, save_state, sphere_arrays, sphere_ids  # noqa: E402
 
 
 class InvalidSimulation(RuntimeError):
@@ -199,9 +199,13 @@ def pore_cells(pos, rad, in_tab):
     return cells.centre, cells.inscribed_radius, cells.porosity, cells.volume
 
 
-def geometry():
+def geometry(with_points=False):
+    """Particles and contacts; contact points only when f_w is recomputed."""
     pos, rad, _, mass = sphere_arrays(ids)
-    pairs, points, fn, _, _ = contact_arrays(ids)
+    if with_points:
+        pairs, points, fn, _, _ = contact_arrays(ids)
+    else:
+        (pairs, fn), points = contact_pairs_forces(ids), None
     return pos, rad, mass, pairs, points, fn
 
 
@@ -212,7 +216,7 @@ if resume_from:
 else:
     r0 = rad0.copy()
 swell = ParticleSwelling(r0, mat_index, materials, rho_w)
-pos, rad, mass, pairs, points, fn = geometry()
+pos, rad, mass, pairs, points, fn = geometry(with_points=True)
 if resume_from:
     swell.restore({k: arrays[k] for k in ("tau", "swell_start", "f_w")})
     probes_front, probes_back = arrays["probes_front"], arrays["probes_back"]
@@ -506,7 +510,7 @@ try:
         counters["update"] += 1
         t_old = front.time
         if cfg.fw_policy == "each_update" and counters["update"] > 1:
-            pos, rad, mass, pairs, points, fn = geometry()
+            pos, rad, mass, pairs, points, fn = geometry(with_points=True)
             fw = available_surface_fraction(pos, rad, pairs, points, thesis_rules=cfg.fw_thesis_rules)
             swell.f_w = np.where(swell.wet, fw, swell.f_w)
         if cfg.scheme == "quasistatic":
