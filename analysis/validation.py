@@ -293,7 +293,25 @@ def bench_paragraph() -> str:
         f"fewer steps; final voxel porosity {t.final_porosity_pct:.2f} % (thesis schedule) against "
         f"{d.final_porosity_pct:.2f} % (default), a difference of {d.final_porosity_pct - t.final_porosity_pct:+.2f} "
         "percentage points. (The two runs shared the machine with other jobs, so the wall times are indicative; "
-        "the step counts are not affected.)"
+        "the step counts are not affected.)" + _in_die_text()
+    )
+
+
+def _in_die_text(bench_dir: Path = PROJECT_ROOT / "runs" / "bench_compaction") -> str:
+    """The in-die porosities of the benchmark runs (where the thesis script saved its state), from their manifests."""
+    vals = {}
+    for name in ("thesis", "default"):
+        man = bench_dir / name / "manifest.json"
+        if man.exists():
+            v = json.loads(man.read_text())["results"].get("porosity_voxel_in_die")
+            if v is not None:
+                vals[name] = 100 * v
+    if len(vals) < 2:
+        return ""
+    return (
+        f" In the die after unloading, where the thesis's script saved its tablet, the voxel porosity was "
+        f"{vals['thesis']:.2f} % (thesis schedule) and {vals['default']:.2f} % (default), "
+        f"{vals['default'] - vals['thesis']:+.2f} points."
     )
 
 
