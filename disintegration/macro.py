@@ -138,8 +138,9 @@ class StopRule:
 
     The time of the maximum ``t_max`` is the first time the swelling comes
     within ``rel_tol`` of its running maximum (:func:`analysis.curves.time_of_max`);
-    the run stops once ``t >= (1 + hold) t_max`` and the swelling has not set a
-    new maximum beyond ``rel_tol`` since.
+    the run stops once the liquid has reached every particle (``front_done``:
+    while the front is still inside the tablet a dip of the swelling is noise or
+    local break-up, not the maximum) and ``t >= (1 + hold) t_max``.
 
     Parameters
     ----------
@@ -155,11 +156,11 @@ class StopRule:
         self.t: list[float] = []
         self.s: list[float] = []
 
-    def update(self, t: float, swelling: float) -> bool:
+    def update(self, t: float, swelling: float, front_done: bool = True) -> bool:
         """Record a point; True if the run can stop."""
         self.t.append(float(t))
         self.s.append(float(swelling) if math.isfinite(swelling) else 0.0)
-        if len(self.t) < 3 or max(self.s) <= 0:
+        if len(self.t) < 3 or max(self.s) <= 0 or not front_done:
             return False
         t_max = self.t_max
         return t >= (1.0 + self.hold) * t_max and t_max > 0

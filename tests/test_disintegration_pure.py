@@ -143,6 +143,11 @@ def test_stop_rule_waits_after_the_maximum():
     stops = [rule.update(a, b) for a, b in zip(t, s)]
     first = t[int(np.argmax(stops))]
     assert rule.t_max == pytest.approx(4.0) and first == pytest.approx(6.0)
+    # an early dip while the front is still inside the tablet is not the maximum
+    early = StopRule(hold=0.5, rel_tol=0.0)
+    curve = [0.0, 1.0, 2.0, 1.9, 1.9, 1.9, 1.9]
+    assert not any(early.update(t, s, front_done=False) for t, s in enumerate(curve))
+    assert early.update(7.0, 1.9, front_done=True)  # once it has passed every particle: t = 7 >= 1.5 t_max = 3
 
 
 def test_checkpoint_is_atomic_and_readable(tmp_path):

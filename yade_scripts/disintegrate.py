@@ -479,7 +479,8 @@ def record_update(pos, rad, pairs, fn):
     snap = snapshot_due(front.time) or counters["update"] == 0
     row, frag, cells = measure(pos, rad, pairs, fn, need_cells or snap)
     rows.append(row)
-    stop = cfg.stop == "max" and stop_rule.update(front.time, row["swelling_m"] if math.isfinite(row["swelling_m"]) else 0.0)
+    front_done = front.depth >= H0 or row["wetted_fraction"] >= 0.999
+    stop = cfg.stop == "max" and stop_rule.update(front.time, row["swelling_m"] if math.isfinite(row["swelling_m"]) else 0.0, front_done)
     done = stop or front.time >= cfg.end_time - 1e-12
     if snap or done:
         write_snapshot(pos, rad, pairs, body_forces(), frag, cells)
