@@ -332,6 +332,7 @@ def measure(pos, rad, pairs, fn, need_cells):
         "t_star": float(normalised_time(front.time, D_MAIN, H0)),
         "wetted_fraction": float(swell.wet.mean()),
         "released_fraction": frag["released_fraction"],
+        "escaped_particles": counters.get("escaped", 0),
         **{f"released_fraction_{m}": v for m, v in zip(MATERIAL_NAMES, frag["released_fraction_by_material"])},
         "largest_fragment_fraction": frag["largest_fraction"],
         "fragments": frag["fragments"],
@@ -345,7 +346,12 @@ def measure(pos, rad, pairs, fn, need_cells):
     return row, frag, cells
 
 
-def check_valid(pos, rad):
+def check_valid(pos, rad, pairs):
+    """Stop on NaN, exploding speeds or contact-bearing particles outside the domain.
+
+    Released particles (no contact) that fly out of the domain - the real-time
+    scheme launches some - are frozen where they are and counted as escaped.
+    """
     if not (np.all(np.isfinite(pos)) and np.all(np.isfinite(rad))):
         raise InvalidSimulation("NaN in particle positions or radii")
     vel = np.array([tuple(O.bodies[int(i)].state.vel) for i in ids], float)
@@ -354,7 +360,17 @@ def check_valid(pos, rad):
         raise InvalidSimulation(f"a particle moves at {vmax:.3g} m/s > max_speed = {cfg.max_speed} m/s (exploding packing)")
     out = np.any((pos < DOMAIN_LO) | (pos > DOMAIN_HI), axis=1)
     if np.any(out):
-        raise InvalidSimulation(f"{int(out.sum())} particle(s) left the domain (domain_margin = {cfg.domain_margin} tablet sizes)")
+        free = np.bincount(np.asarray(pairs, dtype=np.int64).ravel(), minlength=len(ids)) == 0
+        if np.any(out & ~free):
+            raise InvalidSimulation(f"{int((out & ~free).sum())} particle(s) in contact left the domain (domain_margin = {cfg.domain_margin} tablet sizes)")
+        for k in np.flatnonzero(out):
+            b = O.bodies[int(ids[k])]
+            if b.state.blockedDOFs != "xyzXYZ":
+                b.state.blockedDOFs = "xyzXYZ"
+                b.state.vel = (0, 0, 0)
+                b.state.angVel = (0, 0, 0)
+                counters["escaped"] = counters.get("escaped", 0) + 1
+                log(f"released particle {int(ids[k])} left the domain: frozen there ({counters['escaped']} so far)")
 
 
 def write_snapshot(pos, rad, pairs, fn_body, frag, cells):
@@ -504,7 +520,7 @@ try:
         O.run(1, True)
         counters["dem_steps"] += 1
         pos, rad, mass, pairs, points, fn = geometry()
-        check_valid(pos, rad)
+        check_valid(pos, rad, pairs)
         stop_reason = record_update(pos, rad, pairs, fn)
         checkpoint()
     while stop_reason is None:
@@ -537,7 +553,7 @@ try:
         counters["relax_steps"] += n
         counters["relax_steps_last"] = n
         pos, rad, mass, pairs, points, fn = geometry()
-        check_valid(pos, rad)
+        check_valid(pos, rad, pairs)
         stop_reason = record_update(pos, rad, pairs, fn)
         if stop_reason or counters["update"] % cfg.checkpoint_every == 0:
             checkpoint()
