@@ -32,6 +32,9 @@ from dataclasses import asdict, dataclass
 
 import params
 from params.schema import ParameterError
+from params.schema import bad_parameter as _err
+from params.schema import choice_parameter as _choice
+from params.schema import number_parameter as _num
 
 from .control import CONVENTIONS, inertial_number
 
@@ -87,33 +90,7 @@ class CompactionConfig:
         return asdict(self)
 
 
-def _err(key, value, allowed, problem="out of range"):
-    raise ParameterError(f"{key} = {value!r}: {problem}; allowed: {allowed}")
 
-
-def _num(p, key, lo=None, hi=None, lo_open=False, hi_open=False, integer=False, allow_none=False):
-    v = p[key]
-    if v is None and allow_none:
-        return None
-    if isinstance(v, bool) or not isinstance(v, (int, float)) or not math.isfinite(v):
-        _err(key, v, "a finite number", "expected a number")
-    left = "(" if (lo is None or lo_open) else "["
-    right = ")" if (hi is None or hi_open) else "]"
-    rng = f"{'integer' if integer else 'number'} in {left}{'-inf' if lo is None else lo}, {'inf' if hi is None else hi}{right}"
-    if lo is not None and (v < lo or (lo_open and v == lo)):
-        _err(key, v, rng)
-    if hi is not None and (v > hi or (hi_open and v == hi)):
-        _err(key, v, rng)
-    if integer and v != int(v):
-        _err(key, v, rng)
-    return int(v) if integer else float(v)
-
-
-def _choice(p, key, choices):
-    v = p[key]
-    if v not in choices:
-        _err(key, v, f"one of {list(choices)}", "unknown value")
-    return v
 
 
 DEFAULTS = dict(

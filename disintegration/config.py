@@ -34,6 +34,9 @@ from pathlib import Path
 import params
 from liquid import regressions
 from params.schema import ParameterError
+from params.schema import bad_parameter as _err
+from params.schema import choice_parameter as _choice
+from params.schema import number_parameter as _num
 
 SCHEMES = ("quasistatic", "realtime")
 LIQUID_MODES = ("power_law", "model")
@@ -153,30 +156,7 @@ class DisintegrationConfig:
         return d
 
 
-def _err(key, value, allowed, problem="out of range"):
-    raise ParameterError(f"{key} = {value!r}: {problem}; allowed: {allowed}")
 
-
-def _num(p, key, lo=None, hi=None, lo_open=False, integer=False, allow_none=False):
-    v = p[key]
-    if v is None and allow_none:
-        return None
-    if isinstance(v, bool) or not isinstance(v, (int, float)) or not math.isfinite(v):
-        _err(key, v, "a finite number", "expected a number")
-    rng = f"{'integer' if integer else 'number'} in {'(' if lo_open else '['}{lo}, {'inf' if hi is None else hi}]"
-    if lo is not None and (v < lo or (lo_open and v == lo)):
-        _err(key, v, rng)
-    if hi is not None and v > hi:
-        _err(key, v, rng)
-    if integer and v != int(v):
-        _err(key, v, rng)
-    return int(v) if integer else float(v)
-
-
-def _choice(p, key, choices):
-    if p[key] not in choices:
-        _err(key, p[key], f"one of {list(choices)}", "unknown value")
-    return p[key]
 
 
 def _flag(p, key):

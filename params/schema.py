@@ -190,3 +190,40 @@ def parse_table(path, prefix: str, raw, schema: dict[str, Field]) -> dict:
             continue
         out[k] = parse_field(path, f"{prefix}.{k}", raw[k], field)
     return out
+
+
+# --------------------------------------------------------------------------- run parameters
+# Checks shared by the run configurations (compaction/config.py, disintegration/config.py):
+# a readParamsFromTable value by name, with the error naming key, value and allowed range.
+
+
+def bad_parameter(key, value, allowed, problem="out of range"):
+    """Raise a :class:`ParameterError` ``key = value: problem; allowed: allowed``."""
+    raise ParameterError(f"{key} = {value!r}: {problem}; allowed: {allowed}")
+
+
+def number_parameter(p, key, lo=None, hi=None, lo_open=False, hi_open=False, integer=False, allow_none=False):
+    """``p[key]`` as a finite float (or int) within the given bounds; ``None`` passes if ``allow_none``."""
+    v = p[key]
+    if v is None and allow_none:
+        return None
+    if isinstance(v, bool) or not isinstance(v, (int, float)) or not math.isfinite(v):
+        bad_parameter(key, v, "a finite number", "expected a number")
+    left = "(" if (lo is None or lo_open) else "["
+    right = ")" if (hi is None or hi_open) else "]"
+    rng = f"{'integer' if integer else 'number'} in {left}{'-inf' if lo is None else lo}, {'inf' if hi is None else hi}{right}"
+    if lo is not None and (v < lo or (lo_open and v == lo)):
+        bad_parameter(key, v, rng)
+    if hi is not None and (v > hi or (hi_open and v == hi)):
+        bad_parameter(key, v, rng)
+    if integer and v != int(v):
+        bad_parameter(key, v, rng)
+    return int(v) if integer else float(v)
+
+
+def choice_parameter(p, key, choices):
+    """``p[key]`` if it is one of ``choices``."""
+    v = p[key]
+    if v not in choices:
+        bad_parameter(key, v, f"one of {list(choices)}", "unknown value")
+    return v

@@ -38,6 +38,7 @@ import pandas as pd
 from scipy.spatial import Delaunay, cKDTree
 
 from analysis.outputs import manifest, write_csv, write_json, write_text
+from liquid.cells import solid_angles
 
 
 # --------------------------------------------------------------------------- packings
@@ -111,14 +112,7 @@ def delaunay_cells(positions, radii):
     clearance = np.linalg.norm(v - centre[:, None, :], axis=2) - r[tet]
     e1, e2, e3 = v[:, 1] - v[:, 0], v[:, 2] - v[:, 0], v[:, 3] - v[:, 0]
     vol = np.abs(np.einsum("md,md->m", e1, np.cross(e2, e3))) / 6.0
-    omega = np.zeros(tet.shape)
-    for q in range(4):
-        o = [w for w in range(4) if w != q]
-        a, b, c = (v[:, w] - v[:, q] for w in o)
-        la, lb, lc = (np.linalg.norm(x, axis=1) for x in (a, b, c))
-        num = np.abs(np.einsum("md,md->m", a, np.cross(b, c)))
-        den = la * lb * lc + np.einsum("md,md->m", a, b) * lc + np.einsum("md,md->m", a, c) * lb + np.einsum("md,md->m", b, c) * la
-        omega[:, q] = 2.0 * np.arctan2(num, den)
+    omega = solid_angles(v)
     solid = np.sum(omega * r[tet] ** 3 / 3.0, axis=1)
     keep = vol > 0
     return {
