@@ -1,8 +1,9 @@
 """End-to-end demo (``make demo``): compact a small tablet, let it take up water and swell, analyse, report.
 
 1. Compaction (``yade_scripts/compact.py``): PH101 with 5 % CCS (Table 5.3,
-   162 MPa sum convention), 400 spheres in a die of radius 0.31 mm, so the
-   tablet is about 0.35 mm thick.  (The issue asked for a few thousand
+   162 MPa sum convention), 400 spheres in a die of radius 0.40 mm, so the
+   tablet is about 0.2 mm thick (diameter / thickness about 4, like the
+   thesis's 10 x 2 mm tablets).  (The issue asked for a few thousand
    particles; at the DEM speed measured here - about 1e5 particle-steps per
    second in these dense Luding packings - that would not finish in 10 minutes.)
 2. Disintegration (``yade_scripts/disintegrate.py``): the chapter-6 model
@@ -27,7 +28,7 @@ from pathlib import Path
 from .yade_runner import run_script
 
 # 5 % w/w CCS as numbers of spheres: 0.05/0.95 (79/54)^3 (1561/1403) = 0.18 CCS per PH101 sphere
-COMPACTION = dict(formulation="PH101_CCS5", n_particles={"PH101": 338, "CCS": 62}, die_radius=0.31e-3, curve_voxel_resolution=0, seed=1)
+COMPACTION = dict(formulation="PH101_CCS5", n_particles={"PH101": 338, "CCS": 62}, die_radius=0.40e-3, curve_voxel_resolution=0, seed=1)
 # radius_step 0.15 instead of the default 0.05: newly wetted CCS particles swell ~20x faster than PH101 at onset
 # and would otherwise bound every macro step of the demo to ~0.02 s (the default's convergence is checked in make bench)
 DISINTEGRATION = dict(liquid_mode="model", scheme="quasistatic", stop="max", end_time=40.0, snapshot_interval=2.0, voxel_resolution=60, radius_step=0.15)

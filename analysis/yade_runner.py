@@ -48,6 +48,17 @@ class YadeRun:
     stdout_path: Path
 
 
+def _die_with_parent():  # pragma: no cover - runs in the child between fork and exec
+    """Linux: the YADE child gets SIGTERM when the Python process that started it dies."""
+    try:
+        import ctypes
+        import signal
+
+        ctypes.CDLL("libc.so.6", use_errno=True).prctl(1, int(signal.SIGTERM))  # PR_SET_PDEATHSIG
+    except OSError:
+        pass
+
+
 def run_script(script: str, params: dict, workdir, threads: int = 1, timeout: float | None = None) -> YadeRun:
     """Run ``yade -n -j threads -x yade_scripts/<script>`` with ``params``; output goes to ``workdir/yade.out``.
 
@@ -63,5 +74,6 @@ def run_script(script: str, params: dict, workdir, threads: int = 1, timeout: fl
     t0 = time.time()
     with open(out, "w") as fh:
         cmd = [YADE_PYTHON, str(LOOPBACK), "yade", "-n", "-j", str(threads), "-x", str(YADE_SCRIPTS / script)]
-        proc = subprocess.run(cmd, cwd=workdir, env=env, stdout=fh, stderr=subprocess.STDOUT, timeout=timeout)
+        # a killed driver (benchmark, demo, DoE worker) must not leave its YADE run behind
+        proc = subprocess.run(cmd, cwd=workdir, env=env, stdout=fh, stderr=subprocess.STDOUT, timeout=timeout, preexec_fn=_die_with_parent)
     return YadeRun(proc.returncode, time.time() - t0, out)
