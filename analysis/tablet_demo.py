@@ -28,7 +28,7 @@ from pathlib import Path
 from .yade_runner import run_script
 
 # 5 % w/w CCS as numbers of spheres: 0.05/0.95 (79/54)^3 (1561/1403) = 0.18 CCS per PH101 sphere
-COMPACTION = dict(formulation="PH101_CCS5", n_particles={"PH101": 338, "CCS": 62}, die_radius=0.40e-3, curve_voxel_resolution=0, seed=1)
+COMPACTION = dict(formulation="PH101_CCS5", n_particles={"PH101": 338, "CCS": 62}, die_radius=0.40e-3, curve_voxel_resolution=0, voxel_box_shrink_d50=0.5, seed=1)
 # radius_step 0.15 instead of the default 0.05: newly wetted CCS particles swell ~20x faster than PH101 at onset
 # and would otherwise bound every macro step of the demo to ~0.02 s (the default's convergence is checked in make bench)
 DISINTEGRATION = dict(liquid_mode="model", scheme="quasistatic", stop="max", end_time=40.0, snapshot_interval=2.0, voxel_resolution=60, radius_step=0.15)

@@ -254,6 +254,17 @@ def _validate(raw: dict) -> DisintegrationConfig:
     shrink = _num(p, "voxel_box_shrink_d50", 0.0, 10.0, allow_none=True)
     if shrink is None:
         shrink = float(man["parameters"].get("voxel_box_shrink_d50", dem.porosity.box_shrink_d50))
+    h_tab = man.get("results", {}).get("tablet_height_m")
+    if h_tab:
+        form0 = params.load_formulation(formulation)
+        main = max(form0.components, key=form0.components.get)
+        d50 = dem.psd[main].dem_d50 if main in dem.psd else params.load_materials()[main].d50
+        if 2 * shrink * d50 >= h_tab:
+            _err(
+                "voxel_box_shrink_d50", shrink,
+                f"a value below {h_tab / (2 * d50):.3g} for this tablet ({h_tab * 1e6:.0f} um thick, D50 = {d50 * 1e6:.0f} um)",
+                "the shrunk voxel box would be empty",
+            )
     cells_every = _num(p, "cells_every", 0, 1e6, integer=True, allow_none=True)
     if cells_every is None:
         cells_every = 1 if liquid_mode == "model" else 5

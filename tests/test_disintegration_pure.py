@@ -58,6 +58,15 @@ def test_bad_values_name_key_value_and_range(compact_folder, raw, words):
         assert w in msg
 
 
+def test_voxel_box_thicker_than_a_thin_tablet_is_refused(compact_folder):
+    man = json.loads((compact_folder / "manifest.json").read_text())
+    man["results"] = {"tablet_height_m": 230e-6}
+    (compact_folder / "manifest.json").write_text(json.dumps(man))
+    with pytest.raises(ParameterError, match="voxel_box_shrink_d50 = 2.0.*empty"):
+        validate({"state": str(compact_folder)})
+    assert validate({"state": str(compact_folder), "voxel_box_shrink_d50": 0.5}).voxel_box_shrink_d50 == 0.5
+
+
 def test_missing_or_wrong_state_folder(tmp_path):
     with pytest.raises(ParameterError, match="no such folder"):
         validate({"state": str(tmp_path / "nope")})
