@@ -22,6 +22,7 @@ from __future__ import annotations
 
 import argparse
 import json
+import shutil
 import sys
 from concurrent.futures import ThreadPoolExecutor
 from pathlib import Path
@@ -32,12 +33,14 @@ import pandas as pd
 from analysis.curves import normalised_time, rmse_on_grid, time_of_max
 from analysis.outputs import PROJECT_ROOT, save_figure, write_csv
 from analysis.yade_runner import run_script
+from disintegration.config import DEFAULTS
 
 COMPACT = {"formulation": "PH101_e22", "n_particles": {"PH101": 200}, "die_radius": 0.25e-3, "seed": 21, "voxel_box_shrink_d50": 0.5, "curve_voxel_resolution": 0}
+STEP_BOUNDS = ("radius_step", "front_step_d50", "dt_max", "dt_min")
 SCHEMES = {
     "quasistatic": {},
-    "quasistatic_half_step": {"radius_step": 0.025, "front_step_d50": 0.5, "dt_max": 0.25, "dt_min": 5e-4},
-    "quasistatic_half_tol": {"relax_tol": 0.005},
+    "quasistatic_half_step": {k: DEFAULTS[k] / 2 for k in STEP_BOUNDS},
+    "quasistatic_half_tol": {"relax_tol": DEFAULTS["relax_tol"] / 2},
     "realtime_1e5": {"scheme": "realtime", "update_steps": 100000},
     "realtime_5e4": {"scheme": "realtime", "update_steps": 50000},
     "realtime_1e4": {"scheme": "realtime", "update_steps": 10000},
@@ -64,8 +67,19 @@ def run(workdir: Path, window: float, particles: int) -> tuple[pd.DataFrame, dic
     return summarise(series, particles), series
 
 
+COMPARED = STEP_BOUNDS + ("relax_tol", "relax_damping", "scheme", "update_steps", "end_time", "liquid_mode")
+
+
+def _same_parameters(out: Path, p: dict) -> bool:
+    """Whether a finished run used these scheme settings (explicit ones, else the current defaults)."""
+    man = json.loads((out / "manifest.json").read_text())["parameters"]
+    return all(man.get(k) == p.get(k, DEFAULTS[k]) for k in COMPARED)
+
+
 def _run_one(name, p, out, workdir):
-    if not (out / "manifest.json").exists():  # finished points are reused (the bench resumes)
+    if (out / "manifest.json").exists() and not _same_parameters(out, p):
+        shutil.rmtree(out)  # a finished run with other parameters (older defaults): run again
+    if not (out / "manifest.json").exists():  # finished runs with these parameters are reused (the bench resumes)
         p = dict(p, resume=1) if (out / "checkpoint").exists() else p
         res = run_script("disintegrate.py", p, workdir / f"{name}_job")
         if res.returncode != 0:
