@@ -9,7 +9,7 @@
 2. Disintegration (``yade_scripts/disintegrate.py``): the chapter-6 model
    front (Eq. 6.1-6.4, z of Table 6.4) on the pore cells of the packing,
    quasi-static scheme, until the swelling maximum has passed (stop rule of
-   ``disintegration.macro.StopRule``).
+   ``disintegration.macro.StopRule``) or 10 s of physical time.
 3. Analysis and ``report.html`` (``analysis.report``), then a summary on stdout.
 
 Each stage is skipped when its run folder is complete and resumed from its
@@ -29,9 +29,8 @@ from .yade_runner import run_script
 
 # 5 % w/w CCS as numbers of spheres: 0.05/0.95 (79/54)^3 (1561/1403) = 0.18 CCS per PH101 sphere
 COMPACTION = dict(formulation="PH101_CCS5", n_particles={"PH101": 338, "CCS": 62}, die_radius=0.40e-3, curve_voxel_resolution=0, voxel_box_shrink_d50=0.5, seed=1)
-# radius_step 0.15 instead of the default 0.05: newly wetted CCS particles swell ~20x faster than PH101 at onset
-# and would otherwise bound every macro step of the demo to ~0.02 s (the default's convergence is checked in make bench)
-DISINTEGRATION = dict(liquid_mode="model", scheme="quasistatic", stop="max", end_time=40.0, snapshot_interval=2.0, voxel_resolution=60, radius_step=0.15)
+# the default (converged) quasi-static scheme; at most 10 s of physical time, so the demo stays within minutes
+DISINTEGRATION = dict(liquid_mode="model", scheme="quasistatic", stop="max", end_time=10.0, snapshot_interval=1.0, voxel_resolution=60)
 
 
 def _stage(name, script, params, out: Path, job: Path, threads: int) -> dict:
@@ -72,8 +71,13 @@ def run(out: Path, threads: int = 2) -> dict:
     }
     print(
         f"\n{summary['formulation']}: {summary['particles']} particles, compact porosity {100 * summary['porosity_voxel_compact']:.1f} % "
-        f"(voxel), swelling maximum at t = {r['t_max_s']:.2f} s (T*_max = {r['t_star_max']:.4f}), released {100 * r['released_fraction_final']:.1f} % "
-        f"({r['stop_reason']})\nfiles: {comp_dir}, {dis_dir}\nreport: {report}"
+        f"(voxel), "
+        + (
+            f"swelling maximum at t = {r['t_max_s']:.2f} s (T*_max = {r['t_star_max']:.4f})"
+            if r["stop_reason"] == "swelling maximum passed"
+            else f"swelling still rising at the end time {r['t_max_s']:.2f} s (T* = {r['t_star_max']:.4f}; T*_max not reached)"
+        )
+        + f", released {100 * r['released_fraction_final']:.1f} %\nfiles: {comp_dir}, {dis_dir}\nreport: {report}"
     )
     return summary
 
