@@ -5,7 +5,8 @@ physical window with six settings, two YADE processes at a time:
 
 * ``quasistatic`` (defaults), ``quasistatic_half_step`` (every macro-step bound
   halved), ``quasistatic_half_tol`` (relaxation tolerance halved) - the
-  convergence check of the default scheme;
+  convergence check of the default scheme - and ``quasistatic_double_step``
+  (bounds doubled, to show what coarser steps do);
 * ``realtime_1e5``, ``realtime_5e4``, ``realtime_1e4`` - the thesis's scheme
   with its radius-update intervals of Figure 5.3 (dt = 1e-6 s).
 
@@ -41,6 +42,7 @@ SCHEMES = {
     "quasistatic": {},
     "quasistatic_half_step": {k: DEFAULTS[k] / 2 for k in STEP_BOUNDS},
     "quasistatic_half_tol": {"relax_tol": DEFAULTS["relax_tol"] / 2},
+    "quasistatic_double_step": {k: DEFAULTS[k] * 2 for k in STEP_BOUNDS},  # extra row: what coarser bounds do
     "realtime_1e5": {"scheme": "realtime", "update_steps": 100000},
     "realtime_5e4": {"scheme": "realtime", "update_steps": 50000},
     "realtime_1e4": {"scheme": "realtime", "update_steps": 10000},
@@ -60,7 +62,7 @@ def run(workdir: Path, window: float, particles: int) -> tuple[pd.DataFrame, dic
         out = workdir / name
         p = dict(state=str(compact), out=str(out), end_time=window, stop="end_time", snapshot_interval=0.0, vtk=False, voxel_resolution=50, porosity_every=5, **extra)
         jobs[name] = (p, out)
-    order = ["realtime_1e4", "realtime_5e4", "realtime_1e5", "quasistatic", "quasistatic_half_step", "quasistatic_half_tol"]
+    order = ["realtime_1e4", "realtime_5e4", "realtime_1e5", "quasistatic", "quasistatic_half_step", "quasistatic_half_tol", "quasistatic_double_step"]
     with ThreadPoolExecutor(max_workers=2) as pool:
         futs = {n: pool.submit(_run_one, n, *jobs[n], workdir) for n in order}
         series = {n: f.result() for n, f in futs.items()}
