@@ -407,12 +407,29 @@ def schemes_section(bench_dir: Path = PROJECT_ROOT / "runs" / "bench_schemes") -
         + ", ".join(f"{n.split('_')[1]} steps: RMSE {df.loc[n, 'rmse_vs_quasistatic']:.3f}, final swelling {final.get(n, float('nan')):.2f} um" for n in rt)
         + f" (quasi-static: {final.get('quasistatic', float('nan')):.2f} um).",
         "",
-        "Why they differ: in the real-time scheme every radius update is a jump - all wetted particles grow at once by what they "
-        "would have absorbed over the whole interval - and the packing answers dynamically, with the thesis's mass scaling and "
-        "light damping; the overlap injected at each jump is pushed out with some overshoot, and the next jump arrives before the "
-        "packing has settled. The quasi-static scheme grows the particles in bounded increments and lets the packing reach "
-        "force balance after each. As the real-time update interval shrinks the jumps shrink, so its curve should approach the "
-        "quasi-static one; the table shows how far each interval is from it.",
+        "Why they differ: in the real-time scheme every radius update is a jump - all wetted particles grow at once by what "
+        "they would have absorbed over the whole interval - and the packing answers dynamically (thesis mass scaling, light "
+        "damping): the overlap injected at each jump is far larger than the elastic overlaps of the compact (mean contact "
+        "force / k1, a fraction of a micrometre), it is pushed out with overshoot and plastic damage, and the next jump "
+        "arrives before the packing has settled. "
+        + (
+            f"Here the thesis's interval of 1e5 steps (0.1 s) ends {final['realtime_1e5'] / final['quasistatic']:.2f} times "
+            f"as high as the converged quasi-static default, 1e4 steps (0.01 s) {final['realtime_1e4'] / final['quasistatic']:.2f} times; "
+            if {"realtime_1e5", "realtime_1e4", "quasistatic"} <= set(final) else ""
+        )
+        + (
+            f"the quasi-static scheme with doubled step bounds overshoots the same way "
+            f"({final['quasistatic_double_step'] / final['quasistatic']:.2f} times). "
+            if {"quasistatic_double_step", "quasistatic"} <= set(final) else ""
+        )
+        + "The quasi-static scheme grows the particles in bounded increments and lets the packing reach force balance after "
+        "each, so the answer stops depending on the step; the real-time scheme approaches it as its update interval shrinks, "
+        "at the full cost of physical-time stepping. (The Figure 5.3 claim that the interval barely matters is not what we "
+        "measure on this compact.)",
+        "",
+        f"T*_max: every curve is still rising at the end of the {q.physical_time_s:g} s window (the real-time runs cannot be "
+        "taken further here: two million DEM steps per 2 s), so `t_star_max` is that of the window's end and its convergence "
+        "check is weak; the swelling maximum itself needs several particle swelling times (r0^2 / (f_w D), about 8 s for PH101).",
         "",
         "Not yet run: the six Table 5.3 formulations with the power-law and model fronts at >= 3,000 particles and the "
         "thesis-scale run (`docs/validation/disintegration.csv`).",

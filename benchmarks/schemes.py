@@ -69,13 +69,15 @@ def run(workdir: Path, window: float, particles: int) -> tuple[pd.DataFrame, dic
     return summarise(series, particles), series
 
 
-COMPARED = STEP_BOUNDS + ("relax_tol", "relax_damping", "scheme", "update_steps", "end_time", "liquid_mode")
+COMMON = ("scheme", "end_time", "liquid_mode")
+COMPARED = {"quasistatic": COMMON + STEP_BOUNDS + ("relax_tol", "relax_damping"), "realtime": COMMON + ("update_steps", "rt_dt")}
 
 
 def _same_parameters(out: Path, p: dict) -> bool:
-    """Whether a finished run used these scheme settings (explicit ones, else the current defaults)."""
+    """Whether a finished run used these settings of its scheme (explicit ones, else the current defaults)."""
     man = json.loads((out / "manifest.json").read_text())["parameters"]
-    return all(man.get(k) == p.get(k, DEFAULTS[k]) for k in COMPARED)
+    keys = COMPARED[p.get("scheme", DEFAULTS["scheme"])]
+    return all(man.get(k) == p.get(k, DEFAULTS[k]) for k in keys)
 
 
 def _run_one(name, p, out, workdir):
