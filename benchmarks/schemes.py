@@ -62,8 +62,9 @@ def run(workdir: Path, window: float, particles: int) -> tuple[pd.DataFrame, dic
         out = workdir / name
         p = dict(state=str(compact), out=str(out), end_time=window, stop="end_time", snapshot_interval=0.0, vtk=False, voxel_resolution=50, porosity_every=5, **extra)
         jobs[name] = (p, out)
-    order = ["realtime_1e4", "realtime_5e4", "realtime_1e5", "quasistatic", "quasistatic_half_step", "quasistatic_half_tol", "quasistatic_double_step"]
-    with ThreadPoolExecutor(max_workers=2) as pool:
+    order = ["realtime_1e4", "realtime_5e4", "quasistatic", "quasistatic_half_step", "quasistatic_half_tol", "quasistatic_double_step", "realtime_1e5"]
+    # the two long real-time runs side by side, the short quasi-static ones one after another beside them
+    with ThreadPoolExecutor(max_workers=3) as pool:
         futs = {n: pool.submit(_run_one, n, *jobs[n], workdir) for n in order}
         series = {n: f.result() for n, f in futs.items()}
     return summarise(series, particles), series
