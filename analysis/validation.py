@@ -427,9 +427,7 @@ def schemes_section(bench_dir: Path = PROJECT_ROOT / "runs" / "bench_schemes") -
         "at the full cost of physical-time stepping. (The Figure 5.3 claim that the interval barely matters is not what we "
         "measure on this compact.)",
         "",
-        f"T*_max: every curve is still rising at the end of the {q.physical_time_s:g} s window (the real-time runs cannot be "
-        "taken further here: two million DEM steps per 2 s), so `t_star_max` is that of the window's end and its convergence "
-        "check is weak; the swelling maximum itself needs several particle swelling times (r0^2 / (f_w D), about 8 s for PH101).",
+        _window_text(df, q),
         "",
         "Not yet run: the six Table 5.3 formulations with the power-law and model fronts at >= 3,000 particles and the "
         "thesis-scale run (`docs/validation/disintegration.csv`).",
@@ -437,6 +435,22 @@ def schemes_section(bench_dir: Path = PROJECT_ROOT / "runs" / "bench_schemes") -
         "![schemes](validation/schemes.png)",
     ]
     return "\n".join(lines) + "\n"
+
+
+def _window_text(df: pd.DataFrame, q) -> str:
+    """Which scheme curves peak inside the benchmark window and which are still rising at its end."""
+    end = df["t_star_max"].max()
+    peaked = [n for n in df.index if df.loc[n, "t_star_max"] < 0.99 * end]
+    rising = [n for n in df.index if n not in peaked]
+    text = f"T*_max: {', '.join(rising)} are still rising at the end of the {q.physical_time_s:g} s window, so their `t_star_max` is the window's end"
+    if peaked:
+        values = ", ".join(f"{df.loc[n, 't_star_max']:.4g}" for n in peaked)
+        text += f"; {', '.join(peaked)} peaked inside it (T*_max {values})"
+    return (
+        text + ". The T*_max criterion of the convergence check is therefore weak here: the swelling maximum of the converged "
+        "scheme needs several particle swelling times (r0^2 / (f_w D), about 8 s for PH101), and the real-time runs cannot be "
+        "taken that far on this machine (two million DEM steps per 2 s)."
+    )
 
 
 def write_section(name: str, markdown: str) -> Path:
