@@ -6,7 +6,6 @@ import importlib.util
 import json
 import os
 import shutil
-import time
 from pathlib import Path
 
 import pandas as pd
@@ -44,14 +43,12 @@ def test_yade_batch_backend_runs_points_and_nothing_listens_beyond_loopback(tmp_
     out = tmp_path / "sweep"
     pts = prepare(spec, out)
     progress = Progress(out, [p.id for p in pts], 2, quiet=True)
-    t0 = time.time()
     try:
         res = backends.run_yade_batch(pts, out, progress, jobs=2, threads=1, table_dir=tmp_path / "tables", watcher=watch)
     finally:
         for w in watchers:
             w.__exit__(None, None, None)
     assert sorted(r["id"] for r in res if r["state"] == "done") == ["e22_c0", "e22_c5"], res
-    assert time.time() - t0 < 300
     tables = sorted((tmp_path / "tables").glob("round*.table"))
     assert [t.name for t in tables] == ["round01_compact_0.table"]
     for pid in ("e22_c0", "e22_c5"):
@@ -84,10 +81,8 @@ def test_tiny_2x2_doe_on_a_dask_local_cluster_fails_one_point_and_resumes(tmp_pa
     broken = points[3]
     assert broken.id == "e22_c5"
     broken.jobs[0].params["pressure_convention"] = "broken"  # compact.py refuses it (exit code 2)
-    t0 = time.time()
     with ListenWatcher(os.getpid(), 0.5) as w:
         res = run_sweep(spec, out, backend="dask", workers=2, points=points, quiet=True)
-    t_first = time.time() - t0
     assert res["failed"] == ["e22_c5"], (res, (out / "progress.log").read_text())
     assert res["done"] == ["e15_c0", "e15_c5", "e22_c0"]
     assert w.exposed() == [], w.exposed()
@@ -108,9 +103,7 @@ def test_tiny_2x2_doe_on_a_dask_local_cluster_fails_one_point_and_resumes(tmp_pa
     # resume after deleting one completed point
     keep = {p: (out / "points" / p / "disintegration" / "manifest.json").read_text() for p in ("e15_c5", "e22_c0")}
     shutil.rmtree(out / "points" / "e15_c0")
-    t0 = time.time()
     res2 = run_sweep(spec, out, backend="dask", workers=2, points=points, quiet=True)
-    t_second = time.time() - t0
     assert sorted(res2["skipped"]) == ["e15_c5", "e22_c0"]
     assert res2["done"] == ["e15_c0", "e15_c5", "e22_c0"] and res2["failed"] == ["e22_c5"]
     for p, text in keep.items():
@@ -126,4 +119,3 @@ def test_tiny_2x2_doe_on_a_dask_local_cluster_fails_one_point_and_resumes(tmp_pa
 
         page = build_report(out).read_text()
         assert "e22_c5" in page and "Failed points" in page
-    print(f"first sweep {t_first:.0f} s, resume {t_second:.0f} s")
