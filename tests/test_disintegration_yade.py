@@ -153,8 +153,7 @@ def test_resume_after_sigkill_gives_the_same_time_series(compact, tmp_path):
     env = {**os.environ, "YADE_BATCH": f"{table}:2", "OMP_NUM_THREADS": "1"}
     proc = subprocess.Popen(["/usr/bin/python3.11", str(ROOT / "doe" / "loopback.py"), "yade", "-n", "-x", str(ROOT / "yade_scripts" / "disintegrate.py")], cwd=work, env=env, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL, start_new_session=True)
     ts_path = work / "run" / "timeseries.csv"
-    deadline = time.time() + 300
-    while time.time() < deadline:
+    for _ in range(1500):  # poll for up to ~5 min
         if ts_path.exists() and len(pd.read_csv(ts_path)) >= 6:
             break
         time.sleep(0.2)

@@ -30,6 +30,7 @@ import sys
 
 sys.path.insert(0, os.path.dirname(os.path.dirname(os.path.realpath(sys.argv[0]))))
 
+import json  # noqa: E402
 import math  # noqa: E402
 import shutil  # noqa: E402
 import time  # noqa: E402
@@ -61,7 +62,7 @@ from disintegration.config import DEFAULTS, validate  # noqa: E402
 from disintegration.fronts import ModelFront, PowerLawFront  # noqa: E402
 from disintegration.macro import ParticleSwelling, StopRule, choose_interval  # noqa: E402
 from liquid.cells import pore_cells as triangulate  # noqa: E402
-from liquid.front import FrontIntegrator  # noqa: E402
+from liquid.front import FrontIntegrator, PowerLaw  # noqa: E402
 from liquid.pores import FrontPoreState, PoreSampling, wetted_porosity  # noqa: E402
 from params import ParameterError  # noqa: E402
 from swelling.surface import available_surface_fraction  # noqa: E402
@@ -95,7 +96,7 @@ OUT.mkdir(parents=True, exist_ok=True)
 (OUT / "snapshots").mkdir(exist_ok=True)
 log = ProgressLog(OUT / "log.txt")
 T_START = time.time()
-comp_man = __import__("json").loads((Path(cfg.state) / "manifest.json").read_text())
+comp_man = json.loads((Path(cfg.state) / "manifest.json").read_text())
 MATERIAL_NAMES = list(comp_man["material_names"])
 form = params.load_formulation(cfg.formulation)
 mats = params.load_materials()
@@ -242,8 +243,6 @@ log(
 
 if cfg.liquid_mode == "power_law":
     law = liq.power_law[cfg.formulation]
-    from liquid.front import PowerLaw
-
     front = PowerLawFront(PowerLaw(law.a, law.b))
 else:
     w = liq.water
@@ -252,7 +251,7 @@ pore_state = FrontPoreState(H0, rules)
 stop_rule = StopRule(cfg.stop_hold, cfg.stop_rel_tol)
 rows: list[dict] = []
 snap_rows: list[dict] = []
-counters = {"update": 0, "dem_steps": 0, "relax_steps": 0, "wall_before": 0.0, "snap_next": 0.0}
+counters = {"update": 0, "dem_steps": 0, "wall_before": 0.0, "snap_next": 0.0}
 r_c = math.nan
 eps_wet = EPS0
 if resume_from:
@@ -550,7 +549,6 @@ try:
             wet_new(pos, t_old)  # newly wetted ones start now (thesis)
             set_radii(swell.radii())
         counters["dem_steps"] += n
-        counters["relax_steps"] += n
         counters["relax_steps_last"] = n
         pos, rad, mass, pairs, points, fn = geometry()
         check_valid(pos, rad, pairs)
