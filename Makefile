@@ -68,7 +68,7 @@ validate: venv
 	$(PY) -m analysis.validation foundation
 
 .PHONY: bench-compaction
-# Benchmark (not a test, ~30 min): default vs thesis compaction schedule on the same 400-sphere packing.
+# Benchmark (not a test, ~1.5 h; a matching finished thesis-schedule run is reused): default vs thesis compaction schedule on the same 400-sphere packing.
 bench-compaction: venv
 	$(PY) -m benchmarks.compaction
 

@@ -161,7 +161,7 @@ rounding for that row (tested in `tests/test_regressions.py`).
 
 # --------------------------------------------------------------------------- compaction
 
-COMPACTION_REDUCED_SCALE = 0.3  # of the thesis particle counts: 2,900-3,600 particles, die radius 0.55 mm
+COMPACTION_REDUCED_SCALE = 0.33  # of the thesis particle counts: 3,100-4,000 particles, die radius 0.57 mm
 
 
 def _same_parameters(run: Path, params_: dict) -> bool:

@@ -59,13 +59,18 @@ def _die_with_parent():  # pragma: no cover - runs in the child between fork and
         pass
 
 
-def run_script(script: str, params: dict, workdir, threads: int = 1, timeout: float | None = None) -> YadeRun:
+def run_script(script: str, params: dict, workdir, threads: int | None = None, timeout: float | None = None) -> YadeRun:
     """Run ``yade -n -j threads -x yade_scripts/<script>`` with ``params``; output goes to ``workdir/yade.out``.
+
+    ``threads`` defaults to the run's own ``threads`` parameter (1 if it has none): YADE fixes its
+    thread count at start-up (``-j``), so the parameter only takes effect through the launcher.
 
     The process runs in ``workdir``: give paths in ``params`` (e.g. ``out``) as absolute paths.
     It is started through ``doe/loopback.py``, so the Python prompt and XMLRPC server every
     yade process opens listen on 127.0.0.1 rather than on all interfaces.
     """
+    if threads is None:
+        threads = int(params.get("threads", 1))
     workdir = Path(workdir).resolve()
     workdir.mkdir(parents=True, exist_ok=True)
     table = write_table(workdir / "params.table", params)

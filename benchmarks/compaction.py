@@ -5,8 +5,13 @@
 wall time, final porosity and the ratios; it writes
 ``docs/validation/compaction_bench.csv`` (``schedule, dem_steps, wall_s,
 final_porosity_pct``).  The two YADE processes run concurrently on the two
-cores.  This is a benchmark, not a test: it takes about half an hour, the
-thesis schedule's 4e6 settling steps at dt = 1e-8 s being most of it.
+cores.  This is a benchmark, not a test: the thesis schedule's 5.5 million
+steps at dt = 1e-8 s take about 1.5 h here, the default about 15 s.
+
+A finished thesis-schedule run in the work folder whose recorded parameters
+equal the ones it would be run with now is reused (it does not depend on the
+default schedule's settings), and the output says so with the commit it ran
+at; ``--rerun`` runs it again.
 """
 
 from __future__ import annotations
@@ -21,23 +26,46 @@ import pandas as pd
 
 from analysis.outputs import PROJECT_ROOT, write_csv
 from analysis.yade_runner import run_script
+from compaction.config import validate
 
 PACKING = {"formulation": "PH101_e15", "n_particles": {"PH101": 400}, "die_radius": 0.35e-3, "seed": 11, "voxel_box_shrink_d50": 0.5}
 
 
-def run(workdir: Path, n_particles: int) -> pd.DataFrame:
+def reusable(out: Path, job: dict) -> dict | None:
+    """The manifest of a finished run in ``out`` whose parameters are those ``job`` validates to, else None.
+
+    Parameters the old run did not know (added since) are not compared: they did not exist when it ran.
+    """
+    path = out / "manifest.json"
+    if not path.exists():
+        return None
+    man = json.loads(path.read_text())
+    want = validate({k: v for k, v in job.items()}).as_dict()
+    have = man["parameters"]
+    same = all(have[k] == v for k, v in want.items() if k in have and k != "out")
+    return man if same else None
+
+
+def run(workdir: Path, n_particles: int, rerun: bool = False) -> pd.DataFrame:
     packing = dict(PACKING, n_particles={"PH101": n_particles})
     jobs = {
         "thesis": dict(packing, schedule="thesis", out=str(workdir / "thesis"), record_every=100000, check_every=500),
         "default": dict(packing, out=str(workdir / "default")),
     }
+    reused = {}
+    if not rerun:
+        man = reusable(workdir / "thesis", jobs["thesis"])
+        if man is not None:
+            reused["thesis"] = man
+            print(f"thesis schedule: reusing the finished run in {workdir / 'thesis'} (commit {man['git_commit'][:12]}, same parameters)")
     with ThreadPoolExecutor(max_workers=2) as pool:
-        futures = {name: pool.submit(run_script, "compact.py", p, workdir / name) for name, p in jobs.items()}
+        futures = {name: pool.submit(run_script, "compact.py", p, workdir / name) for name, p in jobs.items() if name not in reused}
         results = {name: f.result() for name, f in futures.items()}
-    rows = []
     for name, res in results.items():
         if res.returncode != 0:
             raise RuntimeError(f"{name} run failed (exit {res.returncode}); see {res.stdout_path}")
+    rows = []
+    for name in jobs:
         man = json.loads((Path(jobs[name]["out"]) / "manifest.json").read_text())
         rows.append(
             {
@@ -47,6 +75,10 @@ def run(workdir: Path, n_particles: int) -> pd.DataFrame:
                 "final_porosity_pct": round(100 * man["results"]["porosity_voxel_final"], 2),
                 "final_porosity_cylinder_pct": round(100 * man["results"]["porosity_cylinder_final"], 2),
                 "particles": n_particles,
+                "load_speed_m_s": man["parameters"]["load_speed"],
+                "max_inertial_number_loading": round(man["results"]["max_inertial_number_loading"], 5),
+                "git_commit": man["git_commit"][:12],
+                "reused": name in reused,
             }
         )
     return pd.DataFrame(rows)
@@ -56,8 +88,9 @@ def main(argv=None) -> int:
     ap = argparse.ArgumentParser(prog="python -m benchmarks.compaction")
     ap.add_argument("--workdir", type=Path, default=PROJECT_ROOT / "runs" / "bench_compaction")
     ap.add_argument("--particles", type=int, default=400)
+    ap.add_argument("--rerun", action="store_true", help="run the thesis schedule again even if a matching finished run exists")
     args = ap.parse_args(argv)
-    df = run(args.workdir, args.particles)
+    df = run(args.workdir, args.particles, args.rerun)
     write_csv(PROJECT_ROOT / "docs" / "validation" / "compaction_bench.csv", df[["schedule", "dem_steps", "wall_s", "final_porosity_pct"]])
     t, d = df.set_index("schedule").loc["thesis"], df.set_index("schedule").loc["default"]
     print(df.to_string(index=False))

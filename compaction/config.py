@@ -13,8 +13,13 @@ bed is not yet loaded); then, as long as a punch carries less than
 ``touch_pressure_fraction`` of the target, they close at 2.5 ``load_speed``,
 and finally press at
 ``load_speed`` with particle densities scaled by ``density_scale`` (a larger
-stable time step); the inertial number is checked before the run and logged
-during it.  After ejection both schedules relax the free tablet with local
+stable time step).  Unless ``load_speed`` is given, it is chosen so that the
+predicted inertial number is ``load_inertial_number`` (see
+:func:`predicted_inertial_number`): quasi-staticity is a matter of ``I``, not
+of speed, so a thick tablet may close faster than a thin one at the same
+``I`` (the schedule benchmark checks the default ``I`` against the thesis
+schedule).  The inertial number is checked before the run and logged during
+it.  After ejection both schedules relax the free tablet with local
 damping ``relax_damping`` (0.5) until the unbalanced force is below
 ``relax_tol`` *and* the kinetic energy has fallen below ``relax_ke_fraction``
 of its peak after ejection: with the compaction damping of 0.1 and the
@@ -36,7 +41,8 @@ from params.schema import bad_parameter as _err
 from params.schema import choice_parameter as _choice
 from params.schema import number_parameter as _num
 
-from .control import CONVENTIONS, inertial_number
+from .control import CONVENTIONS, inertial_number, target_punch_force
+from .counts import particle_counts
 
 SCHEDULES = ("fast", "thesis")
 PSDS = ("thesis", "measured")
@@ -77,6 +83,8 @@ class CompactionConfig:
     voxel_resolution: int
     voxel_box_shrink_d50: float
     max_inertial_number: float
+    load_inertial_number: float
+    solid_height: float
     approach_solid_fraction: float
     touch_pressure_fraction: float
     unload_force_fraction: float
@@ -123,6 +131,7 @@ DEFAULTS = dict(
     voxel_resolution=None,
     voxel_box_shrink_d50=None,
     max_inertial_number=0.01,
+    load_inertial_number=0.008,
     approach_solid_fraction=0.5,
     touch_pressure_fraction=0.005,
     unload_force_fraction=1e-3,
@@ -190,8 +199,19 @@ def _validate(raw: dict) -> CompactionConfig:
     pressure = form.pressure if pressure is None else pressure
     density_scale = _num(p, "density_scale", 1.0, 1e8, allow_none=True)
     density_scale = (1.0 if thesis else 1e4) if density_scale is None else density_scale
+    n_particles = p["n_particles"]
+    if n_particles is not None:
+        if not isinstance(n_particles, dict) or set(n_particles) != set(form.components) or not all(isinstance(v, int) and v > 0 for v in n_particles.values()):
+            _err("n_particles", n_particles, f"a dict of positive integers for {sorted(form.components)}", "bad particle counts")
+    max_i = _num(p, "max_inertial_number", 0.0, 1.0, lo_open=True)
+    load_i = _num(p, "load_inertial_number", 0.0, 1.0, lo_open=True)
+    if load_i > max_i:
+        _err("load_inertial_number", load_i, f"(0, max_inertial_number = {max_i:g}]", "above the allowed inertial number")
+    convention = _choice(p, "pressure_convention", CONVENTIONS)
+    h_s = nominal_solid_height(p["formulation"], scale, die_radius, n_particles)
     load_speed = _num(p, "load_speed", 0.0, 10.0, lo_open=True, allow_none=True)
-    load_speed = dem.punch.loading_speed if load_speed is None else load_speed
+    if load_speed is None:
+        load_speed = dem.punch.loading_speed if thesis else speed_for_inertial_number(load_i, p["formulation"], pressure, density_scale, h_s, convention)
     unload_speed = _num(p, "unload_speed", 0.0, 20.0, lo_open=True, allow_none=True)
     unload_speed = (dem.punch.unloading_speed if thesis else 2.0 * load_speed) if unload_speed is None else unload_speed
     damping = _num(p, "damping", 0.0, 1.0, hi_open=True, allow_none=True)
@@ -209,10 +229,6 @@ def _validate(raw: dict) -> CompactionConfig:
     shrink = _num(p, "voxel_box_shrink_d50", 0.0, 10.0, allow_none=True)
     shrink = dem.porosity.box_shrink_d50 if shrink is None else shrink
     state_format = _choice(p, "state_format", STATE_FORMATS)
-    n_particles = p["n_particles"]
-    if n_particles is not None:
-        if not isinstance(n_particles, dict) or set(n_particles) != set(form.components) or not all(isinstance(v, int) and v > 0 for v in n_particles.values()):
-            _err("n_particles", n_particles, f"a dict of positive integers for {sorted(form.components)}", "bad particle counts")
     k1 = _num(p, "k1", 0.0, 1e9, lo_open=True, allow_none=True)
     k1 = dem.luding.k1 if k1 is None else k1
     kp = _num(p, "kp", 0.0, 1e10, lo_open=True, allow_none=True)
@@ -228,7 +244,7 @@ def _validate(raw: dict) -> CompactionConfig:
         die_radius=die_radius,
         sim_height=sim_height,
         pressure=pressure,
-        pressure_convention=_choice(p, "pressure_convention", CONVENTIONS),
+        pressure_convention=convention,
         psd=_choice(p, "psd", PSDS),
         density_scale=density_scale,
         load_speed=load_speed,
@@ -248,7 +264,9 @@ def _validate(raw: dict) -> CompactionConfig:
         curve_voxel_resolution=curve_res,
         voxel_resolution=voxel_res,
         voxel_box_shrink_d50=shrink,
-        max_inertial_number=_num(p, "max_inertial_number", 0.0, 1.0, lo_open=True),
+        max_inertial_number=max_i,
+        load_inertial_number=load_i,
+        solid_height=h_s,
         approach_solid_fraction=_num(p, "approach_solid_fraction", 0.0, 0.64, lo_open=True),
         touch_pressure_fraction=_num(p, "touch_pressure_fraction", 0.0, 0.5),
         unload_force_fraction=_num(p, "unload_force_fraction", 0.0, 0.1),
@@ -265,17 +283,75 @@ def _validate(raw: dict) -> CompactionConfig:
         _err(
             "load_speed",
             cfg.load_speed,
-            f"a combination with I = 2 v / H * d * sqrt(rho * density_scale / P) <= max_inertial_number = {cfg.max_inertial_number} at 10 % of the target pressure",
+            f"a combination with I = 2 v / H * d * sqrt(rho * density_scale / p) <= max_inertial_number = {cfg.max_inertial_number} "
+            f"(H = solid height {1e3 * h_s:.3f} mm / {BED_SOLID_FRACTION}, p = {P_FRACTION:g} of the per-punch target)",
             f"inertial number {i_pred:.3g} too large (density_scale = {cfg.density_scale:g}); lower load_speed or density_scale",
         )
     return cfg
 
 
-def predicted_inertial_number(cfg: CompactionConfig) -> float:
-    """Inertial number of the loading stage at 10 % of the target pressure (the pre-run check)."""
-    form = params.load_formulation(cfg.formulation)
+BED_SOLID_FRACTION = 0.6
+"""Solid fraction assumed for the bed in the inertial-number prediction (early loading)."""
+P_FRACTION = 0.1
+"""Share of the per-punch target pressure at which the inertial number is predicted (its largest value while loading)."""
+
+
+def _mix(formulation: str) -> tuple[float, float]:
+    """Mass-weighted mean D50 [m] and true density [kg/m^3] of a formulation's materials."""
+    form = params.load_formulation(formulation)
     dem = params.load_dem()
     mats = params.load_materials()
     d = sum(w * (dem.psd[m].dem_d50 if m in dem.psd else mats[m].d50) for m, w in form.components.items())
-    rho = sum(w * mats[m].true_density for m, w in form.components.items()) * cfg.density_scale
-    return inertial_number(2.0 * cfg.load_speed / cfg.sim_height, d, rho, 0.1 * cfg.pressure)
+    rho = sum(w * mats[m].true_density for m, w in form.components.items())
+    return d, rho
+
+
+def nominal_solid_height(formulation: str, scale: float, die_radius: float, n_particles: dict | None = None) -> float:
+    """Height [m] of the run's solid compressed to zero porosity in the die, ``sum N_i v(r_i) / (pi R^2)``.
+
+    Counts as in ``compact.py`` (Appendix A.2 rule times ``scale``, or ``n_particles``), sphere
+    volumes at the mean DEM radius (the radius spread adds ``fuzz^2``, about 3 %).
+    """
+    form = params.load_formulation(formulation)
+    dem = params.load_dem()
+    mats = params.load_materials()
+    mean_r = {m: (dem.psd[m].dem_d50 if m in dem.psd else mats[m].d50) / 2 for m in form.components}
+    if n_particles:
+        counts = dict(n_particles)
+    else:
+        counts = particle_counts(form.components, {m: mats[m].true_density for m in form.components}, mean_r, form.porosity)
+        counts = {m: max(1, int(round(n * scale))) for m, n in counts.items()}
+    volume = sum(n * 4.0 / 3.0 * math.pi * mean_r[m] ** 3 for m, n in counts.items())
+    return volume / (math.pi * die_radius**2)
+
+
+def _loading_strain_rate_per_speed(solid_height: float) -> float:
+    """``gamma_dot / v`` [1/m] of two punches closing at ``v`` each on a bed at :data:`BED_SOLID_FRACTION`."""
+    return 2.0 * BED_SOLID_FRACTION / solid_height
+
+
+def _loading_pressure(pressure: float, convention: str = "sum") -> float:
+    return P_FRACTION * target_punch_force(pressure, 1.0, convention)
+
+
+def speed_for_inertial_number(inertial: float, formulation: str, pressure: float, density_scale: float, solid_height: float, convention: str = "sum") -> float:
+    """Punch speed [m/s] at which :func:`predicted_inertial_number` equals ``inertial``.
+
+    ``v = I H / (2 d) sqrt(p / rho)`` with ``H`` the bed height at :data:`BED_SOLID_FRACTION`,
+    ``p`` :data:`P_FRACTION` of the per-punch target pressure [Pa] and ``rho`` the scaled density.
+    """
+    d, rho = _mix(formulation)
+    return inertial / (_loading_strain_rate_per_speed(solid_height) * d * math.sqrt(rho * density_scale / _loading_pressure(pressure, convention)))
+
+
+def predicted_inertial_number(cfg: CompactionConfig) -> float:
+    """Inertial number of the loading stage (the pre-run check), ``I = gamma_dot d sqrt(rho / p)``.
+
+    ``gamma_dot = 2 v / H`` with ``H`` the bed height at :data:`BED_SOLID_FRACTION`, ``p`` at
+    :data:`P_FRACTION` of the per-punch target; close to the largest ``I`` measured while loading
+    above 10 % of the target (the run logs it).
+    """
+    d, rho = _mix(cfg.formulation)
+    return inertial_number(
+        _loading_strain_rate_per_speed(cfg.solid_height) * cfg.load_speed, d, rho * cfg.density_scale, _loading_pressure(cfg.pressure, cfg.pressure_convention)
+    )

@@ -75,10 +75,25 @@ def test_config_defaults_and_schedules():
     fast = config.validate({})
     assert fast.formulation == "PH101_e15" and fast.pressure == pytest.approx(170e6) and fast.schedule == "fast"
     assert fast.density_scale == 1e4 and fast.unload_speed == pytest.approx(2 * fast.load_speed)
-    assert config.predicted_inertial_number(fast) <= fast.max_inertial_number
+    assert config.predicted_inertial_number(fast) == pytest.approx(fast.load_inertial_number)
     thesis = config.validate({"schedule": "thesis"})
     assert thesis.dt == 1e-8 and thesis.settling_steps == 4_000_000 and thesis.density_scale == 1.0
     assert thesis.load_speed == 0.02 and thesis.unload_speed == 0.04
+
+
+def test_load_speed_follows_inertial_number():
+    """The default speed keeps I fixed: a thin bed (few particles in a wide die) is pressed more slowly."""
+    full = config.validate({})
+    thin = config.validate({"n_particles": {"PH101": 400}, "die_radius": 0.35e-3})
+    assert thin.solid_height < full.solid_height
+    assert thin.load_speed / full.load_speed == pytest.approx(thin.solid_height / full.solid_height)
+    assert config.predicted_inertial_number(thin) == pytest.approx(config.predicted_inertial_number(full))
+    # the nominal solid height is the count rule's: the tablet is sim_height high at the formulation's porosity
+    form = params.load_formulation("PH101_e15")
+    assert full.solid_height == pytest.approx((1 - form.porosity) * 1e-3, rel=0.01)
+    # an explicit speed is kept, and its inertial number checked
+    slow = config.validate({"load_speed": 0.01})
+    assert slow.load_speed == 0.01 and config.predicted_inertial_number(slow) < full.load_inertial_number
 
 
 @pytest.mark.parametrize(
@@ -88,6 +103,7 @@ def test_config_defaults_and_schedules():
         ({"pressure_convention": "mean"}, r"pressure_convention = 'mean': unknown value; allowed: one of \['sum', 'punch'\]"),
         ({"scale": 0.0}, r"scale = 0.0: out of range; allowed: number in \(0.0, 1.0\]"),
         ({"load_speed": 5.0}, r"load_speed = 5.0: inertial number .* too large"),
+        ({"load_inertial_number": 0.02}, r"load_inertial_number = 0.02: above the allowed inertial number; allowed: \(0, max_inertial_number = 0.01\]"),
         ({"fill_solid_fraction": 0.5}, r"fill_solid_fraction = 0.5: out of range"),
         ({"seed": -1}, r"seed = -1: out of range"),
         ({"colour": 1}, r"colour = 1: unknown parameter"),

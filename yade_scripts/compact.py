@@ -156,8 +156,13 @@ log(
     f"compaction {cfg.formulation}: {dict(counts)} spheres, schedule {cfg.schedule}, target {cfg.pressure / 1e6:.1f} MPa "
     f"({cfg.pressure_convention} convention, {F_TARGET:.3g} N per punch), die R = {cfg.die_radius * 1e3:.3f} mm"
 )
+if O.numThreads != cfg.threads:
+    log(f"WARNING: threads = {cfg.threads} requested but YADE runs {O.numThreads} thread(s); YADE fixes it at start-up: yade -j N, yade-batch --job-threads N or a !OMP_NUM_THREADS column")
 log(f"dt = {O.dt:.3g} s = {O.dt / dt_crit:.3f} sqrt(m_min/kp) (m_min {m_min:.3g} kg incl. density scale {cfg.density_scale:g})")
-log(f"predicted inertial number at 10 % of target: {predicted_inertial_number(cfg):.3g} (limit {cfg.max_inertial_number})")
+log(
+    f"load speed {cfg.load_speed:.4g} m/s per punch, unload {cfg.unload_speed:.4g} m/s; predicted inertial number while loading "
+    f"{predicted_inertial_number(cfg):.3g} (solid height {cfg.solid_height * 1e3:.3f} mm; limit {cfg.max_inertial_number})"
+)
 
 
 # ----------------------------------------------------------------------------- measurements
@@ -279,6 +284,7 @@ def finish():
         "solid_volume_m3": solid_volume,
         "fill_height_m": fill_h,
         "dt_s": O.dt,
+        "threads": O.numThreads,
         "dt_over_sqrt_m_min_over_kp": O.dt / dt_crit,
         "steps_per_phase": state["steps"],
         "lower_punch_id": lower_id,

@@ -235,6 +235,8 @@ else:
         EPS0 = float(comp_man["results"]["porosity_voxel_final"])
     Z_FRONT0 = probe_height(pos, probes_front)
     Z_BACK0 = probe_height(pos, probes_back)
+if O.numThreads != cfg.threads:
+    log(f"WARNING: threads = {cfg.threads} requested but YADE runs {O.numThreads} thread(s); YADE fixes it at start-up: yade -j N, yade-batch --job-threads N or a !OMP_NUM_THREADS column")
 log(
     f"disintegration {cfg.formulation}: {len(ids)} spheres, scheme {cfg.scheme}, front {cfg.liquid_mode}"
     + (f" (z = {cfg.z:.4g}, {cfg.z_source})" if cfg.liquid_mode == "model" else "")
@@ -574,6 +576,7 @@ rel = df["released_fraction"].to_numpy()
 t50 = float(t[np.argmax(rel >= 0.5)]) if np.any(rel >= 0.5) else None
 wall = counters["wall_before"] + time.time() - T_START
 results = {
+    "threads": O.numThreads,
     "eps0": EPS0,
     "h0_m": H0,
     "t_max_s": t_max,
