@@ -77,6 +77,12 @@ bench-compaction: venv
 validate-compaction: venv
 	$(PY) -m analysis.validation compaction
 
+.PHONY: validate-disintegration
+# Disintegration validation (hours: 13 runs of 3,000-11,000 spheres to the swelling maximum; resumable, reuses
+# finished runs): needs the compacts of validate-compaction. ONLY=<substring> runs a subset.
+validate-disintegration: venv
+	$(PY) -m analysis.validation disintegration $(if $(ONLY),--only $(ONLY))
+
 .PHONY: doe-tiny doe-thesis
 # Virtual DoE (docs/doe.md). doe-tiny: 2 x 2 tiny tablets on a two-worker Dask local cluster, a few minutes.
 doe-tiny: venv

@@ -239,12 +239,14 @@ def enter(phase):
 
 def fraction_done(fu, fl):
     """Rough overall progress for the log: phases weighted, loading by the force reached."""
-    base = {"settle": 0.0, "approach": 0.05, "load": 0.1, "unload": 0.85, "eject": 0.93, "relax": 0.95, "done": 1.0}
+    # the thesis schedule spends about 3/4 of its steps settling under gravity (measured: 4e6 of 5.5e6)
+    settle_w = 0.75 if cfg.settling_steps else 0.0
+    base = {"settle": 0.0, "approach": settle_w, "load": settle_w + 0.05, "unload": 0.85, "eject": 0.93, "relax": 0.95, "done": 1.0}
     ph = state["phase"]
     if ph == "load":
-        return base["load"] + 0.75 * min(1.0, min(fu, fl) / F_TARGET)
+        return base["load"] + (0.8 - settle_w) * min(1.0, min(fu, fl) / F_TARGET)
     if ph == "settle" and cfg.settling_steps:
-        return 0.05 * min(1.0, O.iter / cfg.settling_steps)
+        return settle_w * min(1.0, O.iter / cfg.settling_steps)
     return base.get(ph, 0.0)
 
 
