@@ -13,7 +13,9 @@ bed is not yet loaded); then, as long as a punch carries less than
 ``touch_pressure_fraction`` of the target, they close at 2.5 ``load_speed``,
 and finally press at
 ``load_speed`` with particle densities scaled by ``density_scale`` (a larger
-stable time step).  Unless ``load_speed`` is given, it is chosen so that the
+stable time step; with ``equal_time_scales`` (default) a material of smaller
+particles - CCS - is scaled further, so that its smallest sphere is as heavy
+as the main material's and does not set a shorter time step).  Unless ``load_speed`` is given, it is chosen so that the
 predicted inertial number is ``load_inertial_number`` (see
 :func:`predicted_inertial_number`): quasi-staticity is a matter of ``I``, not
 of speed, so a thick tablet may close faster than a thin one at the same
@@ -39,6 +41,7 @@ import params
 from params.schema import ParameterError
 from params.schema import bad_parameter as _err
 from params.schema import choice_parameter as _choice
+from params.schema import flag_parameter as _flag
 from params.schema import number_parameter as _num
 
 from .control import CONVENTIONS, inertial_number, target_punch_force
@@ -65,6 +68,7 @@ class CompactionConfig:
     pressure_convention: str
     psd: str
     density_scale: float
+    equal_time_scales: bool
     load_speed: float
     unload_speed: float
     approach_speed: float
@@ -113,6 +117,7 @@ DEFAULTS = dict(
     pressure_convention="sum",
     psd="thesis",
     density_scale=None,
+    equal_time_scales=None,
     load_speed=None,
     unload_speed=None,
     approach_speed=0.2,
@@ -247,6 +252,7 @@ def _validate(raw: dict) -> CompactionConfig:
         pressure_convention=convention,
         psd=_choice(p, "psd", PSDS),
         density_scale=density_scale,
+        equal_time_scales=(not thesis) if p["equal_time_scales"] is None else _flag(p, "equal_time_scales"),
         load_speed=load_speed,
         unload_speed=unload_speed,
         approach_speed=_num(p, "approach_speed", 0.0, 10.0, lo_open=True),

@@ -45,6 +45,7 @@ from liquid import regressions
 from params.schema import ParameterError
 from params.schema import bad_parameter as _err
 from params.schema import choice_parameter as _choice
+from params.schema import flag_parameter as _flag
 from params.schema import number_parameter as _num
 
 SCHEMES = ("quasistatic", "realtime")
@@ -166,13 +167,6 @@ class DisintegrationConfig:
 
 
 
-
-
-def _flag(p, key):
-    v = p[key]
-    if v in (0, 1, True, False) and not isinstance(v, float):
-        return bool(v)
-    _err(key, v, "0, 1, True or False", "expected a flag")
 
 
 def find_state_file(folder: Path) -> Path | None:

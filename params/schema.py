@@ -227,3 +227,11 @@ def choice_parameter(p, key, choices):
     if v not in choices:
         bad_parameter(key, v, f"one of {list(choices)}", "unknown value")
     return v
+
+
+def flag_parameter(p, key):
+    """``p[key]`` as a bool; accepts 0, 1, True or False (a yade-batch table writes 0/1)."""
+    v = p[key]
+    if v in (0, 1, True, False) and not isinstance(v, float):
+        return bool(v)
+    bad_parameter(key, v, "0, 1, True or False", "expected a flag")

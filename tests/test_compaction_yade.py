@@ -122,3 +122,30 @@ def test_bad_parameters_fail_before_anything_is_built(tmp_path):
     assert "pressure_convention = 'mean': unknown value; allowed: one of ['sum', 'punch']" in proc.stderr
     assert "t.table:2" in proc.stderr
     assert not out.exists()
+
+
+@pytest.mark.yade
+def test_two_materials_equal_time_scales_and_real_masses_saved(tmp_path):
+    """CCS spheres are smaller: with equal_time_scales their density is scaled further while pressing,
+    so the time step is the main material's; the saved state has every material's true density."""
+    out = tmp_path / "run"
+    line = (
+        "formulation n_particles die_radius out record_every check_every voxel_box_shrink_d50 curve_voxel_resolution seed",
+        f'"PH101_CCS8" {{"PH101":180,"CCS":60}} 0.25e-3 "{out}" 250 50 0.5 0 4',
+    )
+    proc = run_yade([str(SCRIPT)], line, tmp_path)
+    assert proc.returncode == 0, proc.stdout[-3000:] + proc.stderr[-3000:]
+    man = json.loads((out / "manifest.json").read_text())
+    scale = man["results"]["density_scale_per_material"]
+    snap = np.load(out / "snapshot.npz")
+    r, k = snap["radius_m"], snap["material_index_of_body"]
+    names = list(snap["material_names"])
+    rho = np.array([params.load_material(m).true_density for m in names])
+    mass = 4 / 3 * np.pi * r**3 * rho[k]
+    main, ccs = names.index("PH101"), names.index("CCS")
+    assert scale["PH101"] == man["parameters"]["density_scale"]
+    # the smallest CCS sphere, scaled, weighs what the smallest PH101 sphere does, scaled
+    assert scale["CCS"] * mass[k == ccs].min() == pytest.approx(scale["PH101"] * mass[k == main].min(), rel=1e-9)
+    kp = man["parameters"]["kp"]
+    assert man["results"]["dt_s"] == pytest.approx(man["parameters"]["dt_safety"] * np.sqrt(scale["PH101"] * mass[k == main].min() / kp), rel=1e-9)
+    assert np.allclose(snap["mass_kg"], mass, rtol=1e-9)

@@ -113,8 +113,16 @@ def luding(friction_angle, density, label):
     )
 
 
-mat_ids = [O.materials.append(luding(mats[m].friction_angle, mats[m].true_density * cfg.density_scale, m)) for m in MATERIAL_NAMES]
 main = MATERIAL_NAMES[int(np.argmax([form.components[m] for m in MATERIAL_NAMES]))]
+true_rho = np.array([mats[m].true_density for m in MATERIAL_NAMES])
+sphere_mass = 4.0 / 3.0 * np.pi * radii**3 * true_rho[mat_index]
+# density scale per material: with equal_time_scales, a material of smaller spheres is made as heavy
+# (smallest sphere against smallest sphere) as the main one, so it does not shorten the time step
+m_floor = sphere_mass[mat_index == MATERIAL_NAMES.index(main)].min()
+rho_scale = np.array(
+    [cfg.density_scale * (max(1.0, m_floor / sphere_mass[mat_index == k].min()) if cfg.equal_time_scales else 1.0) for k in range(len(MATERIAL_NAMES))]
+)
+mat_ids = [O.materials.append(luding(mats[m].friction_angle, mats[m].true_density * rho_scale[k], m)) for k, m in enumerate(MATERIAL_NAMES)]
 wall_mat = O.materials.append(luding(mats[main].friction_angle, mats[main].true_density, "tooling"))
 for c, r, k in zip(centres, radii, mat_index):
     O.bodies.append(utils.sphere(tuple(c), float(r), material=mat_ids[int(k)]))
@@ -127,7 +135,7 @@ if thesis:
     # the thesis places the punches only after settling; park the upper one far above
     O.bodies[upper_id].state.pos = (0, 0, die_height)
 
-m_min = float(np.min(4.0 / 3.0 * np.pi * radii**3 * np.array([mats[MATERIAL_NAMES[k]].true_density for k in mat_index]))) * cfg.density_scale
+m_min = float(np.min(sphere_mass * rho_scale[mat_index]))
 dt_crit = compaction.critical_timestep(m_min, cfg.kp)
 O.dt = cfg.dt if cfg.dt is not None else cfg.dt_safety * dt_crit
 if O.dt > 0.5 * dt_crit:
@@ -149,7 +157,7 @@ O.engines = [
 ids = sphere_ids()
 d50_main = (dem.psd[main].dem_d50 if main in dem.psd else mats[main].d50)
 d_mean = float(np.mean(2 * radii))
-rho_dyn = float(np.mean([mats[MATERIAL_NAMES[k]].true_density for k in mat_index])) * cfg.density_scale
+rho_dyn = float(np.mean(true_rho[mat_index] * rho_scale[mat_index]))
 F_TARGET = compaction.target_punch_force(cfg.pressure, AREA, cfg.pressure_convention)
 
 log(
@@ -158,7 +166,10 @@ log(
 )
 if O.numThreads != cfg.threads:
     log(f"WARNING: threads = {cfg.threads} requested but YADE runs {O.numThreads} thread(s); YADE fixes it at start-up: yade -j N, yade-batch --job-threads N or a !OMP_NUM_THREADS column")
-log(f"dt = {O.dt:.3g} s = {O.dt / dt_crit:.3f} sqrt(m_min/kp) (m_min {m_min:.3g} kg incl. density scale {cfg.density_scale:g})")
+log(
+    f"dt = {O.dt:.3g} s = {O.dt / dt_crit:.3f} sqrt(m_min/kp) (m_min {m_min:.3g} kg incl. density scale "
+    + ", ".join(f"{m} {rho_scale[k]:.4g}" for k, m in enumerate(MATERIAL_NAMES)) + ")"
+)
 log(
     f"load speed {cfg.load_speed:.4g} m/s per punch, unload {cfg.unload_speed:.4g} m/s; predicted inertial number while loading "
     f"{predicted_inertial_number(cfg):.3g} (solid height {cfg.solid_height * 1e3:.3f} mm; limit {cfg.max_inertial_number})"
@@ -263,8 +274,9 @@ def finish():
     # restore real masses before saving (density scaling was for the pressing only)
     for i in ids:
         b = O.bodies[int(i)]
-        b.state.mass /= cfg.density_scale
-        b.state.inertia = b.state.inertia / cfg.density_scale
+        k = MATERIAL_NAMES.index(b.material.label)
+        b.state.mass /= rho_scale[k]
+        b.state.inertia = b.state.inertia / rho_scale[k]
     for k, mid in enumerate(mat_ids):
         O.materials[mid].density = mats[MATERIAL_NAMES[k]].true_density
     state_path = OUT / f"state{cfg.state_format}"
@@ -286,6 +298,7 @@ def finish():
         "solid_volume_m3": solid_volume,
         "fill_height_m": fill_h,
         "dt_s": O.dt,
+        "density_scale_per_material": {m: float(rho_scale[k]) for k, m in enumerate(MATERIAL_NAMES)},
         "threads": O.numThreads,
         "dt_over_sqrt_m_min_over_kp": O.dt / dt_crit,
         "steps_per_phase": state["steps"],
