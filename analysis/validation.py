@@ -443,6 +443,54 @@ def disintegration_runs(compaction_dir: Path, workdir: Path, jobs: int = 2, reus
     return pd.DataFrame(rows, columns=DISINTEGRATION_COLUMNS + ["stop_reason", "swelling_max_um", "run", "git_commit"]), missing
 
 
+def wetted_porosity_comparison(run_dirs: dict) -> pd.DataFrame:
+    """Wetted porosity from the pore cells (the thesis's, Eq. 6.x input) against the voxel porosity of the
+    same wetted part, over the updates of each finished run where both were computed."""
+    rows = []
+    for name, d in run_dirs.items():
+        ts_path = Path(d) / "timeseries.csv"
+        if not ts_path.exists():
+            continue
+        ts = pd.read_csv(ts_path)
+        both = ts.dropna(subset=["eps_wetted_cells", "porosity_voxel_wetted"])
+        both = both[both.front_depth_m > 0]
+        if both.empty:
+            continue
+        diff = both.eps_wetted_cells - both.porosity_voxel_wetted
+        rows.append(
+            {
+                "run": name,
+                "updates_compared": len(both),
+                "eps_cells_mean_pct": round(100 * both.eps_wetted_cells.mean(), 2),
+                "eps_voxel_mean_pct": round(100 * both.porosity_voxel_wetted.mean(), 2),
+                "cells_minus_voxel_pp_mean": round(100 * diff.mean(), 2),
+                "cells_minus_voxel_pp_min": round(100 * diff.min(), 2),
+                "cells_minus_voxel_pp_max": round(100 * diff.max(), 2),
+            }
+        )
+    return pd.DataFrame(rows)
+
+
+def _wetted_text(workdir: Path, table: pd.DataFrame) -> str:
+    runs = {r.run: workdir / r.run for r in table.itertuples()}
+    bench = PROJECT_ROOT / "runs" / "bench_schemes" / "quasistatic"
+    if bench.exists():
+        runs["bench_schemes/quasistatic"] = bench
+    cmp_ = wetted_porosity_comparison(runs)
+    if cmp_.empty:
+        return "Wetted porosity, cells against voxels: no finished run with both yet."
+    return (
+        "Wetted porosity, pore cells against voxels (every finished run, updates where both were computed): "
+        "`eps_wetted_cells` is the thesis's per-cell porosity (solid angles of the four spheres of each Delaunay "
+        "cell, cells with porosity in [0, 0.5] and inscribed radius <= 100 um, unweighted mean as the appendix script); `porosity_voxel_wetted` is `voxelPorosity`-style voxel counting of the "
+        "union of spheres in the wetted slab. In these compacts neighbours overlap by a good fraction of their "
+        "radius, and the solid-angle sum counts each overlap lens twice, so the cell porosity is biased low; "
+        "the voxel value is the void fraction a mass-and-volume measurement would see. The model front uses "
+        "the cells by default (`wetted_porosity = \"cells\"`, as the thesis) and the voxels with "
+        "`wetted_porosity = \"voxel\"`.\n\n" + _md_table(cmp_)
+    )
+
+
 def disintegration_section(compaction_dir: Path, workdir: Path, jobs: int = 2, reuse_only: bool = False, only: str | None = None, threads: int = 1) -> str:
     table, missing = disintegration_runs(compaction_dir, workdir, jobs, reuse_only, only, threads)
     write_csv(SECTIONS / "disintegration.csv", table[DISINTEGRATION_COLUMNS])
@@ -463,6 +511,8 @@ compact; quasi-static default scheme, stopped once the front-face swelling has p
 {body}
 
 {done}{todo}
+
+{_wetted_text(workdir, table)}
 """
 
 
