@@ -21,6 +21,8 @@ help:
 	@echo "make bench  - disintegration schemes: quasi-static default vs the thesis's real-time scheme (docs/validation/schemes.csv)"
 	@echo "make report RUN=runs/<name> - HTML report of a run folder (RUN=\"runs/a runs/b\": one comparison report in runs/a)"
 	@echo "make bench-analysis - thesis-scale pore-analysis benchmark + voxel-size convergence (docs/validation/analysis.md)"
+	@echo "make bench-compaction - default vs thesis compaction schedule (docs/validation/compaction_bench.csv)"
+	@echo "make validate-compaction / validate-disintegration - Table 5.3 formulations against the thesis (docs/validation.md)"
 
 # Debian packages: installed only when one is missing (apt-get update first, as on a fresh machine).
 system-deps:
