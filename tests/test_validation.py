@@ -1,0 +1,67 @@
+"""The validation and benchmark drivers' own logic (what they plan, reuse and compare), without YADE."""
+
+import json
+from pathlib import Path
+
+import pandas as pd
+import pytest
+
+import params
+from analysis import validation
+from benchmarks import compaction as bench
+from compaction.config import validate
+
+
+def test_disintegration_plan_covers_every_formulation_and_both_fronts(tmp_path):
+    plan = validation.disintegration_plan(tmp_path / "comp", tmp_path / "dis")
+    forms = params.load_formulations()
+    assert len(plan) == 2 * len(forms) + 1
+    for name in forms:
+        for mode in ("power_law", "model"):
+            p = plan[f"{name}_{mode}_scale{validation.COMPACTION_REDUCED_SCALE}"]
+            assert p["liquid_mode"] == mode and p["resume"] is True
+            assert Path(p["state"]) == tmp_path / "comp" / f"{name}_scale{validation.COMPACTION_REDUCED_SCALE}"
+            assert Path(p["out"]).parent == tmp_path / "dis"
+    assert plan["PH101_e15_power_law_full"]["state"] == str(tmp_path / "comp" / "PH101_e15_full")
+
+
+def test_reduced_scale_keeps_at_least_3000_particles():
+    from compaction import particle_counts
+
+    dem, mats = params.load_dem(), params.load_materials()
+    for name, form in params.load_formulations().items():
+        r = {m: (dem.psd[m].dem_d50 if m in dem.psd else mats[m].d50) / 2 for m in form.components}
+        counts = particle_counts(form.components, {m: mats[m].true_density for m in form.components}, r, form.porosity)
+        assert sum(round(n * validation.COMPACTION_REDUCED_SCALE) for n in counts.values()) >= 3000, name
+
+
+def test_wetted_porosity_comparison_averages_the_updates_with_both(tmp_path):
+    run = tmp_path / "r"
+    run.mkdir()
+    pd.DataFrame(
+        {
+            "front_depth_m": [0.0, 1e-4, 2e-4, 3e-4],
+            "eps_wetted_cells": [0.20, 0.15, float("nan"), 0.17],
+            "porosity_voxel_wetted": [0.20, 0.25, 0.26, 0.23],
+        }
+    ).to_csv(run / "timeseries.csv", index=False)
+    got = validation.wetted_porosity_comparison({"r": run, "missing": tmp_path / "nope"})
+    assert list(got.run) == ["r"]
+    row = got.iloc[0]
+    assert row.updates_compared == 2  # the dry first row and the row without cells are left out
+    assert row.cells_minus_voxel_pp_mean == pytest.approx(-8.0)
+    assert row.cells_minus_voxel_pp_min == pytest.approx(-10.0) and row.cells_minus_voxel_pp_max == pytest.approx(-6.0)
+
+
+def test_compaction_bench_reuses_only_a_thesis_run_with_the_same_parameters(tmp_path):
+    job = dict(bench.PACKING, schedule="thesis", out=str(tmp_path / "thesis"), record_every=100000, check_every=500)
+    out = tmp_path / "thesis"
+    out.mkdir()
+    params_ = validate(job).as_dict()
+    params_.pop("load_inertial_number")  # a parameter added after the run: not compared
+    (out / "manifest.json").write_text(json.dumps({"parameters": params_, "git_commit": "abc"}))
+    assert bench.reusable(out, job) is not None
+    params_["relax_max_steps"] = 20000
+    (out / "manifest.json").write_text(json.dumps({"parameters": params_, "git_commit": "abc"}))
+    assert bench.reusable(out, job) is None
+    assert bench.reusable(tmp_path / "none", job) is None
