@@ -74,6 +74,11 @@ validate: venv
 bench-compaction: venv
 	$(PY) -m benchmarks.compaction
 
+.PHONY: bench-compaction-scale
+# Benchmark (~10 min per formulation): default compaction of each Table 5.3 formulation at thesis scale on 2 threads.
+bench-compaction-scale: venv
+	$(PY) -m benchmarks.compaction_scale $(if $(ONLY),--only $(ONLY))
+
 .PHONY: validate-compaction
 # Compaction validation (~30-60 min on 2 cores): Table 5.3 formulations at reduced scale + PH101 15 % at thesis scale.
 validate-compaction: venv

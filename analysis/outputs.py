@@ -118,7 +118,7 @@ def package_versions(names=("numpy", "scipy", "pandas", "matplotlib", "porespy",
     return out
 
 
-def manifest(kind: str, parameters: dict, *, seeds=None, dem_steps=None, wall_s=None, extra=None) -> dict:
+def manifest(kind: str, parameters: dict, *, seeds=None, dem_steps=None, wall_s=None, extra=None, commit=None) -> dict:
     """The manifest of a run: what ran, with which inputs, on what, how long.
 
     Parameters
@@ -135,6 +135,9 @@ def manifest(kind: str, parameters: dict, *, seeds=None, dem_steps=None, wall_s=
         Wall time [s].
     extra : dict, optional
         Anything else (e.g. YADE version).
+    commit : str, optional
+        :func:`git_commit` taken when the run *started* (a long run must not record the
+        commit checked out when it ends); default: now.
     """
     out = {
         "kind": kind,
@@ -143,7 +146,7 @@ def manifest(kind: str, parameters: dict, *, seeds=None, dem_steps=None, wall_s=
         "seeds": seeds or {},
         "dem_steps": dem_steps,
         "wall_s": wall_s,
-        "git_commit": git_commit(),
+        "git_commit": commit if commit is not None else git_commit(),
         "python": sys.version.split()[0],
         "platform": platform.platform(),
         "versions": package_versions(),

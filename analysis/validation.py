@@ -183,7 +183,7 @@ def compaction_runs(workdir: Path, jobs: int = 2, reuse_only: bool = False) -> t
     from .yade_runner import run_script
 
     plan = {f"{name}_scale{COMPACTION_REDUCED_SCALE}": {"formulation": name, "scale": COMPACTION_REDUCED_SCALE} for name in params.load_formulations()}
-    plan = {"PH101_e15_full": {"formulation": "PH101_e15", "scale": 1.0}, **plan}
+    plan = {"PH101_e15_full": {"formulation": "PH101_e15", "scale": 1.0, "threads": 2}, **plan}  # thesis scale: 2 YADE threads
     for name, p in plan.items():
         p["out"] = str(workdir / name)
 

@@ -52,7 +52,7 @@ from yade.wrapper import (  # noqa: E402
 import compaction  # noqa: E402
 import params  # noqa: E402
 from params import ParameterError  # noqa: E402
-from analysis.outputs import manifest, write_csv, write_json  # noqa: E402
+from analysis.outputs import git_commit, manifest, write_csv, write_json  # noqa: E402
 from compaction.config import DEFAULTS, predicted_inertial_number, validate  # noqa: E402
 from yade_scripts.bridge import ProgressLog, save_state, sphere_arrays, sphere_ids, write_snapshot  # noqa: E402
 
@@ -72,6 +72,7 @@ OUT = Path(cfg.out)
 OUT.mkdir(parents=True, exist_ok=True)
 log = ProgressLog(OUT / "log.txt")
 T_START = time.time()
+START_COMMIT = git_commit()  # the code this process runs (HEAD may move before it ends)
 form = params.load_formulation(cfg.formulation)
 mats = params.load_materials()
 dem = params.load_dem()
@@ -311,6 +312,7 @@ def finish():
         seeds={"numpy": cfg.seed},
         dem_steps=O.iter,
         wall_s=wall,
+        commit=START_COMMIT,
         extra={"yade_version": yade.config.version, "results": results, "material_names": MATERIAL_NAMES},
     )
     write_json(OUT / "manifest.json", man)

@@ -55,7 +55,7 @@ from yade.wrapper import (  # noqa: E402
 import params  # noqa: E402
 from analysis.curves import normalised_time  # noqa: E402
 from analysis.fragments import fragment_summary  # noqa: E402
-from analysis.outputs import atomic_path, manifest, write_csv, write_json  # noqa: E402
+from analysis.outputs import atomic_path, git_commit, manifest, write_csv, write_json  # noqa: E402
 from analysis.probes import probe_height, select_probes  # noqa: E402
 from disintegration.checkpoint import latest_checkpoint, read_checkpoint, write_checkpoint  # noqa: E402
 from disintegration.config import DEFAULTS, validate  # noqa: E402
@@ -96,6 +96,7 @@ OUT.mkdir(parents=True, exist_ok=True)
 (OUT / "snapshots").mkdir(exist_ok=True)
 log = ProgressLog(OUT / "log.txt")
 T_START = time.time()
+START_COMMIT = git_commit()  # the code this process runs (HEAD may move before it ends)
 comp_man = json.loads((Path(cfg.state) / "manifest.json").read_text())
 MATERIAL_NAMES = list(comp_man["material_names"])
 form = params.load_formulation(cfg.formulation)
@@ -253,6 +254,7 @@ pore_state = FrontPoreState(H0, rules)
 stop_rule = StopRule(cfg.stop_hold, cfg.stop_rel_tol)
 rows: list[dict] = []
 snap_rows: list[dict] = []
+COMMITS = [START_COMMIT]  # code of every segment of a resumed run, oldest first
 counters = {"update": 0, "dem_steps": 0, "wall_before": 0.0, "snap_next": 0.0}
 r_c = math.nan
 eps_wet = EPS0
@@ -264,6 +266,7 @@ if resume_from:
     counters.update(meta["counters"])
     rows = ts_prev.to_dict("records")
     snap_rows = list(meta["snapshots"])
+    COMMITS[:0] = [c for c in meta.get("git_commits", []) if c != START_COMMIT]
     log(f"resumed from {resume_from.name} at t = {front.time:.4g} s (update {counters['update']}, {len(rows)} rows)")
 
 t_front_bottom = front.law.time_to_depth(H0) if cfg.liquid_mode == "power_law" else math.nan
@@ -427,6 +430,7 @@ def checkpoint():
         "stop_t": stop_rule.t, "stop_s": stop_rule.s,
         "counters": {**counters, "wall_before": counters["wall_before"] + time.time() - T_START},
         "snapshots": snap_rows,
+        "git_commits": COMMITS,
     }
     arrays = {"radius0_m": swell.r0, "probes_front": probes_front, "probes_back": probes_back, **swell.state()}
     write_checkpoint(OUT, save_state, arrays, meta, pd.DataFrame(rows))
@@ -577,6 +581,7 @@ t50 = float(t[np.argmax(rel >= 0.5)]) if np.any(rel >= 0.5) else None
 wall = counters["wall_before"] + time.time() - T_START
 results = {
     "threads": O.numThreads,
+    "git_commits_all_segments": COMMITS,
     "eps0": EPS0,
     "h0_m": H0,
     "t_max_s": t_max,
@@ -597,6 +602,7 @@ man = manifest(
     seeds={"compaction": comp_man.get("seeds")},
     dem_steps=counters["dem_steps"],
     wall_s=wall,
+    commit=START_COMMIT,
     extra={"yade_version": yade.config.version, "results": results, "material_names": MATERIAL_NAMES, "compaction": {"path": cfg.state, "formulation": cfg.formulation}},
 )
 write_json(OUT / "manifest.json", man)
