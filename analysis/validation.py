@@ -197,8 +197,17 @@ def compaction_runs(workdir: Path, jobs: int = 2, reuse_only: bool = False) -> t
             raise RuntimeError(f"compaction {name} failed; see {res.stdout_path}")
         return name
 
+    def measure(item):
+        # every tablet measured by the current code from its saved state (bridge.tablet_porosity)
+        name, p = item
+        if _same_parameters(Path(p["out"]), {k: v for k, v in p.items() if k != "out"}):
+            res = run_script("measure_compact.py", {"run": p["out"]}, workdir / f"{name}.measure")
+            if res.returncode != 0:
+                raise RuntimeError(f"measuring {name} failed; see {res.stdout_path}")
+
     with ThreadPoolExecutor(max_workers=jobs) as pool:
         list(pool.map(one, plan.items()))
+        list(pool.map(measure, plan.items()))
     rows, missing = [], []
     for name, p in plan.items():
         if not _same_parameters(Path(p["out"]), {k: v for k, v in p.items() if k != "out"}):
@@ -206,7 +215,9 @@ def compaction_runs(workdir: Path, jobs: int = 2, reuse_only: bool = False) -> t
             continue
         man = json.loads((Path(p["out"]) / "manifest.json").read_text())
         f = params.load_formulation(p["formulation"])
-        r = man["results"]
+        r = dict(man["results"])
+        m = json.loads((Path(p["out"]) / "remeasure.json").read_text())
+        r.update(porosity_voxel_final=m["porosity_voxel"], porosity_cylinder_final=m["porosity_cylinder"], tablet_radius_m=m["tablet_radius_m"])
         d50 = params.load_dem().psd["PH101"].dem_d50
         rows.append(
             {
@@ -332,7 +343,9 @@ formulations of Table 5.3 at {COMPACTION_REDUCED_SCALE:g} of the thesis particle
 convention. Numbers in `docs/validation/compaction.csv`; curves in `compaction_curves.png`.
 
 "Simulated porosity" is the thesis's voxel porosity of the ejected, relaxed tablet (`voxelPorosity`,
-resolution 200, in the tablet's bounding box shrunk by 2 D50 on each side): the void fraction of the
+resolution 200, in the tablet's bounding box shrunk by 2 D50 on each side; each box face at the third-outermost
+sphere surface, so that a sphere pushed out of the edge at ejection does not widen it - measured from the saved
+states by `yade_scripts/measure_compact.py`): the void fraction of the
 space the union of spheres leaves free, which is what an experimental (mass and dimensions) porosity
 measures for real particles. The naive volume porosity `1 - sum(V_sphere) / (pi R^2 H)` (R, H from the
 sphere extents) is shown as `sphere_volume_porosity_pct`. It is biased both ways: every overlap is

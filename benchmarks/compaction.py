@@ -11,7 +11,11 @@ steps at dt = 1e-8 s take about 1.5 h here, the default about 15 s.
 A finished thesis-schedule run in the work folder whose recorded parameters
 equal the ones it would be run with now is reused (it does not depend on the
 default schedule's settings), and the output says so with the commit it ran
-at; ``--rerun`` runs it again.
+at; ``--rerun`` runs it again.  Both final tablets are then measured by the
+same code from their saved states (``yade_scripts/measure_compact.py``): the
+porosity of the tablet's largest contact group, so that a sphere knocked off
+at ejection does not widen the measuring box.  The porosity each run recorded
+itself and the in-die porosity after unloading are printed beside it.
 """
 
 from __future__ import annotations
@@ -64,16 +68,25 @@ def run(workdir: Path, n_particles: int, rerun: bool = False) -> pd.DataFrame:
     for name, res in results.items():
         if res.returncode != 0:
             raise RuntimeError(f"{name} run failed (exit {res.returncode}); see {res.stdout_path}")
+    # both tablets measured by the same (current) code from their saved states
+    for name in jobs:
+        res = run_script("measure_compact.py", {"run": jobs[name]["out"]}, workdir / f"{name}_measure")
+        if res.returncode != 0:
+            raise RuntimeError(f"measuring {name} failed (exit {res.returncode}); see {res.stdout_path}")
     rows = []
     for name in jobs:
         man = json.loads((Path(jobs[name]["out"]) / "manifest.json").read_text())
+        remeasured = json.loads((Path(jobs[name]["out"]) / "remeasure.json").read_text())
         rows.append(
             {
                 "schedule": name,
                 "dem_steps": man["dem_steps"],
                 "wall_s": round(man["wall_s"], 1),
-                "final_porosity_pct": round(100 * man["results"]["porosity_voxel_final"], 2),
-                "final_porosity_cylinder_pct": round(100 * man["results"]["porosity_cylinder_final"], 2),
+                "final_porosity_pct": round(100 * remeasured["porosity_voxel"], 2),
+                "final_porosity_cylinder_pct": round(100 * remeasured["porosity_cylinder"], 2),
+                "detached_spheres": remeasured["detached_spheres"],
+                "as_run_porosity_pct": round(100 * man["results"]["porosity_voxel_final"], 2),
+                "in_die_porosity_pct": round(100 * man["results"]["porosity_voxel_in_die"], 2),
                 "particles": n_particles,
                 "load_speed_m_s": man["parameters"]["load_speed"],
                 "max_inertial_number_loading": round(man["results"]["max_inertial_number_loading"], 5),
@@ -96,6 +109,7 @@ def main(argv=None) -> int:
     print(df.to_string(index=False))
     print(f"\nDEM steps: thesis / default = {t.dem_steps / d.dem_steps:.1f}x;  wall time ratio {t.wall_s / d.wall_s:.1f}x")
     print(f"final voxel porosity: default - thesis = {d.final_porosity_pct - t.final_porosity_pct:+.2f} percentage points")
+    print(f"in the die after unloading: default - thesis = {d.in_die_porosity_pct - t.in_die_porosity_pct:+.2f} percentage points")
     print(f"({args.particles} PH101 spheres, die radius {PACKING['die_radius'] * 1e3} mm, voxel box shrunk by 0.5 D50; runs in {args.workdir})")
     return 0
 

@@ -14,6 +14,7 @@ import numpy as np
 from yade import O, utils
 from yade.wrapper import Sphere
 
+from analysis.fragments import fragment_summary
 from analysis.outputs import atomic_path
 
 
@@ -142,3 +143,51 @@ def force_collider_rerun(far_point):
     helper = O.bodies.append(utils.sphere(tuple(float(v) for v in far_point), 1e-9))
     O.bodies[helper].mask = 0
     O.bodies.erase(helper)
+
+
+OUTERMOST_RANK = 3
+"""The tablet's box faces sit at the surface of the 3rd-outermost sphere on each side."""
+
+
+def tablet_porosity(ids, d50, shrink_d50, resolution):
+    """Porosity of the tablet: the largest group of spheres joined by sphere-sphere contacts.
+
+    The measuring box is the thesis's (the tablet's extent shrunk by ``shrink_d50`` D50 on each
+    side) except that each face sits at the :data:`OUTERMOST_RANK`-th outermost sphere surface:
+    one sphere pushed out of the tablet's edge at ejection, still touching it, widened a
+    400-sphere tablet's box by 30 um on one side and added 3 points of (empty-corner) voxel
+    porosity.  Spheres outside the largest contact group are left out altogether.
+
+    Parameters
+    ----------
+    ids : array of int
+        Sphere body ids.
+    d50 : float
+        Main material's D50 [m] (the box is shrunk by ``shrink_d50 * d50`` on each side).
+    shrink_d50 : float
+        Box shrink in D50 [-] (thesis: 2).
+    resolution : int
+        ``voxelPorosity`` resolution.
+
+    Returns
+    -------
+    dict
+        ``porosity_voxel`` (``voxelPorosity`` in the shrunk box of the tablet), ``porosity_cylinder``
+        (``1 - V_spheres / (pi R^2 H)`` of the tablet), ``tablet_radius_m``, ``tablet_height_m``,
+        ``detached_spheres`` (spheres outside the largest group).
+    """
+    pos, rad, _, _ = sphere_arrays(ids)
+    pairs, _ = contact_pairs_forces(ids)
+    keep = fragment_summary(len(ids), pairs)["in_largest"]
+    p, r = pos[keep], rad[keep]
+    # each face of the box at the OUTERMOST_RANK-th outermost sphere surface, not the outermost
+    k = min(OUTERMOST_RANK, len(r)) - 1
+    lo = np.sort(p - r[:, None], axis=0)[k]
+    hi = np.sort(p + r[:, None], axis=0)[::-1][k]
+    start, end = lo + shrink_d50 * d50, hi - shrink_d50 * d50
+    eps_vox = float(utils.voxelPorosity(int(resolution), tuple(start), tuple(end))) if np.all(end > start) else float("nan")
+    r_tab = float(np.sort(np.hypot(p[:, 0], p[:, 1]) + r)[::-1][k])
+    h_tab = float(hi[2] - lo[2])
+    eps_cyl = 1.0 - float(np.sum(4.0 / 3.0 * np.pi * r**3)) / (np.pi * r_tab**2 * h_tab)
+    return {"porosity_voxel": eps_vox, "porosity_cylinder": eps_cyl, "tablet_radius_m": r_tab, "tablet_height_m": h_tab, "detached_spheres": int((~keep).sum())}
+

@@ -54,7 +54,7 @@ import params  # noqa: E402
 from params import ParameterError  # noqa: E402
 from analysis.outputs import git_commit, manifest, write_csv, write_json  # noqa: E402
 from compaction.config import DEFAULTS, predicted_inertial_number, validate  # noqa: E402
-from yade_scripts.bridge import ProgressLog, save_state, sphere_arrays, sphere_ids, write_snapshot  # noqa: E402
+from yade_scripts.bridge import ProgressLog, save_state, sphere_arrays, sphere_ids, tablet_porosity, write_snapshot  # noqa: E402
 
 utils.readParamsFromTable(noTableOk=True, **DEFAULTS)
 from yade.params import table  # noqa: E402
@@ -266,12 +266,10 @@ def finish():
     enter("done")
     set_punch_speeds(0, 0)
     record()
-    eps_voxel = voxel_porosity(cfg.voxel_resolution)
-    lo, hi = tablet_box()
-    pos, rad, _, _ = sphere_arrays(ids)
-    r_tab = float(np.max(np.hypot(pos[:, 0], pos[:, 1]) + rad))
-    h_tab = float(hi[2] - lo[2])
-    eps_cyl = compaction.cylinder_porosity(solid_volume, r_tab, h_tab)
+    tab = tablet_porosity(ids, d50_main, cfg.voxel_box_shrink_d50, cfg.voxel_resolution)
+    eps_voxel, eps_cyl, r_tab, h_tab = tab["porosity_voxel"], tab["porosity_cylinder"], tab["tablet_radius_m"], tab["tablet_height_m"]
+    if tab["detached_spheres"]:
+        log(f"{tab['detached_spheres']} sphere(s) knocked off the tablet (not in its largest contact group): left out of its porosity and size")
     # restore real masses before saving (density scaling was for the pressing only)
     for i in ids:
         b = O.bodies[int(i)]
@@ -291,6 +289,7 @@ def finish():
         "porosity_voxel_in_die": state.get("porosity_voxel_in_die"),
         "relax_settled": state.get("relax_settled"),
         "tablet_height_m": h_tab,
+        "detached_spheres": tab["detached_spheres"],
         "tablet_radius_m": r_tab,
         "peak_pressure_reported_Pa": state["p_peak"],
         "max_inertial_number_loading": state["max_I_loading"],
