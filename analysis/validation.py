@@ -303,8 +303,10 @@ def bench_paragraph() -> str:
         f"{t.wall_s:.0f} s, the default {int(d.dem_steps):,} steps and {d.wall_s:.0f} s - {t.dem_steps / d.dem_steps:.0f}x "
         f"fewer steps; final voxel porosity {t.final_porosity_pct:.2f} % (thesis schedule) against "
         f"{d.final_porosity_pct:.2f} % (default), a difference of {d.final_porosity_pct - t.final_porosity_pct:+.2f} "
-        "percentage points. (The two runs shared the machine with other jobs, so the wall times are indicative; "
-        "the step counts are not affected.)" + _in_die_text()
+        "percentage points. Both tablets are measured by the same code from their saved states "
+        "(`yade_scripts/measure_compact.py`); a finished thesis-schedule run with the same parameters is reused "
+        "by the benchmark (it says so when it does). (The runs may share the machine with other jobs, so the wall "
+        "times are indicative; the step counts are not affected.)" + _in_die_text()
     )
 
 
