@@ -24,17 +24,21 @@ def run_yade(args, table_line: str, tmp: Path, name="t.table"):
     return subprocess.run(["yade", "-n", "-x", *args], cwd=tmp, env=env, capture_output=True, text=True, timeout=600)
 
 
-@pytest.fixture(scope="module")
-def run(tmp_path_factory):
-    tmp = tmp_path_factory.mktemp("compact")
+def compact_tiny(tmp: Path, formulation: str, counts: str, curve_resolution: int, seed: int) -> Path:
+    """Press a tiny die (radius 0.25 mm) with compact.py; ``counts`` as a table value, e.g. '{"PH101":250}'."""
     out = tmp / "run"
     line = (
         "formulation n_particles die_radius out record_every check_every voxel_box_shrink_d50 curve_voxel_resolution seed",
-        f'"PH101_e15" {{"PH101":{N}}} 0.25e-3 "{out}" 250 50 0.5 50 3',
+        f'"{formulation}" {counts} 0.25e-3 "{out}" 250 50 0.5 {curve_resolution} {seed}',
     )
     proc = run_yade([str(SCRIPT)], line, tmp)
     assert proc.returncode == 0, proc.stdout[-3000:] + proc.stderr[-3000:]
     return out
+
+
+@pytest.fixture(scope="module")
+def run(tmp_path_factory):
+    return compact_tiny(tmp_path_factory.mktemp("compact"), "PH101_e15", f'{{"PH101":{N}}}', 50, 3)
 
 
 @pytest.mark.yade
@@ -128,13 +132,7 @@ def test_bad_parameters_fail_before_anything_is_built(tmp_path):
 def test_two_materials_equal_time_scales_and_real_masses_saved(tmp_path):
     """CCS spheres are smaller: with equal_time_scales their density is scaled further while pressing,
     so the time step is the main material's; the saved state has every material's true density."""
-    out = tmp_path / "run"
-    line = (
-        "formulation n_particles die_radius out record_every check_every voxel_box_shrink_d50 curve_voxel_resolution seed",
-        f'"PH101_CCS8" {{"PH101":180,"CCS":60}} 0.25e-3 "{out}" 250 50 0.5 0 4',
-    )
-    proc = run_yade([str(SCRIPT)], line, tmp_path)
-    assert proc.returncode == 0, proc.stdout[-3000:] + proc.stderr[-3000:]
+    out = compact_tiny(tmp_path, "PH101_CCS8", '{"PH101":180,"CCS":60}', 0, 4)
     man = json.loads((out / "manifest.json").read_text())
     scale = man["results"]["density_scale_per_material"]
     snap = np.load(out / "snapshot.npz")
