@@ -312,21 +312,29 @@ def _mix(formulation: str) -> tuple[float, float]:
     return d, rho
 
 
-def nominal_solid_height(formulation: str, scale: float, die_radius: float, n_particles: dict | None = None) -> float:
-    """Height [m] of the run's solid compressed to zero porosity in the die, ``sum N_i v(r_i) / (pi R^2)``.
+def run_counts(formulation: str, scale: float, n_particles: dict | None = None) -> tuple[dict, dict]:
+    """Particle count and mean DEM radius [m] per material of a run.
 
-    Counts as in ``compact.py`` (Appendix A.2 rule times ``scale``, or ``n_particles``), sphere
-    volumes at the mean DEM radius (the radius spread adds ``fuzz^2``, about 3 %).
+    ``n_particles`` if given, else the Appendix A.2 rule (:func:`compaction.particle_counts`)
+    times ``scale``, at least one sphere per material.
     """
     form = params.load_formulation(formulation)
     dem = params.load_dem()
     mats = params.load_materials()
     mean_r = {m: (dem.psd[m].dem_d50 if m in dem.psd else mats[m].d50) / 2 for m in form.components}
     if n_particles:
-        counts = dict(n_particles)
-    else:
-        counts = particle_counts(form.components, {m: mats[m].true_density for m in form.components}, mean_r, form.porosity)
-        counts = {m: max(1, int(round(n * scale))) for m, n in counts.items()}
+        return dict(n_particles), mean_r
+    counts = particle_counts(form.components, {m: mats[m].true_density for m in form.components}, mean_r, form.porosity)
+    return {m: max(1, int(round(n * scale))) for m, n in counts.items()}, mean_r
+
+
+def nominal_solid_height(formulation: str, scale: float, die_radius: float, n_particles: dict | None = None) -> float:
+    """Height [m] of the run's solid compressed to zero porosity in the die, ``sum N_i v(r_i) / (pi R^2)``.
+
+    Counts of :func:`run_counts`, sphere volumes at the mean DEM radius (the radius spread adds
+    ``fuzz^2``, about 3 %).
+    """
+    counts, mean_r = run_counts(formulation, scale, n_particles)
     volume = sum(n * 4.0 / 3.0 * math.pi * mean_r[m] ** 3 for m, n in counts.items())
     return volume / (math.pi * die_radius**2)
 

@@ -53,7 +53,7 @@ import compaction  # noqa: E402
 import params  # noqa: E402
 from params import ParameterError  # noqa: E402
 from analysis.outputs import git_commit, manifest, write_csv, write_json  # noqa: E402
-from compaction.config import DEFAULTS, predicted_inertial_number, validate  # noqa: E402
+from compaction.config import DEFAULTS, predicted_inertial_number, run_counts, validate  # noqa: E402
 from yade_scripts.bridge import ProgressLog, save_state, sphere_arrays, sphere_ids, tablet_porosity, write_snapshot  # noqa: E402
 
 utils.readParamsFromTable(noTableOk=True, **DEFAULTS)
@@ -82,12 +82,7 @@ thesis = cfg.schedule == "thesis"
 
 # ----------------------------------------------------------------------------- particles
 rng = np.random.default_rng(cfg.seed)
-mean_r = {m: (dem.psd[m].dem_d50 if m in dem.psd else mats[m].d50) / 2 for m in MATERIAL_NAMES}
-if cfg.n_particles:
-    counts = dict(cfg.n_particles)
-else:
-    counts = compaction.particle_counts(form.components, {m: mats[m].true_density for m in MATERIAL_NAMES}, mean_r, form.porosity)
-    counts = {m: max(1, int(round(n * cfg.scale))) for m, n in counts.items()}
+counts, mean_r = run_counts(cfg.formulation, cfg.scale, cfg.n_particles)
 radii, mat_index = [], []
 for k, m in enumerate(MATERIAL_NAMES):
     if cfg.psd == "thesis":
