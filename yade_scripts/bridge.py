@@ -15,6 +15,7 @@ from yade import O, utils
 from yade.wrapper import Sphere
 
 from analysis.fragments import fragment_summary
+from compaction.control import cylinder_porosity
 from analysis.outputs import atomic_path
 
 
@@ -188,6 +189,15 @@ def tablet_porosity(ids, d50, shrink_d50, resolution):
     eps_vox = float(utils.voxelPorosity(int(resolution), tuple(start), tuple(end))) if np.all(end > start) else float("nan")
     r_tab = float(np.sort(np.hypot(p[:, 0], p[:, 1]) + r)[::-1][k])
     h_tab = float(hi[2] - lo[2])
-    eps_cyl = 1.0 - float(np.sum(4.0 / 3.0 * np.pi * r**3)) / (np.pi * r_tab**2 * h_tab)
+    eps_cyl = cylinder_porosity(float(np.sum(4.0 / 3.0 * np.pi * r**3)), r_tab, h_tab)
     return {"porosity_voxel": eps_vox, "porosity_cylinder": eps_cyl, "tablet_radius_m": r_tab, "tablet_height_m": h_tab, "detached_spheres": int((~keep).sum())}
+
+
+def check_threads(requested, log):
+    """Log a warning when the run asked for another thread count than the one YADE started with."""
+    if O.numThreads != requested:
+        log(
+            f"WARNING: threads = {requested} requested but YADE runs {O.numThreads} thread(s); YADE fixes it at "
+            "start-up: yade -j N, yade-batch --job-threads N or a !OMP_NUM_THREADS column"
+        )
 

@@ -54,7 +54,7 @@ import params  # noqa: E402
 from params import ParameterError  # noqa: E402
 from analysis.outputs import git_commit, manifest, write_csv, write_json  # noqa: E402
 from compaction.config import DEFAULTS, predicted_inertial_number, run_counts, validate  # noqa: E402
-from yade_scripts.bridge import ProgressLog, save_state, sphere_arrays, sphere_ids, tablet_porosity, write_snapshot  # noqa: E402
+from yade_scripts.bridge import ProgressLog, check_threads, save_state, sphere_arrays, sphere_ids, tablet_porosity, write_snapshot  # noqa: E402
 
 utils.readParamsFromTable(noTableOk=True, **DEFAULTS)
 from yade.params import table  # noqa: E402
@@ -160,8 +160,7 @@ log(
     f"compaction {cfg.formulation}: {dict(counts)} spheres, schedule {cfg.schedule}, target {cfg.pressure / 1e6:.1f} MPa "
     f"({cfg.pressure_convention} convention, {F_TARGET:.3g} N per punch), die R = {cfg.die_radius * 1e3:.3f} mm"
 )
-if O.numThreads != cfg.threads:
-    log(f"WARNING: threads = {cfg.threads} requested but YADE runs {O.numThreads} thread(s); YADE fixes it at start-up: yade -j N, yade-batch --job-threads N or a !OMP_NUM_THREADS column")
+check_threads(cfg.threads, log)
 log(
     f"dt = {O.dt:.3g} s = {O.dt / dt_crit:.3f} sqrt(m_min/kp) (m_min {m_min:.3g} kg incl. density scale "
     + ", ".join(f"{m} {rho_scale[k]:.4g}" for k, m in enumerate(MATERIAL_NAMES)) + ")"
@@ -266,9 +265,8 @@ def finish():
     if tab["detached_spheres"]:
         log(f"{tab['detached_spheres']} sphere(s) knocked off the tablet (not in its largest contact group): left out of its porosity and size")
     # restore real masses before saving (density scaling was for the pressing only)
-    for i in ids:
+    for i, k in zip(ids, mat_index):  # sphere ids are in creation order, as radii and mat_index
         b = O.bodies[int(i)]
-        k = MATERIAL_NAMES.index(b.material.label)
         b.state.mass /= rho_scale[k]
         b.state.inertia = b.state.inertia / rho_scale[k]
     for k, mid in enumerate(mat_ids):

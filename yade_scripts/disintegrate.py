@@ -66,7 +66,7 @@ from liquid.front import FrontIntegrator, PowerLaw  # noqa: E402
 from liquid.pores import FrontPoreState, PoreSampling, wetted_porosity  # noqa: E402
 from params import ParameterError  # noqa: E402
 from swelling.surface import available_surface_fraction  # noqa: E402
-from yade_scripts.bridge import ProgressLog, contact_arrays, contact_pairs_forces, force_collider_rerun, save_state, sphere_arrays, sphere_ids  # noqa: E402
+from yade_scripts.bridge import ProgressLog, check_threads, contact_arrays, contact_pairs_forces, force_collider_rerun, save_state, sphere_arrays, sphere_ids  # noqa: E402
 
 
 class InvalidSimulation(RuntimeError):
@@ -236,8 +236,7 @@ else:
         EPS0 = float(comp_man["results"]["porosity_voxel_final"])
     Z_FRONT0 = probe_height(pos, probes_front)
     Z_BACK0 = probe_height(pos, probes_back)
-if O.numThreads != cfg.threads:
-    log(f"WARNING: threads = {cfg.threads} requested but YADE runs {O.numThreads} thread(s); YADE fixes it at start-up: yade -j N, yade-batch --job-threads N or a !OMP_NUM_THREADS column")
+check_threads(cfg.threads, log)
 log(
     f"disintegration {cfg.formulation}: {len(ids)} spheres, scheme {cfg.scheme}, front {cfg.liquid_mode}"
     + (f" (z = {cfg.z:.4g}, {cfg.z_source})" if cfg.liquid_mode == "model" else "")
