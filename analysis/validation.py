@@ -392,11 +392,11 @@ def disintegration_plan(compaction_dir: Path, workdir: Path, full_scale: bool = 
     swelling maximum, at most 60 s) and ``resume=1``, so an interrupted validation continues where it stopped.
     """
     plan = {}
-    if full_scale:
-        plan["PH101_e15_power_law_full"] = {"state": str(compaction_dir / "PH101_e15_full"), "liquid_mode": "power_law"}
     for name in params.load_formulations():
         for mode in ("power_law", "model"):
             plan[f"{name}_{mode}_scale{COMPACTION_REDUCED_SCALE}"] = {"state": str(compaction_dir / f"{name}_scale{COMPACTION_REDUCED_SCALE}"), "liquid_mode": mode}
+    if full_scale:  # last: it takes hours
+        plan["PH101_e15_power_law_full"] = {"state": str(compaction_dir / "PH101_e15_full"), "liquid_mode": "power_law"}
     for name, p in plan.items():
         p.update(out=str(workdir / name), resume=True)
     return plan
@@ -594,6 +594,8 @@ def schemes_section(bench_dir: Path = PROJECT_ROOT / "runs" / "bench_schemes") -
         "at the full cost of physical-time stepping. (The Figure 5.3 claim that the interval barely matters is not what we "
         "measure on this compact.)",
         "",
+        _relaxation_text(df, bench_dir),
+        "",
         _window_text(df, q),
         "",
         "The formulation runs at >= 3,000 particles and at thesis scale are in the disintegration section.",
@@ -601,6 +603,33 @@ def schemes_section(bench_dir: Path = PROJECT_ROOT / "runs" / "bench_schemes") -
         "![schemes](validation/schemes.png)",
     ]
     return "\n".join(lines) + "\n"
+
+
+def _relaxation_text(df: pd.DataFrame, bench_dir: Path) -> str:
+    """The relaxation's time step and numerical masses (rows quasistatic_dt_safety_0.3, quasistatic_equal_mass*)."""
+    from .curves import rmse_on_grid
+
+    parts = []
+    q = df.loc["quasistatic"]
+    if "quasistatic_dt_safety_0.3" in df.index:
+        r = df.loc["quasistatic_dt_safety_0.3"]
+        parts.append(
+            f"Time step of the relaxation: `dt_safety` 0.3 (the default before) took {r.dem_steps / q.dem_steps:.2f}x the DEM steps "
+            f"of the default 0.45 for a curve {100 * r.rmse_vs_quasistatic:.2f} % RMSE away."
+        )
+    if {"quasistatic_equal_mass", "quasistatic_equal_mass_half_step"} <= set(df.index):
+        e = df.loc["quasistatic_equal_mass"]
+        ts = {n: pd.read_csv(bench_dir / n / "timeseries.csv") for n in ("quasistatic_equal_mass", "quasistatic_equal_mass_half_step") if (bench_dir / n / "timeseries.csv").exists()}
+        own = ""
+        if len(ts) == 2:
+            a, b = ts["quasistatic_equal_mass"], ts["quasistatic_equal_mass_half_step"]
+            smax = float(np.nanmax(a["swelling_m"]))
+            own = f"; its own half-step check gives {100 * rmse_on_grid(a['time_s'], a['swelling_m'].fillna(0) / smax, b['time_s'], b['swelling_m'].fillna(0) / smax):.1f} % RMSE"
+        parts.append(
+            f"Equal numerical masses (`relax_mass = \"equal\"`) need {q.dem_steps / e.dem_steps:.2f}x fewer steps than the default "
+            f"but move the curve by {100 * e.rmse_vs_quasistatic:.1f} % RMSE{own}, so they stay an option."
+        )
+    return " ".join(parts)
 
 
 def _window_text(df: pd.DataFrame, q) -> str:

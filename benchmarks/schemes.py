@@ -6,7 +6,10 @@ physical window with six settings, two YADE processes at a time:
 * ``quasistatic`` (defaults), ``quasistatic_half_step`` (every macro-step bound
   halved), ``quasistatic_half_tol`` (relaxation tolerance halved) - the
   convergence check of the default scheme - and ``quasistatic_double_step``
-  (bounds doubled, to show what coarser steps do);
+  (bounds doubled, to show what coarser steps do) and
+  ``quasistatic_dt_safety_0.3`` (the time step before), and
+  ``quasistatic_equal_mass`` with ``quasistatic_equal_mass_half_step`` (the
+  ``relax_mass = "equal"`` option and its own convergence check);
 * ``realtime_1e5``, ``realtime_5e4``, ``realtime_1e4`` - the thesis's scheme
   with its radius-update intervals of Figure 5.3 (dt = 1e-6 s).
 
@@ -43,6 +46,10 @@ SCHEMES = {
     "quasistatic_half_step": {k: DEFAULTS[k] / 2 for k in STEP_BOUNDS},
     "quasistatic_half_tol": {"relax_tol": DEFAULTS["relax_tol"] / 2},
     "quasistatic_double_step": {k: DEFAULTS[k] * 2 for k in STEP_BOUNDS},  # extra row: what coarser bounds do
+    # extra rows: the time step before (dt_safety 0.3), and equal numerical masses (relax_mass option) with its own half-step check
+    "quasistatic_dt_safety_0.3": {"dt_safety": 0.3},
+    "quasistatic_equal_mass": {"relax_mass": "equal"},
+    "quasistatic_equal_mass_half_step": {"relax_mass": "equal", **{k: DEFAULTS[k] / 2 for k in STEP_BOUNDS}},
     "realtime_1e5": {"scheme": "realtime", "update_steps": 100000},
     "realtime_5e4": {"scheme": "realtime", "update_steps": 50000},
     "realtime_1e4": {"scheme": "realtime", "update_steps": 10000},
@@ -62,7 +69,7 @@ def run(workdir: Path, window: float, particles: int) -> tuple[pd.DataFrame, dic
         out = workdir / name
         p = dict(state=str(compact), out=str(out), end_time=window, stop="end_time", snapshot_interval=0.0, vtk=False, voxel_resolution=50, porosity_every=5, **extra)
         jobs[name] = (p, out)
-    order = ["realtime_1e4", "realtime_5e4", "quasistatic", "quasistatic_half_step", "quasistatic_half_tol", "quasistatic_double_step", "realtime_1e5"]
+    order = ["realtime_1e4", "realtime_5e4", "quasistatic", "quasistatic_half_step", "quasistatic_half_tol", "quasistatic_double_step", "quasistatic_dt_safety_0.3", "quasistatic_equal_mass", "quasistatic_equal_mass_half_step", "realtime_1e5"]
     # the two long real-time runs side by side, the short quasi-static ones one after another beside them
     with ThreadPoolExecutor(max_workers=3) as pool:
         futs = {n: pool.submit(_run_one, n, *jobs[n], workdir) for n in order}
@@ -71,7 +78,7 @@ def run(workdir: Path, window: float, particles: int) -> tuple[pd.DataFrame, dic
 
 
 COMMON = ("scheme", "end_time", "liquid_mode")
-COMPARED = {"quasistatic": COMMON + STEP_BOUNDS + ("relax_tol", "relax_damping"), "realtime": COMMON + ("update_steps", "rt_dt")}
+COMPARED = {"quasistatic": COMMON + STEP_BOUNDS + ("relax_tol", "relax_damping", "relax_mass", "dt_safety"), "realtime": COMMON + ("update_steps", "rt_dt")}
 
 
 def _same_parameters(out: Path, p: dict) -> bool:

@@ -25,6 +25,19 @@ Schemes
     tolerance of 0.04 is cheap and converged: on the same compact, 0.01 took
     1.8x the DEM steps for a front-face swelling curve within 0.95 % RMSE
     (0.02: 0.35 %, 0.08: 1.8 %).
+
+    The masses DEM integrates during relaxation are numerical (only the
+    relaxed state is used).  ``relax_mass = "scaled"`` (default) keeps the
+    thesis's per-particle ``3/(4 r)`` density scaling, grown by ``f^3``;
+    ``"equal"`` gives every sphere the smallest of those masses, ``m_num``,
+    and the inertia ``0.4 m_num r^2`` of its current radius.  The time step
+    is ``dt_safety sqrt(m_num/kp)`` either way; ``dt_safety`` = 0.45 (was
+    0.3; 0.5 was stable in trials with up to 15 contacts per sphere).
+    Measured on the 200-sphere bench compact (``make bench``): dt_safety 0.45
+    needs 1.45x fewer DEM steps than 0.3 for a swelling curve within 0.34 %
+    RMSE; ``"equal"`` needs another 1.3x fewer but moves the curve by 3 %
+    RMSE (final swelling 5 % higher) and leaves the half-step check at 4.9 %,
+    at the edge of the 5 % criterion, so it is an option, not the default.
 ``realtime``
     The thesis's scheme (Appendix A.2.1/A.2.2): DEM step ``rt_dt`` = 1e-6 s is
     physical time, radii are updated every ``update_steps`` steps (1e5 =
@@ -54,6 +67,7 @@ Z_SOURCES = ("calibrated", "regression", "given")
 FW_POLICIES = ("initial", "each_update")
 STOPS = ("max", "end_time")
 WETTED_POROSITY = ("cells", "voxel")
+RELAX_MASSES = ("equal", "scaled")
 SOURCE = "readParamsFromTable / yade-batch table"
 
 DEFAULTS = dict(
@@ -89,7 +103,8 @@ DEFAULTS = dict(
     relax_max_steps=5000,
     relax_chunk=25,
     relax_damping=0.5,
-    dt_safety=0.3,
+    relax_mass="scaled",
+    dt_safety=0.45,
     # realtime
     rt_dt=1e-6,
     update_steps=100000,
@@ -140,6 +155,7 @@ class DisintegrationConfig:
     relax_max_steps: int
     relax_chunk: int
     relax_damping: float
+    relax_mass: str
     dt_safety: float
     rt_dt: float
     update_steps: int
@@ -311,6 +327,7 @@ def _validate(raw: dict) -> DisintegrationConfig:
         relax_max_steps=_num(p, "relax_max_steps", 1, 1e8, integer=True),
         relax_chunk=_num(p, "relax_chunk", 1, 1e5, integer=True),
         relax_damping=_num(p, "relax_damping", 0.0, 0.99),
+        relax_mass=_choice(p, "relax_mass", RELAX_MASSES),
         dt_safety=_num(p, "dt_safety", 0.0, 1.0, lo_open=True),
         rt_dt=_num(p, "rt_dt", 0.0, 1e-3, lo_open=True),
         update_steps=_num(p, "update_steps", 1, 1e9, integer=True),

@@ -72,8 +72,25 @@ def test_wetted_particles_swell_and_dry_ones_do_not(quasistatic):
 def test_mass_and_all_inertia_components_scale_with_growth(quasistatic):
     first, last = snapshots(quasistatic)[0], snapshots(quasistatic)[-1]
     f = last["radius_m"] / first["radius_m"]
-    np.testing.assert_allclose(last["mass_kg"] / first["mass_kg"], f**3, rtol=1e-9)
-    np.testing.assert_allclose(last["inertia_kg_m2"] / first["inertia_kg_m2"], (f**5)[:, None] * np.ones(3), rtol=1e-9)
+    for key in ("mass_kg", "dem_mass_kg"):  # physical, and what YADE integrates (default relax_mass = scaled)
+        np.testing.assert_allclose(last[key] / first[key], f**3, rtol=1e-9)
+    for key in ("inertia_kg_m2", "dem_inertia_kg_m2"):
+        np.testing.assert_allclose(last[key] / first[key], (f**5)[:, None] * np.ones(3), rtol=1e-9)
+
+
+def test_quasistatic_relaxes_with_equal_dem_masses_on_request(compact, tmp_path):
+    """relax_mass = equal: one numerical mass for all, inertia of a uniform sphere of it at the current radius."""
+    res, out = disintegrate(compact, tmp_path, relax_mass="equal", end_time=0.3, snapshot_interval=0.3)
+    assert res.returncode == 0, res.stdout_path.read_text()[-3000:]
+    first, last = snapshots(out)[0], snapshots(out)[-1]
+    assert np.any(last["radius_m"] > first["radius_m"])
+    for snap in (first, last):
+        m = snap["dem_mass_kg"]
+        np.testing.assert_allclose(m, m[0], rtol=0)
+        np.testing.assert_allclose(snap["dem_inertia_kg_m2"], (0.4 * m * snap["radius_m"] ** 2)[:, None] * np.ones(3), rtol=1e-12)
+    assert first["dem_mass_kg"][0] == last["dem_mass_kg"][0]
+    # the DEM mass is the smallest of the thesis's 3/(4 r) scaling (the time step is the thesis rule's)
+    assert first["dem_mass_kg"][0] == pytest.approx(float(np.min(first["mass_kg"] * 3.0 / (4.0 * first["radius0_m"]))), rel=1e-9)
 
 
 def test_outputs_and_manifest(quasistatic):
@@ -131,6 +148,9 @@ def test_realtime_scheme_runs_with_thesis_stepping(compact, tmp_path):
     np.testing.assert_allclose(np.diff(ts["time_s"]), 2000 * 1e-6, rtol=1e-9)
     man = json.loads((out / "manifest.json").read_text())
     assert man["dem_steps"] == 1 + 5 * 2000 and man["results"]["dt_s"] == pytest.approx(1e-6)
+    # the thesis's per-particle density scaling 3/(4 r0) on top of the physical mass, both grown by f^3
+    last = snapshots(out)[-1]
+    np.testing.assert_allclose(last["dem_mass_kg"], last["mass_kg"] * 3.0 / (4.0 * last["radius0_m"]), rtol=1e-9)
 
 
 def test_bad_parameters_fail_before_yade_builds_anything(compact, tmp_path):

@@ -158,7 +158,14 @@ def mass_scale_factor(radii):
     return 3.0 / (4.0 * radii)
 
 
+def inertia_array():
+    return np.array([tuple(O.bodies[int(i)].state.inertia) for i in ids], float).reshape(-1, 3)
+
+
+EQUAL_MASS = cfg.scheme == "quasistatic" and cfg.relax_mass == "equal"
 if not resume_from:
+    # physical masses and inertia of the compact; they grow by f^3 and f^5 (Eq. 5.10-5.12)
+    PHYS_MASS0, PHYS_INERTIA0 = mass0.copy(), inertia_array()
     S = mass_scale_factor(rad0)
     inertia_scale = 15.0 / (16.0 * rad0) if cfg.rt_density_scale is None else S
     for k, i in enumerate(ids):
@@ -168,8 +175,18 @@ if not resume_from:
         b.state.vel = (0, 0, 0)
         b.state.angVel = (0, 0, 0)
     log(f"mass scaled per particle by {S.min():.3g}..{S.max():.3g} (thesis 3/(4r) rule)" if cfg.rt_density_scale is None else f"mass scaled by {cfg.rt_density_scale:g}")
+    if EQUAL_MASS:  # numerical masses of the relaxation (config: relax_mass)
+        m_num = float(min(O.bodies[int(i)].state.mass for i in ids))
+        for k, i in enumerate(ids):
+            b = O.bodies[int(i)]
+            b.state.mass = m_num
+            b.state.inertia = (0.4 * m_num * rad0[k] ** 2,) * 3
+        log(f"relax_mass = equal: every sphere integrates with the DEM mass {m_num:.4g} kg and inertia 0.4 m r^2")
+else:
+    PHYS_MASS0, PHYS_INERTIA0 = arrays["mass0_kg"], arrays["inertia0_kg_m2"]
 _, _, _, mass_now = sphere_arrays(ids)
-dt_crit = math.sqrt(float(mass_now.min()) / dem.luding.kp)
+M_NUM = float(mass_now.min())
+dt_crit = math.sqrt(M_NUM / dem.luding.kp)
 O.dt = cfg.rt_dt if cfg.scheme == "realtime" else cfg.dt_safety * dt_crit
 if O.dt > 0.5 * dt_crit:
     log(f"WARNING: dt = {O.dt:.3g} s exceeds 0.5 sqrt(m_min/kp) = {0.5 * dt_crit:.3g} s")
@@ -343,6 +360,7 @@ def measure(pos, rad, pairs, fn, need_cells):
         "force_max_N": float(fmag.max()),
         "dem_steps": counters["dem_steps"],
         "relax_steps": counters["relax_steps_last"] if "relax_steps_last" in counters else 0,
+        "relax_capped": counters.get("relax_capped", 0),
         "unbalanced_force": float(utils.unbalancedForce()),
         "wall_s": counters["wall_before"] + time.time() - T_START,
     }
@@ -385,8 +403,10 @@ def write_snapshot(pos, rad, pairs, fn_body, frag, cells):
         position_m=pos,
         radius_m=rad,
         radius0_m=swell.r0,
-        mass_kg=np.array([O.bodies[int(i)].state.mass for i in ids]),
-        inertia_kg_m2=np.array([tuple(O.bodies[int(i)].state.inertia) for i in ids]),
+        mass_kg=PHYS_MASS0 * (rad / swell.r0) ** 3,
+        inertia_kg_m2=PHYS_INERTIA0 * ((rad / swell.r0) ** 5)[:, None],
+        dem_mass_kg=np.array([O.bodies[int(i)].state.mass for i in ids]),
+        dem_inertia_kg_m2=inertia_array(),
         material_index=mat_index,
         material_names=np.array(MATERIAL_NAMES),
         force_N=fn_body,
@@ -431,20 +451,24 @@ def checkpoint():
         "snapshots": snap_rows,
         "git_commits": COMMITS,
     }
-    arrays = {"radius0_m": swell.r0, "probes_front": probes_front, "probes_back": probes_back, **swell.state()}
+    arrays = {"radius0_m": swell.r0, "mass0_kg": PHYS_MASS0, "inertia0_kg_m2": PHYS_INERTIA0, "probes_front": probes_front, "probes_back": probes_back, **swell.state()}
     write_checkpoint(OUT, save_state, arrays, meta, pd.DataFrame(rows))
 
 
 def set_radii(new_r):
-    """Apply radii; mass x f^3 and all inertia components x f^5 (Eq. 5.10-5.12)."""
+    """Apply radii; DEM mass x f^3 and all inertia components x f^5 (Eq. 5.10-5.12), or, with equal
+    numerical masses, the inertia 0.4 m_num r^2 of the new radius."""
     _, old_r, _, _ = sphere_arrays(ids)
     f = new_r / old_r
     for k, i in enumerate(ids):
         if f[k] != 1.0:
             b = O.bodies[int(i)]
             b.shape.radius = float(new_r[k])
-            b.state.mass = float(b.state.mass * f[k] ** 3)
-            b.state.inertia = b.state.inertia * float(f[k] ** 5)
+            if EQUAL_MASS:
+                b.state.inertia = (0.4 * M_NUM * float(new_r[k]) ** 2,) * 3
+            else:
+                b.state.mass = float(b.state.mass * f[k] ** 3)
+                b.state.inertia = b.state.inertia * float(f[k] ** 5)
     force_collider()
 
 
@@ -456,6 +480,9 @@ def relax():
         n += cfg.relax_chunk
         if n >= cfg.relax_min_steps and utils.unbalancedForce() < cfg.relax_tol:
             break
+    else:
+        counters["relax_capped"] = counters.get("relax_capped", 0) + 1
+        log(f"WARNING: relaxation stopped at relax_max_steps = {cfg.relax_max_steps} with unbalanced force {utils.unbalancedForce():.3g} > relax_tol = {cfg.relax_tol} ({counters['relax_capped']} times so far)")
     # the relaxed packing is at rest: its fictitious kinetic energy is not carried into the next step
     # (local damping acts on forces only, so a particle pushed free would otherwise drift forever)
     for i in ids:
@@ -592,6 +619,8 @@ results = {
     "updates": counters["update"],
     "particles": {m: int((mat_index == k).sum()) for k, m in enumerate(MATERIAL_NAMES)},
     "dt_s": O.dt,
+    "dem_mass_kg_min": M_NUM,
+    "relaxations_capped": counters.get("relax_capped", 0),
     "diffusivity_for_t_star_m2_s": D_MAIN,
     "z": cfg.z,
 }
