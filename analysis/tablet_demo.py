@@ -9,7 +9,7 @@
 2. Disintegration (``yade_scripts/disintegrate.py``): the chapter-6 model
    front (Eq. 6.1-6.4, z of Table 6.4) on the pore cells of the packing,
    quasi-static scheme, until the swelling maximum has passed (stop rule of
-   ``disintegration.macro.StopRule``) or 10 s of physical time.
+   ``disintegration.macro.StopRule``) or 40 s of physical time.
 3. Analysis and ``report.html`` (``analysis.report``), then a summary on stdout.
 
 Each stage is skipped when its run folder is complete and resumed from its
@@ -29,8 +29,8 @@ from .yade_runner import run_script
 
 # 5 % w/w CCS as numbers of spheres: 0.05/0.95 (79/54)^3 (1561/1403) = 0.18 CCS per PH101 sphere
 COMPACTION = dict(formulation="PH101_CCS5", n_particles={"PH101": 338, "CCS": 62}, die_radius=0.40e-3, curve_voxel_resolution=0, voxel_box_shrink_d50=0.5, seed=1)
-# the default (converged) quasi-static scheme; at most 10 s of physical time, so the demo stays within minutes
-DISINTEGRATION = dict(liquid_mode="model", scheme="quasistatic", stop="max", end_time=10.0, snapshot_interval=1.0, voxel_resolution=60)
+# the default (converged) quasi-static scheme until the swelling maximum has passed (at most 40 s of physical time)
+DISINTEGRATION = dict(liquid_mode="model", scheme="quasistatic", stop="max", end_time=40.0, snapshot_interval=2.0, voxel_resolution=60)
 
 
 def _stage(name, script, params, out: Path, job: Path, threads: int) -> dict:
@@ -49,7 +49,7 @@ def _stage(name, script, params, out: Path, job: Path, threads: int) -> dict:
     return json.loads(man_path.read_text())
 
 
-def run(out: Path, threads: int = 2) -> dict:
+def run(out: Path, threads: int = 1) -> dict:
     out = out.resolve()
     comp_dir, dis_dir = out / "compact", out / "disintegrate"
     comp = _stage("compaction", "compact.py", COMPACTION, comp_dir, out / "jobs" / "compact", threads)
@@ -85,7 +85,7 @@ def run(out: Path, threads: int = 2) -> dict:
 def main(argv=None) -> int:
     ap = argparse.ArgumentParser(prog="python -m analysis.tablet_demo", description=__doc__.split("\n\n")[0])
     ap.add_argument("--out", type=Path, default=Path("runs/demo"))
-    ap.add_argument("--threads", type=int, default=2, help="OpenMP threads per YADE process")
+    ap.add_argument("--threads", type=int, default=1, help="OpenMP threads per YADE process (default 1: a second thread gave only 1.15x on 3,456 spheres, and with the other core busy the demo disintegration ran 5.6x slower on 2 threads than on 1: 488 s against 87 s to t = 1.04 s)")
     args = ap.parse_args(argv)
     run(args.out, args.threads)
     return 0

@@ -65,3 +65,20 @@ def test_compaction_bench_reuses_only_a_thesis_run_with_the_same_parameters(tmp_
     (out / "manifest.json").write_text(json.dumps({"parameters": params_, "git_commit": "abc"}))
     assert bench.reusable(out, job) is None
     assert bench.reusable(tmp_path / "none", job) is None
+
+
+def test_thesis_trends_report_what_holds_and_what_cannot_be_checked_yet():
+    rows = [
+        ("PH101_e10", "power_law", 0.02, "PH101_e10_power_law_scale0.33"),
+        ("PH101_e15", "power_law", 0.01, "PH101_e15_power_law_scale0.33"),
+        ("PH101_e22", "power_law", 0.012, "PH101_e22_power_law_scale0.33"),
+        ("PH101_e15", "power_law", 0.5, "PH101_e15_power_law_full"),  # thesis scale: not part of the reduced-scale trends
+        ("PH101_CCS2", "model", 0.01, "PH101_CCS2_model_scale0.33"),
+        ("PH101_CCS8", "model", 0.025, "PH101_CCS8_model_scale0.33"),
+    ]
+    table = pd.DataFrame(rows, columns=["formulation", "liquid_mode", "t_star_max", "run"])
+    lines = validation.thesis_trends(table)
+    assert any("power_law: T*_max PH101_e10 0.02 > PH101_e15 0.01 > PH101_e22 0.012" in t and "does NOT hold" in t for t in lines)
+    assert "model: porosity ordering of T*_max not checkable yet (0 of the three PH101 runs finished)." in lines
+    assert "model: T*_max(CCS 8 %) / T*_max(CCS 2 %) = 2.50 (thesis: about 2)." in lines
+    assert "power_law: CCS 8 % / 2 % ratio not checkable yet." in lines
