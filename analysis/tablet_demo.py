@@ -4,8 +4,12 @@
    162 MPa sum convention), 400 spheres in a die of radius 0.40 mm, so the
    tablet is about 0.2 mm thick (diameter / thickness about 4, like the
    thesis's 10 x 2 mm tablets).  (The issue asked for a few thousand
-   particles; at the DEM speed measured here - about 1e5 particle-steps per
-   second in these dense Luding packings - that would not finish in 10 minutes.)
+   particles.  Measured here: YADE steps a 3,456-sphere PH101 compact at
+   about 2e5 particle-steps per second on one thread (1.15x that on two),
+   and the validation run of PH101 15 % at 3,414 spheres needed 134,776 DEM
+   steps and 55 min to its swelling maximum; so a few thousand particles do
+   not fit in 10 minutes.  With 400 spheres the disintegration to the
+   maximum took 183,576 steps and 342 s on one thread.)
 2. Disintegration (``yade_scripts/disintegrate.py``): the chapter-6 model
    front (Eq. 6.1-6.4, z of Table 6.4) on the pore cells of the packing,
    quasi-static scheme, until the swelling maximum has passed (stop rule of

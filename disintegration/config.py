@@ -19,7 +19,7 @@ Schemes
     quarter D50 of front, 0.1 s) come from a convergence series on a
     200-sphere PH101 compact (``make bench``): with twice these bounds the
     front-face swelling after 2 s was 21 % higher; halving them changes it by
-    3.8 % RMSE.  A radius increment must stay comparable with the elastic
+    4.1 % RMSE (``docs/validation/schemes.csv``).  A radius increment must stay comparable with the elastic
     overlaps (mean contact force / k1, a fraction of a micrometre here), or
     the relaxation is violent and the swelling overshoots.  The relaxation
     tolerance of 0.04 is cheap and converged: on the same compact, 0.01 took
@@ -34,7 +34,7 @@ Schemes
     is ``dt_safety sqrt(m_num/kp)`` either way; ``dt_safety`` = 0.45 (was
     0.3; 0.5 was stable in trials with up to 15 contacts per sphere).
     Measured on the 200-sphere bench compact (``make bench``): dt_safety 0.45
-    needs 1.45x fewer DEM steps than 0.3 for a swelling curve within 0.34 %
+    needs 1.45x fewer DEM steps than 0.3 for a swelling curve within 0.36 %
     RMSE; ``"equal"`` needs another 1.3x fewer but moves the curve by 3 %
     RMSE (final swelling 5 % higher) and leaves the half-step check at 4.9 %,
     at the edge of the 5 % criterion, so it is an option, not the default.

@@ -96,6 +96,7 @@ def test_quasistatic_relaxes_with_equal_dem_masses_on_request(compact, tmp_path)
 def test_outputs_and_manifest(quasistatic):
     man = json.loads((quasistatic / "manifest.json").read_text())
     assert man["kind"] == "disintegration" and man["results"]["stop_reason"] == "end_time reached"
+    assert 50 < man["results"]["peak_rss_mb"] < 4000  # a YADE process with 150 spheres: some 100 MB
     ts = pd.read_csv(quasistatic / "timeseries.csv")
     for col in ("front_depth_m", "swelling_m", "t_star", "released_fraction", "largest_fragment_fraction", "fragments", "force_mean_N", "porosity_voxel_tablet", "relax_steps"):
         assert col in ts.columns

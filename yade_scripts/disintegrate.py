@@ -32,6 +32,7 @@ sys.path.insert(0, os.path.dirname(os.path.dirname(os.path.realpath(sys.argv[0])
 
 import json  # noqa: E402
 import math  # noqa: E402
+import resource  # noqa: E402
 import shutil  # noqa: E402
 import time  # noqa: E402
 from pathlib import Path  # noqa: E402
@@ -620,6 +621,7 @@ results = {
     "particles": {m: int((mat_index == k).sum()) for k, m in enumerate(MATERIAL_NAMES)},
     "dt_s": O.dt,
     "dem_mass_kg_min": M_NUM,
+    "peak_rss_mb": resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024.0,  # of this segment's YADE process (Linux: kB)
     "relaxations_capped": counters.get("relax_capped", 0),
     "diffusivity_for_t_star_m2_s": D_MAIN,
     "z": cfg.z,
