@@ -22,6 +22,7 @@ help:
 	@echo "make report RUN=runs/<name> - HTML report of a run folder (RUN=\"runs/a runs/b\": one comparison report in runs/a)"
 	@echo "make bench-analysis - thesis-scale pore-analysis benchmark + voxel-size convergence (docs/validation/analysis.md)"
 	@echo "make bench-compaction - default vs thesis compaction schedule (docs/validation/compaction_bench.csv)"
+	@echo "make bench-compaction-scale / bench-disintegration-scale - compaction / disintegration cost (and memory) at thesis scale"
 	@echo "make validate-compaction / validate-disintegration - Table 5.3 formulations against the thesis (docs/validation.md)"
 
 # Debian packages: installed only when one is missing (apt-get update first, as on a fresh machine).
@@ -78,6 +79,11 @@ bench-compaction: venv
 # Benchmark (~10 min per formulation): default compaction of each Table 5.3 formulation at thesis scale on 2 threads.
 bench-compaction-scale: venv
 	$(PY) -m benchmarks.compaction_scale $(if $(ONLY),--only $(ONLY))
+
+.PHONY: bench-disintegration-scale
+# Benchmark (a few minutes): disintegration cost and peak memory at thesis scale beside the reduced validation scale.
+bench-disintegration-scale: venv
+	$(PY) -m benchmarks.disintegration_scale
 
 .PHONY: validate-compaction
 # Compaction validation (~30-60 min on 2 cores): Table 5.3 formulations at reduced scale + PH101 15 % at thesis scale.

@@ -82,3 +82,31 @@ def test_thesis_trends_report_what_holds_and_what_cannot_be_checked_yet():
     assert "model: porosity ordering of T*_max not checkable yet (0 of the three PH101 runs finished)." in lines
     assert "model: T*_max(CCS 8 %) / T*_max(CCS 2 %) = 2.50 (thesis: about 2)." in lines
     assert "power_law: CCS 8 % / 2 % ratio not checkable yet." in lines
+
+
+def test_disintegration_scale_bench_measures_ratios_and_labels_the_projection(tmp_path):
+    from benchmarks import disintegration_scale as dscale
+
+    comp = tmp_path / "comp"
+    for name in (f"PH101_e15_scale{validation.COMPACTION_REDUCED_SCALE}", "PH101_e15_full"):
+        (comp / name).mkdir(parents=True)
+        (comp / name / "manifest.json").write_text("{}")
+
+    def window(name, n, steps, wall, rss):
+        d = tmp_path / "bench" / name
+        d.mkdir(parents=True)
+        results = {"particles": {"PH101": n}, "threads": 2, "updates": 10, "peak_rss_mb": rss}
+        man = {"parameters": {"end_time": 0.5}, "results": results, "dem_steps": steps, "wall_s": wall, "git_commit": "abc"}
+        (d / "manifest.json").write_text(json.dumps(man))
+
+    window("reduced", 3000, 1000, 20.0, 300.0)
+    window("full", 9000, 1500, 90.0, 600.0)
+    ref = tmp_path / "val" / f"PH101_e15_power_law_scale{validation.COMPACTION_REDUCED_SCALE}"
+    ref.mkdir(parents=True)
+    (ref / "manifest.json").write_text(json.dumps({"dem_steps": 100000, "parameters": {"dt_safety": 0.45}}))
+    df, ratios, proj = dscale.run(comp, tmp_path / "val", tmp_path / "bench", 0.5, 2, rerun=False)
+    assert list(df["run"]) == ["reduced", "full"]
+    assert ratios["particles"] == 3.0 and ratios["dem_steps"] == 1.5 and ratios["wall_s"] == 4.5 and ratios["peak_rss_mb"] == 2.0
+    # 1e5 reduced-scale steps x 1.5 at the full scale's 1500 / 90 steps per second
+    assert proj["projected_full_dem_steps"] == 150000
+    assert proj["projected_full_wall_s"] == round(150000 / round(1500 / 90.0, 2))

@@ -1,0 +1,134 @@
+"""Benchmark: cost and memory of a disintegration at thesis scale against the reduced validation scale.
+
+``make bench-disintegration-scale`` swells two compacts of PH101 15 % from
+``make validate-compaction`` - the full-scale one (Table 5.4's particle
+counts, about 10,000 spheres) and the reduced-scale one (0.33 of the counts,
+about 3,400) - over the same short physical window with the default
+quasi-static scheme and the power-law front, one after the other and each on
+``--threads`` YADE threads, and writes
+``docs/validation/disintegration_scale.csv``:
+
+``run, particles, threads, physical_time_s, updates, dem_steps, wall_s,
+steps_per_s, particle_steps_per_s, peak_rss_mb``
+
+plus the ratios full / reduced measured side by side.  The issue's target is
+a thesis-scale run to T*_max in under 45 min on 2 cores with peak memory
+under 2 GB.  Peak memory is measured here.  The time to T*_max is not (that
+run takes hours here); the benchmark prints a *projection*, labelled as one:
+the DEM steps of the finished reduced-scale validation run scaled by the
+measured full/reduced ratio of steps per window (both tablets have the same
+height, so the front needs the same physical time and the same number of
+macro steps), divided by the measured full-scale steps per second.
+
+A benchmark, not a test: a few minutes.  Finished windows with the same
+parameters are reused (``--rerun`` to run again).
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import shutil
+import sys
+from pathlib import Path
+
+import pandas as pd
+
+from analysis.outputs import PROJECT_ROOT, write_csv
+from analysis.validation import COMPACTION_REDUCED_SCALE, SECTIONS
+from analysis.yade_runner import run_script
+
+TARGET_S = 45 * 60
+TARGET_MB = 2048
+FORMULATION = "PH101_e15"
+
+
+def _window(name: str, state: Path, workdir: Path, window: float, threads: int, rerun: bool) -> dict:
+    out = workdir / name
+    p = dict(state=str(state), out=str(out), liquid_mode="power_law", end_time=window, stop="end_time", snapshot_interval=0.0, vtk=False, threads=threads)
+    if out.exists() and (rerun or not (out / "manifest.json").exists() or json.loads((out / "manifest.json").read_text())["parameters"]["end_time"] != window):
+        shutil.rmtree(out)
+    if not (out / "manifest.json").exists():
+        res = run_script("disintegrate.py", p, workdir / f"{name}.job", threads=threads)
+        if res.returncode != 0:
+            raise RuntimeError(f"{name} failed (exit {res.returncode}); see {res.stdout_path}")
+    man = json.loads((out / "manifest.json").read_text())
+    r = man["results"]
+    n = int(sum(r["particles"].values()))
+    return {
+        "run": name,
+        "particles": n,
+        "threads": r["threads"],
+        "physical_time_s": window,
+        "updates": r["updates"],
+        "dem_steps": man["dem_steps"],
+        "wall_s": round(man["wall_s"], 1),
+        "steps_per_s": round(man["dem_steps"] / man["wall_s"], 2),
+        "particle_steps_per_s": round(n * man["dem_steps"] / man["wall_s"]),
+        "peak_rss_mb": round(r["peak_rss_mb"]),
+        "git_commit": man["git_commit"][:12],
+    }
+
+
+def run(compaction_dir: Path, validation_dir: Path, workdir: Path, window: float, threads: int, rerun: bool):
+    reduced_state = compaction_dir / f"{FORMULATION}_scale{COMPACTION_REDUCED_SCALE}"
+    full_state = compaction_dir / f"{FORMULATION}_full"
+    for s in (reduced_state, full_state):
+        if not (s / "manifest.json").exists():
+            raise SystemExit(f"{s}: no finished compaction; run `make validate-compaction` first")
+    rows = [
+        _window("reduced", reduced_state, workdir, window, threads, rerun),
+        _window("full", full_state, workdir, window, threads, rerun),
+    ]
+    df = pd.DataFrame(rows)
+    red, full = rows
+    ratios = {
+        "particles": full["particles"] / red["particles"],
+        "dem_steps": full["dem_steps"] / red["dem_steps"],
+        "wall_s": full["wall_s"] / red["wall_s"],
+        "peak_rss_mb": full["peak_rss_mb"] / red["peak_rss_mb"],
+    }
+    projection = None
+    ref = validation_dir / f"{FORMULATION}_power_law_scale{COMPACTION_REDUCED_SCALE}" / "manifest.json"
+    if ref.exists():
+        man = json.loads(ref.read_text())
+        steps_full = man["dem_steps"] * ratios["dem_steps"]
+        projection = {
+            "reduced_run_dem_steps": man["dem_steps"],
+            "reduced_run_dt_safety": man["parameters"].get("dt_safety"),
+            "projected_full_dem_steps": round(steps_full),
+            "projected_full_wall_s": round(steps_full / full["steps_per_s"]),
+        }
+    return df, ratios, projection
+
+
+def main(argv=None) -> int:
+    ap = argparse.ArgumentParser(prog="python -m benchmarks.disintegration_scale")
+    ap.add_argument("--compaction-dir", type=Path, default=PROJECT_ROOT / "runs" / "validation_compaction")
+    ap.add_argument("--validation-dir", type=Path, default=PROJECT_ROOT / "runs" / "validation_disintegration")
+    ap.add_argument("--workdir", type=Path, default=PROJECT_ROOT / "runs" / "bench_disintegration_scale")
+    ap.add_argument("--window", type=float, default=0.5, help="physical time of both windows [s]")
+    ap.add_argument("--threads", type=int, default=2)
+    ap.add_argument("--rerun", action="store_true")
+    args = ap.parse_args(argv)
+    df, ratios, projection = run(args.compaction_dir, args.validation_dir, args.workdir.resolve(), args.window, args.threads, args.rerun)
+    write_csv(SECTIONS / "disintegration_scale.csv", df)
+    print(df.to_string(index=False))
+    print("full / reduced, measured side by side: " + ", ".join(f"{k} {v:.2f}x" for k, v in ratios.items()))
+    full = df.set_index("run").loc["full"]
+    print(f"peak memory at thesis scale: {full.peak_rss_mb:.0f} MB (target < {TARGET_MB} MB: {'met' if full.peak_rss_mb < TARGET_MB else 'NOT met'})")
+    if projection:
+        w = projection["projected_full_wall_s"]
+        print(
+            f"PROJECTION (not a measurement): the reduced-scale validation run needed {projection['reduced_run_dem_steps']} DEM steps "
+            f"(dt_safety {projection['reduced_run_dt_safety']}); scaled by the window ratio, thesis scale needs about "
+            f"{projection['projected_full_dem_steps']} steps, {w / 60:.0f} min at the measured {full.steps_per_s:.1f} steps/s "
+            f"(target < {TARGET_S / 60:.0f} min: {'would be met' if w < TARGET_S else 'NOT met'})"
+        )
+    else:
+        print("no finished reduced-scale validation run of PH101 15 % (power law) to project from: `make validate-disintegration ONLY=PH101_e15_power_law`")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
