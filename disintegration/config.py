@@ -82,6 +82,7 @@ DEFAULTS = dict(
     end_time=60.0,
     stop="max",
     stop_hold=0.5,
+    stop_min_hold=None,
     stop_rel_tol=0.01,
     snapshot_interval=2.0,
     snapshot_times=(),
@@ -135,6 +136,7 @@ class DisintegrationConfig:
     end_time: float
     stop: str
     stop_hold: float
+    stop_min_hold: float | None
     stop_rel_tol: float
     snapshot_interval: float
     snapshot_times: tuple
@@ -307,6 +309,7 @@ def _validate(raw: dict) -> DisintegrationConfig:
         end_time=_num(p, "end_time", 0.0, 1e5, lo_open=True),
         stop=_choice(p, "stop", STOPS),
         stop_hold=_num(p, "stop_hold", 0.0, 100.0, lo_open=True),
+        stop_min_hold=_num(p, "stop_min_hold", 0.0, 1e4, allow_none=True),
         stop_rel_tol=_num(p, "stop_rel_tol", 0.0, 0.5),
         snapshot_interval=_num(p, "snapshot_interval", 0.0, 1e5),
         snapshot_times=tuple(sorted(float(t) for t in snaps)),

@@ -140,7 +140,10 @@ class StopRule:
     within ``rel_tol`` of its running maximum (:func:`analysis.curves.time_of_max`);
     the run stops once the liquid has reached every particle (``front_done``:
     while the front is still inside the tablet a dip of the swelling is noise or
-    local break-up, not the maximum) and ``t >= (1 + hold) t_max``.
+    local break-up, not the maximum) and ``t >= max((1 + hold) t_max, t_max + min_hold)``.
+    ``min_hold`` keeps a thin tablet, whose front is through in a fraction of a
+    second, from stopping at a transient dip while its particles still have most
+    of their swelling ahead (the driver passes one particle swelling time).
 
     Parameters
     ----------
@@ -148,11 +151,14 @@ class StopRule:
         Waiting time after the maximum, relative to ``t_max`` [-].
     rel_tol : float
         Relative tolerance of the maximum [-].
+    min_hold : float
+        Waiting time after the maximum at least [s].
     """
 
-    def __init__(self, hold=0.5, rel_tol=0.01):
+    def __init__(self, hold=0.5, rel_tol=0.01, min_hold=0.0):
         self.hold = float(hold)
         self.rel_tol = float(rel_tol)
+        self.min_hold = float(min_hold)
         self.t: list[float] = []
         self.s: list[float] = []
 
@@ -163,7 +169,7 @@ class StopRule:
         if len(self.t) < 3 or max(self.s) <= 0 or not front_done:
             return False
         t_max = self.t_max
-        return t >= (1.0 + self.hold) * t_max and t_max > 0
+        return t >= max((1.0 + self.hold) * t_max, t_max + self.min_hold) and t_max > 0
 
     @property
     def t_max(self) -> float:

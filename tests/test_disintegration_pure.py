@@ -159,6 +159,19 @@ def test_stop_rule_waits_after_the_maximum():
     assert early.update(7.0, 1.9, front_done=True)  # once it has passed every particle: t = 7 >= 1.5 t_max = 3
 
 
+def test_stop_rule_waits_at_least_min_hold_after_a_dip():
+    """A thin tablet: the front is through at once and the swelling dips; the rule waits min_hold [s] for it to recover."""
+    rule = StopRule(hold=0.5, rel_tol=0.0, min_hold=5.0)
+    t = np.arange(0.0, 20.0, 0.25)
+    s = np.where(t < 0.5, t, 0.5 - 0.1 * (t - 0.5))  # peak at 0.5 s, then a dip
+    s = np.where(t >= 3.0, 0.25 + 0.2 * (t - 3.0), s)  # recovery: passes the first peak at t = 4.25 s
+    s = np.minimum(s, 2.0)  # the true maximum plateau from t = 11.75 s
+    stops = [rule.update(a, b) for a, b in zip(t, s)]
+    first = t[int(np.argmax(stops))]
+    assert not any(stops[: int(np.searchsorted(t, 5.5))])  # 1.5 t_max = 0.75 s alone would have stopped at the dip
+    assert rule.t_max == pytest.approx(11.75) and first == pytest.approx(17.75)  # max(1.5 t_max, t_max + 5) = 17.625 -> next point
+
+
 def test_checkpoint_is_atomic_and_readable(tmp_path):
     arrays = {"tau": np.arange(3.0)}
     ts = pd.DataFrame({"update": [0, 1], "time_s": [0.0, 0.1]})

@@ -268,7 +268,13 @@ else:
     w = liq.water
     front = ModelFront(FrontIntegrator(EPS0, float(r0.mean()), cfg.z, w.surface_tension, w.contact_angle, w.viscosity))
 pore_state = FrontPoreState(H0, rules)
-stop_rule = StopRule(cfg.stop_hold, cfg.stop_rel_tol)
+# at least one swelling time of a median particle of the main material after the maximum (None: computed)
+main_k = MATERIAL_NAMES.index(main_mat)
+is_main = mat_index == main_k
+STOP_MIN_HOLD = cfg.stop_min_hold if cfg.stop_min_hold is not None else float(np.median(r0[is_main]) ** 2 / (float(swell.f_w[is_main].mean()) * D_MAIN))
+stop_rule = StopRule(cfg.stop_hold, cfg.stop_rel_tol, STOP_MIN_HOLD)
+if cfg.stop == "max":
+    log(f"stop: once the front is through and t >= max({1 + cfg.stop_hold:g} t_max, t_max + {STOP_MIN_HOLD:.3g} s)")
 rows: list[dict] = []
 snap_rows: list[dict] = []
 COMMITS = [START_COMMIT]  # code of every segment of a resumed run, oldest first
@@ -621,6 +627,7 @@ results = {
     "particles": {m: int((mat_index == k).sum()) for k, m in enumerate(MATERIAL_NAMES)},
     "dt_s": O.dt,
     "dem_mass_kg_min": M_NUM,
+    "stop_min_hold_s": STOP_MIN_HOLD,
     "peak_rss_mb": resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024.0,  # of this segment's YADE process (Linux: kB)
     "relaxations_capped": counters.get("relax_capped", 0),
     "diffusivity_for_t_star_m2_s": D_MAIN,
