@@ -319,13 +319,15 @@ def ratio_by_height(pairs: pd.DataFrame, bin_width, z_range=None) -> pd.DataFram
     g = pd.DataFrame({"k": k, "r0": pairs["r0_m"].to_numpy(float), "r": pairs["r_m"].to_numpy(float), "ratio": pairs["ratio"].to_numpy(float)})
     agg = g.groupby("k").agg(n=("r", "size"), r0=("r0", "mean"), r=("r", "mean"), ratio_median=("ratio", "median")).reset_index()
     kk = agg["k"].to_numpy()
+    r0m, rm = agg["r0"].to_numpy(), agg["r"].to_numpy()
+    ps_ratio = np.divide(rm, r0m, out=np.full(rm.shape, np.nan), where=r0m > 0)  # undefined where the initial pores had no size
     return pd.DataFrame(
         {
             "z_lo_m": edges[kk],
             "z_hi_m": edges[kk + 1],
             "z_mid_m": 0.5 * (edges[kk] + edges[kk + 1]),
             "n": agg["n"].to_numpy(),
-            "ps_ratio": agg["r"].to_numpy() / agg["r0"].to_numpy(),
+            "ps_ratio": ps_ratio,
             "ratio_median": agg["ratio_median"].to_numpy(),
         }
     )

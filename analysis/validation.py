@@ -560,7 +560,9 @@ compact; quasi-static default scheme, stopped once the front-face swelling has p
 
 `peak_rss_mb` is the peak memory of the run's (last) YADE process, recorded since 2026-12-13 (empty for older runs).
 `dt_safety` is the relaxation time-step factor of each run (0.45 since e176d94; 0.3 before, which on the
-scheme bench gives a curve within 0.4 % RMSE at 1.45x the DEM steps). The thesis reports these times only
+scheme bench gives a curve within 0.4 % RMSE at 1.45x the DEM steps). Runs that started before b814d90 stopped
+without the rule's minimum wait of one particle swelling time after the maximum (`stop_min_hold`, which only
+matters when the maximum comes early, as in thin tablets). The thesis reports these times only
 as trends (Figures 5.7, 6.10); they are checked on the finished runs:
 
 {trends}
