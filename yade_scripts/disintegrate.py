@@ -184,6 +184,9 @@ if not resume_from:
             b.state.inertia = (0.4 * m_num * rad0[k] ** 2,) * 3
         log(f"relax_mass = equal: every sphere integrates with the DEM mass {m_num:.4g} kg and inertia 0.4 m r^2")
 else:
+    if "mass0_kg" not in arrays:
+        log(f"ERROR: {resume_from} was written before checkpoints kept the physical masses (mass0_kg); resume it with the commit that started it ({', '.join(meta.get('git_commits', [])) or 'unknown'}) or start the run again")
+        sys.exit(2)
     PHYS_MASS0, PHYS_INERTIA0 = arrays["mass0_kg"], arrays["inertia0_kg_m2"]
 _, _, _, mass_now = sphere_arrays(ids)
 M_NUM = float(mass_now.min())
