@@ -474,9 +474,11 @@ def thesis_trends(table: pd.DataFrame) -> list[str]:
         if len(por) >= 2:
             vals = [float(sub.loc[f, "t_star_max"]) for f in por]
             holds = all(a > b for a, b in zip(vals, vals[1:]))
+            window = [f for f in por if "stop_reason" in sub.columns and sub.loc[f, "stop_reason"] != "swelling maximum passed"]
             out.append(
-                f"{mode}: T*_max " + " > ".join(f"{f} {v:.4g}" for f, v in zip(por, vals)) + " expected (porosity ordering); "
-                + ("it holds." if holds else "it does NOT hold.")
+                f"{mode}: T*_max " + " > ".join(f"{f}{'*' if f in window else ''} {v:.4g}" for f, v in zip(por, vals)) + " expected (porosity ordering); "
+                + ("it holds" if holds else "it does NOT hold")
+                + (" (* stopped at end_time: the largest swelling inside the window, not a confirmed maximum)." if window else ".")
             )
         else:
             out.append(f"{mode}: porosity ordering of T*_max not checkable yet ({len(por)} of the three PH101 runs finished).")

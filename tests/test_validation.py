@@ -77,8 +77,9 @@ def test_thesis_trends_report_what_holds_and_what_cannot_be_checked_yet():
         ("PH101_CCS8", "model", 0.025, "PH101_CCS8_model_scale0.33"),
     ]
     table = pd.DataFrame(rows, columns=["formulation", "liquid_mode", "t_star_max", "run"])
+    table["stop_reason"] = ["end_time reached"] + ["swelling maximum passed"] * (len(rows) - 1)
     lines = validation.thesis_trends(table)
-    assert any("power_law: T*_max PH101_e10 0.02 > PH101_e15 0.01 > PH101_e22 0.012" in t and "does NOT hold" in t for t in lines)
+    assert any("power_law: T*_max PH101_e10* 0.02 > PH101_e15 0.01 > PH101_e22 0.012" in t and "does NOT hold" in t and "* stopped at end_time" in t for t in lines)
     assert "model: porosity ordering of T*_max not checkable yet (0 of the three PH101 runs finished)." in lines
     assert "model: T*_max(CCS 8 %) / T*_max(CCS 2 %) = 2.50 (thesis: about 2)." in lines
     assert "power_law: CCS 8 % / 2 % ratio not checkable yet." in lines
