@@ -35,7 +35,7 @@ from pathlib import Path
 import pandas as pd
 
 from analysis.outputs import PROJECT_ROOT, write_csv
-from analysis.validation import COMPACTION_REDUCED_SCALE, SECTIONS
+from analysis.validation import COMPACTION_REDUCED_SCALE, SECTIONS, _md_table, write_section
 from analysis.yade_runner import run_script
 
 TARGET_S = 45 * 60
@@ -116,8 +116,6 @@ def main(argv=None) -> int:
     lines = summary_lines(df, ratios, projection)
     print(df.to_string(index=False))
     print("\n".join(lines))
-    from analysis.validation import _md_table, write_section
-
     md = [
         "## Disintegration at thesis scale: cost and memory (benchmark)",
         "",
