@@ -88,7 +88,7 @@ DEFAULTS = dict(
     snapshot_times=(),
     threads=1,
     resume=False,
-    checkpoint_every=20,
+    checkpoint_every=50,
     voxel_resolution=100,
     voxel_box_shrink_d50=None,
     porosity_every=1,
@@ -96,6 +96,7 @@ DEFAULTS = dict(
     wetted_porosity="cells",
     # quasistatic
     radius_step=0.01,
+    radius_step_minor=None,
     front_step_d50=0.25,
     dt_max=0.1,
     dt_min=2.5e-4,
@@ -149,6 +150,7 @@ class DisintegrationConfig:
     cells_every: int
     wetted_porosity: str
     radius_step: float
+    radius_step_minor: float | None
     front_step_d50: float
     dt_max: float
     dt_min: float
@@ -176,7 +178,7 @@ class DisintegrationConfig:
         """Parameters of the convergence checks: ``"step"`` halves every macro-step bound, ``"tol"`` the relaxation tolerance."""
         d = self.as_dict()
         if what == "step":
-            d.update(radius_step=self.radius_step / 2, front_step_d50=self.front_step_d50 / 2, dt_max=self.dt_max / 2, dt_min=self.dt_min / 2)
+            d.update(radius_step=self.radius_step / 2, radius_step_minor=None if self.radius_step_minor is None else self.radius_step_minor / 2, front_step_d50=self.front_step_d50 / 2, dt_max=self.dt_max / 2, dt_min=self.dt_min / 2)
         elif what == "tol":
             d.update(relax_tol=self.relax_tol / 2)
         else:
@@ -322,6 +324,7 @@ def _validate(raw: dict) -> DisintegrationConfig:
         cells_every=cells_every,
         wetted_porosity=_choice(p, "wetted_porosity", WETTED_POROSITY),
         radius_step=_num(p, "radius_step", 0.0, 0.5, lo_open=True),
+        radius_step_minor=_num(p, "radius_step_minor", 0.0, 0.5, lo_open=True, allow_none=True),
         front_step_d50=_num(p, "front_step_d50", 0.0, 20.0, lo_open=True),
         dt_max=_num(p, "dt_max", 0.0, 100.0, lo_open=True),
         dt_min=_num(p, "dt_min", 0.0, 100.0, lo_open=True),

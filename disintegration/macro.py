@@ -96,7 +96,7 @@ def choose_interval(front, swelling: ParticleSwelling, depth_of_particles, *, ra
     The step is the largest that keeps (i) the front advance below
     ``front_step`` [m], (ii) the relative radius change of every wetted
     particle, and of every dry one the front can reach in the step (at its
-    onset rate, the fastest), below ``radius_step``, (iii) the step below
+    onset rate, the fastest), below its ``radius_step``, (iii) the step below
     ``dt_max``; it is at least ``dt_min`` and never passes ``until`` (an end
     time or snapshot time).
 
@@ -106,7 +106,9 @@ def choose_interval(front, swelling: ParticleSwelling, depth_of_particles, *, ra
     swelling : ParticleSwelling
     depth_of_particles : (N,) array_like
         Depth of each particle centre below the reference surface [m].
-    radius_step, front_step, dt_max, dt_min : float
+    radius_step : float or (N,) array_like
+        Bound of the relative radius change per step [-], one for all particles or one each.
+    front_step, dt_max, dt_min : float
     pore : (r_c, eps)
         Pore state for the model front.
     until : float
@@ -119,14 +121,14 @@ def choose_interval(front, swelling: ParticleSwelling, depth_of_particles, *, ra
     dt = float(dt_max)
     dt = min(dt, front.time_for_advance(front_step, *pore))
     wet = swelling.wet
-    rate = 0.0
-    if np.any(wet):
-        rate = float(swelling.relative_rate(wet).max())
+    step = np.broadcast_to(np.asarray(radius_step, float), wet.shape)
     reach = (~wet) & (np.asarray(depth_of_particles, float) <= front.depth + front_step)
-    if np.any(reach):
-        rate = max(rate, float(swelling.relative_rate(reach, at_onset=True).max()))
-    if rate > 0:
-        dt = min(dt, radius_step / rate)
+    for sel, onset in ((wet, False), (reach, True)):
+        if np.any(sel):
+            rate = swelling.relative_rate(sel, at_onset=onset)
+            fast = rate > 0
+            if np.any(fast):
+                dt = min(dt, float(np.min(step[sel][fast] / rate[fast])))
     dt = max(dt, dt_min)
     if until > front.time:
         dt = min(dt, until - front.time)

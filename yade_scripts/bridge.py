@@ -24,49 +24,109 @@ def sphere_ids():
     return np.array([b.id for b in O.bodies if b is not None and isinstance(b.shape, Sphere)], dtype=np.int64)
 
 
+def _rows(vectors):
+    """(N, 3) array of YADE Vector3s (indexing them is ~6x faster than ``tuple(v)``)."""
+    return np.array([(v[0], v[1], v[2]) for v in vectors], dtype=float).reshape(-1, 3)
+
+
+def _index_of(ids):
+    """Lookup table body id -> position in ``ids`` (-1 for bodies not in it)."""
+    ids = np.asarray(ids, dtype=np.int64)
+    table = np.full(max(len(O.bodies), int(ids.max(initial=-1)) + 1), -1, dtype=np.int64)
+    table[ids] = np.arange(ids.size)
+    return table
+
+
 def sphere_arrays(ids=None):
     """Positions (N, 3) [m], radii (N,) [m], material ids (N,), masses (N,) [kg] of the spheres."""
     ids = sphere_ids() if ids is None else ids
     bodies = [O.bodies[int(i)] for i in ids]
-    pos = np.array([tuple(b.state.pos) for b in bodies], dtype=float).reshape(-1, 3)
+    states = [b.state for b in bodies]
+    pos = _rows([s.pos for s in states])
     rad = np.array([b.shape.radius for b in bodies], dtype=float)
     mat = np.array([b.material.id for b in bodies], dtype=np.int64)
-    mass = np.array([b.state.mass for b in bodies], dtype=float)
+    mass = np.array([s.mass for s in states], dtype=float)
     return pos, rad, mat, mass
 
 
-def contact_pairs_forces(ids=None):
+class Spheres:
+    """Fast repeated access to a fixed set of sphere bodies (their states and shapes are looked up once).
+
+    Valid while none of the bodies is erased (appending and erasing other bodies, as
+    :func:`force_collider_rerun` does, is fine).  About 6x faster than :func:`sphere_arrays`
+    per call on a 3,800-sphere compact, which matters in loops that read the scene every update.
+    """
+
+    def __init__(self, ids):
+        self.ids = np.asarray(ids, dtype=np.int64)
+        self.bodies = [O.bodies[int(i)] for i in self.ids]
+        self.states = [b.state for b in self.bodies]
+        self.shapes = [b.shape for b in self.bodies]
+        self.index = _index_of(self.ids)
+
+    def positions(self):
+        """(N, 3) [m]."""
+        return _rows([s.pos for s in self.states])
+
+    def radii(self):
+        """(N,) [m]."""
+        return np.array([s.radius for s in self.shapes], dtype=float)
+
+    def masses(self):
+        """(N,) [kg] (what DEM integrates)."""
+        return np.array([s.mass for s in self.states], dtype=float)
+
+    def velocities(self):
+        """(N, 3) [m/s]."""
+        return _rows([s.vel for s in self.states])
+
+    def stop(self):
+        """Set every velocity and angular velocity to zero."""
+        for s in self.states:
+            s.vel = (0.0, 0.0, 0.0)
+            s.angVel = (0.0, 0.0, 0.0)
+
+    def contacts(self):
+        """Real contacts between these spheres: index pairs (M, 2) and normal forces (M, 3) [N]."""
+        return contact_pairs_forces(self.ids, self.index)
+
+
+def _real_contacts(ids, index, fields):
+    """Real interactions among ``ids``: their ids, and ``fields(interaction)`` rows, as arrays."""
+    index = _index_of(ids) if index is None else index
+    inter = O.interactions.all(True)
+    if not inter:
+        return np.zeros((0, 2), dtype=np.int64), np.zeros((0, 0))
+    id12 = np.array([(i.id1, i.id2) for i in inter], dtype=np.int64)
+    k = np.where(id12 < index.size, index[np.minimum(id12, index.size - 1)], -1)
+    keep = np.flatnonzero((k >= 0).all(axis=1))
+    values = np.array([fields(inter[int(j)]) for j in keep], dtype=float).reshape(keep.size, -1)
+    return k[keep], values
+
+
+def contact_pairs_forces(ids=None, index=None):
     """Real sphere-sphere contacts: index pairs into ``ids`` and normal forces [N] (a lighter :func:`contact_arrays`)."""
     ids = sphere_ids() if ids is None else ids
-    index = {int(b): k for k, b in enumerate(ids)}
-    pairs, fn = [], []
-    for i in O.interactions:
-        if i.isReal and i.id1 in index and i.id2 in index:
-            pairs.append((index[i.id1], index[i.id2]))
-            fn.append(tuple(i.phys.normalForce))
-    return np.array(pairs, dtype=np.int64).reshape(-1, 2), np.array(fn, dtype=float).reshape(-1, 3)
+
+    def normal(i):
+        f = i.phys.normalForce
+        return (f[0], f[1], f[2])
+
+    pairs, fn = _real_contacts(ids, index, normal)
+    return pairs.reshape(-1, 2), fn.reshape(-1, 3)
 
 
 def contact_arrays(ids=None):
     """Real sphere-sphere contacts: index pairs into ``ids``, contact points, normal/shear forces, overlaps."""
     ids = sphere_ids() if ids is None else ids
-    index = {int(b): k for k, b in enumerate(ids)}
-    pairs, points, fn, fs, overlap = [], [], [], [], []
-    for i in O.interactions:
-        if not i.isReal or i.id1 not in index or i.id2 not in index:
-            continue
-        pairs.append((index[i.id1], index[i.id2]))
-        points.append(tuple(i.geom.contactPoint))
-        fn.append(tuple(i.phys.normalForce))
-        fs.append(tuple(i.phys.shearForce))
-        overlap.append(i.geom.penetrationDepth)
-    return (
-        np.array(pairs, dtype=np.int64).reshape(-1, 2),
-        np.array(points, dtype=float).reshape(-1, 3),
-        np.array(fn, dtype=float).reshape(-1, 3),
-        np.array(fs, dtype=float).reshape(-1, 3),
-        np.array(overlap, dtype=float),
-    )
+
+    def row(i):
+        c, f, s = i.geom.contactPoint, i.phys.normalForce, i.phys.shearForce
+        return (c[0], c[1], c[2], f[0], f[1], f[2], s[0], s[1], s[2], i.geom.penetrationDepth)
+
+    pairs, v = _real_contacts(ids, None, row)
+    v = v.reshape(-1, 10)
+    return pairs.reshape(-1, 2), v[:, 0:3].copy(), v[:, 3:6].copy(), v[:, 6:9].copy(), v[:, 9].copy()
 
 
 def write_snapshot(path, material_names, extra=None):
@@ -74,7 +134,7 @@ def write_snapshot(path, material_names, extra=None):
     ids = sphere_ids()
     pos, rad, mat, mass = sphere_arrays(ids)
     pairs, points, fn, fs, overlap = contact_arrays(ids)
-    vel = np.array([tuple(O.bodies[int(i)].state.vel) for i in ids], dtype=float).reshape(-1, 3)
+    vel = _rows([O.bodies[int(i)].state.vel for i in ids])
     data = dict(
         body_id=ids,
         position_m=pos,

@@ -67,7 +67,7 @@ from liquid.front import FrontIntegrator, PowerLaw  # noqa: E402
 from liquid.pores import FrontPoreState, PoreSampling, wetted_porosity  # noqa: E402
 from params import ParameterError  # noqa: E402
 from swelling.surface import available_surface_fraction  # noqa: E402
-from yade_scripts.bridge import ProgressLog, check_threads, contact_arrays, contact_pairs_forces, force_collider_rerun, save_state, sphere_arrays, sphere_ids  # noqa: E402
+from yade_scripts.bridge import ProgressLog, Spheres, check_threads, contact_arrays, force_collider_rerun, save_state, sphere_arrays, sphere_ids  # noqa: E402
 
 
 class InvalidSimulation(RuntimeError):
@@ -122,6 +122,7 @@ if not resume_from:
         if b is not None and not isinstance(b.shape, Sphere):
             O.bodies.erase(b.id)
 ids = sphere_ids()
+SPH = Spheres(ids)  # the loop reads the scene through these cached states (bridge.Spheres)
 pos0, rad0, _, mass0 = sphere_arrays(ids)
 mat_index = np.array([MATERIAL_NAMES.index(O.bodies[int(i)].material.label) for i in ids], dtype=np.int64)
 
@@ -160,7 +161,7 @@ def mass_scale_factor(radii):
 
 
 def inertia_array():
-    return np.array([tuple(O.bodies[int(i)].state.inertia) for i in ids], float).reshape(-1, 3)
+    return np.array([(v[0], v[1], v[2]) for v in (st.inertia for st in SPH.states)], float).reshape(-1, 3)
 
 
 EQUAL_MASS = cfg.scheme == "quasistatic" and cfg.relax_mass == "equal"
@@ -224,12 +225,12 @@ def pore_cells(pos, rad, in_tab):
 
 def geometry(with_points=False):
     """Particles and contacts; contact points only when f_w is recomputed."""
-    pos, rad, _, mass = sphere_arrays(ids)
+    pos, rad = SPH.positions(), SPH.radii()
     if with_points:
         pairs, points, fn, _, _ = contact_arrays(ids)
     else:
-        (pairs, fn), points = contact_pairs_forces(ids), None
-    return pos, rad, mass, pairs, points, fn
+        (pairs, fn), points = SPH.contacts(), None
+    return pos, rad, pairs, points, fn
 
 
 # ----------------------------------------------------------------------------- state (fresh or resumed)
@@ -239,7 +240,7 @@ if resume_from:
 else:
     r0 = rad0.copy()
 swell = ParticleSwelling(r0, mat_index, materials, rho_w)
-pos, rad, mass, pairs, points, fn = geometry(with_points=True)
+pos, rad, pairs, points, fn = geometry(with_points=True)
 if resume_from:
     swell.restore({k: arrays[k] for k in ("tau", "swell_start", "f_w")})
     probes_front, probes_back = arrays["probes_front"], arrays["probes_back"]
@@ -274,6 +275,8 @@ pore_state = FrontPoreState(H0, rules)
 # at least one swelling time of a median particle of the main material after the maximum (None: computed)
 main_k = MATERIAL_NAMES.index(main_mat)
 is_main = mat_index == main_k
+# macro-step bound of each particle's relative radius change: radius_step for the main material, radius_step_minor for the others
+RADIUS_STEP = np.where(is_main, cfg.radius_step, cfg.radius_step if cfg.radius_step_minor is None else cfg.radius_step_minor)
 STOP_MIN_HOLD = cfg.stop_min_hold if cfg.stop_min_hold is not None else float(np.median(r0[is_main]) ** 2 / (float(swell.f_w[is_main].mean()) * D_MAIN))
 stop_rule = StopRule(cfg.stop_hold, cfg.stop_rel_tol, STOP_MIN_HOLD)
 if cfg.stop == "max":
@@ -377,6 +380,14 @@ def measure(pos, rad, pairs, fn, need_cells):
     return row, frag, cells
 
 
+def check_speeds(vel):
+    vmax = float(np.linalg.norm(vel, axis=1).max()) if len(vel) else 0.0
+    if not math.isfinite(vmax):
+        raise InvalidSimulation("NaN in particle velocities")
+    if vmax > cfg.max_speed:
+        raise InvalidSimulation(f"a particle moves at {vmax:.3g} m/s > max_speed = {cfg.max_speed} m/s (exploding packing)")
+
+
 def check_valid(pos, rad, pairs):
     """Stop on NaN, exploding speeds or contact-bearing particles outside the domain.
 
@@ -385,10 +396,8 @@ def check_valid(pos, rad, pairs):
     """
     if not (np.all(np.isfinite(pos)) and np.all(np.isfinite(rad))):
         raise InvalidSimulation("NaN in particle positions or radii")
-    vel = np.array([tuple(O.bodies[int(i)].state.vel) for i in ids], float)
-    vmax = float(np.linalg.norm(vel, axis=1).max())
-    if vmax > cfg.max_speed:
-        raise InvalidSimulation(f"a particle moves at {vmax:.3g} m/s > max_speed = {cfg.max_speed} m/s (exploding packing)")
+    if cfg.scheme == "realtime":  # the quasi-static relaxation checks speeds before it stops the packing
+        check_speeds(SPH.velocities())
     out = np.any((pos < DOMAIN_LO) | (pos > DOMAIN_HI), axis=1)
     if np.any(out):
         free = np.bincount(np.asarray(pairs, dtype=np.int64).ravel(), minlength=len(ids)) == 0
@@ -415,7 +424,7 @@ def write_snapshot(pos, rad, pairs, fn_body, frag, cells):
         radius0_m=swell.r0,
         mass_kg=PHYS_MASS0 * (rad / swell.r0) ** 3,
         inertia_kg_m2=PHYS_INERTIA0 * ((rad / swell.r0) ** 5)[:, None],
-        dem_mass_kg=np.array([O.bodies[int(i)].state.mass for i in ids]),
+        dem_mass_kg=SPH.masses(),
         dem_inertia_kg_m2=inertia_array(),
         material_index=mat_index,
         material_names=np.array(MATERIAL_NAMES),
@@ -440,7 +449,7 @@ def write_snapshot(pos, rad, pairs, fn_body, frag, cells):
 
 
 def body_forces():
-    return np.array([tuple(O.forces.f(int(i))) for i in ids], float).reshape(-1, 3)
+    return np.array([(f[0], f[1], f[2]) for f in (O.forces.f(int(i)) for i in ids)], float).reshape(-1, 3)
 
 
 def finish_rows():
@@ -468,17 +477,15 @@ def checkpoint():
 def set_radii(new_r):
     """Apply radii; DEM mass x f^3 and all inertia components x f^5 (Eq. 5.10-5.12), or, with equal
     numerical masses, the inertia 0.4 m_num r^2 of the new radius."""
-    _, old_r, _, _ = sphere_arrays(ids)
-    f = new_r / old_r
-    for k, i in enumerate(ids):
-        if f[k] != 1.0:
-            b = O.bodies[int(i)]
-            b.shape.radius = float(new_r[k])
-            if EQUAL_MASS:
-                b.state.inertia = (0.4 * M_NUM * float(new_r[k]) ** 2,) * 3
-            else:
-                b.state.mass = float(b.state.mass * f[k] ** 3)
-                b.state.inertia = b.state.inertia * float(f[k] ** 5)
+    f = new_r / SPH.radii()
+    for k in np.flatnonzero(f != 1.0):
+        st = SPH.states[k]
+        SPH.shapes[k].radius = float(new_r[k])
+        if EQUAL_MASS:
+            st.inertia = (0.4 * M_NUM * float(new_r[k]) ** 2,) * 3
+        else:
+            st.mass = float(st.mass * f[k] ** 3)
+            st.inertia = st.inertia * float(f[k] ** 5)
     force_collider()
 
 
@@ -493,12 +500,10 @@ def relax():
     else:
         counters["relax_capped"] = counters.get("relax_capped", 0) + 1
         log(f"WARNING: relaxation stopped at relax_max_steps = {cfg.relax_max_steps} with unbalanced force {utils.unbalancedForce():.3g} > relax_tol = {cfg.relax_tol} ({counters['relax_capped']} times so far)")
+    check_speeds(SPH.velocities())
     # the relaxed packing is at rest: its fictitious kinetic energy is not carried into the next step
     # (local damping acts on forces only, so a particle pushed free would otherwise drift forever)
-    for i in ids:
-        b = O.bodies[int(i)]
-        b.state.vel = (0, 0, 0)
-        b.state.angVel = (0, 0, 0)
+    SPH.stop()
     return n
 
 
@@ -542,7 +547,8 @@ def record_update(pos, rad, pairs, fn):
     if snap or done:
         write_snapshot(pos, rad, pairs, body_forces(), frag, cells)
         bump_snapshot_clock(front.time)
-    write_csv(OUT / "timeseries.csv", finish_rows())
+    if snap or done or counters["update"] % cfg.checkpoint_every == 0:  # rewriting it every update grows as rows^2
+        write_csv(OUT / "timeseries.csv", finish_rows())
     frac = min(0.99, front.time / t_expected) if t_expected > 0 else 0.0
     log(
         f"update {counters['update']:5d} t = {front.time:8.4f} s L = {front.depth * 1e6:7.1f} um wet {100 * row['wetted_fraction']:5.1f} % "
@@ -560,7 +566,7 @@ try:
         counters["relax_steps_last"] = 0
         O.run(1, True)
         counters["dem_steps"] += 1
-        pos, rad, mass, pairs, points, fn = geometry()
+        pos, rad, pairs, points, fn = geometry()
         check_valid(pos, rad, pairs)
         stop_reason = record_update(pos, rad, pairs, fn)
         checkpoint()
@@ -568,13 +574,13 @@ try:
         counters["update"] += 1
         t_old = front.time
         if cfg.fw_policy == "each_update" and counters["update"] > 1:
-            pos, rad, mass, pairs, points, fn = geometry(with_points=True)
+            pos, rad, pairs, points, fn = geometry(with_points=True)
             fw = available_surface_fraction(pos, rad, pairs, points, thesis_rules=cfg.fw_thesis_rules)
             swell.f_w = np.where(swell.wet, fw, swell.f_w)
         if cfg.scheme == "quasistatic":
-            pos = sphere_arrays(ids)[0]
+            pos = SPH.positions()
             dt = choose_interval(
-                front, swell, Z_TOP - pos[:, 2], radius_step=cfg.radius_step, front_step=cfg.front_step_d50 * D50,
+                front, swell, Z_TOP - pos[:, 2], radius_step=RADIUS_STEP, front_step=cfg.front_step_d50 * D50,
                 dt_max=cfg.dt_max, dt_min=cfg.dt_min, pore=(r_c, eps_wet), until=next_event_time(),
             )
             front.advance(dt, r_c, eps_wet)
@@ -586,13 +592,13 @@ try:
             n = cfg.update_steps
             O.run(n, True)
             front.advance(n * O.dt, r_c, eps_wet)
-            pos = sphere_arrays(ids)[0]
+            pos = SPH.positions()
             swell.advance(t_old, front.time)  # particles wetted earlier grow from their start
             wet_new(pos, t_old)  # newly wetted ones start now (thesis)
             set_radii(swell.radii())
         counters["dem_steps"] += n
         counters["relax_steps_last"] = n
-        pos, rad, mass, pairs, points, fn = geometry()
+        pos, rad, pairs, points, fn = geometry()
         check_valid(pos, rad, pairs)
         stop_reason = record_update(pos, rad, pairs, fn)
         if stop_reason or counters["update"] % cfg.checkpoint_every == 0:
