@@ -22,6 +22,7 @@ help:
 	@echo "make report RUN=runs/<name> - HTML report of a run folder (RUN=\"runs/a runs/b\": one comparison report in runs/a)"
 	@echo "make bench-analysis - thesis-scale pore-analysis benchmark + voxel-size convergence (docs/validation/analysis.md)"
 	@echo "make bench-compaction - default vs thesis compaction schedule (docs/validation/compaction_bench.csv)"
+	@echo "make bench-minor-step - macro-step bound of the fast-swelling disintegrant particles (docs/validation/minor_step.csv)"
 	@echo "make bench-compaction-scale / bench-disintegration-scale - compaction / disintegration cost (and memory) at thesis scale"
 	@echo "make validate-compaction / validate-disintegration - Table 5.3 formulations against the thesis (docs/validation.md)"
 
@@ -84,6 +85,11 @@ bench-compaction-scale: venv
 # Benchmark (a few minutes): disintegration cost and peak memory at thesis scale beside the reduced validation scale.
 bench-disintegration-scale: venv
 	$(PY) -m benchmarks.disintegration_scale
+
+.PHONY: bench-minor-step
+# Benchmark (~15 min): macro-step bound of the fast-swelling CCS particles (docs/validation/minor_step.csv).
+bench-minor-step: venv
+	$(PY) -m benchmarks.minor_step
 
 .PHONY: validate-compaction
 # Compaction validation (~30-60 min on 2 cores): Table 5.3 formulations at reduced scale + PH101 15 % at thesis scale.

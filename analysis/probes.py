@@ -13,7 +13,7 @@ from __future__ import annotations
 import numpy as np
 
 
-def select_probes(positions, d50, front_halfwidth=3.0, back_halfwidth=5.0, layer=1.0):
+def select_probes(positions, d50, front_halfwidth=3.0, back_halfwidth=5.0, layer=1.0, attached=None):
     """Indices of the front-face (top) and back-face (bottom) probe particles.
 
     Parameters
@@ -26,16 +26,21 @@ def select_probes(positions, d50, front_halfwidth=3.0, back_halfwidth=5.0, layer
         Half-width of the square probe windows in x and y [D50] (thesis: 3 and 5).
     layer : float
         Thickness of the probe layer below the top / above the bottom centre [D50].
+    attached : (N,) array_like of bool, optional
+        Particles of the connected tablet; only these are probes, and the top and
+        bottom centres are theirs (a sphere knocked off the tablet at ejection and
+        resting above it would otherwise be the whole top layer).
 
     Returns
     -------
     front, back : ndarray of int
     """
     p = np.asarray(positions, float)
-    z_max, z_min = p[:, 2].max(), p[:, 2].min()
+    ok = np.ones(len(p), bool) if attached is None else np.asarray(attached, bool)
+    z_max, z_min = p[ok, 2].max(), p[ok, 2].min()
 
     def window(half):
-        return (np.abs(p[:, 0]) <= half * d50) & (np.abs(p[:, 1]) <= half * d50)
+        return ok & (np.abs(p[:, 0]) <= half * d50) & (np.abs(p[:, 1]) <= half * d50)
 
     front = np.flatnonzero(window(front_halfwidth) & (p[:, 2] >= z_max - layer * d50))
     back = np.flatnonzero(window(back_halfwidth) & (p[:, 2] <= z_min + layer * d50))

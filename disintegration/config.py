@@ -26,6 +26,17 @@ Schemes
     1.8x the DEM steps for a front-face swelling curve within 0.95 % RMSE
     (0.02: 0.35 %, 0.08: 1.8 %).
 
+    The minor materials (all but the formulation's main one: the
+    disintegrant) have their own bound, ``radius_step_minor`` = 4 %.  A
+    freshly wetted CCS particle grows about 20x faster, relative to its size,
+    than PH101 (Eq. 5.4 at onset), so with 1 % for every particle the macro
+    step shrinks to a few milliseconds while the front wets new CCS particles.
+    Measured on an 800-sphere PH101 + 8 % CCS compact over 4 s of power-law
+    front (``make bench-minor-step``, ``docs/validation/minor_step.csv``):
+    4 % instead of 1 % needs 4x fewer updates and 2.5x less wall time for a
+    front-face swelling curve within 2.3 % RMSE and the same T*_max; halving
+    every bound of the 4 % setting changes its curve by 1.2 % RMSE.
+
     The masses DEM integrates during relaxation are numerical (only the
     relaxed state is used).  ``relax_mass = "scaled"`` (default) keeps the
     thesis's per-particle ``3/(4 r)`` density scaling, grown by ``f^3``;
@@ -96,7 +107,7 @@ DEFAULTS = dict(
     wetted_porosity="cells",
     # quasistatic
     radius_step=0.01,
-    radius_step_minor=None,
+    radius_step_minor=0.04,
     front_step_d50=0.25,
     dt_max=0.1,
     dt_min=2.5e-4,

@@ -143,6 +143,12 @@ def test_choose_interval_respects_every_bound():
     assert choose_interval(front, sw, depth, **dict(kw, dt_max=1e-3)) == pytest.approx(1e-3)
     assert choose_interval(front, sw, depth, **kw, until=1e-3) == pytest.approx(1e-3)
     assert choose_interval(front, sw, np.full(4, 10.0), **dict(kw, front_step=1.0)) == pytest.approx(0.5)  # nothing in reach
+    # per-particle bounds (radius_step_minor): a 4x looser bound on that CCS particle alone
+    rates = sw.relative_rate(np.array([True, True, True, False]), at_onset=True)
+    per = np.array([0.05, 0.05, 0.2, 0.05])
+    dt_per = choose_interval(front, sw, np.array([10e-6, 60e-6, 70e-6, 400e-6]), **dict(kw, radius_step=per))
+    assert dt_per == pytest.approx(min(front.law.time_to_depth(79e-6), float(np.min(per[:3] / rates))), rel=1e-12)
+    assert dt_per > dt_ccs
 
 
 def test_stop_rule_waits_after_the_maximum():

@@ -39,3 +39,20 @@ def test_probe_selection_and_attached_height():
     attached[flying] = False
     assert probes.probe_height(pos2, front, attached) == pytest.approx(3 * d)
     assert np.isnan(probes.probe_height(pos, front, np.zeros(len(pos), bool)))
+
+
+def test_probes_ignore_a_sphere_knocked_off_the_tablet():
+    # one sphere resting 2 d above the top face on the axis, not part of the tablet: without the
+    # attached mask it is the whole top layer (the tablet's probes would be NaN once it is excluded)
+    d = 1e-4
+    g = np.arange(-5, 6) * d
+    x, y, z = np.meshgrid(g, g, np.arange(5) * d, indexing="ij")
+    pos = np.vstack([np.column_stack([x.ravel(), y.ravel(), z.ravel()]), [[0.0, 0.0, 6 * d]]])
+    loose = len(pos) - 1
+    front, _ = probes.select_probes(pos, d)
+    assert list(front) == [loose]
+    attached = np.ones(len(pos), bool)
+    attached[loose] = False
+    front, back = probes.select_probes(pos, d, attached=attached)
+    assert loose not in front and len(front) == 7 * 7 * 2 and len(back) == 11 * 11 * 2
+    assert probes.probe_height(pos, front, attached) == pytest.approx(3.5 * d)

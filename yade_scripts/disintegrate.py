@@ -247,9 +247,10 @@ if resume_from:
     Z_TOP, H0, EPS0, Z_FRONT0, Z_BACK0 = (meta[k] for k in ("z_top", "h0", "eps0", "front_probe_z0", "back_probe_z0"))
 else:
     swell.f_w = available_surface_fraction(pos, rad, pairs, points, thesis_rules=cfg.fw_thesis_rules)
-    probes_front, probes_back = select_probes(pos, D50)
-    Z_TOP = float(pos[:, 2].max() + rad.mean())
     frag0 = fragment_summary(len(ids), pairs)
+    # probes and the reference surface from the connected tablet (not from a sphere knocked off it at ejection)
+    probes_front, probes_back = select_probes(pos, D50, attached=frag0["in_largest"])
+    Z_TOP = float(pos[frag0["in_largest"], 2].max() + rad.mean())
     lo, hi = tablet_box(pos, rad, frag0["in_largest"])
     H0 = float(hi[2] - lo[2])
     sh = cfg.voxel_box_shrink_d50 * D50
