@@ -640,6 +640,8 @@ def schemes_section(bench_dir: Path = PROJECT_ROOT / "runs" / "bench_schemes") -
         "",
         _window_text(df, q),
         "",
+        _minor_step_text(),
+        "",
         "The formulation runs at >= 3,000 particles and at thesis scale are in the disintegration section.",
         "",
         "![schemes](validation/schemes.png)",
@@ -672,6 +674,39 @@ def _relaxation_text(df: pd.DataFrame, bench_dir: Path) -> str:
             f"but move the curve by {100 * e.rmse_vs_quasistatic:.1f} % RMSE{own}, so they stay an option."
         )
     return " ".join(parts)
+
+
+def _minor_step_text(path: Path | None = None) -> str:
+    """The macro-step bound of the minor (disintegrant) particles, from ``make bench-minor-step``."""
+    path = SECTIONS / "minor_step.csv" if path is None else path
+    if not path.exists():
+        return "The benchmark of the disintegrant's macro-step bound (`make bench-minor-step`) has not been run yet."
+    m = pd.read_csv(path).set_index("run")
+    ref = m.loc["reference"]
+    lines = [
+        "### Macro-step bound of the disintegrant particles (`radius_step_minor`)",
+        "",
+        "A freshly wetted CCS particle grows about 20x faster, relative to its size, than PH101 (Eq. 5.4 at onset), so a bound "
+        "of 1 % radius change for every particle cuts the macro steps to milliseconds while the front wets new CCS particles. "
+        f"`make bench-minor-step` (`python -m benchmarks.minor_step`) swells one compact of {int(ref.particles)} spheres of "
+        f"PH101 + 8 % CCS for {ref.physical_time_s:g} s of power-law front with coarser bounds for the CCS particles only "
+        "(`docs/validation/minor_step.csv`; `rmse_vs_reference` against the 1 % run, normalised by its maximum):",
+        "",
+        _md_table(m.reset_index()),
+        "",
+    ]
+    from disintegration.config import DEFAULTS
+
+    default = f"minor_{round(100 * DEFAULTS['radius_step_minor'])}pct"
+    if default in m.index:
+        d = m.loc[default]
+        lines.append(
+            f"The default, {100 * DEFAULTS['radius_step_minor']:g} %, needs {ref.updates / d.updates:.1f}x fewer updates and "
+            f"{ref.wall_s / d.wall_s:.1f}x less wall time than 1 % for a curve {100 * d.rmse_vs_reference:.1f} % RMSE away"
+            + (f"; halving all its bounds changes it by {100 * d.rmse_vs_half_step:.1f} % RMSE" if np.isfinite(d.rmse_vs_half_step) else "")
+            + "."
+        )
+    return "\n".join(lines)
 
 
 def _window_text(df: pd.DataFrame, q) -> str:
