@@ -253,6 +253,8 @@ def fraction_done(fu, fl):
         return base["load"] + (0.8 - settle_w) * min(1.0, min(fu, fl) / F_TARGET)
     if ph == "settle" and cfg.settling_steps:
         return settle_w * min(1.0, O.iter / cfg.settling_steps)
+    if ph == "relax" and cfg.relax_max_steps:  # at most relax_max_steps: the ETA is an upper bound
+        return base["relax"] + 0.05 * min(1.0, (O.iter - state["iter_phase"]) / cfg.relax_max_steps)
     return base.get(ph, 0.0)
 
 
