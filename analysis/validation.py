@@ -453,11 +453,13 @@ def disintegration_runs(compaction_dir: Path, workdir: Path, jobs: int = 2, reus
                 "swelling_max_um": round(1e6 * r["swelling_max_m"], 2),
                 "run": name,
                 "dt_safety": man["parameters"].get("dt_safety"),
+                # the CCS particles' macro-step bound (None in runs before it existed: the main bound, 1 %)
+                "radius_step_minor": man["parameters"].get("radius_step_minor") or man["parameters"].get("radius_step"),
                 "peak_rss_mb": round(r["peak_rss_mb"]) if r.get("peak_rss_mb") else None,
                 "git_commit": man["git_commit"][:12],
             }
         )
-    return pd.DataFrame(rows, columns=DISINTEGRATION_COLUMNS + ["stop_reason", "swelling_max_um", "run", "dt_safety", "peak_rss_mb", "git_commit"]), missing
+    return pd.DataFrame(rows, columns=DISINTEGRATION_COLUMNS + ["stop_reason", "swelling_max_um", "run", "dt_safety", "radius_step_minor", "peak_rss_mb", "git_commit"]), missing
 
 
 def thesis_trends(table: pd.DataFrame) -> list[str]:
@@ -543,7 +545,7 @@ def disintegration_section(compaction_dir: Path, workdir: Path, jobs: int = 2, r
     write_csv(SECTIONS / "disintegration.csv", table[DISINTEGRATION_COLUMNS])
     done = f"{len(table)} of {len(table) + len(missing)} planned runs are finished."
     todo = f" Not finished yet (the command runs them, resuming from their checkpoints): {', '.join(missing)}." if missing else ""
-    body = _md_table(table[DISINTEGRATION_COLUMNS + ["stop_reason", "swelling_max_um", "dt_safety", "peak_rss_mb", "git_commit"]]) if len(table) else "(no finished run yet)"
+    body = _md_table(table[DISINTEGRATION_COLUMNS + ["stop_reason", "swelling_max_um", "dt_safety", "radius_step_minor", "peak_rss_mb", "git_commit"]]) if len(table) else "(no finished run yet)"
     trends = "\n".join(f"- {t}" for t in thesis_trends(table))
     return f"""## Disintegration (Table 5.3 formulations, power-law and model fronts)
 
@@ -562,7 +564,9 @@ compact; quasi-static default scheme, stopped once the front-face swelling has p
 
 `peak_rss_mb` is the peak memory of the run's (last) YADE process, recorded since 2026-12-13 (empty for older runs).
 `dt_safety` is the relaxation time-step factor of each run (0.45 since e176d94; 0.3 before, which on the
-scheme bench gives a curve within 0.4 % RMSE at 1.45x the DEM steps). Runs that started before b814d90 stopped
+scheme bench gives a curve within 0.4 % RMSE at 1.45x the DEM steps). `radius_step_minor` is the macro-step
+bound of the CCS particles (4 % since 42a2869, see the schemes section; it does not act in the PH101-only
+runs, whose column shows the main bound). Runs that started before b814d90 stopped
 without the rule's minimum wait of one particle swelling time after the maximum (`stop_min_hold`, which only
 matters when the maximum comes early, as in thin tablets). The thesis reports these times only
 as trends (Figures 5.7, 6.10); they are checked on the finished runs:
