@@ -710,6 +710,7 @@ def _minor_step_text(path: Path | None = None) -> str:
             + (f"; halving all its bounds changes it by {100 * d.rmse_vs_half_step:.1f} % RMSE" if np.isfinite(d.rmse_vs_half_step) else "")
             + "."
         )
+    lines += ["", "![minor step](validation/minor_step.png)"]
     return "\n".join(lines)
 
 

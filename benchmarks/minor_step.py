@@ -18,7 +18,7 @@ power-law front of that formulation, two YADE processes at a time:
 * ``minor_4pct_half_step`` - every bound of ``minor_4pct`` halved (the
   convergence check of the issue, for that setting: ``rmse_vs_half_step``).
 
-It prints and writes ``docs/validation/minor_step.csv`` (``run, particles,
+It prints and writes ``docs/validation/minor_step.csv`` (and the curves, ``minor_step.png``;``run, particles,
 radius_step_minor, physical_time_s, updates, dem_steps, wall_s, t_star_max,
 rmse_vs_reference, rmse_vs_half_step, final_swelling_um``).  ``rmse_vs_reference`` is the RMSE of the
 front-face swelling divided by the reference run's maximum, on the common
@@ -38,8 +38,9 @@ import numpy as np
 import pandas as pd
 
 from analysis.curves import normalised_time, rmse_on_grid, time_of_max
-from analysis.outputs import PROJECT_ROOT, save_figure, write_csv
+from analysis.outputs import PROJECT_ROOT, write_csv
 from analysis.yade_runner import run_script
+from benchmarks.schemes import plot
 from disintegration.config import DEFAULTS
 
 FORMULATION = "PH101_CCS8"
@@ -123,23 +124,6 @@ def summarise(series: dict) -> pd.DataFrame:
     return pd.DataFrame(rows)
 
 
-def plot(series: dict, path: Path) -> None:
-    import matplotlib
-
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-
-    fig, ax = plt.subplots(figsize=(6, 4))
-    for name, (_, ts) in series.items():
-        ax.plot(ts["time_s"], 1e6 * ts["swelling_m"], label=name)
-    ax.set_xlabel("time t [s]")
-    ax.set_ylabel("front-face swelling [um]")
-    ax.set_title(f"{FORMULATION}: macro-step bound of the CCS particles")
-    ax.legend(fontsize=8)
-    save_figure(fig, path)
-    plt.close(fig)
-
-
 def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--workdir", type=Path, default=PROJECT_ROOT / "runs" / "bench_minor_step")
@@ -149,7 +133,7 @@ def main(argv=None) -> int:
     args = ap.parse_args(argv)
     table, series = run(args.workdir, args.window, args.jobs)
     write_csv(args.csv, table)
-    plot(series, args.workdir / "minor_step.png")
+    plot(series, PROJECT_ROOT / "docs" / "validation" / "minor_step.png", f"{FORMULATION}: macro-step bound of the CCS particles")
     print(table.to_string(index=False))
     ref = table.set_index("run")
     for name in ref.index:

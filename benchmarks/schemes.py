@@ -124,7 +124,8 @@ def summarise(series: dict, particles: int) -> pd.DataFrame:
     return pd.DataFrame(rows)
 
 
-def plot(series: dict, path: Path) -> None:
+def plot(series: dict, path: Path, title: str | None = None) -> None:
+    """Front-face swelling of every run (``{name: (manifest, timeseries)}``); real-time runs dashed."""
     import matplotlib
 
     matplotlib.use("Agg")
@@ -132,9 +133,11 @@ def plot(series: dict, path: Path) -> None:
 
     fig, ax = plt.subplots(figsize=(6, 4))
     for name, (_, ts) in series.items():
-        ax.plot(ts["time_s"], 1e6 * ts["swelling_m"], label=name, ls="-" if name.startswith("quasi") else "--")
+        ax.plot(ts["time_s"], 1e6 * ts["swelling_m"], label=name, ls="--" if name.startswith("realtime") else "-")
     ax.set_xlabel("time t [s]")
     ax.set_ylabel("front-face swelling [um]")
+    if title:
+        ax.set_title(title)
     ax.legend(fontsize=8)
     save_figure(fig, path)
     plt.close(fig)
