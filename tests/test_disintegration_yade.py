@@ -142,6 +142,46 @@ def test_growth_made_contacts_need_a_forced_collider_run(tmp_path, force):
     assert line == f"CONTACT {int(force)}"
 
 
+READERS = """
+import sys
+sys.path.insert(0, {root!r})
+import numpy as np
+from yade import O
+from yade_scripts import bridge
+O.load({state!r})
+O.engines = O.engines[:3]  # collider and contact law only (no PyRunner of the compaction)
+O.run(1, True)
+ids = bridge.sphere_ids()
+ids = ids[::2]  # a subset: contacts with spheres outside it are left out
+index = {{int(b): k for k, b in enumerate(ids)}}
+slow = {{}}
+for i in O.interactions:  # the plain per-interaction loop
+    if i.isReal and i.id1 in index and i.id2 in index:
+        slow[(index[i.id1], index[i.id2])] = tuple(i.phys.normalForce)
+sph = bridge.Spheres(ids)
+pairs, fn = sph.contacts()
+fast = dict(zip(map(tuple, pairs.tolist()), map(tuple, fn.tolist())))
+pairs2, points, fn2, fs, overlap = bridge.contact_arrays(ids)
+pos = np.array([tuple(O.bodies[int(i)].state.pos) for i in ids])
+rad = np.array([O.bodies[int(i)].shape.radius for i in ids])
+print("N", len(slow), len(fast))
+print("SAME_CONTACTS", int(slow.keys() == fast.keys() and all(slow[k] == fast[k] for k in slow)))
+print("SAME_FULL", int(np.array_equal(pairs2, pairs) and np.array_equal(fn2, fn) and len(points) == len(overlap) == len(pairs)))
+print("SAME_SPHERES", int(np.array_equal(sph.positions(), pos) and np.array_equal(sph.radii(), rad)))
+"""
+
+
+def test_bulk_readers_match_the_per_interaction_loop(compact, tmp_path):
+    script = tmp_path / "readers.py"
+    script.write_text(READERS.format(root=str(ROOT), state=str(compact / "state.xml")))
+    proc = subprocess.run(["yade", "-n", "-x", str(script)], capture_output=True, text=True, timeout=120, cwd=tmp_path)
+    assert proc.returncode == 0, proc.stdout[-2000:] + proc.stderr[-2000:]
+    out = dict(ln.split(" ", 1) for ln in proc.stdout.splitlines() if ln.split(" ")[0] in ("N", "SAME_CONTACTS", "SAME_FULL", "SAME_SPHERES"))
+    n_slow, n_fast = map(int, out["N"].split())
+    assert n_slow == n_fast > 0
+    assert out["SAME_CONTACTS"] == "1" and out["SAME_FULL"] == "1" and out["SAME_SPHERES"] == "1"
+
+
 def test_realtime_scheme_runs_with_thesis_stepping(compact, tmp_path):
     res, out = disintegrate(compact, tmp_path, scheme="realtime", update_steps=2000, end_time=0.01)
     assert res.returncode == 0, res.stdout_path.read_text()[-3000:]
