@@ -105,6 +105,8 @@ def test_outputs_and_manifest(quasistatic):
     snap = snapshots(quasistatic)[0]
     assert snap["cell_radius_m"].size > 0 and np.all(snap["cell_radius_m"] >= 0)
     assert not (quasistatic / "checkpoint").exists()
+    man = json.loads((quasistatic / "manifest.json").read_text())
+    assert 0 < man["results"]["dem_wall_s"] < man["wall_s"]
 
 
 GROW = """

@@ -490,11 +490,18 @@ def set_radii(new_r):
     force_collider()
 
 
+def run_dem(n):
+    """``O.run(n)``, waiting; its wall time is counted (``dem_wall_s``: the rest of an update is Python)."""
+    t0 = time.time()
+    O.run(int(n), True)
+    counters["dem_wall_s"] = counters.get("dem_wall_s", 0.0) + time.time() - t0
+
+
 def relax():
     """Quasi-static relaxation: run DEM until the unbalanced force is below relax_tol (or the step cap)."""
     n = 0
     while n < cfg.relax_max_steps:
-        O.run(cfg.relax_chunk, True)
+        run_dem(cfg.relax_chunk)
         n += cfg.relax_chunk
         if n >= cfg.relax_min_steps and utils.unbalancedForce() < cfg.relax_tol:
             break
@@ -591,7 +598,7 @@ try:
             n = relax()
         else:
             n = cfg.update_steps
-            O.run(n, True)
+            run_dem(n)
             front.advance(n * O.dt, r_c, eps_wet)
             pos = SPH.positions()
             swell.advance(t_old, front.time)  # particles wetted earlier grow from their start
@@ -640,6 +647,7 @@ results = {
     "stop_min_hold_s": STOP_MIN_HOLD,
     "peak_rss_mb": resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024.0,  # of this segment's YADE process (Linux: kB)
     "relaxations_capped": counters.get("relax_capped", 0),
+    "dem_wall_s": counters.get("dem_wall_s", 0.0),  # of all segments; wall_s - dem_wall_s is the driver's Python work
     "diffusivity_for_t_star_m2_s": D_MAIN,
     "z": cfg.z,
 }
@@ -656,7 +664,7 @@ write_json(OUT / "manifest.json", man)
 shutil.rmtree(OUT / "checkpoint", ignore_errors=True)
 log(
     f"done ({stop_reason}): t_max = {t_max:.3g} s, T*_max = {results['t_star_max']:.4g}, released {100 * results['released_fraction_final']:.1f} %, "
-    f"{counters['dem_steps']} DEM steps, {wall:.1f} s wall",
+    f"{counters['dem_steps']} DEM steps, {wall:.1f} s wall ({100 * counters.get('dem_wall_s', 0.0) / wall:.0f} % of it in DEM)",
     1.0,
 )
 log.close()
