@@ -59,9 +59,9 @@ class Spheres:
 
     def __init__(self, ids):
         self.ids = np.asarray(ids, dtype=np.int64)
-        self.bodies = [O.bodies[int(i)] for i in self.ids]
-        self.states = [b.state for b in self.bodies]
-        self.shapes = [b.shape for b in self.bodies]
+        bodies = [O.bodies[int(i)] for i in self.ids]
+        self.states = [b.state for b in bodies]
+        self.shapes = [b.shape for b in bodies]
         self.index = _index_of(self.ids)
 
     def positions(self):
