@@ -540,11 +540,32 @@ def _wetted_text(workdir: Path, table: pd.DataFrame) -> str:
     )
 
 
+def _progress_text(workdir: Path, missing: list) -> str:
+    """Where the unfinished runs stand: the last row of each one's newest checkpoint (measured, not a result)."""
+    from disintegration.checkpoint import latest_checkpoint
+
+    parts = []
+    for name in missing:
+        ck = latest_checkpoint(workdir / name)
+        if ck is None or not (ck / "timeseries.csv").exists():
+            continue
+        ts = pd.read_csv(ck / "timeseries.csv")
+        if ts.empty:
+            continue
+        last = ts.iloc[-1]
+        parts.append(
+            f"{name} at t = {last.time_s:.2f} s (update {int(last['update'])}, {100 * last.wetted_fraction:.0f} % wetted, "
+            f"front-face swelling {1e6 * last.swelling_m:.1f} um, {int(last.dem_steps)} DEM steps)"
+        )
+    return (" Checkpoints of the unfinished runs: " + "; ".join(parts) + ".") if parts else ""
+
+
 def disintegration_section(compaction_dir: Path, workdir: Path, jobs: int = 2, reuse_only: bool = False, only: str | None = None, threads: int = 1) -> str:
     table, missing = disintegration_runs(compaction_dir, workdir, jobs, reuse_only, only, threads)
     write_csv(SECTIONS / "disintegration.csv", table[DISINTEGRATION_COLUMNS])
     done = f"{len(table)} of {len(table) + len(missing)} planned runs are finished."
     todo = f" Not finished yet (the command runs them, resuming from their checkpoints): {', '.join(missing)}." if missing else ""
+    todo += _progress_text(workdir, missing)
     body = _md_table(table[DISINTEGRATION_COLUMNS + ["stop_reason", "swelling_max_um", "dt_safety", "radius_step_minor", "peak_rss_mb", "git_commit"]]) if len(table) else "(no finished run yet)"
     trends = "\n".join(f"- {t}" for t in thesis_trends(table))
     return f"""## Disintegration (Table 5.3 formulations, power-law and model fronts)

@@ -111,3 +111,15 @@ def test_disintegration_scale_bench_measures_ratios_and_labels_the_projection(tm
     # 1e5 reduced-scale steps x 1.5 at the full scale's 1500 / 90 steps per second
     assert proj["projected_full_dem_steps"] == 150000
     assert proj["projected_full_wall_s"] == round(150000 / round(1500 / 90.0, 2))
+
+
+def test_progress_of_unfinished_runs_comes_from_their_newest_checkpoint(tmp_path):
+    ck = tmp_path / "PH101_CCS2_power_law_scale0.33" / "checkpoint"
+    ck.mkdir(parents=True)
+    (ck / "driver.json").write_text("{}")
+    (ck / "state.yade.gz").write_bytes(b"")
+    pd.DataFrame({"update": [0, 50], "time_s": [0.0, 3.25], "wetted_fraction": [0.0, 0.4], "swelling_m": [0.0, 42.0e-6], "dem_steps": [1, 9000]}).to_csv(ck / "timeseries.csv", index=False)
+    text = validation._progress_text(tmp_path, ["PH101_CCS2_power_law_scale0.33", "PH101_CCS8_model_scale0.33"])
+    assert "PH101_CCS2_power_law_scale0.33 at t = 3.25 s (update 50, 40 % wetted, front-face swelling 42.0 um, 9000 DEM steps)" in text
+    assert "CCS8" not in text  # no checkpoint: nothing to report
+    assert validation._progress_text(tmp_path, []) == ""
