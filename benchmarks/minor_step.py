@@ -29,7 +29,6 @@ from __future__ import annotations
 
 import argparse
 import json
-import shutil
 import sys
 from concurrent.futures import ThreadPoolExecutor
 from pathlib import Path
@@ -40,7 +39,7 @@ import pandas as pd
 from analysis.curves import normalised_time, rmse_on_grid, time_of_max
 from analysis.outputs import PROJECT_ROOT, write_csv
 from analysis.yade_runner import run_script
-from benchmarks.schemes import plot
+from benchmarks.schemes import run_or_reuse, plot
 from disintegration.config import DEFAULTS
 
 FORMULATION = "PH101_CCS8"
@@ -68,17 +67,6 @@ def _same_parameters(out: Path, p: dict) -> bool:
     return _effective(man) == _effective(p)
 
 
-def _run_one(name, p, out, workdir):
-    if (out / "manifest.json").exists() and not _same_parameters(out, p):
-        shutil.rmtree(out)  # finished with other settings (older defaults): run again
-    if not (out / "manifest.json").exists():
-        p = dict(p, resume=1) if (out / "checkpoint").exists() else p
-        res = run_script("disintegrate.py", p, workdir / f"{name}_job")
-        if res.returncode != 0:
-            raise RuntimeError(f"{name} failed (exit {res.returncode}); see {res.stdout_path}")
-    return json.loads((out / "manifest.json").read_text()), pd.read_csv(out / "timeseries.csv")
-
-
 def run(workdir: Path, window: float, jobs: int = 2) -> tuple[pd.DataFrame, dict]:
     workdir = workdir.resolve()
     compact = workdir / "compact"
@@ -88,7 +76,7 @@ def run(workdir: Path, window: float, jobs: int = 2) -> tuple[pd.DataFrame, dict
             raise RuntimeError(f"compaction failed; see {res.stdout_path}")
     base = dict(state=str(compact), liquid_mode="power_law", end_time=window, stop="end_time", snapshot_interval=0.0, vtk=False, voxel_resolution=50, porosity_every=5)
     with ThreadPoolExecutor(max_workers=jobs) as pool:
-        futs = {n: pool.submit(_run_one, n, dict(base, out=str(workdir / n), **extra), workdir / n, workdir) for n, extra in RUNS.items()}
+        futs = {n: pool.submit(run_or_reuse, n, dict(base, out=str(workdir / n), **extra), workdir / n, workdir, _same_parameters) for n, extra in RUNS.items()}
         series = {n: f.result() for n, f in futs.items()}
     return summarise(series), series
 

@@ -72,7 +72,7 @@ def run(workdir: Path, window: float, particles: int) -> tuple[pd.DataFrame, dic
     order = ["realtime_1e4", "realtime_5e4", "quasistatic", "quasistatic_half_step", "quasistatic_half_tol", "quasistatic_double_step", "quasistatic_dt_safety_0.3", "quasistatic_equal_mass", "quasistatic_equal_mass_half_step", "realtime_1e5"]
     # the two long real-time runs side by side, the short quasi-static ones one after another beside them
     with ThreadPoolExecutor(max_workers=3) as pool:
-        futs = {n: pool.submit(_run_one, n, *jobs[n], workdir) for n in order}
+        futs = {n: pool.submit(run_or_reuse, n, *jobs[n], workdir) for n in order}
         series = {n: f.result() for n, f in futs.items()}
     return summarise(series, particles), series
 
@@ -88,8 +88,10 @@ def _same_parameters(out: Path, p: dict) -> bool:
     return all(man.get(k) == p.get(k, DEFAULTS[k]) for k in keys)
 
 
-def _run_one(name, p, out, workdir):
-    if (out / "manifest.json").exists() and not _same_parameters(out, p):
+def run_or_reuse(name, p, out, workdir, same_parameters=None):
+    """Run (or reuse) one disintegration; ``same_parameters(out, p)`` decides whether a finished run still counts."""
+    same_parameters = same_parameters or _same_parameters
+    if (out / "manifest.json").exists() and not same_parameters(out, p):
         shutil.rmtree(out)  # a finished run with other parameters (older defaults): run again
     if not (out / "manifest.json").exists():  # finished runs with these parameters are reused (the bench resumes)
         p = dict(p, resume=1) if (out / "checkpoint").exists() else p

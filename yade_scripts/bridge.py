@@ -24,7 +24,7 @@ def sphere_ids():
     return np.array([b.id for b in O.bodies if b is not None and isinstance(b.shape, Sphere)], dtype=np.int64)
 
 
-def _rows(vectors):
+def vector_rows(vectors):
     """(N, 3) array of YADE Vector3s (indexing them is ~6x faster than ``tuple(v)``)."""
     return np.array([(v[0], v[1], v[2]) for v in vectors], dtype=float).reshape(-1, 3)
 
@@ -42,7 +42,7 @@ def sphere_arrays(ids=None):
     ids = sphere_ids() if ids is None else ids
     bodies = [O.bodies[int(i)] for i in ids]
     states = [b.state for b in bodies]
-    pos = _rows([s.pos for s in states])
+    pos = vector_rows([s.pos for s in states])
     rad = np.array([b.shape.radius for b in bodies], dtype=float)
     mat = np.array([b.material.id for b in bodies], dtype=np.int64)
     mass = np.array([s.mass for s in states], dtype=float)
@@ -66,7 +66,7 @@ class Spheres:
 
     def positions(self):
         """(N, 3) [m]."""
-        return _rows([s.pos for s in self.states])
+        return vector_rows([s.pos for s in self.states])
 
     def radii(self):
         """(N,) [m]."""
@@ -78,7 +78,7 @@ class Spheres:
 
     def velocities(self):
         """(N, 3) [m/s]."""
-        return _rows([s.vel for s in self.states])
+        return vector_rows([s.vel for s in self.states])
 
     def stop(self):
         """Set every velocity and angular velocity to zero."""
@@ -134,7 +134,7 @@ def write_snapshot(path, material_names, extra=None):
     ids = sphere_ids()
     pos, rad, mat, mass = sphere_arrays(ids)
     pairs, points, fn, fs, overlap = contact_arrays(ids)
-    vel = _rows([O.bodies[int(i)].state.vel for i in ids])
+    vel = vector_rows([O.bodies[int(i)].state.vel for i in ids])
     data = dict(
         body_id=ids,
         position_m=pos,

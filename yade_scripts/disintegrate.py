@@ -67,7 +67,7 @@ from liquid.front import FrontIntegrator, PowerLaw  # noqa: E402
 from liquid.pores import FrontPoreState, PoreSampling, wetted_porosity  # noqa: E402
 from params import ParameterError  # noqa: E402
 from swelling.surface import available_surface_fraction  # noqa: E402
-from yade_scripts.bridge import ProgressLog, Spheres, check_threads, contact_arrays, force_collider_rerun, save_state, sphere_arrays, sphere_ids  # noqa: E402
+from yade_scripts.bridge import ProgressLog, Spheres, check_threads, contact_arrays, force_collider_rerun, save_state, sphere_arrays, sphere_ids, vector_rows  # noqa: E402
 
 
 class InvalidSimulation(RuntimeError):
@@ -161,7 +161,7 @@ def mass_scale_factor(radii):
 
 
 def inertia_array():
-    return np.array([(v[0], v[1], v[2]) for v in (st.inertia for st in SPH.states)], float).reshape(-1, 3)
+    return vector_rows([st.inertia for st in SPH.states])
 
 
 EQUAL_MASS = cfg.scheme == "quasistatic" and cfg.relax_mass == "equal"
@@ -450,7 +450,7 @@ def write_snapshot(pos, rad, pairs, fn_body, frag, cells):
 
 
 def body_forces():
-    return np.array([(f[0], f[1], f[2]) for f in (O.forces.f(int(i)) for i in ids)], float).reshape(-1, 3)
+    return vector_rows([O.forces.f(int(i)) for i in ids])
 
 
 def finish_rows():
@@ -572,7 +572,7 @@ stop_reason = None
 try:
     if not rows:  # t = 0
         counters["relax_steps_last"] = 0
-        O.run(1, True)
+        run_dem(1)
         counters["dem_steps"] += 1
         pos, rad, pairs, points, fn = geometry()
         check_valid(pos, rad, pairs)
