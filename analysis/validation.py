@@ -456,10 +456,12 @@ def disintegration_runs(compaction_dir: Path, workdir: Path, jobs: int = 2, reus
                 # the CCS particles' macro-step bound (None in runs before it existed: the main bound, 1 %)
                 "radius_step_minor": man["parameters"].get("radius_step_minor") or man["parameters"].get("radius_step"),
                 "peak_rss_mb": round(r["peak_rss_mb"]) if r.get("peak_rss_mb") else None,
+                # numerics revision of every segment (disintegration.config.SCHEME_REVISION; unrecorded: 1)
+                "scheme_revisions": "+".join(str(v) for v in r.get("scheme_revisions_all_segments", [r.get("scheme_revision", 1)])),
                 "git_commit": man["git_commit"][:12],
             }
         )
-    return pd.DataFrame(rows, columns=DISINTEGRATION_COLUMNS + ["stop_reason", "swelling_max_um", "run", "dt_safety", "radius_step_minor", "peak_rss_mb", "git_commit"]), missing
+    return pd.DataFrame(rows, columns=DISINTEGRATION_COLUMNS + ["stop_reason", "swelling_max_um", "run", "dt_safety", "radius_step_minor", "peak_rss_mb", "scheme_revisions", "git_commit"]), missing
 
 
 def thesis_trends(table: pd.DataFrame) -> list[str]:
@@ -566,7 +568,7 @@ def disintegration_section(compaction_dir: Path, workdir: Path, jobs: int = 2, r
     done = f"{len(table)} of {len(table) + len(missing)} planned runs are finished."
     todo = f" Not finished yet (the command runs them, resuming from their checkpoints): {', '.join(missing)}." if missing else ""
     todo += _progress_text(workdir, missing)
-    body = _md_table(table[DISINTEGRATION_COLUMNS + ["stop_reason", "swelling_max_um", "dt_safety", "radius_step_minor", "peak_rss_mb", "git_commit"]]) if len(table) else "(no finished run yet)"
+    body = _md_table(table[DISINTEGRATION_COLUMNS + ["stop_reason", "swelling_max_um", "dt_safety", "radius_step_minor", "peak_rss_mb", "scheme_revisions", "git_commit"]]) if len(table) else "(no finished run yet)"
     trends = "\n".join(f"- {t}" for t in thesis_trends(table))
     return f"""## Disintegration (Table 5.3 formulations, power-law and model fronts)
 
@@ -587,7 +589,11 @@ compact; quasi-static default scheme, stopped once the front-face swelling has p
 `dt_safety` is the relaxation time-step factor of each run (0.45 since e176d94; 0.3 before, which on the
 scheme bench gives a curve within 0.4 % RMSE at 1.45x the DEM steps). `radius_step_minor` is the macro-step
 bound of the CCS particles (4 % since 42a2869, see the schemes section; it does not act in the PH101-only
-runs, whose column shows the main bound). Runs that started before b814d90 stopped
+runs, whose column shows the main bound). `scheme_revisions` lists the quasi-static numerics of every
+segment of a run: 1 kept the DEM time step its process started with, 2 recomputes it from the growing
+masses after every update (about 2x larger once CCS particles have swollen; a run resumed under
+revision 1 also restarted with the larger step, which on PH101 + 2 % CCS halved the relaxation steps per
+update with the same swelling to 0.01 um). Runs that started before b814d90 stopped
 without the rule's minimum wait of one particle swelling time after the maximum (`stop_min_hold`, which only
 matters when the maximum comes early, as in thin tablets). The thesis reports these times only
 as trends (Figures 5.7, 6.10); they are checked on the finished runs:

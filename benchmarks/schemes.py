@@ -37,7 +37,8 @@ import pandas as pd
 from analysis.curves import normalised_time, rmse_on_grid, time_of_max
 from analysis.outputs import PROJECT_ROOT, save_figure, write_csv
 from analysis.yade_runner import run_script
-from disintegration.config import DEFAULTS
+from disintegration.checkpoint import COMPLETE_MARK, latest_checkpoint
+from disintegration.config import DEFAULTS, SCHEME_REVISION
 
 COMPACT = {"formulation": "PH101_e22", "n_particles": {"PH101": 200}, "die_radius": 0.25e-3, "seed": 21, "voxel_box_shrink_d50": 0.5, "curve_voxel_resolution": 0}
 STEP_BOUNDS = ("radius_step", "front_step_d50", "dt_max", "dt_min")
@@ -88,9 +89,25 @@ def _same_parameters(out: Path, p: dict) -> bool:
     return all(man.get(k) == p.get(k, DEFAULTS[k]) for k in keys)
 
 
+def current_revision(out: Path, p: dict) -> bool:
+    """Whether every segment of the run in ``out`` (finished, or its newest checkpoint) used the current scheme revision."""
+    want = [SCHEME_REVISION[p.get("scheme", DEFAULTS["scheme"])]]
+    if (out / "manifest.json").exists():
+        res = json.loads((out / "manifest.json").read_text()).get("results", {})
+        return res.get("scheme_revisions_all_segments", [res.get("scheme_revision", 1)]) == want
+    ck = latest_checkpoint(out) if out.exists() else None
+    return ck is None or sorted(set(json.loads((ck / COMPLETE_MARK).read_text()).get("scheme_revisions", [1]))) == want
+
+
 def run_or_reuse(name, p, out, workdir, same_parameters=None):
-    """Run (or reuse) one disintegration; ``same_parameters(out, p)`` decides whether a finished run still counts."""
+    """Run (or reuse) one disintegration; ``same_parameters(out, p)`` decides whether a finished run still counts.
+
+    Runs made by an older revision of the scheme's numerics (``config.SCHEME_REVISION``) are run again,
+    finished or not, so a bench never mixes code versions.
+    """
     same_parameters = same_parameters or _same_parameters
+    if out.exists() and not current_revision(out, p):
+        shutil.rmtree(out)
     if (out / "manifest.json").exists() and not same_parameters(out, p):
         shutil.rmtree(out)  # a finished run with other parameters (older defaults): run again
     if not (out / "manifest.json").exists():  # finished runs with these parameters are reused (the bench resumes)

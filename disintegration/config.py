@@ -42,7 +42,10 @@ Schemes
     thesis's per-particle ``3/(4 r)`` density scaling, grown by ``f^3``;
     ``"equal"`` gives every sphere the smallest of those masses, ``m_num``,
     and the inertia ``0.4 m_num r^2`` of its current radius.  The time step
-    is ``dt_safety sqrt(m_num/kp)`` either way; ``dt_safety`` = 0.45 (was
+    is ``dt_safety sqrt(m_num/kp)`` either way, recomputed after every radius
+    update from the current smallest DEM mass (scheme revision 2; before, it
+    was fixed by the masses at the start of each process, so a resumed run
+    took larger steps than an uninterrupted one); ``dt_safety`` = 0.45 (was
     0.3; 0.5 was stable in trials with up to 15 contacts per sphere).
     Measured on the 200-sphere bench compact (``make bench``): dt_safety 0.45
     needs 1.45x fewer DEM steps than 0.3 for a swelling curve within 0.36 %
@@ -80,6 +83,14 @@ STOPS = ("max", "end_time")
 WETTED_POROSITY = ("cells", "voxel")
 RELAX_MASSES = ("equal", "scaled")
 SOURCE = "readParamsFromTable / yade-batch table"
+
+SCHEME_REVISION = {"quasistatic": 2, "realtime": 1}
+"""Numerics revision of each scheme, recorded in every manifest (``results.scheme_revision``).
+
+Bumped when the code changes what a scheme computes for the same parameters,
+so benchmarks re-run instead of reusing older runs.  quasistatic 2: the DEM
+time step follows the growing masses (revision 1 kept the start value).
+"""
 
 DEFAULTS = dict(
     state="runs/compact_PH101_e15",

@@ -78,6 +78,18 @@ def test_mass_and_all_inertia_components_scale_with_growth(quasistatic):
         np.testing.assert_allclose(last[key] / first[key], (f**5)[:, None] * np.ones(3), rtol=1e-9)
 
 
+def test_quasistatic_time_step_follows_the_growing_dem_masses(quasistatic):
+    """dt = dt_safety sqrt(m_min/kp) of the masses after each radius update (they grow by f^3)."""
+    ts = pd.read_csv(quasistatic / "timeseries.csv")
+    idx = pd.read_csv(quasistatic / "snapshots" / "index.csv")
+    kp = params.load_dem().luding.kp
+    for snap, t in zip(snapshots(quasistatic), idx["time_s"]):
+        dt = ts.loc[np.isclose(ts["time_s"], t, rtol=0, atol=1e-9), "dem_dt_s"]
+        assert len(dt) == 1
+        assert float(dt.iloc[0]) == pytest.approx(0.45 * np.sqrt(snap["dem_mass_kg"].min() / kp), rel=1e-9)
+    assert ts["dem_dt_s"].is_monotonic_increasing  # masses only grow
+
+
 def test_quasistatic_relaxes_with_equal_dem_masses_on_request(compact, tmp_path):
     """relax_mass = equal: one numerical mass for all, inertia of a uniform sphere of it at the current radius."""
     res, out = disintegrate(compact, tmp_path, relax_mass="equal", end_time=0.3, snapshot_interval=0.3)
@@ -236,4 +248,6 @@ def test_resume_after_sigkill_gives_the_same_time_series(compact, tmp_path):
     # the adaptive macro steps (which depend on positions) by a few parts per million; the series stays the same
     np.testing.assert_allclose(b["time_s"], a["time_s"], rtol=1e-4)
     np.testing.assert_allclose(b["swelling_m"], a["swelling_m"], rtol=0.02, atol=2e-8)
+    # the time step follows the current masses (here it grows by 0.2 %), so the resumed process steps as the uninterrupted one
+    np.testing.assert_allclose(b["dem_dt_s"], a["dem_dt_s"], rtol=1e-4)  # as the times: radii differ by ppm
     assert "resumed from" in (work / "run" / "log.txt").read_text()

@@ -123,3 +123,31 @@ def test_progress_of_unfinished_runs_comes_from_their_newest_checkpoint(tmp_path
     assert "PH101_CCS2_power_law_scale0.33 at t = 3.25 s (update 50, 40 % wetted, front-face swelling 42.0 um, 9000 DEM steps)" in text
     assert "CCS8" not in text  # no checkpoint: nothing to report
     assert validation._progress_text(tmp_path, []) == ""
+
+
+def test_benches_rerun_runs_of_an_older_scheme_revision(tmp_path):
+    """A finished or checkpointed run counts only if every segment used the current scheme revision."""
+    from benchmarks.schemes import current_revision
+    from disintegration.config import SCHEME_REVISION
+
+    qs, rt = SCHEME_REVISION["quasistatic"], SCHEME_REVISION["realtime"]
+    finished = tmp_path / "finished"
+    finished.mkdir()
+    man = finished / "manifest.json"
+    man.write_text(json.dumps({"results": {"scheme_revision": qs, "scheme_revisions_all_segments": [qs]}}))
+    assert current_revision(finished, {})  # default scheme: quasistatic
+    man.write_text(json.dumps({"results": {"scheme_revision": qs, "scheme_revisions_all_segments": [qs - 1, qs]}}))
+    assert not current_revision(finished, {})  # resumed across a revision
+    man.write_text(json.dumps({"results": {}}))  # written before revisions were recorded
+    assert current_revision(finished, {"scheme": "realtime"}) == (rt == 1)
+    assert not current_revision(finished, {"scheme": "quasistatic"})
+
+    unfinished = tmp_path / "unfinished"
+    ck = unfinished / "checkpoint"
+    ck.mkdir(parents=True)
+    (ck / "state.yade.gz").write_bytes(b"")
+    (ck / "driver.json").write_text(json.dumps({"scheme_revisions": [qs]}))
+    assert current_revision(unfinished, {})
+    (ck / "driver.json").write_text(json.dumps({}))
+    assert not current_revision(unfinished, {})
+    assert current_revision(tmp_path / "not_started", {})

@@ -16,7 +16,7 @@ from yade.wrapper import Sphere
 
 from analysis.fragments import fragment_summary
 from compaction.control import cylinder_porosity
-from analysis.outputs import atomic_path
+from analysis.outputs import ProgressLog, atomic_path  # noqa: F401  (ProgressLog: re-exported for the drivers)
 
 
 def sphere_ids():
@@ -170,26 +170,6 @@ def save_state(path):
         raise ValueError(f"state file {path!r} must end with one of {STATE_SUFFIXES}")
     with atomic_path(path, suffix=suffix) as tmp:
         O.save(str(tmp))
-
-
-class ProgressLog:
-    """Line-buffered log with percent done and ETA (written beside the outputs)."""
-
-    def __init__(self, path):
-        self.fh = open(path, "a", buffering=1)
-        self.t0 = time.time()
-
-    def __call__(self, msg, fraction=None):
-        elapsed = time.time() - self.t0
-        text = f"[{elapsed:8.1f} s] {msg}"
-        if fraction is not None and fraction > 0:
-            eta = elapsed * (1.0 - fraction) / fraction
-            text += f" | {100 * fraction:5.1f} % | ETA {eta:7.0f} s"
-        print(text, flush=True)
-        self.fh.write(text + "\n")
-
-    def close(self):
-        self.fh.close()
 
 
 def force_collider_rerun(far_point):

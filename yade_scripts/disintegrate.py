@@ -59,7 +59,7 @@ from analysis.fragments import fragment_summary  # noqa: E402
 from analysis.outputs import atomic_path, git_commit, manifest, write_csv, write_json  # noqa: E402
 from analysis.probes import probe_height, select_probes  # noqa: E402
 from disintegration.checkpoint import latest_checkpoint, read_checkpoint, write_checkpoint  # noqa: E402
-from disintegration.config import DEFAULTS, validate  # noqa: E402
+from disintegration.config import DEFAULTS, SCHEME_REVISION, validate  # noqa: E402
 from disintegration.fronts import ModelFront, PowerLawFront  # noqa: E402
 from disintegration.macro import ParticleSwelling, StopRule, choose_interval  # noqa: E402
 from liquid.cells import pore_cells as triangulate  # noqa: E402
@@ -190,11 +190,25 @@ else:
         sys.exit(2)
     PHYS_MASS0, PHYS_INERTIA0 = arrays["mass0_kg"], arrays["inertia0_kg_m2"]
 _, _, _, mass_now = sphere_arrays(ids)
-M_NUM = float(mass_now.min())
+M_NUM = float(mass_now.min())  # with relax_mass = equal: the one numerical mass of every sphere
 dt_crit = math.sqrt(M_NUM / dem.luding.kp)
 O.dt = cfg.rt_dt if cfg.scheme == "realtime" else cfg.dt_safety * dt_crit
+DT_START = O.dt
 if O.dt > 0.5 * dt_crit:
     log(f"WARNING: dt = {O.dt:.3g} s exceeds 0.5 sqrt(m_min/kp) = {0.5 * dt_crit:.3g} s")
+
+
+def update_time_step():
+    """Quasi-static scheme: ``dt = dt_safety sqrt(m_min/kp)`` from the current DEM masses.
+
+    Swelling multiplies the DEM masses by f^3, so the stable step grows during
+    a run (about f^1.5 = 2x once the CCS particles have swollen).  Recomputing
+    it after every radius update uses that, and makes a resumed run step like
+    an uninterrupted one (the step used to be fixed by the masses at the start
+    of each process).  The real-time scheme keeps the thesis's dt.
+    """
+    if cfg.scheme == "quasistatic" and not EQUAL_MASS:
+        O.dt = cfg.dt_safety * math.sqrt(float(SPH.masses().min()) / dem.luding.kp)
 
 
 def force_collider():
@@ -285,6 +299,7 @@ if cfg.stop == "max":
 rows: list[dict] = []
 snap_rows: list[dict] = []
 COMMITS = [START_COMMIT]  # code of every segment of a resumed run, oldest first
+REVISIONS = [SCHEME_REVISION[cfg.scheme]]  # scheme revision of every segment (config.SCHEME_REVISION)
 counters = {"update": 0, "dem_steps": 0, "wall_before": 0.0, "snap_next": 0.0}
 r_c = math.nan
 eps_wet = EPS0
@@ -297,6 +312,7 @@ if resume_from:
     rows = ts_prev.to_dict("records")
     snap_rows = list(meta["snapshots"])
     COMMITS[:0] = [c for c in meta.get("git_commits", []) if c != START_COMMIT]
+    REVISIONS[:0] = meta.get("scheme_revisions", [1])  # checkpoints before revisions were recorded: 1
     log(f"resumed from {resume_from.name} at t = {front.time:.4g} s (update {counters['update']}, {len(rows)} rows)")
 
 t_front_bottom = front.law.time_to_depth(H0) if cfg.liquid_mode == "power_law" else math.nan
@@ -376,6 +392,7 @@ def measure(pos, rad, pairs, fn, need_cells):
         "relax_steps": counters["relax_steps_last"] if "relax_steps_last" in counters else 0,
         "relax_capped": counters.get("relax_capped", 0),
         "unbalanced_force": float(utils.unbalancedForce()),
+        "dem_dt_s": O.dt,
         "wall_s": counters["wall_before"] + time.time() - T_START,
     }
     return row, frag, cells
@@ -470,6 +487,7 @@ def checkpoint():
         "counters": {**counters, "wall_before": counters["wall_before"] + time.time() - T_START},
         "snapshots": snap_rows,
         "git_commits": COMMITS,
+        "scheme_revisions": REVISIONS,
     }
     arrays = {"radius0_m": swell.r0, "mass0_kg": PHYS_MASS0, "inertia0_kg_m2": PHYS_INERTIA0, "probes_front": probes_front, "probes_back": probes_back, **swell.state()}
     write_checkpoint(OUT, save_state, arrays, meta, pd.DataFrame(rows))
@@ -595,6 +613,7 @@ try:
             wet_new(pos, t_old)
             swell.advance(t_old, front.time)
             set_radii(swell.radii())
+            update_time_step()
             n = relax()
         else:
             n = cfg.update_steps
@@ -632,6 +651,8 @@ wall = counters["wall_before"] + time.time() - T_START
 results = {
     "threads": O.numThreads,
     "git_commits_all_segments": COMMITS,
+    "scheme_revision": SCHEME_REVISION[cfg.scheme],
+    "scheme_revisions_all_segments": sorted(set(REVISIONS)),
     "eps0": EPS0,
     "h0_m": H0,
     "t_max_s": t_max,
@@ -643,6 +664,7 @@ results = {
     "updates": counters["update"],
     "particles": {m: int((mat_index == k).sum()) for k, m in enumerate(MATERIAL_NAMES)},
     "dt_s": O.dt,
+    "dt_start_s": DT_START,
     "dem_mass_kg_min": M_NUM,
     "stop_min_hold_s": STOP_MIN_HOLD,
     "peak_rss_mb": resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024.0,  # of this segment's YADE process (Linux: kB)
