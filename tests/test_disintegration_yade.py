@@ -119,6 +119,7 @@ def test_outputs_and_manifest(quasistatic):
     assert not (quasistatic / "checkpoint").exists()
     man = json.loads((quasistatic / "manifest.json").read_text())
     assert 0 < man["results"]["dem_wall_s"] < man["wall_s"]
+    assert man["results"]["dem_wall_covers_s"] == pytest.approx(man["wall_s"], rel=1e-9)  # counted from the start
 
 
 GROW = """
@@ -251,3 +252,5 @@ def test_resume_after_sigkill_gives_the_same_time_series(compact, tmp_path):
     # the time step follows the current masses (here it grows by 0.2 %), so the resumed process steps as the uninterrupted one
     np.testing.assert_allclose(b["dem_dt_s"], a["dem_dt_s"], rtol=1e-4)  # as the times: radii differ by ppm
     assert "resumed from" in (work / "run" / "log.txt").read_text()
+    man = json.loads((work / "run" / "manifest.json").read_text())
+    assert man["results"]["dem_wall_covers_s"] == pytest.approx(man["wall_s"], rel=1e-9)  # DEM time counted in both segments

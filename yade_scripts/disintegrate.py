@@ -309,6 +309,8 @@ if resume_from:
     r_c, eps_wet = meta["r_c"], meta["eps_wet"]
     stop_rule.t, stop_rule.s = list(meta["stop_t"]), list(meta["stop_s"])
     counters.update(meta["counters"])
+    # segments written before dem_wall_s was counted: their wall time is left out of the DEM share
+    counters.setdefault("dem_wall_uncounted_s", 0.0 if "dem_wall_s" in meta["counters"] else counters["wall_before"])
     rows = ts_prev.to_dict("records")
     snap_rows = list(meta["snapshots"])
     COMMITS[:0] = [c for c in meta.get("git_commits", []) if c != START_COMMIT]
@@ -669,7 +671,8 @@ results = {
     "stop_min_hold_s": STOP_MIN_HOLD,
     "peak_rss_mb": resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024.0,  # of this segment's YADE process (Linux: kB)
     "relaxations_capped": counters.get("relax_capped", 0),
-    "dem_wall_s": counters.get("dem_wall_s", 0.0),  # of all segments; wall_s - dem_wall_s is the driver's Python work
+    "dem_wall_s": counters.get("dem_wall_s", 0.0),  # wall_s - dem_wall_s is the driver's Python work
+    "dem_wall_covers_s": wall - counters.get("dem_wall_uncounted_s", 0.0),  # the wall time dem_wall_s was counted over
     "diffusivity_for_t_star_m2_s": D_MAIN,
     "z": cfg.z,
 }
@@ -686,7 +689,8 @@ write_json(OUT / "manifest.json", man)
 shutil.rmtree(OUT / "checkpoint", ignore_errors=True)
 log(
     f"done ({stop_reason}): t_max = {t_max:.3g} s, T*_max = {results['t_star_max']:.4g}, released {100 * results['released_fraction_final']:.1f} %, "
-    f"{counters['dem_steps']} DEM steps, {wall:.1f} s wall ({100 * counters.get('dem_wall_s', 0.0) / wall:.0f} % of it in DEM)",
+    f"{counters['dem_steps']} DEM steps, {wall:.1f} s wall ({100 * counters.get('dem_wall_s', 0.0) / max(wall - counters.get('dem_wall_uncounted_s', 0.0), 1e-9):.0f} % of it in DEM"
+    + (f", of the {wall - counters['dem_wall_uncounted_s']:.0f} s where DEM time was counted)" if counters.get("dem_wall_uncounted_s") else ")"),
     1.0,
 )
 log.close()
