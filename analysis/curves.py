@@ -53,6 +53,36 @@ def normalised_swelling(swelling):
     return s / peak
 
 
+def thickness_swelling(front_z, back_z):
+    """Change of the tablet thickness between the front- and back-face probes [m].
+
+    The thesis's DEM records the front-face swelling only (section 5.2.3: its
+    flow cell, whose THz signal reflects both faces, was not modelled).  The
+    simulated tablet floats free, so once the liquid is deep the swelling
+    below pushes the back face down as much as the front face up; the front
+    face alone then plateaus while the tablet still thickens.  This is the
+    two-face quantity, the closer analogue of the flow-cell signal.
+
+    Parameters
+    ----------
+    front_z, back_z : array_like
+        Mean height of the front-face and back-face probe particles over time
+        (``front_probe_z_m``, ``back_probe_z_m`` of a run's time series) [m];
+        the first point is the reference.
+
+    Returns
+    -------
+    ndarray
+        ``(front_z - back_z) - (front_z[0] - back_z[0])`` [m].
+    """
+    f = np.asarray(front_z, float)
+    b = np.asarray(back_z, float)
+    if f.shape != b.shape or f.ndim != 1 or f.size == 0:
+        raise ValueError(f"front_z and back_z must be non-empty 1-D arrays of one shape, got {f.shape} and {b.shape}")
+    h = f - b
+    return h - h[0]
+
+
 def time_of_max(t, swelling, rel_tol=0.0):
     """Time at which a swelling curve reaches its maximum ("time to maximum swelling capacity").
 

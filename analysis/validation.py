@@ -437,6 +437,7 @@ def disintegration_runs(compaction_dir: Path, workdir: Path, jobs: int = 2, reus
         man = json.loads((run / "manifest.json").read_text())
         r = man["results"]
         f = params.load_formulation(man["compaction"]["formulation"])
+        thick_t_max, thick_max, thick_confirmed = _thickness_maximum(run, man["parameters"].get("stop_rel_tol", 0.01))
         rows.append(
             {
                 "formulation": man["compaction"]["formulation"],
@@ -451,6 +452,9 @@ def disintegration_runs(compaction_dir: Path, workdir: Path, jobs: int = 2, reus
                 "wall_s": round(man["wall_s"], 1),
                 "stop_reason": r["stop_reason"],
                 "swelling_max_um": round(1e6 * r["swelling_max_m"], 2),
+                "t_max_thickness_s": round(thick_t_max, 3),
+                "thickness_swelling_max_um": round(1e6 * thick_max, 2),
+                "thickness_max_confirmed": thick_confirmed,
                 "run": name,
                 "dt_safety": man["parameters"].get("dt_safety"),
                 # the CCS particles' macro-step bound (None in runs before it existed: the main bound, 1 %)
@@ -461,7 +465,33 @@ def disintegration_runs(compaction_dir: Path, workdir: Path, jobs: int = 2, reus
                 "git_commit": man["git_commit"][:12],
             }
         )
-    return pd.DataFrame(rows, columns=DISINTEGRATION_COLUMNS + ["stop_reason", "swelling_max_um", "run", "dt_safety", "radius_step_minor", "peak_rss_mb", "scheme_revisions", "git_commit"]), missing
+    return pd.DataFrame(rows, columns=DISINTEGRATION_COLUMNS + ["stop_reason", "swelling_max_um", "t_max_thickness_s", "thickness_swelling_max_um", "thickness_max_confirmed", "run", "dt_safety", "radius_step_minor", "peak_rss_mb", "scheme_revisions", "git_commit"]), missing
+
+
+def _thickness_maximum(run: Path, rel_tol: float) -> tuple[float, float, bool]:
+    """Time [s] and size [m] of the maximum of the two-face thickness swelling of a finished run, and whether
+    it is confirmed (the runs stop on the front-face rule: a maximum in the last tenth of the run is not)."""
+    from .curves import thickness_swelling, time_of_max
+
+    ts = pd.read_csv(run / "timeseries.csv")
+    ok = np.isfinite(ts["front_probe_z_m"]) & np.isfinite(ts["back_probe_z_m"])
+    if ok.sum() < 2:
+        return math.nan, math.nan, False
+    t = ts.loc[ok, "time_s"].to_numpy()
+    h = thickness_swelling(ts.loc[ok, "front_probe_z_m"], ts.loc[ok, "back_probe_z_m"])
+    t_max = time_of_max(t, h, rel_tol)
+    return t_max, float(h.max()), bool(t_max < t[0] + 0.9 * (t[-1] - t[0]))
+
+
+def _thickness_note(table: pd.DataFrame) -> str:
+    """Which runs' thickness maximum is not confirmed (in the last tenth of the run)."""
+    if not len(table):
+        return ""
+    late = table[~table["thickness_max_confirmed"].astype(bool)]
+    if not len(late):
+        return ""
+    names = ", ".join(f"{r.formulation} {r.liquid_mode}" for r in late.itertuples())
+    return f"The thickness is still rising in the last tenth of the run (`thickness_max_confirmed` false) in: {names}.\n\n"
 
 
 def thesis_trends(table: pd.DataFrame) -> list[str]:
@@ -568,7 +598,7 @@ def disintegration_section(compaction_dir: Path, workdir: Path, jobs: int = 2, r
     done = f"{len(table)} of {len(table) + len(missing)} planned runs are finished."
     todo = f" Not finished yet (the command runs them, resuming from their checkpoints): {', '.join(missing)}." if missing else ""
     todo += _progress_text(workdir, missing)
-    body = _md_table(table[DISINTEGRATION_COLUMNS + ["stop_reason", "swelling_max_um", "dt_safety", "radius_step_minor", "peak_rss_mb", "scheme_revisions", "git_commit"]]) if len(table) else "(no finished run yet)"
+    body = _md_table(table[DISINTEGRATION_COLUMNS + ["stop_reason", "swelling_max_um", "t_max_thickness_s", "thickness_swelling_max_um", "thickness_max_confirmed", "dt_safety", "radius_step_minor", "peak_rss_mb", "scheme_revisions", "git_commit"]]) if len(table) else "(no finished run yet)"
     trends = "\n".join(f"- {t}" for t in thesis_trends(table))
     return f"""## Disintegration (Table 5.3 formulations, power-law and model fronts)
 
@@ -584,6 +614,12 @@ compact; quasi-static default scheme, stopped once the front-face swelling has p
 {body}
 
 {done}{todo}
+
+{_thickness_note(table)}`t_max_s` and `swelling_max_um` are of the front-face swelling, which is what the thesis's DEM records
+(section 5.2.3). The simulated tablet floats free, so swelling deep in the tablet also pushes the back face
+down; `t_max_thickness_s` and `thickness_swelling_max_um` are the maximum of the thickness between the
+front- and back-face probes (`analysis.curves.thickness_swelling`, computed from each run's time series with
+the same 1 % tolerance), the closer analogue of the flow-cell signal, which the thesis says reflects both faces.
 
 `peak_rss_mb` is the peak memory of the run's (last) YADE process, recorded since 2026-12-13 (empty for older runs).
 `dt_safety` is the relaxation time-step factor of each run (0.45 since e176d94; 0.3 before, which on the

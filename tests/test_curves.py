@@ -40,3 +40,13 @@ def test_minmax_scale():
     assert np.allclose(curves.minmax_scale([0.56, 0.3, 0.15]), [1.0, 0.15 / 0.41, 0.0])
     with pytest.raises(ValueError):
         curves.minmax_scale([1.0, 1.0])
+
+
+def test_thickness_swelling_adds_the_back_face_descent():
+    front = np.array([2.0, 2.1, 2.15, 2.15])  # the front face stops rising ...
+    back = np.array([1.0, 1.0, 0.98, 0.9])  # ... while the back face keeps moving down
+    np.testing.assert_allclose(curves.thickness_swelling(front, back), [0.0, 0.1, 0.17, 0.25], rtol=1e-12, atol=1e-15)
+    assert curves.time_of_max(np.arange(4.0), front - front[0]) == 2.0
+    assert curves.time_of_max(np.arange(4.0), curves.thickness_swelling(front, back)) == 3.0
+    with pytest.raises(ValueError, match="one shape"):
+        curves.thickness_swelling([1.0, 2.0], [1.0])

@@ -151,3 +151,16 @@ def test_benches_rerun_runs_of_an_older_scheme_revision(tmp_path):
     (ck / "driver.json").write_text(json.dumps({}))
     assert not current_revision(unfinished, {})
     assert current_revision(tmp_path / "not_started", {})
+
+
+def test_thickness_maximum_of_a_run_and_whether_it_is_confirmed(tmp_path):
+    t = [0.0, 1.0, 2.0, 3.0, 4.0, 5.0, 6.0, 7.0, 8.0, 9.0, 10.0]
+    front = [2.0, 2.1, 2.2, 2.25, 2.25, 2.25, 2.25, 2.25, 2.25, 2.25, 2.25]
+    back = [1.0, 1.0, 0.95, 0.9, 0.85, 0.85, 0.85, 0.85, 0.85, 0.85, 0.85]
+    pd.DataFrame({"time_s": t, "front_probe_z_m": front, "back_probe_z_m": back}).to_csv(tmp_path / "timeseries.csv", index=False)
+    t_max, h_max, confirmed = validation._thickness_maximum(tmp_path, 0.0)
+    assert (t_max, confirmed) == (4.0, True) and h_max == pytest.approx(0.4)
+    back[-1] = 0.5  # still thickening at the end
+    pd.DataFrame({"time_s": t, "front_probe_z_m": front, "back_probe_z_m": back}).to_csv(tmp_path / "timeseries.csv", index=False)
+    t_max, h_max, confirmed = validation._thickness_maximum(tmp_path, 0.0)
+    assert (t_max, confirmed) == (10.0, False) and h_max == pytest.approx(0.75)
