@@ -438,6 +438,8 @@ def disintegration_runs(compaction_dir: Path, workdir: Path, jobs: int = 2, reus
         r = man["results"]
         f = params.load_formulation(man["compaction"]["formulation"])
         thick_t_max, thick_max, thick_confirmed = _thickness_maximum(run, man["parameters"].get("stop_rel_tol", 0.01))
+        ts = pd.read_csv(run / "timeseries.csv", usecols=["time_s", "wetted_fraction"])
+        wetted_at_max = float(np.interp(r["t_max_s"], ts["time_s"], ts["wetted_fraction"]))
         rows.append(
             {
                 "formulation": man["compaction"]["formulation"],
@@ -452,6 +454,7 @@ def disintegration_runs(compaction_dir: Path, workdir: Path, jobs: int = 2, reus
                 "wall_s": round(man["wall_s"], 1),
                 "stop_reason": r["stop_reason"],
                 "swelling_max_um": round(1e6 * r["swelling_max_m"], 2),
+                "wetted_at_t_max": round(wetted_at_max, 3),
                 "t_max_thickness_s": round(thick_t_max, 3),
                 "thickness_swelling_max_um": round(1e6 * thick_max, 2),
                 "thickness_max_confirmed": thick_confirmed,
@@ -465,7 +468,7 @@ def disintegration_runs(compaction_dir: Path, workdir: Path, jobs: int = 2, reus
                 "git_commit": man["git_commit"][:12],
             }
         )
-    return pd.DataFrame(rows, columns=DISINTEGRATION_COLUMNS + ["stop_reason", "swelling_max_um", "t_max_thickness_s", "thickness_swelling_max_um", "thickness_max_confirmed", "run", "dt_safety", "radius_step_minor", "peak_rss_mb", "scheme_revisions", "git_commit"]), missing
+    return pd.DataFrame(rows, columns=DISINTEGRATION_COLUMNS + ["stop_reason", "swelling_max_um", "wetted_at_t_max", "t_max_thickness_s", "thickness_swelling_max_um", "thickness_max_confirmed", "run", "dt_safety", "radius_step_minor", "peak_rss_mb", "scheme_revisions", "git_commit"]), missing
 
 
 def _thickness_maximum(run: Path, rel_tol: float) -> tuple[float, float, bool]:
@@ -518,7 +521,16 @@ def thesis_trends(table: pd.DataFrame) -> list[str]:
             out.append(f"{mode}: porosity ordering of T*_max not checkable yet ({len(por)} of the three PH101 runs finished).")
         if {"PH101_CCS2", "PH101_CCS8"} <= set(sub.index):
             ratio = float(sub.loc["PH101_CCS8", "t_star_max"]) / float(sub.loc["PH101_CCS2", "t_star_max"])
-            out.append(f"{mode}: T*_max(CCS 8 %) / T*_max(CCS 2 %) = {ratio:.2f} (thesis: about 2).")
+            line = f"{mode}: T*_max(CCS 8 %) / T*_max(CCS 2 %) = {ratio:.2f} (thesis: about 2)"
+            if "wetted_at_t_max" in sub.columns:
+                w2, w8 = (float(sub.loc[f, "wetted_at_t_max"]) for f in ("PH101_CCS2", "PH101_CCS8"))
+                line += f"; the front had wetted {100 * w8:.0f} % of the 8 % tablet at its front-face maximum, {100 * w2:.0f} % of the 2 % one"
+                if "t_max_thickness_s" in sub.columns:
+                    t2, t8 = (float(sub.loc[f, "t_max_thickness_s"]) for f in ("PH101_CCS2", "PH101_CCS8"))
+                    c2, c8 = (bool(sub.loc[f, "thickness_max_confirmed"]) for f in ("PH101_CCS2", "PH101_CCS8"))
+                    if c2:  # an unconfirmed 8 % maximum is a lower bound of its time
+                        line += f"; on the two-face thickness the ratio of the times of maximum is {'' if c8 else 'at least '}{t8 / t2:.2f}"
+            out.append(line + ".")
         else:
             out.append(f"{mode}: CCS 8 % / 2 % ratio not checkable yet.")
     return out
@@ -598,7 +610,7 @@ def disintegration_section(compaction_dir: Path, workdir: Path, jobs: int = 2, r
     done = f"{len(table)} of {len(table) + len(missing)} planned runs are finished."
     todo = f" Not finished yet (the command runs them, resuming from their checkpoints): {', '.join(missing)}." if missing else ""
     todo += _progress_text(workdir, missing)
-    body = _md_table(table[DISINTEGRATION_COLUMNS + ["stop_reason", "swelling_max_um", "t_max_thickness_s", "thickness_swelling_max_um", "thickness_max_confirmed", "dt_safety", "radius_step_minor", "peak_rss_mb", "scheme_revisions", "git_commit"]]) if len(table) else "(no finished run yet)"
+    body = _md_table(table[DISINTEGRATION_COLUMNS + ["stop_reason", "swelling_max_um", "wetted_at_t_max", "t_max_thickness_s", "thickness_swelling_max_um", "thickness_max_confirmed", "dt_safety", "radius_step_minor", "peak_rss_mb", "scheme_revisions", "git_commit"]]) if len(table) else "(no finished run yet)"
     trends = "\n".join(f"- {t}" for t in thesis_trends(table))
     return f"""## Disintegration (Table 5.3 formulations, power-law and model fronts)
 
@@ -616,7 +628,7 @@ compact; quasi-static default scheme, stopped once the front-face swelling has p
 {done}{todo}
 
 {_thickness_note(table)}`t_max_s` and `swelling_max_um` are of the front-face swelling, which is what the thesis's DEM records
-(section 5.2.3). The simulated tablet floats free, so swelling deep in the tablet also pushes the back face
+(section 5.2.3); `wetted_at_t_max` is the fraction of particles the front had reached at that time. The simulated tablet floats free, so swelling deep in the tablet also pushes the back face
 down; `t_max_thickness_s` and `thickness_swelling_max_um` are the maximum of the thickness between the
 front- and back-face probes (`analysis.curves.thickness_swelling`, computed from each run's time series with
 the same 1 % tolerance), the closer analogue of the flow-cell signal, which the thesis says reflects both faces.
