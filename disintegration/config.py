@@ -33,7 +33,7 @@ Schemes
     step shrinks to a few milliseconds while the front wets new CCS particles.
     Measured on an 800-sphere PH101 + 8 % CCS compact over 4 s of power-law
     front (``make bench-minor-step``, ``docs/validation/minor_step.csv``):
-    4 % instead of 1 % needs 4x fewer updates and 2.5x less wall time for a
+    4 % instead of 1 % needs 4x fewer updates and 2.2-2.5x less wall time (two runs of the bench) for a
     front-face swelling curve within 2.3 % RMSE and the same T*_max; halving
     every bound of the 4 % setting changes its curve by 1.2 % RMSE.
 
