@@ -106,10 +106,9 @@ def run_or_reuse(name, p, out, workdir, same_parameters=None):
     finished or not, so a bench never mixes code versions.
     """
     same_parameters = same_parameters or _same_parameters
-    if out.exists() and not current_revision(out, p):
-        shutil.rmtree(out)
-    if (out / "manifest.json").exists() and not same_parameters(out, p):
-        shutil.rmtree(out)  # a finished run with other parameters (older defaults): run again
+    finished = (out / "manifest.json").exists()
+    if out.exists() and (not current_revision(out, p) or (finished and not same_parameters(out, p))):
+        shutil.rmtree(out)  # older numerics, or a finished run with other parameters (older defaults): run again
     if not (out / "manifest.json").exists():  # finished runs with these parameters are reused (the bench resumes)
         p = dict(p, resume=1) if (out / "checkpoint").exists() else p
         res = run_script("disintegrate.py", p, workdir / f"{name}_job")

@@ -8,7 +8,6 @@ points, normal and shear forces and overlap.
 
 from __future__ import annotations
 
-import time
 
 import numpy as np
 from yade import O, utils
@@ -16,7 +15,7 @@ from yade.wrapper import Sphere
 
 from analysis.fragments import fragment_summary
 from compaction.control import cylinder_porosity
-from analysis.outputs import ProgressLog, atomic_path  # noqa: F401  (ProgressLog: re-exported for the drivers)
+from analysis.outputs import atomic_path
 
 
 def sphere_ids():

@@ -52,9 +52,9 @@ from yade.wrapper import (  # noqa: E402
 import compaction  # noqa: E402
 import params  # noqa: E402
 from params import ParameterError  # noqa: E402
-from analysis.outputs import git_commit, manifest, write_csv, write_json  # noqa: E402
+from analysis.outputs import ProgressLog, git_commit, manifest, write_csv, write_json  # noqa: E402
 from compaction.config import DEFAULTS, predicted_inertial_number, run_counts, validate  # noqa: E402
-from yade_scripts.bridge import ProgressLog, check_threads, save_state, sphere_arrays, sphere_ids, tablet_porosity, write_snapshot  # noqa: E402
+from yade_scripts.bridge import check_threads, save_state, sphere_arrays, sphere_ids, tablet_porosity, write_snapshot  # noqa: E402
 
 utils.readParamsFromTable(noTableOk=True, **DEFAULTS)
 from yade.params import table  # noqa: E402

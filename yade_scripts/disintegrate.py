@@ -56,7 +56,7 @@ from yade.wrapper import (  # noqa: E402
 import params  # noqa: E402
 from analysis.curves import normalised_time  # noqa: E402
 from analysis.fragments import fragment_summary  # noqa: E402
-from analysis.outputs import atomic_path, git_commit, manifest, write_csv, write_json  # noqa: E402
+from analysis.outputs import ProgressLog, atomic_path, git_commit, manifest, write_csv, write_json  # noqa: E402
 from analysis.probes import probe_height, select_probes  # noqa: E402
 from disintegration.checkpoint import latest_checkpoint, read_checkpoint, write_checkpoint  # noqa: E402
 from disintegration.config import DEFAULTS, SCHEME_REVISION, validate  # noqa: E402
@@ -67,7 +67,7 @@ from liquid.front import FrontIntegrator, PowerLaw  # noqa: E402
 from liquid.pores import FrontPoreState, PoreSampling, wetted_porosity  # noqa: E402
 from params import ParameterError  # noqa: E402
 from swelling.surface import available_surface_fraction  # noqa: E402
-from yade_scripts.bridge import ProgressLog, Spheres, check_threads, contact_arrays, force_collider_rerun, save_state, sphere_arrays, sphere_ids, vector_rows  # noqa: E402
+from yade_scripts.bridge import Spheres, check_threads, contact_arrays, force_collider_rerun, save_state, sphere_arrays, sphere_ids, vector_rows  # noqa: E402
 
 
 class InvalidSimulation(RuntimeError):
@@ -650,6 +650,7 @@ t_max = time_of_max(t, s, cfg.stop_rel_tol) if len(t) else math.nan
 rel = df["released_fraction"].to_numpy()
 t50 = float(t[np.argmax(rel >= 0.5)]) if np.any(rel >= 0.5) else None
 wall = counters["wall_before"] + time.time() - T_START
+dem_counted = wall - counters.get("dem_wall_uncounted_s", 0.0)  # the wall time over which DEM time was counted
 results = {
     "threads": O.numThreads,
     "git_commits_all_segments": COMMITS,
@@ -672,7 +673,7 @@ results = {
     "peak_rss_mb": resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024.0,  # of this segment's YADE process (Linux: kB)
     "relaxations_capped": counters.get("relax_capped", 0),
     "dem_wall_s": counters.get("dem_wall_s", 0.0),  # wall_s - dem_wall_s is the driver's Python work
-    "dem_wall_covers_s": wall - counters.get("dem_wall_uncounted_s", 0.0),  # the wall time dem_wall_s was counted over
+    "dem_wall_covers_s": dem_counted,
     "diffusivity_for_t_star_m2_s": D_MAIN,
     "z": cfg.z,
 }
@@ -689,8 +690,8 @@ write_json(OUT / "manifest.json", man)
 shutil.rmtree(OUT / "checkpoint", ignore_errors=True)
 log(
     f"done ({stop_reason}): t_max = {t_max:.3g} s, T*_max = {results['t_star_max']:.4g}, released {100 * results['released_fraction_final']:.1f} %, "
-    f"{counters['dem_steps']} DEM steps, {wall:.1f} s wall ({100 * counters.get('dem_wall_s', 0.0) / max(wall - counters.get('dem_wall_uncounted_s', 0.0), 1e-9):.0f} % of it in DEM"
-    + (f", of the {wall - counters['dem_wall_uncounted_s']:.0f} s where DEM time was counted)" if counters.get("dem_wall_uncounted_s") else ")"),
+    f"{counters['dem_steps']} DEM steps, {wall:.1f} s wall ({100 * counters.get('dem_wall_s', 0.0) / max(dem_counted, 1e-9):.0f} % of "
+    + (f"the {dem_counted:.0f} s where DEM time was counted" if dem_counted < wall else "it") + " in DEM)",
     1.0,
 )
 log.close()
