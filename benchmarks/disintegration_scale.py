@@ -37,6 +37,7 @@ import pandas as pd
 from analysis.outputs import PROJECT_ROOT, write_csv
 from analysis.validation import COMPACTION_REDUCED_SCALE, SECTIONS, _md_table, write_section
 from analysis.yade_runner import run_script
+from benchmarks.schemes import current_revision
 
 TARGET_S = 45 * 60
 TARGET_MB = 2048
@@ -46,7 +47,8 @@ FORMULATION = "PH101_e15"
 def _window(name: str, state: Path, workdir: Path, window: float, threads: int, rerun: bool) -> dict:
     out = workdir / name
     p = dict(state=str(state), out=str(out), liquid_mode="power_law", end_time=window, stop="end_time", snapshot_interval=0.0, vtk=False, threads=threads)
-    if out.exists() and (rerun or not (out / "manifest.json").exists() or json.loads((out / "manifest.json").read_text())["parameters"]["end_time"] != window):
+    stale = not (out / "manifest.json").exists() or json.loads((out / "manifest.json").read_text())["parameters"]["end_time"] != window
+    if out.exists() and (rerun or stale or not current_revision(out, p)):  # older scheme numerics run again
         shutil.rmtree(out)
     if not (out / "manifest.json").exists():
         res = run_script("disintegrate.py", p, workdir / f"{name}.job", threads=threads)
