@@ -87,6 +87,7 @@ def test_thesis_trends_report_what_holds_and_what_cannot_be_checked_yet():
 
 def test_disintegration_scale_bench_measures_ratios_and_labels_the_projection(tmp_path):
     from benchmarks import disintegration_scale as dscale
+    from disintegration.config import SCHEME_REVISION
 
     comp = tmp_path / "comp"
     for name in (f"PH101_e15_scale{validation.COMPACTION_REDUCED_SCALE}", "PH101_e15_full"):
@@ -96,7 +97,7 @@ def test_disintegration_scale_bench_measures_ratios_and_labels_the_projection(tm
     def window(name, n, steps, wall, rss):
         d = tmp_path / "bench" / name
         d.mkdir(parents=True)
-        results = {"particles": {"PH101": n}, "threads": 2, "updates": 10, "peak_rss_mb": rss}
+        results = {"particles": {"PH101": n}, "threads": 2, "updates": 10, "peak_rss_mb": rss, "scheme_revisions_all_segments": [SCHEME_REVISION["quasistatic"]]}
         man = {"parameters": {"end_time": 0.5}, "results": results, "dem_steps": steps, "wall_s": wall, "git_commit": "abc"}
         (d / "manifest.json").write_text(json.dumps(man))
 
