@@ -54,3 +54,32 @@ def probe_height(positions, probes, attached=None):
     if attached is not None:
         idx = idx[np.asarray(attached, bool)[idx]]
     return float(p[idx, 2].mean()) if idx.size else float("nan")
+
+
+def probe_displacement(positions, probes, z0, attached=None):
+    """Mean z displacement [m] of the probe particles still attached, nan if none.
+
+    Averaging each probe's own displacement ``z - z0`` rather than the probe
+    heights keeps the curve continuous when a probe leaves the tablet or a
+    loose one touches it again: the probes of a layer differ in height by up
+    to a particle diameter, so the mean *height* jumps by that much over the
+    number of probes whenever the attached set changes (a 4 % spike on a
+    400-sphere tablet), while their displacements hardly differ.
+
+    Parameters
+    ----------
+    positions : (N, 3) array_like
+        Particle centres now [m].
+    probes : array_like of int
+        Indices of the probe particles.
+    z0 : array_like
+        Their heights at the start, one per probe [m].
+    attached : (N,) array_like of bool, optional
+        Particles of the connected tablet.
+    """
+    p = np.asarray(positions, float)
+    idx = np.asarray(probes, dtype=np.int64)
+    dz = p[idx, 2] - np.asarray(z0, float)
+    if attached is not None:
+        dz = dz[np.asarray(attached, bool)[idx]]
+    return float(dz.mean()) if dz.size else float("nan")

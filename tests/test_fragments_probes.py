@@ -56,3 +56,19 @@ def test_probes_ignore_a_sphere_knocked_off_the_tablet():
     front, back = probes.select_probes(pos, d, attached=attached)
     assert loose not in front and len(front) == 7 * 7 * 2 and len(back) == 11 * 11 * 2
     assert probes.probe_height(pos, front, attached) == pytest.approx(3.5 * d)
+
+
+def test_probe_displacement_does_not_jump_when_a_probe_reattaches():
+    """Three probes at different heights, all risen by 2 um; the high one is off the tablet, then back on it."""
+    z0 = np.array([10.0e-6, 40.0e-6, 90.0e-6])
+    pos = np.zeros((4, 3))
+    pos[:3, 2] = z0 + 2.0e-6
+    pos[3, 2] = 5.0e-6  # not a probe
+    attached = np.array([True, True, False, True])
+    probe_idx = np.array([0, 1, 2])
+    off = probes.probe_displacement(pos, probe_idx, z0, attached)
+    on = probes.probe_displacement(pos, probe_idx, z0, np.ones(4, bool))
+    assert off == pytest.approx(2.0e-6, rel=1e-12) and on == pytest.approx(2.0e-6, rel=1e-12)
+    # the mean height, by contrast, jumps by 146/3 - 27 = 21.7 um: the spike this rule removes
+    assert probes.probe_height(pos, probe_idx, np.ones(4, bool)) - probes.probe_height(pos, probe_idx, attached) == pytest.approx(146.0e-6 / 3 - 27.0e-6, rel=1e-12)
+    assert np.isnan(probes.probe_displacement(pos, probe_idx, z0, np.zeros(4, bool)))

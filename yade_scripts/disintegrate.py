@@ -57,7 +57,7 @@ import params  # noqa: E402
 from analysis.curves import normalised_time  # noqa: E402
 from analysis.fragments import fragment_summary  # noqa: E402
 from analysis.outputs import ProgressLog, atomic_path, git_commit, manifest, write_csv, write_json  # noqa: E402
-from analysis.probes import probe_height, select_probes  # noqa: E402
+from analysis.probes import probe_displacement, probe_height, select_probes  # noqa: E402
 from disintegration.checkpoint import latest_checkpoint, read_checkpoint, write_checkpoint  # noqa: E402
 from disintegration.config import DEFAULTS, SCHEME_REVISION, validate  # noqa: E402
 from disintegration.fronts import ModelFront, PowerLawFront  # noqa: E402
@@ -259,6 +259,11 @@ if resume_from:
     swell.restore({k: arrays[k] for k in ("tau", "swell_start", "f_w")})
     probes_front, probes_back = arrays["probes_front"], arrays["probes_back"]
     Z_TOP, H0, EPS0, Z_FRONT0, Z_BACK0 = (meta[k] for k in ("z_top", "h0", "eps0", "front_probe_z0", "back_probe_z0"))
+    if "probe_z0_front_m" in arrays:
+        PROBE_Z0_FRONT, PROBE_Z0_BACK = arrays["probe_z0_front_m"], arrays["probe_z0_back_m"]
+    else:  # checkpoints before per-probe start heights: every probe referred to the mean start height (the old rule)
+        PROBE_Z0_FRONT, PROBE_Z0_BACK = np.full(len(probes_front), Z_FRONT0), np.full(len(probes_back), Z_BACK0)
+        log("checkpoint without per-probe start heights: probe displacements refer to the mean start height (mean-height rule)")
 else:
     swell.f_w = available_surface_fraction(pos, rad, pairs, points, thesis_rules=cfg.fw_thesis_rules)
     frag0 = fragment_summary(len(ids), pairs)
@@ -273,6 +278,7 @@ else:
         EPS0 = float(comp_man["results"]["porosity_voxel_final"])
     Z_FRONT0 = probe_height(pos, probes_front)
     Z_BACK0 = probe_height(pos, probes_back)
+    PROBE_Z0_FRONT, PROBE_Z0_BACK = pos[probes_front, 2].copy(), pos[probes_back, 2].copy()
 check_threads(cfg.threads, log)
 log(
     f"disintegration {cfg.formulation}: {len(ids)} spheres, scheme {cfg.scheme}, front {cfg.liquid_mode}"
@@ -357,8 +363,9 @@ def measure(pos, rad, pairs, fn, need_cells):
         if not math.isfinite(r_c):
             keep = cells[1] < rules.max_pore_radius
             r_c = pore_state.r_c = float(cells[1][keep].mean())
-    fz = probe_height(pos, probes_front, in_tab)
-    bz = probe_height(pos, probes_back, in_tab)
+    # face heights: the start height plus the mean displacement of the probes still attached (analysis.probes)
+    fz = Z_FRONT0 + probe_displacement(pos, probes_front, PROBE_Z0_FRONT, in_tab)
+    bz = Z_BACK0 + probe_displacement(pos, probes_back, PROBE_Z0_BACK, in_tab)
     swelling_m = fz - Z_FRONT0 if math.isfinite(fz) else math.nan
     fmag = np.linalg.norm(fn, axis=1) if len(fn) else np.zeros(1)
     row = {
@@ -491,7 +498,8 @@ def checkpoint():
         "git_commits": COMMITS,
         "scheme_revisions": REVISIONS,
     }
-    arrays = {"radius0_m": swell.r0, "mass0_kg": PHYS_MASS0, "inertia0_kg_m2": PHYS_INERTIA0, "probes_front": probes_front, "probes_back": probes_back, **swell.state()}
+    arrays = {"radius0_m": swell.r0, "mass0_kg": PHYS_MASS0, "inertia0_kg_m2": PHYS_INERTIA0, "probes_front": probes_front, "probes_back": probes_back,
+              "probe_z0_front_m": PROBE_Z0_FRONT, "probe_z0_back_m": PROBE_Z0_BACK, **swell.state()}
     write_checkpoint(OUT, save_state, arrays, meta, pd.DataFrame(rows))
 
 
