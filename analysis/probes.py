@@ -56,6 +56,34 @@ def probe_height(positions, probes, attached=None):
     return float(p[idx, 2].mean()) if idx.size else float("nan")
 
 
+def still_attached(probes, attached, lost):
+    """Probe mask of the probes attached now and never detached before; updates ``lost`` in place.
+
+    A probe that has left the tablet is out for good: a loose particle that
+    touches the tablet again has moved on its own (it hovered off the face),
+    and letting it back in makes one-update spikes in the face swelling.
+
+    Parameters
+    ----------
+    probes : array_like of int
+        Indices of the probe particles.
+    attached : (N,) array_like of bool
+        Particles of the connected tablet now.
+    lost : (len(probes),) ndarray of bool
+        Probes that have left the tablet at some earlier update (updated).
+
+    Returns
+    -------
+    (N,) ndarray of bool
+        ``attached`` with every lost probe cleared, for :func:`probe_displacement`.
+    """
+    idx = np.asarray(probes, dtype=np.int64)
+    att = np.asarray(attached, bool).copy()
+    lost |= ~att[idx]
+    att[idx[lost]] = False
+    return att
+
+
 def probe_displacement(positions, probes, z0, attached=None):
     """Mean z displacement [m] of the probe particles still attached, nan if none.
 

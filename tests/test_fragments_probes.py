@@ -72,3 +72,19 @@ def test_probe_displacement_does_not_jump_when_a_probe_reattaches():
     # the mean height, by contrast, jumps by 146/3 - 27 = 21.7 um: the spike this rule removes
     assert probes.probe_height(pos, probe_idx, np.ones(4, bool)) - probes.probe_height(pos, probe_idx, attached) == pytest.approx(146.0e-6 / 3 - 27.0e-6, rel=1e-12)
     assert np.isnan(probes.probe_displacement(pos, probe_idx, z0, np.zeros(4, bool)))
+
+
+def test_a_probe_that_left_the_tablet_stays_out():
+    probe_idx = np.array([0, 1, 2])
+    lost = np.zeros(3, bool)
+    z0 = np.zeros(3)
+    pos = np.zeros((4, 3))
+    pos[:, 2] = [2.0e-6, 2.0e-6, 2.0e-6, 0.0]
+    att = probes.still_attached(probe_idx, np.array([True, True, True, True]), lost)
+    assert att.all() and not lost.any()
+    att = probes.still_attached(probe_idx, np.array([True, True, False, True]), lost)  # probe 2 floats off ...
+    assert list(lost) == [False, False, True] and not att[2]
+    pos[2, 2] = 30.0e-6  # ... rises on its own and touches the tablet again
+    att = probes.still_attached(probe_idx, np.array([True, True, True, True]), lost)
+    assert not att[2] and att[3]  # still out; other particles untouched
+    assert probes.probe_displacement(pos, probe_idx, z0, att) == pytest.approx(2.0e-6, rel=1e-12)

@@ -57,7 +57,7 @@ import params  # noqa: E402
 from analysis.curves import normalised_time  # noqa: E402
 from analysis.fragments import fragment_summary  # noqa: E402
 from analysis.outputs import ProgressLog, atomic_path, git_commit, manifest, write_csv, write_json  # noqa: E402
-from analysis.probes import probe_displacement, probe_height, select_probes  # noqa: E402
+from analysis.probes import probe_displacement, probe_height, select_probes, still_attached  # noqa: E402
 from disintegration.checkpoint import latest_checkpoint, read_checkpoint, write_checkpoint  # noqa: E402
 from disintegration.config import DEFAULTS, SCHEME_REVISION, validate  # noqa: E402
 from disintegration.fronts import ModelFront, PowerLawFront  # noqa: E402
@@ -261,8 +261,10 @@ if resume_from:
     Z_TOP, H0, EPS0, Z_FRONT0, Z_BACK0 = (meta[k] for k in ("z_top", "h0", "eps0", "front_probe_z0", "back_probe_z0"))
     if "probe_z0_front_m" in arrays:
         PROBE_Z0_FRONT, PROBE_Z0_BACK = arrays["probe_z0_front_m"], arrays["probe_z0_back_m"]
+        PROBE_LOST_FRONT, PROBE_LOST_BACK = arrays["probe_lost_front"].astype(bool), arrays["probe_lost_back"].astype(bool)
     else:  # checkpoints before per-probe start heights: every probe referred to the mean start height (the old rule)
         PROBE_Z0_FRONT, PROBE_Z0_BACK = np.full(len(probes_front), Z_FRONT0), np.full(len(probes_back), Z_BACK0)
+        PROBE_LOST_FRONT, PROBE_LOST_BACK = np.zeros(len(probes_front), bool), np.zeros(len(probes_back), bool)
         log("checkpoint without per-probe start heights: probe displacements refer to the mean start height (mean-height rule)")
 else:
     swell.f_w = available_surface_fraction(pos, rad, pairs, points, thesis_rules=cfg.fw_thesis_rules)
@@ -279,6 +281,7 @@ else:
     Z_FRONT0 = probe_height(pos, probes_front)
     Z_BACK0 = probe_height(pos, probes_back)
     PROBE_Z0_FRONT, PROBE_Z0_BACK = pos[probes_front, 2].copy(), pos[probes_back, 2].copy()
+    PROBE_LOST_FRONT, PROBE_LOST_BACK = np.zeros(len(probes_front), bool), np.zeros(len(probes_back), bool)
 check_threads(cfg.threads, log)
 log(
     f"disintegration {cfg.formulation}: {len(ids)} spheres, scheme {cfg.scheme}, front {cfg.liquid_mode}"
@@ -364,8 +367,9 @@ def measure(pos, rad, pairs, fn, need_cells):
             keep = cells[1] < rules.max_pore_radius
             r_c = pore_state.r_c = float(cells[1][keep].mean())
     # face heights: the start height plus the mean displacement of the probes still attached (analysis.probes)
-    fz = Z_FRONT0 + probe_displacement(pos, probes_front, PROBE_Z0_FRONT, in_tab)
-    bz = Z_BACK0 + probe_displacement(pos, probes_back, PROBE_Z0_BACK, in_tab)
+    # (a probe that has left the tablet stays out: analysis.probes.still_attached)
+    fz = Z_FRONT0 + probe_displacement(pos, probes_front, PROBE_Z0_FRONT, still_attached(probes_front, in_tab, PROBE_LOST_FRONT))
+    bz = Z_BACK0 + probe_displacement(pos, probes_back, PROBE_Z0_BACK, still_attached(probes_back, in_tab, PROBE_LOST_BACK))
     swelling_m = fz - Z_FRONT0 if math.isfinite(fz) else math.nan
     fmag = np.linalg.norm(fn, axis=1) if len(fn) else np.zeros(1)
     row = {
@@ -499,7 +503,8 @@ def checkpoint():
         "scheme_revisions": REVISIONS,
     }
     arrays = {"radius0_m": swell.r0, "mass0_kg": PHYS_MASS0, "inertia0_kg_m2": PHYS_INERTIA0, "probes_front": probes_front, "probes_back": probes_back,
-              "probe_z0_front_m": PROBE_Z0_FRONT, "probe_z0_back_m": PROBE_Z0_BACK, **swell.state()}
+              "probe_z0_front_m": PROBE_Z0_FRONT, "probe_z0_back_m": PROBE_Z0_BACK,
+              "probe_lost_front": PROBE_LOST_FRONT, "probe_lost_back": PROBE_LOST_BACK, **swell.state()}
     write_checkpoint(OUT, save_state, arrays, meta, pd.DataFrame(rows))
 
 
