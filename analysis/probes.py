@@ -88,11 +88,12 @@ def probe_displacement(positions, probes, z0, attached=None):
     """Mean z displacement [m] of the probe particles still attached, nan if none.
 
     Averaging each probe's own displacement ``z - z0`` rather than the probe
-    heights keeps the curve continuous when a probe leaves the tablet or a
-    loose one touches it again: the probes of a layer differ in height by up
-    to a particle diameter, so the mean *height* jumps by that much over the
-    number of probes whenever the attached set changes (a 4 % spike on a
-    400-sphere tablet), while their displacements hardly differ.
+    heights keeps the curve continuous when a probe leaves the tablet: the
+    probes of a layer differ in height by up to a particle diameter, so the
+    mean *height* steps by up to that over the number of probes whenever the
+    attached set changes, while their displacements hardly differ.  (The
+    one-update spikes of the 400-sphere demo came from loose probes touching
+    the face again; :func:`still_attached` keeps those out.)
 
     Parameters
     ----------
