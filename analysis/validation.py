@@ -406,6 +406,13 @@ def _finished(run: Path, p: dict) -> bool:
     return _same_parameters(run, {k: v for k, v in p.items() if k not in ("out", "resume")})
 
 
+DISINTEGRATION_REPORTED = [
+    "stop_reason", "swelling_max_um", "wetted_at_t_max", "t_max_thickness_s", "thickness_swelling_max_um",
+    "thickness_max_confirmed", "dt_safety", "radius_step_minor", "peak_rss_mb", "scheme_revisions", "git_commit",
+]
+"""Columns of the docs/validation.md table beyond the CSV's DISINTEGRATION_COLUMNS."""
+
+
 def disintegration_runs(compaction_dir: Path, workdir: Path, jobs: int = 2, reuse_only: bool = False, only: str | None = None, threads: int = 1):
     """Run (or reuse) the validation disintegrations; returns the table and the names still missing.
 
@@ -437,8 +444,8 @@ def disintegration_runs(compaction_dir: Path, workdir: Path, jobs: int = 2, reus
         man = json.loads((run / "manifest.json").read_text())
         r = man["results"]
         f = params.load_formulation(man["compaction"]["formulation"])
-        thick_t_max, thick_max, thick_confirmed = _thickness_maximum(run, man["parameters"].get("stop_rel_tol", 0.01))
-        ts = pd.read_csv(run / "timeseries.csv", usecols=["time_s", "wetted_fraction"])
+        ts = pd.read_csv(run / "timeseries.csv")
+        thick_t_max, thick_max, thick_confirmed = _thickness_maximum(run, man["parameters"].get("stop_rel_tol", 0.01), ts)
         wetted_at_max = float(np.interp(r["t_max_s"], ts["time_s"], ts["wetted_fraction"]))
         rows.append(
             {
@@ -468,15 +475,16 @@ def disintegration_runs(compaction_dir: Path, workdir: Path, jobs: int = 2, reus
                 "git_commit": man["git_commit"][:12],
             }
         )
-    return pd.DataFrame(rows, columns=DISINTEGRATION_COLUMNS + ["stop_reason", "swelling_max_um", "wetted_at_t_max", "t_max_thickness_s", "thickness_swelling_max_um", "thickness_max_confirmed", "run", "dt_safety", "radius_step_minor", "peak_rss_mb", "scheme_revisions", "git_commit"]), missing
+    return pd.DataFrame(rows, columns=DISINTEGRATION_COLUMNS + ["run"] + DISINTEGRATION_REPORTED), missing
 
 
-def _thickness_maximum(run: Path, rel_tol: float) -> tuple[float, float, bool]:
+def _thickness_maximum(run: Path, rel_tol: float, ts: pd.DataFrame | None = None) -> tuple[float, float, bool]:
     """Time [s] and size [m] of the maximum of the two-face thickness swelling of a finished run, and whether
-    it is confirmed (the runs stop on the front-face rule: a maximum in the last tenth of the run is not)."""
+    it is confirmed (the runs stop on the front-face rule: a maximum in the last tenth of the run is not).
+    ``ts``: the run's time series, if already read."""
     from .curves import thickness_swelling, time_of_max
 
-    ts = pd.read_csv(run / "timeseries.csv")
+    ts = pd.read_csv(run / "timeseries.csv") if ts is None else ts
     ok = np.isfinite(ts["front_probe_z_m"]) & np.isfinite(ts["back_probe_z_m"])
     if ok.sum() < 2:
         return math.nan, math.nan, False
@@ -610,7 +618,7 @@ def disintegration_section(compaction_dir: Path, workdir: Path, jobs: int = 2, r
     done = f"{len(table)} of {len(table) + len(missing)} planned runs are finished."
     todo = f" Not finished yet (the command runs them, resuming from their checkpoints): {', '.join(missing)}." if missing else ""
     todo += _progress_text(workdir, missing)
-    body = _md_table(table[DISINTEGRATION_COLUMNS + ["stop_reason", "swelling_max_um", "wetted_at_t_max", "t_max_thickness_s", "thickness_swelling_max_um", "thickness_max_confirmed", "dt_safety", "radius_step_minor", "peak_rss_mb", "scheme_revisions", "git_commit"]]) if len(table) else "(no finished run yet)"
+    body = _md_table(table[DISINTEGRATION_COLUMNS + DISINTEGRATION_REPORTED]) if len(table) else "(no finished run yet)"
     trends = "\n".join(f"- {t}" for t in thesis_trends(table))
     return f"""## Disintegration (Table 5.3 formulations, power-law and model fronts)
 
