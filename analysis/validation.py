@@ -760,6 +760,15 @@ def _relaxation_text(df: pd.DataFrame, bench_dir: Path) -> str:
             f"Equal numerical masses (`relax_mass = \"equal\"`) need {q.dem_steps / e.dem_steps:.2f}x fewer steps than the default "
             f"but move the curve by {100 * e.rmse_vs_quasistatic:.1f} % RMSE{own}, so they stay an option."
         )
+    if "quasistatic_no_floor" in df.index:
+        r = df.loc["quasistatic_no_floor"]
+        res = json.loads((bench_dir / "quasistatic" / "manifest.json").read_text())["results"]
+        parts.append(
+            f"Force floor of the relaxation (`relax_force_floor`, scheme revision 3): without it (revision 2's criterion) the bench takes "
+            f"{r.dem_steps / q.dem_steps:.2f}x the DEM steps of the default for a curve {100 * r.rmse_vs_quasistatic:.2f} % RMSE away; "
+            f"the floor ended {res.get('relaxations_floored', 0)} of the default's {res['updates']} relaxations "
+            "(it acts once the tablet has loosened, see the disintegration section)."
+        )
     return " ".join(parts)
 
 

@@ -51,6 +51,8 @@ SCHEMES = {
     "quasistatic_dt_safety_0.3": {"dt_safety": 0.3},
     "quasistatic_equal_mass": {"relax_mass": "equal"},
     "quasistatic_equal_mass_half_step": {"relax_mass": "equal", **{k: DEFAULTS[k] / 2 for k in STEP_BOUNDS}},
+    # extra row: the relaxation without the force floor (scheme revision 2's criterion)
+    "quasistatic_no_floor": {"relax_force_floor": 0.0},
     "realtime_1e5": {"scheme": "realtime", "update_steps": 100000},
     "realtime_5e4": {"scheme": "realtime", "update_steps": 50000},
     "realtime_1e4": {"scheme": "realtime", "update_steps": 10000},
@@ -70,7 +72,7 @@ def run(workdir: Path, window: float, particles: int) -> tuple[pd.DataFrame, dic
         out = workdir / name
         p = dict(state=str(compact), out=str(out), end_time=window, stop="end_time", snapshot_interval=0.0, vtk=False, voxel_resolution=50, porosity_every=5, **extra)
         jobs[name] = (p, out)
-    order = ["realtime_1e4", "realtime_5e4", "quasistatic", "quasistatic_half_step", "quasistatic_half_tol", "quasistatic_double_step", "quasistatic_dt_safety_0.3", "quasistatic_equal_mass", "quasistatic_equal_mass_half_step", "realtime_1e5"]
+    order = ["realtime_1e4", "realtime_5e4", "quasistatic", "quasistatic_half_step", "quasistatic_half_tol", "quasistatic_double_step", "quasistatic_dt_safety_0.3", "quasistatic_equal_mass", "quasistatic_equal_mass_half_step", "quasistatic_no_floor", "realtime_1e5"]
     # the two long real-time runs side by side, the short quasi-static ones one after another beside them
     with ThreadPoolExecutor(max_workers=3) as pool:
         futs = {n: pool.submit(run_or_reuse, n, *jobs[n], workdir) for n in order}
@@ -79,7 +81,7 @@ def run(workdir: Path, window: float, particles: int) -> tuple[pd.DataFrame, dic
 
 
 COMMON = ("scheme", "end_time", "liquid_mode")
-COMPARED = {"quasistatic": COMMON + STEP_BOUNDS + ("relax_tol", "relax_damping", "relax_mass", "dt_safety"), "realtime": COMMON + ("update_steps", "rt_dt")}
+COMPARED = {"quasistatic": COMMON + STEP_BOUNDS + ("relax_tol", "relax_damping", "relax_force_floor", "relax_mass", "dt_safety"), "realtime": COMMON + ("update_steps", "rt_dt")}
 
 
 def _same_parameters(out: Path, p: dict) -> bool:

@@ -26,6 +26,23 @@ Schemes
     1.8x the DEM steps for a front-face swelling curve within 0.95 % RMSE
     (0.02: 0.35 %, 0.08: 1.8 %).
 
+    YADE's unbalanced force is relative to the mean contact force, which
+    falls by orders of magnitude as a swelling tablet loosens (to 1e-4 of the
+    compact's in the PH101 + 5 % and 8 % CCS validation runs); relaxations
+    then ran into ``relax_max_steps`` (5,000 steps) while the swelling moved
+    by 0.05 um per update.  Since scheme revision 3 a relaxation also ends
+    when the mean residual force is below ``relax_tol`` x
+    ``relax_force_floor`` (0.1) x the compact's mean contact force at t = 0
+    (:func:`disintegration.macro.relaxation_converged`; 0 turns it off).
+    Measured from the PH101 + 5 % CCS power-law validation checkpoint at
+    t = 15.5 s (3,816 spheres, mean contact force 1e-4 of the compact's):
+    over ten 0.1 s updates the floor ended every relaxation after 300-375
+    steps, against 5,000 capped ones without it, and moved the front-face
+    swelling by at most 0.006 um (of 131 um), the probe thickness by 0.08 um
+    and the tablet height by 0.11 um.  The contact forces it leaves are
+    larger (mean 4e-5 N against 2e-7 N, both small against the compact's
+    3.2e-3 N): ``force_mean_N`` of a loosened tablet reflects the floor.
+
     The minor materials (all but the formulation's main one: the
     disintegrant) have their own bound, ``radius_step_minor`` = 4 %.  A
     freshly wetted CCS particle grows about 20x faster, relative to its size,
@@ -84,12 +101,14 @@ WETTED_POROSITY = ("cells", "voxel")
 RELAX_MASSES = ("equal", "scaled")
 SOURCE = "readParamsFromTable / yade-batch table"
 
-SCHEME_REVISION = {"quasistatic": 2, "realtime": 1}
+SCHEME_REVISION = {"quasistatic": 3, "realtime": 1}
 """Numerics revision of each scheme, recorded in every manifest (``results.scheme_revision``).
 
 Bumped when the code changes what a scheme computes for the same parameters,
 so benchmarks re-run instead of reusing older runs.  quasistatic 2: the DEM
 time step follows the growing masses (revision 1 kept the start value).
+quasistatic 3: the relaxation also ends when the mean residual force is
+below ``relax_tol`` times the force floor (``relax_force_floor``).
 """
 
 DEFAULTS = dict(
@@ -127,6 +146,7 @@ DEFAULTS = dict(
     relax_max_steps=5000,
     relax_chunk=25,
     relax_damping=0.5,
+    relax_force_floor=0.1,
     relax_mass="scaled",
     dt_safety=0.45,
     # realtime
@@ -181,6 +201,7 @@ class DisintegrationConfig:
     relax_max_steps: int
     relax_chunk: int
     relax_damping: float
+    relax_force_floor: float
     relax_mass: str
     dt_safety: float
     rt_dt: float
@@ -355,6 +376,7 @@ def _validate(raw: dict) -> DisintegrationConfig:
         relax_max_steps=_num(p, "relax_max_steps", 1, 1e8, integer=True),
         relax_chunk=_num(p, "relax_chunk", 1, 1e5, integer=True),
         relax_damping=_num(p, "relax_damping", 0.0, 0.99),
+        relax_force_floor=_num(p, "relax_force_floor", 0.0, 1.0),
         relax_mass=_choice(p, "relax_mass", RELAX_MASSES),
         dt_safety=_num(p, "dt_safety", 0.0, 1.0, lo_open=True),
         rt_dt=_num(p, "rt_dt", 0.0, 1e-3, lo_open=True),

@@ -135,6 +135,40 @@ def choose_interval(front, swelling: ParticleSwelling, depth_of_particles, *, ra
     return float(dt)
 
 
+def relaxation_converged(unbalanced, residual_mean_N, tol, force_floor_N):
+    """Has a quasi-static relaxation converged?
+
+    YADE's unbalanced force is the mean resultant force on a particle divided
+    by the mean contact force.  While a swelling tablet loosens its contact
+    forces fall by orders of magnitude (to 1e-4 of the compact's in the PH101
+    + CCS validation runs), and the same ratio then asks for ever smaller
+    absolute residuals: relaxations ran into their step cap while the swelling
+    changed by 0.01 um per update.  So the residual is judged against the
+    larger of the mean contact force and a fixed floor: converged when
+    ``unbalanced < tol`` or ``residual_mean_N < tol * force_floor_N``.
+
+    Parameters
+    ----------
+    unbalanced : float
+        YADE's ``unbalancedForce()`` [-].
+    residual_mean_N : float or None
+        Mean magnitude of the resultant force on the particles [N]; only
+        needed (and may be None) when ``unbalanced >= tol``.
+    tol : float
+        Relaxation tolerance ``relax_tol`` [-].
+    force_floor_N : float
+        Floor of the force scale [N] (``relax_force_floor`` times the mean
+        contact force of the compact at t = 0); 0 disables it.
+
+    Returns
+    -------
+    bool
+    """
+    if unbalanced < tol:
+        return True
+    return force_floor_N > 0 and residual_mean_N is not None and residual_mean_N < tol * force_floor_N
+
+
 class StopRule:
     """When has the swelling maximum passed?
 

@@ -8,7 +8,7 @@ import pandas as pd
 import pytest
 
 import params
-from disintegration import ModelFront, ParticleSwelling, PowerLawFront, StopRule, choose_interval, validate, z_for
+from disintegration import ModelFront, ParticleSwelling, PowerLawFront, StopRule, choose_interval, relaxation_converged, validate, z_for
 from disintegration.checkpoint import latest_checkpoint, read_checkpoint, write_checkpoint
 from liquid.cells import pore_cells, solid_angles
 from liquid.front import FrontIntegrator, PowerLaw
@@ -46,6 +46,7 @@ def test_defaults_validate_with_a_compaction_folder(compact_folder):
         ({"cells_every": 3, "liquid_mode": "model"}, ["cells_every = 3"]),
         ({"dt_min": 1.0, "dt_max": 0.1}, ["dt_min = 1.0", "dt_max"]),
         ({"threads": 0}, ["threads = 0"]),
+        ({"relax_force_floor": 2.0}, ["relax_force_floor = 2.0", "[0.0, 1.0]"]),
         ({"bogus": 1}, ["bogus", "unknown parameter"]),
     ],
 )
@@ -149,6 +150,22 @@ def test_choose_interval_respects_every_bound():
     dt_per = choose_interval(front, sw, np.array([10e-6, 60e-6, 70e-6, 400e-6]), **dict(kw, radius_step=per))
     assert dt_per == pytest.approx(min(front.law.time_to_depth(79e-6), float(np.min(per[:3] / rates))), rel=1e-12)
     assert dt_per > dt_ccs
+
+
+def test_relaxation_converges_on_the_ratio_or_below_the_force_floor():
+    tol, floor = 0.04, 1e-4  # [-], [N]
+    # the ratio criterion alone, whatever the residual (not even needed)
+    assert relaxation_converged(0.039, None, tol, floor)
+    assert relaxation_converged(0.039, 1.0, tol, 0.0)
+    # a loose tablet: ratio above tol, but the residual is far below tol x floor
+    assert relaxation_converged(0.07, 1e-7, tol, floor)
+    # the floor is strict and scales with tol (halving tol halves the absolute bound too)
+    assert not relaxation_converged(0.07, tol * floor, tol, floor)
+    assert relaxation_converged(0.07, 0.999 * tol * floor, tol, floor)
+    assert not relaxation_converged(0.07, 0.6 * tol * floor, tol / 2, floor)
+    # floor 0 (disabled) or residual unknown: only the ratio counts
+    assert not relaxation_converged(0.07, 1e-12, tol, 0.0)
+    assert not relaxation_converged(0.07, None, tol, floor)
 
 
 def test_stop_rule_waits_after_the_maximum():

@@ -120,6 +120,12 @@ def test_outputs_and_manifest(quasistatic):
     man = json.loads((quasistatic / "manifest.json").read_text())
     assert 0 < man["results"]["dem_wall_s"] < man["wall_s"]
     assert man["results"]["dem_wall_covers_s"] == pytest.approx(man["wall_s"], rel=1e-9)  # counted from the start
+    # relaxations ended by the force floor: counted per row and in the manifest; its force scale is the t = 0 mean contact force
+    floored = ts["relax_floored"].to_numpy()
+    assert np.all(np.diff(floored) >= 0) and floored[0] == 0
+    assert man["results"]["relaxations_floored"] == floored[-1]
+    log = (quasistatic / "log.txt").read_text()
+    assert f"x {man['parameters']['relax_force_floor']:g} x {ts['force_mean_N'].iloc[0]:.3g} N (force floor)" in log
 
 
 GROW = """

@@ -79,6 +79,11 @@ class Spheres:
         """(N, 3) [m/s]."""
         return vector_rows([s.vel for s in self.states])
 
+    def mean_force(self):
+        """Mean magnitude of the resultant force on these spheres [N] (the numerator of YADE's unbalanced force)."""
+        f = vector_rows([O.forces.f(int(i), True) for i in self.ids])
+        return float(np.linalg.norm(f, axis=1).mean()) if len(f) else 0.0
+
     def stop(self):
         """Set every velocity and angular velocity to zero."""
         for s in self.states:

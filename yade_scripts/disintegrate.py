@@ -61,7 +61,7 @@ from analysis.probes import probe_displacement, probe_height, select_probes, sti
 from disintegration.checkpoint import latest_checkpoint, read_checkpoint, write_checkpoint  # noqa: E402
 from disintegration.config import DEFAULTS, SCHEME_REVISION, validate  # noqa: E402
 from disintegration.fronts import ModelFront, PowerLawFront  # noqa: E402
-from disintegration.macro import ParticleSwelling, StopRule, choose_interval  # noqa: E402
+from disintegration.macro import ParticleSwelling, StopRule, choose_interval, relaxation_converged  # noqa: E402
 from liquid.cells import pore_cells as triangulate  # noqa: E402
 from liquid.front import FrontIntegrator, PowerLaw  # noqa: E402
 from liquid.pores import FrontPoreState, PoreSampling, wetted_porosity  # noqa: E402
@@ -404,6 +404,7 @@ def measure(pos, rad, pairs, fn, need_cells):
         "dem_steps": counters["dem_steps"],
         "relax_steps": counters["relax_steps_last"] if "relax_steps_last" in counters else 0,
         "relax_capped": counters.get("relax_capped", 0),
+        "relax_floored": counters.get("relax_floored", 0),
         "unbalanced_force": float(utils.unbalancedForce()),
         "dem_dt_s": O.dt,
         "wall_s": counters["wall_before"] + time.time() - T_START,
@@ -531,12 +532,20 @@ def run_dem(n):
 
 
 def relax():
-    """Quasi-static relaxation: run DEM until the unbalanced force is below relax_tol (or the step cap)."""
+    """Quasi-static relaxation: run DEM until the residual force is below relax_tol times
+    max(mean contact force, force floor) (macro.relaxation_converged), or the step cap."""
     n = 0
+    floor = cfg.relax_force_floor * FORCE_REF_N
     while n < cfg.relax_max_steps:
         run_dem(cfg.relax_chunk)
         n += cfg.relax_chunk
-        if n >= cfg.relax_min_steps and utils.unbalancedForce() < cfg.relax_tol:
+        if n < cfg.relax_min_steps:
+            continue
+        ub = utils.unbalancedForce()
+        if ub < cfg.relax_tol:
+            break
+        if floor > 0 and relaxation_converged(ub, SPH.mean_force(), cfg.relax_tol, floor):
+            counters["relax_floored"] = counters.get("relax_floored", 0) + 1
             break
     else:
         counters["relax_capped"] = counters.get("relax_capped", 0) + 1
@@ -611,6 +620,10 @@ try:
         check_valid(pos, rad, pairs)
         stop_reason = record_update(pos, rad, pairs, fn)
         checkpoint()
+    # force scale of the relaxation floor: the mean contact force of the compact at t = 0 (kept in the time series)
+    FORCE_REF_N = float(rows[0]["force_mean_N"])
+    if cfg.scheme == "quasistatic" and cfg.relax_force_floor > 0:
+        log(f"relaxation: unbalanced force < {cfg.relax_tol:g}, or mean residual force < {cfg.relax_tol:g} x {cfg.relax_force_floor:g} x {FORCE_REF_N:.3g} N (force floor)")
     while stop_reason is None:
         counters["update"] += 1
         t_old = front.time
@@ -685,6 +698,7 @@ results = {
     "stop_min_hold_s": STOP_MIN_HOLD,
     "peak_rss_mb": resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024.0,  # of this segment's YADE process (Linux: kB)
     "relaxations_capped": counters.get("relax_capped", 0),
+    "relaxations_floored": counters.get("relax_floored", 0),  # ended by the force floor (macro.relaxation_converged)
     "dem_wall_s": counters.get("dem_wall_s", 0.0),  # wall_s - dem_wall_s is the driver's Python work
     "dem_wall_covers_s": dem_counted,
     "diffusivity_for_t_star_m2_s": D_MAIN,
