@@ -649,7 +649,11 @@ runs, whose column shows the main bound). `scheme_revisions` lists the quasi-sta
 segment of a run: 1 kept the DEM time step its process started with, 2 recomputes it from the growing
 masses after every update (about 2x larger once CCS particles have swollen; a run resumed under
 revision 1 also restarted with the larger step, which on PH101 + 2 % CCS halved the relaxation steps per
-update with the same swelling to 0.01 um). Runs that started before b814d90 stopped
+update with the same swelling to 0.01 um), 3 also ends a relaxation once the mean residual force is below
+`relax_tol` x 0.1 x the compact's mean contact force (`relax_force_floor`: in the loosened CCS tablets
+the contact forces fell to 1e-4 of the compact's and revision 2's relaxations hit their 5,000-step cap; from
+the PH101 + 5 % CCS checkpoint at 15.5 s the floor took 300-375 steps per update for the same front-face
+swelling to 0.006 um). Runs that started before b814d90 stopped
 without the rule's minimum wait of one particle swelling time after the maximum (`stop_min_hold`, which only
 matters when the maximum comes early, as in thin tablets). The thesis reports these times only
 as trends (Figures 5.7, 6.10); they are checked on the finished runs:
