@@ -30,7 +30,7 @@ def compact(tmp_path_factory):
 
 
 def disintegrate(compact, tmp, **extra):
-    p = dict(state=str(compact), out=str(tmp / "run"), stop="end_time", voxel_resolution=50, vtk=False, **extra)
+    p = dict(dict(state=str(compact), out=str(tmp / "run"), stop="end_time", voxel_resolution=50, vtk=False), **extra)
     res = run_script("disintegrate.py", p, tmp)
     return res, tmp / "run"
 
@@ -88,6 +88,26 @@ def test_quasistatic_time_step_follows_the_growing_dem_masses(quasistatic):
         assert len(dt) == 1
         assert float(dt.iloc[0]) == pytest.approx(0.45 * np.sqrt(snap["dem_mass_kg"].min() / kp), rel=1e-9)
     assert ts["dem_dt_s"].is_monotonic_increasing  # masses only grow
+
+
+def test_model_front_advances_with_the_pore_state_it_measured(compact, tmp_path):
+    """Eq. 6.1-6.4 on the packing: L^2 = 2 Pc / (eps0 eta) x the integral of K dt, each row's Pc and K being those
+    of the interval that ends at it (from the pore state measured before it); the progress line counts to a finite end."""
+    res, out = disintegrate(compact, tmp_path, liquid_mode="model", stop="max", end_time=0.3, snapshot_interval=0.0)
+    assert res.returncode == 0, res.stdout_path.read_text()[-3000:]
+    ts = pd.read_csv(out / "timeseries.csv")
+    man = json.loads((out / "manifest.json").read_text())
+    eta, eps0 = params.load_liquid().water.viscosity, man["results"]["eps0"]
+    assert len(ts) >= 4 and ts["time_s"].iloc[-1] == pytest.approx(0.3)
+    steps = ts.iloc[1:]  # row 0 is t = 0, before any interval
+    assert np.all(np.isfinite(steps[["r_c_m", "capillary_pressure_Pa", "permeability_m2"]].to_numpy()))
+    assert np.all(steps["capillary_pressure_Pa"] > 0) and np.all(steps["permeability_m2"] > 0)
+    k_integral = np.cumsum(steps["permeability_m2"].to_numpy() * np.diff(ts["time_s"].to_numpy()))
+    expected = 2.0 * steps["capillary_pressure_Pa"].to_numpy() * k_integral / (eps0 * eta)
+    np.testing.assert_allclose(steps["front_depth_m"].to_numpy() ** 2, expected, rtol=1e-9)
+    assert ts["front_depth_m"].is_monotonic_increasing and ts["front_depth_m"].iloc[0] == 0.0
+    log = (out / "log.txt").read_text()
+    assert "| 100.0 % | ETA       0 s" in log.splitlines()[-1]
 
 
 def test_quasistatic_relaxes_with_equal_dem_masses_on_request(compact, tmp_path):

@@ -326,10 +326,20 @@ if resume_from:
     REVISIONS[:0] = meta.get("scheme_revisions", [1])  # checkpoints before revisions were recorded: 1
     log(f"resumed from {resume_from.name} at t = {front.time:.4g} s (update {counters['update']}, {len(rows)} rows)")
 
+SWELL_TIME_S = float(np.median(r0)) ** 2 / D_MAIN  # one swelling time of a median particle [s]
+
+
+def expected_end(t_bottom):
+    """Physical time [s] the progress line counts to: end_time, or with stop = max the stop rule's wait
+    after the front reaches the bottom (t_bottom [s]) plus one swelling time."""
+    if cfg.stop != "max" or not math.isfinite(t_bottom):
+        return cfg.end_time
+    return min(cfg.end_time, (1.0 + cfg.stop_hold) * (t_bottom + SWELL_TIME_S))
+
+
+# the model front's arrival at the bottom is re-estimated every update from its current rate, then frozen once there
 t_front_bottom = front.law.time_to_depth(H0) if cfg.liquid_mode == "power_law" else math.nan
-t_expected = cfg.end_time
-if cfg.stop == "max" and math.isfinite(t_front_bottom):
-    t_expected = min(cfg.end_time, (1.0 + cfg.stop_hold) * (t_front_bottom + float(np.median(r0)) ** 2 / D_MAIN))
+t_expected = expected_end(t_front_bottom)
 
 
 def wetted_box_porosity(pos, rad, in_tab):
@@ -587,6 +597,7 @@ def bump_snapshot_clock(t):
 
 
 def record_update(pos, rad, pairs, fn):
+    global t_front_bottom, t_expected
     need_cells = cfg.liquid_mode == "model" or (cfg.cells_every and counters["update"] % cfg.cells_every == 0)
     snap = snapshot_due(front.time) or counters["update"] == 0
     row, frag, cells = measure(pos, rad, pairs, fn, need_cells or snap)
@@ -599,6 +610,12 @@ def record_update(pos, rad, pairs, fn):
         bump_snapshot_clock(front.time)
     if snap or done or counters["update"] % cfg.checkpoint_every == 0:  # rewriting it every update grows as rows^2
         write_csv(OUT / "timeseries.csv", finish_rows())
+    if cfg.liquid_mode == "model":
+        if not front_done:
+            t_front_bottom = front.time + front.time_for_advance(max(H0 - front.depth, 0.0), r_c, eps_wet)
+        else:  # there: the time it got there (or the last estimate, if that was earlier)
+            t_front_bottom = front.time if not math.isfinite(t_front_bottom) else min(t_front_bottom, front.time)
+        t_expected = expected_end(t_front_bottom)
     frac = min(0.99, front.time / t_expected) if t_expected > 0 else 0.0
     log(
         f"update {counters['update']:5d} t = {front.time:8.4f} s L = {front.depth * 1e6:7.1f} um wet {100 * row['wetted_fraction']:5.1f} % "
