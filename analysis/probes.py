@@ -112,3 +112,18 @@ def probe_displacement(positions, probes, z0, attached=None):
     if attached is not None:
         dz = dz[np.asarray(attached, bool)[idx]]
     return float(dz.mean()) if dz.size else float("nan")
+
+
+def centroid_z(positions, masses=None):
+    """Height [m] of the centroid of the particle centres, unweighted or weighted by ``masses`` [kg].
+
+    A relaxed packing is in equilibrium wherever it sits, so the height of a
+    free tablet as a whole is set by the relaxation's numerics, not by the
+    physics; the drift of these centroids over a run says how much of a face's
+    displacement is rigid motion (``analysis.validation.rigid_drift``).
+    """
+    z = np.asarray(positions, float).reshape(-1, 3)[:, 2]
+    if masses is None:
+        return float(z.mean())
+    m = np.asarray(masses, float)
+    return float(np.sum(m * z) / np.sum(m))

@@ -544,6 +544,59 @@ def thesis_trends(table: pd.DataFrame) -> list[str]:
     return out
 
 
+def rigid_drift(run: Path) -> dict:
+    """How far a free tablet moved as a whole during a run, from its snapshots [um].
+
+    Returns the largest distance from its start of the mean height of the particle centres
+    (``centroid_drift_um``) and of the centre of physical mass (``mass_centroid_drift_um``, nan for
+    snapshots without ``mass_kg``), and the largest distance of the top and bottom particle centres
+    from theirs (``top_rise_um``, ``bottom_drop_um``).
+    """
+    from .probes import centroid_z
+
+    run = Path(run)
+    idx = pd.read_csv(run / "snapshots" / "index.csv")
+    zc, zm, top, bot = [], [], [], []
+    for f in idx["file"]:
+        with np.load(run / f) as snap:
+            pos = snap["position_m"]
+            zc.append(centroid_z(pos))
+            zm.append(centroid_z(pos, snap["mass_kg"]) if "mass_kg" in snap.files else math.nan)
+            top.append(float(pos[:, 2].max()))
+            bot.append(float(pos[:, 2].min()))
+    zc, zm, top, bot = (np.asarray(v) for v in (zc, zm, top, bot))
+    return {
+        "centroid_drift_um": float(1e6 * np.max(np.abs(zc - zc[0]))),
+        "mass_centroid_drift_um": float(1e6 * np.max(np.abs(zm - zm[0]))),
+        "top_rise_um": float(1e6 * np.max(top - top[0])),
+        "bottom_drop_um": float(1e6 * np.max(bot[0] - bot)),
+    }
+
+
+def _rigid_text(workdir: Path, table: pd.DataFrame) -> str:
+    """Rigid-body position of the free tablets (rigid_drift of every finished run), as measured."""
+    rows = []
+    for r in table.itertuples():
+        run = workdir / r.run
+        if (run / "snapshots" / "index.csv").exists():
+            rows.append({"run": r.run, **{k: round(v, 1) for k, v in rigid_drift(run).items()}, "thickness_swelling_max_um": r.thickness_swelling_max_um, "swelling_max_um": r.swelling_max_um})
+    if not rows:
+        return ""
+    df = pd.DataFrame(rows)
+    return (
+        "Position of the tablet as a whole: the simulated tablet floats free, and a relaxed packing is in equilibrium "
+        "wherever it sits, so how much of the expansion shows at the front face and how much at the back face is set "
+        "by the relaxation's numerics, not by the physics (the DEM masses are numerical and local damping does not "
+        f"conserve momentum). Measured on the snapshots of every finished run: the mean height of the particle centres "
+        f"stayed within {df.centroid_drift_um.max():.1f} um of its start (`centroid_drift_um`), while the centre of "
+        f"physical mass moved by up to {df.mass_centroid_drift_um.max():.1f} um and the thickness grew by up to "
+        f"{df.thickness_swelling_max_um.max():.0f} um (`top_rise_um`, `bottom_drop_um`: the largest rise of the highest "
+        "and drop of the lowest particle centre). The front-face maximum of a free tablet depends on where this convention "
+        "puts the tablet; the two-face thickness does not, and it is the quantity to set against a measurement that "
+        "holds the back face.\n\n" + _md_table(df)
+    )
+
+
 def wetted_porosity_comparison(run_dirs: dict) -> pd.DataFrame:
     """Wetted porosity from the pore cells (the thesis's, Eq. 6.x input) against the voxel porosity of the
     same wetted part, over the updates of each finished run where both were computed."""
@@ -659,6 +712,8 @@ matters when the maximum comes early, as in thin tablets). The thesis reports th
 as trends (Figures 5.7, 6.10); they are checked on the finished runs:
 
 {trends}
+
+{_rigid_text(workdir, table)}
 
 {_wetted_text(workdir, table)}
 """

@@ -88,3 +88,9 @@ def test_a_probe_that_left_the_tablet_stays_out():
     att = probes.still_attached(probe_idx, np.array([True, True, True, True]), lost)
     assert not att[2] and att[3]  # still out; other particles untouched
     assert probes.probe_displacement(pos, probe_idx, z0, att) == pytest.approx(2.0e-6, rel=1e-12)
+
+
+def test_centroid_height_unweighted_and_mass_weighted():
+    pos = np.array([[0.0, 0.0, 1.0], [1.0, 0.0, 3.0], [0.0, 2.0, 5.0]])
+    assert probes.centroid_z(pos) == pytest.approx(3.0)
+    assert probes.centroid_z(pos, [1.0, 1.0, 2.0]) == pytest.approx((1.0 + 3.0 + 10.0) / 4.0)

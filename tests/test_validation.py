@@ -165,3 +165,26 @@ def test_thickness_maximum_of_a_run_and_whether_it_is_confirmed(tmp_path):
     pd.DataFrame({"time_s": t, "front_probe_z_m": front, "back_probe_z_m": back}).to_csv(tmp_path / "timeseries.csv", index=False)
     t_max, h_max, confirmed = validation._thickness_maximum(tmp_path, 0.0)
     assert (t_max, confirmed) == (10.0, False) and h_max == pytest.approx(0.75)
+
+
+def test_rigid_drift_separates_the_tablet_moving_from_it_swelling(tmp_path):
+    """Snapshots of a column that expands downward about its top (z' = z_top - 1.1 (z_top - z)) and is shifted up by 5 um."""
+    import numpy as np
+
+    rng = np.random.default_rng(3)
+    pos0 = rng.uniform(0.0, 1e-3, (200, 3))
+    mass = rng.uniform(1.0, 3.0, 200)
+    ztop = pos0[:, 2].max()
+    pos1 = pos0.copy()
+    pos1[:, 2] = ztop - 1.1 * (ztop - pos0[:, 2]) + 5e-6
+    (tmp_path / "snapshots").mkdir()
+    for k, p in enumerate((pos0, pos1)):
+        np.savez(tmp_path / "snapshots" / f"snap_{k:04d}.npz", position_m=p, mass_kg=mass)
+    pd.DataFrame({"snapshot": [0, 1], "time_s": [0.0, 1.0], "file": [f"snapshots/snap_{k:04d}.npz" for k in (0, 1)]}).to_csv(tmp_path / "snapshots" / "index.csv", index=False)
+    d = validation.rigid_drift(tmp_path)
+    zc0 = pos0[:, 2].mean()
+    assert d["centroid_drift_um"] == pytest.approx(1e6 * abs(0.1 * (zc0 - ztop) + 5e-6), rel=1e-9)
+    zm0 = np.sum(mass * pos0[:, 2]) / mass.sum()
+    assert d["mass_centroid_drift_um"] == pytest.approx(1e6 * abs(0.1 * (zm0 - ztop) + 5e-6), rel=1e-9)
+    assert d["top_rise_um"] == pytest.approx(5.0, rel=1e-6)
+    assert d["bottom_drop_um"] == pytest.approx(1e6 * (0.1 * (ztop - pos0[:, 2].min()) - 5e-6), rel=1e-9)
