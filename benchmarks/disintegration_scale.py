@@ -15,10 +15,11 @@ plus the ratios full / reduced measured side by side.  The issue's target is
 a thesis-scale run to T*_max in under 45 min on 2 cores with peak memory
 under 2 GB.  Peak memory is measured here.  The time to T*_max is not (that
 run takes hours here); the benchmark prints a *projection*, labelled as one:
-the DEM steps of the finished reduced-scale validation run scaled by the
-measured full/reduced ratio of steps per window (both tablets have the same
-height, so the front needs the same physical time and the same number of
-macro steps), divided by the measured full-scale steps per second.
+the DEM steps of the finished thesis-scale validation run, or before it has
+finished those of the reduced-scale run scaled by the measured full/reduced
+ratio of steps per window (both tablets have the same height, so the front
+needs the same physical time and the same number of macro steps), divided
+by the measured full-scale steps per second (:func:`projection_to_t_max`).
 
 A benchmark, not a test: a few minutes.  Finished windows with the same
 parameters are reused (``--rerun`` to run again).
@@ -90,18 +91,35 @@ def run(compaction_dir: Path, validation_dir: Path, workdir: Path, window: float
         "wall_s": full["wall_s"] / red["wall_s"],
         "peak_rss_mb": full["peak_rss_mb"] / red["peak_rss_mb"],
     }
-    projection = None
+    return df, ratios, projection_to_t_max(validation_dir, ratios, full["steps_per_s"])
+
+
+def projection_to_t_max(validation_dir: Path, ratios: dict, steps_per_s: float) -> dict | None:
+    """Wall time of a thesis-scale run to its stop at ``steps_per_s`` (measured at full scale on the bench's threads).
+
+    The DEM steps are those of the finished thesis-scale validation run (``source = "full_run"``) when there
+    is one; otherwise those of the reduced-scale run scaled by the measured full/reduced ratio of steps per
+    window (``"reduced_run_scaled"``); None without either.  The validation run's own wall time is not used:
+    its segments may have run on other thread counts beside other runs.
+    """
+    full_run = validation_dir / f"{FORMULATION}_power_law_full" / "manifest.json"
     ref = validation_dir / f"{FORMULATION}_power_law_scale{COMPACTION_REDUCED_SCALE}" / "manifest.json"
-    if ref.exists():
+    if full_run.exists():
+        man = json.loads(full_run.read_text())
+        steps, source = float(man["dem_steps"]), "full_run"
+    elif ref.exists():
         man = json.loads(ref.read_text())
-        steps_full = man["dem_steps"] * ratios["dem_steps"]
-        projection = {
-            "reduced_run_dem_steps": man["dem_steps"],
-            "reduced_run_dt_safety": man["parameters"].get("dt_safety"),
-            "projected_full_dem_steps": round(steps_full),
-            "projected_full_wall_s": round(steps_full / full["steps_per_s"]),
-        }
-    return df, ratios, projection
+        steps, source = man["dem_steps"] * ratios["dem_steps"], "reduced_run_scaled"
+    else:
+        return None
+    return {
+        "source": source,
+        "run_dem_steps": man["dem_steps"],
+        "run_dt_safety": man["parameters"].get("dt_safety"),
+        "run_wall_s": round(man["wall_s"]) if "wall_s" in man else None,
+        "projected_full_dem_steps": round(steps),
+        "projected_full_wall_s": round(steps / steps_per_s),
+    }
 
 
 def main(argv=None) -> int:
@@ -142,12 +160,19 @@ def summary_lines(df: pd.DataFrame, ratios: dict, projection: dict | None) -> li
     ]
     if projection:
         w = projection["projected_full_wall_s"]
-        lines.append(
-            f"PROJECTION (not a measurement): the reduced-scale validation run needed {projection['reduced_run_dem_steps']} DEM steps "
-            f"(dt_safety {projection['reduced_run_dt_safety']}); scaled by the window ratio, thesis scale needs about "
-            f"{projection['projected_full_dem_steps']} steps, {w / 60:.0f} min at the measured {full.steps_per_s:.1f} steps/s "
-            f"(target < {TARGET_S / 60:.0f} min: {'would be met' if w < TARGET_S else 'NOT met'})"
-        )
+        verdict = f"(target < {TARGET_S / 60:.0f} min: {'would be met' if w < TARGET_S else 'NOT met'})"
+        if projection["source"] == "full_run":
+            lines.append(
+                f"PROJECTION from measured parts: the thesis-scale validation run took {projection['run_dem_steps']} DEM steps to its stop "
+                f"(its own wall time, {projection['run_wall_s'] / 60:.0f} min, was spent partly on other thread counts beside other runs); "
+                f"at the {full.steps_per_s:.1f} steps/s measured here that is {w / 60:.0f} min of DEM {verdict}"
+            )
+        else:
+            lines.append(
+                f"PROJECTION (not a measurement): the reduced-scale validation run needed {projection['run_dem_steps']} DEM steps "
+                f"(dt_safety {projection['run_dt_safety']}); scaled by the window ratio, thesis scale needs about "
+                f"{projection['projected_full_dem_steps']} steps, {w / 60:.0f} min at the measured {full.steps_per_s:.1f} steps/s {verdict}"
+            )
     else:
         lines.append("no finished reduced-scale validation run of PH101 15 % (power law) to project from: `make validate-disintegration ONLY=PH101_e15_power_law`")
     return lines

@@ -110,8 +110,17 @@ def test_disintegration_scale_bench_measures_ratios_and_labels_the_projection(tm
     assert list(df["run"]) == ["reduced", "full"]
     assert ratios["particles"] == 3.0 and ratios["dem_steps"] == 1.5 and ratios["wall_s"] == 4.5 and ratios["peak_rss_mb"] == 2.0
     # 1e5 reduced-scale steps x 1.5 at the full scale's 1500 / 90 steps per second
-    assert proj["projected_full_dem_steps"] == 150000
+    assert proj["source"] == "reduced_run_scaled" and proj["projected_full_dem_steps"] == 150000
     assert proj["projected_full_wall_s"] == round(150000 / round(1500 / 90.0, 2))
+    assert any(line.startswith("PROJECTION (not a measurement)") for line in dscale.summary_lines(df, ratios, proj))
+    # once the thesis-scale validation run has finished, its own DEM steps replace the scaled ones
+    full_run = tmp_path / "val" / "PH101_e15_power_law_full"
+    full_run.mkdir(parents=True)
+    (full_run / "manifest.json").write_text(json.dumps({"dem_steps": 120000, "wall_s": 9000.0, "parameters": {"dt_safety": 0.45}}))
+    df, ratios, proj = dscale.run(comp, tmp_path / "val", tmp_path / "bench", 0.5, 2, rerun=False)
+    assert proj["source"] == "full_run" and proj["projected_full_dem_steps"] == 120000 and proj["run_wall_s"] == 9000
+    assert proj["projected_full_wall_s"] == round(120000 / round(1500 / 90.0, 2))
+    assert any("the thesis-scale validation run took 120000 DEM steps" in line for line in dscale.summary_lines(df, ratios, proj))
 
 
 def test_progress_of_unfinished_runs_comes_from_their_newest_checkpoint(tmp_path):
