@@ -165,7 +165,7 @@ def summary_lines(df: pd.DataFrame, ratios: dict, projection: dict | None) -> li
             lines.append(
                 f"PROJECTION from measured parts: the thesis-scale validation run took {projection['run_dem_steps']} DEM steps to its stop "
                 f"(its own wall time, {projection['run_wall_s'] / 60:.0f} min, was spent partly on other thread counts beside other runs); "
-                f"at the {full.steps_per_s:.1f} steps/s measured here that is {w / 60:.0f} min of DEM {verdict}"
+                f"at the {full.steps_per_s:.1f} steps/s measured here (DEM steps per wall second, the driver's own work included) that is {w / 60:.0f} min {verdict}"
             )
         else:
             lines.append(
