@@ -505,6 +505,27 @@ def _thickness_note(table: pd.DataFrame) -> str:
     return f"The thickness is still rising in the last tenth of the run (`thickness_max_confirmed` false) in: {names}.\n\n"
 
 
+def _scale_text(table: pd.DataFrame) -> str:
+    """The thesis-scale PH101 15 % run beside its reduced-scale counterpart (same formulation and front), as measured."""
+    if not len(table):
+        return ""
+    full = table[table["run"] == "PH101_e15_power_law_full"]
+    red = table[table["run"] == f"PH101_e15_power_law_scale{COMPACTION_REDUCED_SCALE}"]
+    if not (len(full) and len(red)):
+        return ""
+    f, r = full.iloc[0], red.iloc[0]
+    return (
+        f"Thesis scale against reduced scale (PH101 15 %, power-law front): {f.particles} against {r.particles} spheres, "
+        f"T*_max {f.t_star_max:.4g} against {r.t_star_max:.4g} (t_max {f.t_max_s:.3g} against {r.t_max_s:.3g} s), front-face maximum "
+        f"{f.swelling_max_um:.0f} against {r.swelling_max_um:.0f} um reached at {100 * f.wetted_at_t_max:.0f} % against "
+        f"{100 * r.wetted_at_t_max:.0f} % wetted, thickness maximum {f.thickness_swelling_max_um:.0f} against {r.thickness_swelling_max_um:.0f} um "
+        f"({'confirmed' if f.thickness_max_confirmed else 'not confirmed'} against {'confirmed' if r.thickness_max_confirmed else 'not confirmed'}). "
+        f"The two are not a clean scale test: the compacts differ in porosity ({f.eps0_pct:.1f} % against {r.eps0_pct:.1f} %, see the "
+        f"compaction section) and the runs in numerics (scheme revisions {f.scheme_revisions} against {r.scheme_revisions}, "
+        f"dt_safety {f.dt_safety} against {r.dt_safety}).\n\n"
+    )
+
+
 def thesis_trends(table: pd.DataFrame) -> list[str]:
     """The chapter-5/6 trends of the time to maximum swelling, checked on the finished reduced-scale runs.
 
@@ -688,7 +709,7 @@ compact; quasi-static default scheme, stopped once the front-face swelling has p
 
 {done}{todo}
 
-{_thickness_note(table)}`t_max_s` and `swelling_max_um` are of the front-face swelling, which is what the thesis's DEM records
+{_thickness_note(table)}{_scale_text(table)}`t_max_s` and `swelling_max_um` are of the front-face swelling, which is what the thesis's DEM records
 (section 5.2.3); `wetted_at_t_max` is the fraction of particles the front had reached at that time. The simulated tablet floats free, so swelling deep in the tablet also pushes the back face
 down; `t_max_thickness_s` and `thickness_swelling_max_um` are the maximum of the thickness between the
 front- and back-face probes (`analysis.curves.thickness_swelling`, computed from each run's time series with

@@ -197,3 +197,15 @@ def test_rigid_drift_separates_the_tablet_moving_from_it_swelling(tmp_path):
     assert d["mass_centroid_drift_um"] == pytest.approx(1e6 * abs(0.1 * (zm0 - ztop) + 5e-6), rel=1e-9)
     assert d["top_rise_um"] == pytest.approx(5.0, rel=1e-6)
     assert d["bottom_drop_um"] == pytest.approx(1e6 * (0.1 * (ztop - pos0[:, 2].min()) - 5e-6), rel=1e-9)
+
+
+def test_scale_text_sets_the_thesis_scale_run_beside_the_reduced_one():
+    row = dict(particles=3400, t_star_max=0.008, t_max_s=18.6, swelling_max_um=98.0, wetted_at_t_max=1.0, thickness_swelling_max_um=196.0,
+               thickness_max_confirmed=True, eps0_pct=12.5, scheme_revisions="1", dt_safety=0.3)
+    red = dict(row, run=f"PH101_e15_power_law_scale{validation.COMPACTION_REDUCED_SCALE}")
+    full = dict(row, run="PH101_e15_power_law_full", particles=10344, t_star_max=0.0032, wetted_at_t_max=0.72, thickness_max_confirmed=False, eps0_pct=17.2)
+    text = validation._scale_text(pd.DataFrame([red, full]))
+    assert "10344 against 3400 spheres, T*_max 0.0032 against 0.008" in text
+    assert "72 % against 100 % wetted" in text and "(not confirmed against confirmed)" in text
+    assert "porosity (17.2 % against 12.5 %" in text
+    assert validation._scale_text(pd.DataFrame([red])) == ""  # no thesis-scale run yet: nothing to say
