@@ -20,6 +20,13 @@ finished those of the reduced-scale run scaled by the measured full/reduced
 ratio of steps per window (both tablets have the same height, so the front
 needs the same physical time and the same number of macro steps), divided
 by the measured full-scale steps per second (:func:`projection_to_t_max`).
+With the finished thesis-scale run the projection is given twice: to T*_max
+(the DEM steps the run had taken when it reached its maximum) and to its stop
+(the stop rule then waits until the front is through and the maximum is
+confirmed, which at thesis scale is more than half of the run).  The speed of
+this virtual machine varies from day to day (the same window has run at 2x
+different speeds with the same code), so each window's date is in the table
+and the projection uses the speed measured with it.
 
 A benchmark, not a test: a few minutes.  Finished windows with the same
 parameters are reused (``--rerun`` to run again).
@@ -70,6 +77,7 @@ def _window(name: str, state: Path, workdir: Path, window: float, threads: int, 
         "particle_steps_per_s": round(n * man["dem_steps"] / man["wall_s"]),
         "peak_rss_mb": round(r["peak_rss_mb"]),
         "git_commit": man["git_commit"][:12],
+        "measured_utc": str(man.get("created_utc", ""))[:16],
     }
 
 
@@ -104,9 +112,11 @@ def projection_to_t_max(validation_dir: Path, ratios: dict, steps_per_s: float) 
     """
     full_run = validation_dir / f"{FORMULATION}_power_law_full" / "manifest.json"
     ref = validation_dir / f"{FORMULATION}_power_law_scale{COMPACTION_REDUCED_SCALE}" / "manifest.json"
+    to_max = None
     if full_run.exists():
         man = json.loads(full_run.read_text())
         steps, source = float(man["dem_steps"]), "full_run"
+        to_max = steps_to_t_max(full_run.parent, man)
     elif ref.exists():
         man = json.loads(ref.read_text())
         steps, source = man["dem_steps"] * ratios["dem_steps"], "reduced_run_scaled"
@@ -119,7 +129,21 @@ def projection_to_t_max(validation_dir: Path, ratios: dict, steps_per_s: float) 
         "run_wall_s": round(man["wall_s"]) if "wall_s" in man else None,
         "projected_full_dem_steps": round(steps),
         "projected_full_wall_s": round(steps / steps_per_s),
+        "run_dem_steps_to_t_max": to_max,
+        "projected_wall_to_t_max_s": None if to_max is None else round(to_max / steps_per_s),
     }
+
+
+def steps_to_t_max(run: Path, man: dict) -> int | None:
+    """DEM steps a finished run had taken at its maximum: those of the first update at or after ``t_max_s``
+    (None without a time series or a finite ``t_max_s``)."""
+    t_max = man.get("results", {}).get("t_max_s")
+    ts = run / "timeseries.csv"
+    if t_max is None or not ts.exists():
+        return None
+    df = pd.read_csv(ts, usecols=["time_s", "dem_steps"])
+    at = df[df["time_s"] >= float(t_max) - 1e-9]
+    return int(at["dem_steps"].iloc[0]) if len(at) else None
 
 
 def main(argv=None) -> int:
@@ -161,7 +185,17 @@ def summary_lines(df: pd.DataFrame, ratios: dict, projection: dict | None) -> li
     if projection:
         w = projection["projected_full_wall_s"]
         verdict = f"(target < {TARGET_S / 60:.0f} min: {'would be met' if w < TARGET_S else 'NOT met'})"
-        if projection["source"] == "full_run":
+        if projection["source"] == "full_run" and projection.get("projected_wall_to_t_max_s") is not None:
+            wm = projection["projected_wall_to_t_max_s"]
+            lines.append(
+                f"PROJECTION from measured parts: the thesis-scale validation run had taken {projection['run_dem_steps_to_t_max']} DEM steps when it reached "
+                f"T*_max and {projection['run_dem_steps']} at its stop (the stop rule waits for the front to get through and for the maximum to be confirmed; "
+                f"its own wall time, {projection['run_wall_s'] / 60:.0f} min, was spent partly on other thread counts beside other runs); "
+                f"at the {full.steps_per_s:.1f} steps/s measured here on {full.measured_utc[:10]} (DEM steps per wall second, the driver's own work included) "
+                f"that is {wm / 60:.0f} min to T*_max (target < {TARGET_S / 60:.0f} min: {'would be met' if wm < TARGET_S else 'NOT met'}) "
+                f"and {w / 60:.0f} min to the stop {verdict.replace('target', 'same target')}"
+            )
+        elif projection["source"] == "full_run":
             lines.append(
                 f"PROJECTION from measured parts: the thesis-scale validation run took {projection['run_dem_steps']} DEM steps to its stop "
                 f"(its own wall time, {projection['run_wall_s'] / 60:.0f} min, was spent partly on other thread counts beside other runs); "

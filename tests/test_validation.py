@@ -120,7 +120,17 @@ def test_disintegration_scale_bench_measures_ratios_and_labels_the_projection(tm
     df, ratios, proj = dscale.run(comp, tmp_path / "val", tmp_path / "bench", 0.5, 2, rerun=False)
     assert proj["source"] == "full_run" and proj["projected_full_dem_steps"] == 120000 and proj["run_wall_s"] == 9000
     assert proj["projected_full_wall_s"] == round(120000 / round(1500 / 90.0, 2))
+    assert proj["run_dem_steps_to_t_max"] is None  # no t_max_s, no time series
     assert any("the thesis-scale validation run took 120000 DEM steps" in line for line in dscale.summary_lines(df, ratios, proj))
+    # with its time series the steps to the maximum are those of the first update at or after t_max
+    (full_run / "manifest.json").write_text(json.dumps({"dem_steps": 120000, "wall_s": 9000.0, "parameters": {}, "results": {"t_max_s": 2.0}}))
+    pd.DataFrame({"time_s": [0.0, 1.0, 1.999999999999, 3.0], "dem_steps": [1, 20000, 40000, 70000]}).to_csv(full_run / "timeseries.csv", index=False)
+    df, ratios, proj = dscale.run(comp, tmp_path / "val", tmp_path / "bench", 0.5, 2, rerun=False)
+    assert proj["run_dem_steps_to_t_max"] == 40000 and proj["projected_wall_to_t_max_s"] == round(40000 / round(1500 / 90.0, 2))
+    line = next(x for x in dscale.summary_lines(df, ratios, proj) if x.startswith("PROJECTION"))
+    assert "40000 DEM steps when it reached T*_max and 120000 at its stop" in line
+    assert f"{round(40000 / round(1500 / 90.0, 2)) / 60:.0f} min to T*_max (target < 45 min: would be met)" in line
+    assert "min to the stop (same target < 45 min: NOT met)" in line
 
 
 def test_progress_of_unfinished_runs_comes_from_their_newest_checkpoint(tmp_path):
