@@ -80,6 +80,23 @@ Schemes
     0.1 s in the thesis, Fig. 5.3 also 1e4 and 5e4), particle masses scaled by
     ``3 / (4 r)`` and inertia by ``15 / (16 r)`` (r in metres, about 2e4 for
     PH101) unless ``rt_density_scale`` gives one explicit factor.
+
+Stopping, resuming, extending
+-----------------------------
+``stop = "max"`` ends a run once the swelling maximum has passed
+(:class:`disintegration.macro.StopRule`); ``stop_measure`` says which
+swelling: ``"front_face"`` (default, the thesis's DEM measure: the mean
+displacement of the front-face probes) or ``"thickness"`` (the change of the
+distance between the front- and back-face probes, which does not depend on
+where the free-floating tablet sits; ``thickness_swelling_m`` in the time
+series).  The manifest gives the maximum of both, whichever stopped the run.
+``resume = 1`` continues an interrupted run from its newest checkpoint; the
+finished run keeps its last checkpoint (``keep_checkpoint``), and
+``extend = 1`` continues a finished run from it with a later ``end_time`` or
+another stop (its manifest becomes ``manifest.previous.json`` until the
+extended run finishes).  Either way only the parameters in
+:data:`RESUME_MAY_CHANGE` may differ from the earlier segments'
+(:func:`resume_conflicts`); anything else is refused before YADE starts.
 """
 
 from __future__ import annotations
@@ -102,6 +119,7 @@ LIQUID_MODES = ("power_law", "model")
 Z_SOURCES = ("calibrated", "regression", "given")
 FW_POLICIES = ("initial", "each_update")
 STOPS = ("max", "end_time")
+STOP_MEASURES = ("front_face", "thickness")
 WETTED_POROSITY = ("cells", "voxel")
 RELAX_MASSES = ("equal", "scaled")
 SOURCE = "readParamsFromTable / yade-batch table"
@@ -127,6 +145,7 @@ DEFAULTS = dict(
     fw_thesis_rules=False,
     end_time=60.0,
     stop="max",
+    stop_measure="front_face",
     stop_hold=0.5,
     stop_min_hold=None,
     stop_rel_tol=0.01,
@@ -134,6 +153,8 @@ DEFAULTS = dict(
     snapshot_times=(),
     threads=1,
     resume=False,
+    extend=False,
+    keep_checkpoint=True,
     checkpoint_every=50,
     voxel_resolution=100,
     voxel_box_shrink_d50=None,
@@ -183,6 +204,7 @@ class DisintegrationConfig:
     fw_thesis_rules: bool
     end_time: float
     stop: str
+    stop_measure: str
     stop_hold: float
     stop_min_hold: float | None
     stop_rel_tol: float
@@ -190,6 +212,8 @@ class DisintegrationConfig:
     snapshot_times: tuple
     threads: int
     resume: bool
+    extend: bool
+    keep_checkpoint: bool
     checkpoint_every: int
     voxel_resolution: int
     voxel_box_shrink_d50: float
@@ -358,6 +382,7 @@ def _validate(raw: dict) -> DisintegrationConfig:
         fw_thesis_rules=_flag(p, "fw_thesis_rules"),
         end_time=_num(p, "end_time", 0.0, 1e5, lo_open=True),
         stop=_choice(p, "stop", STOPS),
+        stop_measure=_choice(p, "stop_measure", STOP_MEASURES),
         stop_hold=_num(p, "stop_hold", 0.0, 100.0, lo_open=True),
         stop_min_hold=_num(p, "stop_min_hold", 0.0, 1e4, allow_none=True),
         stop_rel_tol=_num(p, "stop_rel_tol", 0.0, 0.5),
@@ -365,6 +390,8 @@ def _validate(raw: dict) -> DisintegrationConfig:
         snapshot_times=tuple(sorted(float(t) for t in snaps)),
         threads=_num(p, "threads", 1, 64, integer=True),
         resume=_flag(p, "resume"),
+        extend=_flag(p, "extend"),
+        keep_checkpoint=_flag(p, "keep_checkpoint"),
         checkpoint_every=_num(p, "checkpoint_every", 1, 1e6, integer=True),
         voxel_resolution=_num(p, "voxel_resolution", 50, 1000, integer=True),
         voxel_box_shrink_d50=shrink,
@@ -397,3 +424,35 @@ def _validate(raw: dict) -> DisintegrationConfig:
     if cfg.relax_min_steps > cfg.relax_max_steps:
         _err("relax_min_steps", cfg.relax_min_steps, f"at most relax_max_steps = {cfg.relax_max_steps}", "inconsistent")
     return cfg
+
+
+RESUME_MAY_CHANGE = frozenset(
+    {"out", "resume", "extend", "keep_checkpoint", "end_time", "stop", "stop_measure", "stop_hold", "stop_min_hold",
+     "stop_rel_tol", "snapshot_interval", "snapshot_times", "threads", "checkpoint_every", "vtk"}
+)
+"""Parameters a resumed or extended run may give differently from the segments before it: how long it runs,
+when it stops, what it writes and on how many threads.  Everything else defines what the run computes."""
+
+
+def resume_conflicts(previous: dict, current: dict) -> list[tuple[str, object, object]]:
+    """Parameters of ``current`` that differ from the ``previous`` segments' and may not (:data:`RESUME_MAY_CHANGE`).
+
+    ``state`` and ``state_file`` compare as resolved paths; a key missing on one side (a parameter added
+    to the code since the checkpoint was written) counts as different only if the other side is not its
+    default.
+
+    Returns
+    -------
+    list of (key, previous value, current value)
+    """
+    out = []
+    for key in sorted((set(previous) | set(current)) - RESUME_MAY_CHANGE):
+        default = DEFAULTS.get(key)
+        a, b = previous.get(key, default), current.get(key, default)
+        if key in ("state", "state_file") and a is not None and b is not None:
+            a, b = str(Path(a).resolve()), str(Path(b).resolve())
+        if isinstance(a, (list, tuple)) and isinstance(b, (list, tuple)):
+            a, b = list(a), list(b)
+        if a != b and not (isinstance(a, float) and isinstance(b, float) and math.isnan(a) and math.isnan(b)):
+            out.append((key, a, b))
+    return out

@@ -210,3 +210,48 @@ class StopRule:
     @property
     def t_max(self) -> float:
         return time_of_max(np.array(self.t), np.array(self.s), self.rel_tol) if self.t else math.nan
+
+
+def stop_measure_series(rows, measure: str) -> tuple[list[float], list[float]]:
+    """Times [s] and swelling [m] the stop rule follows, from a run's time-series rows.
+
+    ``measure`` is ``"front_face"`` (column ``swelling_m``) or ``"thickness"``
+    (``thickness_swelling_m``; rows written before that column existed get it
+    from ``front_probe_z_m - back_probe_z_m`` relative to the first row, as
+    :func:`analysis.curves.thickness_swelling`).  A missing or non-finite value
+    counts as 0, as :meth:`StopRule.update` records it.
+
+    Parameters
+    ----------
+    rows : list of dict
+        Time-series rows, oldest first.
+    measure : str
+
+    Returns
+    -------
+    (list of float, list of float)
+    """
+    if measure not in ("front_face", "thickness"):
+        raise ValueError(f"stop measure {measure!r}; allowed: 'front_face', 'thickness'")
+    t, s = [], []
+    ref = None
+    for row in rows:
+        if measure == "front_face":
+            v = row.get("swelling_m", math.nan)
+        else:
+            v = row.get("thickness_swelling_m", math.nan)
+            if not _finite(v):
+                gap = float(row.get("front_probe_z_m", math.nan)) - float(row.get("back_probe_z_m", math.nan))
+                if ref is None and math.isfinite(gap):
+                    ref = gap
+                v = gap - ref if ref is not None and math.isfinite(gap) else math.nan
+        t.append(float(row["time_s"]))
+        s.append(float(v) if _finite(v) else 0.0)
+    return t, s
+
+
+def _finite(v) -> bool:
+    try:
+        return math.isfinite(float(v))
+    except (TypeError, ValueError):
+        return False

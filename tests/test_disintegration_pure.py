@@ -47,6 +47,8 @@ def test_defaults_validate_with_a_compaction_folder(compact_folder):
         ({"dt_min": 1.0, "dt_max": 0.1}, ["dt_min = 1.0", "dt_max"]),
         ({"threads": 0}, ["threads = 0"]),
         ({"relax_force_floor": 2.0}, ["relax_force_floor = 2.0", "[0.0, 1.0]"]),
+        ({"stop_measure": "back_face"}, ["stop_measure = 'back_face'", "front_face", "thickness"]),
+        ({"extend": 2}, ["extend = 2"]),
         ({"bogus": 1}, ["bogus", "unknown parameter"]),
     ],
 )
@@ -193,6 +195,41 @@ def test_stop_rule_waits_at_least_min_hold_after_a_dip():
     first = t[int(np.argmax(stops))]
     assert not any(stops[: int(np.searchsorted(t, 5.5))])  # 1.5 t_max = 0.75 s alone would have stopped at the dip
     assert rule.t_max == pytest.approx(11.75) and first == pytest.approx(17.75)  # max(1.5 t_max, t_max + 5) = 17.625 -> next point
+
+
+def test_stop_measure_series_front_face_or_two_face_thickness():
+    from disintegration.macro import stop_measure_series
+
+    rows = [
+        {"time_s": 0.0, "swelling_m": 0.0, "front_probe_z_m": 1.0e-3, "back_probe_z_m": 0.2e-3},
+        {"time_s": 1.0, "swelling_m": 3e-6, "front_probe_z_m": 1.003e-3, "back_probe_z_m": 0.199e-3},
+        {"time_s": 2.0, "swelling_m": math.nan, "front_probe_z_m": math.nan, "back_probe_z_m": 0.198e-3},
+        {"time_s": 3.0, "swelling_m": 2e-6, "thickness_swelling_m": 7e-6, "front_probe_z_m": 1.002e-3, "back_probe_z_m": 0.195e-3},
+    ]
+    t, s = stop_measure_series(rows, "front_face")
+    assert t == [0.0, 1.0, 2.0, 3.0] and s == [0.0, 3e-6, 0.0, 2e-6]  # NaN counts as 0, as StopRule.update records it
+    t, s = stop_measure_series(rows, "thickness")
+    # rows without the column (older checkpoints): front - back relative to the first row; with it: the column
+    np.testing.assert_allclose(s, [0.0, 4e-6, 0.0, 7e-6], rtol=0, atol=1e-15)
+    with pytest.raises(ValueError, match="back_face"):
+        stop_measure_series(rows, "back_face")
+
+
+def test_resume_may_change_how_long_and_when_to_stop_but_not_the_physics(compact_folder, tmp_path):
+    from disintegration.config import RESUME_MAY_CHANGE, resume_conflicts
+
+    before = validate({"state": str(compact_folder), "end_time": 5.0}, source="t").as_dict()
+    later = validate({"state": str(compact_folder), "end_time": 9.0, "stop_measure": "thickness", "threads": 2, "extend": 1}, source="t").as_dict()
+    assert resume_conflicts(before, later) == []
+    changed = validate({"state": str(compact_folder), "radius_step": 0.02, "relax_tol": 0.02}, source="t").as_dict()
+    assert [k for k, _, _ in resume_conflicts(before, changed)] == ["radius_step", "relax_tol"]
+    assert ("radius_step", 0.01, 0.02) in resume_conflicts(before, changed)
+    # a parameter the checkpoint predates counts as its default; JSON turns tuples into lists
+    old = {k: v for k, v in before.items() if k != "relax_force_floor"}
+    assert resume_conflicts(json.loads(json.dumps(old)), before) == []
+    off = dict(before, relax_force_floor=0.0)
+    assert resume_conflicts(old, off) == [("relax_force_floor", 0.1, 0.0)]
+    assert {"end_time", "stop", "stop_measure", "threads"} <= RESUME_MAY_CHANGE and "scheme" not in RESUME_MAY_CHANGE
 
 
 def test_checkpoint_is_atomic_and_readable(tmp_path):

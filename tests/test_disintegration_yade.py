@@ -29,6 +29,15 @@ def compact(tmp_path_factory):
     return out
 
 
+def resumed_at(log_path):
+    """The update a resumed or extended run continued from (its log's ``resumed from ... (update N, ...)`` line)."""
+    import re
+
+    m = re.search(r"resumed from \S+ at t = \S+ s \(update (\d+),", log_path.read_text())
+    assert m, "no 'resumed from' line in the log"
+    return int(m.group(1))
+
+
 def disintegrate(compact, tmp, **extra):
     p = dict(dict(state=str(compact), out=str(tmp / "run"), stop="end_time", voxel_resolution=50, vtk=False), **extra)
     res = run_script("disintegrate.py", p, tmp)
@@ -136,7 +145,18 @@ def test_outputs_and_manifest(quasistatic):
     assert (ts["relax_steps"].iloc[1:] > 0).all()
     snap = snapshots(quasistatic)[0]
     assert snap["cell_radius_m"].size > 0 and np.all(snap["cell_radius_m"] >= 0)
-    assert not (quasistatic / "checkpoint").exists()
+    # the finished run keeps its last checkpoint (extend = 1 continues from it)
+    from disintegration.checkpoint import latest_checkpoint, read_checkpoint
+
+    kept = latest_checkpoint(quasistatic)
+    assert kept is not None
+    _, meta, ts_kept = read_checkpoint(kept)
+    assert len(ts_kept) == len(ts) and meta["parameters"]["end_time"] == 0.4
+    # the two-face thickness: front minus back probe height, relative to t = 0
+    gap = ts["front_probe_z_m"] - ts["back_probe_z_m"]
+    np.testing.assert_allclose(ts["thickness_swelling_m"], gap - gap.iloc[0], rtol=0, atol=1e-12)
+    assert man["results"]["thickness_swelling_max_m"] == pytest.approx(ts["thickness_swelling_m"].max(), rel=1e-12)
+    assert man["results"]["stop_measure"] == "front_face"
     man = json.loads((quasistatic / "manifest.json").read_text())
     assert 0 < man["results"]["dem_wall_s"] < man["wall_s"]
     assert man["results"]["dem_wall_covers_s"] == pytest.approx(man["wall_s"], rel=1e-9)  # counted from the start
@@ -268,15 +288,49 @@ def test_resume_after_sigkill_gives_the_same_time_series(compact, tmp_path):
     a, b = pd.read_csv(ref / "timeseries.csv"), pd.read_csv(work / "run" / "timeseries.csv")
     assert list(b["update"]) == list(range(len(b)))  # no duplicated or missing rows
     assert len(a) == len(b)
-    # rows before the checkpoint are the checkpoint's own, bit for bit
-    k = int(json.loads((work / "run" / "manifest.json").read_text())["parameters"]["checkpoint_every"])
-    pd.testing.assert_frame_equal(a.iloc[:k + 1][["update", "time_s", "front_depth_m"]], b.iloc[:k + 1][["update", "time_s", "front_depth_m"]])
+    # the rows up to the update it resumed from were written before the kill and read back from the checkpoint:
+    # identical, bit for bit, to the uninterrupted run's (both single-threaded from the same compact)
+    resumed = resumed_at(work / "run" / "log.txt")
+    assert 2 <= resumed < len(b) - 1
+    cols = ["update", "time_s", "front_depth_m", "swelling_m", "thickness_swelling_m", "dem_steps"]
+    pd.testing.assert_frame_equal(a.iloc[:resumed + 1][cols], b.iloc[:resumed + 1][cols])
     # after the restart YADE rebuilds its interaction list in another order, so forces differ in the last bits and
-    # the adaptive macro steps (which depend on positions) by a few parts per million; the series stays the same
-    np.testing.assert_allclose(b["time_s"], a["time_s"], rtol=1e-4)
+    # the adaptive macro steps (which depend on positions) by a few parts per million (4.5e-6 measured)
+    np.testing.assert_allclose(b["time_s"], a["time_s"], rtol=2e-5)
+    law = params.load_liquid().power_law["PH101_e22"]
+    np.testing.assert_allclose(b["front_depth_m"], law.a * b["time_s"] ** law.b, rtol=1e-9)
     np.testing.assert_allclose(b["swelling_m"], a["swelling_m"], rtol=0.02, atol=2e-8)
     # the time step follows the current masses (here it grows by 0.2 %), so the resumed process steps as the uninterrupted one
     np.testing.assert_allclose(b["dem_dt_s"], a["dem_dt_s"], rtol=1e-4)  # as the times: radii differ by ppm
     assert "resumed from" in (work / "run" / "log.txt").read_text()
     man = json.loads((work / "run" / "manifest.json").read_text())
     assert man["results"]["dem_wall_covers_s"] == pytest.approx(man["wall_s"], rel=1e-9)  # DEM time counted in both segments
+
+
+def test_extend_continues_a_finished_run_as_if_it_had_run_on(compact, quasistatic, tmp_path):
+    # the same parameters as the quasistatic fixture (0.4 s, a snapshot at 0.2 s), stopped at 0.2 s and extended
+    res, run = disintegrate(compact, tmp_path, end_time=0.2, snapshot_interval=0.2)
+    assert res.returncode == 0, res.stdout_path.read_text()[-2000:]
+    first = json.loads((run / "manifest.json").read_text())
+    # a physics parameter may not change: refused before anything is touched
+    res, _ = disintegrate(compact, tmp_path, end_time=0.4, snapshot_interval=0.2, extend=1, radius_step=0.02)
+    assert res.returncode == 2
+    text = res.stdout_path.read_text()
+    assert "radius_step = 0.02 (the run has 0.01)" in text and "end_time" in text
+    assert json.loads((run / "manifest.json").read_text()) == first
+    res, _ = disintegrate(compact, tmp_path, end_time=0.4, snapshot_interval=0.2, extend=1)
+    assert res.returncode == 0, res.stdout_path.read_text()[-2000:]
+    man = json.loads((run / "manifest.json").read_text())
+    assert man["parameters"]["end_time"] == 0.4 and man["results"]["stop_reason"] == "end_time reached"
+    assert man["dem_steps"] > first["dem_steps"] and not (run / "manifest.previous.json").exists()
+    a, b = pd.read_csv(quasistatic / "timeseries.csv"), pd.read_csv(run / "timeseries.csv")
+    assert list(b["update"]) == list(range(len(b))) and len(a) == len(b)
+    k = resumed_at(run / "log.txt")
+    assert b["time_s"].iloc[k] == pytest.approx(0.2, abs=1e-12) and len(b) > k + 1
+    cols = ["update", "time_s", "front_depth_m", "swelling_m", "dem_steps"]
+    pd.testing.assert_frame_equal(a.iloc[:k + 1][cols], b.iloc[:k + 1][cols])  # the first run's rows, as the 0.4 s run had them
+    # as after a resume: the restarted process rebuilds its interactions in another order (last bits of the forces)
+    print("extend deviation: time", float((b["time_s"] / a["time_s"] - 1).abs().max()), "swelling", float((b["swelling_m"] - a["swelling_m"]).abs().max()))
+    np.testing.assert_allclose(b["time_s"], a["time_s"], rtol=2e-5)
+    np.testing.assert_allclose(b["swelling_m"], a["swelling_m"], rtol=0.02, atol=2e-8)
+    assert "extending the finished run" in (run / "log.txt").read_text()

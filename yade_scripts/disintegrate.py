@@ -59,9 +59,9 @@ from analysis.fragments import fragment_summary  # noqa: E402
 from analysis.outputs import ProgressLog, atomic_path, git_commit, manifest, write_csv, write_json  # noqa: E402
 from analysis.probes import probe_displacement, probe_height, select_probes, still_attached  # noqa: E402
 from disintegration.checkpoint import latest_checkpoint, read_checkpoint, write_checkpoint  # noqa: E402
-from disintegration.config import DEFAULTS, SCHEME_REVISION, validate  # noqa: E402
+from disintegration.config import DEFAULTS, RESUME_MAY_CHANGE, SCHEME_REVISION, resume_conflicts, validate  # noqa: E402
 from disintegration.fronts import ModelFront, PowerLawFront  # noqa: E402
-from disintegration.macro import ParticleSwelling, StopRule, choose_interval, relaxation_converged  # noqa: E402
+from disintegration.macro import ParticleSwelling, StopRule, choose_interval, relaxation_converged, stop_measure_series  # noqa: E402
 from liquid.cells import pore_cells as triangulate  # noqa: E402
 from liquid.front import FrontIntegrator, PowerLaw  # noqa: E402
 from liquid.pores import FrontPoreState, PoreSampling, wetted_porosity  # noqa: E402
@@ -83,13 +83,16 @@ if not raw["out"] and os.environ.get("YADE_BATCH"):
 try:
     cfg = validate(raw, source=os.environ.get("YADE_BATCH") or "readParamsFromTable defaults")
     OUT = Path(cfg.out)
-    if (OUT / "manifest.json").exists() and not cfg.resume:
-        raise ParameterError(f"out = {cfg.out!r}: a finished run is already there; allowed: a new folder, or resume=1 (which then does nothing)")
+    FINISHED = (OUT / "manifest.json").exists()
+    if FINISHED and not (cfg.resume or cfg.extend):
+        raise ParameterError(f"out = {cfg.out!r}: a finished run is already there; allowed: a new folder, resume=1 (which then does nothing) or extend=1 (continue it from its kept checkpoint)")
+    if FINISHED and cfg.extend and latest_checkpoint(OUT) is None:
+        raise ParameterError(f"extend = 1: {OUT} has no kept checkpoint (it finished with keep_checkpoint = 0 or before finished runs kept one); allowed: resume=1 on an unfinished run, or a new run")
 except ParameterError as exc:
     print(f"ERROR: {exc}", file=sys.stderr)
     sys.exit(2)
 
-if cfg.resume and (OUT / "manifest.json").exists():
+if FINISHED and not cfg.extend:
     print(f"{OUT}: run already complete (manifest.json present); nothing to do")
     sys.exit(0)
 
@@ -109,11 +112,22 @@ main_mat = MATERIAL_NAMES[int(np.argmax([form.components[m] for m in MATERIAL_NA
 D50 = dem.psd[main_mat].dem_d50 if main_mat in dem.psd else mats[main_mat].d50
 D_MAIN = mats[main_mat].diffusivity
 rules = PoreSampling.from_params(liq.front_model)
-resume_from = latest_checkpoint(OUT) if cfg.resume else None
-if cfg.resume and resume_from is None:
+resume_from = latest_checkpoint(OUT) if (cfg.resume or cfg.extend) else None
+if (cfg.resume or cfg.extend) and resume_from is None:
     log("resume=1 but no complete checkpoint in the run folder: starting from the compact")
 if resume_from:
     arrays, meta, ts_prev = read_checkpoint(resume_from)
+    if "parameters" in meta:  # only how long, when to stop, what to write and threads may change (config.RESUME_MAY_CHANGE)
+        bad = resume_conflicts(meta["parameters"], cfg.as_dict())
+        if bad:
+            msg = "; ".join(f"{k} = {b!r} (the run has {a!r})" for k, a, b in bad)
+            print(f"ERROR: disintegration parameters ({cfg.out}): resuming {resume_from} with {msg}; allowed to change on resume/extend: {', '.join(sorted(RESUME_MAY_CHANGE))}", file=sys.stderr)
+            sys.exit(2)
+    else:
+        log(f"{resume_from} predates parameter checks on resume: its parameters are not compared with these")
+    if FINISHED:  # extend = 1: the run is unfinished again until the extension writes its manifest
+        os.replace(OUT / "manifest.json", OUT / "manifest.previous.json")
+        log(f"extending the finished run from its kept checkpoint at t = {float(meta['front']['time']):.4g} s; its manifest is now manifest.previous.json")
 
 # ----------------------------------------------------------------------------- scene
 O.load(str(resume_from / "state.yade.gz") if resume_from else cfg.state_file)
@@ -303,8 +317,9 @@ is_main = mat_index == main_k
 RADIUS_STEP = np.where(is_main, cfg.radius_step, cfg.radius_step if cfg.radius_step_minor is None else cfg.radius_step_minor)
 STOP_MIN_HOLD = cfg.stop_min_hold if cfg.stop_min_hold is not None else float(np.median(r0[is_main]) ** 2 / (float(swell.f_w[is_main].mean()) * D_MAIN))
 stop_rule = StopRule(cfg.stop_hold, cfg.stop_rel_tol, STOP_MIN_HOLD)
+STOP_WHAT = "swelling" if cfg.stop_measure == "front_face" else "thickness"
 if cfg.stop == "max":
-    log(f"stop: once the front is through and t >= max({1 + cfg.stop_hold:g} t_max, t_max + {STOP_MIN_HOLD:.3g} s)")
+    log(f"stop: once the front is through and t >= max({1 + cfg.stop_hold:g} t_max, t_max + {STOP_MIN_HOLD:.3g} s), t_max of the {'front-face swelling' if cfg.stop_measure == 'front_face' else 'two-face thickness'}")
 rows: list[dict] = []
 snap_rows: list[dict] = []
 COMMITS = [START_COMMIT]  # code of every segment of a resumed run, oldest first
@@ -316,7 +331,7 @@ if resume_from:
     front.restore(meta["front"])
     pore_state.r_c = meta["r_c_frozen"]
     r_c, eps_wet = meta["r_c"], meta["eps_wet"]
-    stop_rule.t, stop_rule.s = list(meta["stop_t"]), list(meta["stop_s"])
+    stop_rule.t, stop_rule.s = stop_measure_series(ts_prev.to_dict("records"), cfg.stop_measure)  # the measure may change on extend
     counters.update(meta["counters"])
     # segments written before dem_wall_s was counted: their wall time is left out of the DEM share
     counters.setdefault("dem_wall_uncounted_s", 0.0 if "dem_wall_s" in meta["counters"] else counters["wall_before"])
@@ -401,6 +416,7 @@ def measure(pos, rad, pairs, fn, need_cells):
         "front_probe_z_m": fz,
         "back_probe_z_m": bz,
         "swelling_m": swelling_m,
+        "thickness_swelling_m": (fz - bz) - (Z_FRONT0 - Z_BACK0) if math.isfinite(fz) and math.isfinite(bz) else math.nan,
         "swelling_normalised": math.nan,
         "t_star": float(normalised_time(front.time, D_MAIN, H0)),
         "wetted_fraction": float(swell.wet.mean()),
@@ -512,6 +528,7 @@ def checkpoint():
         "snapshots": snap_rows,
         "git_commits": COMMITS,
         "scheme_revisions": REVISIONS,
+        "parameters": cfg.as_dict(),
     }
     arrays = {"radius0_m": swell.r0, "mass0_kg": PHYS_MASS0, "inertia0_kg_m2": PHYS_INERTIA0, "probes_front": probes_front, "probes_back": probes_back,
               "probe_z0_front_m": PROBE_Z0_FRONT, "probe_z0_back_m": PROBE_Z0_BACK,
@@ -603,7 +620,8 @@ def record_update(pos, rad, pairs, fn):
     row, frag, cells = measure(pos, rad, pairs, fn, need_cells or snap)
     rows.append(row)
     front_done = front.depth >= H0 or row["wetted_fraction"] >= 0.999
-    stop = cfg.stop == "max" and stop_rule.update(front.time, row["swelling_m"] if math.isfinite(row["swelling_m"]) else 0.0, front_done)
+    measured = row["swelling_m" if cfg.stop_measure == "front_face" else "thickness_swelling_m"]
+    stop = cfg.stop == "max" and stop_rule.update(front.time, measured if math.isfinite(measured) else 0.0, front_done)
     done = stop or front.time >= cfg.end_time - 1e-12
     if snap or done:
         write_snapshot(pos, rad, pairs, body_forces(), frag, cells)
@@ -623,7 +641,7 @@ def record_update(pos, rad, pairs, fn):
         + (f"relax {row['relax_steps']:5d} steps" if cfg.scheme == "quasistatic" else f"{row['relax_steps']} DEM steps"),
         1.0 if done else frac,
     )
-    return ("swelling maximum passed" if stop else "end_time reached") if done else None
+    return ((STOP_WHAT + " maximum passed") if stop else "end_time reached") if done else None
 
 
 # ----------------------------------------------------------------------------- main loop
@@ -690,6 +708,9 @@ s = df["swelling_m"].fillna(0.0).to_numpy()
 from analysis.curves import time_of_max  # noqa: E402
 
 t_max = time_of_max(t, s, cfg.stop_rel_tol) if len(t) else math.nan
+h = df["thickness_swelling_m"].to_numpy(dtype=float)
+h_ok = np.isfinite(h)
+t_max_h = time_of_max(t[h_ok], h[h_ok], cfg.stop_rel_tol) if h_ok.sum() >= 2 else math.nan
 rel = df["released_fraction"].to_numpy()
 t50 = float(t[np.argmax(rel >= 0.5)]) if np.any(rel >= 0.5) else None
 wall = counters["wall_before"] + time.time() - T_START
@@ -704,6 +725,10 @@ results = {
     "t_max_s": t_max,
     "t_star_max": float(normalised_time(t_max, D_MAIN, H0)),
     "swelling_max_m": float(np.nanmax(s)) if len(s) else math.nan,
+    "stop_measure": cfg.stop_measure,  # which of the two maxima the stop rule waited for
+    "t_max_thickness_s": t_max_h,
+    "t_star_max_thickness": float(normalised_time(t_max_h, D_MAIN, H0)),
+    "thickness_swelling_max_m": float(np.nanmax(h)) if h_ok.any() else math.nan,
     "released_fraction_final": float(rel[-1]),
     "time_to_50pct_released_s": t50,
     "stop_reason": stop_reason,
@@ -731,9 +756,11 @@ man = manifest(
     extra={"yade_version": yade.config.version, "results": results, "material_names": MATERIAL_NAMES, "compaction": {"path": cfg.state, "formulation": cfg.formulation}},
 )
 write_json(OUT / "manifest.json", man)
-shutil.rmtree(OUT / "checkpoint", ignore_errors=True)
+(OUT / "manifest.previous.json").unlink(missing_ok=True)  # an extension's earlier manifest: this one supersedes it
+if not cfg.keep_checkpoint:
+    shutil.rmtree(OUT / "checkpoint", ignore_errors=True)
 log(
-    f"done ({stop_reason}): t_max = {t_max:.3g} s, T*_max = {results['t_star_max']:.4g}, released {100 * results['released_fraction_final']:.1f} %, "
+    f"done ({stop_reason}): t_max = {t_max:.3g} s, T*_max = {results['t_star_max']:.4g} (thickness: {t_max_h:.3g} s, {results['t_star_max_thickness']:.4g}), released {100 * results['released_fraction_final']:.1f} %, "
     f"{counters['dem_steps']} DEM steps, {wall:.1f} s wall ({100 * counters.get('dem_wall_s', 0.0) / max(dem_counted, 1e-9):.0f} % of "
     + (f"the {dem_counted:.0f} s where DEM time was counted" if dem_counted < wall else "it") + " in DEM)",
     1.0,
