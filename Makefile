@@ -25,6 +25,8 @@ help:
 	@echo "make bench-minor-step - macro-step bound of the fast-swelling disintegrant particles (docs/validation/minor_step.csv)"
 	@echo "make bench-compaction-scale / bench-disintegration-scale - compaction / disintegration cost (and memory) at thesis scale"
 	@echo "make validate-compaction / validate-disintegration - Table 5.3 formulations against the thesis (docs/validation.md)"
+	@echo "make validate - the pure-model part of docs/validation.md; validate-schemes - its schemes section from finished bench runs"
+	@echo "make doe-tiny - 2 x 2 tiny DoE on a local Dask cluster; doe-thesis - the thesis DoE (days here)"
 
 # Debian packages: installed only when one is missing (apt-get update first, as on a fresh machine).
 system-deps:
@@ -49,16 +51,16 @@ $(VENV)/.installed: requirements.lock pyproject.toml | system-deps
 venv: $(VENV)/.installed
 
 test: venv
-	$(PY) -m pytest
+	REQUIRE_ALL=1 $(PY) -m pytest
 
 test-fast: venv
 	$(PY) -m pytest -m "not yade"
 
 test-yade: venv
-	$(PY) -m pytest -m yade
+	REQUIRE_ALL=1 $(PY) -m pytest -m yade
 
 # The showcase of the pure models (seconds), then the pipeline: compact a small PH101/CCS tablet,
-# disintegrate it with the chapter-6 front to the swelling maximum, report (runs/demo/report.html).
+# disintegrate it with the chapter-6 front to the swelling maximum, report (runs/demo/disintegrate/report.html).
 demo: venv
 	$(PY) -m analysis.demo --out runs/demo/models
 	$(PY) -m analysis.tablet_demo --out runs/demo
@@ -108,7 +110,7 @@ doe-tiny: venv
 	$(PY) -m doe run params/doe/tiny.toml --backend dask --workers 2 --out runs/doe_tiny
 
 # The thesis DoE of Table 6.3 at thesis scale -> Figure 6.10. LONG: days on this 2-core machine (12 points,
-# each 1-4 compactions of ~40 min and a disintegration of hours); resumable. On a cluster use
+# each 1-4 compactions of ~10-15 min and a disintegration of hours); resumable. On a cluster use
 # `python -m doe run params/doe/thesis.toml --scheduler tcp://HOST:8786` (docs/doe.md).
 doe-thesis: venv
 	$(PY) -m doe run params/doe/thesis.toml --backend dask --workers 2 --out runs/doe_thesis

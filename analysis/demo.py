@@ -11,7 +11,7 @@
    ``z`` (closed-form least squares), i.e. the effective ``r_c`` the DEM
    triangulation would have to deliver.
 
-Run: ``python -m analysis.demo --out runs/demo``.  Writes CSVs (units in the
+Run: ``python -m analysis.demo --out runs/demo/models`` (what ``make demo`` does).  Writes CSVs (units in the
 column names), PNGs and ``manifest.json``.
 """
 

@@ -9,7 +9,8 @@
    and the validation run of PH101 15 % at 3,414 spheres needed 134,776 DEM
    steps and 55 min to its swelling maximum; so a few thousand particles do
    not fit in 10 minutes.  With 400 spheres the disintegration to the
-   maximum took 183,576 steps and 342 s on one thread.)
+   maximum took 78,101 steps and 147 s on one thread in the latest measured
+   run, see README.md.)
 2. Disintegration (``yade_scripts/disintegrate.py``): the chapter-6 model
    front (Eq. 6.1-6.4, z of Table 6.4) on the pore cells of the packing,
    quasi-static scheme, until the swelling maximum has passed (stop rule of

@@ -716,10 +716,10 @@ front- and back-face probes (`analysis.curves.thickness_swelling`, computed from
 the same 1 % tolerance), the closer analogue of the flow-cell signal, which the thesis says reflects both faces.
 
 `peak_rss_mb` is the peak memory of the run's (last) YADE process, recorded since 2026-12-13 (empty for older runs).
-`dt_safety` is the relaxation time-step factor of each run (0.45 since e176d94; 0.3 before, which on the
-scheme bench gives a curve within 0.4 % RMSE at 1.45x the DEM steps). `radius_step_minor` is the macro-step
+`dt_safety` is the relaxation time-step factor of each run (0.45 since e176d94; 0.3 before: the schemes
+section measures what the difference costs and changes). `radius_step_minor` is the macro-step
 bound of the CCS particles (4 % since 42a2869, see the schemes section; it does not act in the PH101-only
-runs, whose column shows the main bound). `scheme_revisions` lists the quasi-static numerics of every
+runs, whose column shows the parameter as given: empty before it existed, 0.04 since). `scheme_revisions` lists the quasi-static numerics of every
 segment of a run: 1 kept the DEM time step its process started with, 2 recomputes it from the growing
 masses after every update (about 2x larger once CCS particles have swollen; a run resumed under
 revision 1 also restarted with the larger step, which on PH101 + 2 % CCS halved the relaxation steps per

@@ -17,14 +17,16 @@ Schemes
     ``relax_tol`` (or ``relax_max_steps``).  The waiting between swelling
     increments is not simulated.  The bounds (1 % of the dry radius, a
     quarter D50 of front, 0.1 s) come from a convergence series on a
-    200-sphere PH101 compact (``make bench``): with twice these bounds the
-    front-face swelling after 2 s was 21 % higher; halving them changes it by
-    4.1 % RMSE (``docs/validation/schemes.csv``).  A radius increment must stay comparable with the elastic
+    200-sphere PH101 compact (``make bench``, ``docs/validation/schemes.md``;
+    figures of its scheme-revision-3 run): with twice these bounds the
+    front-face swelling after 2 s is 22.5 % higher; halving them changes it by
+    3.9 % RMSE.  A radius increment must stay comparable with the elastic
     overlaps (mean contact force / k1, a fraction of a micrometre here), or
     the relaxation is violent and the swelling overshoots.  The relaxation
-    tolerance of 0.04 is cheap and converged: on the same compact, 0.01 took
-    1.8x the DEM steps for a front-face swelling curve within 0.95 % RMSE
-    (0.02: 0.35 %, 0.08: 1.8 %).
+    tolerance of 0.04 is cheap and converged: on the same compact, halving it
+    to 0.02 takes 1.33x the DEM steps for a front-face swelling curve within
+    0.66 % RMSE (revision 3); an earlier series under revision 1 gave 0.01:
+    1.8x the steps and 0.95 % RMSE, 0.08: 1.8 %.
 
     YADE's unbalanced force is relative to the mean contact force, which
     falls by orders of magnitude as a swelling tablet loosens (to 1e-4 of the
@@ -69,11 +71,12 @@ Schemes
     was fixed by the masses at the start of each process, so a resumed run
     took larger steps than an uninterrupted one); ``dt_safety`` = 0.45 (was
     0.3; 0.5 was stable in trials with up to 15 contacts per sphere).
-    Measured on the 200-sphere bench compact (``make bench``): dt_safety 0.45
-    needs 1.45x fewer DEM steps than 0.3 for a swelling curve within 0.36 %
-    RMSE; ``"equal"`` needs another 1.3x fewer but moves the curve by 3 %
-    RMSE (final swelling 5 % higher) and leaves the half-step check at 4.9 %,
-    at the edge of the 5 % criterion, so it is an option, not the default.
+    Measured on the 200-sphere bench compact (``make bench``, revision 3):
+    dt_safety 0.45 needs 1.47x fewer DEM steps than 0.3 for a swelling curve
+    within 0.52 % RMSE; ``"equal"`` needs another 1.14x fewer but moves the
+    curve by 3.0 % RMSE (final swelling 5 % higher) and leaves its own
+    half-step check at 4.9 %, at the edge of the 5 % criterion, so it is an
+    option, not the default.
 ``realtime``
     The thesis's scheme (Appendix A.2.1/A.2.2): DEM step ``rt_dt`` = 1e-6 s is
     physical time, radii are updated every ``update_steps`` steps (1e5 =

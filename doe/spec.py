@@ -60,7 +60,7 @@ STAGES = ("compaction", "disintegration")
 
 # parameters the sweep sets itself for every job; a spec may not override them
 COMPACTION_OWNED = {"formulation", "out", "pressure", "n_particles", "die_radius", "scale", "seed", "threads"}
-DISINTEGRATION_OWNED = {"state", "out", "z", "z_source", "threads", "resume"}
+DISINTEGRATION_OWNED = {"state", "out", "z", "z_source", "threads", "resume", "extend"}
 # disintegrate.py parameters known when this was written (checked against the script's own
 # validator when the `disintegration` package provides one, see _check_disintegration)
 DISINTEGRATION_KNOWN = {"liquid_mode", "scheme", "fw_policy", "end_time", "stop", "snapshot_interval"}

@@ -212,7 +212,7 @@ def read_manifest(folder) -> dict | None:
     return m
 
 
-_IGNORED = {"out", "threads", "resume"}
+_IGNORED = {"out", "threads", "resume", "extend", "keep_checkpoint"}
 
 
 def _norm(v):

@@ -138,9 +138,8 @@ def test_large_mp4_material_toml(large_run):
     assert entry["true_density"]["value"] == CCS["rho_s"] and entry["true_density"]["unit"] == "kg/m^3"
     assert 0.9 < entry["s50"]["value"] <= 1.0
     assert "large_a.mp4" in entry["description"] and "large_b.mp4" in entry["description"]
-    params = pytest.importorskip("params")
-    if not hasattr(params, "load_materials"):
-        pytest.skip("params.load_materials not available")
+    import params
+
     m = params.load_materials(large_run / "material.toml")["CCS_fit"]
     assert m.diffusivity == pytest.approx(rep["D_mean"])
     assert m.true_density == pytest.approx(CCS["rho_s"])
@@ -231,9 +230,8 @@ def args_for(**kw):
 
 
 def test_material_defaults_from_parameter_library():
-    params = pytest.importorskip("params")
-    if not hasattr(params, "load_material"):
-        pytest.skip("params.load_material not available")
+    import params
+
     lib = params.load_material("CCS")
     m = characterise.resolve_material(args_for(material="CCS", fit="D"))
     assert m.rho_s == pytest.approx(lib.true_density) and m.q_max == pytest.approx(lib.q_max)

@@ -129,8 +129,6 @@ def test_spec_errors_name_file_key_value_and_range(tmp_path, patch, key, fragmen
     ],
 )
 def test_spec_errors_in_the_other_tables(tmp_path, extra, key, fragment):
-    if "no_such_knob" in extra:
-        pytest.importorskip("disintegration.config")  # the driver's parameter list (issue 4)
     path = write_spec(tmp_path, BASE + extra)
     with pytest.raises(ParameterError) as err:
         load_spec(path)
@@ -361,7 +359,6 @@ def test_progress_counts_and_eta(tmp_path):
 
 def test_dask_local_cluster_with_fake_runner_listens_on_loopback_only(tmp_path):
     """The Dask backend end to end (no YADE): two local workers, one broken point, loopback sockets only."""
-    pytest.importorskip("distributed")
     from doe.netcheck import ListenWatcher
 
     spec = load_spec(TINY)
@@ -392,7 +389,6 @@ def test_interpolation_reproduces_points_and_does_not_extrapolate():
 
 
 def test_figure_and_report_from_a_fake_sweep(tmp_path):
-    pytest.importorskip("analysis.report")  # the run report's pieces (issue 5)
     from doe.maps import maps_for_sweep
     from doe.report import build_report
 

@@ -2,7 +2,6 @@
 (compaction + disintegration, a broken point, resume after a deleted point) and the yade-batch
 backend with its status server kept on loopback."""
 
-import importlib.util
 import json
 import os
 import shutil
@@ -17,7 +16,6 @@ from doe.sweep import read_manifest, read_status
 
 ROOT = Path(__file__).resolve().parent.parent
 TINY = ROOT / "params" / "doe" / "tiny.toml"
-HAVE_DISINTEGRATE = (ROOT / "yade_scripts" / "disintegrate.py").exists()
 
 
 @pytest.mark.yade
@@ -65,7 +63,6 @@ def test_yade_batch_backend_runs_points_and_nothing_listens_beyond_loopback(tmp_
 
 
 @pytest.mark.yade
-@pytest.mark.skipif(not HAVE_DISINTEGRATE, reason="yade_scripts/disintegrate.py has not landed yet (issue 4)")
 def test_tiny_2x2_doe_on_a_dask_local_cluster_fails_one_point_and_resumes(tmp_path):
     """The CI DoE: 2 x 2 tiny tablets, compaction + disintegration on two local Dask workers.
 
@@ -74,7 +71,6 @@ def test_tiny_2x2_doe_on_a_dask_local_cluster_fails_one_point_and_resumes(tmp_pa
     folder is deleted and the sweep resumed: only that point (and the still broken one) run
     again; the others are skipped untouched.  Results, Figure 6.10 maps and the report are built.
     """
-    pytest.importorskip("distributed")
     spec = load_spec(TINY)
     out = tmp_path / "doe_tiny"
     points = expand(spec)
@@ -114,8 +110,7 @@ def test_tiny_2x2_doe_on_a_dask_local_cluster_fails_one_point_and_resumes(tmp_pa
 
     pngs = maps_for_sweep(out)
     assert pngs[0].exists()
-    if importlib.util.find_spec("analysis.report") is not None:  # the run report's pieces (issue 5)
-        from doe.report import build_report
+    from doe.report import build_report
 
-        page = build_report(out).read_text()
-        assert "e22_c5" in page and "Failed points" in page
+    page = build_report(out).read_text()
+    assert "e22_c5" in page and "Failed points" in page

@@ -179,9 +179,8 @@ def test_quantity_validation():
 
 
 def test_material_toml_loads_in_parameter_library(tmp_path):
-    params = pytest.importorskip("params")
-    if not hasattr(params, "load_materials"):
-        pytest.skip("params.load_materials not available")
+    import params
+
     _, q = entry_quantities()
     path = tmp_path / "fit_material.toml"
     path.write_text(fitting.material_toml("CCS_fit", "CCS characterised by a test", q))

@@ -1,5 +1,6 @@
 """HTML report of synthetic runs: content, offline images checked in headless Chromium, two-run comparison."""
 
+import os
 import re
 import shutil
 import subprocess
@@ -11,6 +12,8 @@ from synthetic_run import write_disintegration_run
 from analysis import report
 
 CHROMIUM = shutil.which("chromium")
+if CHROMIUM is None and os.environ.get("REQUIRE_ALL") == "1":  # `make test` installed it: missing is a failed install
+    raise RuntimeError("chromium is not installed but `make test` requires it (REQUIRE_ALL=1): its system-deps step failed")
 needs_chromium = pytest.mark.skipif(CHROMIUM is None, reason="Debian's chromium is not installed (`make test` installs it through system-deps)")
 
 
