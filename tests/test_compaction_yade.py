@@ -1,6 +1,7 @@
 """A tiny die (250 spheres) pressed by yade_scripts/compact.py: target reached, curve, unloading, outputs."""
 
 import json
+import re
 import os
 import subprocess
 from pathlib import Path
@@ -63,9 +64,10 @@ def test_target_pressure_reached_and_porosity_falls_while_loading(run):
     loaded = load[load.pressure_reported_Pa >= 0.05 * target]
     vox = loaded.porosity_voxel.dropna().to_numpy()
     assert len(vox) >= 3 and np.all(np.diff(vox) < 0)
-    # both punches carried at least half the summed target when loading stopped
+    # double-punch pressing: each punch carries its share of the summed target when loading stopped
+    # (about half each in the validation runs: 86.4 and 85.8 MPa of 170; a tiny bed is less even)
     last = curve[curve.phase == "load"].iloc[-1]
-    assert min(last.force_upper_N, last.force_lower_N) > 0
+    assert min(last.pressure_upper_Pa, last.pressure_lower_Pa) > 0.3 * target
 
 
 @pytest.mark.yade
@@ -83,7 +85,8 @@ def test_unloading_ends_with_no_force_on_the_lower_punch(run):
     assert np.isclose(unload.force_lower_N, stop).any()
     assert man["results"]["steps_per_phase"]["unload"] > 0
     assert 0.0 < man["results"]["porosity_voxel_final"] < 0.5
-    assert man["dem_steps"] > 0 and man["wall_s"] > 0 and man["git_commit"]
+    assert man["dem_steps"] > 0 and man["wall_s"] > 0
+    assert re.fullmatch(r"[0-9a-f]{40}(\+dirty)?", man["git_commit"]), man["git_commit"]  # a clone: never "unknown"
 
 
 @pytest.mark.yade

@@ -95,7 +95,8 @@ def test_quasistatic_time_step_follows_the_growing_dem_masses(quasistatic):
     for snap, t in zip(snapshots(quasistatic), idx["time_s"]):
         dt = ts.loc[np.isclose(ts["time_s"], t, rtol=0, atol=1e-9), "dem_dt_s"]
         assert len(dt) == 1
-        assert float(dt.iloc[0]) == pytest.approx(0.45 * np.sqrt(snap["dem_mass_kg"].min() / kp), rel=1e-9)
+        safety = json.loads((quasistatic / "manifest.json").read_text())["parameters"]["dt_safety"]
+        assert float(dt.iloc[0]) == pytest.approx(safety * np.sqrt(snap["dem_mass_kg"].min() / kp), rel=1e-9)
     assert ts["dem_dt_s"].is_monotonic_increasing  # masses only grow
 
 

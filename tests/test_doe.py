@@ -198,16 +198,21 @@ def test_family_relation_rules_on_the_validation_table():
     assert ccs5.porosity(row.pressure_MPa * 1e6) == pytest.approx(row.simulated_porosity_pct / 100)  # through its point
 
 
-def test_prior_accuracy_leave_one_out_on_tiny_prior():
-    """Documented in docs/doe.md: leave-one-out error of the Heckel prior on the 200-sphere data."""
+def test_prior_leave_one_out_on_tiny_prior_is_the_two_point_heckel_line():
+    """Leave-one-out on the three 200-sphere PH101 15 % pressures: the fit to the other two is the Heckel
+    line through them, ln(1/eps) linear in P, evaluated here in closed form.  (Its errors, -3.3, +2.1 and
+    -4.2 porosity points at 105, 170 and 387 MPa, are why the search corrects the prior on each point's own
+    compactions; docs/doe.md.)"""
     df = pr.read_prior(ROOT / "params" / "doe" / "tiny_prior.csv")
     ph = df[df.formulation == "PH101_e15"]
-    errs = []
+    assert len(ph) == 3
     for i in range(len(ph)):
         rest = ph.drop(ph.index[i])
         rel = pr.fit_heckel(rest.pressure_Pa, rest.porosity)
-        errs.append(float(rel.porosity(ph.pressure_Pa.iloc[i]) - ph.porosity.iloc[i]))
-    assert max(abs(e) for e in errs) < 0.05
+        (p1, p2), (e1, e2) = rest.pressure_Pa.to_numpy(), rest.porosity.to_numpy()
+        p = ph.pressure_Pa.iloc[i]
+        y = math.log(1 / e1) + (math.log(1 / e2) - math.log(1 / e1)) * (p - p1) / (p2 - p1)
+        assert rel.porosity(p) == pytest.approx(math.exp(-y), rel=1e-9)
 
 
 def _search(truth, target, rel, tol=0.005, max_n=6, bounds=(20e6, 1000e6)):
@@ -411,7 +416,11 @@ def test_figure_and_report_from_a_fake_sweep(tmp_path):
 
 def test_figure_6_10_with_one_level_per_axis(tmp_path):
     df = pd.DataFrame({"status": ["done"], "c_ccs_pct": [5.0], "eps0_target_pct": [15.0], "t_star_max": [0.3], "min_ps_over_ps0": [0.8]})
-    assert figure_6_10(df, tmp_path / "f.png").exists()
+    png = figure_6_10(df, tmp_path / "f.png")
+    import matplotlib.image
+
+    img = matplotlib.image.imread(png)  # a real image (one level per axis must not break the colour maps)
+    assert img.ndim == 3 and img.shape[0] > 100 and img.shape[1] > 100 and float(img[..., :3].std()) > 0
 
 
 # --------------------------------------------------------------------------- yade-batch pieces
@@ -472,8 +481,24 @@ def test_is_loopback():
 
 
 def test_point_run_replay_uses_disk_only(tmp_path):
+    """A fresh PointRun knows only what is on disk: none -> the first compaction at the prior's pressure;
+    a finished compaction on target written there -> it is accepted and the disintegration comes next."""
     spec = load_spec(TINY)
     p = expand(spec)[0]
     run = PointRun(p, tmp_path)
     t = run.next_task()
     assert t.folder == "compaction_1" and t.params["pressure"] == pytest.approx(p.info["pressure_prior_Pa"])
+    # the compaction lands on target (a manifest on disk, as compact.py writes it)
+    t.out.mkdir(parents=True)
+    target = next(j.search["target"] for j in p.jobs if j.search is not None)
+    man = {"kind": "compaction", "parameters": dict(t.params), "results": {"porosity_voxel_final": target}}
+    (t.out / "manifest.json").write_text(json.dumps(man))
+    replay = PointRun(p, tmp_path)  # a new process: nothing in memory
+    nxt = replay.next_task()
+    assert nxt is not None and nxt.folder != "compaction_1" and nxt.params["state"] == str(t.out)
+    assert replay.accepted and list(replay.accepted.values()) == [t.out]
+    # the same manifest with other parameters is not this attempt: the compaction runs again
+    man["parameters"]["pressure"] = 2 * t.params["pressure"]
+    (t.out / "manifest.json").write_text(json.dumps(man))
+    again = PointRun(p, tmp_path).next_task()
+    assert again.folder == "compaction_1"

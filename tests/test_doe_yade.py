@@ -81,6 +81,7 @@ def test_tiny_2x2_doe_on_a_dask_local_cluster_fails_one_point_and_resumes(tmp_pa
         res = run_sweep(spec, out, backend="dask", workers=2, points=points, quiet=True)
     assert res["failed"] == ["e22_c5"], (res, (out / "progress.log").read_text())
     assert res["done"] == ["e15_c0", "e15_c5", "e22_c0"]
+    assert w.seen, "the watcher saw no listening socket at all (the Dask scheduler listens): is it watching the sweep?"
     assert w.exposed() == [], w.exposed()
     st = read_status(out / "points" / "e22_c5")
     assert st["state"] == "failed" and st["returncode"] == 2 and "pressure_convention" in Path(st["log"]).read_text()

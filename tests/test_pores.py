@@ -18,10 +18,18 @@ def cells():
 
 
 def test_rules_come_from_params():
-    rules = liquid.PoreSampling.from_params(params.load_liquid().front_model)
+    """The liquid.toml rules equal the coded defaults, and from_params really reads the record it is given."""
+    import types
+
+    record = params.load_liquid().front_model
+    rules = liquid.PoreSampling.from_params(record)
     default = liquid.PoreSampling()
     for k in default.__dataclass_fields__:
         assert getattr(rules, k) == pytest.approx(getattr(default, k), rel=1e-12)
+    changed = types.SimpleNamespace(**{k: 2.5 * getattr(record, k) for k in default.__dataclass_fields__})
+    other = liquid.PoreSampling.from_params(changed)
+    for k in default.__dataclass_fields__:
+        assert getattr(other, k) == pytest.approx(2.5 * getattr(default, k), rel=1e-12)
 
 
 def test_pore_radius_ahead_of_the_front():

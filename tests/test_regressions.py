@@ -13,24 +13,35 @@ def half_unit(printed: float, decimals: int) -> float:
 
 
 def test_ph101_power_law_regression_as_printed():
+    """z = 1.2293 eps^2.5896 (section 6.3.1), against values evaluated by hand, and its known misfit of Table 6.4.
+
+    The printed power law does not pass through the calibrated points of Table 6.4: it gives
+    0.00316 / 0.00904 / 0.02437 against 0.00193 / 0.00993 / 0.0242 at 10 / 15 / 22 % (a fit dominated
+    by the larger z values; docs/validation.md). Those differences are data of the thesis, asserted as such
+    to half a unit of the table's last printed digit, not as a tolerance that happens to pass.
+    """
     lp = params.load_liquid()
     reg = lp.z_regression
-    assert liquid.z_ph101(0.15, reg.ph101_prefactor, reg.ph101_exponent) == pytest.approx(1.2293 * 0.15**2.5896, rel=1e-14)
-    # against the calibrated points of Table 6.4: small absolute residuals at 15 and 22 %;
-    # at 10 % the printed power law gives 0.00316 against 0.00193 (a fit dominated by the
-    # larger z values; see docs/validation.md). We check the residuals, not a loosened ratio.
-    for name, eps in (("PH101_e15", 0.15), ("PH101_e22", 0.22)):
-        z_fit = liquid.z_ph101(eps, reg.ph101_prefactor, reg.ph101_exponent)
-        assert abs(z_fit - lp.z_calibrated[name].z) < 1e-3
-    z10 = liquid.z_ph101(0.10, reg.ph101_prefactor, reg.ph101_exponent)
-    assert abs(z10 - lp.z_calibrated["PH101_e10"].z) < 1.3e-3
+    assert (reg.ph101_prefactor, reg.ph101_exponent) == (1.2293, 2.5896)
+    by_hand = {0.10: 0.0031626991, 0.15: 0.0090378225, 0.22: 0.0243666405}  # 1.2293 * eps ** 2.5896, evaluated separately
+    for eps, z in by_hand.items():
+        assert liquid.z_ph101(eps, reg.ph101_prefactor, reg.ph101_exponent) == pytest.approx(z, rel=1e-7)  # the hand values are given to 8 digits
+    misfit = {"PH101_e10": (0.10, 0.0012327), "PH101_e15": (0.15, -0.0008922), "PH101_e22": (0.22, 0.0001666)}
+    for name, (eps, d) in misfit.items():
+        z_table = lp.z_calibrated[name].z
+        assert liquid.z_ph101(eps, reg.ph101_prefactor, reg.ph101_exponent) - z_table == pytest.approx(d, abs=half_unit(z_table, 5) + 1e-7)
 
 
-def test_ccs_linear_regression_tracks_table_6_4():
+def test_ccs_linear_regression_as_printed():
+    """z = 0.0097 - 0.0781 c_CCS (section 6.3.1) against hand arithmetic, and its known misfit of Table 6.4
+    (0.008138 / 0.005795 / 0.003452 against 0.00801 / 0.00522 / 0.00376 at 2 / 5 / 8 %)."""
     lp = params.load_liquid()
-    for name, c in (("PH101_CCS2", 0.02), ("PH101_CCS5", 0.05), ("PH101_CCS8", 0.08)):
-        z_fit = liquid.z_ccs(c, lp.z_regression.ccs_intercept, lp.z_regression.ccs_slope)
-        assert z_fit == pytest.approx(lp.z_calibrated[name].z, abs=6e-4)
+    reg = lp.z_regression
+    assert (reg.ccs_intercept, reg.ccs_slope) == (0.0097, -0.0781)
+    for name, c, z_hand, d in (("PH101_CCS2", 0.02, 0.008138, 0.000128), ("PH101_CCS5", 0.05, 0.005795, 0.000575), ("PH101_CCS8", 0.08, 0.003452, -0.000308)):
+        z_fit = liquid.z_ccs(c, reg.ccs_intercept, reg.ccs_slope)
+        assert z_fit == pytest.approx(z_hand, abs=1e-12)
+        assert z_fit - lp.z_calibrated[name].z == pytest.approx(d, abs=1e-12)
     with pytest.raises(ValueError):
         liquid.z_ccs(0.2)
 

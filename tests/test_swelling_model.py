@@ -49,7 +49,7 @@ def test_closed_form_capacity_of_other_materials_is_not_table_4_2():
     assert rows["CCS"] == pytest.approx(1.0, abs=0.005)
     # the large spheronised MCC grades agree within 7 % (near-spherical particles close to D50)
     for name in ("MCC500", "MCC700", "MCC1000"):
-        assert 0.9 < rows[name] < 1.0
+        assert 0.93 < rows[name] < 1.0
     # the fibrous/needle-like PH101, PH102, SSG, L-HPC do not
     for name in ("PH101", "PH102", "SSG", "L-HPC"):
         assert rows[name] > 1.2
