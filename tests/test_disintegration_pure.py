@@ -152,6 +152,18 @@ def test_choose_interval_respects_every_bound():
     dt_per = choose_interval(front, sw, np.array([10e-6, 60e-6, 70e-6, 400e-6]), **dict(kw, radius_step=per))
     assert dt_per == pytest.approx(min(front.law.time_to_depth(79e-6), float(np.min(per[:3] / rates))), rel=1e-12)
     assert dt_per > dt_ccs
+    # what the bound is for, checked on the swelling itself (not on the rate formula): particles wetted at the
+    # start of the interval grow by at most radius_step over it; the onset rate is the fastest, so the bound is
+    # conservative by how much the growth slows within the step (the CCS particle under its 4x bound reaches 72 %)
+    for d, step, chosen in ((np.array([10e-6, 60e-6, 70e-6, 400e-6]), 0.05, dt_ccs), (np.array([10e-6, 60e-6, 70e-6, 400e-6]), per, dt_per)):
+        fresh, _, _ = _pack()
+        reach = d <= front.law.depth(chosen) + 79e-6
+        fresh.wet_particles(reach, 0.0)
+        fresh.advance(0.0, chosen)
+        grown = fresh.radii() / r0 - 1.0
+        limit = np.broadcast_to(step, r0.shape)
+        assert np.all(grown[reach] <= limit[reach] * (1 + 1e-9))
+        assert np.max(grown[reach] / limit[reach]) > 0.7
 
 
 def test_relaxation_converges_on_the_ratio_or_below_the_force_floor():
