@@ -29,13 +29,17 @@ different speeds with the same code), so each window's date is in the table
 and the projection uses the speed measured with it.
 
 A benchmark, not a test: a few minutes.  Finished windows with the same
-parameters are reused (``--rerun`` to run again).
+parameters are reused (``--rerun`` to run again).  ``--to-t-max`` also
+*measures* the thesis-scale run up to the finished validation run's t_max
+(``stop = "end_time"`` there, on ``--threads``): its wall time and peak
+memory, beside the projection (30-60 min here).
 """
 
 from __future__ import annotations
 
 import argparse
 import json
+import math
 import shutil
 import sys
 from pathlib import Path
@@ -81,7 +85,7 @@ def _window(name: str, state: Path, workdir: Path, window: float, threads: int, 
     }
 
 
-def run(compaction_dir: Path, validation_dir: Path, workdir: Path, window: float, threads: int, rerun: bool):
+def run(compaction_dir: Path, validation_dir: Path, workdir: Path, window: float, threads: int, rerun: bool, to_t_max: bool = False):
     reduced_state = compaction_dir / f"{FORMULATION}_scale{COMPACTION_REDUCED_SCALE}"
     full_state = compaction_dir / f"{FORMULATION}_full"
     for s in (reduced_state, full_state):
@@ -91,8 +95,13 @@ def run(compaction_dir: Path, validation_dir: Path, workdir: Path, window: float
         _window("reduced", reduced_state, workdir, window, threads, rerun),
         _window("full", full_state, workdir, window, threads, rerun),
     ]
+    t_max = measured_t_max(validation_dir)
+    if to_t_max and t_max is None:
+        raise SystemExit(f"--to-t-max: no finished thesis-scale validation run in {validation_dir} to take t_max from")
+    if t_max is not None and (to_t_max or (workdir / "full_to_t_max" / "manifest.json").exists()):
+        rows.append(_window("full_to_t_max", full_state, workdir, t_max, threads, rerun and to_t_max))
     df = pd.DataFrame(rows)
-    red, full = rows
+    red, full = rows[:2]
     ratios = {
         "particles": full["particles"] / red["particles"],
         "dem_steps": full["dem_steps"] / red["dem_steps"],
@@ -134,6 +143,15 @@ def projection_to_t_max(validation_dir: Path, ratios: dict, steps_per_s: float) 
     }
 
 
+def measured_t_max(validation_dir: Path) -> float | None:
+    """t_max [s] of the finished thesis-scale validation run, rounded up to 0.01 s (None without one)."""
+    path = validation_dir / f"{FORMULATION}_power_law_full" / "manifest.json"
+    if not path.exists():
+        return None
+    t = json.loads(path.read_text()).get("results", {}).get("t_max_s")
+    return None if t is None else math.ceil(float(t) * 100) / 100
+
+
 def steps_to_t_max(run: Path, man: dict) -> int | None:
     """DEM steps a finished run had taken at its maximum: those of the first update at or after ``t_max_s``
     (None without a time series or a finite ``t_max_s``)."""
@@ -154,8 +172,9 @@ def main(argv=None) -> int:
     ap.add_argument("--window", type=float, default=0.5, help="physical time of both windows [s]")
     ap.add_argument("--threads", type=int, default=2)
     ap.add_argument("--rerun", action="store_true")
+    ap.add_argument("--to-t-max", action="store_true", help="also run the thesis-scale compact to the validation run's t_max (30-60 min)")
     args = ap.parse_args(argv)
-    df, ratios, projection = run(args.compaction_dir, args.validation_dir, args.workdir.resolve(), args.window, args.threads, args.rerun)
+    df, ratios, projection = run(args.compaction_dir, args.validation_dir, args.workdir.resolve(), args.window, args.threads, args.rerun, args.to_t_max)
     write_csv(SECTIONS / "disintegration_scale.csv", df)
     lines = summary_lines(df, ratios, projection)
     print(df.to_string(index=False))
@@ -178,6 +197,7 @@ def main(argv=None) -> int:
 def summary_lines(df: pd.DataFrame, ratios: dict, projection: dict | None) -> list[str]:
     """What the benchmark measured and, separately labelled, what it projects."""
     full = df.set_index("run").loc["full"]
+    measured = df.set_index("run").loc["full_to_t_max"] if "full_to_t_max" in set(df["run"]) else None
     lines = [
         "full / reduced, measured side by side: " + ", ".join(f"{k} {v:.2f}x" for k, v in ratios.items()),
         f"peak memory at thesis scale: {full.peak_rss_mb:.0f} MB (target < {TARGET_MB} MB: {'met' if full.peak_rss_mb < TARGET_MB else 'NOT met'})",
@@ -209,6 +229,14 @@ def summary_lines(df: pd.DataFrame, ratios: dict, projection: dict | None) -> li
             )
     else:
         lines.append("no finished reduced-scale validation run of PH101 15 % (power law) to project from: `make validate-disintegration ONLY=PH101_e15_power_law`")
+    if measured is not None:
+        w = float(measured.wall_s)
+        lines.append(
+            f"MEASURED: the thesis-scale compact ({measured.particles} spheres) run to t = {measured.physical_time_s:g} s, the validation run's t_max, "
+            f"on {measured.threads} threads on {measured.measured_utc[:10]}: {measured.dem_steps} DEM steps, {w / 60:.0f} min wall ({measured.steps_per_s:.1f} steps/s), "
+            f"peak memory {measured.peak_rss_mb:.0f} MB (targets < {TARGET_S / 60:.0f} min: {'met' if w < TARGET_S else 'NOT met'}; < {TARGET_MB} MB: {'met' if measured.peak_rss_mb < TARGET_MB else 'NOT met'}). "
+            "Confirming the maximum takes the stop rule's further wait (the projection to the stop above)"
+        )
     return lines
 
 

@@ -131,6 +131,15 @@ def test_disintegration_scale_bench_measures_ratios_and_labels_the_projection(tm
     assert "40000 DEM steps when it reached T*_max and 120000 at its stop" in line
     assert f"{round(40000 / round(1500 / 90.0, 2)) / 60:.0f} min to T*_max (target < 45 min: would be met)" in line
     assert "min to the stop (same target < 45 min: NOT met)" in line
+    # a measured run to t_max (--to-t-max), once there, is a row of its own and a MEASURED line
+    d = tmp_path / "bench" / "full_to_t_max"
+    d.mkdir(parents=True)
+    results = {"particles": {"PH101": 9000}, "threads": 2, "updates": 40, "peak_rss_mb": 650.0, "scheme_revisions_all_segments": [SCHEME_REVISION["quasistatic"]]}
+    (d / "manifest.json").write_text(json.dumps({"parameters": {"end_time": 2.0}, "results": results, "dem_steps": 40000, "wall_s": 3000.0, "git_commit": "abc", "created_utc": "2026-12-14T03:00:00+00:00"}))
+    df, ratios, proj = dscale.run(comp, tmp_path / "val", tmp_path / "bench", 0.5, 2, rerun=False)
+    assert list(df["run"]) == ["reduced", "full", "full_to_t_max"] and ratios["particles"] == 3.0
+    line = next(x for x in dscale.summary_lines(df, ratios, proj) if x.startswith("MEASURED"))
+    assert "run to t = 2 s" in line and "40000 DEM steps, 50 min wall" in line and "(targets < 45 min: NOT met; < 2048 MB: met)" in line
 
 
 def test_progress_of_unfinished_runs_comes_from_their_newest_checkpoint(tmp_path):
