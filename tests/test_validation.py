@@ -228,3 +228,15 @@ def test_scale_text_sets_the_thesis_scale_run_beside_the_reduced_one():
     assert "72 % against 100 % wetted" in text and "(not confirmed against confirmed)" in text
     assert "porosity (17.2 % against 12.5 %" in text
     assert validation._scale_text(pd.DataFrame([red])) == ""  # no thesis-scale run yet: nothing to say
+
+
+def test_compaction_scale_section_names_what_is_not_run_yet():
+    from benchmarks import compaction_scale as cs
+
+    df = pd.DataFrame([{"formulation": "PH101_CCS8", "particles": 12145, "dem_steps": 12050, "wall_s": 624.5, "threads": 2,
+                        "porosity_voxel_pct": 18.58, "max_inertial_number": 0.0083, "under_15_min": True, "git_commit": "abc"}])
+    line = cs.summary_line(df)
+    assert line.startswith("target: each under 15 min; 1 of 1 run are; not run yet: ")
+    assert "PH101_e15" in line and "PH101_CCS8" not in line.split("not run yet")[1]
+    text = cs.section_text(df, line)
+    assert text.startswith("## Compaction at thesis scale") and "| PH101_CCS8 | 12145 |" in text
