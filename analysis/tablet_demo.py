@@ -1,9 +1,15 @@
 """End-to-end demo (``make demo``): compact a small tablet, let it take up water and swell, analyse, report.
 
-1. Compaction (``yade_scripts/compact.py``): PH101 with 5 % CCS (Table 5.3,
-   162 MPa sum convention), 400 spheres in a die of radius 0.40 mm, so the
-   tablet is about 0.2 mm thick (diameter / thickness about 4, like the
-   thesis's 10 x 2 mm tablets).  (The issue asked for a few thousand
+1. Compaction (``yade_scripts/compact.py``): PH101 with 5 % CCS (Table 5.3),
+   400 spheres in a die of radius 0.40 mm, so the tablet is about 0.2 mm
+   thick (diameter / thickness about 4, like the thesis's 10 x 2 mm tablets),
+   pressed to 295 MPa (sum convention) for the thesis tablet's porosity of
+   about 15 % (Table 5.3 nominal, Table 5.8 measured).  The thesis's own
+   162 MPa leaves a tablet this small at 20.7 % voxel porosity: its two to
+   three particle layers are mostly surface (docs/doe.md: tiny tablets are
+   4-7 points more porous at the same pressure).  Measured here with this
+   seed: 162 / 250 / 290 / 295 / 300 / 320 MPa give 20.7 (1 thread) / 16.5 /
+   15.5 / 15.1 (1 thread) / 14.6 / 14.4 % (2 threads unless noted).  (The issue asked for a few thousand
    particles.  Measured here: YADE steps a 3,456-sphere PH101 compact at
    about 2e5 particle-steps per second on one thread (1.15x that on two),
    and the validation run of PH101 15 % at 3,414 spheres needed 134,776 DEM
@@ -33,7 +39,7 @@ from pathlib import Path
 from .yade_runner import run_script
 
 # 5 % w/w CCS as numbers of spheres: 0.05/0.95 (79/54)^3 (1561/1403) = 0.18 CCS per PH101 sphere
-COMPACTION = dict(formulation="PH101_CCS5", n_particles={"PH101": 338, "CCS": 62}, die_radius=0.40e-3, curve_voxel_resolution=0, voxel_box_shrink_d50=0.5, seed=1)
+COMPACTION = dict(formulation="PH101_CCS5", n_particles={"PH101": 338, "CCS": 62}, die_radius=0.40e-3, pressure=295e6, curve_voxel_resolution=0, voxel_box_shrink_d50=0.5, seed=1)
 # the default (converged) quasi-static scheme until the swelling maximum has passed (at most 40 s of physical time)
 DISINTEGRATION = dict(liquid_mode="model", scheme="quasistatic", stop="max", end_time=40.0, snapshot_interval=2.0, voxel_resolution=60)
 
