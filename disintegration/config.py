@@ -44,7 +44,7 @@ Schemes
     and the tablet height by 0.11 um.  The contact forces it leaves are
     larger (mean 4e-5 N against 2e-7 N, both small against the compact's
     3.2e-3 N): ``force_mean_N`` of a loosened tablet reflects the floor.
-    On the 400-sphere demo tablet (model front, to the maximum) the floor
+    On the 400-sphere demo tablet of the time (162 MPa, 20.7 % porosity; model front, to the maximum) the floor
     ended 104 of 220 relaxations: 1.19x fewer DEM steps, a swelling curve
     within 0.06 % RMSE and a maximum of 22.86 against 22.90 um, but T*_max
     0.0764 against 0.0798 (t_max 11.0 against 11.5 s): on a flat plateau the
