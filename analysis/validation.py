@@ -505,7 +505,28 @@ def _thickness_note(table: pd.DataFrame) -> str:
     return f"The thickness is still rising in the last tenth of the run (`thickness_max_confirmed` false) in: {names}.\n\n"
 
 
-def _scale_text(table: pd.DataFrame) -> str:
+def eps0_in_cylinder(run: Path) -> float | None:
+    """A disintegration run's initial voxel porosity with the box corners outside the tablet removed [-].
+
+    The driver measures ``eps0`` in the thesis's box (the tablet's bounding square shrunk by
+    ``voxel_box_shrink_d50`` D50), whose corners lie outside a wide tablet and count as pore
+    (:func:`voxel_box_corner_fraction`); the tablet radius is the first row's ``tablet_radius_m``.
+    None when the run folder lacks what is needed.
+    """
+    try:
+        man = json.loads((run / "manifest.json").read_text())
+        radius = float(pd.read_csv(run / "timeseries.csv", nrows=1)["tablet_radius_m"].iloc[0])
+    except (OSError, KeyError, ValueError, IndexError):
+        return None
+    form = params.load_formulation(man["compaction"]["formulation"])
+    main = max(form.components, key=form.components.get)
+    dem = params.load_dem()
+    d50 = dem.psd[main].dem_d50 if main in dem.psd else params.load_materials()[main].d50
+    shrink = float(man["parameters"]["voxel_box_shrink_d50"]) * d50
+    return _inside_cylinder(float(man["results"]["eps0"]), voxel_box_corner_fraction(radius, shrink))
+
+
+def _scale_text(table: pd.DataFrame, workdir: Path | None = None) -> str:
     """The thesis-scale PH101 15 % run beside its reduced-scale counterpart (same formulation and front), as measured."""
     if not len(table):
         return ""
@@ -514,14 +535,20 @@ def _scale_text(table: pd.DataFrame) -> str:
     if not (len(full) and len(red)):
         return ""
     f, r = full.iloc[0], red.iloc[0]
+    cyl = None
+    if workdir is not None:
+        pair = (eps0_in_cylinder(workdir / f.run), eps0_in_cylinder(workdir / r.run))
+        cyl = pair if None not in pair else None
     return (
         f"Thesis scale against reduced scale (PH101 15 %, power-law front): {f.particles} against {r.particles} spheres, "
         f"T*_max {f.t_star_max:.4g} against {r.t_star_max:.4g} (t_max {f.t_max_s:.3g} against {r.t_max_s:.3g} s), front-face maximum "
         f"{f.swelling_max_um:.0f} against {r.swelling_max_um:.0f} um reached at {100 * f.wetted_at_t_max:.0f} % against "
         f"{100 * r.wetted_at_t_max:.0f} % wetted, thickness maximum {f.thickness_swelling_max_um:.0f} against {r.thickness_swelling_max_um:.0f} um "
         f"({'confirmed' if f.thickness_max_confirmed else 'not confirmed'} against {'confirmed' if r.thickness_max_confirmed else 'not confirmed'}). "
-        f"The two are not a clean scale test: the compacts differ in porosity ({f.eps0_pct:.1f} % against {r.eps0_pct:.1f} %, see the "
-        f"compaction section) and the runs in numerics (scheme revisions {f.scheme_revisions} against {r.scheme_revisions}, "
+        f"The two are not a clean scale test: the compacts' voxel porosity in the thesis's box is {f.eps0_pct:.1f} % against {r.eps0_pct:.1f} %"
+        + (f" (inside the cylinder {100 * cyl[0]:.1f} % against {100 * cyl[1]:.1f} %: the full-scale box's corners lie outside the tablet, "
+           "see the compaction section)" if cyl else " (see the compaction section)")
+        + f", and the runs differ in numerics (scheme revisions {f.scheme_revisions} against {r.scheme_revisions}, "
         f"dt_safety {f.dt_safety} against {r.dt_safety}).\n\n"
     )
 
@@ -709,7 +736,7 @@ compact; quasi-static default scheme, stopped once the front-face swelling has p
 
 {done}{todo}
 
-{_thickness_note(table)}{_scale_text(table)}`t_max_s` and `swelling_max_um` are of the front-face swelling, which is what the thesis's DEM records
+{_thickness_note(table)}{_scale_text(table, workdir)}`t_max_s` and `swelling_max_um` are of the front-face swelling, which is what the thesis's DEM records
 (section 5.2.3); `wetted_at_t_max` is the fraction of particles the front had reached at that time. The simulated tablet floats free, so swelling deep in the tablet also pushes the back face
 down; `t_max_thickness_s` and `thickness_swelling_max_um` are the maximum of the thickness between the
 front- and back-face probes (`analysis.curves.thickness_swelling`, computed from each run's time series with

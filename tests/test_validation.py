@@ -226,8 +226,28 @@ def test_scale_text_sets_the_thesis_scale_run_beside_the_reduced_one():
     text = validation._scale_text(pd.DataFrame([red, full]))
     assert "10344 against 3400 spheres, T*_max 0.0032 against 0.008" in text
     assert "72 % against 100 % wetted" in text and "(not confirmed against confirmed)" in text
-    assert "porosity (17.2 % against 12.5 %" in text
+    assert "porosity in the thesis's box is 17.2 % against 12.5 % (see the compaction section)" in text
     assert validation._scale_text(pd.DataFrame([red])) == ""  # no thesis-scale run yet: nothing to say
+
+
+def test_box_corners_outside_the_tablet_and_eps0_inside_the_cylinder(tmp_path):
+    import math
+
+    # the box's share outside the cylinder against the closed form: square of half-width a, circle of radius R
+    R, shrink = 1.01e-3, 2 * 79e-6
+    a = R - shrink
+    inside = math.pi * R**2 - 4 * (R**2 * math.acos(a / R) - a * math.sqrt(R**2 - a**2))
+    exact = 1 - inside / (4 * a**2)
+    assert validation.voxel_box_corner_fraction(R, shrink) == pytest.approx(exact, abs=2e-3)
+    assert validation.voxel_box_corner_fraction(0.5e-3, shrink) == pytest.approx(0.0, abs=1e-12)  # a < R / sqrt(2): inside
+    run = tmp_path / "run"
+    run.mkdir()
+    man = {"compaction": {"formulation": "PH101_e15"}, "parameters": {"voxel_box_shrink_d50": 2.0}, "results": {"eps0": 0.172}}
+    (run / "manifest.json").write_text(json.dumps(man))
+    pd.DataFrame({"time_s": [0.0], "tablet_radius_m": [R]}).to_csv(run / "timeseries.csv", index=False)
+    f = validation.voxel_box_corner_fraction(R, 2 * params.load_dem().psd["PH101"].dem_d50)
+    assert validation.eps0_in_cylinder(run) == pytest.approx((0.172 - f) / (1 - f), rel=1e-12)
+    assert validation.eps0_in_cylinder(tmp_path / "missing") is None
 
 
 def test_compaction_scale_section_names_what_is_not_run_yet():
