@@ -1,22 +1,26 @@
 """End-to-end demo (``make demo``): compact a small tablet, let it take up water and swell, analyse, report.
 
-1. Compaction (``yade_scripts/compact.py``): PH101 with 5 % CCS (Table 5.3),
-   400 spheres in a die of radius 0.40 mm, so the tablet is about 0.2 mm
-   thick (diameter / thickness about 4, like the thesis's 10 x 2 mm tablets),
-   pressed to 295 MPa (sum convention) for the thesis tablet's porosity of
-   about 15 % (Table 5.3 nominal, Table 5.8 measured).  The thesis's own
-   162 MPa leaves a tablet this small at 20.7 % voxel porosity: its two to
-   three particle layers are mostly surface (docs/doe.md: tiny tablets are
-   4-7 points more porous at the same pressure).  Measured here with this
-   seed: 162 / 250 / 290 / 295 / 300 / 320 MPa give 20.7 (1 thread) / 16.5 /
-   15.5 / 15.1 (1 thread) / 14.6 / 14.4 % (2 threads unless noted).  (The issue asked for a few thousand
-   particles.  Measured here: YADE steps a 3,456-sphere PH101 compact at
-   about 2e5 particle-steps per second on one thread (1.15x that on two),
-   and the validation run of PH101 15 % at 3,414 spheres needed 134,776 DEM
-   steps and 55 min to its swelling maximum; so a few thousand particles do
-   not fit in 10 minutes.  With 400 spheres the disintegration to the
-   maximum took 78,101 steps and 147 s on one thread in the latest measured
-   run, see README.md.)
+1. Compaction (``yade_scripts/compact.py``): PH101 with 5 % CCS at the thesis's
+   162 MPa (Table 5.3, sum convention), 400 spheres in a die of radius
+   0.40 mm, so the tablet is about 0.2 mm thick (diameter / thickness about 4,
+   like the thesis's 10 x 2 mm tablets).  Its porosity depends on where it is
+   measured, because two to three particle layers are mostly surface: 20.7 %
+   in the thesis's voxel box (shrunk by 0.5 D50 here), 16.3 % in the thesis's
+   central cuboid (0.7 of the diameter, 0.8 of the thickness; 17.6 % as the
+   report computes it at t = 0, from the reference surface), 11.0 % in the
+   core (a 0.35-diameter square, +-30 um about the mid-plane), against 13.5,
+   13.9 and 12.4 % for the 3,816-sphere validation compact of the same
+   formulation (measured on the compaction snapshots, 3 um voxels).  Pressing harder to bring the box reading to 15 % (295 MPa:
+   15.1 %) leaves the core at 4.5 %, far denser than the thesis's tablet, so
+   the demo keeps the thesis's pressure and reports the cuboid value too.
+   (The issue asked for a few thousand particles.  A 2,000-sphere version of
+   this tablet (die radius 0.89 mm) took 5.4 min on 2 threads at this VM's
+   faster speed, which varies by up to 2x, so about 11 min at its slower one,
+   and its porosity readings were not understood (voxel box 20.0 %, 40 % in
+   the die, with a lower cylinder porosity than the 400-sphere tablet's);
+   the reduced-scale validation runs of 3,100-4,000 spheres took 25-135 min
+   to their stop.  So the default stays at 400 spheres; README.md has the
+   latest measured time.)
 2. Disintegration (``yade_scripts/disintegrate.py``): the chapter-6 model
    front (Eq. 6.1-6.4, z of Table 6.4) on the pore cells of the packing,
    quasi-static scheme, until the swelling maximum has passed (stop rule of
@@ -32,14 +36,17 @@ from __future__ import annotations
 
 import argparse
 import json
+import math
 import sys
 import time
 from pathlib import Path
 
+import pandas as pd
+
 from .yade_runner import run_script
 
 # 5 % w/w CCS as numbers of spheres: 0.05/0.95 (79/54)^3 (1561/1403) = 0.18 CCS per PH101 sphere
-COMPACTION = dict(formulation="PH101_CCS5", n_particles={"PH101": 338, "CCS": 62}, die_radius=0.40e-3, pressure=295e6, curve_voxel_resolution=0, voxel_box_shrink_d50=0.5, seed=1)
+COMPACTION = dict(formulation="PH101_CCS5", n_particles={"PH101": 338, "CCS": 62}, die_radius=0.40e-3, curve_voxel_resolution=0, voxel_box_shrink_d50=0.5, seed=1)
 # the default (converged) quasi-static scheme until the swelling maximum has passed (at most 40 s of physical time)
 DISINTEGRATION = dict(liquid_mode="model", scheme="quasistatic", stop="max", end_time=40.0, snapshot_interval=2.0, voxel_resolution=60)
 
@@ -70,10 +77,13 @@ def run(out: Path, threads: int = 1) -> dict:
 
     report = build_report([dis_dir])
     r = dis["results"]
+    cuboid = dis_dir / "analysis" / "cuboid_porosity.csv"
+    eps_cuboid = float(pd.read_csv(cuboid)["porosity_cuboid"].iloc[0]) if cuboid.exists() else math.nan
     summary = {
         "formulation": COMPACTION["formulation"],
         "particles": sum(comp["results"]["particles"].values()),
         "porosity_voxel_compact": comp["results"]["porosity_voxel_final"],
+        "porosity_cuboid_t0": eps_cuboid,
         "eps0": r["eps0"],
         "t_max_s": r["t_max_s"],
         "t_star_max": r["t_star_max"],
@@ -82,7 +92,7 @@ def run(out: Path, threads: int = 1) -> dict:
     }
     print(
         f"\n{summary['formulation']}: {summary['particles']} particles, compact porosity {100 * summary['porosity_voxel_compact']:.1f} % "
-        f"(voxel), "
+        f"(voxel box; {100 * eps_cuboid:.1f} % in the thesis's central cuboid: a tablet this thin is mostly surface), "
         + (
             f"swelling maximum at t = {r['t_max_s']:.2f} s (T*_max = {r['t_star_max']:.4f})"
             if r["stop_reason"] == "swelling maximum passed"
