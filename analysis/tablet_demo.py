@@ -15,9 +15,9 @@
    the demo keeps the thesis's pressure and reports the cuboid value too.
    (The issue asked for a few thousand particles.  A 2,000-sphere version of
    this tablet (die radius 0.89 mm) took 5.4 min on 2 threads at this VM's
-   faster speed, which varies by up to 2x, so about 11 min at its slower one,
-   and its porosity readings were not understood (voxel box 20.0 %, 40 % in
-   the die, with a lower cylinder porosity than the 400-sphere tablet's);
+   faster speed, which varies by up to 2x, so about 11 min at its slower one
+   (its higher voxel-box porosity, 20.0 % against 15.1 % at 295 MPa, is its
+   box's larger share outside the tablet, 16 % against 11 %);
    the reduced-scale validation runs of 3,100-4,000 spheres took 25-135 min
    to their stop.  So the default stays at 400 spheres; README.md has the
    latest measured time.)
@@ -92,7 +92,8 @@ def run(out: Path, threads: int = 1) -> dict:
     }
     print(
         f"\n{summary['formulation']}: {summary['particles']} particles, compact porosity {100 * summary['porosity_voxel_compact']:.1f} % "
-        f"(voxel box; {100 * eps_cuboid:.1f} % in the thesis's central cuboid: a tablet this thin is mostly surface), "
+        f"in the thesis's voxel box, {100 * r['eps0']:.1f} % inside the tablet (the front's eps0), {100 * eps_cuboid:.1f} % in the "
+        "thesis's central cuboid (a tablet this thin is mostly surface), "
         + (
             f"swelling maximum at t = {r['t_max_s']:.2f} s (T*_max = {r['t_star_max']:.4f})"
             if r["stop_reason"] == "swelling maximum passed"

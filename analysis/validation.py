@@ -263,15 +263,17 @@ def plot_compaction_curves(workdir: Path, table: pd.DataFrame, path: Path) -> No
 
 def voxel_box_corner_fraction(radius=1e-3, shrink=2 * 79e-6, n=2001) -> float:
     """Share of the thesis's voxel box (the tablet's bounding square shrunk by ``shrink``) outside the cylinder."""
+    from .voxels import box_outside_fraction
+
     half = radius - shrink
-    g = np.linspace(-half, half, n)
-    x, y = np.meshgrid(g, g)
-    return float(np.mean(x**2 + y**2 > radius**2))
+    return box_outside_fraction((-half, -half), (half, half), (0.0, 0.0), radius, n)
 
 
 def _inside_cylinder(eps_box: float, corner: float) -> float:
     """Voxel porosity of the cylinder alone, removing the box corners that lie outside it (all void)."""
-    return (eps_box - corner) / (1.0 - corner)
+    from .voxels import porosity_inside_cylinder
+
+    return porosity_inside_cylinder(eps_box, corner)
 
 
 def _partial_bench_text(bench_dir: Path) -> str:
@@ -408,7 +410,7 @@ def _finished(run: Path, p: dict) -> bool:
 
 DISINTEGRATION_REPORTED = [
     "stop_reason", "swelling_max_um", "wetted_at_t_max", "t_max_thickness_s", "thickness_swelling_max_um",
-    "thickness_max_confirmed", "dt_safety", "radius_step_minor", "peak_rss_mb", "scheme_revisions", "git_commit",
+    "thickness_max_confirmed", "porosity_box", "dt_safety", "radius_step_minor", "peak_rss_mb", "scheme_revisions", "git_commit",
 ]
 """Columns of the docs/validation.md table beyond the CSV's DISINTEGRATION_COLUMNS."""
 
@@ -466,6 +468,8 @@ def disintegration_runs(compaction_dir: Path, workdir: Path, jobs: int = 2, reus
                 "thickness_swelling_max_um": round(1e6 * thick_max, 2),
                 "thickness_max_confirmed": thick_confirmed,
                 "run": name,
+                # where eps0 was measured (disintegration.config: runs before the parameter used the thesis's box)
+                "porosity_box": man["parameters"].get("porosity_box", "thesis"),
                 "dt_safety": man["parameters"].get("dt_safety"),
                 # the CCS particles' macro-step bound (None in runs before it existed: the main bound, 1 %)
                 "radius_step_minor": man["parameters"].get("radius_step_minor") or man["parameters"].get("radius_step"),
@@ -515,6 +519,8 @@ def eps0_in_cylinder(run: Path) -> float | None:
     """
     try:
         man = json.loads((run / "manifest.json").read_text())
+        if man["parameters"].get("porosity_box", "thesis") == "in_cylinder":
+            return float(man["results"]["eps0"])  # measured so already
         radius = float(pd.read_csv(run / "timeseries.csv", nrows=1)["tablet_radius_m"].iloc[0])
     except (OSError, KeyError, ValueError, IndexError):
         return None
@@ -742,11 +748,14 @@ down; `t_max_thickness_s` and `thickness_swelling_max_um` are the maximum of the
 front- and back-face probes (`analysis.curves.thickness_swelling`, computed from each run's time series with
 the same 1 % tolerance), the closer analogue of the flow-cell signal, which the thesis says reflects both faces.
 
+`eps0_pct` is the initial voxel porosity as each run measured it, in the box named by `porosity_box`: "thesis" is the
+thesis's box, whose corners reach outside the cylindrical tablet and count as pore (every run here predates the
+`in_cylinder` default; the thesis-scale paragraph above gives the difference).
 `peak_rss_mb` is the peak memory of the run's (last) YADE process, recorded since 2026-12-13 (empty for older runs).
 `dt_safety` is the relaxation time-step factor of each run (0.45 since e176d94; 0.3 before: the schemes
 section measures what the difference costs and changes). `radius_step_minor` is the macro-step
 bound of the CCS particles (4 % since 42a2869, see the schemes section; it does not act in the PH101-only
-runs, whose column shows the parameter as given: empty before it existed, 0.04 since). `scheme_revisions` lists the quasi-static numerics of every
+runs; runs from before it existed show the main bound, 1 %, which then held for the CCS particles too). `scheme_revisions` lists the quasi-static numerics of every
 segment of a run: 1 kept the DEM time step its process started with, 2 recomputes it from the growing
 masses after every update (about 2x larger once CCS particles have swollen; a run resumed under
 revision 1 also restarted with the larger step, which on PH101 + 2 % CCS halved the relaxation steps per

@@ -42,6 +42,7 @@ Lengths [m].
 
 from __future__ import annotations
 
+import math
 import time
 from functools import lru_cache
 
@@ -53,6 +54,39 @@ THESIS_CUBOID_M = (1.4e-3, 1.4e-3, 0.8e-3)
 #: Default voxel edge [m]; see the module docstring and docs/validation/voxel_convergence.csv.
 DEFAULT_VOXEL_SIZE = 2e-6
 AXES = ("x", "y", "z")
+
+
+def box_outside_fraction(lo, hi, axis_xy, radius, n=801) -> float:
+    """Share of a box's x-y cross-section that lies outside a cylindrical tablet [-].
+
+    The thesis measures porosity with ``voxelPorosity`` in the tablet's bounding box shrunk by a few
+    D50; a square box around a cylinder reaches outside it in its corners, and that empty space counts
+    as pore (5.6 % of the box at the thesis's 1 mm radius and 2 D50 shrink, 11 % for the demo's
+    0.4 mm and 0.5 D50).  Estimated on an ``n`` x ``n`` grid of cell centres.
+
+    Parameters
+    ----------
+    lo, hi : array_like
+        Box corners [m] (only x and y are used).
+    axis_xy : array_like
+        x, y of the tablet's axis [m].
+    radius : float
+        Tablet radius [m].
+    n : int
+        Grid points per side.
+    """
+    lo, hi = np.asarray(lo, float), np.asarray(hi, float)
+    h = (hi[:2] - lo[:2]) / n
+    x = lo[0] + (np.arange(n) + 0.5) * h[0] - float(axis_xy[0])
+    y = lo[1] + (np.arange(n) + 0.5) * h[1] - float(axis_xy[1])
+    return float(np.mean(x[:, None] ** 2 + y[None, :] ** 2 > float(radius) ** 2))
+
+
+def porosity_inside_cylinder(eps_box: float, outside: float) -> float:
+    """Porosity of the tablet alone from a box porosity whose share ``outside`` lies outside it (all void) [-]."""
+    if not 0.0 <= outside < 1.0:
+        return math.nan
+    return (float(eps_box) - outside) / (1.0 - outside)
 
 
 @lru_cache(maxsize=1)

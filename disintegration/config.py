@@ -84,6 +84,20 @@ Schemes
     ``3 / (4 r)`` and inertia by ``15 / (16 r)`` (r in metres, about 2e4 for
     PH101) unless ``rt_density_scale`` gives one explicit factor.
 
+Porosity
+--------
+The voxel porosities (``eps0``, ``porosity_voxel_tablet``, ``porosity_voxel_wetted``) are measured
+with YADE's ``voxelPorosity`` in the thesis's box: the connected tablet's extent shrunk by
+``voxel_box_shrink_d50`` D50.  A square box reaches outside the cylindrical tablet in its corners,
+and that empty space counts as pore: 5.6 % of the box at thesis scale (1 mm radius, 2 D50), 11 % for
+the 0.4 mm demo tablet (0.5 D50).  ``porosity_box = "in_cylinder"`` (default) removes it,
+``(eps_box - f) / (1 - f)`` with ``f`` the box's share outside the tablet's radius
+(:func:`analysis.voxels.box_outside_fraction`); ``"thesis"`` keeps the box value, as the thesis's
+script did (and as every run before this parameter).  The model front uses ``eps0``.  Measured on
+the PH101 15 % compacts: 17.2 % in the box against 12.2 % inside the cylinder at thesis scale,
+12.5 against 12.1 % at 0.33 scale; the demo tablet 20.7 against 11.2 % (its core, a small central
+box, 11.0 %).  The manifest keeps the box value as ``eps0_box``.
+
 Stopping, resuming, extending
 -----------------------------
 ``stop = "max"`` ends a run once the swelling maximum has passed
@@ -124,6 +138,7 @@ FW_POLICIES = ("initial", "each_update")
 STOPS = ("max", "end_time")
 STOP_MEASURES = ("front_face", "thickness")
 WETTED_POROSITY = ("cells", "voxel")
+POROSITY_BOXES = ("in_cylinder", "thesis")
 RELAX_MASSES = ("equal", "scaled")
 SOURCE = "readParamsFromTable / yade-batch table"
 
@@ -161,6 +176,7 @@ DEFAULTS = dict(
     checkpoint_every=50,
     voxel_resolution=100,
     voxel_box_shrink_d50=None,
+    porosity_box="in_cylinder",
     porosity_every=1,
     cells_every=None,
     wetted_porosity="cells",
@@ -220,6 +236,7 @@ class DisintegrationConfig:
     checkpoint_every: int
     voxel_resolution: int
     voxel_box_shrink_d50: float
+    porosity_box: str
     porosity_every: int
     cells_every: int
     wetted_porosity: str
@@ -398,6 +415,7 @@ def _validate(raw: dict) -> DisintegrationConfig:
         checkpoint_every=_num(p, "checkpoint_every", 1, 1e6, integer=True),
         voxel_resolution=_num(p, "voxel_resolution", 50, 1000, integer=True),
         voxel_box_shrink_d50=shrink,
+        porosity_box=_choice(p, "porosity_box", POROSITY_BOXES),
         porosity_every=_num(p, "porosity_every", 0, 1e6, integer=True),
         cells_every=cells_every,
         wetted_porosity=_choice(p, "wetted_porosity", WETTED_POROSITY),
@@ -437,12 +455,16 @@ RESUME_MAY_CHANGE = frozenset(
 when it stops, what it writes and on how many threads.  Everything else defines what the run computes."""
 
 
+PREDATES = {"porosity_box": "thesis"}
+"""What the code did before a parameter existed: a checkpoint without the key ran with this value."""
+
+
 def resume_conflicts(previous: dict, current: dict) -> list[tuple[str, object, object]]:
     """Parameters of ``current`` that differ from the ``previous`` segments' and may not (:data:`RESUME_MAY_CHANGE`).
 
     ``state`` and ``state_file`` compare as resolved paths; a key missing on one side (a parameter added
-    to the code since the checkpoint was written) counts as different only if the other side is not its
-    default.
+    to the code since the checkpoint was written) takes what the code did before it existed
+    (:data:`PREDATES`) or its default.
 
     Returns
     -------
@@ -451,7 +473,7 @@ def resume_conflicts(previous: dict, current: dict) -> list[tuple[str, object, o
     out = []
     for key in sorted((set(previous) | set(current)) - RESUME_MAY_CHANGE):
         default = DEFAULTS.get(key)
-        a, b = previous.get(key, default), current.get(key, default)
+        a, b = previous.get(key, PREDATES.get(key, default)), current.get(key, default)
         if key in ("state", "state_file") and a is not None and b is not None:
             a, b = str(Path(a).resolve()), str(Path(b).resolve())
         if isinstance(a, (list, tuple)) and isinstance(b, (list, tuple)):

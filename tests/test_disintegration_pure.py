@@ -242,6 +242,10 @@ def test_resume_may_change_how_long_and_when_to_stop_but_not_the_physics(compact
     off = dict(before, relax_force_floor=0.0)
     assert resume_conflicts(old, off) == [("relax_force_floor", 0.1, 0.0)]
     assert {"end_time", "stop", "stop_measure", "threads"} <= RESUME_MAY_CHANGE and "scheme" not in RESUME_MAY_CHANGE
+    # a checkpoint from before porosity_box ran with the thesis's box: resuming it under the new default is refused
+    pre = {k: v for k, v in before.items() if k != "porosity_box"}
+    assert resume_conflicts(pre, before) == [("porosity_box", "thesis", "in_cylinder")]
+    assert resume_conflicts(pre, dict(before, porosity_box="thesis")) == []
 
 
 def test_checkpoint_is_atomic_and_readable(tmp_path):

@@ -158,6 +158,20 @@ def test_outputs_and_manifest(quasistatic):
     np.testing.assert_allclose(ts["thickness_swelling_m"], gap - gap.iloc[0], rtol=0, atol=1e-12)
     assert man["results"]["thickness_swelling_max_m"] == pytest.approx(ts["thickness_swelling_m"].max(), rel=1e-12)
     assert man["results"]["stop_measure"] == "front_face"
+    # eps0: the thesis's box porosity with the box's corners outside the (0.22 mm radius) tablet removed
+    from analysis.voxels import box_outside_fraction, porosity_inside_cylinder
+
+    r = man["results"]
+    assert man["parameters"]["porosity_box"] == "in_cylinder" and r["eps0"] < r["eps0_box"]
+    s0 = snapshots(quasistatic)[0]
+    att = s0["in_largest_fragment"].astype(bool)
+    p0, r0 = s0["position_m"][att], s0["radius_m"][att]
+    lo, hi = (p0 - r0[:, None]).min(axis=0), (p0 + r0[:, None]).max(axis=0)
+    sh = man["parameters"]["voxel_box_shrink_d50"] * params.load_dem().psd["PH101"].dem_d50
+    axis = 0.5 * (lo[:2] + hi[:2])
+    f = box_outside_fraction(lo + sh, hi - sh, axis, float(np.max(np.hypot(p0[:, 0] - axis[0], p0[:, 1] - axis[1]) + r0)))
+    assert f > 0  # 1.7 % here
+    assert r["eps0"] == pytest.approx(porosity_inside_cylinder(r["eps0_box"], f), rel=1e-4)  # the t = 0 snapshot is one DEM step later
     man = json.loads((quasistatic / "manifest.json").read_text())
     assert 0 < man["results"]["dem_wall_s"] < man["wall_s"]
     assert man["results"]["dem_wall_covers_s"] == pytest.approx(man["wall_s"], rel=1e-9)  # counted from the start

@@ -58,6 +58,7 @@ from analysis.curves import normalised_time  # noqa: E402
 from analysis.fragments import fragment_summary  # noqa: E402
 from analysis.outputs import ProgressLog, atomic_path, git_commit, manifest, write_csv, write_json  # noqa: E402
 from analysis.probes import probe_displacement, probe_height, select_probes, still_attached  # noqa: E402
+from analysis.voxels import box_outside_fraction, porosity_inside_cylinder  # noqa: E402
 from disintegration.checkpoint import latest_checkpoint, read_checkpoint, write_checkpoint  # noqa: E402
 from disintegration.config import DEFAULTS, RESUME_MAY_CHANGE, SCHEME_REVISION, resume_conflicts, validate  # noqa: E402
 from disintegration.fronts import ModelFront, PowerLawFront  # noqa: E402
@@ -242,6 +243,23 @@ def voxel_porosity(start, end):
     return float(utils.voxelPorosity(int(cfg.voxel_resolution), tuple(map(float, start)), tuple(map(float, end))))
 
 
+def outside_share(start, end, pos, rad, mask):
+    """Share of the box's cross-section outside the connected tablet's cylinder (0 with porosity_box = 'thesis')."""
+    if cfg.porosity_box == "thesis":
+        return 0.0
+    p, r = pos[mask], rad[mask]
+    lo, hi = tablet_box(pos, rad, mask)
+    axis = 0.5 * (lo[:2] + hi[:2])
+    radius = float(np.max(np.hypot(p[:, 0] - axis[0], p[:, 1] - axis[1]) + r))
+    return box_outside_fraction(start, end, axis, radius)
+
+
+def tablet_voxel_porosity(start, end, pos, rad, mask):
+    """Voxel porosity in the box, and with porosity_box = 'in_cylinder' its corners outside the tablet removed."""
+    eps = voxel_porosity(start, end)
+    return porosity_inside_cylinder(eps, outside_share(start, end, pos, rad, mask)) if math.isfinite(eps) else eps
+
+
 def pore_cells(pos, rad, in_tab):
     """Pore cells of the connected tablet (liquid/cells.py) whose centre lies within its particle centres' extent (thesis filter)."""
     cells = triangulate(pos[in_tab], rad[in_tab])
@@ -273,6 +291,7 @@ if resume_from:
     swell.restore({k: arrays[k] for k in ("tau", "swell_start", "f_w")})
     probes_front, probes_back = arrays["probes_front"], arrays["probes_back"]
     Z_TOP, H0, EPS0, Z_FRONT0, Z_BACK0 = (meta[k] for k in ("z_top", "h0", "eps0", "front_probe_z0", "back_probe_z0"))
+    EPS0_BOX = meta.get("eps0_box", math.nan)
     if "probe_z0_front_m" in arrays:
         PROBE_Z0_FRONT, PROBE_Z0_BACK = arrays["probe_z0_front_m"], arrays["probe_z0_back_m"]
         PROBE_LOST_FRONT, PROBE_LOST_BACK = arrays["probe_lost_front"].astype(bool), arrays["probe_lost_back"].astype(bool)
@@ -289,9 +308,10 @@ else:
     lo, hi = tablet_box(pos, rad, frag0["in_largest"])
     H0 = float(hi[2] - lo[2])
     sh = cfg.voxel_box_shrink_d50 * D50
-    EPS0 = voxel_porosity(lo + sh, hi - sh)
+    EPS0_BOX = voxel_porosity(lo + sh, hi - sh)  # the thesis's box, corners outside the tablet included
+    EPS0 = porosity_inside_cylinder(EPS0_BOX, outside_share(lo + sh, hi - sh, pos, rad, frag0["in_largest"])) if math.isfinite(EPS0_BOX) else EPS0_BOX
     if not math.isfinite(EPS0):
-        EPS0 = float(comp_man["results"]["porosity_voxel_final"])
+        EPS0 = EPS0_BOX = float(comp_man["results"]["porosity_voxel_final"])
     Z_FRONT0 = probe_height(pos, probes_front)
     Z_BACK0 = probe_height(pos, probes_back)
     PROBE_Z0_FRONT, PROBE_Z0_BACK = pos[probes_front, 2].copy(), pos[probes_back, 2].copy()
@@ -361,7 +381,10 @@ def wetted_box_porosity(pos, rad, in_tab):
     lo, hi = tablet_box(pos, rad, in_tab)
     sh = cfg.voxel_box_shrink_d50 * D50
     z_front = Z_TOP - front.depth
-    return voxel_porosity(lo + sh, hi - sh), voxel_porosity((lo[0] + sh, lo[1] + sh, max(z_front, lo[2] + sh)), hi - sh)
+    return (
+        tablet_voxel_porosity(lo + sh, hi - sh, pos, rad, in_tab),
+        tablet_voxel_porosity((lo[0] + sh, lo[1] + sh, max(z_front, lo[2] + sh)), hi - sh, pos, rad, in_tab),
+    )
 
 
 def measure(pos, rad, pairs, fn, need_cells):
@@ -521,7 +544,7 @@ def finish_rows():
 def checkpoint():
     meta = {
         "domain_lo": DOMAIN_LO, "domain_hi": DOMAIN_HI, "size0": size0,
-        "z_top": Z_TOP, "h0": H0, "eps0": EPS0, "front_probe_z0": Z_FRONT0, "back_probe_z0": Z_BACK0,
+        "z_top": Z_TOP, "h0": H0, "eps0": EPS0, "eps0_box": EPS0_BOX, "front_probe_z0": Z_FRONT0, "back_probe_z0": Z_BACK0,
         "front": front.state(), "r_c_frozen": pore_state.r_c, "r_c": r_c, "eps_wet": eps_wet,
         "stop_t": stop_rule.t, "stop_s": stop_rule.s,
         "counters": {**counters, "wall_before": counters["wall_before"] + time.time() - T_START},
@@ -721,6 +744,7 @@ results = {
     "scheme_revision": SCHEME_REVISION[cfg.scheme],
     "scheme_revisions_all_segments": sorted(set(REVISIONS)),
     "eps0": EPS0,
+    "eps0_box": EPS0_BOX,  # in the thesis's box, corners outside the tablet included (porosity_box)
     "h0_m": H0,
     "t_max_s": t_max,
     "t_star_max": float(normalised_time(t_max, D_MAIN, H0)),
