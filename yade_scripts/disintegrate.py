@@ -243,21 +243,16 @@ def voxel_porosity(start, end):
     return float(utils.voxelPorosity(int(cfg.voxel_resolution), tuple(map(float, start)), tuple(map(float, end))))
 
 
-def outside_share(start, end, pos, rad, mask):
-    """Share of the box's cross-section outside the connected tablet's cylinder (0 with porosity_box = 'thesis')."""
-    if cfg.porosity_box == "thesis":
-        return 0.0
-    p, r = pos[mask], rad[mask]
-    lo, hi = tablet_box(pos, rad, mask)
-    axis = 0.5 * (lo[:2] + hi[:2])
-    radius = float(np.max(np.hypot(p[:, 0] - axis[0], p[:, 1] - axis[1]) + r))
-    return box_outside_fraction(start, end, axis, radius)
-
-
 def tablet_voxel_porosity(start, end, pos, rad, mask):
-    """Voxel porosity in the box, and with porosity_box = 'in_cylinder' its corners outside the tablet removed."""
+    """Voxel porosity in the box, and the tablet's: with porosity_box = 'in_cylinder' without the box's share
+    outside the connected tablet's cylinder (axis the middle of the particles' extent, radius their outermost reach)."""
     eps = voxel_porosity(start, end)
-    return porosity_inside_cylinder(eps, outside_share(start, end, pos, rad, mask)) if math.isfinite(eps) else eps
+    if cfg.porosity_box == "thesis" or not math.isfinite(eps):
+        return eps, eps
+    p, r = pos[mask], rad[mask]
+    axis = 0.5 * np.add(*tablet_box(pos, rad, mask))[:2]
+    radius = float(np.max(np.hypot(p[:, 0] - axis[0], p[:, 1] - axis[1]) + r))
+    return eps, porosity_inside_cylinder(eps, box_outside_fraction(start, end, axis, radius))
 
 
 def pore_cells(pos, rad, in_tab):
@@ -308,8 +303,8 @@ else:
     lo, hi = tablet_box(pos, rad, frag0["in_largest"])
     H0 = float(hi[2] - lo[2])
     sh = cfg.voxel_box_shrink_d50 * D50
-    EPS0_BOX = voxel_porosity(lo + sh, hi - sh)  # the thesis's box, corners outside the tablet included
-    EPS0 = porosity_inside_cylinder(EPS0_BOX, outside_share(lo + sh, hi - sh, pos, rad, frag0["in_largest"])) if math.isfinite(EPS0_BOX) else EPS0_BOX
+    # EPS0_BOX: the thesis's box, corners outside the tablet included; EPS0: as porosity_box says
+    EPS0_BOX, EPS0 = tablet_voxel_porosity(lo + sh, hi - sh, pos, rad, frag0["in_largest"])
     if not math.isfinite(EPS0):
         EPS0 = EPS0_BOX = float(comp_man["results"]["porosity_voxel_final"])
     Z_FRONT0 = probe_height(pos, probes_front)
@@ -382,8 +377,8 @@ def wetted_box_porosity(pos, rad, in_tab):
     sh = cfg.voxel_box_shrink_d50 * D50
     z_front = Z_TOP - front.depth
     return (
-        tablet_voxel_porosity(lo + sh, hi - sh, pos, rad, in_tab),
-        tablet_voxel_porosity((lo[0] + sh, lo[1] + sh, max(z_front, lo[2] + sh)), hi - sh, pos, rad, in_tab),
+        tablet_voxel_porosity(lo + sh, hi - sh, pos, rad, in_tab)[1],
+        tablet_voxel_porosity((lo[0] + sh, lo[1] + sh, max(z_front, lo[2] + sh)), hi - sh, pos, rad, in_tab)[1],
     )
 
 
