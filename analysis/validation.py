@@ -26,6 +26,7 @@ import liquid
 import params
 import swelling
 
+from .curves import normalised_time
 from .outputs import PROJECT_ROOT, write_csv, write_text
 
 DOCS = PROJECT_ROOT / "docs"
@@ -627,6 +628,36 @@ def rigid_drift(run: Path) -> dict:
     }
 
 
+THICKNESS_RERUNS = PROJECT_ROOT / "runs" / "validation_thickness"
+"""Reruns of validation runs with ``stop_measure = "thickness"`` (same compact and front, run to the thickness maximum)."""
+
+
+def thickness_rerun_text(workdir: Path, table: pd.DataFrame, reruns: Path = THICKNESS_RERUNS) -> str:
+    """The finished thickness-stopped reruns, and for PH101 + 8 % CCS the 8 % / 2 % ratio of thickness T*_max
+    against the 2 % run's confirmed thickness maximum (measured; empty without reruns)."""
+    parts = []
+    for man_path in sorted(reruns.glob("*/manifest.json")) if reruns.exists() else []:
+        man = json.loads(man_path.read_text())
+        r = man["results"]
+        if man["parameters"].get("stop_measure") != "thickness":
+            continue
+        form, mode = man["compaction"]["formulation"], man["parameters"]["liquid_mode"]
+        text = (
+            f"{form} ({mode} front, {int(sum(r['particles'].values()))} spheres, run again to its thickness maximum: "
+            f"`{man_path.parent.relative_to(PROJECT_ROOT) if man_path.is_relative_to(PROJECT_ROOT) else man_path.parent}`): "
+            f"thickness maximum {1e6 * r['thickness_swelling_max_m']:.0f} um at {r['t_max_thickness_s']:.3g} s (T* {r['t_star_max_thickness']:.4g}), "
+            f"front-face maximum {1e6 * r['swelling_max_m']:.0f} um at {r['t_max_s']:.3g} s (T* {r['t_star_max']:.4g}), "
+            f"{man['dem_steps']:,} DEM steps, {man['wall_s'] / 60:.0f} min"
+        )
+        ref = table[(table["formulation"] == "PH101_CCS2") & (table["liquid_mode"] == mode)] if len(table) else table
+        if form == "PH101_CCS8" and len(ref) and bool(ref.iloc[0]["thickness_max_confirmed"]):
+            ref_man = json.loads((workdir / ref.iloc[0]["run"] / "manifest.json").read_text())["results"]
+            t2 = float(normalised_time(float(ref.iloc[0]["t_max_thickness_s"]), ref_man["diffusivity_for_t_star_m2_s"], ref_man["h0_m"]))
+            text += f"; on the thickness, T*_max(CCS 8 %) / T*_max(CCS 2 %) = {r['t_star_max_thickness'] / t2:.2f} (thesis: about 2)"
+        parts.append(text + ".")
+    return ("Thickness-stopped reruns: " + " ".join(parts) + "\n\n") if parts else ""
+
+
 def _rigid_text(workdir: Path, table: pd.DataFrame) -> str:
     """Rigid-body position of the free tablets (rigid_drift of every finished run), as measured."""
     rows = []
@@ -742,7 +773,7 @@ compact; quasi-static default scheme, stopped once the front-face swelling has p
 
 {done}{todo}
 
-{_thickness_note(table)}{_scale_text(table, workdir)}`t_max_s` and `swelling_max_um` are of the front-face swelling, which is what the thesis's DEM records
+{_thickness_note(table)}{thickness_rerun_text(workdir, table)}{_scale_text(table, workdir)}`t_max_s` and `swelling_max_um` are of the front-face swelling, which is what the thesis's DEM records
 (section 5.2.3); `wetted_at_t_max` is the fraction of particles the front had reached at that time. The simulated tablet floats free, so swelling deep in the tablet also pushes the back face
 down; `t_max_thickness_s` and `thickness_swelling_max_um` are the maximum of the thickness between the
 front- and back-face probes (`analysis.curves.thickness_swelling`, computed from each run's time series with

@@ -260,3 +260,22 @@ def test_compaction_scale_section_names_what_is_not_run_yet():
     assert "PH101_e15" in line and "PH101_CCS8" not in line.split("not run yet")[1]
     text = cs.section_text(df, line)
     assert text.startswith("## Compaction at thesis scale") and "| PH101_CCS8 | 12145 |" in text
+
+
+def test_thickness_rerun_text_sets_the_8_pct_rerun_against_the_2_pct_thickness_maximum(tmp_path):
+    reruns, workdir = tmp_path / "reruns", tmp_path / "val"
+    (reruns / "r8").mkdir(parents=True)
+    res = {"particles": {"PH101": 3000, "CCS": 1000}, "thickness_swelling_max_m": 270e-6, "t_max_thickness_s": 22.9, "t_star_max_thickness": 0.0099,
+           "swelling_max_m": 162e-6, "t_max_s": 16.4, "t_star_max": 0.0071}
+    man = {"compaction": {"formulation": "PH101_CCS8"}, "parameters": {"stop_measure": "thickness", "liquid_mode": "model"}, "results": res, "dem_steps": 425451, "wall_s": 4694.0}
+    (reruns / "r8" / "manifest.json").write_text(json.dumps(man))
+    (workdir / "c2").mkdir(parents=True)
+    (workdir / "c2" / "manifest.json").write_text(json.dumps({"results": {"diffusivity_for_t_star_m2_s": 4e-10, "h0_m": 1e-3}}))
+    table = pd.DataFrame([{"formulation": "PH101_CCS2", "liquid_mode": "model", "thickness_max_confirmed": True, "t_max_thickness_s": 25.0, "run": "c2"}])
+    text = validation.thickness_rerun_text(workdir, table, reruns)
+    assert text.startswith("Thickness-stopped reruns: PH101_CCS8 (model front, 4000 spheres")
+    assert "thickness maximum 270 um at 22.9 s (T* 0.0099)" in text and "425,451 DEM steps, 78 min" in text
+    assert f"= {0.0099 / (25.0 * 4e-10 / 1e-6):.2f} (thesis: about 2)" in text  # T* = t D / H0^2 of the 2 % run
+    table.loc[0, "thickness_max_confirmed"] = False  # an unconfirmed 2 % maximum gives no ratio
+    assert "thesis: about 2" not in validation.thickness_rerun_text(workdir, table, reruns)
+    assert validation.thickness_rerun_text(workdir, table, tmp_path / "none") == ""
