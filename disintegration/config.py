@@ -95,8 +95,8 @@ the 0.4 mm demo tablet (0.5 D50).  ``porosity_box = "in_cylinder"`` (default) re
 (:func:`analysis.voxels.box_outside_fraction`); ``"thesis"`` keeps the box value, as the thesis's
 script did (and as every run before this parameter).  The model front uses ``eps0``.  Measured on
 the PH101 15 % compacts: 17.2 % in the box against 12.2 % inside the cylinder at thesis scale,
-12.5 against 12.1 % at 0.33 scale; the demo tablet 20.7 against 11.2 % (its core, a small central
-box, 11.0 %).  The manifest keeps the box value as ``eps0_box``.
+12.5 against 12.1 % at 0.33 scale; the demo tablet 22.2 against 14.4 % in the driver's box
+(its core, a small central box, 11.0 %).  The manifest keeps the box value as ``eps0_box``.
 
 Stopping, resuming, extending
 -----------------------------

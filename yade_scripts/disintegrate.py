@@ -243,16 +243,20 @@ def voxel_porosity(start, end):
     return float(utils.voxelPorosity(int(cfg.voxel_resolution), tuple(map(float, start)), tuple(map(float, end))))
 
 
-def tablet_voxel_porosity(start, end, pos, rad, mask):
+def tablet_cylinder(pos, rad, mask, lo, hi):
+    """Axis (x, y) and radius [m] of the connected tablet: the middle of its extent ``lo``..``hi``, its outermost reach."""
+    axis = 0.5 * (lo[:2] + hi[:2])
+    p, r = pos[mask], rad[mask]
+    return axis, float(np.max(np.hypot(p[:, 0] - axis[0], p[:, 1] - axis[1]) + r))
+
+
+def tablet_voxel_porosity(start, end, cylinder):
     """Voxel porosity in the box, and the tablet's: with porosity_box = 'in_cylinder' without the box's share
-    outside the connected tablet's cylinder (axis the middle of the particles' extent, radius their outermost reach)."""
+    outside the tablet's ``cylinder`` (axis, radius: :func:`tablet_cylinder`)."""
     eps = voxel_porosity(start, end)
     if cfg.porosity_box == "thesis" or not math.isfinite(eps):
         return eps, eps
-    p, r = pos[mask], rad[mask]
-    axis = 0.5 * np.add(*tablet_box(pos, rad, mask))[:2]
-    radius = float(np.max(np.hypot(p[:, 0] - axis[0], p[:, 1] - axis[1]) + r))
-    return eps, porosity_inside_cylinder(eps, box_outside_fraction(start, end, axis, radius))
+    return eps, porosity_inside_cylinder(eps, box_outside_fraction(start, end, *cylinder))
 
 
 def pore_cells(pos, rad, in_tab):
@@ -304,7 +308,7 @@ else:
     H0 = float(hi[2] - lo[2])
     sh = cfg.voxel_box_shrink_d50 * D50
     # EPS0_BOX: the thesis's box, corners outside the tablet included; EPS0: as porosity_box says
-    EPS0_BOX, EPS0 = tablet_voxel_porosity(lo + sh, hi - sh, pos, rad, frag0["in_largest"])
+    EPS0_BOX, EPS0 = tablet_voxel_porosity(lo + sh, hi - sh, tablet_cylinder(pos, rad, frag0["in_largest"], lo, hi))
     if not math.isfinite(EPS0):
         EPS0 = EPS0_BOX = float(comp_man["results"]["porosity_voxel_final"])
     Z_FRONT0 = probe_height(pos, probes_front)
@@ -376,9 +380,10 @@ def wetted_box_porosity(pos, rad, in_tab):
     lo, hi = tablet_box(pos, rad, in_tab)
     sh = cfg.voxel_box_shrink_d50 * D50
     z_front = Z_TOP - front.depth
+    cyl = tablet_cylinder(pos, rad, in_tab, lo, hi)
     return (
-        tablet_voxel_porosity(lo + sh, hi - sh, pos, rad, in_tab)[1],
-        tablet_voxel_porosity((lo[0] + sh, lo[1] + sh, max(z_front, lo[2] + sh)), hi - sh, pos, rad, in_tab)[1],
+        tablet_voxel_porosity(lo + sh, hi - sh, cyl)[1],
+        tablet_voxel_porosity((lo[0] + sh, lo[1] + sh, max(z_front, lo[2] + sh)), hi - sh, cyl)[1],
     )
 
 
