@@ -8,6 +8,8 @@ from .control import (
     critical_timestep,
     cylinder_porosity,
     inertial_number,
+    luding_knee_overlap,
+    mean_overlap_over_radius,
     reported_pressure,
     target_punch_force,
 )
@@ -23,6 +25,8 @@ __all__ = [
     "fill_height",
     "fit_lognormal",
     "inertial_number",
+    "luding_knee_overlap",
+    "mean_overlap_over_radius",
     "measured_radii",
     "mixture_density",
     "particle_counts",

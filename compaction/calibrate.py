@@ -1,8 +1,13 @@
-"""Calibrate ``k1`` (and optionally ``kp``) of the Luding law against an experimental compression profile.
+"""Calibrate the Luding law: ``porosity`` (all points at once) or ``profile`` (k1, kp against one profile).
+
+``python -m compaction.calibrate porosity ...`` fits the parameters to the porosity inside the
+tablet at several (formulation, pressure) points at once: see :mod:`compaction.calibrate_porosity`.
+The rest of this module is the profile calibration, ``k1`` (and optionally ``kp``) against an
+experimental compression profile.
 
 Usage::
 
-    python -m compaction.calibrate --profile exp.csv --formulation PH101_e15 \\
+    python -m compaction.calibrate [profile] --profile exp.csv --formulation PH101_e15 \\
         --k1 500,1000,2000,5000,10000,20000 [--target-porosity 0.146 --kp-factors 6,14,30] \\
         [--particles 300 --die-radius 0.3e-3] --out runs/calibration
 
@@ -170,6 +175,13 @@ def parse(argv=None):
 
 
 def main(argv=None) -> int:
+    argv = list(sys.argv[1:] if argv is None else argv)
+    if argv[:1] == ["porosity"]:  # the fit of all (pressure, porosity) points at once
+        from .calibrate_porosity import main as porosity_main
+
+        return porosity_main(argv[1:])
+    if argv[:1] == ["profile"]:
+        argv = argv[1:]
     args = parse(argv)
     res = calibrate(args)
     print(json.dumps({k: v for k, v in res.items() if not k.endswith("grid")}, indent=2))

@@ -11,10 +11,17 @@
    ``k1`` fixed, runs over a grid of ``kp`` give the final porosity, and ``kp``
    is interpolated where it equals the target.
 
-Pure functions on curves; the YADE runs are driven by :mod:`compaction.calibrate`.
+3. All points at once (:func:`porosity_misfit`): the porosity inside the tablet at several
+   (formulation, pressure) points, one parameter set for all; searched on a designed grid refined
+   by response surfaces (:class:`ResponseSurface`, :func:`propose`).
+
+Pure functions; the YADE runs are driven by :mod:`compaction.calibrate`.
 """
 
 from __future__ import annotations
+
+import math
+from dataclasses import dataclass
 
 import numpy as np
 
@@ -126,3 +133,168 @@ def kp_for_porosity(kp_values, final_porosities, target):
     if not eps[0] <= target <= eps[-1]:
         raise ValueError(f"target porosity {target:.4f} outside the range {eps[0]:.4f}-{eps[-1]:.4f} of the kp grid; widen it")
     return float(np.interp(target, eps, kp))
+
+
+# --------------------------------------------------------------------------- porosity fit (all points at once)
+#
+# The second calibration fits the Luding parameters to the porosity *inside the tablet* at several
+# (formulation, pressure) points at once: the objective is the sum over the points of the squared
+# difference between simulated and experimental porosity.  Compactions are expensive and their
+# porosities carry packing noise, so the search is a designed grid followed by response-surface
+# refinement: a quadratic surface per point in the (scaled) parameters, the objective minimised on
+# the surfaces, the proposed set simulated and added, until a proposal repeats a simulated set.
+
+
+@dataclass(frozen=True)
+class Dimension:
+    """One searched freedom: ``name`` (a compaction parameter or ``kp_over_k1``), bounds, log scale."""
+
+    name: str
+    lo: float
+    hi: float
+    log: bool = False
+
+    def __post_init__(self):
+        if not (math.isfinite(self.lo) and math.isfinite(self.hi) and self.lo < self.hi):
+            raise ValueError(f"{self.name}: bounds must be finite with lo < hi, got [{self.lo}, {self.hi}]")
+        if self.log and self.lo <= 0:
+            raise ValueError(f"{self.name}: a log-scaled freedom needs lo > 0, got {self.lo}")
+
+    def to_unit(self, v):
+        v = np.asarray(v, float)
+        if self.log:
+            return (np.log(v) - math.log(self.lo)) / (math.log(self.hi) - math.log(self.lo))
+        return (v - self.lo) / (self.hi - self.lo)
+
+    def from_unit(self, u):
+        u = np.asarray(u, float)
+        if self.log:
+            return np.exp(math.log(self.lo) + u * (math.log(self.hi) - math.log(self.lo)))
+        return self.lo + u * (self.hi - self.lo)
+
+
+def parse_space(text: str) -> tuple[list[Dimension], dict]:
+    """``"k1=8e3:4e4:log,phi_f=0.25:0.999,kp_over_k1=14"`` -> searched dimensions and fixed values.
+
+    ``name=lo:hi`` (linear), ``name=lo:hi:log`` or ``name=value`` (held fixed).
+    """
+    dims, fixed = [], {}
+    for item in filter(None, (s.strip() for s in text.split(","))):
+        name, sep, spec = item.partition("=")
+        if not sep or not name:
+            raise ValueError(f"bad freedom {item!r}: expected name=lo:hi[:log] or name=value")
+        parts = spec.split(":")
+        try:
+            if len(parts) == 1:
+                fixed[name] = float(parts[0])
+            elif len(parts) in (2, 3) and (len(parts) == 2 or parts[2] == "log"):
+                dims.append(Dimension(name, float(parts[0]), float(parts[1]), log=len(parts) == 3))
+            else:
+                raise ValueError
+        except ValueError as exc:
+            raise ValueError(f"bad freedom {item!r}: expected name=lo:hi[:log] or name=value ({exc})") from None
+    if not dims:
+        raise ValueError(f"no freedom to search in {text!r}")
+    return dims, fixed
+
+
+def full_factorial(dims, levels: int) -> np.ndarray:
+    """All combinations of ``levels`` equally spaced levels (in the scaled space) per dimension: (levels^d, d) in [0, 1]."""
+    if levels < 2:
+        raise ValueError(f"levels must be >= 2, got {levels}")
+    axes = [np.linspace(0.0, 1.0, levels)] * len(dims)
+    return np.array(np.meshgrid(*axes, indexing="ij")).reshape(len(dims), -1).T
+
+
+def _quadratic_terms(u):
+    u = np.atleast_2d(np.asarray(u, float))
+    n, d = u.shape
+    cols = [np.ones(n)] + [u[:, i] for i in range(d)]
+    cols += [u[:, i] * u[:, j] for i in range(d) for j in range(i, d)]
+    return np.column_stack(cols)
+
+
+@dataclass(frozen=True)
+class ResponseSurface:
+    """Least-squares polynomial (quadratic where the data allow, else linear) of one point's porosity.
+
+    ``coef`` multiplies ``[1, u_i, u_i u_j (i <= j)]`` (or ``[1, u_i]``) of the scaled parameters ``u``.
+    """
+
+    coef: np.ndarray
+    quadratic: bool
+
+    @classmethod
+    def fit(cls, u, y, ridge: float = 1e-6) -> "ResponseSurface":
+        u = np.atleast_2d(np.asarray(u, float))
+        y = np.asarray(y, float)
+        keep = np.isfinite(y)
+        u, y = u[keep], y[keep]
+        d = u.shape[1]
+        quadratic = len(y) >= 1 + d + d * (d + 1) // 2 + 1  # one spare equation beyond the terms
+        a = _quadratic_terms(u) if quadratic else np.column_stack([np.ones(len(y)), u])
+        if len(y) < a.shape[1]:
+            raise ValueError(f"{len(y)} finite samples cannot fit {a.shape[1]} terms")
+        coef = np.linalg.solve(a.T @ a + ridge * np.eye(a.shape[1]), a.T @ y)
+        return cls(coef, quadratic)
+
+    def __call__(self, u) -> np.ndarray:
+        u = np.atleast_2d(np.asarray(u, float))
+        a = _quadratic_terms(u) if self.quadratic else np.column_stack([np.ones(len(u)), u])
+        return a @ self.coef
+
+
+def porosity_misfit(simulated, target, offset=None) -> dict:
+    """Objective of the porosity fit over all points at once.
+
+    Parameters
+    ----------
+    simulated, target : array_like
+        Porosity inside the tablet [-] per point, simulated and experimental.
+    offset : array_like, optional
+        Added to ``simulated`` (the per-point difference reference scale minus search scale).
+
+    Returns
+    -------
+    dict
+        ``sse_pp2`` (sum of squared differences, percentage points squared; the objective),
+        ``rms_pp``, ``max_abs_pp`` and ``diff_pp`` (per point, simulated - target).
+    """
+    s = np.asarray(simulated, float) + (0.0 if offset is None else np.asarray(offset, float))
+    diff = 100.0 * (s - np.asarray(target, float))
+    return {
+        "sse_pp2": float(np.sum(diff**2)),
+        "rms_pp": float(np.sqrt(np.mean(diff**2))),
+        "max_abs_pp": float(np.max(np.abs(diff))),
+        "diff_pp": diff,
+    }
+
+
+def propose(surfaces, target, u_known, offset=None, min_distance: float = 0.04, starts: int = 24, seed: int = 0):
+    """The scaled parameter set minimising the surfaces' objective in [0, 1]^d, and its predicted objective.
+
+    Multi-start L-BFGS-B.  Returns ``(u, sse_pp2)``, or ``(None, sse)`` when the minimum lies within
+    ``min_distance`` of an already simulated set (``u_known``): the search has converged there.
+    """
+    from scipy.optimize import minimize
+
+    target = np.asarray(target, float)
+    off = np.zeros_like(target) if offset is None else np.asarray(offset, float)
+    u_known = np.atleast_2d(np.asarray(u_known, float))
+    d = u_known.shape[1]
+
+    def f(u):
+        s = np.array([float(srf(u)[0]) for srf in surfaces])
+        return float(np.sum((100.0 * (s + off - target)) ** 2))
+
+    rng = np.random.default_rng(seed)
+    x0s = np.vstack([u_known, rng.random((starts, d))])
+    best = None
+    for x0 in x0s:
+        res = minimize(f, x0, method="L-BFGS-B", bounds=[(0.0, 1.0)] * d)
+        if best is None or res.fun < best.fun:
+            best = res
+    u = np.clip(best.x, 0.0, 1.0)
+    if np.min(np.linalg.norm(u_known - u, axis=1)) < min_distance:
+        return None, float(best.fun)
+    return u, float(best.fun)

@@ -97,6 +97,10 @@ class CompactionConfig:
     n_particles: dict
     k1: float
     kp: float
+    dem_params: str
+    phi_f: float | None
+    kc_over_k1: float | None
+    luding: dict
 
     def as_dict(self) -> dict:
         return asdict(self)
@@ -145,6 +149,9 @@ DEFAULTS = dict(
     n_particles=None,
     k1=None,
     kp=None,
+    dem_params="thesis",
+    phi_f=None,
+    kc_over_k1=None,
 )
 """Defaults of every parameter (``None``: taken from ``params/`` or the schedule)."""
 
@@ -234,12 +241,23 @@ def _validate(raw: dict) -> CompactionConfig:
     shrink = _num(p, "voxel_box_shrink_d50", 0.0, 10.0, allow_none=True)
     shrink = dem.porosity.box_shrink_d50 if shrink is None else shrink
     state_format = _choice(p, "state_format", STATE_FORMATS)
-    k1 = _num(p, "k1", 0.0, 1e9, lo_open=True, allow_none=True)
-    k1 = dem.luding.k1 if k1 is None else k1
-    kp = _num(p, "kp", 0.0, 1e10, lo_open=True, allow_none=True)
-    kp = dem.luding.kp if kp is None else kp
-    if not k1 < kp:
-        _err("k1", k1, f"(0, kp = {kp:g}) N/m", "the Luding law needs k1 < kp")
+    dem_params = _choice(p, "dem_params", params.DEM_PARAMS)
+    overrides = {
+        "k1": _num(p, "k1", 0.0, 1e9, lo_open=True, allow_none=True),
+        "kp": _num(p, "kp", 0.0, 1e10, lo_open=True, allow_none=True),
+        "phi_f": _num(p, "phi_f", 0.0, 1.0, lo_open=True, allow_none=True),
+        "kc_over_k1": _num(p, "kc_over_k1", 0.0, 10.0, allow_none=True),
+    }
+    luding = {}
+    for m in form.components:
+        if dem_params == "calibrated" and m not in dem.luding_calibrated:
+            _err("dem_params", dem_params, f"'thesis', or a [luding_calibrated.{m}] table in params/dem.toml", f"no calibrated Luding parameters for {m}")
+        luding[m] = luding_set(params.luding_parameters(dem_params, m), **overrides)
+        if not luding[m]["k1"] < luding[m]["kp"]:
+            bad = "k1" if overrides["k1"] is not None else "kp"
+            _err(bad, luding[m][bad], f"k1 < kp (k1 = {luding[m]['k1']:g}, kp = {luding[m]['kp']:g} N/m for {m})", "the Luding law needs k1 < kp")
+    main = max(form.components, key=form.components.get)
+    k1, kp = luding[main]["k1"], luding[main]["kp"]
     cfg = CompactionConfig(
         formulation=p["formulation"],
         out=str(p["out"] or f"runs/compact_{p['formulation']}"),
@@ -281,6 +299,10 @@ def _validate(raw: dict) -> CompactionConfig:
         n_particles=n_particles,
         k1=k1,
         kp=kp,
+        dem_params=dem_params,
+        phi_f=overrides["phi_f"],
+        kc_over_k1=overrides["kc_over_k1"],
+        luding=luding,
     )
     if cfg.record_every % cfg.check_every:
         _err("record_every", cfg.record_every, f"a multiple of check_every = {cfg.check_every}", "not a multiple")
@@ -294,6 +316,23 @@ def _validate(raw: dict) -> CompactionConfig:
             f"inertial number {i_pred:.3g} too large (density_scale = {cfg.density_scale:g}); lower load_speed or density_scale",
         )
     return cfg
+
+
+def luding_set(record, k1=None, kp=None, phi_f=None, kc_over_k1=None) -> dict:
+    """The contact parameters of one material, SI: ``k1``, ``kp``, ``kc``, ``ks`` [N/m], ``phi_f`` [-], ``g0`` [N s/m].
+
+    ``record`` is a Luding record of ``params/dem.toml`` (:func:`params.luding_parameters`); an override
+    that is not ``None`` replaces its value (``kc`` and ``ks`` follow ``k1`` through their ratios).
+    """
+    k1 = record.k1 if k1 is None else k1
+    return {
+        "k1": float(k1),
+        "kp": float(record.kp if kp is None else kp),
+        "kc": float((record.kc_over_k1 if kc_over_k1 is None else kc_over_k1) * k1),
+        "ks": float(record.ks_over_k1 * k1),
+        "phi_f": float(record.phi_f if phi_f is None else phi_f),
+        "g0": float(record.g0),
+    }
 
 
 BED_SOLID_FRACTION = 0.6

@@ -13,6 +13,8 @@ from __future__ import annotations
 
 import math
 
+import numpy as np
+
 CONVENTIONS = ("sum", "punch")
 
 
@@ -67,3 +69,35 @@ def cylinder_porosity(solid_volume: float, radius: float, height: float) -> floa
     if height <= 0:
         return math.nan
     return 1.0 - solid_volume / (math.pi * radius**2 * height)
+
+
+def luding_knee_overlap(phi_f: float, k1: float, kp: float, r1, r2):
+    """Overlap [m] at which a Luding contact leaves its plastic branch, ``kp/(kp - k1) PhiF 2 r1 r2/(r1 + r2)``.
+
+    Beyond it the contact is loaded along the elastic limit branch ``kp (delta - PhiF a12)``, ``kp/k1``
+    times stiffer (YADE's ``Ip2_LudingMat_LudingMat_LudingPhys``; Luding 2008, Eq. 7).  Vectorised.
+    """
+    r1, r2 = np.asarray(r1, float), np.asarray(r2, float)
+    return kp / (kp - k1) * phi_f * 2.0 * r1 * r2 / (r1 + r2)
+
+
+def mean_overlap_over_radius(pairs, overlaps, radii) -> float:
+    """Mean over contacts of overlap / reduced radius ``a12 = 2 r1 r2 / (r1 + r2)`` [-] (nan without contacts).
+
+    The reduced radius is the Luding law's length scale (``DeltPNull = PhiF a12``), so this is the
+    number to compare with ``PhiF``.
+
+    Parameters
+    ----------
+    pairs : (M, 2) int array
+        Indices into ``radii`` of each contact's spheres.
+    overlaps : (M,) array
+        Penetration depths [m].
+    radii : (N,) array
+        Sphere radii [m].
+    """
+    pairs = np.asarray(pairs, dtype=np.int64).reshape(-1, 2)
+    if not len(pairs):
+        return math.nan
+    r1, r2 = np.asarray(radii, float)[pairs[:, 0]], np.asarray(radii, float)[pairs[:, 1]]
+    return float(np.mean(np.asarray(overlaps, float) / (2.0 * r1 * r2 / (r1 + r2))))

@@ -52,7 +52,9 @@ __all__ = [
     "load_material",
     "load_materials",
     "load_tablets",
+    "luding_parameters",
     "water_density",
+    "DEM_PARAMS",
 ]
 
 
@@ -295,20 +297,51 @@ PSD_SCHEMA = {"dem_d50": positive("length"), "r_rel_fuzz": _frac(lo=0.0, hi=1.0,
 @lru_cache(maxsize=None)
 def _dem_cached(path: Path) -> Record:
     data = _read(path)
-    _no_unknown(path, data, set(DEM_SCHEMA) | {"psd"})
+    _no_unknown(path, data, set(DEM_SCHEMA) | {"psd", "luding_calibrated"})
     sections = {name: _parse_record(path, name, _section(path, data, name), schema) for name, schema in DEM_SCHEMA.items()}
-    lud = sections["luding"]
-    if not lud.k1 < lud.kp:
-        fail(path, "luding.k1", f"{lud.k1:g} N/m", f"the Luding law needs k1 < kp (kp = {lud.kp:g} N/m)", f"(0, {lud.kp:g}) N/m")
+    _check_luding(path, "luding", sections["luding"])
     psd = {name: _parse_record(path, f"psd.{name}", raw, PSD_SCHEMA) for name, raw in _section(path, data, "psd").items()}
     sections["psd"] = MappingProxyType(psd)
+    calibrated = {}
+    for name, raw in _section(path, data, "luding_calibrated", required=False).items():
+        if not isinstance(raw, dict):
+            fail(path, f"luding_calibrated.{name}", raw, "expected a table", f"a [luding_calibrated.{name}] table of the [luding] keys")
+        calibrated[name] = _parse_record(path, f"luding_calibrated.{name}", raw, DEM_SCHEMA["luding"])
+        _check_luding(path, f"luding_calibrated.{name}", calibrated[name])
+    sections["luding_calibrated"] = MappingProxyType(calibrated)
     return Record("dem", MappingProxyType(sections), MappingProxyType({}), MappingProxyType({}), MappingProxyType({}))
+
+
+def _check_luding(path, key, lud) -> None:
+    if not lud.k1 < lud.kp:
+        fail(path, f"{key}.k1", f"{lud.k1:g} N/m", f"the Luding law needs k1 < kp (kp = {lud.kp:g} N/m)", f"(0, {lud.kp:g}) N/m")
 
 
 def load_dem(path: str | Path | None = None) -> Record:
     """DEM parameters (``params/dem.toml``): ``.luding``, ``.timestep``, ``.damping``, ``.die``,
-    ``.punch``, ``.contact_detection``, ``.porosity`` (records) and ``.psd`` ({material: record})."""
+    ``.punch``, ``.contact_detection``, ``.porosity`` (records), ``.psd`` and ``.luding_calibrated``
+    ({material: record})."""
     return _dem_cached(Path(path or DEM_FILE).resolve())
+
+
+DEM_PARAMS = ("thesis", "calibrated")
+"""Named Luding parameter sets: the thesis's one set for every material (``[luding]``, Table 5.5/5.7)
+and the per-material set fitted to Table 5.8's porosities inside the tablet (``[luding_calibrated.<material>]``)."""
+
+
+def luding_parameters(dem_params: str, material: str, path: str | Path | None = None) -> Record:
+    """The Luding record (k1, kp [N/m], kc_over_k1, ks_over_k1, phi_f, g0 [N s/m]) of ``material`` in a named set.
+
+    Raises :class:`ParameterError` for an unknown set name, or a material the calibrated set has no entry for.
+    """
+    dem = load_dem(path)
+    if dem_params == "thesis":
+        return dem.luding
+    if dem_params == "calibrated":
+        if material not in dem.luding_calibrated:
+            fail(path or DEM_FILE, f"luding_calibrated.{material}", None, "no calibrated Luding parameters for this material", f"a material of {sorted(dem.luding_calibrated)}, or dem_params = 'thesis'")
+        return dem.luding_calibrated[material]
+    raise ParameterError(f"dem_params = {dem_params!r}: unknown Luding parameter set; allowed: one of {list(DEM_PARAMS)}")
 
 
 # --------------------------------------------------------------------------- liquid

@@ -61,3 +61,105 @@ def test_recovers_a_known_k1_through_yade_batch(tmp_path):
     assert saved["k1_best_grid_N_m"] == 4000.0
     assert (tmp_path / "cal" / "calibration.png").stat().st_size > 0
     assert Path(tmp_path / "cal" / "k1" / "grid.table").exists()
+
+
+# ----------------------------------------------------------------------------- porosity fit (all points at once)
+
+
+def test_parse_space_and_dimensions():
+    dims, fixed = calibration.parse_space("k1=8e3:3e4:log, phi_f=0.15:0.999, kp_over_k1=14")
+    assert [d.name for d in dims] == ["k1", "phi_f"] and dims[0].log and not dims[1].log
+    assert fixed == {"kp_over_k1": 14.0}
+    k1 = dims[0]
+    assert float(k1.from_unit(0.5)) == pytest.approx(np.sqrt(8e3 * 3e4))  # log scale: the middle is the geometric mean
+    assert float(k1.to_unit(k1.from_unit(0.3))) == pytest.approx(0.3)
+    assert float(dims[1].from_unit(1.0)) == pytest.approx(0.999)
+    for bad in ("k1", "k1=1:2:lin", "k1=2:1", "k1=0:1:log", "kp_over_k1=14", "k1=a:b"):
+        with pytest.raises(ValueError):
+            calibration.parse_space(bad)
+
+
+def test_full_factorial_covers_the_unit_box():
+    dims, _ = calibration.parse_space("a=0:1,b=1:10:log")
+    g = calibration.full_factorial(dims, 3)
+    assert g.shape == (9, 2) and set(np.round(g[:, 0], 6)) == {0.0, 0.5, 1.0}
+    assert {tuple(r) for r in g} == {(x, y) for x in (0.0, 0.5, 1.0) for y in (0.0, 0.5, 1.0)}
+    with pytest.raises(ValueError):
+        calibration.full_factorial(dims, 1)
+
+
+def test_response_surface_is_exact_for_a_quadratic_and_linear_when_data_are_few():
+    rng = np.random.default_rng(0)
+    u = rng.random((12, 2))
+    truth = lambda x: 0.2 + 0.1 * x[:, 0] - 0.05 * x[:, 1] + 0.03 * x[:, 0] * x[:, 1] + 0.02 * x[:, 1] ** 2  # noqa: E731
+    s = calibration.ResponseSurface.fit(u, truth(u), ridge=0.0)
+    assert s.quadratic
+    test = rng.random((5, 2))
+    assert s(test) == pytest.approx(truth(test), abs=1e-12)
+    lin = calibration.ResponseSurface.fit(u[:4], 0.3 + 0.1 * u[:4, 0], ridge=0.0)  # 4 samples: too few for 6 quadratic terms + 1
+    assert not lin.quadratic and lin(np.array([[0.5, 0.2]]))[0] == pytest.approx(0.35)
+    with pytest.raises(ValueError, match="cannot fit"):
+        calibration.ResponseSurface.fit(u[:2], [0.1, np.nan])
+
+
+def test_porosity_misfit_sums_all_points():
+    m = calibration.porosity_misfit([0.10, 0.15, 0.20], [0.095, 0.146, 0.22])
+    assert m["diff_pp"] == pytest.approx([0.5, 0.4, -2.0])
+    assert m["sse_pp2"] == pytest.approx(0.25 + 0.16 + 4.0) and m["max_abs_pp"] == pytest.approx(2.0)
+    assert m["rms_pp"] == pytest.approx(np.sqrt((0.25 + 0.16 + 4.0) / 3))
+    off = calibration.porosity_misfit([0.10, 0.15, 0.20], [0.095, 0.146, 0.22], offset=[-0.005, -0.004, 0.02])
+    assert off["sse_pp2"] == pytest.approx(0.0, abs=1e-20)
+
+
+def _model(u):
+    """A smooth synthetic 'simulator': three points' porosity against two scaled freedoms."""
+    u = np.atleast_2d(u)
+    return np.column_stack([0.30 - 0.12 * u[:, 0] - 0.05 * u[:, 1] + 0.04 * u[:, 0] ** 2, 0.22 - 0.08 * u[:, 0] - 0.09 * u[:, 1], 0.15 - 0.02 * u[:, 0] - 0.10 * u[:, 1] + 0.03 * u[:, 1] ** 2])
+
+
+def test_grid_and_refinement_recover_known_parameters_of_a_synthetic_simulator():
+    """The search (grid, quadratic surfaces, proposals) finds the parameters that made the targets."""
+    truth = np.array([0.37, 0.64])
+    target = _model(truth)[0]
+    dims, _ = calibration.parse_space("a=0:1,b=0:1")
+    u = calibration.full_factorial(dims, 3)
+    for it in range(8):
+        eps = _model(u)
+        surfaces = [calibration.ResponseSurface.fit(u, eps[:, i]) for i in range(3)]
+        nxt, pred = calibration.propose(surfaces, target, u, seed=it)
+        if nxt is None:
+            break
+        u = np.vstack([u, nxt])
+    best = u[np.argmin([calibration.porosity_misfit(e, target)["sse_pp2"] for e in _model(u)])]
+    assert best == pytest.approx(truth, abs=0.02)
+    # with an offset (reference minus search scale) the search aims at target - offset on the search scale
+    offset = np.array([0.01, -0.005, 0.008])
+    nxt, _ = calibration.propose(surfaces, target + offset, u[:9], offset=offset, seed=1)
+    assert nxt == pytest.approx(truth, abs=0.02)
+
+
+def test_calibration_targets_and_freedoms(tmp_path):
+    from compaction import calibrate_porosity as cp
+
+    t = cp.load_targets("table5.8")
+    assert list(t.formulation) == ["PH101_e10", "PH101_e15", "PH101_e22", "PH101_CCS2", "PH101_CCS5", "PH101_CCS8"]
+    assert t.set_index("formulation").loc["PH101_e10", "pressure_Pa"] == pytest.approx(387e6)
+    assert t.set_index("formulation").loc["PH101_e10", "porosity"] == pytest.approx(0.095)
+    csv = tmp_path / "t.csv"
+    csv.write_text("formulation,pressure_MPa,porosity_pct\nPH101_e15,170,14.6\n")
+    assert cp.load_targets(str(csv)).iloc[0].tolist() == ["PH101_e15", 170e6, pytest.approx(0.146)]
+    csv.write_text("formulation,pressure_MPa,porosity_pct\nPH999,170,14.6\n")
+    with pytest.raises(SystemExit, match="formulation 'PH999' unknown"):
+        cp.load_targets(str(csv))
+    csv.write_text("formulation,pressure_MPa,porosity_pct\nPH101_e15,170,140\n")
+    with pytest.raises(SystemExit, match="porosity must be numbers in"):
+        cp.load_targets(str(csv))
+    assert cp.compaction_parameters({"k1": 2e4, "kp_over_k1": 10.0, "phi_f": 0.3}) == {"k1": 2e4, "kp": 2e5, "phi_f": 0.3}
+    assert cp.compaction_parameters({"kp_over_k1": 14.0}) == {"kp": 1.4e5}  # the thesis's k1 stays
+    with pytest.raises(ValueError, match="unknown freedom"):
+        cp.compaction_parameters({"mu": 0.3})
+    assert cp.set_id({"k1": 1e4, "phi_f": 0.5}) != cp.set_id({"k1": 1e4, "phi_f": 0.5000001})
+    with pytest.raises(SystemExit):
+        cp.parse(["--levels", "1"])
+    with pytest.raises(SystemExit):
+        cp.parse(["--space", "k1=3:1"])

@@ -128,3 +128,31 @@ def test_thesis_batch_table_rows_validate():
     for r in rows:
         cfg = config.validate({k: ast.literal_eval(v) for k, v in r.items() if k != "description"})
         assert cfg.pressure == params.load_formulation(cfg.formulation).pressure
+
+
+def test_luding_parameter_sets_and_overrides():
+    """dem_params picks the named set per material; k1, kp, phi_f, kc_over_k1 override it (the calibration's freedoms)."""
+    thesis = config.validate({"formulation": "PH101_CCS5"})
+    lud = params.load_dem().luding
+    assert thesis.dem_params == "thesis" and set(thesis.luding) == {"PH101", "CCS"}
+    for m in ("PH101", "CCS"):
+        assert thesis.luding[m] == {"k1": lud.k1, "kp": lud.kp, "kc": lud.kc_over_k1 * lud.k1, "ks": lud.ks_over_k1 * lud.k1, "phi_f": lud.phi_f, "g0": lud.g0}
+    assert (thesis.k1, thesis.kp) == (lud.k1, lud.kp)
+    over = config.validate({"k1": 2e4, "kp": 3e5, "phi_f": 0.4, "kc_over_k1": 0.2})
+    assert over.luding["PH101"] == {"k1": 2e4, "kp": 3e5, "kc": 4e3, "ks": 2e3, "phi_f": 0.4, "g0": 0.0}
+    with pytest.raises(ParameterError, match=r"dem_params = 'fitted': unknown value; allowed: one of \['thesis', 'calibrated'\]"):
+        config.validate({"dem_params": "fitted"})
+    with pytest.raises(ParameterError, match=r"k1 = 200000.0: the Luding law needs k1 < kp"):
+        config.validate({"k1": 2e5})
+    with pytest.raises(ParameterError, match=r"phi_f = 1.5: out of range"):
+        config.validate({"phi_f": 1.5})
+
+
+def test_overlap_measures():
+    r = np.array([40e-6, 40e-6, 20e-6])
+    pairs = np.array([[0, 1], [1, 2]])
+    # reduced radii 2 r1 r2 / (r1 + r2): 40 um and 26.67 um
+    assert compaction.mean_overlap_over_radius(pairs, [4e-6, 4e-6], r) == pytest.approx(0.5 * (0.1 + 4 / (80 / 3)))
+    assert math.isnan(compaction.mean_overlap_over_radius(np.zeros((0, 2)), [], r))
+    # the knee of YADE's Luding law: kp/(kp - k1) PhiF a12 (thesis set: just above the reduced radius)
+    assert compaction.luding_knee_overlap(0.999, 1e4, 1.4e5, 40e-6, 40e-6) == pytest.approx(14 / 13 * 0.999 * 40e-6)

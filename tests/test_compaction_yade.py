@@ -150,3 +150,34 @@ def test_two_materials_equal_time_scales_and_real_masses_saved(tmp_path):
     kp = man["parameters"]["kp"]
     assert man["results"]["dt_s"] == pytest.approx(man["parameters"]["dt_safety"] * np.sqrt(scale["PH101"] * mass[k == main].min() / kp), rel=1e-9)
     assert np.allclose(snap["mass_kg"], mass, rtol=1e-9)
+
+
+REFERENCE = ROOT / "tests" / "data" / "thesis_tiny_compact.npz"
+"""A 220-sphere PH101 + CCS compact made by commit 4d6b763, before named Luding sets existed (thesis parameters)."""
+
+
+@pytest.mark.yade
+def test_thesis_parameters_reproduce_the_stored_compact_bit_for_bit(tmp_path):
+    """dem_params = "thesis" (the default) builds the same materials as before: every sphere ends where it did.
+
+    Exact equality holds for the same YADE build on one thread (DEM is deterministic there); the
+    stored reference was made with Debian's yade 2023.02a, the version `make` installs.
+    """
+    from analysis.yade_runner import run_script
+
+    p = {"formulation": "PH101_CCS5", "n_particles": {"PH101": 190, "CCS": 30}, "die_radius": 0.25e-3, "seed": 7, "voxel_box_shrink_d50": 0.5, "curve_voxel_resolution": 0, "out": str(tmp_path / "run")}
+    res = run_script("compact.py", p, tmp_path / "job")
+    assert res.returncode == 0, res.stdout_path.read_text()[-2000:]
+    ref, new = np.load(REFERENCE), np.load(tmp_path / "run" / "snapshot.npz")
+    assert int(new["iteration"]) == int(ref["iteration"]) == 10250
+    for key in ("position_m", "radius_m", "contact_overlap_m"):
+        assert np.array_equal(new[key], ref[key]), key
+    man = json.loads((tmp_path / "run" / "manifest.json").read_text())
+    assert man["parameters"]["dem_params"] == "thesis" and man["parameters"]["luding"]["CCS"]["kp"] == 1.4e5
+    r = man["results"]
+    # the reduced-radius overlap of the stored contacts, and the in-tablet porosity beside the box's
+    assert r["mean_overlap_over_radius_final"] == pytest.approx(
+        float(np.mean(ref["contact_overlap_m"] / (2 * np.prod(ref["radius_m"][new["contact_pair"]], axis=1) / ref["radius_m"][new["contact_pair"]].sum(axis=1)))), rel=1e-12
+    )
+    assert r["porosity_in_cylinder_final"] == pytest.approx((r["porosity_voxel_final"] - r["box_outside_fraction"]) / (1 - r["box_outside_fraction"]), rel=1e-12)
+    assert 0 < r["box_outside_fraction"] < 0.5  # a 0.25 mm tablet's box, shrunk by 0.5 D50 only, has corners outside it

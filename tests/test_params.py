@@ -156,3 +156,40 @@ def test_a_user_materials_file_without_water_loads(tmp_path):
     user.write_text(ccs_block)
     mats = params.load_materials(user)
     assert list(mats) == ["CCS_batch7"] and mats["CCS_batch7"].q_max == 3.16
+
+
+CALIBRATED = """
+[luding_calibrated.PH101]
+k1 = { value = 1.5e4, unit = "N/m", source = "test calibration" }
+kp = { value = 2.1e5, unit = "N/m", source = "test calibration" }
+kc_over_k1 = { value = 0.1, unit = "1", source = "thesis" }
+ks_over_k1 = { value = 0.1, unit = "1", source = "thesis" }
+phi_f = { value = 0.4, unit = "1", source = "test calibration" }
+g0 = { value = 0.0, unit = "N s/m", source = "thesis" }
+"""
+
+
+def _without_calibrated(text):
+    return text.split("[luding_calibrated.")[0]
+
+
+def test_named_luding_sets(tmp_path):
+    """dem_params: 'thesis' is the one [luding] set; 'calibrated' a [luding_calibrated.<material>] table each."""
+    dem = params.load_dem()
+    assert params.luding_parameters("thesis", "CCS") is dem.luding
+    with pytest.raises(ParameterError, match=r"dem_params = 'fitted': unknown Luding parameter set; allowed: one of \['thesis', 'calibrated'\]"):
+        params.luding_parameters("fitted", "PH101")
+    path = tmp_path / "dem.toml"
+    path.write_text(_without_calibrated((params.HERE / "dem.toml").read_text()) + CALIBRATED)
+    cal = params.luding_parameters("calibrated", "PH101", path)
+    assert (cal.k1, cal.kp, cal.phi_f) == (1.5e4, 2.1e5, 0.4) and cal.sources["k1"] == "test calibration"
+    with pytest.raises(ParameterError, match=r"luding_calibrated\.CCS = None: no calibrated Luding parameters for this material; allowed: a material of \['PH101'\]"):
+        params.luding_parameters("calibrated", "CCS", path)
+    path = tmp_path / "dem_bad_kp.toml"  # a new name: loaded files are cached by path
+    path.write_text(_without_calibrated((params.HERE / "dem.toml").read_text()) + CALIBRATED.replace("value = 2.1e5", "value = 1e4"))
+    with pytest.raises(ParameterError, match=r"luding_calibrated\.PH101\.k1 = '15000 N/m': the Luding law needs k1 < kp"):
+        params.load_dem(path)
+    path = tmp_path / "dem_bad_phi.toml"
+    path.write_text(_without_calibrated((params.HERE / "dem.toml").read_text()) + CALIBRATED.replace("phi_f = { value = 0.4", "phi_f = { value = 0"))
+    with pytest.raises(ParameterError, match=r"luding_calibrated\.PH101\.phi_f\.value = 0: out of range"):
+        params.load_dem(path)

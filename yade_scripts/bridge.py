@@ -16,6 +16,7 @@ from yade.wrapper import Sphere
 from analysis.fragments import fragment_summary
 from compaction.control import cylinder_porosity
 from analysis.outputs import atomic_path
+from analysis.voxels import box_outside_fraction, porosity_inside_cylinder
 
 
 def sphere_ids():
@@ -217,7 +218,9 @@ def tablet_porosity(ids, d50, shrink_d50, resolution):
     Returns
     -------
     dict
-        ``porosity_voxel`` (``voxelPorosity`` in the shrunk box of the tablet), ``porosity_cylinder``
+        ``porosity_voxel`` (``voxelPorosity`` in the shrunk box of the tablet), ``porosity_in_cylinder``
+        (the same with the box's corners outside the cylindrical tablet removed, the porosity inside
+        the tablet; ``box_outside_fraction`` is their share of the box), ``porosity_cylinder``
         (``1 - V_spheres / (pi R^2 H)`` of the tablet), ``tablet_radius_m``, ``tablet_height_m``,
         ``detached_spheres`` (spheres outside the largest group).
     """
@@ -234,7 +237,17 @@ def tablet_porosity(ids, d50, shrink_d50, resolution):
     r_tab = float(np.sort(np.hypot(p[:, 0], p[:, 1]) + r)[::-1][k])
     h_tab = float(hi[2] - lo[2])
     eps_cyl = cylinder_porosity(float(np.sum(4.0 / 3.0 * np.pi * r**3)), r_tab, h_tab)
-    return {"porosity_voxel": eps_vox, "porosity_cylinder": eps_cyl, "tablet_radius_m": r_tab, "tablet_height_m": h_tab, "detached_spheres": int((~keep).sum())}
+    # the box's corners outside the cylindrical tablet (axis on the die's, radius r_tab) are void, not pore
+    outside = box_outside_fraction(start, end, (0.0, 0.0), r_tab, 2001) if np.all(end > start) else float("nan")
+    return {
+        "porosity_voxel": eps_vox,
+        "porosity_in_cylinder": porosity_inside_cylinder(eps_vox, outside),
+        "box_outside_fraction": outside,
+        "porosity_cylinder": eps_cyl,
+        "tablet_radius_m": r_tab,
+        "tablet_height_m": h_tab,
+        "detached_spheres": int((~keep).sum()),
+    }
 
 
 def check_threads(requested, log):

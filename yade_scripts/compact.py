@@ -54,7 +54,7 @@ import params  # noqa: E402
 from params import ParameterError  # noqa: E402
 from analysis.outputs import ProgressLog, git_commit, manifest, write_csv, write_json  # noqa: E402
 from compaction.config import DEFAULTS, predicted_inertial_number, run_counts, validate  # noqa: E402
-from yade_scripts.bridge import check_threads, save_state, sphere_arrays, sphere_ids, tablet_porosity, write_snapshot  # noqa: E402
+from yade_scripts.bridge import check_threads, contact_arrays, save_state, sphere_arrays, sphere_ids, tablet_porosity, write_snapshot  # noqa: E402
 
 utils.readParamsFromTable(noTableOk=True, **DEFAULTS)
 from yade.params import table  # noqa: E402
@@ -76,7 +76,6 @@ START_COMMIT = git_commit()  # the code this process runs (HEAD may move before 
 form = params.load_formulation(cfg.formulation)
 mats = params.load_materials()
 dem = params.load_dem()
-lud = dem.luding
 MATERIAL_NAMES = list(form.components)
 thesis = cfg.schedule == "thesis"
 
@@ -101,11 +100,13 @@ solid_volume = float(np.sum(4.0 / 3.0 * np.pi * radii**3))
 AREA = math.pi * cfg.die_radius**2
 
 # ----------------------------------------------------------------------------- scene
-def luding(friction_angle, density, label):
-    """A Luding material with the run's stiffnesses (all four set: an unset ks gives NaN forces)."""
+def luding(material, density, label):
+    """A Luding material with ``material``'s contact parameters of the run's set (``cfg.luding``;
+    all of k1, kp, kc, ks set: an unset ks gives NaN forces)."""
+    c = cfg.luding[material]
     return LudingMat(
-        k1=cfg.k1, kp=cfg.kp, kc=lud.kc_over_k1 * cfg.k1, ks=lud.ks_over_k1 * cfg.k1, PhiF=lud.phi_f, G0=lud.g0,
-        frictionAngle=friction_angle, density=density, label=label,
+        k1=c["k1"], kp=c["kp"], kc=c["kc"], ks=c["ks"], PhiF=c["phi_f"], G0=c["g0"],
+        frictionAngle=mats[material].friction_angle, density=density, label=label,
     )
 
 
@@ -118,8 +119,8 @@ m_floor = sphere_mass[mat_index == MATERIAL_NAMES.index(main)].min()
 rho_scale = np.array(
     [cfg.density_scale * (max(1.0, m_floor / sphere_mass[mat_index == k].min()) if cfg.equal_time_scales else 1.0) for k in range(len(MATERIAL_NAMES))]
 )
-mat_ids = [O.materials.append(luding(mats[m].friction_angle, mats[m].true_density * rho_scale[k], m)) for k, m in enumerate(MATERIAL_NAMES)]
-wall_mat = O.materials.append(luding(mats[main].friction_angle, mats[main].true_density, "tooling"))
+mat_ids = [O.materials.append(luding(m, mats[m].true_density * rho_scale[k], m)) for k, m in enumerate(MATERIAL_NAMES)]
+wall_mat = O.materials.append(luding(main, mats[main].true_density, "tooling"))
 for c, r, k in zip(centres, radii, mat_index):
     O.bodies.append(utils.sphere(tuple(c), float(r), material=mat_ids[int(k)]))
 die_height = dem.die.height
@@ -132,7 +133,8 @@ if thesis:
     O.bodies[upper_id].state.pos = (0, 0, die_height)
 
 m_min = float(np.min(sphere_mass * rho_scale[mat_index]))
-dt_crit = compaction.critical_timestep(m_min, cfg.kp)
+KP_MAX = max(c["kp"] for c in cfg.luding.values())  # the stiffest branch of any contact sets the stable step
+dt_crit = compaction.critical_timestep(m_min, KP_MAX)
 O.dt = cfg.dt if cfg.dt is not None else cfg.dt_safety * dt_crit
 if O.dt > 0.5 * dt_crit:
     log(f"WARNING: dt = {O.dt:.3g} s exceeds 0.5 sqrt(m_min/kp) = {0.5 * dt_crit:.3g} s")
@@ -161,6 +163,10 @@ log(
     f"({cfg.pressure_convention} convention, {F_TARGET:.3g} N per punch), die R = {cfg.die_radius * 1e3:.3f} mm"
 )
 check_threads(cfg.threads, log)
+log(
+    f"Luding parameters ({cfg.dem_params}): "
+    + "; ".join(f"{m} k1 {c['k1']:.4g}, kp {c['kp']:.4g}, kc {c['kc']:.4g} N/m, PhiF {c['phi_f']:.4g}" for m, c in cfg.luding.items())
+)
 log(
     f"dt = {O.dt:.3g} s = {O.dt / dt_crit:.3f} sqrt(m_min/kp) (m_min {m_min:.3g} kg incl. density scale "
     + ", ".join(f"{m} {rho_scale[k]:.4g}" for k, m in enumerate(MATERIAL_NAMES)) + ")"
@@ -230,6 +236,12 @@ def record():
     return rows[-1]
 
 
+def overlap_ratio():
+    """Mean overlap over reduced radius of the sphere-sphere contacts now (:func:`compaction.mean_overlap_over_radius`)."""
+    pairs, _, _, _, overlap = contact_arrays(ids)
+    return compaction.mean_overlap_over_radius(pairs, overlap, sphere_arrays(ids)[1])
+
+
 def set_punch_speeds(v_upper, v_lower):
     if O.bodies[upper_id] is not None:
         O.bodies[upper_id].state.vel = (0, 0, v_upper)
@@ -263,7 +275,7 @@ def finish():
     set_punch_speeds(0, 0)
     record()
     tab = tablet_porosity(ids, d50_main, cfg.voxel_box_shrink_d50, cfg.voxel_resolution)
-    eps_voxel, eps_cyl, r_tab, h_tab = tab["porosity_voxel"], tab["porosity_cylinder"], tab["tablet_radius_m"], tab["tablet_height_m"]
+    eps_voxel, eps_in, eps_cyl, r_tab, h_tab = tab["porosity_voxel"], tab["porosity_in_cylinder"], tab["porosity_cylinder"], tab["tablet_radius_m"], tab["tablet_height_m"]
     if tab["detached_spheres"]:
         log(f"{tab['detached_spheres']} sphere(s) knocked off the tablet (not in its largest contact group): left out of its porosity and size")
     # restore real masses before saving (density scaling was for the pressing only)
@@ -280,6 +292,8 @@ def finish():
     wall = time.time() - T_START
     results = {
         "porosity_voxel_final": eps_voxel,
+        "porosity_in_cylinder_final": eps_in,
+        "box_outside_fraction": tab["box_outside_fraction"],
         "porosity_cylinder_final": eps_cyl,
         "porosity_voxel_in_die": state.get("porosity_voxel_in_die"),
         "relax_settled": state.get("relax_settled"),
@@ -287,6 +301,8 @@ def finish():
         "detached_spheres": tab["detached_spheres"],
         "tablet_radius_m": r_tab,
         "peak_pressure_reported_Pa": state["p_peak"],
+        "mean_overlap_over_radius_peak": state.get("overlap_peak"),
+        "mean_overlap_over_radius_final": overlap_ratio(),
         "max_inertial_number_loading": state["max_I_loading"],
         "lower_punch_force_at_stop_N": state.get("lower_force_at_stop"),
         "particles": {m: int(counts[m]) for m in MATERIAL_NAMES},
@@ -311,7 +327,7 @@ def finish():
     )
     write_json(OUT / "manifest.json", man)
     log(
-        f"done: {O.iter} steps, {wall:.1f} s wall; porosity voxel {100 * eps_voxel:.2f} %, cylinder {100 * eps_cyl:.2f} %, "
+        f"done: {O.iter} steps, {wall:.1f} s wall; porosity voxel {100 * eps_voxel:.2f} % (inside the tablet {100 * eps_in:.2f} %), cylinder {100 * eps_cyl:.2f} %, "
         f"peak {state['p_peak'] / 1e6:.1f} MPa, max I while loading {state['max_I_loading']:.3g}",
         1.0,
     )
@@ -354,6 +370,7 @@ def controller():
             record()
             state["z_lower_peak"] = O.bodies[lower_id].state.pos[2]
             state["h_peak"] = O.bodies[upper_id].state.pos[2] - state["z_lower_peak"]
+            state["overlap_peak"] = overlap_ratio()
             set_punch_speeds(cfg.unload_speed, -cfg.unload_speed)
             enter("unload")
     elif ph == "unload":

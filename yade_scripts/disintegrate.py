@@ -206,7 +206,10 @@ else:
     PHYS_MASS0, PHYS_INERTIA0 = arrays["mass0_kg"], arrays["inertia0_kg_m2"]
 _, _, _, mass_now = sphere_arrays(ids)
 M_NUM = float(mass_now.min())  # with relax_mass = equal: the one numerical mass of every sphere
-dt_crit = math.sqrt(M_NUM / dem.luding.kp)
+# the compact's own Luding materials (thesis or calibrated set, see compaction.config) set the stable step
+KP_MAX = max(float(m.kp) for m in O.materials if hasattr(m, "kp"))
+DEM_PARAMS = comp_man["parameters"].get("dem_params", "thesis")  # compacts made before the parameter used the thesis's set
+dt_crit = math.sqrt(M_NUM / KP_MAX)
 O.dt = cfg.rt_dt if cfg.scheme == "realtime" else cfg.dt_safety * dt_crit
 DT_START = O.dt
 if O.dt > 0.5 * dt_crit:
@@ -223,7 +226,7 @@ def update_time_step():
     of each process).  The real-time scheme keeps the thesis's dt.
     """
     if cfg.scheme == "quasistatic" and not EQUAL_MASS:
-        O.dt = cfg.dt_safety * math.sqrt(float(SPH.masses().min()) / dem.luding.kp)
+        O.dt = cfg.dt_safety * math.sqrt(float(SPH.masses().min()) / KP_MAX)
 
 
 def force_collider():
@@ -777,7 +780,7 @@ man = manifest(
     dem_steps=counters["dem_steps"],
     wall_s=wall,
     commit=START_COMMIT,
-    extra={"yade_version": yade.config.version, "results": results, "material_names": MATERIAL_NAMES, "compaction": {"path": cfg.state, "formulation": cfg.formulation}},
+    extra={"yade_version": yade.config.version, "results": results, "material_names": MATERIAL_NAMES, "compaction": {"path": cfg.state, "formulation": cfg.formulation, "dem_params": DEM_PARAMS, "luding": comp_man["parameters"].get("luding")}},
 )
 write_json(OUT / "manifest.json", man)
 (OUT / "manifest.previous.json").unlink(missing_ok=True)  # an extension's earlier manifest: this one supersedes it
