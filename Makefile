@@ -94,9 +94,12 @@ bench-minor-step: venv
 	$(PY) -m benchmarks.minor_step
 
 .PHONY: validate-compaction
+# DEM=thesis (default): the thesis's Luding parameters; DEM=calibrated: the set fitted to Table 5.8 inside the tablet
+# (its own section, compaction_calibrated; reduced scale + PH101 15 % and PH101 + 8 % CCS at thesis scale).
+DEM ?= thesis
 # Compaction validation (~30-60 min on 2 cores): Table 5.3 formulations at reduced scale + PH101 15 % at thesis scale.
 validate-compaction: venv
-	$(PY) -m analysis.validation compaction
+	$(PY) -m analysis.validation compaction --dem-params $(DEM)
 
 .PHONY: validate-disintegration
 # Disintegration validation (hours: 13 runs of 3,000-11,000 spheres to the swelling maximum; resumable, reuses

@@ -31,7 +31,7 @@ from .outputs import PROJECT_ROOT, write_csv, write_text
 
 DOCS = PROJECT_ROOT / "docs"
 SECTIONS = DOCS / "validation"
-ORDER = ["foundation", "compaction", "disintegration", "schemes"]
+ORDER = ["foundation", "compaction", "compaction_calibrated", "disintegration", "schemes"]
 
 
 def _md_table(df: pd.DataFrame, floatfmt: dict | None = None) -> str:
@@ -228,7 +228,8 @@ def compaction_runs(workdir: Path, jobs: int = 2, reuse_only: bool = False) -> t
                 "experimental_porosity_pct": 100 * f.experimental_porosity,
                 "simulated_porosity_pct": round(100 * r["porosity_voxel_final"], 2),
                 "sphere_volume_porosity_pct": round(100 * r["porosity_cylinder_final"], 2),
-                "voxel_in_cylinder_pct": round(100 * _inside_cylinder(r["porosity_voxel_final"], voxel_box_corner_fraction(r["tablet_radius_m"], 2 * d50)), 2),
+                # measured inside the tablet by bridge.tablet_porosity (its own box and radius); older remeasures: the corner formula
+                "voxel_in_cylinder_pct": round(100 * m.get("porosity_in_cylinder", _inside_cylinder(r["porosity_voxel_final"], voxel_box_corner_fraction(r["tablet_radius_m"], 2 * d50))), 2),
                 "particles": int(sum(r["particles"].values())),
                 "dem_steps": man["dem_steps"],
                 "wall_s": round(man["wall_s"], 1),
@@ -333,7 +334,7 @@ def _in_die_text(bench_dir: Path = PROJECT_ROOT / "runs" / "bench_compaction") -
 
 def compaction_section(workdir: Path, jobs: int = 2, reuse_only: bool = False) -> str:
     table, missing = compaction_runs(workdir, jobs, reuse_only)
-    write_csv(SECTIONS / "compaction.csv", table[["formulation", "c_ccs_pct", "pressure_MPa", "experimental_porosity_pct", "simulated_porosity_pct", "particles", "dem_steps", "wall_s"]])
+    write_csv(SECTIONS / "compaction.csv", table[["formulation", "c_ccs_pct", "pressure_MPa", "experimental_porosity_pct", "simulated_porosity_pct", "voxel_in_cylinder_pct", "particles", "dem_steps", "wall_s"]])
     plot_compaction_curves(workdir, table, SECTIONS / "compaction_curves.png")
     table = table.assign(diff_pp=table.simulated_porosity_pct - table.experimental_porosity_pct)
     within = int((table.diff_pp.abs() <= 2.0).sum())
@@ -995,9 +996,15 @@ def main(argv=None) -> int:
     ap.add_argument("--threads", type=int, default=1, help="disintegration: YADE threads per run")
     ap.add_argument("--jobs", type=int, default=2)
     ap.add_argument("--reuse-only", action="store_true", help="report finished runs only, run nothing new")
+    ap.add_argument("--dem-params", choices=params.DEM_PARAMS, default="thesis", help="compaction: the Luding set (thesis: the thesis's section; calibrated: its own)")
     args = ap.parse_args(argv)
     if args.section == "foundation":
         print(f"wrote {write_section('foundation', foundation_section())}")
+    elif args.section == "compaction" and args.dem_params != "thesis":
+        from . import compaction_validation as cv
+
+        missing = cv.run_plan(args.dem_params, jobs=args.jobs, reuse_only=args.reuse_only)
+        print(f"wrote {write_section(f'compaction_{args.dem_params}', cv.section(args.dem_params, missing=missing))}")
     elif args.section == "compaction":
         print(f"wrote {write_section('compaction', compaction_section(args.workdir, args.jobs, args.reuse_only))}")
     elif args.section == "disintegration":

@@ -12,6 +12,7 @@ from .control import (
     mean_overlap_over_radius,
     reported_pressure,
     target_punch_force,
+    translational_kinetic_energy,
 )
 from .counts import mixture_density, particle_counts, solid_volume_bias
 from .fill import fill_height, random_loose_fill
@@ -35,4 +36,5 @@ __all__ = [
     "solid_volume_bias",
     "target_punch_force",
     "thesis_radii",
+    "translational_kinetic_energy",
 ]

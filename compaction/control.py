@@ -101,3 +101,14 @@ def mean_overlap_over_radius(pairs, overlaps, radii) -> float:
         return math.nan
     r1, r2 = np.asarray(radii, float)[pairs[:, 0]], np.asarray(radii, float)[pairs[:, 1]]
     return float(np.mean(np.asarray(overlaps, float) / (2.0 * r1 * r2 / (r1 + r2))))
+
+
+def translational_kinetic_energy(masses, velocities) -> float:
+    """Kinetic energy [J] of the centre-of-mass translation of a set of bodies, ``|sum m v|^2 / (2 sum m)``.
+
+    Subtracted from the total it leaves the energy of the motion relative to the centre of mass
+    (König's theorem): what a free tablet's relaxation has to damp, a rigid drift excluded.
+    """
+    m = np.asarray(masses, float)
+    p = (m[:, None] * np.asarray(velocities, float).reshape(-1, 3)).sum(axis=0)
+    return float(p @ p / (2.0 * m.sum())) if m.sum() > 0 else 0.0

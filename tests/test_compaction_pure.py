@@ -156,3 +156,17 @@ def test_overlap_measures():
     assert math.isnan(compaction.mean_overlap_over_radius(np.zeros((0, 2)), [], r))
     # the knee of YADE's Luding law: kp/(kp - k1) PhiF a12 (thesis set: just above the reduced radius)
     assert compaction.luding_knee_overlap(0.999, 1e4, 1.4e5, 40e-6, 40e-6) == pytest.approx(14 / 13 * 0.999 * 40e-6)
+
+
+def test_translational_kinetic_energy_is_the_rigid_drift_part():
+    rng = np.random.default_rng(1)
+    m = rng.uniform(1e-6, 2e-6, 50)
+    v_int = rng.normal(0, 1e-4, (50, 3))
+    v_int -= (m[:, None] * v_int).sum(0) / m.sum()  # no net momentum
+    drift = np.array([0.0, 0.0, 4e-4])
+    v = v_int + drift
+    total = 0.5 * float((m * (v**2).sum(1)).sum())
+    internal = 0.5 * float((m * (v_int**2).sum(1)).sum())
+    assert compaction.translational_kinetic_energy(m, v) == pytest.approx(0.5 * m.sum() * 16e-8, rel=1e-12)
+    assert total - compaction.translational_kinetic_energy(m, v) == pytest.approx(internal, rel=1e-9)
+    assert compaction.translational_kinetic_energy(m, v_int) == pytest.approx(0.0, abs=1e-25)

@@ -54,7 +54,7 @@ import params  # noqa: E402
 from params import ParameterError  # noqa: E402
 from analysis.outputs import ProgressLog, git_commit, manifest, write_csv, write_json  # noqa: E402
 from compaction.config import DEFAULTS, predicted_inertial_number, run_counts, validate  # noqa: E402
-from yade_scripts.bridge import check_threads, contact_arrays, save_state, sphere_arrays, sphere_ids, tablet_porosity, write_snapshot  # noqa: E402
+from yade_scripts.bridge import Spheres, check_threads, contact_arrays, save_state, sphere_arrays, sphere_ids, tablet_porosity, write_snapshot  # noqa: E402
 
 utils.readParamsFromTable(noTableOk=True, **DEFAULTS)
 from yade.params import table  # noqa: E402
@@ -153,6 +153,7 @@ O.engines = [
     PyRunner(command="controller()", iterPeriod=cfg.check_every, label="ctrl"),
 ]
 ids = sphere_ids()
+SPH = Spheres(ids)
 d50_main = (dem.psd[main].dem_d50 if main in dem.psd else mats[main].d50)
 d_mean = float(np.mean(2 * radii))
 rho_dyn = float(np.mean(true_rho[mat_index] * rho_scale[mat_index]))
@@ -297,6 +298,7 @@ def finish():
         "porosity_cylinder_final": eps_cyl,
         "porosity_voxel_in_die": state.get("porosity_voxel_in_die"),
         "relax_settled": state.get("relax_settled"),
+        "relax_settled_by": state.get("relax_settled_by"),  # "total": all motion died out; "internal": all but a rigid drift
         "tablet_height_m": h_tab,
         "detached_spheres": tab["detached_spheres"],
         "tablet_radius_m": r_tab,
@@ -406,10 +408,19 @@ def controller():
         state["ke_peak"] = 0.0
         enter("relax")
     elif ph == "relax":
-        # free tablet: converged when the forces balance and its motion (e.g. radial breathing) has died out
+        # free tablet: converged when the forces balance and its motion (e.g. radial breathing) has died out.
+        # Its motion is measured twice: all of it (as always), and without the tablet's centre-of-mass
+        # translation - a tablet that springs off the lower punch drifts as a rigid body, which local damping
+        # does not slow (no net force) and which says nothing about its structure (relax_settled_by).
         ke = utils.kineticEnergy()
+        ke_int = ke - compaction.translational_kinetic_energy(SPH.masses(), SPH.velocities())
         state["ke_peak"] = max(state["ke_peak"], ke)
-        settled = utils.unbalancedForce() < cfg.relax_tol and ke <= cfg.relax_ke_fraction * state["ke_peak"]
+        state["ke_int_peak"] = max(state.get("ke_int_peak", 0.0), ke_int)
+        balanced = utils.unbalancedForce() < cfg.relax_tol
+        by = "total" if ke <= cfg.relax_ke_fraction * state["ke_peak"] else "internal" if ke_int <= cfg.relax_ke_fraction * state["ke_int_peak"] else None
+        settled = balanced and by is not None
+        if settled:
+            state["relax_settled_by"] = by
         if settled or O.iter - state["iter_phase"] >= cfg.relax_max_steps:
             if not settled:
                 log(f"WARNING: relaxation stopped at relax_max_steps = {cfg.relax_max_steps} before settling")

@@ -1,0 +1,196 @@
+"""Compaction against Table 5.8 measured inside the tablet, for a named Luding set (``dem_params``).
+
+``python -m analysis.validation compaction --dem-params calibrated`` (``make validate-compaction
+DEM=calibrated``) compacts every Table 5.3 formulation at its Table 5.3 pressure (sum convention)
+at the reduced validation scale, and PH101 15 % and PH101 + 8 % CCS at thesis scale, with the
+set's parameters; finished runs with the same parameters are reused.  It writes
+``docs/validation/compaction_<set>.csv`` and the section ``compaction_<set>``, which sets the
+porosity inside the tablet against the experiment beside the thesis's box reading (whose corners
+lie outside the cylinder and count as pore), for this set and - where its runs exist - for the
+thesis set of ``make validate-compaction``.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+from concurrent.futures import ThreadPoolExecutor
+from pathlib import Path
+
+import pandas as pd
+
+import params
+
+from .outputs import PROJECT_ROOT, write_csv
+from .yade_runner import run_script
+
+REDUCED_SCALE = 0.33
+"""Share of Table 5.4's particle counts at the reduced validation scale (3,100-4,000 spheres, die radius 0.57 mm)."""
+FULL_SCALE = {"thesis": ("PH101_e15",), "calibrated": ("PH101_e15", "PH101_CCS8")}
+"""Formulations also compacted at thesis scale (10,000-12,000 spheres, 2 YADE threads) per set."""
+WORKDIRS = {"thesis": PROJECT_ROOT / "runs" / "validation_compaction", "calibrated": PROJECT_ROOT / "runs" / "validation_compaction_calibrated"}
+COLUMNS = [
+    "formulation",
+    "dem_params",
+    "pressure_MPa",
+    "experimental_porosity_pct",
+    "in_cylinder_porosity_pct",
+    "diff_pp",
+    "thesis_box_porosity_pct",
+    "sphere_volume_porosity_pct",
+    "mean_overlap_over_radius",
+    "particles",
+    "scale",
+    "dem_steps",
+    "wall_s",
+    "git_commit",
+]
+TARGET_PP = {"reduced": 1.0, "full": 1.5}
+"""Issue 17's acceptance: in-tablet porosity within 1.0 point of Table 5.8 at the reduced scale, 1.5 at thesis scale."""
+
+
+def plan(dem_params: str) -> dict:
+    """Run name -> compact.py parameters (without ``out``) of the validation compactions of a set."""
+    p = {f"{n}_scale{REDUCED_SCALE}": {"formulation": n, "scale": REDUCED_SCALE} for n in params.load_formulations()}
+    p.update({f"{n}_full": {"formulation": n, "scale": 1.0, "threads": 2} for n in FULL_SCALE[dem_params]})
+    if dem_params != "thesis":  # the thesis set's runs predate the parameter and keep their (default) parameters
+        p = {k: dict(v, dem_params=dem_params) for k, v in p.items()}
+    return p
+
+
+def _finished(run: Path, p: dict) -> dict | None:
+    man = run / "manifest.json"
+    if not man.exists():
+        return None
+    m = json.loads(man.read_text())
+    have = m.get("parameters", {})
+    return m if all(have.get(k) == v for k, v in p.items()) else None
+
+
+def run_plan(dem_params: str, workdir: Path | None = None, jobs: int = 2, reuse_only: bool = False) -> list[str]:
+    """Run the set's missing compactions (the reduced ones ``jobs`` at a time, then thesis scale); returns those still missing."""
+    workdir = Path(workdir or WORKDIRS[dem_params])
+    todo = {k: v for k, v in plan(dem_params).items() if _finished(workdir / k, v) is None}
+    if not reuse_only and todo:
+
+        def one(item):
+            name, p = item
+            res = run_script("compact.py", dict(p, out=str(workdir / name)), workdir / f"{name}.job")
+            if res.returncode != 0:
+                print(f"compaction {name} failed (exit {res.returncode}); see {res.stdout_path}", flush=True)
+
+        small = [(k, v) for k, v in todo.items() if v["scale"] < 1]
+        with ThreadPoolExecutor(max_workers=jobs) as pool:
+            list(pool.map(one, small))
+        for item in ((k, v) for k, v in todo.items() if v["scale"] >= 1):  # 2 threads each: one at a time
+            one(item)
+    return [k for k, v in plan(dem_params).items() if _finished(workdir / k, v) is None]
+
+
+def table(dem_params: str, workdir: Path | None = None) -> pd.DataFrame:
+    """One row per finished validation compaction of the set (:data:`COLUMNS`, plus ``run``)."""
+    workdir = Path(workdir or WORKDIRS[dem_params])
+    forms = params.load_formulations()
+    rows = []
+    for name, p in plan(dem_params).items():
+        man = _finished(workdir / name, p)
+        if man is None:
+            continue
+        r = dict(man["results"])
+        remeasure = workdir / name / "remeasure.json"
+        if "porosity_in_cylinder_final" not in r and remeasure.exists():  # a run older than the in-tablet measure
+            m = json.loads(remeasure.read_text())
+            r.update(porosity_voxel_final=m["porosity_voxel"], porosity_cylinder_final=m["porosity_cylinder"], porosity_in_cylinder_final=m.get("porosity_in_cylinder", math.nan))
+        f = forms[p["formulation"]]
+        eps_in = r.get("porosity_in_cylinder_final", math.nan)
+        rows.append(
+            {
+                "formulation": p["formulation"],
+                "dem_params": man["parameters"].get("dem_params", "thesis"),
+                "pressure_MPa": round(f.pressure / 1e6, 1),
+                "experimental_porosity_pct": round(100 * f.experimental_porosity, 2),
+                "in_cylinder_porosity_pct": round(100 * eps_in, 2),
+                "diff_pp": round(100 * (eps_in - f.experimental_porosity), 2),
+                "thesis_box_porosity_pct": round(100 * r["porosity_voxel_final"], 2),
+                "sphere_volume_porosity_pct": round(100 * r["porosity_cylinder_final"], 2),
+                "mean_overlap_over_radius": round(r["mean_overlap_over_radius_final"], 4) if r.get("mean_overlap_over_radius_final") is not None else math.nan,
+                "particles": int(sum(r["particles"].values())),
+                "scale": p["scale"],
+                "dem_steps": man["dem_steps"],
+                "wall_s": round(man["wall_s"], 1),
+                "git_commit": man["git_commit"][:12],
+                "run": name,
+                "settled": r.get("relax_settled"),
+            }
+        )
+    return pd.DataFrame(rows, columns=COLUMNS + ["run", "settled"])
+
+
+def within_target(df: pd.DataFrame) -> pd.Series:
+    """Whether each row meets issue 17's bound (:data:`TARGET_PP`: 1.0 point reduced, 1.5 at thesis scale)."""
+    bound = df.scale.map(lambda s: TARGET_PP["full"] if s >= 1 else TARGET_PP["reduced"])
+    return df.diff_pp.abs() <= bound
+
+
+def _luding_text(dem_params: str) -> str:
+    dem = params.load_dem()
+    if dem_params == "thesis":
+        lud = dem.luding
+        return f"the thesis's one set for every material: k1 = {lud.k1:g} N/m, kp = {lud.kp:g} N/m, PhiF = {lud.phi_f:g}, kc = {lud.kc_over_k1:g} k1 (Tables 5.5/5.7)"
+    parts = []
+    for m, lud in dem.luding_calibrated.items():
+        parts.append(f"{m}: k1 = {lud.k1:.4g} N/m, kp = {lud.kp:.4g} N/m (kp/k1 = {lud.kp / lud.k1:.3g}), PhiF = {lud.phi_f:.3g}, kc = {lud.kc_over_k1:g} k1")
+    src = next(iter(dem.luding_calibrated.values())).sources["k1"] if dem.luding_calibrated else "none"
+    return "; ".join(parts) + f" (`params/dem.toml`, `[luding_calibrated.*]`; source: {src})"
+
+
+def section(dem_params: str, workdir: Path | None = None, missing: list | None = None) -> str:
+    """Markdown of the section ``compaction_<set>`` (writes ``docs/validation/compaction_<set>.csv``)."""
+    from .validation import SECTIONS, _md_table, voxel_box_corner_fraction
+
+    df = table(dem_params, workdir)
+    write_csv(SECTIONS / f"compaction_{dem_params}.csv", df[COLUMNS])
+    thesis = table("thesis") if dem_params != "thesis" else df
+    ok = within_target(df)
+    shown = df[COLUMNS[:1] + ["scale"] + COLUMNS[2:9] + ["particles", "dem_steps", "wall_s", "settled", "git_commit"]]
+    fmt = {"in_cylinder_porosity_pct": ".2f", "thesis_box_porosity_pct": ".2f", "sphere_volume_porosity_pct": ".2f", "diff_pp": "+.2f", "wall_s": ".0f", "mean_overlap_over_radius": ".3f", "scale": "g"}
+    missing = missing if missing is not None else [k for k, v in plan(dem_params).items() if k not in set(df.run)]
+    lines = [
+        f"## Compaction inside the tablet with the {dem_params} Luding parameters (Table 5.3 / 5.8)",
+        "",
+        f"Generated by `make validate-compaction DEM={dem_params}` (`python -m analysis.validation compaction --dem-params {dem_params}`): "
+        f"every Table 5.3 formulation at its Table 5.3 pressure (sum convention) at {REDUCED_SCALE:g} of Table 5.4's particle counts, and "
+        f"{' and '.join(FULL_SCALE[dem_params])} at thesis scale, default (fast) schedule, seed 1. Luding parameters: {_luding_text(dem_params)}. "
+        f"Numbers in `docs/validation/compaction_{dem_params}.csv`.",
+        "",
+        "`in_cylinder_porosity_pct` is the porosity inside the cylindrical tablet: the thesis's voxel box (the tablet's extent shrunk "
+        "by 2 D50, `voxelPorosity` at resolution 200) without the box's corners that lie outside the cylinder "
+        "(`yade_scripts/bridge.tablet_porosity`, `porosity_in_cylinder`). It is what a mass-and-dimensions measurement of a real tablet "
+        f"sees. The thesis's box reading (`thesis_box_porosity_pct`) counts those corners as pore: {100 * voxel_box_corner_fraction():.1f} % of the box "
+        f"at the thesis's 1 mm radius, {100 * voxel_box_corner_fraction(math.sqrt(REDUCED_SCALE) * 1e-3):.2f} % at the reduced {math.sqrt(REDUCED_SCALE):.2f} mm. "
+        "`mean_overlap_over_radius` is the mean contact overlap over the reduced radius 2 r1 r2 / (r1 + r2) of the relaxed tablet, the length the "
+        "Luding law's PhiF is measured in.",
+        "",
+        _md_table(shown, fmt),
+        "",
+        (f"Not run yet (the command runs them): {', '.join(missing)}." if missing else "All planned runs are in the table.")
+        + f" {int(ok.sum())} of {len(df)} rows are within the bound (1.0 point at the reduced scale, 1.5 at thesis scale).",
+    ]
+    box = _box_agreement_text(thesis)
+    if box:
+        lines += ["", box]
+    return "\n".join(lines) + "\n"
+
+
+def _box_agreement_text(thesis: pd.DataFrame) -> str:
+    """Where the thesis's apparent agreement at thesis scale came from, in the thesis set's own numbers."""
+    full = thesis[(thesis.scale >= 1) & (thesis.formulation == "PH101_e15")]
+    if full.empty:
+        return ""
+    r = full.iloc[0]
+    return (
+        f"**The thesis's apparent agreement came from the box corners.** With the thesis's parameters, PH101 15 % at thesis scale "
+        f"reads {r.thesis_box_porosity_pct:.2f} % in the thesis's box against the experiment's {r.experimental_porosity_pct:.1f} %, but "
+        f"{r.in_cylinder_porosity_pct:.2f} % inside the tablet ({r.diff_pp:+.2f} points): the box's corners outside the cylinder made up "
+        f"{r.thesis_box_porosity_pct - r.in_cylinder_porosity_pct:.2f} points of the reading."
+    )
