@@ -5,6 +5,7 @@ The YADE driver is ``yade_scripts/compact.py``.
 
 from .control import (
     CONVENTIONS,
+    bulk_kinetic_energy,
     critical_timestep,
     cylinder_porosity,
     inertial_number,
@@ -21,6 +22,7 @@ from .sizes import LogNormal, fit_lognormal, measured_radii, thesis_radii
 __all__ = [
     "CONVENTIONS",
     "LogNormal",
+    "bulk_kinetic_energy",
     "critical_timestep",
     "cylinder_porosity",
     "fill_height",

@@ -152,10 +152,25 @@ class Calibration:
             "seed": int(self.args.seed),
             "relax_max_steps": int(self.args.relax_max_steps),
             "curve_voxel_resolution": 0,
+            **self.args.base,
             **compaction_parameters(values),
         }
         run = self.out / "runs" / f"scale{scale:g}" / name / target.formulation
         return str(run), p
+
+    def check(self, values_list: list[dict]) -> None:
+        """Validate every run of these sets (compaction.config) before anything is simulated."""
+        from params import ParameterError
+
+        from .config import validate
+
+        for values in values_list:
+            for t in self.targets.itertuples():
+                run, p = self._job(values, self.args.scale, t)
+                try:
+                    validate(dict(p, out=run), source=f"calibration set {set_id(values)}, {t.formulation}")
+                except ParameterError as exc:
+                    raise SystemExit(f"error: {exc}") from None
 
     def evaluate(self, values_list: list[dict], scale: float, stage: str) -> None:
         """Compact every target for every set (finished folders are reused) and record the rows."""
@@ -261,6 +276,7 @@ def run(args) -> dict:
         + (f", then {args.reference_iterations} at scale {args.reference_scale:g}" if args.reference_scale else "")
     )
     grid = full_factorial(dims, args.levels)
+    cal.check([cal.values(u) for u in grid])
     cal.planned = 0
     cal.evaluate([cal.values(u) for u in grid], args.scale, "grid")
     # refinement on the search scale
@@ -392,6 +408,19 @@ def plot(cal: Calibration, sets: pd.DataFrame, path: Path) -> None:
     plt.close(fig)
 
 
+def _json_object(text: str) -> dict:
+    try:
+        v = json.loads(text)
+    except json.JSONDecodeError as exc:
+        raise argparse.ArgumentTypeError(f"not JSON: {exc}") from None
+    if not isinstance(v, dict):
+        raise argparse.ArgumentTypeError("expected a JSON object of compact.py parameters")
+    owned = sorted(set(v) & {"formulation", "pressure", "out", *FREEDOMS, "kp"})
+    if owned:
+        raise argparse.ArgumentTypeError(f"{owned[0]!r} is set by the calibration for every run")
+    return v
+
+
 def parse(argv=None):
     ap = argparse.ArgumentParser(prog="python -m compaction.calibrate porosity", description=__doc__.split("\n\n")[0])
     ap.add_argument("--targets", default="table5.8", help="'table5.8' or a CSV of formulation, pressure_MPa, porosity_pct")
@@ -405,6 +434,7 @@ def parse(argv=None):
     ap.add_argument("--seed", type=int, default=1)
     ap.add_argument("--relax-max-steps", type=int, default=40000, help="a tablet not settled after ejection by then counts as not settled")
     ap.add_argument("--jobs", type=int, default=2, help="compactions at a time")
+    ap.add_argument("--base", type=_json_object, default={}, help='other compact.py parameters for every run, as JSON (e.g. \'{"n_particles": {"PH101": 200}, "die_radius": 2.5e-4}\')')
     ap.add_argument("--out", type=Path, default=PROJECT_ROOT / "runs" / "calibration_porosity")
     a = ap.parse_args(argv)
     for name, lo, hi in (("levels", 2, 9), ("iterations", 0, 50), ("reference_iterations", 0, 20), ("jobs", 1, 64), ("relax_max_steps", 1000, 10**8)):

@@ -112,3 +112,25 @@ def translational_kinetic_energy(masses, velocities) -> float:
     m = np.asarray(masses, float)
     p = (m[:, None] * np.asarray(velocities, float).reshape(-1, 3)).sum(axis=0)
     return float(p @ p / (2.0 * m.sum())) if m.sum() > 0 else 0.0
+
+
+RATTLER_SHARE = 0.01
+"""Share of the fastest spheres :func:`bulk_kinetic_energy` leaves out (loose surface spheres, rattlers)."""
+
+
+def bulk_kinetic_energy(masses, velocities, rattler_share: float = RATTLER_SHARE) -> float:
+    """Translational kinetic energy [J] of a tablet's bulk motion: relative to its centre of mass, without its fastest spheres.
+
+    A free tablet's relaxation has to damp its internal motion (e.g. radial breathing).  Two kinds of
+    motion that local damping does not slow are left out: the rigid translation of the whole tablet
+    (no net force acts on it) and the ``ceil(rattler_share N)`` fastest spheres relative to it, loose
+    surface spheres that roll on their neighbours (the Luding law has no rolling resistance).
+    """
+    m = np.asarray(masses, float)
+    v = np.asarray(velocities, float).reshape(-1, 3)
+    if not len(m) or m.sum() <= 0:
+        return 0.0
+    rel = v - (m[:, None] * v).sum(axis=0) / m.sum()
+    ke = 0.5 * m * (rel**2).sum(axis=1)
+    n_out = min(len(m) - 1, math.ceil(rattler_share * len(m)))
+    return float(np.sort(ke)[: len(m) - n_out].sum())

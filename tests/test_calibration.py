@@ -163,3 +163,38 @@ def test_calibration_targets_and_freedoms(tmp_path):
         cp.parse(["--levels", "1"])
     with pytest.raises(SystemExit):
         cp.parse(["--space", "k1=3:1"])
+
+
+@pytest.mark.yade
+def test_porosity_calibration_recovers_a_known_k1_on_tiny_tablets(tmp_path):
+    """Targets made by the simulator at k1 = 1.2e4 N/m (off the 3-level grid): the search finds it back.
+
+    200-sphere PH101 tablets at two Table 5.3 pressures, the same seed as the targets.  The
+    tolerance, 15 % in k1, is what the porosity of a 200-sphere tablet resolves: at these pressures
+    its porosity moves by about 2 points per factor 2 in k1 and scatters by a few tenths of a point
+    between neighbouring parameter values (the packing rearranges).
+    """
+    from compaction import calibrate_porosity as cp
+
+    base = '{"n_particles": {"PH101": 200}, "die_radius": 2.5e-4, "voxel_box_shrink_d50": 0.5}'
+    targets = tmp_path / "targets.csv"
+    targets.write_text("formulation,pressure_MPa,porosity_pct\nPH101_e15,170,15\nPH101_e22,105,22\n")
+    truth = cp.Calibration(cp.parse(["--targets", str(targets), "--space", "k1=1e4:2e4:log", "--base", base, "--seed", "3", "--out", str(tmp_path / "truth")]))
+    truth.evaluate([{"k1": 1.2e4}], 0.1, "truth")
+    made = pd.DataFrame(truth.rows)
+    assert made.settled.all(), made
+    made[["formulation", "pressure_MPa"]].assign(porosity_pct=made.in_cylinder_porosity_pct).to_csv(targets, index=False)
+    out = tmp_path / "cal"
+    argv = ["--targets", str(targets), "--space", "k1=6e3:2.4e4:log", "--levels", "3", "--iterations", "4", "--base", base, "--seed", "3", "--out", str(out)]
+    res = cp.run(cp.parse(argv))
+    assert res["best"]["values"]["k1"] == pytest.approx(1.2e4, rel=0.15)
+    assert res["best"]["rms_pp"] < 0.5
+    ev = pd.read_csv(out / "evaluations.csv")
+    assert set(ev.stage) >= {"grid", "refine1"} and ev.settled.all()
+    assert (out / "surface.png").stat().st_size > 0 and "[luding_calibrated.PH101]" in (out / "luding_calibrated.toml").read_text()
+    log = (out / "log.txt").read_text()
+    assert "ETA" in log and "%" in log
+    # resumable: a second run with the same arguments simulates nothing new (every folder is reused)
+    n_runs = len(list((out / "runs").glob("*/*/*/manifest.json")))
+    res2 = cp.run(cp.parse(argv))
+    assert res2["best"] == res["best"] and len(list((out / "runs").glob("*/*/*/manifest.json"))) == n_runs

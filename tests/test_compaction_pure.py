@@ -170,3 +170,15 @@ def test_translational_kinetic_energy_is_the_rigid_drift_part():
     assert compaction.translational_kinetic_energy(m, v) == pytest.approx(0.5 * m.sum() * 16e-8, rel=1e-12)
     assert total - compaction.translational_kinetic_energy(m, v) == pytest.approx(internal, rel=1e-9)
     assert compaction.translational_kinetic_energy(m, v_int) == pytest.approx(0.0, abs=1e-25)
+
+
+def test_bulk_kinetic_energy_leaves_out_the_drift_and_the_rattlers():
+    m = np.full(200, 1e-6)
+    v = np.zeros((200, 3))
+    v[:, 2] = 4e-4  # the whole tablet drifts upward
+    v[7] += (4e-4, 0, 0)  # one loose sphere rolls (1 % of 200 = 2 spheres are left out)
+    v[9] -= (0, 3e-4, 0)
+    assert compaction.bulk_kinetic_energy(m, v) == pytest.approx(0.5 * 1e-6 * 2 * ((4e-4 / 200) ** 2 + (3e-4 / 200) ** 2) * 99, rel=0.05)
+    assert compaction.bulk_kinetic_energy(m, v) < 1e-3 * 0.5 * float((m * (v**2).sum(1)).sum())
+    breathing = np.random.default_rng(0).normal(0, 1e-5, (200, 3))  # every sphere moves: nothing hides it
+    assert compaction.bulk_kinetic_energy(m, breathing) > 0.9 * 0.5 * float((m * (breathing**2).sum(1)).sum())

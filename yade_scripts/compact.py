@@ -298,7 +298,7 @@ def finish():
         "porosity_cylinder_final": eps_cyl,
         "porosity_voxel_in_die": state.get("porosity_voxel_in_die"),
         "relax_settled": state.get("relax_settled"),
-        "relax_settled_by": state.get("relax_settled_by"),  # "total": all motion died out; "internal": all but a rigid drift
+        "relax_settled_by": state.get("relax_settled_by"),  # "total": all motion died out; "bulk": all but a rigid drift and rattlers
         "tablet_height_m": h_tab,
         "detached_spheres": tab["detached_spheres"],
         "tablet_radius_m": r_tab,
@@ -409,15 +409,16 @@ def controller():
         enter("relax")
     elif ph == "relax":
         # free tablet: converged when the forces balance and its motion (e.g. radial breathing) has died out.
-        # Its motion is measured twice: all of it (as always), and without the tablet's centre-of-mass
-        # translation - a tablet that springs off the lower punch drifts as a rigid body, which local damping
-        # does not slow (no net force) and which says nothing about its structure (relax_settled_by).
+        # Its motion is measured twice: all of it (as always), and that of its bulk (compaction.bulk_kinetic_energy):
+        # without the centre-of-mass translation - a tablet that springs off the lower punch drifts as a rigid
+        # body, which local damping does not slow (no net force) - and without the fastest 1 % of spheres, loose
+        # surface spheres that roll on their neighbours undamped (relax_settled_by).
         ke = utils.kineticEnergy()
-        ke_int = ke - compaction.translational_kinetic_energy(SPH.masses(), SPH.velocities())
+        ke_int = compaction.bulk_kinetic_energy(SPH.masses(), SPH.velocities())
         state["ke_peak"] = max(state["ke_peak"], ke)
         state["ke_int_peak"] = max(state.get("ke_int_peak", 0.0), ke_int)
         balanced = utils.unbalancedForce() < cfg.relax_tol
-        by = "total" if ke <= cfg.relax_ke_fraction * state["ke_peak"] else "internal" if ke_int <= cfg.relax_ke_fraction * state["ke_int_peak"] else None
+        by = "total" if ke <= cfg.relax_ke_fraction * state["ke_peak"] else "bulk" if ke_int <= cfg.relax_ke_fraction * state["ke_int_peak"] else None
         settled = balanced and by is not None
         if settled:
             state["relax_settled_by"] = by
