@@ -28,6 +28,8 @@ REDUCED_SCALE = 0.33
 """Share of Table 5.4's particle counts at the reduced validation scale (3,100-4,000 spheres, die radius 0.57 mm)."""
 FULL_SCALE = {"thesis": ("PH101_e15",), "calibrated": ("PH101_e15", "PH101_CCS8")}
 """Formulations also compacted at thesis scale (10,000-12,000 spheres, 2 YADE threads) per set."""
+CALIBRATION = PROJECT_ROOT / "runs" / "calibration_porosity"
+"""The calibration folder whose result the section describes (copied into docs/validation/ when present)."""
 WORKDIRS = {"thesis": PROJECT_ROOT / "runs" / "validation_compaction", "calibrated": PROJECT_ROOT / "runs" / "validation_compaction_calibrated"}
 COLUMNS = [
     "formulation",
@@ -179,7 +181,56 @@ def section(dem_params: str, workdir: Path | None = None, missing: list | None =
     box = _box_agreement_text(thesis)
     if box:
         lines += ["", box]
+    if dem_params == "calibrated":
+        lines += ["", calibration_text()]
     return "\n".join(lines) + "\n"
+
+
+def calibration_text(calibration: Path = CALIBRATION) -> str:
+    """How the calibrated set was found, from the calibration's own outputs (copied to docs/validation/ first)."""
+    import shutil
+
+    from .validation import SECTIONS, _md_table
+
+    for src, dst in (("calibration.json", "luding_calibration.json"), ("sets.csv", "luding_calibration_sets.csv"), ("surface.png", "luding_calibration.png")):
+        if (calibration / src).exists():
+            shutil.copyfile(calibration / src, SECTIONS / dst)
+    path = SECTIONS / "luding_calibration.json"
+    if not path.exists():
+        return "The calibration (`python -m compaction.calibrate porosity`) has not been run yet."
+    res = json.loads(path.read_text())
+    sets = pd.read_csv(SECTIONS / "luding_calibration_sets.csv")
+    best = res["best"]
+    forms = [t["formulation"] for t in res["targets"]]
+    ref = res.get("reference_scale")
+    top = sets[sets.settled.astype(bool)].sort_values(["scale", "sse_pp2"]).groupby("scale").head(4)
+    pcols = [c for c in sets.columns if c.startswith("p_")]
+    shown = top[["scale"] + pcols + ["rms_pp", "max_abs_pp"] + [f"diff_pp_{f}" for f in forms]].rename(columns=lambda c: c.replace("diff_pp_", "").replace("p_", ""))
+    n_unsettled = len(res.get("unsettled_sets", []))
+    return "\n".join(
+        [
+            "### How the calibrated set was found",
+            "",
+            f"`python -m compaction.calibrate porosity --space \"{res['space']}\"` (commit {res['git_commit'][:12]}; {res['runs']} compactions, "
+            f"seed {res['seed']}): objective = {res['objective']}, over {', '.join(forms)} together. A full-factorial grid and "
+            f"response-surface refinements (a quadratic surface per point, the summed misfit minimised on them) on tablets of "
+            f"{res['scale']:g} of Table 5.4's counts"
+            + (
+                f"; then the best set was compacted at {ref:g}, the per-point difference between the two scales "
+                f"({', '.join(f'{k} {v:+.2f}' for k, v in (res.get('scale_offset_pp') or {}).items())} points) added to the surfaces, and the search continued"
+                if ref
+                else ""
+            )
+            + f". {n_unsettled} set(s) gave tablets that had not settled after ejection within the step cap and were left out. "
+            f"Best set at scale {best['scale']:g}: {', '.join(f'{k} = {v:.4g}' for k, v in best['values'].items())}: "
+            f"rms {best['rms_pp']:.2f} points, largest {best['max_abs_pp']:.2f} points. The best few sets per scale "
+            "(misfit per point in percentage points, simulated minus experimental; every set in `docs/validation/luding_calibration_sets.csv`):",
+            "",
+            _md_table(shown, {"rms_pp": ".2f", "max_abs_pp": ".2f", **{f: "+.2f" for f in forms}, "scale": "g", "k1": ".4g", "phi_f": ".3g", "kp_over_k1": ".3g"}),
+            "",
+            "![calibration surface](validation/luding_calibration.png)",
+        ]
+    )
 
 
 def _box_agreement_text(thesis: pd.DataFrame) -> str:

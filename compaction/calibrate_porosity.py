@@ -47,7 +47,7 @@ import params
 from analysis.outputs import PROJECT_ROOT, ProgressLog, git_commit, save_figure, write_csv, write_json, write_text
 from analysis.yade_runner import run_script
 
-from .calibration import ResponseSurface, full_factorial, parse_space, porosity_misfit, propose
+from .calibration import ResponseSurface, local_weights, full_factorial, parse_space, porosity_misfit, propose
 
 FREEDOMS = ("k1", "kp_over_k1", "phi_f", "kc_over_k1")
 """What can be searched or fixed: Luding k1 [N/m], kp / k1 [-], PhiF [-], kc / k1 [-] (compaction.config overrides)."""
@@ -245,11 +245,14 @@ class Calibration:
     def unit(self, table: pd.DataFrame) -> np.ndarray:
         return np.column_stack([d.to_unit(table[f"p_{d.name}"].to_numpy(float)) for d in self.dims])
 
-    def surfaces(self, table: pd.DataFrame) -> list[ResponseSurface]:
+    def surfaces(self, table: pd.DataFrame, offset=None) -> list[ResponseSurface]:
+        """One surface per point, fitted locally around the best settled set (:func:`local_weights`)."""
         ok = table[table.settled]
         u = self.unit(ok)
         eps = np.vstack(ok.eps.to_numpy())
-        return [ResponseSurface.fit(u, eps[:, i]) for i in range(len(self.targets))]
+        best = self.best(table, offset)
+        w = local_weights(u, self.unit(best.to_frame().T)[0], self.args.bandwidth)
+        return [ResponseSurface.fit(u, eps[:, i], weights=w) for i in range(len(self.targets))]
 
     def best(self, table: pd.DataFrame, offset=None):
         ok = table[table.settled]
@@ -301,7 +304,7 @@ def run(args) -> dict:
             cal.log(f"reference {it}: {cand.set_id}: scale difference per point {np.round(100 * offset, 2).tolist()} pp; misfit at scale {args.reference_scale:g}: {porosity_misfit(ref_row.eps, targets)['rms_pp']:.2f} pp rms")
             if it == args.reference_iterations:
                 break
-            u_new, pred = propose(cal.surfaces(tab), targets, cal.unit(tab), offset=offset, seed=100 + it)
+            u_new, pred = propose(cal.surfaces(tab, offset), targets, cal.unit(tab), offset=offset, seed=100 + it)
             if u_new is None:
                 cal.log("reference: the offset surfaces' minimum is a simulated set: converged")
                 break
@@ -431,6 +434,7 @@ def parse(argv=None):
     ap.add_argument("--scale", type=float, default=0.1, help="share of the thesis particle counts in the search")
     ap.add_argument("--reference-scale", type=float, default=None, help="scale at which the best set is checked and the offset measured")
     ap.add_argument("--reference-iterations", type=int, default=2)
+    ap.add_argument("--bandwidth", type=float, default=0.35, help="width (scaled parameters, box = 1) of the local fit around the best set")
     ap.add_argument("--seed", type=int, default=1)
     ap.add_argument("--relax-max-steps", type=int, default=40000, help="a tablet not settled after ejection by then counts as not settled")
     ap.add_argument("--jobs", type=int, default=2, help="compactions at a time")

@@ -225,23 +225,37 @@ class ResponseSurface:
     quadratic: bool
 
     @classmethod
-    def fit(cls, u, y, ridge: float = 1e-6) -> "ResponseSurface":
+    def fit(cls, u, y, ridge: float = 1e-6, weights=None) -> "ResponseSurface":
+        """Fit to samples ``y`` at scaled parameters ``u`` (non-finite ``y`` ignored).
+
+        ``weights`` (one per sample, optional) make it a local fit, e.g. :func:`local_weights`
+        around the best set so far: the response need not be quadratic over the whole box.
+        """
         u = np.atleast_2d(np.asarray(u, float))
         y = np.asarray(y, float)
-        keep = np.isfinite(y)
-        u, y = u[keep], y[keep]
+        w = np.ones(len(y)) if weights is None else np.asarray(weights, float)
+        keep = np.isfinite(y) & (w > 0)
+        u, y, w = u[keep], y[keep], w[keep]
         d = u.shape[1]
         quadratic = len(y) >= 1 + d + d * (d + 1) // 2 + 1  # one spare equation beyond the terms
         a = _quadratic_terms(u) if quadratic else np.column_stack([np.ones(len(y)), u])
         if len(y) < a.shape[1]:
             raise ValueError(f"{len(y)} finite samples cannot fit {a.shape[1]} terms")
-        coef = np.linalg.solve(a.T @ a + ridge * np.eye(a.shape[1]), a.T @ y)
+        aw = a * w[:, None]
+        coef = np.linalg.solve(aw.T @ a + ridge * np.eye(a.shape[1]), aw.T @ y)
         return cls(coef, quadratic)
 
     def __call__(self, u) -> np.ndarray:
         u = np.atleast_2d(np.asarray(u, float))
         a = _quadratic_terms(u) if self.quadratic else np.column_stack([np.ones(len(u)), u])
         return a @ self.coef
+
+
+def local_weights(u, centre, bandwidth: float = 0.35, floor: float = 0.02) -> np.ndarray:
+    """Gaussian weights ``exp(-|u - centre|^2 / (2 h^2))`` (at least ``floor``) of scaled parameter sets around ``centre``."""
+    u = np.atleast_2d(np.asarray(u, float))
+    d2 = np.sum((u - np.asarray(centre, float)) ** 2, axis=1)
+    return np.maximum(np.exp(-d2 / (2.0 * bandwidth**2)), floor)
 
 
 def porosity_misfit(simulated, target, offset=None) -> dict:

@@ -263,14 +263,17 @@ def porosity_of(manifest: dict, measure: str = "voxel") -> float:
     measure : {"voxel", "voxel_in_cylinder"}
         ``voxel``: ``porosity_voxel_final``, the thesis's simulated porosity (Table 5.8 column of
         ``docs/validation.md``); ``voxel_in_cylinder``: the same with the voxel box's corners
-        outside the cylinder removed (``analysis.validation``).
+        outside the cylinder removed (``porosity_in_cylinder_final`` of the compact; the corner
+        formula of ``analysis.validation`` for compacts made before it was recorded).
     """
     r = manifest["results"]
     eps = float(r["porosity_voxel_final"])
     if measure == "voxel":
         return eps
     if measure == "voxel_in_cylinder":
-        import params
+        if r.get("porosity_in_cylinder_final") is not None:  # measured by compact.py itself (bridge.tablet_porosity)
+            return float(r["porosity_in_cylinder_final"])
+        import params  # an older compact: the corner share of a box centred on the die's axis
         from analysis.validation import _inside_cylinder, voxel_box_corner_fraction
 
         par = manifest["parameters"]

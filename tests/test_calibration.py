@@ -167,7 +167,7 @@ def test_calibration_targets_and_freedoms(tmp_path):
 
 @pytest.mark.yade
 def test_porosity_calibration_recovers_a_known_k1_on_tiny_tablets(tmp_path):
-    """Targets made by the simulator at k1 = 1.2e4 N/m (off the 3-level grid): the search finds it back.
+    """Targets made by the simulator at k1 = 1.3e4 N/m (off the 3-level grid 8e3, 1.2e4, 1.8e4): the search finds it back.
 
     200-sphere PH101 tablets at two Table 5.3 pressures, the same seed as the targets.  The
     tolerance, 15 % in k1, is what the porosity of a 200-sphere tablet resolves: at these pressures
@@ -180,14 +180,14 @@ def test_porosity_calibration_recovers_a_known_k1_on_tiny_tablets(tmp_path):
     targets = tmp_path / "targets.csv"
     targets.write_text("formulation,pressure_MPa,porosity_pct\nPH101_e15,170,15\nPH101_e22,105,22\n")
     truth = cp.Calibration(cp.parse(["--targets", str(targets), "--space", "k1=1e4:2e4:log", "--base", base, "--seed", "3", "--out", str(tmp_path / "truth")]))
-    truth.evaluate([{"k1": 1.2e4}], 0.1, "truth")
+    truth.evaluate([{"k1": 1.3e4}], 0.1, "truth")
     made = pd.DataFrame(truth.rows)
     assert made.settled.all(), made
     made[["formulation", "pressure_MPa"]].assign(porosity_pct=made.in_cylinder_porosity_pct).to_csv(targets, index=False)
     out = tmp_path / "cal"
-    argv = ["--targets", str(targets), "--space", "k1=6e3:2.4e4:log", "--levels", "3", "--iterations", "4", "--base", base, "--seed", "3", "--out", str(out)]
+    argv = ["--targets", str(targets), "--space", "k1=8e3:1.8e4:log", "--levels", "3", "--iterations", "4", "--base", base, "--seed", "3", "--out", str(out)]
     res = cp.run(cp.parse(argv))
-    assert res["best"]["values"]["k1"] == pytest.approx(1.2e4, rel=0.15)
+    assert res["best"]["values"]["k1"] == pytest.approx(1.3e4, rel=0.15)
     assert res["best"]["rms_pp"] < 0.5
     ev = pd.read_csv(out / "evaluations.csv")
     assert set(ev.stage) >= {"grid", "refine1"} and ev.settled.all()
@@ -198,3 +198,16 @@ def test_porosity_calibration_recovers_a_known_k1_on_tiny_tablets(tmp_path):
     n_runs = len(list((out / "runs").glob("*/*/*/manifest.json")))
     res2 = cp.run(cp.parse(argv))
     assert res2["best"] == res["best"] and len(list((out / "runs").glob("*/*/*/manifest.json"))) == n_runs
+
+
+def test_local_weights_make_a_local_fit():
+    """Around its best point a kinked response is fitted locally: the weighted surface follows the near branch."""
+    u = np.linspace(0, 1, 9)[:, None]
+    y = np.where(u[:, 0] < 0.5, 0.15 - 0.0 * u[:, 0], 0.15 - 0.4 * (u[:, 0] - 0.5))  # flat, then falling
+    w = calibration.local_weights(u, [0.875], bandwidth=0.15)
+    assert w[-2] == 1.0 and w[0] == pytest.approx(0.02)
+    local = calibration.ResponseSurface.fit(u, y, weights=w, ridge=0.0)
+    whole = calibration.ResponseSurface.fit(u, y, ridge=0.0)
+    truth = 0.15 - 0.4 * 0.3
+    err_local, err_whole = abs(local(np.array([[0.8]]))[0] - truth), abs(whole(np.array([[0.8]]))[0] - truth)
+    assert err_local < 5e-3 and err_local < err_whole / 2

@@ -182,3 +182,23 @@ def test_bulk_kinetic_energy_leaves_out_the_drift_and_the_rattlers():
     assert compaction.bulk_kinetic_energy(m, v) < 1e-3 * 0.5 * float((m * (v**2).sum(1)).sum())
     breathing = np.random.default_rng(0).normal(0, 1e-5, (200, 3))  # every sphere moves: nothing hides it
     assert compaction.bulk_kinetic_energy(m, breathing) > 0.9 * 0.5 * float((m * (breathing**2).sum(1)).sum())
+
+
+def test_calibrated_batch_table_rows_validate_with_the_calibrated_set():
+    """params/batch/compaction_calibrated.table ('=' repeats the cell above, as in yade-batch): valid rows of the calibrated set."""
+    import ast
+
+    lines = [ln for ln in (params.HERE / "batch" / "compaction_calibrated.table").read_text().splitlines() if ln.strip() and not ln.lstrip().startswith("#")]
+    header, rows, prev = lines[0].split(), [], None
+    for ln in lines[1:]:
+        cells = [p if c == "=" else c for c, p in zip(ln.split(), prev or ln.split())]
+        rows.append(dict(zip(header, cells)))
+        prev = cells
+    assert [r["formulation"] for r in rows] == ["'PH101_e10'", "'PH101_e15'", "'PH101_e22'", "'PH101_CCS2'", "'PH101_CCS5'", "'PH101_CCS8'"]
+    cal = params.load_dem().luding_calibrated
+    for r in rows:
+        cfg = config.validate({k: ast.literal_eval(v) for k, v in r.items() if k != "description"})
+        assert cfg.dem_params == "calibrated" and len(set(cfg.out for _ in rows)) == 1
+        for m, c in cfg.luding.items():
+            assert (c["k1"], c["kp"], c["phi_f"]) == (cal[m].k1, cal[m].kp, cal[m].phi_f)
+    assert len({r["out"] for r in rows}) == len(rows)

@@ -349,3 +349,20 @@ def test_extend_continues_a_finished_run_as_if_it_had_run_on(compact, quasistati
     np.testing.assert_allclose(b["time_s"], a["time_s"], rtol=2e-5)
     np.testing.assert_allclose(b["swelling_m"], a["swelling_m"], rtol=0.02, atol=2e-8)
     assert "extending the finished run" in (run / "log.txt").read_text()
+
+
+def test_a_calibrated_compact_carries_its_luding_set_downstream(tmp_path):
+    """dem_params = "calibrated": the compact is built with the calibrated materials, and the disintegration
+    takes its stable step from their kp and records the set in its manifest."""
+    cal = params.load_dem().luding_calibrated["PH101"]
+    p = dict(formulation="PH101_e22", n_particles={"PH101": 150}, die_radius=0.22e-3, out=str(tmp_path / "compact"), voxel_box_shrink_d50=0.5, curve_voxel_resolution=0, seed=5, dem_params="calibrated")
+    res = run_script("compact.py", p, tmp_path / "c")
+    assert res.returncode == 0, res.stdout_path.read_text()[-3000:]
+    comp = json.loads((tmp_path / "compact" / "manifest.json").read_text())
+    assert comp["parameters"]["luding"]["PH101"]["kp"] == cal.kp and comp["parameters"]["luding"]["PH101"]["phi_f"] == cal.phi_f
+    res, out = disintegrate(tmp_path / "compact", tmp_path / "d", end_time=0.1, snapshot_interval=0.1)
+    assert res.returncode == 0, res.stdout_path.read_text()[-3000:]
+    man = json.loads((out / "manifest.json").read_text())
+    assert man["compaction"]["dem_params"] == "calibrated" and man["compaction"]["luding"] == comp["parameters"]["luding"]
+    r = man["results"]
+    assert r["dt_start_s"] == pytest.approx(man["parameters"]["dt_safety"] * np.sqrt(r["dem_mass_kg_min"] / cal.kp), rel=1e-12)
