@@ -134,6 +134,7 @@ class Calibration:
         path = self.out / "evaluations.csv"
         if path.exists():
             self.rows = pd.read_csv(path).to_dict("records")
+        self.seen = set()  # run folders this process has evaluated: a resumed calibration replays its decisions on them only
         self.planned = 0
         self.done = 0
         self.t0 = time.time()
@@ -178,13 +179,15 @@ class Calibration:
         for values in values_list:
             for t in self.targets.itertuples():
                 run, p = self._job(values, scale, t)
-                jobs.append((values, t, run, p))
-        self.planned += len(jobs)
+                man = Path(run) / "manifest.json"
+                jobs.append((values, t, run, p, man.exists() and _same(man, p)))
+        # progress counts the compactions this process runs (finished folders are reused at no cost)
+        self.planned += sum(not reused for *_, reused in jobs)
 
         def one(job):
-            values, t, run, p = job
+            values, t, run, p, reused = job
             man = Path(run) / "manifest.json"
-            if not (man.exists() and _same(man, p)):
+            if not reused:
                 res = run_script("compact.py", dict(p, out=run), Path(run + ".job"))
                 if res.returncode != 0 or not man.exists():
                     return job, None, f"exit {res.returncode}; log {res.stdout_path}"
@@ -192,12 +195,18 @@ class Calibration:
 
         with ThreadPoolExecutor(max_workers=self.args.jobs) as pool:
             for job, man, err in pool.map(one, jobs):
-                values, t, run, p = job
-                self.done += 1
+                values, t, run, p, reused = job
+                self.done += 0 if reused else 1
                 self.rows = [r for r in self.rows if r["run"] != run]
                 self.rows.append(self._row(values, scale, stage, t, run, man, err))
-                frac = self.done / max(self.planned, 1)
-                self.log(f"{stage}: {set_id(values)} {t.formulation} at scale {scale:g}: " + (f"failed ({err})" if err else f"{self.rows[-1]['in_cylinder_porosity_pct']:.2f} % (target {100 * t.porosity:.1f} %)"), frac)
+                self.seen.add(run)
+                frac = None if reused else self.done / max(self.planned, 1)
+                self.log(
+                    f"{stage}: {set_id(values)} {t.formulation} at scale {scale:g}: "
+                    + (f"failed ({err})" if err else f"{self.rows[-1]['in_cylinder_porosity_pct']:.2f} % (target {100 * t.porosity:.1f} %)")
+                    + (" (reused)" if reused else f" [{self.done} of {self.planned} compactions planned so far]"),
+                    frac,
+                )
                 write_csv(self.out / "evaluations.csv", pd.DataFrame(self.rows))
 
     def _row(self, values, scale, stage, t, run, man, err) -> dict:
@@ -226,7 +235,7 @@ class Calibration:
     # ---------------------------------------------------------------- analysis
     def table(self, scale: float) -> pd.DataFrame:
         """Per set at ``scale``: parameters, the porosity per target (fraction) and whether all settled."""
-        df = pd.DataFrame(self.rows)
+        df = pd.DataFrame([r for r in self.rows if r["run"] in self.seen])
         if df.empty:
             return df
         df = df[np.isclose(df.scale, scale)]
@@ -364,8 +373,14 @@ def params_snippet(result: dict, out: Path) -> str:
         "phi_f": (v.get("phi_f", thesis.phi_f), "1"),
         "g0": (thesis.g0, "N s/m"),
     }
-    lines = [f"# written by {src}"]
-    for mat in params.load_materials():
+    forms = params.load_formulations()
+    mats = []
+    for t in result["targets"]:
+        for m in forms[t["formulation"]].components:
+            if m not in mats:
+                mats.append(m)
+    lines = [f"# written by {src}", "# one set for every material of the targets (the fit has no per-material freedom)"]
+    for mat in mats:
         lines.append(f"[luding_calibrated.{mat}]")
         for key, (val, unit) in vals.items():
             fitted = key in ("k1", "kp") and ("k1" in v or "kp_over_k1" in v) or key in v

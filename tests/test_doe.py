@@ -120,6 +120,7 @@ def test_spec_errors_name_file_key_value_and_range(tmp_path, patch, key, fragmen
         ('[z]\nsource = "calibrated"\n', "z.source", "Table 6.4 has no z"),
         ("[compaction]\npressure = 1e8\n", "compaction.pressure", "set by the DoE"),
         ('[compaction]\npressure_convention = "mean"\n', "pressure_convention = 'mean'", "unknown value"),
+        ('[compaction]\ndem_params = "fitted"\n', "dem_params = 'fitted'", "unknown value"),
         ('[disintegration]\nstate = "x"\n', "disintegration.state", "set by the DoE"),
         ('[disintegration]\nliquid_mode = "power_law"\n', "disintegration.liquid_mode", "power laws exist only"),
         ("[disintegration]\nend_time = -1\n", "disintegration.end_time", "out of range"),
@@ -502,3 +503,9 @@ def test_point_run_replay_uses_disk_only(tmp_path):
     (t.out / "manifest.json").write_text(json.dumps(man))
     again = PointRun(p, tmp_path).next_task()
     assert again.folder == "compaction_1"
+
+
+def test_a_doe_on_the_calibrated_luding_set(tmp_path):
+    """[compaction] dem_params = "calibrated" reaches every point's compaction (validated at spec load)."""
+    pts = expand(load_spec(write_spec(tmp_path, BASE + '[compaction]\ndem_params = "calibrated"\n')))
+    assert {p.jobs[0].params["dem_params"] for p in pts} == {"calibrated"}
