@@ -205,7 +205,7 @@ def calibration_text(calibration: Path = CALIBRATION) -> str:
     ref = res.get("reference_scale")
     top = sets[sets.settled.astype(bool)].sort_values(["scale", "sse_pp2"]).groupby("scale").head(4)
     pcols = [c for c in sets.columns if c.startswith("p_")]
-    shown = top[["scale"] + pcols + ["rms_pp", "max_abs_pp"] + [f"diff_pp_{f}" for f in forms]].rename(columns=lambda c: c.replace("diff_pp_", "").replace("p_", ""))
+    shown = top[["scale"] + pcols + ["rms_pp", "max_abs_pp"] + [f"diff_pp_{f}" for f in forms]].rename(columns=lambda c: c.removeprefix("diff_pp_").removeprefix("p_"))
     n_unsettled = len(res.get("unsettled_sets", []))
     return "\n".join(
         [
@@ -228,8 +228,25 @@ def calibration_text(calibration: Path = CALIBRATION) -> str:
             "",
             _md_table(shown, {"rms_pp": ".2f", "max_abs_pp": ".2f", **{f: "+.2f" for f in forms}, "scale": "g", "k1": ".4g", "phi_f": ".3g", "kp_over_k1": ".3g"}),
             "",
+            _noise_text(best, forms),
+            "",
             "![calibration surface](validation/luding_calibration.png)",
         ]
+    )
+
+
+def _noise_text(best: dict, forms: list) -> str:
+    """The validation runs (values as written in params/dem.toml) beside the calibration's runs of the exact best set."""
+    df = table("calibrated")
+    red = df[(df.scale == best["scale"])].set_index("formulation")
+    if red.empty or best["scale"] != REDUCED_SCALE:
+        return ""
+    d = [abs(red.loc[f, "diff_pp"] - best["diff_pp"][f]) for f in forms if f in red.index]
+    return (
+        f"The validation runs above use the values as written in `params/dem.toml` (rounded to 6 significant digits); against the "
+        f"calibration's own {best['scale']:g}-scale runs of the unrounded set their porosities differ by {min(d):.2f}-{max(d):.2f} points "
+        "(same seed, same fill): a relative change of 1e-6 in the parameters rearranges the packing. That is the noise of one "
+        "compaction at this scale, and the resolution of the fit."
     )
 
 

@@ -190,7 +190,9 @@ def test_porosity_calibration_recovers_a_known_k1_on_tiny_tablets(tmp_path):
     assert res["best"]["values"]["k1"] == pytest.approx(1.3e4, rel=0.15)
     assert res["best"]["rms_pp"] < 0.5
     ev = pd.read_csv(out / "evaluations.csv")
-    assert set(ev.stage) >= {"grid", "refine1"} and ev.settled.all()
+    assert set(ev.stage) >= {"grid", "refine1"} and ev[ev.set_id == res["best"]["set_id"]].settled.all()
+    # a set whose tablets did not settle (the stiff end of the grid springs apart) is reported and left out of the fit
+    assert set(ev.set_id[~ev.settled.astype(bool)]) == set(res["unsettled_sets"])
     assert (out / "surface.png").stat().st_size > 0 and "[luding_calibrated.PH101]" in (out / "luding_calibrated.toml").read_text()
     log = (out / "log.txt").read_text()
     assert "ETA" in log and "%" in log
