@@ -22,6 +22,7 @@ import pandas as pd
 import params
 
 from .outputs import PROJECT_ROOT, write_csv
+from .runs import finished_with
 from .yade_runner import run_script
 
 REDUCED_SCALE = 0.33
@@ -60,19 +61,10 @@ def plan(dem_params: str) -> dict:
     return p
 
 
-def _finished(run: Path, p: dict) -> dict | None:
-    man = run / "manifest.json"
-    if not man.exists():
-        return None
-    m = json.loads(man.read_text())
-    have = m.get("parameters", {})
-    return m if all(have.get(k) == v for k, v in p.items()) else None
-
-
 def run_plan(dem_params: str, workdir: Path | None = None, jobs: int = 2, reuse_only: bool = False) -> list[str]:
     """Run the set's missing compactions (the reduced ones ``jobs`` at a time, then thesis scale); returns those still missing."""
     workdir = Path(workdir or WORKDIRS[dem_params])
-    todo = {k: v for k, v in plan(dem_params).items() if _finished(workdir / k, v) is None}
+    todo = {k: v for k, v in plan(dem_params).items() if finished_with(workdir / k, v) is None}
     if not reuse_only and todo:
 
         def one(item):
@@ -86,7 +78,7 @@ def run_plan(dem_params: str, workdir: Path | None = None, jobs: int = 2, reuse_
             list(pool.map(one, small))
         for item in ((k, v) for k, v in todo.items() if v["scale"] >= 1):  # 2 threads each: one at a time
             one(item)
-    return [k for k, v in plan(dem_params).items() if _finished(workdir / k, v) is None]
+    return [k for k, v in plan(dem_params).items() if finished_with(workdir / k, v) is None]
 
 
 def table(dem_params: str, workdir: Path | None = None) -> pd.DataFrame:
@@ -95,7 +87,7 @@ def table(dem_params: str, workdir: Path | None = None) -> pd.DataFrame:
     forms = params.load_formulations()
     rows = []
     for name, p in plan(dem_params).items():
-        man = _finished(workdir / name, p)
+        man = finished_with(workdir / name, p)
         if man is None:
             continue
         r = dict(man["results"])
@@ -221,6 +213,8 @@ def calibration_text(calibration: Path = CALIBRATION) -> str:
                 if ref
                 else ""
             )
+            + ". The search box (`--space`) was chosen after probes outside these data, in which PhiF = 0.1 and 0.15 gave "
+            "tablets that sprang apart or had not settled (`docs/decisions.md`, calibrated Luding parameters)"
             + f". {n_unsettled} set(s) gave tablets that had not settled after ejection within the step cap and were left out. "
             f"Best set at scale {best['scale']:g}: {', '.join(f'{k} = {v:.4g}' for k, v in best['values'].items())}: "
             f"rms {best['rms_pp']:.2f} points, largest {best['max_abs_pp']:.2f} points. The best few sets per scale "
@@ -228,16 +222,15 @@ def calibration_text(calibration: Path = CALIBRATION) -> str:
             "",
             _md_table(shown, {"rms_pp": ".2f", "max_abs_pp": ".2f", **{f: "+.2f" for f in forms}, "scale": "g", "k1": ".4g", "phi_f": ".3g", "kp_over_k1": ".3g"}),
             "",
-            _noise_text(best, forms),
+            _noise_text(best, forms, table("calibrated")),
             "",
             "![calibration surface](validation/luding_calibration.png)",
         ]
     )
 
 
-def _noise_text(best: dict, forms: list) -> str:
-    """The validation runs (values as written in params/dem.toml) beside the calibration's runs of the exact best set."""
-    df = table("calibrated")
+def _noise_text(best: dict, forms: list, df: pd.DataFrame) -> str:
+    """The validation runs (``df``: values as written in params/dem.toml) beside the calibration's runs of the exact best set."""
     red = df[(df.scale == best["scale"])].set_index("formulation")
     if red.empty or best["scale"] != REDUCED_SCALE:
         return ""

@@ -24,6 +24,18 @@ def load_manifest(run) -> dict:
     return json.loads(path.read_text()) if path.exists() else {}
 
 
+def finished_with(run, parameters: dict) -> dict | None:
+    """The manifest of a finished run whose parameters include ``parameters`` (``out`` ignored), else ``None``.
+
+    What "this finished run can be reused" means for a driver that would start the same job again.
+    """
+    man = load_manifest(run)
+    have = man.get("parameters")
+    if not isinstance(have, dict):
+        return None
+    return man if all(have.get(k) == v for k, v in parameters.items() if k != "out") else None
+
+
 def run_kind(run) -> str:
     """``"disintegration"``, ``"compaction"`` or ``"unknown"`` (from the manifest, else from the files present)."""
     run = Path(run)

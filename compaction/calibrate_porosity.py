@@ -45,6 +45,7 @@ import pandas as pd
 
 import params
 from analysis.outputs import PROJECT_ROOT, ProgressLog, git_commit, save_figure, write_csv, write_json, write_text
+from analysis.runs import finished_with
 from analysis.yade_runner import run_script
 
 from .calibration import ResponseSurface, local_weights, full_factorial, parse_space, porosity_misfit, propose
@@ -179,8 +180,7 @@ class Calibration:
         for values in values_list:
             for t in self.targets.itertuples():
                 run, p = self._job(values, scale, t)
-                man = Path(run) / "manifest.json"
-                jobs.append((values, t, run, p, man.exists() and _same(man, p)))
+                jobs.append((values, t, run, p, finished_with(run, p) is not None))
         # progress counts the compactions this process runs (finished folders are reused at no cost)
         self.planned += sum(not reused for *_, reused in jobs)
 
@@ -271,11 +271,6 @@ class Calibration:
         return ok.iloc[int(np.argmin(scores))]
 
 
-def _same(man: Path, p: dict) -> bool:
-    have = json.loads(man.read_text()).get("parameters", {})
-    return all(have.get(k) == v for k, v in p.items())
-
-
 def run(args) -> dict:
     cal = Calibration(args)
     targets = cal.targets.porosity.to_numpy(float)
@@ -327,9 +322,11 @@ def report(cal: Calibration, offset=None) -> dict:
     targets = cal.targets.porosity.to_numpy(float)
     sets = []
     for scale in sorted({float(r["scale"]) for r in cal.rows}):
-        for row in cal.table(scale).itertuples():
+        tab = cal.table(scale)
+        pcols = [c for c in tab.columns if c.startswith("p_")]
+        for row in tab.itertuples():
             m = porosity_misfit(row.eps, targets)
-            sets.append({"set_id": row.set_id, "scale": scale, **{c: getattr(row, c) for c in cal.table(scale).columns if c.startswith("p_")}, "settled": row.settled, "sse_pp2": m["sse_pp2"], "rms_pp": m["rms_pp"], "max_abs_pp": m["max_abs_pp"], **{f"diff_pp_{f}": d for f, d in zip(cal.targets.formulation, m["diff_pp"])}})
+            sets.append({"set_id": row.set_id, "scale": scale, **{c: getattr(row, c) for c in pcols}, "settled": row.settled, "sse_pp2": m["sse_pp2"], "rms_pp": m["rms_pp"], "max_abs_pp": m["max_abs_pp"], **{f"diff_pp_{f}": d for f, d in zip(cal.targets.formulation, m["diff_pp"])}})
     sets = pd.DataFrame(sets)
     write_csv(cal.out / "sets.csv", sets)
     final_scale = args.reference_scale or args.scale
