@@ -62,8 +62,8 @@ test-yade: venv
 # The showcase of the pure models (seconds), then the pipeline: compact a small PH101/CCS tablet,
 # disintegrate it with the chapter-6 front to the swelling maximum, report (runs/demo/disintegrate/report.html).
 demo: venv
-	$(PY) -m analysis.demo --out runs/demo/models
-	$(PY) -m analysis.tablet_demo --out runs/demo
+	$(PY) -m campaigns.model_showcase --out runs/demo/models
+	$(PY) -m campaigns.demo --out runs/demo
 
 clean:
 	rm -rf $(VENV) .pytest_cache
@@ -71,7 +71,7 @@ clean:
 .PHONY: validate
 # Pure-model validation (seconds): closed-form swelling capacity vs Table 4.2, z regressions vs Tables 6.4/6.5.
 validate: venv
-	$(PY) -m analysis.validation foundation
+	$(PY) -m campaigns.validation foundation
 
 .PHONY: bench-compaction
 # Benchmark (not a test, ~1.5 h; a matching finished thesis-schedule run is reused): default vs thesis compaction schedule on the same 400-sphere packing.
@@ -99,13 +99,13 @@ bench-minor-step: venv
 DEM ?= thesis
 # Compaction validation (~30-60 min on 2 cores): Table 5.3 formulations at reduced scale + PH101 15 % at thesis scale.
 validate-compaction: venv
-	$(PY) -m analysis.validation compaction --dem-params $(DEM)
+	$(PY) -m campaigns.validation compaction --dem-params $(DEM)
 
 .PHONY: validate-disintegration
 # Disintegration validation (hours: 13 runs of 3,000-11,000 spheres to the swelling maximum; resumable, reuses
 # finished runs): needs the compacts of validate-compaction. ONLY=<substring> runs a subset.
 validate-disintegration: venv
-	$(PY) -m analysis.validation disintegration $(if $(ONLY),--only $(ONLY))
+	$(PY) -m campaigns.validation disintegration $(if $(ONLY),--only $(ONLY))
 
 .PHONY: doe-tiny doe-thesis
 # Virtual DoE (docs/doe.md). doe-tiny: 2 x 2 tiny tablets on a two-worker Dask local cluster, a few minutes.
@@ -136,7 +136,7 @@ bench-analysis: venv
 # at three update intervals over the same physical time on one small compact; then the validation section.
 bench: venv
 	$(PY) -m benchmarks.schemes
-	$(PY) -m analysis.validation schemes
+	$(PY) -m campaigns.validation schemes
 
 validate-schemes: venv
-	$(PY) -m analysis.validation schemes
+	$(PY) -m campaigns.validation schemes

@@ -1,9 +1,6 @@
-"""Analysis of simulated tablets: normalised swelling, porosity, pore sizes, reports.
+"""Analysis of simulated tablets: pore sizes, PS/PS0, PoreSpy maps, run summaries, figures, reports.
 
 Pure Python (numpy, scipy, pandas, porespy, matplotlib), no YADE; runs in a
-separate process on exported data (porespy cannot be imported inside YADE).
+separate process on exported run folders (porespy cannot be imported inside YADE).
+The measures it shares with the drivers (curves, voxels, probes, fragments) are in ``measures/``.
 """
-
-from .curves import minmax_scale, normalised_swelling, normalised_time, rmse, rmse_on_grid, time_of_max
-
-__all__ = ["minmax_scale", "normalised_swelling", "normalised_time", "rmse", "rmse_on_grid", "time_of_max"]

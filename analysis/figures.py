@@ -32,8 +32,8 @@ from pathlib import Path
 import numpy as np
 import pandas as pd
 
-from .curves import normalised_swelling as _normalise
-from .outputs import save_figure
+from measures.curves import normalised_swelling as _normalise
+from runfolder.files import save_figure
 
 MM, UM = 1e3, 1e6
 KEY_NAMES = {"t0": "initial", "half": "half-way to max. swelling", "max": "max. swelling"}

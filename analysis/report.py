@@ -36,8 +36,10 @@ from pathlib import Path
 import numpy as np
 import pandas as pd
 
-from . import figures, runs
-from .outputs import write_text
+from runfolder import runs
+
+from . import figures
+from runfolder.files import write_text
 from .run_analysis import AnalysisOptions, analyse_run
 from .summary import KEY_NUMBERS, run_summary
 
@@ -346,7 +348,7 @@ def main(argv=None) -> int:
     ap = argparse.ArgumentParser(prog="python -m analysis.report", description="HTML report of one or more run folders (docs/run_format.md).")
     ap.add_argument("runs", nargs="+", type=Path, help="run folders; several -> one comparison report")
     ap.add_argument("--out", type=Path, help="report file (default <first run>/report.html)")
-    ap.add_argument("--voxel-size", type=float, help="voxel edge [m] (default analysis.voxels.DEFAULT_VOXEL_SIZE)")
+    ap.add_argument("--voxel-size", type=float, help="voxel edge [m] (default measures.voxels.DEFAULT_VOXEL_SIZE)")
     ap.add_argument("--no-voxels", action="store_true", help="skip the voxel image, maps and profiles")
     ap.add_argument("--height-times", type=float, nargs="*", help="times [s] of the PS/PS0-vs-height figure (Fig. 5.13)")
     ap.add_argument("--link-images", action="store_true", help="reference the PNGs by relative path instead of embedding them")

@@ -1,7 +1,7 @@
 """The pore-structure analysis of one disintegration run folder (sections 5.2.3, 5.3.3, 6.3).
 
-Ties the readers (:mod:`analysis.runs`) to the pure analyses
-(:mod:`analysis.pore_cells`, :mod:`analysis.voxels`, :mod:`analysis.fragments`)
+Ties the readers (:mod:`runfolder.runs`) to the pure analyses
+(:mod:`analysis.pore_sizes`, :mod:`measures.voxels`, :mod:`measures.fragments`)
 and writes the tables to ``<run>/analysis/``:
 
 * ``key_times.csv``: the snapshots nearest t = 0, half the time to maximum swelling and the maximum (Fig. 5.9-5.11);
@@ -29,9 +29,12 @@ import pandas as pd
 
 from liquid.pores import PoreSampling
 
-from . import fragments, pore_cells, runs
-from .curves import time_of_max
-from .outputs import write_csv
+from measures import fragments
+from runfolder import runs
+
+from . import pore_sizes
+from measures.curves import MAX_REL_TOL, swelling_maximum
+from runfolder.files import write_csv
 
 KEY_LABELS = ("t0", "half", "max")
 
@@ -43,7 +46,7 @@ class AnalysisOptions:
     Parameters
     ----------
     voxel_size : float, optional
-        Voxel edge [m]; default :data:`analysis.voxels.DEFAULT_VOXEL_SIZE`.
+        Voxel edge [m]; default :data:`measures.voxels.DEFAULT_VOXEL_SIZE`.
     voxels : bool
         Compute the voxel image, maps and profiles (needs PoreSpy).
     behind_window : float
@@ -55,7 +58,7 @@ class AnalysisOptions:
     height_bin : float, optional
         Slab thickness for the binned PS/PS0 against height [m]; default 1/20 of the initial thickness.
     match_distance : float, optional
-        Pore matching tolerance [m] (default :func:`analysis.pore_cells.default_match_distance`).
+        Pore matching tolerance [m] (default :func:`analysis.pore_sizes.default_match_distance`).
     min_pairs : int
         Fewest matched pores behind the front for a PS/PS0 value (fewer -> NaN: late in a
         break-up the band can hold a handful of cells, whose ratio is noise).
@@ -65,8 +68,8 @@ class AnalysisOptions:
 
     voxel_size: float | None = None
     voxels: bool = True
-    behind_window: float = pore_cells.BEHIND_WINDOW
-    small_pore: float = pore_cells.SMALL_PORE
+    behind_window: float = pore_sizes.BEHIND_WINDOW
+    small_pore: float = pore_sizes.SMALL_PORE
     height_times_s: tuple | None = None
     height_bin: float | None = None
     match_distance: float | None = None
@@ -75,7 +78,7 @@ class AnalysisOptions:
 
     def voxel(self) -> float:
         """Voxel edge in use [m]."""
-        from .voxels import DEFAULT_VOXEL_SIZE
+        from measures.voxels import DEFAULT_VOXEL_SIZE
 
         return float(self.voxel_size or DEFAULT_VOXEL_SIZE)
 
@@ -103,8 +106,9 @@ def snapshot_front(snap: dict) -> float:
     return float(snap["z_top_m"]) - float(snap["front_depth_m"])
 
 
-def key_times(ts: pd.DataFrame, index: pd.DataFrame) -> pd.DataFrame:
-    """Snapshots nearest t = 0, ``t_max / 2`` and ``t_max`` (time of maximum swelling, ``swelling_m``).
+def key_times(ts: pd.DataFrame, index: pd.DataFrame, rel_tol: float = MAX_REL_TOL) -> pd.DataFrame:
+    """Snapshots nearest t = 0, ``t_max / 2`` and ``t_max`` (the swelling maximum of ``swelling_m``,
+    :func:`measures.curves.swelling_maximum` with the run's ``rel_tol``).
 
     Returns
     -------
@@ -112,7 +116,7 @@ def key_times(ts: pd.DataFrame, index: pd.DataFrame) -> pd.DataFrame:
         ``label`` (``t0``, ``half``, ``max``), ``target_s``, ``snapshot`` (row of ``index``), ``time_s``, ``path``.
     """
     t = ts["time_s"].to_numpy(float)
-    t_max = time_of_max(t, ts["swelling_m"].to_numpy(float)) if len(ts) else float("nan")
+    t_max = swelling_maximum(t, ts["swelling_m"].to_numpy(float), rel_tol)[0]
     targets = {"t0": float(t[0]) if len(t) else 0.0, "half": 0.5 * t_max, "max": t_max}
     rows = []
     for label, target in targets.items():
@@ -141,9 +145,9 @@ def psd_table(snapshots: dict, rules: PoreSampling = PoreSampling(), bins=None) 
         if not runs.has_cells(snap):
             continue
         r = np.asarray(snap["cell_radius_m"], float)
-        keep = pore_cells.pore_mask(r, rules=rules)
-        num = pore_cells.pore_size_distribution(r, bins=bins, mask=keep)
-        vol = pore_cells.pore_size_distribution(r, weights=pore_cells.void_volume(snap["cell_volume_m3"], snap["cell_porosity"]), bins=bins, mask=keep)
+        keep = pore_sizes.pore_mask(r, rules=rules)
+        num = pore_sizes.pore_size_distribution(r, bins=bins, mask=keep)
+        vol = pore_sizes.pore_size_distribution(r, weights=pore_sizes.void_volume(snap["cell_volume_m3"], snap["cell_porosity"]), bins=bins, mask=keep)
         df = num[["r_lo_m", "r_hi_m", "r_mid_m", "count"]].copy()
         df.insert(0, "time_s", t)
         df.insert(0, "label", label)
@@ -158,7 +162,7 @@ def ps_ratio_depth(index: pd.DataFrame, options: AnalysisOptions = AnalysisOptio
     """PS/PS0 behind the front and mean pore sizes for every snapshot (Fig. 5.12a/b, Fig. 6.10b).
 
     Each snapshot's cells are matched to the first snapshot's (t = 0) with
-    :func:`analysis.pore_cells.matched_pores`.
+    :func:`analysis.pore_sizes.matched_pores`.
 
     Returns
     -------
@@ -179,11 +183,11 @@ def ps_ratio_depth(index: pd.DataFrame, options: AnalysisOptions = AnalysisOptio
         if runs.has_cells(snap) and runs.has_cells(first):
             z = np.asarray(snap["cell_centre_m"], float)[:, 2]
             r = np.asarray(snap["cell_radius_m"], float)
-            rec["mean_radius_wetted_m"] = pore_cells.mean_pore_radius(r, pore_cells.behind_front(z, zf))
-            rec["mean_radius_ahead_m"] = pore_cells.mean_pore_radius(r, pore_cells.ahead_of_front(z, zf))
+            rec["mean_radius_wetted_m"] = pore_sizes.mean_pore_radius(r, pore_sizes.behind_front(z, zf))
+            rec["mean_radius_ahead_m"] = pore_sizes.mean_pore_radius(r, pore_sizes.ahead_of_front(z, zf))
             if i > 0:
-                pairs = pore_cells.matched_pores(first, snap, options.rules, options.match_distance)
-                ratio, n = pore_cells.ratio_behind_front(pairs, zf, options.behind_window)
+                pairs = pore_sizes.matched_pores(first, snap, options.rules, options.match_distance)
+                ratio, n = pore_sizes.ratio_behind_front(pairs, zf, options.behind_window)
                 rec["ps_ratio"], rec["n_matched_behind"] = (ratio if n >= options.min_pairs else float("nan")), n
             else:
                 rec["ps_ratio"], rec["n_matched_behind"] = float("nan"), 0
@@ -197,9 +201,9 @@ def ps_ratio_height(index: pd.DataFrame, times_s, options: AnalysisOptions = Ana
     Returns
     -------
     pores : DataFrame
-        ``time_s, z_front_m`` and the :func:`analysis.pore_cells.matched_pores` columns, small pores only.
+        ``time_s, z_front_m`` and the :func:`analysis.pore_sizes.matched_pores` columns, small pores only.
     slabs : DataFrame
-        ``time_s, z_front_m`` and :func:`analysis.pore_cells.ratio_by_height` columns.
+        ``time_s, z_front_m`` and :func:`analysis.pore_sizes.ratio_by_height` columns.
     """
     pores, slabs = [], []
     if index.empty:
@@ -217,12 +221,12 @@ def ps_ratio_height(index: pd.DataFrame, times_s, options: AnalysisOptions = Ana
         if not runs.has_cells(snap):
             continue
         zf = snapshot_front(snap)
-        small = pore_cells.small_pores(pore_cells.matched_pores(first, snap, options.rules, options.match_distance), options.small_pore)
+        small = pore_sizes.small_pores(pore_sizes.matched_pores(first, snap, options.rules, options.match_distance), options.small_pore)
         p = small.copy()
         p.insert(0, "z_front_m", zf)
         p.insert(0, "time_s", float(snap["time_s"]))
         pores.append(p)
-        s = pore_cells.ratio_by_height(small, width)
+        s = pore_sizes.ratio_by_height(small, width)
         s.insert(0, "z_front_m", zf)
         s.insert(0, "time_s", float(snap["time_s"]))
         slabs.append(s)
@@ -273,7 +277,7 @@ def initial_geometry(snap: dict) -> tuple[float, float]:
 def voxel_tables(index: pd.DataFrame, key: pd.DataFrame, voxel_size: float, first: dict | None = None):
     """Cuboid voxel analysis: maps at the key times, z profiles and cuboid porosity at every snapshot.
 
-    The cuboid's size comes from the first snapshot's tablet (:func:`analysis.voxels.central_cuboid`);
+    The cuboid's size comes from the first snapshot's tablet (:func:`measures.voxels.central_cuboid`);
     at each snapshot it is centred on that snapshot's tablet: median x, y of the attached particles
     (``in_largest_fragment``), in z midway between their lowest sphere bottom and ``z_top_m``.
 
@@ -287,7 +291,7 @@ def voxel_tables(index: pd.DataFrame, key: pd.DataFrame, voxel_size: float, firs
     cuboid : DataFrame
         ``snapshot, time_s, porosity_cuboid, porosity_cuboid_wetted`` (slices above the front; NaN if none).
     """
-    from . import voxels
+    from measures import voxels
 
     first = first if first is not None else runs.load_snapshot(index["path"].iloc[0])
     R0, H0 = initial_geometry(first)
@@ -355,7 +359,7 @@ def analyse_run(run, options: AnalysisOptions = AnalysisOptions(), write=True) -
     run = Path(run)
     ts = runs.load_timeseries(run)
     index = runs.snapshot_index(run)
-    key = key_times(ts, index)
+    key = key_times(ts, index, runs.load_manifest(run).get("parameters", {}).get("stop_rel_tol", MAX_REL_TOL))
     first = runs.load_snapshot(index["path"].iloc[0]) if not index.empty else None
     key_snaps = {}
     for _, k in key.iterrows():

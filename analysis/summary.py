@@ -11,7 +11,7 @@ key                        meaning
 ``eps0``                   initial porosity [-]: manifest ``results.eps0``, else the first finite
                            ``porosity_voxel_tablet``, else the compaction run's ``porosity_voxel_final``
 ``h0_m``                   initial thickness [m] (manifest, else first ``tablet_height_m``)
-``t_max_s``                time of maximum front-face swelling [s] (:func:`analysis.curves.time_of_max`)
+``t_max_s``                time of maximum front-face swelling [s] (:func:`measures.curves.swelling_maximum`, the run's ``stop_rel_tol``)
 ``t_star_max``             ``T*`` at that time (Eq. 5.14, the ``t_star`` column)
 ``swelling_max_m``         maximum swelling [m]
 ``time_to_50pct_released_s`` first time the released fraction reaches 0.5, linearly interpolated
@@ -35,8 +35,8 @@ from pathlib import Path
 
 import numpy as np
 
-from . import runs
-from .curves import time_of_max
+from runfolder import runs
+from measures.curves import MAX_REL_TOL, swelling_maximum
 
 KEY_NUMBERS = {
     "eps0": ("initial porosity", "-"),
@@ -129,8 +129,7 @@ def run_summary(run, released_at_s=(), ps_ratio=True, options=None) -> dict:
             eps0 = (runs.load_manifest(cdir).get("results") or {}).get("porosity_voxel_final")
     h0 = res.get("h0_m") or (_first_finite(ts["tablet_height_m"]) if "tablet_height_m" in ts else None)
 
-    finite = np.isfinite(s)
-    t_max = time_of_max(t[finite], s[finite]) if finite.any() else float("nan")
+    t_max, s_max = swelling_maximum(t, s, par.get("stop_rel_tol", MAX_REL_TOL))
     t_star_max = None
     if np.isfinite(t_max) and "t_star" in ts:
         t_star_max = float(np.interp(t_max, t, ts["t_star"].to_numpy(float)))
@@ -143,7 +142,7 @@ def run_summary(run, released_at_s=(), ps_ratio=True, options=None) -> dict:
         "h0_m": _finite_or_none(h0),
         "t_max_s": _finite_or_none(t_max),
         "t_star_max": _finite_or_none(t_star_max),
-        "swelling_max_m": _finite_or_none(np.nanmax(s) if finite.any() else None),
+        "swelling_max_m": _finite_or_none(s_max),
         "time_to_50pct_released_s": crossing_time(t, rel, 0.5),
         "released_fraction_final": _first_finite(rel[::-1]),
         "t_end_s": _finite_or_none(t[-1] if len(t) else None),

@@ -33,12 +33,13 @@ from pathlib import Path
 import numpy as np
 import pandas as pd
 
-from analysis import report, run_analysis, runs, voxels
-from analysis.outputs import PROJECT_ROOT, write_csv
-from analysis.validation import write_section
+from analysis import report, run_analysis
+from measures import voxels
+from runfolder import runs
+from runfolder.files import PROJECT_ROOT, write_csv
+from campaigns.sections import write_section
 
-sys.path.insert(0, str(PROJECT_ROOT / "tests"))
-from synthetic_run import SyntheticSpec, write_disintegration_run  # noqa: E402
+from testdata.synthetic_run import SyntheticSpec, write_disintegration_run
 
 VALIDATION = PROJECT_ROOT / "docs" / "validation"
 THESIS_SPEC = SyntheticSpec(
@@ -132,11 +133,11 @@ def bench_markdown(df: pd.DataFrame) -> str:
             f"Benchmark: a synthetic thesis-scale run ({rep.particles:,} spheres, mean radius 38 um, jittered FCC in a",
             f"cylinder of radius 1 mm and height 1 mm; {rep.cells_per_snapshot:,} Delaunay cells per snapshot; {rep.snapshots} snapshots).",
             f"At the default voxel size ({rep.voxel_size_um:g} um, {rep.cuboid_voxels:,} voxels per cuboid image) the full analysis",
-            f"(`analyse_run`: voxel image, maps and z profile at every snapshot, PSDs, pore matching, fragments) took",
+            "(`analyse_run`: voxel image, maps and z profile at every snapshot, PSDs, pore matching, fragments) took",
             f"{ana.wall_s:.0f} s ({ana.wall_s / ana.snapshots:.0f} s per snapshot), and the whole report (analysis again, 14 figures, HTML)",
             f"{rep.wall_s:.0f} s; peak resident memory",
             f"{df['peak_rss_MB'].max():.0f} MB (tracemalloc peak of Python/numpy allocations {df['peak_traced_MB'].max():.0f} MB).",
-            f"Targets: under 5 minutes and 4 GB. Measured on the 2-core development machine at a 1-minute load average of",
+            "Targets: under 5 minutes and 4 GB. Measured on the 2-core development machine at a 1-minute load average of",
             f"{rep.load_avg_1min:g} (other jobs running), so the wall times are upper bounds.",
             "",
         ]
@@ -150,7 +151,7 @@ def convergence_markdown(table: pd.DataFrame) -> str:
         "### Voxel size",
         "",
         "Porosity of the central cuboid (the thesis's 1400 x 1400 x 800 um scaled with the tablet) from the",
-        "PoreSpy voxel image (`analysis.voxels.void_image`: centres snapped to voxel centres, radii rounded to",
+        "PoreSpy voxel image (`measures.voxels.void_image`: centres snapped to voxel centres, radii rounded to",
         "whole voxels, a voxel is solid when its centre is inside a sphere) at voxel sizes from 1 to 10 um;",
         "`diff` is the difference from the 1 um value in percentage points. Rule: the coarsest voxel size for",
         f"which it and every finer size stay within {TOLERANCE_PP} points of 1 um, on every packing.",
@@ -165,7 +166,7 @@ def convergence_markdown(table: pd.DataFrame) -> str:
     lines += [
         "",
         "Coarsest converged size per packing: " + "; ".join(f"{k}: {v * 1e6:g} um" for k, v in choice.items()) + ".",
-        f"Rule's choice: **{default * 1e6:g} um**; `analysis.voxels.DEFAULT_VOXEL_SIZE` = {voxels.DEFAULT_VOXEL_SIZE * 1e6:g} um"
+        f"Rule's choice: **{default * 1e6:g} um**; `measures.voxels.DEFAULT_VOXEL_SIZE` = {voxels.DEFAULT_VOXEL_SIZE * 1e6:g} um"
         + (" (agrees)." if abs(default - voxels.DEFAULT_VOXEL_SIZE) < 1e-12 else " (DIFFERS: update the default or the rule)."),
         "",
     ]

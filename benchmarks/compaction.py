@@ -28,9 +28,10 @@ from pathlib import Path
 
 import pandas as pd
 
-from analysis.outputs import PROJECT_ROOT, write_csv
-from analysis.yade_runner import run_script
+from runfolder.files import PROJECT_ROOT, write_csv
+from launch.process import run_script
 from compaction.config import validate
+from runfolder.manifest import load_manifest
 
 PACKING = {"formulation": "PH101_e15", "n_particles": {"PH101": 400}, "die_radius": 0.35e-3, "seed": 11, "voxel_box_shrink_d50": 0.5}
 
@@ -75,7 +76,7 @@ def run(workdir: Path, n_particles: int, rerun: bool = False) -> pd.DataFrame:
             raise RuntimeError(f"measuring {name} failed (exit {res.returncode}); see {res.stdout_path}")
     rows = []
     for name in jobs:
-        man = json.loads((Path(jobs[name]["out"]) / "manifest.json").read_text())
+        man = load_manifest(Path(jobs[name]["out"]), required=True)
         remeasured = json.loads((Path(jobs[name]["out"]) / "remeasure.json").read_text())
         rows.append(
             {

@@ -15,16 +15,16 @@ formulation here.
 from __future__ import annotations
 
 import argparse
-import json
 import sys
 from pathlib import Path
 
 import pandas as pd
 
 import params
-from analysis.outputs import PROJECT_ROOT, write_csv
-from analysis.validation import _md_table, write_section
-from analysis.yade_runner import run_script
+from runfolder.files import PROJECT_ROOT, write_csv
+from campaigns.sections import md_table, write_section
+from launch.process import run_script
+from runfolder.manifest import load_manifest
 from benchmarks.compaction import reusable
 
 TARGET_S = 15 * 60
@@ -40,7 +40,7 @@ def run(workdir: Path, formulations, threads: int, rerun: bool) -> pd.DataFrame:
             res = run_script("compact.py", job, workdir / f"{name}.job", threads=threads)
             if res.returncode != 0:
                 raise RuntimeError(f"{name} failed (exit {res.returncode}); see {res.stdout_path}")
-            man = json.loads((out / "manifest.json").read_text())
+            man = load_manifest(out, required=True)
         r = man["results"]
         rows.append(
             {
@@ -100,7 +100,7 @@ def section_text(df: pd.DataFrame, verdict: str) -> str:
         "Table 5.3 formulation at thesis scale (Table 5.4's particle counts, die radius 1 mm), one run after another. "
         "Numbers in `docs/validation/compaction_scale.csv`.",
         "",
-        _md_table(df),
+        md_table(df),
         "",
         f"- {verdict}",
     ])

@@ -46,9 +46,11 @@ from pathlib import Path
 
 import pandas as pd
 
-from analysis.outputs import PROJECT_ROOT, write_csv
-from analysis.validation import COMPACTION_REDUCED_SCALE, SECTIONS, _md_table, write_section
-from analysis.yade_runner import run_script
+from runfolder.files import PROJECT_ROOT, write_csv
+from campaigns.sections import SECTIONS, md_table, write_section
+from campaigns.validation import COMPACTION_REDUCED_SCALE
+from launch.process import run_script
+from runfolder.manifest import load_manifest
 from benchmarks.schemes import current_revision
 
 TARGET_S = 45 * 60
@@ -59,14 +61,14 @@ FORMULATION = "PH101_e15"
 def _window(name: str, state: Path, workdir: Path, window: float, threads: int, rerun: bool) -> dict:
     out = workdir / name
     p = dict(state=str(state), out=str(out), liquid_mode="power_law", end_time=window, stop="end_time", snapshot_interval=0.0, vtk=False, threads=threads)
-    stale = not (out / "manifest.json").exists() or json.loads((out / "manifest.json").read_text())["parameters"]["end_time"] != window
+    stale = not (out / "manifest.json").exists() or load_manifest(out, required=True)["parameters"]["end_time"] != window
     if out.exists() and (rerun or stale or not current_revision(out, p)):  # older scheme numerics run again
         shutil.rmtree(out)
     if not (out / "manifest.json").exists():
         res = run_script("disintegrate.py", p, workdir / f"{name}.job", threads=threads)
         if res.returncode != 0:
             raise RuntimeError(f"{name} failed (exit {res.returncode}); see {res.stdout_path}")
-    man = json.loads((out / "manifest.json").read_text())
+    man = load_manifest(out, required=True)
     r = man["results"]
     n = int(sum(r["particles"].values()))
     return {
@@ -123,11 +125,11 @@ def projection_to_t_max(validation_dir: Path, ratios: dict, steps_per_s: float) 
     ref = validation_dir / f"{FORMULATION}_power_law_scale{COMPACTION_REDUCED_SCALE}" / "manifest.json"
     to_max = None
     if full_run.exists():
-        man = json.loads(full_run.read_text())
+        man = load_manifest(full_run.parent, required=True)
         steps, source = float(man["dem_steps"]), "full_run"
         to_max = steps_to_t_max(full_run.parent, man)
     elif ref.exists():
-        man = json.loads(ref.read_text())
+        man = load_manifest(ref.parent, required=True)
         steps, source = man["dem_steps"] * ratios["dem_steps"], "reduced_run_scaled"
     else:
         return None
@@ -186,7 +188,7 @@ def main(argv=None) -> int:
         f"default quasi-static scheme, the same {args.window:g} s window on the reduced- and the full-scale validation compacts, "
         "one after the other. Numbers in `docs/validation/disintegration_scale.csv`.",
         "",
-        _md_table(df),
+        md_table(df),
         "",
         *[f"- {t}" for t in lines],
     ]

@@ -28,7 +28,6 @@ time grid (as ``make bench``).  A benchmark, not a test.
 from __future__ import annotations
 
 import argparse
-import json
 import sys
 from concurrent.futures import ThreadPoolExecutor
 from pathlib import Path
@@ -36,11 +35,12 @@ from pathlib import Path
 import numpy as np
 import pandas as pd
 
-from analysis.curves import normalised_time, rmse_on_grid, time_of_max
-from analysis.outputs import PROJECT_ROOT, write_csv
-from analysis.yade_runner import run_script
+from measures.curves import normalised_time, rmse_on_grid, swelling_maximum
+from runfolder.files import PROJECT_ROOT, write_csv
+from launch.process import run_script
 from benchmarks.schemes import run_or_reuse, plot
 from disintegration.config import DEFAULTS
+from runfolder.manifest import load_manifest, same_parameters
 
 FORMULATION = "PH101_CCS8"
 COMPACT = {"formulation": FORMULATION, "n_particles": {"PH101": 634, "CCS": 166}, "die_radius": 0.30e-3, "seed": 8, "voxel_box_shrink_d50": 0.5, "curve_voxel_resolution": 0}
@@ -63,8 +63,9 @@ def _effective(params: dict) -> dict:
 
 
 def _same_parameters(out: Path, p: dict) -> bool:
-    man = json.loads((out / "manifest.json").read_text())["parameters"]
-    return _effective(man) == _effective(p)
+    """Whether the finished run in ``out`` used the settings of ``p`` that the bench compares (defaults filled in)."""
+    man = load_manifest(out, required=True)
+    return same_parameters(_effective(man["parameters"]), _effective(p))
 
 
 def run(workdir: Path, window: float, jobs: int = 2) -> tuple[pd.DataFrame, dict]:
@@ -103,7 +104,7 @@ def summarise(series: dict) -> pd.DataFrame:
                 "updates": man["results"]["updates"],
                 "dem_steps": man["dem_steps"],
                 "wall_s": round(man["wall_s"], 1),
-                "t_star_max": float(normalised_time(time_of_max(t, s, 0.01), d, h0)),
+                "t_star_max": float(normalised_time(swelling_maximum(t, s)[0], d, h0)),
                 "rmse_vs_reference": rmse_on_grid(ref["time_s"], ref["swelling_m"].fillna(0) / smax, t, s / smax),
                 "rmse_vs_half_step": rmse_on_grid(*curve(name), *curve(f"{name}_half_step")) if f"{name}_half_step" in series else np.nan,
                 "final_swelling_um": round(1e6 * float(s[-1]), 3),

@@ -34,11 +34,12 @@ from pathlib import Path
 import numpy as np
 import pandas as pd
 
-from analysis.curves import normalised_time, rmse_on_grid, time_of_max
-from analysis.outputs import PROJECT_ROOT, save_figure, write_csv
-from analysis.yade_runner import run_script
-from disintegration.checkpoint import COMPLETE_MARK, latest_checkpoint
+from measures.curves import normalised_time, rmse_on_grid, swelling_maximum
+from runfolder.files import PROJECT_ROOT, save_figure, write_csv
+from launch.process import run_script
+from runfolder.checkpoint import COMPLETE_MARK, latest_checkpoint
 from disintegration.config import DEFAULTS, SCHEME_REVISION
+from runfolder.manifest import finished_with, load_manifest
 
 COMPACT = {"formulation": "PH101_e22", "n_particles": {"PH101": 200}, "die_radius": 0.25e-3, "seed": 21, "voxel_box_shrink_d50": 0.5, "curve_voxel_resolution": 0}
 STEP_BOUNDS = ("radius_step", "front_step_d50", "dt_max", "dt_min")
@@ -86,16 +87,15 @@ COMPARED = {"quasistatic": COMMON + STEP_BOUNDS + ("relax_tol", "relax_damping",
 
 def _same_parameters(out: Path, p: dict) -> bool:
     """Whether a finished run used these settings of its scheme (explicit ones, else the current defaults)."""
-    man = json.loads((out / "manifest.json").read_text())["parameters"]
     keys = COMPARED[p.get("scheme", DEFAULTS["scheme"])]
-    return all(man.get(k) == p.get(k, DEFAULTS[k]) for k in keys)
+    return finished_with(out, {k: p.get(k, DEFAULTS[k]) for k in keys}) is not None
 
 
 def current_revision(out: Path, p: dict) -> bool:
     """Whether every segment of the run in ``out`` (finished, or its newest checkpoint) used the current scheme revision."""
     want = [SCHEME_REVISION[p.get("scheme", DEFAULTS["scheme"])]]
     if (out / "manifest.json").exists():
-        res = json.loads((out / "manifest.json").read_text()).get("results", {})
+        res = load_manifest(out, required=True).get("results", {})
         return res.get("scheme_revisions_all_segments", [res.get("scheme_revision", 1)]) == want
     ck = latest_checkpoint(out) if out.exists() else None
     return ck is None or sorted(set(json.loads((ck / COMPLETE_MARK).read_text()).get("scheme_revisions", [1]))) == want
@@ -116,7 +116,7 @@ def run_or_reuse(name, p, out, workdir, same_parameters=None):
         res = run_script("disintegrate.py", p, workdir / f"{name}_job")
         if res.returncode != 0:
             raise RuntimeError(f"{name} failed (exit {res.returncode}); see {res.stdout_path}")
-    man = json.loads((out / "manifest.json").read_text())
+    man = load_manifest(out, required=True)
     ts = pd.read_csv(out / "timeseries.csv")
     return man, ts
 
@@ -136,7 +136,7 @@ def summarise(series: dict, particles: int) -> pd.DataFrame:
                 "physical_time_s": round(float(t[-1]), 4),
                 "dem_steps": man["dem_steps"],
                 "wall_s": round(man["wall_s"], 1),
-                "t_star_max": float(normalised_time(time_of_max(t, s, 0.01), d, h0)),
+                "t_star_max": float(normalised_time(swelling_maximum(t, s)[0], d, h0)),
                 "rmse_vs_quasistatic": rmse_on_grid(ref["time_s"], ref["swelling_m"].fillna(0) / smax, t, s / smax),
                 "final_swelling_um": round(1e6 * float(s[-1]), 3),
             }

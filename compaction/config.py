@@ -344,9 +344,8 @@ P_FRACTION = 0.1
 def _mix(formulation: str) -> tuple[float, float]:
     """Mass-weighted mean D50 [m] and true density [kg/m^3] of a formulation's materials."""
     form = params.load_formulation(formulation)
-    dem = params.load_dem()
     mats = params.load_materials()
-    d = sum(w * (dem.psd[m].dem_d50 if m in dem.psd else mats[m].d50) for m, w in form.components.items())
+    d = sum(w * params.dem_d50(m) for m, w in form.components.items())
     rho = sum(w * mats[m].true_density for m, w in form.components.items())
     return d, rho
 
@@ -358,9 +357,8 @@ def run_counts(formulation: str, scale: float, n_particles: dict | None = None) 
     times ``scale``, at least one sphere per material.
     """
     form = params.load_formulation(formulation)
-    dem = params.load_dem()
     mats = params.load_materials()
-    mean_r = {m: (dem.psd[m].dem_d50 if m in dem.psd else mats[m].d50) / 2 for m in form.components}
+    mean_r = {m: params.dem_d50(m) / 2 for m in form.components}
     if n_particles:
         return dict(n_particles), mean_r
     counts = particle_counts(form.components, {m: mats[m].true_density for m in form.components}, mean_r, form.porosity)

@@ -5,7 +5,7 @@ here is numpy and tested without YADE.
 """
 
 from .config import DEFAULTS, DisintegrationConfig, validate, z_for
-from .fronts import ModelFront, PowerLawFront
+from .front_adapters import ModelFront, PowerLawFront
 from .macro import ParticleSwelling, StopRule, choose_interval, relaxation_converged
 
 __all__ = ["DEFAULTS", "DisintegrationConfig", "ModelFront", "ParticleSwelling", "PowerLawFront", "StopRule", "choose_interval", "relaxation_converged", "validate", "z_for"]

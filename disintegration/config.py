@@ -92,7 +92,7 @@ with YADE's ``voxelPorosity`` in the thesis's box: the connected tablet's extent
 and that empty space counts as pore: 5.6 % of the box at thesis scale (1 mm radius, 2 D50), 11 % for
 the 0.4 mm demo tablet (0.5 D50).  ``porosity_box = "in_cylinder"`` (default) removes it,
 ``(eps_box - f) / (1 - f)`` with ``f`` the box's share outside the tablet's radius
-(:func:`analysis.voxels.box_outside_fraction`); ``"thesis"`` keeps the box value, as the thesis's
+(:func:`measures.voxels.box_outside_fraction`); ``"thesis"`` keeps the box value, as the thesis's
 script did (and as every run before this parameter).  The model front uses ``eps0``.  Measured on
 the PH101 15 % compacts: 17.2 % in the box against 12.2 % inside the cylinder at thesis scale,
 12.5 against 12.1 % at 0.33 scale; the demo tablet 22.2 against 14.4 % in the driver's box
@@ -118,18 +118,19 @@ extended run finishes).  Either way only the parameters in
 
 from __future__ import annotations
 
-import json
 import math
 from dataclasses import asdict, dataclass
 from pathlib import Path
 
 import params
 from liquid import regressions
+from measures.curves import MAX_REL_TOL
 from params.schema import ParameterError
 from params.schema import bad_parameter as _err
 from params.schema import choice_parameter as _choice
 from params.schema import flag_parameter as _flag
 from params.schema import number_parameter as _num
+from runfolder.manifest import load_manifest
 
 SCHEMES = ("quasistatic", "realtime")
 LIQUID_MODES = ("power_law", "model")
@@ -166,7 +167,7 @@ DEFAULTS = dict(
     stop_measure="front_face",
     stop_hold=0.5,
     stop_min_hold=None,
-    stop_rel_tol=0.01,
+    stop_rel_tol=MAX_REL_TOL,
     snapshot_interval=2.0,
     snapshot_times=(),
     threads=1,
@@ -296,8 +297,8 @@ def compaction_manifest(folder) -> dict:
     if not man_path.is_file():
         _err("state", str(folder), "a compaction run folder with manifest.json (written by yade_scripts/compact.py)", "no manifest.json there")
     try:
-        man = json.loads(man_path.read_text())
-    except json.JSONDecodeError as exc:
+        man = load_manifest(folder, required=True)
+    except ValueError as exc:
         _err("state", str(folder), "a readable manifest.json", f"manifest.json is not valid JSON ({exc})")
     if man.get("kind") != "compaction":
         _err("state", str(folder), "a compaction run folder", f"manifest kind is {man.get('kind')!r}")
@@ -371,9 +372,7 @@ def _validate(raw: dict) -> DisintegrationConfig:
         shrink = float(man["parameters"].get("voxel_box_shrink_d50", dem.porosity.box_shrink_d50))
     h_tab = man.get("results", {}).get("tablet_height_m")
     if h_tab:
-        form0 = params.load_formulation(formulation)
-        main = max(form0.components, key=form0.components.get)
-        d50 = dem.psd[main].dem_d50 if main in dem.psd else params.load_materials()[main].d50
+        d50 = params.main_d50(formulation)
         if 2 * shrink * d50 >= h_tab:
             _err(
                 "voxel_box_shrink_d50", shrink,

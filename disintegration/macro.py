@@ -16,7 +16,7 @@ import math
 
 import numpy as np
 
-from analysis.curves import time_of_max
+from measures.curves import MAX_REL_TOL, time_of_max
 from swelling.model import curve_for, growth_rate, radius_by_material
 
 
@@ -173,7 +173,7 @@ class StopRule:
     """When has the swelling maximum passed?
 
     The time of the maximum ``t_max`` is the first time the swelling comes
-    within ``rel_tol`` of its running maximum (:func:`analysis.curves.time_of_max`);
+    within ``rel_tol`` of its running maximum (:func:`measures.curves.time_of_max`);
     the run stops once the liquid has reached every particle (``front_done``:
     while the front is still inside the tablet a dip of the swelling is noise or
     local break-up, not the maximum) and ``t >= max((1 + hold) t_max, t_max + min_hold)``.
@@ -191,7 +191,7 @@ class StopRule:
         Waiting time after the maximum at least [s].
     """
 
-    def __init__(self, hold=0.5, rel_tol=0.01, min_hold=0.0):
+    def __init__(self, hold=0.5, rel_tol=MAX_REL_TOL, min_hold=0.0):
         self.hold = float(hold)
         self.rel_tol = float(rel_tol)
         self.min_hold = float(min_hold)
@@ -218,7 +218,7 @@ def stop_measure_series(rows, measure: str) -> tuple[list[float], list[float]]:
     ``measure`` is ``"front_face"`` (column ``swelling_m``) or ``"thickness"``
     (``thickness_swelling_m``; rows written before that column existed get it
     from ``front_probe_z_m - back_probe_z_m`` relative to the first row, as
-    :func:`analysis.curves.thickness_swelling`).  A missing or non-finite value
+    :func:`measures.curves.thickness_swelling`).  A missing or non-finite value
     counts as 0, as :meth:`StopRule.update` records it.
 
     Parameters

@@ -18,7 +18,7 @@ import argparse
 import sys
 from pathlib import Path
 
-from analysis.outputs import PROJECT_ROOT
+from runfolder.files import PROJECT_ROOT
 
 
 def _post(out: Path, point_reports: bool = False) -> None:

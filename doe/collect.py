@@ -27,9 +27,11 @@ from pathlib import Path
 
 import numpy as np
 
-from analysis.outputs import write_csv
+from runfolder.files import write_csv
 
-from .sweep import load_points, read_manifest, read_status
+from runfolder.manifest import finished_manifest
+
+from .sweep import load_points, read_status
 
 NAN = float("nan")
 PS_KEYS = ("min_ps_ratio",)  # analysis.summary.run_summary key of the minimum PS/PS0 behind the front
@@ -129,7 +131,7 @@ def point_row(out: Path, point, released_times=()) -> dict:
     row["compactions"] = len(attempts) if attempts else len(list(d.glob("compaction_*/manifest.json")))
     row["pressure_search"] = decision.get("status", "")
     comp_dir = d / decision["accepted"] if decision.get("accepted") else None
-    man = read_manifest(comp_dir) if comp_dir else None
+    man = finished_manifest(comp_dir) if comp_dir else None
     measure = point.jobs[0].search.get("measure", "voxel") if point.jobs[0].search else "voxel"
     if man:
         r = man["results"]
@@ -143,7 +145,7 @@ def point_row(out: Path, point, released_times=()) -> dict:
         for k in ("pressure_MPa", "eps0_pct", "eps0_error_pct", "porosity_voxel_pct", "tablet_height_mm", "tablet_radius_mm"):
             row[k] = NAN
     dis_dir = d / "disintegration"
-    dman = read_manifest(dis_dir) if len(point.jobs) > 1 else None
+    dman = finished_manifest(dis_dir) if len(point.jobs) > 1 else None
     keys = {"eps0": ("eps0_run_pct", 100), "h0_m": ("h0_mm", 1e3), "t_max_s": ("t_max_s", 1), "t_star_max": ("t_star_max", 1), "swelling_max_m": ("swelling_max_um", 1e6), "released_fraction_final": ("released_fraction_final", 1), "time_to_50pct_released_s": ("time_to_50pct_released_s", 1)}
     res = dman["results"] if dman else {}
     for src, (col, fac) in keys.items():

@@ -16,7 +16,7 @@ from pathlib import Path
 
 import numpy as np
 
-from analysis.outputs import save_figure, write_csv
+from runfolder.files import save_figure, write_csv
 
 PANELS = (("t_star_max", "(a) $T^*_{max}$ [-]", "viridis"), ("min_ps_over_ps0", "(b) minimum PS/PS$_0$ [-]", "magma"))
 

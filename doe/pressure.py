@@ -264,7 +264,7 @@ def porosity_of(manifest: dict, measure: str = "voxel") -> float:
         ``voxel``: ``porosity_voxel_final``, the thesis's simulated porosity (Table 5.8 column of
         ``docs/validation.md``); ``voxel_in_cylinder``: the same with the voxel box's corners
         outside the cylinder removed (``porosity_in_cylinder_final`` of the compact; the corner
-        formula of ``analysis.validation`` for compacts made before it was recorded).
+        formula of ``campaigns.validation`` for compacts made before it was recorded).
     """
     r = manifest["results"]
     eps = float(r["porosity_voxel_final"])
@@ -274,12 +274,9 @@ def porosity_of(manifest: dict, measure: str = "voxel") -> float:
         if r.get("porosity_in_cylinder_final") is not None:  # measured by compact.py itself (bridge.tablet_porosity)
             return float(r["porosity_in_cylinder_final"])
         import params  # an older compact: the corner share of a box centred on the die's axis
-        from analysis.validation import _inside_cylinder, voxel_box_corner_fraction
+        from measures.voxels import porosity_inside_cylinder, voxel_box_corner_fraction
 
         par = manifest["parameters"]
-        dem = params.load_dem()
-        form = params.load_formulation(par["formulation"])
-        main = max(form.components, key=form.components.get)
-        d50 = dem.psd[main].dem_d50
-        return float(_inside_cylinder(eps, voxel_box_corner_fraction(r["tablet_radius_m"], par["voxel_box_shrink_d50"] * d50)))
+        d50 = params.main_d50(par["formulation"])
+        return float(porosity_inside_cylinder(eps, voxel_box_corner_fraction(r["tablet_radius_m"], par["voxel_box_shrink_d50"] * d50)))
     raise ValueError(f"unknown porosity measure {measure!r}")

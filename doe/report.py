@@ -16,7 +16,7 @@ import json
 import os
 from pathlib import Path
 
-from analysis.outputs import write_text
+from runfolder.files import write_text
 
 SUMMARY_COLUMNS = [
     "point", "status", "eps0_target_pct", "c_ccs_pct", "scheme", "formulation", "particles", "z", "z_method",

@@ -45,7 +45,7 @@ from typing import Mapping
 
 from params.schema import ParameterError, fail
 
-from analysis.outputs import PROJECT_ROOT
+from runfolder.files import PROJECT_ROOT
 
 DOE_DIR = PROJECT_ROOT / "params" / "doe"
 

@@ -31,7 +31,7 @@ goes on with the other points.  A later run retries failed points.
 The point runner is generic: :func:`run_point` takes any ``runner(script, params,
 workdir, threads, timeout) -> returncode`` (default :func:`yade_runner`: a ``yade -n -x``
 process, parameters passed as ``run_script`` passes them, started through
-:mod:`doe.loopback` so that it listens on loopback only), which is how the tests drive
+:mod:`launch.loopback` so that it listens on loopback only), which is how the tests drive
 it without YADE.
 """
 
@@ -48,7 +48,8 @@ from dataclasses import asdict, dataclass, field
 from pathlib import Path
 from typing import Callable
 
-from analysis.outputs import write_json, write_text
+from runfolder.files import write_json, write_text
+from runfolder.manifest import finished_manifest, same_parameters
 
 from . import pressure as pr
 
@@ -145,9 +146,8 @@ def particle_counts(formulation: str, eps0: float, scale: float = 1.0, total: in
 
     form = params.load_formulation(formulation)
     mats = params.load_materials()
-    dem = params.load_dem()
     dens = {m: mats[m].true_density for m in form.components}
-    mean_r = {m: (dem.psd[m].dem_d50 if m in dem.psd else mats[m].d50) / 2 for m in form.components}
+    mean_r = {m: params.dem_d50(m) / 2 for m in form.components}
     full = compaction.particle_counts(form.components, dens, mean_r, eps0)
     if total is not None:
         return _split_counts(full, total)
@@ -201,36 +201,10 @@ def expand(spec) -> list[Point]:
 
 # --------------------------------------------------------------------------- manifests
 
-def read_manifest(folder) -> dict | None:
-    """The run folder's manifest if it is valid (parses, has ``kind`` and ``results``), else ``None``."""
-    try:
-        m = json.loads((Path(folder) / "manifest.json").read_text())
-    except (OSError, ValueError):
-        return None
-    if not isinstance(m, dict) or "kind" not in m or not isinstance(m.get("results"), dict):
-        return None
-    return m
-
-
-_IGNORED = {"out", "threads", "resume", "extend", "keep_checkpoint"}
-
-
-def _norm(v):
-    if isinstance(v, (str, Path)) and ("/" in str(v)):
-        return str(Path(v).resolve())
-    if isinstance(v, float):
-        return round(v, 12)
-    if isinstance(v, dict):
-        return {k: _norm(x) for k, x in v.items()}
-    if isinstance(v, (list, tuple)):
-        return [_norm(x) for x in v]
-    return v
-
-
-def same_parameters(manifest: dict, params: dict) -> bool:
-    """Whether a finished run used ``params`` (keys the manifest does not record are not compared)."""
-    have = manifest.get("parameters") or {}
-    return all(_norm(have[k]) == _norm(v) for k, v in params.items() if k not in _IGNORED and k in have)
+def reusable(folder, params: dict) -> dict | None:
+    """The manifest of a finished run in ``folder`` made with ``params`` (the DoE compares only what it recorded)."""
+    man = finished_manifest(folder)
+    return man if man is not None and same_parameters(man.get("parameters") or {}, params, unrecorded="skip") else None
 
 
 # --------------------------------------------------------------------------- point state machine
@@ -288,8 +262,7 @@ class PointRun:
                 params[key] = str(self.accepted[dep])
             if job.search is None:
                 task = self._task(job, job.name, params)
-                man = read_manifest(task.out)
-                if man is not None and same_parameters(man, params):
+                if reusable(task.out, params) is not None:
                     self.accepted[job.name] = task.out
                     continue
                 return task
@@ -307,8 +280,8 @@ class PointRun:
                     ] + [{"status": step.status, "accepted": best.name}]
                     break
                 task = self._task(job, f"{job.name}_{k}", {**params, "pressure": step.pressure})
-                man = read_manifest(task.out)
-                if man is None or not same_parameters(man, task.params):
+                man = reusable(task.out, task.params)
+                if man is None:
                     return task
                 history.append((float(man["parameters"]["pressure"]), pr.porosity_of(man, s.get("measure", "voxel"))))
                 folders.append(task.out)
@@ -318,7 +291,7 @@ class PointRun:
     def finished(self, task: Task, returncode: int) -> bool:
         """Record a job's outcome; ``False`` (and :attr:`failed` set) when it failed."""
         self.ran.append(task.folder)
-        man = read_manifest(task.out)
+        man = finished_manifest(task.out)
         if returncode == 0 and man is not None:
             return True
         why = f"exit code {returncode}" if returncode != 0 else "no valid manifest.json written"
@@ -369,38 +342,11 @@ def point_complete(point: Point, root) -> bool:
 Runner = Callable[[str, dict, Path, int, "float | None"], int]
 
 
-LOOPBACK = Path(__file__).resolve().parent / "loopback.py"
-YADE_PYTHON = "/usr/bin/python3.11"  # the interpreter of Debian's yade scripts
-
-
 def yade_runner(script: str, params: dict, workdir: Path, threads: int = 1, timeout: float | None = None) -> int:
-    """Run ``yade -n -j threads -x yade_scripts/<script>`` with ``params``; the return code.
+    """The default runner: :func:`launch.process.run_script`'s return code (``TIMED_OUT`` = -9 at a time-out)."""
+    from launch.process import run_script
 
-    Parameters travel as with :func:`analysis.yade_runner.run_script` (a one-line yade-batch
-    table and ``YADE_BATCH``); the output goes to ``workdir/yade.out``.  Unlike ``run_script``
-    the process is started through :mod:`doe.loopback`, so its Python prompt and XMLRPC
-    server listen on 127.0.0.1 instead of all interfaces.  A time-out kills the process
-    group and counts as failure (return code -9).
-    """
-    import signal
-    import subprocess
-
-    from analysis.yade_runner import YADE_SCRIPTS, write_table
-
-    workdir = Path(workdir).resolve()
-    workdir.mkdir(parents=True, exist_ok=True)
-    table = write_table(workdir / "params.table", params)
-    env = {**os.environ, "YADE_BATCH": f"{table}:2", "OMP_NUM_THREADS": str(threads)}
-    cmd = [YADE_PYTHON, str(LOOPBACK), "yade", "-n", "-j", str(threads), "-x", str(YADE_SCRIPTS / script)]
-    with open(workdir / "yade.out", "w") as fh:
-        proc = subprocess.Popen(cmd, cwd=workdir, env=env, stdout=fh, stderr=subprocess.STDOUT, start_new_session=True)
-        try:
-            return proc.wait(timeout=timeout)
-        except subprocess.TimeoutExpired:
-            os.killpg(proc.pid, signal.SIGKILL)
-            proc.wait()
-            fh.write(f"\n[doe] killed after the time-out of {timeout} s\n")
-            return -9
+    return run_script(script, params, workdir, threads=threads, timeout=timeout).returncode
 
 
 def run_point(point: Point | dict, root, runner: Runner | None = None, threads: int = 1, timeout: float | None = None) -> dict:

@@ -329,6 +329,19 @@ DEM_PARAMS = ("thesis", "calibrated")
 and the per-material set fitted to Table 5.8's porosities inside the tablet (``[luding_calibrated.<material>]``)."""
 
 
+def dem_d50(material: str, path: str | Path | None = None) -> float:
+    """D50 [m] of a material's DEM spheres: that of its DEM size distribution (``params/dem.toml``
+    ``[psd.<material>]``) where it has one, else its measured D50 (Table 4.1, ``params/materials.toml``)."""
+    dem = load_dem(path)
+    return dem.psd[material].dem_d50 if material in dem.psd else load_materials()[material].d50
+
+
+def main_d50(formulation: "str | Formulation") -> float:
+    """D50 [m] of the DEM spheres of a formulation's main material (:attr:`Formulation.main_material`)."""
+    form = load_formulation(formulation) if isinstance(formulation, str) else formulation
+    return dem_d50(form.main_material)
+
+
 def luding_parameters(dem_params: str, material: str, path: str | Path | None = None) -> Record:
     """The Luding record (k1, kp [N/m], kc_over_k1, ks_over_k1, phi_f, g0 [N s/m]) of ``material`` in a named set.
 
@@ -466,6 +479,15 @@ class Formulation:
     def c_ccs(self) -> float:
         """CCS mass fraction [-] (0 if none)."""
         return self.components.get("CCS", 0.0)
+
+    @property
+    def main_material(self) -> str:
+        """The material of the largest mass fraction (the first such one in the table's order).
+
+        It sets the formulation's length scale (the D50 of the probes, voxel-box shrink and front
+        step) and the D of T* (Eq. 5.14).
+        """
+        return max(self.components, key=self.components.get)
 
 
 def _component_map(path, key, raw, fld, known: Mapping | None) -> dict:

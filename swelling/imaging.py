@@ -77,7 +77,7 @@ import pandas as pd
 from scipy import ndimage as ndi
 from skimage import color, feature, filters, measure, morphology, restoration, segmentation, util
 
-from analysis.outputs import atomic_open as atomic_write
+from runfolder.files import atomic_open as atomic_write
 
 MAGNIFICATION_FOV_UM = {5: (3206.29, 2404.72), 10: (1603.14, 1202.36), 20: (801.57, 601.18)}
 """Field of view ``(x, y)`` [um] of the full camera frame per objective magnification (Appendix A.1)."""

@@ -7,8 +7,9 @@ import numpy as np
 import pandas as pd
 import pytest
 
-from analysis.yade_runner import run_script
-from compaction import calibrate, calibration
+from launch.process import run_script
+from campaigns import calibrate
+from compaction import luding_fit as calibration
 
 
 def test_scaled_rmse_ignores_offset_and_scale_of_porosity():
@@ -139,7 +140,7 @@ def test_grid_and_refinement_recover_known_parameters_of_a_synthetic_simulator()
 
 
 def test_calibration_targets_and_freedoms(tmp_path):
-    from compaction import calibrate_porosity as cp
+    from campaigns import calibrate_porosity as cp
 
     t = cp.load_targets("table5.8")
     assert list(t.formulation) == ["PH101_e10", "PH101_e15", "PH101_e22", "PH101_CCS2", "PH101_CCS5", "PH101_CCS8"]
@@ -174,7 +175,7 @@ def test_porosity_calibration_recovers_a_known_k1_on_tiny_tablets(tmp_path):
     its porosity moves by about 2 points per factor 2 in k1 and scatters by a few tenths of a point
     between neighbouring parameter values (the packing rearranges).
     """
-    from compaction import calibrate_porosity as cp
+    from campaigns import calibrate_porosity as cp
 
     base = '{"n_particles": {"PH101": 200}, "die_radius": 2.5e-4, "voxel_box_shrink_d50": 0.5}'
     targets = tmp_path / "targets.csv"

@@ -15,7 +15,7 @@ import pytest
 
 from swelling import characterise, imaging
 
-from synthetic_video import CCS, SyntheticParticle, write_mp4, write_tiff
+from testdata.synthetic_video import CCS, SyntheticParticle, write_mp4, write_tiff
 
 PX5 = (3206.29 / 1280, 2404.72 / 960)
 PX10 = (1603.14 / 1280, 1202.36 / 960)

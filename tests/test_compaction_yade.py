@@ -163,7 +163,7 @@ def test_thesis_parameters_reproduce_the_stored_compact_bit_for_bit(tmp_path):
     Exact equality holds for the same YADE build on one thread (DEM is deterministic there); the
     stored reference was made with Debian's yade 2023.02a, the version `make` installs.
     """
-    from analysis.yade_runner import run_script
+    from launch.process import run_script
 
     p = {"formulation": "PH101_CCS5", "n_particles": {"PH101": 190, "CCS": 30}, "die_radius": 0.25e-3, "seed": 7, "voxel_box_shrink_d50": 0.5, "curve_voxel_resolution": 0, "out": str(tmp_path / "run")}
     res = run_script("compact.py", p, tmp_path / "job")

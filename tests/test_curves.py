@@ -3,7 +3,7 @@
 import numpy as np
 import pytest
 
-from analysis import curves
+from measures import curves
 
 
 def test_normalised_time_eq_5_14():

@@ -6,7 +6,7 @@ import numpy as np
 import pandas as pd
 import pytest
 
-from analysis import demo
+from campaigns import model_showcase as demo
 
 
 def test_demo_outputs(tmp_path):

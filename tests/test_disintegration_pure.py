@@ -9,7 +9,7 @@ import pytest
 
 import params
 from disintegration import ModelFront, ParticleSwelling, PowerLawFront, StopRule, choose_interval, relaxation_converged, validate, z_for
-from disintegration.checkpoint import latest_checkpoint, read_checkpoint, write_checkpoint
+from runfolder.checkpoint import latest_checkpoint, read_checkpoint, write_checkpoint
 from liquid.cells import pore_cells, solid_angles
 from liquid.front import FrontIntegrator, PowerLaw
 from params import ParameterError

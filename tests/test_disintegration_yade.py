@@ -4,7 +4,6 @@ import json
 import os
 import signal
 import subprocess
-import sys
 import time
 from pathlib import Path
 
@@ -13,7 +12,7 @@ import pandas as pd
 import pytest
 
 import params
-from analysis.yade_runner import run_script, write_table
+from launch.process import run_script, write_table
 
 ROOT = Path(__file__).resolve().parent.parent
 pytestmark = pytest.mark.yade
@@ -147,7 +146,7 @@ def test_outputs_and_manifest(quasistatic):
     snap = snapshots(quasistatic)[0]
     assert snap["cell_radius_m"].size > 0 and np.all(snap["cell_radius_m"] >= 0)
     # the finished run keeps its last checkpoint (extend = 1 continues from it)
-    from disintegration.checkpoint import latest_checkpoint, read_checkpoint
+    from runfolder.checkpoint import latest_checkpoint, read_checkpoint
 
     kept = latest_checkpoint(quasistatic)
     assert kept is not None
@@ -159,7 +158,7 @@ def test_outputs_and_manifest(quasistatic):
     assert man["results"]["thickness_swelling_max_m"] == pytest.approx(ts["thickness_swelling_m"].max(), rel=1e-12)
     assert man["results"]["stop_measure"] == "front_face"
     # eps0: the thesis's box porosity with the box's corners outside the (0.22 mm radius) tablet removed
-    from analysis.voxels import box_outside_fraction, porosity_inside_cylinder
+    from measures.voxels import box_outside_fraction, porosity_inside_cylinder
 
     r = man["results"]
     assert man["parameters"]["porosity_box"] == "in_cylinder" and r["eps0"] < r["eps0_box"]
@@ -288,7 +287,7 @@ def test_resume_after_sigkill_gives_the_same_time_series(compact, tmp_path):
     p = dict(state=str(compact), out=str(work / "run"), stop="end_time", voxel_resolution=50, vtk=False, **common)
     table = write_table(work / "params.table", p)
     env = {**os.environ, "YADE_BATCH": f"{table}:2", "OMP_NUM_THREADS": "1"}
-    proc = subprocess.Popen(["/usr/bin/python3.11", str(ROOT / "doe" / "loopback.py"), "yade", "-n", "-x", str(ROOT / "yade_scripts" / "disintegrate.py")], cwd=work, env=env, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL, start_new_session=True)
+    proc = subprocess.Popen(["/usr/bin/python3.11", str(ROOT / "launch" / "loopback.py"), "yade", "-n", "-x", str(ROOT / "yade_scripts" / "disintegrate.py")], cwd=work, env=env, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL, start_new_session=True)
     ts_path = work / "run" / "timeseries.csv"
     for _ in range(1500):  # poll for up to ~5 min
         if ts_path.exists() and len(pd.read_csv(ts_path)) >= 6:

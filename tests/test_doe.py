@@ -18,10 +18,11 @@ from doe import expand, load_spec, run_point, run_sweep
 from doe import pressure as pr
 from doe import zfactor
 from doe.backends import write_batch_table, write_manual_tables
-from doe.fake import FakeRunner
+from testdata.fake_runner import FakeRunner
 from doe.maps import figure_6_10, interpolate
-from doe.netcheck import is_loopback
-from doe.sweep import PointRun, Progress, point_complete, read_manifest, read_status
+from launch.netcheck import is_loopback
+from doe.sweep import PointRun, Progress, point_complete, read_status
+from runfolder.manifest import finished_manifest as read_manifest
 from params import ParameterError
 
 ROOT = Path(__file__).resolve().parent.parent
@@ -365,7 +366,7 @@ def test_progress_counts_and_eta(tmp_path):
 
 def test_dask_local_cluster_with_fake_runner_listens_on_loopback_only(tmp_path):
     """The Dask backend end to end (no YADE): two local workers, one broken point, loopback sockets only."""
-    from doe.netcheck import ListenWatcher
+    from launch.netcheck import ListenWatcher
 
     spec = load_spec(TINY)
     points = expand(spec)
@@ -452,7 +453,7 @@ def test_committed_manual_tables_are_up_to_date(tmp_path):
 
 
 def test_loopback_launcher_rebinds_every_server(tmp_path):
-    """doe/loopback.py turns ('', port) binds into 127.0.0.1: yade-batch's HTTPServer, yade's prompt
+    """launch/loopback.py turns ('', port) binds into 127.0.0.1: yade-batch's HTTPServer, yade's prompt
     (ThreadingTCPServer) and XMLRPC server; yade-batch jobs are routed through it (stand-in programs)."""
     fake = tmp_path / "fake-prog"
     fake.write_text(
@@ -463,7 +464,7 @@ def test_loopback_launcher_rebinds_every_server(tmp_path):
         "c = SimpleXMLRPCServer(('', 0), logRequests=False).server_address[0]\n"
         "print(a, b, c, __builtins__.__name__, '|', ' '.join(sys.argv[1:]))\n"
     )
-    launcher = ROOT / "doe" / "loopback.py"
+    launcher = ROOT / "launch" / "loopback.py"
     env = {**os.environ, "DOE_YADE_BATCH": str(fake), "DOE_YADE": str(fake)}
     proc = subprocess.run(["/usr/bin/python3.11", str(launcher), "yade-batch", "-j", "2", "t.table"], env=env, capture_output=True, text=True)
     assert proc.returncode == 0, proc.stderr

@@ -11,8 +11,9 @@ import pandas as pd
 import pytest
 
 from doe import expand, load_spec, run_sweep
-from doe.netcheck import ListenWatcher
-from doe.sweep import read_manifest, read_status
+from launch.netcheck import ListenWatcher
+from doe.sweep import read_status
+from runfolder.manifest import finished_manifest as read_manifest
 
 ROOT = Path(__file__).resolve().parent.parent
 TINY = ROOT / "params" / "doe" / "tiny.toml"

@@ -3,7 +3,7 @@
 import numpy as np
 import pytest
 
-from analysis import fragments, probes
+from measures import fragments, probes
 
 
 def test_fragments_released_and_largest():

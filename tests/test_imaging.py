@@ -10,7 +10,7 @@ from skimage import draw
 from swelling import imaging
 from swelling.imaging import FrameSequence, NoParticleError, PixelSize, SegmentationOptions, UnreadableInputError
 
-from synthetic_video import SyntheticParticle, write_mp4, write_tiff
+from testdata.synthetic_video import SyntheticParticle, write_mp4, write_tiff
 
 PX5 = (3206.29 / 1280, 2404.72 / 960)
 PX10 = (1603.14 / 1280, 1202.36 / 960)

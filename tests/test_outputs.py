@@ -4,7 +4,8 @@ import os
 
 import pytest
 
-from analysis.outputs import ProgressLog, atomic_path, write_text
+from runfolder.progress import ProgressLog
+from runfolder.files import atomic_path, write_text
 
 
 def test_written_files_get_umask_permissions_not_mkstemps_0600(tmp_path):

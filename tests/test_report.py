@@ -7,7 +7,7 @@ import subprocess
 
 import pandas as pd
 import pytest
-from synthetic_run import write_disintegration_run
+from testdata.synthetic_run import write_disintegration_run
 
 from analysis import report
 

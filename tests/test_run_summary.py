@@ -5,10 +5,11 @@ import json
 import numpy as np
 import pandas as pd
 import pytest
-from synthetic_run import write_disintegration_run
+from testdata.synthetic_run import write_disintegration_run
 
-from analysis import run_analysis, runs, summary
-from analysis.voxels import grid_shape
+from analysis import run_analysis, summary
+from runfolder import runs
+
 
 
 @pytest.fixture(scope="module")
@@ -80,7 +81,8 @@ def test_crossing_time():
 def test_key_times_and_psd(run, analysed):
     kt = analysed.key_times.set_index("label")
     assert kt.loc["t0", "time_s"] == 0.0
-    assert kt.loc["max", "time_s"] == pytest.approx(run.t_max_s)  # peak row is a snapshot row
+    nearest = run.snapshot_times[np.argmin(np.abs(run.snapshot_times - run.t_max_s))]
+    assert kt.loc["max", "time_s"] == pytest.approx(nearest)  # the snapshot nearest the swelling maximum
     assert kt.loc["half", "time_s"] == pytest.approx(run.snapshot_times[np.argmin(np.abs(run.snapshot_times - run.t_max_s / 2))])
     psd = analysed.psd
     assert set(psd["label"]) == {"t0", "half", "max"}

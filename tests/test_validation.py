@@ -7,9 +7,10 @@ import pandas as pd
 import pytest
 
 import params
-from analysis import validation
+from campaigns import validation
 from benchmarks import compaction as bench
 from compaction.config import validate
+from measures import voxels
 
 
 def test_disintegration_plan_covers_every_formulation_and_both_fronts(tmp_path):
@@ -238,14 +239,14 @@ def test_box_corners_outside_the_tablet_and_eps0_inside_the_cylinder(tmp_path):
     a = R - shrink
     inside = math.pi * R**2 - 4 * (R**2 * math.acos(a / R) - a * math.sqrt(R**2 - a**2))
     exact = 1 - inside / (4 * a**2)
-    assert validation.voxel_box_corner_fraction(R, shrink) == pytest.approx(exact, abs=2e-3)
-    assert validation.voxel_box_corner_fraction(0.5e-3, shrink) == pytest.approx(0.0, abs=1e-12)  # a < R / sqrt(2): inside
+    assert voxels.voxel_box_corner_fraction(R, shrink) == pytest.approx(exact, abs=2e-3)
+    assert voxels.voxel_box_corner_fraction(0.5e-3, shrink) == pytest.approx(0.0, abs=1e-12)  # a < R / sqrt(2): inside
     run = tmp_path / "run"
     run.mkdir()
     man = {"compaction": {"formulation": "PH101_e15"}, "parameters": {"voxel_box_shrink_d50": 2.0}, "results": {"eps0": 0.172}}
     (run / "manifest.json").write_text(json.dumps(man))
     pd.DataFrame({"time_s": [0.0], "tablet_radius_m": [R]}).to_csv(run / "timeseries.csv", index=False)
-    f = validation.voxel_box_corner_fraction(R, 2 * params.load_dem().psd["PH101"].dem_d50)
+    f = voxels.voxel_box_corner_fraction(R, 2 * params.load_dem().psd["PH101"].dem_d50)
     assert validation.eps0_in_cylinder(run) == pytest.approx((0.172 - f) / (1 - f), rel=1e-12)
     assert validation.eps0_in_cylinder(tmp_path / "missing") is None
 

@@ -4,7 +4,7 @@ import numpy as np
 import pandas as pd
 import pytest
 
-from analysis import voxels
+from measures import voxels
 
 H = 1e-6  # voxel edge [m]
 
@@ -131,7 +131,7 @@ def test_grid_shape_rejects_a_box_below_one_voxel():
 def test_box_outside_a_cylinder_against_the_closed_form():
     import math
 
-    from analysis.voxels import box_outside_fraction, porosity_inside_cylinder
+    from measures.voxels import box_outside_fraction, porosity_inside_cylinder
 
     R = 1.0e-3
     for a in (0.75e-3, 0.85e-3, 1.0e-3):  # square half-widths >= R / sqrt(2) (the closed form): corners just out, thesis scale, the whole square

@@ -13,10 +13,10 @@ import numpy as np
 from yade import O, utils
 from yade.wrapper import Sphere
 
-from analysis.fragments import fragment_summary
+from measures.fragments import fragment_summary
 from compaction.control import cylinder_porosity
-from analysis.outputs import atomic_path
-from analysis.voxels import box_outside_fraction, porosity_inside_cylinder
+from runfolder.files import atomic_path, write_npz
+from measures.voxels import box_outside_fraction, porosity_inside_cylinder
 
 
 def sphere_ids():
@@ -158,9 +158,7 @@ def write_snapshot(path, material_names, extra=None):
     )
     if extra:
         data.update({k: np.asarray(v) for k, v in extra.items()})
-    with atomic_path(path, suffix=".npz") as tmp:
-        with open(tmp, "wb") as fh:
-            np.savez_compressed(fh, **data)
+    write_npz(path, data)
     return data
 
 

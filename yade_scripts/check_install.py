@@ -39,7 +39,7 @@ from yade.wrapper import (  # noqa: E402
 import liquid  # noqa: E402
 import params  # noqa: E402
 import swelling  # noqa: E402
-from analysis.outputs import write_json  # noqa: E402
+from runfolder.files import write_json  # noqa: E402
 
 out = sys.argv[1] if len(sys.argv) > 1 else os.path.join("runs", "check_install", "result.json")
 

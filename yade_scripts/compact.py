@@ -52,7 +52,9 @@ from yade.wrapper import (  # noqa: E402
 import compaction  # noqa: E402
 import params  # noqa: E402
 from params import ParameterError  # noqa: E402
-from analysis.outputs import ProgressLog, git_commit, manifest, write_csv, write_json  # noqa: E402
+from runfolder.progress import ProgressLog  # noqa: E402
+from runfolder.manifest import git_commit, manifest  # noqa: E402
+from runfolder.files import write_csv, write_json  # noqa: E402
 from compaction.config import DEFAULTS, predicted_inertial_number, run_counts, validate  # noqa: E402
 from yade_scripts.bridge import Spheres, check_threads, contact_arrays, save_state, sphere_arrays, sphere_ids, tablet_porosity, write_snapshot  # noqa: E402
 
@@ -110,7 +112,7 @@ def luding(material, density, label):
     )
 
 
-main = MATERIAL_NAMES[int(np.argmax([form.components[m] for m in MATERIAL_NAMES]))]
+main = form.main_material
 true_rho = np.array([mats[m].true_density for m in MATERIAL_NAMES])
 sphere_mass = 4.0 / 3.0 * np.pi * radii**3 * true_rho[mat_index]
 # density scale per material: with equal_time_scales, a material of smaller spheres is made as heavy
@@ -154,7 +156,7 @@ O.engines = [
 ]
 ids = sphere_ids()
 SPH = Spheres(ids)
-d50_main = (dem.psd[main].dem_d50 if main in dem.psd else mats[main].d50)
+d50_main = params.main_d50(form)
 d_mean = float(np.mean(2 * radii))
 rho_dyn = float(np.mean(true_rho[mat_index] * rho_scale[mat_index]))
 F_TARGET = compaction.target_punch_force(cfg.pressure, AREA, cfg.pressure_convention)
@@ -404,7 +406,7 @@ def controller():
                 O.bodies.erase(i)
             enter("eject")
     elif ph == "eject":
-        newton.damping = cfg.relax_damping
+        newton.damping = cfg.relax_damping  # noqa: F821 - YADE makes engine labels globals
         state["ke_peak"] = 0.0
         enter("relax")
     elif ph == "relax":

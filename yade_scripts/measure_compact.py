@@ -19,7 +19,8 @@ from pathlib import Path  # noqa: E402
 from yade import O, utils  # noqa: E402
 
 import params  # noqa: E402
-from analysis.outputs import git_commit, write_json  # noqa: E402
+from runfolder.manifest import git_commit, load_manifest  # noqa: E402
+from runfolder.files import write_json  # noqa: E402
 from disintegration.config import find_state_file  # noqa: E402
 from yade_scripts.bridge import sphere_ids, tablet_porosity  # noqa: E402
 
@@ -32,12 +33,10 @@ state = find_state_file(run) if run.is_dir() else None
 if not man_path.exists() or state is None:
     print(f"ERROR: run = {str(run)!r}: not a finished compaction run folder (needs manifest.json and state.*)", file=sys.stderr)
     sys.exit(2)
-man = json.loads(man_path.read_text())
+man = load_manifest(run, required=True)
 p = man["parameters"]
 form = params.load_formulation(p["formulation"])
-dem, mats = params.load_dem(), params.load_materials()
-main = max(form.components, key=form.components.get)
-d50 = dem.psd[main].dem_d50 if main in dem.psd else mats[main].d50
+d50 = params.main_d50(form)
 O.load(str(state))
 res = tablet_porosity(sphere_ids(), d50, p["voxel_box_shrink_d50"], p["voxel_resolution"])
 res.update(state_file=state.name, measured_by_commit=git_commit(), run_commit=man["git_commit"])

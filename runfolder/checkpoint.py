@@ -19,7 +19,7 @@ from pathlib import Path
 import numpy as np
 import pandas as pd
 
-from analysis.outputs import _json_default
+from .files import json_default
 
 COMPLETE_MARK = "driver.json"
 
@@ -43,7 +43,7 @@ def write_checkpoint(run_dir, save_state, arrays: dict, meta: dict, timeseries: 
         np.savez(fh, **arrays)
     timeseries.to_csv(tmp / "timeseries.csv", index=False)
     with open(tmp / COMPLETE_MARK, "w") as fh:
-        json.dump(meta, fh, default=_json_default, indent=1)
+        json.dump(meta, fh, default=json_default, indent=1)
         fh.flush()
         os.fsync(fh.fileno())
     _fsync_dir(tmp)

@@ -2,7 +2,7 @@
 
 Usage::
 
-    python -m compaction.calibrate porosity [--targets table5.8 | targets.csv] \\
+    python -m campaigns.calibrate porosity [--targets table5.8 | targets.csv] \\
         [--space "k1=8e3:4e4:log,phi_f=0.25:0.999,kp_over_k1=14"] [--levels 3] [--iterations 6] \\
         [--scale 0.1] [--reference-scale 0.33 --reference-iterations 2] [--jobs 2] --out runs/calibration_porosity
 
@@ -12,7 +12,7 @@ set is a compaction of every target (``yade_scripts/compact.py``, started throug
 launcher, ``--jobs`` at a time), measured as the porosity inside the cylindrical tablet
 (``porosity_in_cylinder_final``: the thesis's voxel box without its corners outside the tablet).
 
-Search (:mod:`compaction.calibration`): a full-factorial grid of ``--levels`` per searched freedom,
+Search (:mod:`compaction.luding_fit`): a full-factorial grid of ``--levels`` per searched freedom,
 then up to ``--iterations`` response-surface refinements (a quadratic surface per point, the summed
 squared misfit minimised on them, the proposal simulated), stopping early when a proposal repeats a
 simulated set.  The search runs on small tablets (``--scale``); with ``--reference-scale`` the best
@@ -44,11 +44,13 @@ import numpy as np
 import pandas as pd
 
 import params
-from analysis.outputs import PROJECT_ROOT, ProgressLog, git_commit, save_figure, write_csv, write_json, write_text
-from analysis.runs import finished_with
-from analysis.yade_runner import run_script
+from runfolder.files import PROJECT_ROOT, save_figure, write_csv, write_json, write_text
+from runfolder.progress import ProgressLog
+from runfolder.manifest import git_commit
+from runfolder.manifest import finished_with
+from launch.process import run_script
 
-from .calibration import ResponseSurface, local_weights, full_factorial, parse_space, porosity_misfit, propose
+from compaction.luding_fit import ResponseSurface, local_weights, full_factorial, parse_space, porosity_misfit, propose
 
 FREEDOMS = ("k1", "kp_over_k1", "phi_f", "kc_over_k1")
 """What can be searched or fixed: Luding k1 [N/m], kp / k1 [-], PhiF [-], kc / k1 [-] (compaction.config overrides)."""
@@ -164,7 +166,7 @@ class Calibration:
         """Validate every run of these sets (compaction.config) before anything is simulated."""
         from params import ParameterError
 
-        from .config import validate
+        from compaction.config import validate
 
         for values in values_list:
             for t in self.targets.itertuples():
@@ -361,7 +363,7 @@ def params_snippet(result: dict, out: Path) -> str:
     thesis = params.load_dem().luding
     v = result["best"]["values"]
     k1 = v.get("k1", thesis.k1)
-    src = f"compaction.calibrate porosity, {out.name}, set {result['best']['set_id']} (objective: summed squared in-tablet porosity misfit over {', '.join(t['formulation'] for t in result['targets'])}; Table 5.3 pressures, Table 5.8 porosities)"
+    src = f"campaigns.calibrate porosity, {out.name}, set {result['best']['set_id']} (objective: summed squared in-tablet porosity misfit over {', '.join(t['formulation'] for t in result['targets'])}; Table 5.3 pressures, Table 5.8 porosities)"
     vals = {
         "k1": (k1, "N/m"),
         "kp": (v.get("kp_over_k1", thesis.kp / thesis.k1) * k1, "N/m"),
@@ -437,7 +439,7 @@ def _json_object(text: str) -> dict:
 
 
 def parse(argv=None):
-    ap = argparse.ArgumentParser(prog="python -m compaction.calibrate porosity", description=__doc__.split("\n\n")[0])
+    ap = argparse.ArgumentParser(prog="python -m campaigns.calibrate porosity", description=__doc__.split("\n\n")[0])
     ap.add_argument("--targets", default="table5.8", help="'table5.8' or a CSV of formulation, pressure_MPa, porosity_pct")
     ap.add_argument("--only", type=lambda s: s.split(","), default=None, help="comma-separated formulations to keep")
     ap.add_argument("--space", default=DEFAULT_SPACE, help=f"freedoms: name=lo:hi[:log] searched, name=value fixed; names {list(FREEDOMS)}")

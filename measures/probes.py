@@ -120,7 +120,7 @@ def centroid_z(positions, masses=None):
     A relaxed packing is in equilibrium wherever it sits, so the height of a
     free tablet as a whole is set by the relaxation's numerics, not by the
     physics; the drift of these centroids over a run says how much of a face's
-    displacement is rigid motion (``analysis.validation.rigid_drift``).
+    displacement is rigid motion (``campaigns.validation.rigid_drift``).
     """
     z = np.asarray(positions, float).reshape(-1, 3)[:, 2]
     if masses is None:

@@ -14,6 +14,7 @@ import math
 import time
 from dataclasses import dataclass
 from pathlib import Path
+from runfolder.manifest import load_manifest
 
 
 @dataclass
@@ -61,7 +62,7 @@ class FakeRunner:
             res = {"porosity_voxel_final": eps, "porosity_cylinder_final": eps, "tablet_height_m": 1e-3, "tablet_radius_m": 1e-3}
             man = {"kind": "compaction", "parameters": dict(params), "results": res, "wall_s": self.delay}
         else:
-            comp = json.loads((Path(params["state"]) / "manifest.json").read_text())
+            comp = load_manifest(Path(params["state"]), required=True)
             eps = comp["results"]["porosity_voxel_final"]
             t_end = float(params.get("end_time", 10.0))
             rows = ["time_s,released_fraction,mean_pore_radius_m,swelling_m"]

@@ -83,6 +83,26 @@ def thickness_swelling(front_z, back_z):
     return h - h[0]
 
 
+MAX_REL_TOL = 0.01
+"""Relative tolerance of the swelling maximum: its time is the first within 1 % of the peak (the stop rule's
+default ``stop_rel_tol``; a run's own value is in its manifest's parameters)."""
+
+
+def swelling_maximum(t, swelling, rel_tol=MAX_REL_TOL) -> tuple[float, float]:
+    """The swelling maximum of a run: ``(t_max, swelling_max)``, the one definition the driver, the stop rule,
+    the summary, the report, the validation and the DoE use.
+
+    ``t_max`` is :func:`time_of_max` with ``rel_tol`` over the finite points (a slowly creeping plateau
+    would otherwise move it to the last, highest point); ``(nan, nan)`` without a finite point.
+    """
+    t = np.asarray(t, float)
+    s = np.asarray(swelling, float)
+    ok = np.isfinite(s)
+    if not ok.any():
+        return float("nan"), float("nan")
+    return time_of_max(t[ok], s[ok], rel_tol), float(np.max(s[ok]))
+
+
 def time_of_max(t, swelling, rel_tol=0.0):
     """Time at which a swelling curve reaches its maximum ("time to maximum swelling capacity").
 

@@ -35,9 +35,12 @@ from pathlib import Path
 
 import numpy as np
 import pandas as pd
+
+from measures.curves import MAX_REL_TOL
 from scipy.spatial import Delaunay, cKDTree
 
-from analysis.outputs import manifest, write_csv, write_json, write_text
+from runfolder.manifest import manifest
+from runfolder.files import write_csv, write_json, write_text
 from liquid.cells import solid_angles
 
 
@@ -384,7 +387,9 @@ def write_disintegration_run(path, spec: SyntheticSpec | None = None, compaction
     ts = _timeseries(spec, times, depth, swell, released, z_bottom, h0, n, cells0)
     write_csv(path / "timeseries.csv", ts)
     write_text(path / "log.txt", f"synthetic run: {spec.n_rows} updates, 100 % done\n")
-    t_max = float(t_peak)
+    # the swelling maximum as the project defines it (measures.curves.swelling_maximum): the first sampled
+    # time within MAX_REL_TOL of the peak - on this curve x exp(1 - x), x = t / t_peak, before the peak itself
+    t_max = float(times[np.flatnonzero(swell >= (1.0 - MAX_REL_TOL) * swell.max())[0]])
     t_star_max = t_max * spec.diffusivity / h0**2
     snap_t = times[snap_rows]
     results = {

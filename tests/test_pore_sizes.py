@@ -4,7 +4,7 @@ import numpy as np
 import pandas as pd
 import pytest
 
-from analysis import pore_cells as pc
+from analysis import pore_sizes as pc
 from liquid.pores import PoreSampling
 
 UM = 1e-6

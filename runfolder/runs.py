@@ -8,32 +8,15 @@ names as in the contract).
 
 from __future__ import annotations
 
-import json
 from pathlib import Path
 
 import numpy as np
 import pandas as pd
 
+from .manifest import load_manifest
+
 SNAPSHOT_DIR = "snapshots"
 ANALYSIS_DIR = "analysis"
-
-
-def load_manifest(run) -> dict:
-    """``manifest.json`` of a run folder (``{}`` if the run has not finished writing it)."""
-    path = Path(run) / "manifest.json"
-    return json.loads(path.read_text()) if path.exists() else {}
-
-
-def finished_with(run, parameters: dict) -> dict | None:
-    """The manifest of a finished run whose parameters include ``parameters`` (``out`` ignored), else ``None``.
-
-    What "this finished run can be reused" means for a driver that would start the same job again.
-    """
-    man = load_manifest(run)
-    have = man.get("parameters")
-    if not isinstance(have, dict):
-        return None
-    return man if all(have.get(k) == v for k, v in parameters.items() if k != "out") else None
 
 
 def run_kind(run) -> str:

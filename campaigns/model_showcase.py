@@ -11,7 +11,7 @@
    ``z`` (closed-form least squares), i.e. the effective ``r_c`` the DEM
    triangulation would have to deliver.
 
-Run: ``python -m analysis.demo --out runs/demo/models`` (what ``make demo`` does).  Writes CSVs (units in the
+Run: ``python -m campaigns.model_showcase --out runs/demo/models`` (what ``make demo`` does).  Writes CSVs (units in the
 column names), PNGs and ``manifest.json``.
 """
 
@@ -29,7 +29,8 @@ import liquid
 import params
 import swelling
 
-from .outputs import manifest, save_figure, write_csv, write_json
+from runfolder.files import save_figure, write_csv, write_json
+from runfolder.manifest import manifest
 
 GROUPS = {
     "(a) PH101, PH102": ["PH101", "PH102"],
@@ -208,7 +209,7 @@ def run(out: Path) -> dict:
 
 
 def main(argv=None) -> int:
-    ap = argparse.ArgumentParser(prog="python -m analysis.demo", description=__doc__.split("\n\n")[0])
+    ap = argparse.ArgumentParser(prog="python -m campaigns.model_showcase", description=__doc__.split("\n\n")[0])
     ap.add_argument("--out", type=Path, default=Path("runs/demo"), help="output folder (default runs/demo)")
     args = ap.parse_args(argv)
     res = run(args.out)

@@ -15,7 +15,7 @@
    (formulation, pressure) points, one parameter set for all; searched on a designed grid refined
    by response surfaces (:class:`ResponseSurface`, :func:`propose`).
 
-Pure functions; the YADE runs are driven by :mod:`compaction.calibrate`.
+Pure functions; the YADE runs are driven by :mod:`campaigns.calibrate`.
 """
 
 from __future__ import annotations
@@ -25,7 +25,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from analysis.curves import minmax_scale, rmse
+from measures.curves import minmax_scale, rmse
 
 ABSCISSAE = ("pressure", "time")
 

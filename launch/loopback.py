@@ -13,8 +13,8 @@ locally (http://127.0.0.1:9080/ shows the batch status).
 
 Usage, with the interpreter YADE runs on (stdlib only; nothing of the project is imported)::
 
-    /usr/bin/python3.11 doe/loopback.py yade -n -x script.py
-    /usr/bin/python3.11 doe/loopback.py yade-batch -j 2 --log 'logs/@.log' TABLE script.py
+    /usr/bin/python3.11 launch/loopback.py yade -n -x script.py
+    /usr/bin/python3.11 launch/loopback.py yade-batch -j 2 --log 'logs/@.log' TABLE script.py
 
 ``DOE_YADE`` / ``DOE_YADE_BATCH`` override the programs (default ``/usr/bin/yade-double``,
 ``/usr/bin/yade-batch``).

@@ -1,13 +1,13 @@
 """Calibrate the Luding law: ``porosity`` (all points at once) or ``profile`` (k1, kp against one profile).
 
-``python -m compaction.calibrate porosity ...`` fits the parameters to the porosity inside the
-tablet at several (formulation, pressure) points at once: see :mod:`compaction.calibrate_porosity`.
+``python -m campaigns.calibrate porosity ...`` fits the parameters to the porosity inside the
+tablet at several (formulation, pressure) points at once: see :mod:`campaigns.calibrate_porosity`.
 The rest of this module is the profile calibration, ``k1`` (and optionally ``kp``) against an
 experimental compression profile.
 
 Usage::
 
-    python -m compaction.calibrate [profile] --profile exp.csv --formulation PH101_e15 \\
+    python -m campaigns.calibrate [profile] --profile exp.csv --formulation PH101_e15 \\
         --k1 500,1000,2000,5000,10000,20000 [--target-porosity 0.146 --kp-factors 6,14,30] \\
         [--particles 300 --die-radius 0.3e-3] --out runs/calibration
 
@@ -34,10 +34,11 @@ from pathlib import Path
 
 import pandas as pd
 
-from analysis.outputs import PROJECT_ROOT, save_figure, write_csv, write_json, write_text
-from analysis.yade_runner import YADE_SCRIPTS, run_script, table_value
+from runfolder.files import PROJECT_ROOT, save_figure, write_csv, write_json, write_text
+from launch.process import YADE_SCRIPTS, batch_command, run_script, table_value
 
-from .calibration import best_k1, kp_for_porosity, loading_branch, scaled_loading_rmse
+from compaction.luding_fit import best_k1, kp_for_porosity, loading_branch, scaled_loading_rmse
+from runfolder.manifest import load_manifest
 
 
 def read_profile(path) -> pd.DataFrame:
@@ -68,7 +69,8 @@ def run_grid(jobs: dict[str, dict], workdir: Path, backend: str, parallel: int) 
         lines = ["description " + " ".join(names)]
         lines += [f"{name} " + " ".join(table_value(p[k]) for k in names) for name, p in jobs.items()]
         table = write_text(workdir / "grid.table", "\n".join(lines) + "\n")
-        subprocess.run(["yade-batch", "-j", str(parallel), "--job-threads", "1", "--log", str(workdir / "@.log"), str(table), str(YADE_SCRIPTS / "compact.py")], cwd=workdir, check=False, stdout=subprocess.DEVNULL, stderr=subprocess.STDOUT)
+        subprocess.run(batch_command(table, YADE_SCRIPTS / "compact.py", parallel, 1, str(workdir / "@.log")), cwd=workdir, check=False,
+                       stdout=subprocess.DEVNULL, stderr=subprocess.STDOUT)
     else:
         with ThreadPoolExecutor(max_workers=parallel) as pool:
             list(pool.map(lambda item: run_script("compact.py", item[1], workdir / f"{item[0]}.job"), jobs.items()))
@@ -109,7 +111,7 @@ def calibrate(args) -> dict:
         kp_runs = run_grid(kp_jobs, args.out / "kp", args.backend, args.jobs)
         kp_rows = []
         for (name, run), kp in zip(kp_runs.items(), kps):
-            man = json.loads((run / "manifest.json").read_text())
+            man = load_manifest(run, required=True)
             kp_rows.append({"kp_N_m": kp, "final_porosity_cylinder": man["results"]["porosity_cylinder_final"], "final_porosity_voxel": man["results"]["porosity_voxel_final"]})
         kp_grid = pd.DataFrame(kp_rows)
         write_csv(args.out / "kp_grid.csv", kp_grid)
@@ -133,7 +135,7 @@ def _plot(args, runs, exp_branch, k1_grid, k1_opt):
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
-    from analysis.curves import minmax_scale
+    from measures.curves import minmax_scale
 
     fig, (a, b) = plt.subplots(1, 2, figsize=(11, 4))
     xe, ee = exp_branch
@@ -157,7 +159,7 @@ def _plot(args, runs, exp_branch, k1_grid, k1_opt):
 
 
 def parse(argv=None):
-    ap = argparse.ArgumentParser(prog="python -m compaction.calibrate", description=__doc__.split("\n\n")[0])
+    ap = argparse.ArgumentParser(prog="python -m campaigns.calibrate", description=__doc__.split("\n\n")[0])
     floats = lambda s: [float(v) for v in s.split(",")]  # noqa: E731
     ap.add_argument("--profile", type=Path, required=True, help="experimental compression profile CSV")
     ap.add_argument("--formulation", default="PH101_e15")

@@ -29,13 +29,12 @@
 
 Each stage is skipped when its run folder is complete and resumed from its
 checkpoint when it was interrupted, so ``make demo`` can be re-run at will.
-Run: ``python -m analysis.tablet_demo --out runs/demo``.
+Run: ``python -m campaigns.demo --out runs/demo``.
 """
 
 from __future__ import annotations
 
 import argparse
-import json
 import math
 import sys
 import time
@@ -43,7 +42,8 @@ from pathlib import Path
 
 import pandas as pd
 
-from .yade_runner import run_script
+from launch.process import run_script
+from runfolder.manifest import load_manifest
 
 # 5 % w/w CCS as numbers of spheres: 0.05/0.95 (79/54)^3 (1561/1403) = 0.18 CCS per PH101 sphere
 COMPACTION = dict(formulation="PH101_CCS5", n_particles={"PH101": 338, "CCS": 62}, die_radius=0.40e-3, curve_voxel_resolution=0, voxel_box_shrink_d50=0.5, seed=1)
@@ -64,7 +64,7 @@ def _stage(name, script, params, out: Path, job: Path, threads: int) -> dict:
             tail = res.stdout_path.read_text()[-2000:]
             raise SystemExit(f"{name} failed (exit {res.returncode}); see {res.stdout_path}\n{tail}")
         print(f"   done in {time.time() - t0:.0f} s")
-    return json.loads(man_path.read_text())
+    return load_manifest(out, required=True)
 
 
 def run(out: Path, threads: int = 1) -> dict:
@@ -73,7 +73,7 @@ def run(out: Path, threads: int = 1) -> dict:
     comp = _stage("compaction", "compact.py", COMPACTION, comp_dir, out / "jobs" / "compact", threads)
     dis = _stage("disintegration", "disintegrate.py", dict(DISINTEGRATION, state=str(comp_dir)), dis_dir, out / "jobs" / "disintegrate", threads)
     print("== analysis and report", flush=True)
-    from .report import build_report
+    from analysis.report import build_report
 
     report = build_report([dis_dir])
     r = dis["results"]
@@ -105,7 +105,7 @@ def run(out: Path, threads: int = 1) -> dict:
 
 
 def main(argv=None) -> int:
-    ap = argparse.ArgumentParser(prog="python -m analysis.tablet_demo", description=__doc__.split("\n\n")[0])
+    ap = argparse.ArgumentParser(prog="python -m campaigns.demo", description=__doc__.split("\n\n")[0])
     ap.add_argument("--out", type=Path, default=Path("runs/demo"))
     ap.add_argument("--threads", type=int, default=1, help="OpenMP threads per YADE process (default 1: a second thread gave only 1.15x on 3,456 spheres, and with the other core busy the demo disintegration ran 5.6x slower on 2 threads than on 1: 488 s against 87 s to t = 1.04 s)")
     args = ap.parse_args(argv)

@@ -261,3 +261,9 @@ def coarsest_converged(table: pd.DataFrame, tolerance_pp=0.25) -> float:
     ok = (t["diff_to_finest_pp"].abs() <= tolerance_pp).to_numpy()
     n_ok = int(np.argmin(ok)) if not ok.all() else len(ok)
     return float(t["voxel_size_m"].iloc[max(n_ok - 1, 0)])
+
+
+def voxel_box_corner_fraction(radius=1e-3, shrink=2 * 79e-6, n=2001) -> float:
+    """Share of the thesis's voxel box (the tablet's bounding square shrunk by ``shrink`` [m]) outside a cylinder of ``radius`` [m]."""
+    half = radius - shrink
+    return box_outside_fraction((-half, -half), (half, half), (0.0, 0.0), radius, n)

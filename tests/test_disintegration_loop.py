@@ -1,0 +1,136 @@
+"""The disintegration loop (disintegration/driver.py) against a fake engine, without YADE:
+front, wetting, swelling, mass rules, stop rule, outputs, checkpoint and resume, failures."""
+
+import math
+
+import numpy as np
+import pandas as pd
+import pytest
+
+import params
+from disintegration.driver import EXIT_DONE, EXIT_INVALID, DisintegrationRun
+from measures.curves import swelling_maximum
+from params import ParameterError
+from runfolder.checkpoint import latest_checkpoint
+from runfolder.manifest import load_manifest
+from testdata.fake_engine import FakeEngine, Interrupted, fcc_packing, write_compaction_folder
+
+
+@pytest.fixture(scope="module")
+def packing():
+    return fcc_packing(radius=40e-6, tablet_radius=250e-6, height=260e-6, minor_every=7)
+
+
+@pytest.fixture()
+def compact(tmp_path, packing):
+    return write_compaction_folder(tmp_path / "compact", *packing)
+
+
+def start(compact, out, engine_kw=None, **raw):
+    """The adapter's part, as yade_scripts/disintegrate.py does it: validate, open, load the scene, execute."""
+    run = DisintegrationRun(dict(dict(state=str(compact), out=str(out), voxel_resolution=50, vtk=False, threads=1), **raw), "test")
+    if run.nothing_to_do:
+        return run, None
+    scene = run.open()
+    engine = FakeEngine.load(scene.state_file, **(engine_kw or {}))
+    return run, run.execute(engine)
+
+
+def test_a_run_swells_to_a_confirmed_maximum_and_writes_its_folder(compact, tmp_path, packing):
+    out = tmp_path / "run"
+    run, code = start(compact, out, stop="max", end_time=200.0, snapshot_interval=5.0)
+    assert code == EXIT_DONE
+    man = load_manifest(out, required=True)
+    res = man["results"]
+    ts = pd.read_csv(out / "timeseries.csv")
+    # the front: Table 5.6 power law of the formulation, L = a t^b, until it is through
+    law = params.load_liquid().power_law["PH101_CCS5"]
+    inside = ts["front_depth_m"] < res["h0_m"]
+    assert np.allclose(ts.loc[inside, "front_depth_m"], law.a * ts.loc[inside, "time_s"] ** law.b, rtol=1e-9)
+    # wetting follows the front; every particle is wet at the end; the swelling rises to a plateau
+    assert np.all(np.diff(ts["wetted_fraction"]) >= 0) and ts["wetted_fraction"].iloc[-1] == 1.0
+    assert ts["swelling_m"].iloc[0] == 0.0 and ts["swelling_m"].max() > 0
+    # the stop rule's maximum is the one definition (measures.curves.swelling_maximum) and it was confirmed
+    t_max, s_max = swelling_maximum(ts["time_s"], ts["swelling_m"], man["parameters"]["stop_rel_tol"])
+    assert res["t_max_s"] == t_max and res["swelling_max_m"] == s_max
+    assert res["stop_reason"] == "swelling maximum passed"
+    assert ts["time_s"].iloc[-1] >= max(1.5 * t_max, t_max + res["stop_min_hold_s"])
+    # swollen radii follow Eq. 5.4-5.5: the last snapshot's PH101 radii near their maximum, masses x f^3 (Eq. 5.10)
+    idx = pd.read_csv(out / "snapshots" / "index.csv")
+    snap = dict(np.load(out / idx["file"].iloc[-1]))
+    f = snap["radius_m"] / snap["radius0_m"]
+    assert np.all(f >= 1.0) and f.max() > 1.05
+    rho = 1500.0  # the fake engine's density
+    m0 = 4.0 / 3.0 * np.pi * snap["radius0_m"] ** 3 * rho
+    assert np.allclose(snap["mass_kg"], m0 * f**3, rtol=1e-9)
+    # the DEM masses carry the thesis's 3 / (4 r) scaling on top (mass scaling of the scheme)
+    assert np.allclose(snap["dem_mass_kg"], m0 * 3.0 / (4.0 * snap["radius0_m"]) * f**3, rtol=1e-9)
+    assert man["kind"] == "disintegration" and man["yade_version"] == "fake-engine 1" and man["dem_steps"] > 0
+    assert latest_checkpoint(out) is not None  # kept (keep_checkpoint = 1), so that the run can be extended
+
+
+def test_resume_after_a_kill_gives_the_uninterrupted_run(compact, tmp_path):
+    kw = dict(stop="end_time", end_time=6.0, checkpoint_every=3, snapshot_interval=2.0)
+    _, code = start(compact, tmp_path / "whole", **kw)
+    assert code == EXIT_DONE
+    with pytest.raises(Interrupted):
+        start(compact, tmp_path / "cut", engine_kw={"interrupt_at_run": 12}, **kw)
+    assert latest_checkpoint(tmp_path / "cut") is not None and not (tmp_path / "cut" / "manifest.json").exists()
+    _, code = start(compact, tmp_path / "cut", resume=1, **kw)
+    assert code == EXIT_DONE
+    whole = pd.read_csv(tmp_path / "whole" / "timeseries.csv").drop(columns=["wall_s"])
+    cut = pd.read_csv(tmp_path / "cut" / "timeseries.csv").drop(columns=["wall_s"])
+    pd.testing.assert_frame_equal(whole, cut, check_exact=False, rtol=1e-12, atol=0)
+    assert "resumed from checkpoint" in (tmp_path / "cut" / "log.txt").read_text()
+    a, b = load_manifest(tmp_path / "whole")["results"], load_manifest(tmp_path / "cut")["results"]
+    assert a["t_max_s"] == b["t_max_s"] and a["updates"] == b["updates"]
+
+
+def test_resume_refuses_changed_physics_and_a_finished_run_is_not_rerun(compact, tmp_path):
+    kw = dict(stop="end_time", end_time=6.0, checkpoint_every=2)
+    with pytest.raises(Interrupted):
+        start(compact, tmp_path / "run", engine_kw={"interrupt_at_run": 6}, **kw)
+    with pytest.raises(ParameterError, match="radius_step = 0.02 .*allowed to change on resume"):
+        start(compact, tmp_path / "run", resume=1, radius_step=0.02, **kw)
+    _, code = start(compact, tmp_path / "run", resume=1, **kw)
+    assert code == EXIT_DONE
+    run, code = start(compact, tmp_path / "run", resume=1, **kw)
+    assert run.nothing_to_do and code is None
+    with pytest.raises(ParameterError, match="a finished run is already there"):
+        DisintegrationRun(dict(state=str(compact), out=str(tmp_path / "run")), "test")
+
+
+def test_an_invalid_simulation_stops_with_its_last_good_checkpoint(compact, tmp_path):
+    out = tmp_path / "run"
+    _, code = start(compact, out, engine_kw={"nan_at_run": 5}, stop="end_time", end_time=20.0, checkpoint_every=1)
+    assert code == EXIT_INVALID
+    assert "FAILED: NaN in particle positions or radii" in (out / "log.txt").read_text()
+    assert latest_checkpoint(out) is not None and not (out / "manifest.json").exists()
+
+
+def test_equal_masses_give_every_sphere_one_mass_and_the_inertia_of_its_radius(compact, tmp_path):
+    out = tmp_path / "run"
+    _, code = start(compact, out, relax_mass="equal", stop="end_time", end_time=10.0, snapshot_interval=5.0)
+    assert code == EXIT_DONE
+    idx = pd.read_csv(out / "snapshots" / "index.csv")
+    snap = dict(np.load(out / idx["file"].iloc[-1]))
+    m = snap["dem_mass_kg"]
+    assert np.all(m == m[0])
+    assert np.allclose(snap["dem_inertia_kg_m2"], (0.4 * m[0] * snap["radius_m"] ** 2)[:, None], rtol=1e-12)
+    assert math.isclose(load_manifest(out)["results"]["dem_mass_kg_min"], m[0])
+
+
+def test_the_model_front_advances_on_the_pore_cells_of_the_packing(compact, tmp_path):
+    out = tmp_path / "run"
+    _, code = start(compact, out, liquid_mode="model", stop="end_time", end_time=1.0)
+    assert code == EXIT_DONE
+    ts = pd.read_csv(out / "timeseries.csv")
+    man = load_manifest(out)
+    # Darcy / Carman-Kozeny front (Eq. 6.1-6.4): each macro step is driven by P_c = gamma cos(theta) / r_c with
+    # the r_c the cells ahead of the front had at the start of the step (the previous row's)
+    w = params.load_liquid().water
+    assert np.all(ts["n_cells"].iloc[1:] > 0) and np.all(np.isfinite(ts["r_c_m"]))
+    pc = w.surface_tension * math.cos(w.contact_angle) / ts["r_c_m"].to_numpy()
+    assert np.allclose(ts["capillary_pressure_Pa"].to_numpy()[2:], pc[1:-1], rtol=1e-9)
+    assert np.all(np.diff(ts["front_depth_m"]) > 0) and np.all(np.isfinite(ts["eps_wetted"]))
+    assert man["parameters"]["z"] == pytest.approx(0.00522)  # Table 6.4, PH101 + 5 % CCS

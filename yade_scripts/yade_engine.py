@@ -1,0 +1,149 @@
+"""YADE's scene as the :class:`disintegration.engine.Engine` the disintegration loop drives.
+
+Imported inside a YADE process only (``yade_scripts/disintegrate.py``).  Reads go through
+:class:`yade_scripts.bridge.Spheres` (states and shapes looked up once); writes touch only the
+spheres that change.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+import yade.config
+from yade import O, export, utils
+from yade.wrapper import (
+    Bo1_Sphere_Aabb,
+    ForceResetter,
+    Ig2_Sphere_Sphere_ScGeom,
+    InsertionSortCollider,
+    InteractionLoop,
+    Ip2_LudingMat_LudingMat_LudingPhys,
+    Law2_ScGeom_LudingPhys_Basic,
+    NewtonIntegrator,
+    Sphere,
+)
+
+from yade_scripts.bridge import Spheres, contact_arrays, force_collider_rerun, save_state, sphere_ids, vector_rows
+
+
+def load_scene(state_file: str, fresh: bool) -> None:
+    """``O.load`` a state; a fresh start removes every body that is not a sphere (the compact's punches and die)."""
+    O.load(str(state_file))
+    if fresh:
+        for b in list(O.bodies):
+            if b is not None and not isinstance(b.shape, Sphere):
+                O.bodies.erase(b.id)
+
+
+def build_engines(damping: float, contact_detection) -> None:
+    """The disintegration's engines: Luding contacts, local ``damping``, no gravity."""
+    O.engines = [
+        ForceResetter(),
+        InsertionSortCollider([Bo1_Sphere_Aabb(aabbEnlargeFactor=contact_detection.aabb_enlarge_factor)], label="collider"),
+        InteractionLoop(
+            [Ig2_Sphere_Sphere_ScGeom(interactionDetectionFactor=contact_detection.interaction_detection_factor)],
+            [Ip2_LudingMat_LudingMat_LudingPhys()],
+            [Law2_ScGeom_LudingPhys_Basic()],
+        ),
+        NewtonIntegrator(damping=damping, gravity=(0, 0, 0), label="newton"),
+    ]
+
+
+class YadeEngine:
+    """The spheres of YADE's current scene (``O``) behind the :class:`~disintegration.engine.Engine` calls."""
+
+    def __init__(self):
+        self.ids = sphere_ids()
+        self.sph = Spheres(self.ids)
+        self.kp_max = max(float(m.kp) for m in O.materials if hasattr(m, "kp"))
+        self.version = yade.config.version
+
+    @property
+    def dt(self) -> float:
+        return O.dt
+
+    @dt.setter
+    def dt(self, value: float) -> None:
+        O.dt = float(value)
+
+    @property
+    def threads(self) -> int:
+        return O.numThreads
+
+    def material_labels(self):
+        return [O.bodies[int(i)].material.label for i in self.ids]
+
+    def positions(self):
+        return self.sph.positions()
+
+    def radii(self):
+        return self.sph.radii()
+
+    def masses(self):
+        return self.sph.masses()
+
+    def inertia(self):
+        return vector_rows([st.inertia for st in self.sph.states])
+
+    def velocities(self):
+        return self.sph.velocities()
+
+    def contacts(self, with_points=False):
+        if with_points:
+            pairs, points, fn, _, _ = contact_arrays(self.ids)
+            return pairs, fn, points
+        pairs, fn = self.sph.contacts()
+        return pairs, fn, None
+
+    def body_forces(self):
+        return vector_rows([O.forces.f(int(i)) for i in self.ids])
+
+    def mean_force(self):
+        return self.sph.mean_force()
+
+    def unbalanced_force(self):
+        return float(utils.unbalancedForce())
+
+    def run(self, steps):
+        O.run(int(steps), True)
+
+    def set_mass(self, mass, inertia):
+        for k, st in enumerate(self.sph.states):
+            st.mass = float(mass[k])
+            st.inertia = tuple(float(v) for v in inertia[k])
+
+    def resize(self, idx, radius, mass_factor=None, inertia_factor=None, inertia=None):
+        states, shapes = self.sph.states, self.sph.shapes
+        for j, k in enumerate(idx):
+            st = states[k]
+            shapes[k].radius = float(radius[j])
+            if mass_factor is not None:
+                st.mass = float(st.mass * mass_factor[j])
+            if inertia_factor is not None:
+                st.inertia = st.inertia * float(inertia_factor[j])
+            if inertia is not None:
+                st.inertia = tuple(float(v) for v in inertia[j])
+
+    def redetect(self, far_point):
+        force_collider_rerun(far_point)
+
+    def stop(self):
+        self.sph.stop()
+
+    def freeze(self, k):
+        st = self.sph.states[int(k)]
+        if st.blockedDOFs == "xyzXYZ":
+            return False
+        st.blockedDOFs = "xyzXYZ"
+        st.vel = (0, 0, 0)
+        st.angVel = (0, 0, 0)
+        return True
+
+    def voxel_porosity(self, resolution, lo, hi):
+        return float(utils.voxelPorosity(int(resolution), tuple(lo), tuple(hi)))
+
+    def save_state(self, path):
+        save_state(path)
+
+    def export_vtk(self, stem):
+        vtk = export.VTKExporter(str(stem))
+        vtk.exportSpheres(ids=[int(i) for i in self.ids], what=dict(radius="b.shape.radius", velocity="b.state.vel", material="b.material.id"))
