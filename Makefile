@@ -12,12 +12,12 @@ PY            := $(VENV)/bin/python
 APT_PACKAGES  := yade python3.11 python3-venv python3-numpy python3-scipy python3-pandas chromium
 SUDO          := $(shell [ "$$(id -u)" = 0 ] || echo sudo)
 
-.PHONY: help system-deps venv test test-fast test-yade demo clean
+.PHONY: help system-deps venv lint test test-fast test-yade demo clean
 
 help:
 	@echo "make demo   - set up everything and run the showcase (outputs in runs/demo/)"
 	@echo "make test   - set up everything and run the whole test suite"
-	@echo "make test-fast / test-yade - only the pure-Python tests / only the YADE tests"
+	@echo "make test-fast / test-yade - only the pure-Python tests / only the YADE tests; make lint - ruff alone"
 	@echo "make bench  - disintegration schemes: quasi-static default vs the thesis's real-time scheme (docs/validation/schemes.csv)"
 	@echo "make report RUN=runs/<name> - HTML report of a run folder (RUN=\"runs/a runs/b\": one comparison report in runs/a)"
 	@echo "make bench-analysis - thesis-scale pore-analysis benchmark + voxel-size convergence (docs/validation/analysis.md)"
@@ -50,8 +50,12 @@ $(VENV)/.installed: requirements.lock pyproject.toml | system-deps
 
 venv: $(VENV)/.installed
 
-test: venv
+test: venv lint
 	REQUIRE_ALL=1 $(PY) -m pytest
+
+# ruff (pyproject.toml [tool.ruff]): style, unused names, import order; part of make test
+lint: venv
+	$(PY) -m ruff check .
 
 test-fast: venv
 	$(PY) -m pytest -m "not yade"

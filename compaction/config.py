@@ -35,14 +35,11 @@ at 0.02 m/s placed 0.1 mm from the bed - kept to measure the speed-up against.
 from __future__ import annotations
 
 import math
-from dataclasses import asdict, dataclass
+from dataclasses import asdict, make_dataclass
 
 import params
-from params.schema import ParameterError
+from params.schema import Declaration, Param, ParameterError, Range
 from params.schema import bad_parameter as _err
-from params.schema import choice_parameter as _choice
-from params.schema import flag_parameter as _flag
-from params.schema import number_parameter as _num
 
 from .control import CONVENTIONS, inertial_number, target_punch_force
 from .counts import particle_counts
@@ -53,107 +50,66 @@ STATE_FORMATS = (".xml", ".xml.bz2", ".yade.gz", ".yade")
 SOURCE = "readParamsFromTable / yade-batch table"
 
 
-@dataclass(frozen=True)
-class CompactionConfig:
-    """All inputs of one compaction run, SI units."""
-
-    formulation: str
-    out: str
-    seed: int
-    schedule: str
-    scale: float
-    die_radius: float
-    sim_height: float
-    pressure: float
-    pressure_convention: str
-    psd: str
-    density_scale: float
-    equal_time_scales: bool
-    load_speed: float
-    unload_speed: float
-    approach_speed: float
-    dt: float | None
-    dt_safety: float
-    damping: float
-    fill_solid_fraction: float
-    settling_steps: int
-    relax_tol: float
-    relax_max_steps: int
-    relax_damping: float
-    relax_ke_fraction: float
-    check_every: int
-    record_every: int
-    curve_voxel_resolution: int
-    voxel_resolution: int
-    voxel_box_shrink_d50: float
-    max_inertial_number: float
-    load_inertial_number: float
-    solid_height: float
-    approach_solid_fraction: float
-    touch_pressure_fraction: float
-    unload_force_fraction: float
-    threads: int
-    state_format: str
-    n_particles: dict
-    k1: float
-    kp: float
-    dem_params: str
-    phi_f: float | None
-    kc_over_k1: float | None
-    luding: dict
-
-    def as_dict(self) -> dict:
-        return asdict(self)
-
-
-
-
-
-DEFAULTS = dict(
-    formulation="PH101_e15",
-    out="",
-    seed=1,
-    schedule="fast",
-    scale=1.0,
-    die_radius=None,
-    sim_height=None,
-    pressure=None,
-    pressure_convention="sum",
-    psd="thesis",
-    density_scale=None,
-    equal_time_scales=None,
-    load_speed=None,
-    unload_speed=None,
-    approach_speed=0.2,
-    dt=None,
-    dt_safety=0.3,
-    damping=None,
-    fill_solid_fraction=0.30,
-    settling_steps=None,
-    relax_tol=0.01,
-    relax_max_steps=200000,
-    relax_damping=0.5,
-    relax_ke_fraction=1e-3,
-    check_every=50,
-    record_every=500,
-    curve_voxel_resolution=60,
-    voxel_resolution=None,
-    voxel_box_shrink_d50=None,
-    max_inertial_number=0.01,
-    load_inertial_number=0.008,
-    approach_solid_fraction=0.5,
-    touch_pressure_fraction=0.005,
-    unload_force_fraction=1e-3,
-    threads=1,
-    state_format=".xml",
-    n_particles=None,
-    k1=None,
-    kp=None,
-    dem_params="thesis",
-    phi_f=None,
-    kc_over_k1=None,
+N, I, C, F, V = "number", "integer", "choice", "flag", "value"
+PARAMETERS = Declaration(
+    formulation=Param("PH101_e15", V, doc="formulation of params/formulations.toml (Table 5.3)"),
+    out=Param("", V, doc="run folder (default runs/compact_<formulation>)"),
+    seed=Param(1, I, 0, 2**32 - 1, doc="seed of the loose fill"),
+    schedule=Param("fast", C, choices=SCHEDULES, doc="the fast default schedule, or the Appendix A.2 schedule"),
+    scale=Param(1.0, N, 0.0, 1.0, lo_open=True, doc="particle count relative to the thesis's (the die area scales with it)"),
+    die_radius=Param(None, N, 0.0, 1e-2, lo_open=True, unit="m", doc="die radius (default: params/dem.toml's, times sqrt(scale))"),
+    sim_height=Param(None, N, 0.0, None, lo_open=True, unit="m",
+                     doc="height of the cylinder the particle count is for (default 1 mm, the Appendix A.2 rule)"),
+    pressure=Param(None, N, 0.0, 2e9, lo_open=True, unit="Pa", doc="compaction pressure (default: the formulation's, Table 5.3)"),
+    pressure_convention=Param("sum", C, choices=CONVENTIONS, doc="pressure as (F_upper + F_lower) / A (thesis) or per punch"),
+    psd=Param("thesis", C, choices=PSDS, doc="size spread: the thesis's DEM distribution, or the measured D10/D50/D90"),
+    density_scale=Param(None, N, 1.0, 1e8, doc="density factor of the pressing (default 1e4 fast, 1 thesis)"),
+    equal_time_scales=Param(None, F, doc="scale a material of smaller spheres further, to the main material's time step"),
+    load_speed=Param(None, N, 0.0, 10.0, lo_open=True, unit="m/s", doc="punch speed while pressing (default: load_inertial_number)"),
+    unload_speed=Param(None, N, 0.0, 20.0, lo_open=True, unit="m/s", doc="punch speed while unloading (default 2 load_speed)"),
+    approach_speed=Param(0.2, N, 0.0, 10.0, lo_open=True, unit="m/s", doc="punch speed before the bed is reached"),
+    dt=Param(None, N, 0.0, 1e-3, lo_open=True, unit="s", doc="DEM step (default: dt_safety of the stable step; thesis 1e-8 s)"),
+    dt_safety=Param(0.3, N, 0.0, 1.0, lo_open=True, doc="DEM step as a fraction of the stable step"),
+    damping=Param(None, N, 0.0, 1.0, hi_open=True, doc="local damping of the pressing (default: Table 5.5)"),
+    fill_solid_fraction=Param(0.30, N, 0.05, 0.37, doc="solid fraction of the loose fill"),
+    settling_steps=Param(None, I, 0, 1e9, doc="gravity settling steps (default: the thesis schedule's, else 0)"),
+    relax_tol=Param(0.01, N, 0.0, 1.0, lo_open=True, doc="the relaxation after ejection ends below this unbalanced force"),
+    relax_max_steps=Param(200000, I, 0, 1e8, doc="DEM steps of the relaxation after ejection at most"),
+    relax_damping=Param(0.5, N, 0.0, 1.0, hi_open=True, doc="local damping of the relaxation after ejection"),
+    relax_ke_fraction=Param(1e-3, N, 0.0, 1.0, lo_open=True, doc="... and once the kinetic energy is below this share of its peak"),
+    check_every=Param(50, I, 1, 1e6, doc="DEM steps between controller checks"),
+    record_every=Param(500, I, 1, 1e8, doc="DEM steps between rows of compaction.csv (a multiple of check_every)"),
+    curve_voxel_resolution=Param(60, I, 0, 2000, doc="voxelPorosity resolution of the curve rows (0: off)"),
+    voxel_resolution=Param(None, I, 50, 2000, doc="voxelPorosity resolution of the final porosity (default: params/dem.toml)"),
+    voxel_box_shrink_d50=Param(None, N, 0.0, 10.0, doc="voxel box shrink per face, in main-material D50 (default: params/dem.toml)"),
+    max_inertial_number=Param(0.01, N, 0.0, 1.0, lo_open=True, doc="largest predicted inertial number a run may have"),
+    load_inertial_number=Param(0.008, N, 0.0, 1.0, lo_open=True, doc="inertial number the default load_speed aims at"),
+    approach_solid_fraction=Param(0.5, N, 0.0, 0.64, lo_open=True, doc="solid fraction between the punches that ends the approach"),
+    touch_pressure_fraction=Param(0.005, N, 0.0, 0.5, doc="share of the target pressure below which the punches close fast"),
+    unload_force_fraction=Param(1e-3, N, 0.0, 0.1, doc="unloading ends below this share of the peak punch force"),
+    threads=Param(1, I, 1, 64, doc="threads YADE runs on (fixed at start-up: yade -j)"),
+    state_format=Param(".xml", C, choices=STATE_FORMATS, doc="format of the saved state"),
+    n_particles=Param(None, V, doc="particle count per material (default: the Appendix A.2 rule times scale)"),
+    k1=Param(None, N, 0.0, 1e9, lo_open=True, unit="N/m", doc="Luding loading stiffness override (default: dem_params)"),
+    kp=Param(None, N, 0.0, 1e10, lo_open=True, unit="N/m", doc="Luding plastic stiffness override (default: dem_params)"),
+    dem_params=Param("thesis", C, choices=params.DEM_PARAMS, doc="named Luding set of params/dem.toml"),
+    phi_f=Param(None, N, 0.0, 1.0, lo_open=True, doc="Luding plasticity depth override (default: dem_params)"),
+    kc_over_k1=Param(None, N, 0.0, 10.0, doc="Luding adhesion stiffness ratio override (default: dem_params)"),
 )
-"""Defaults of every parameter (``None``: taken from ``params/`` or the schedule)."""
+"""Every parameter of a compaction run, declared once (``None`` defaults: taken from ``params/`` or the schedule)."""
+
+DEFAULTS = PARAMETERS.defaults
+"""Defaults of every parameter (what ``readParamsFromTable`` is given)."""
+
+CompactionConfig = make_dataclass(
+    "CompactionConfig",
+    PARAMETERS.fields({"formulation": str, "out": str, "n_particles": dict}) + [("solid_height", float), ("luding", dict)],
+    frozen=True,
+    namespace={"as_dict": lambda self: asdict(self),
+               "__doc__": "All inputs of one compaction run, SI units: :data:`PARAMETERS`, the nominal solid height [m] and "
+                          "the resolved Luding set per material (``k1``, ``kp``: the main material's)."},
+)
+CompactionConfig.__module__ = __name__
 
 
 def validate(raw: dict, source: str = SOURCE) -> CompactionConfig:
@@ -179,19 +135,14 @@ def _validate(raw: dict) -> CompactionConfig:
     -------
     CompactionConfig
     """
-    unknown = set(raw) - set(DEFAULTS)
-    if unknown:
-        k = sorted(unknown)[0]
-        _err(k, raw[k], f"parameters {sorted(DEFAULTS)}", "unknown parameter")
-    p = dict(DEFAULTS)
-    p.update(raw)
+    p = PARAMETERS.check(raw)
     forms = params.load_formulations()
     if p["formulation"] not in forms:
         _err("formulation", p["formulation"], f"one of {sorted(forms)}", "unknown formulation")
     form = forms[p["formulation"]]
     dem = params.load_dem()
     mats = params.load_materials()
-    schedule = _choice(p, "schedule", SCHEDULES)
+    schedule = p["schedule"]
     thesis = schedule == "thesis"
     for m in form.components:
         if mats[m].friction_angle is None:
@@ -200,54 +151,44 @@ def _validate(raw: dict) -> CompactionConfig:
             _err("psd", "thesis", f"'measured' for {m} (no [psd.{m}] in params/dem.toml)", "no thesis size spread for this material")
         if p["psd"] == "measured" and (mats[m].d10 is None or mats[m].d90 is None):
             _err("psd", "measured", f"'thesis' for {m} (no D10/D90 in params/materials.toml)", "no measured PSD for this material")
-    scale = _num(p, "scale", 0.0, 1.0, lo_open=True)
-    die_radius = _num(p, "die_radius", 0.0, 1e-2, lo_open=True, allow_none=True)
+    scale = p["scale"]
+    die_radius = p["die_radius"]
     if die_radius is None:
         die_radius = dem.die.radius * math.sqrt(scale)
-    sim_height = _num(p, "sim_height", 0.0, dem.die.height / 2, lo_open=True, allow_none=True)
+    sim_height = p["sim_height"]
+    if sim_height is not None and sim_height > dem.die.height / 2:
+        _err("sim_height", sim_height, Range(0.0, dem.die.height / 2, lo_open=True).text())
     if sim_height is None:
         sim_height = 1e-3  # Appendix A.2 script: particle count for a 1 mm high cylinder
-    pressure = _num(p, "pressure", 0.0, 2e9, lo_open=True, allow_none=True)
-    pressure = form.pressure if pressure is None else pressure
-    density_scale = _num(p, "density_scale", 1.0, 1e8, allow_none=True)
-    density_scale = (1.0 if thesis else 1e4) if density_scale is None else density_scale
+    pressure = form.pressure if p["pressure"] is None else p["pressure"]
+    density_scale = (1.0 if thesis else 1e4) if p["density_scale"] is None else p["density_scale"]
     n_particles = p["n_particles"]
     if n_particles is not None:
         if not isinstance(n_particles, dict) or set(n_particles) != set(form.components) or not all(isinstance(v, int) and v > 0 for v in n_particles.values()):
             _err("n_particles", n_particles, f"a dict of positive integers for {sorted(form.components)}", "bad particle counts")
-    max_i = _num(p, "max_inertial_number", 0.0, 1.0, lo_open=True)
-    load_i = _num(p, "load_inertial_number", 0.0, 1.0, lo_open=True)
+    max_i, load_i = p["max_inertial_number"], p["load_inertial_number"]
     if load_i > max_i:
         _err("load_inertial_number", load_i, f"(0, max_inertial_number = {max_i:g}]", "above the allowed inertial number")
-    convention = _choice(p, "pressure_convention", CONVENTIONS)
+    convention = p["pressure_convention"]
     h_s = nominal_solid_height(p["formulation"], scale, die_radius, n_particles)
-    load_speed = _num(p, "load_speed", 0.0, 10.0, lo_open=True, allow_none=True)
+    load_speed = p["load_speed"]
     if load_speed is None:
         load_speed = dem.punch.loading_speed if thesis else speed_for_inertial_number(load_i, p["formulation"], pressure, density_scale, h_s, convention)
-    unload_speed = _num(p, "unload_speed", 0.0, 20.0, lo_open=True, allow_none=True)
+    unload_speed = p["unload_speed"]
     unload_speed = (dem.punch.unloading_speed if thesis else 2.0 * load_speed) if unload_speed is None else unload_speed
-    damping = _num(p, "damping", 0.0, 1.0, hi_open=True, allow_none=True)
-    damping = dem.damping.compaction if damping is None else damping
-    settling = _num(p, "settling_steps", 0, 1e9, integer=True, allow_none=True)
+    damping = dem.damping.compaction if p["damping"] is None else p["damping"]
+    settling = p["settling_steps"]
     settling = (int(dem.timestep.settling_steps) if thesis else 0) if settling is None else settling
-    dt = _num(p, "dt", 0.0, 1e-3, lo_open=True, allow_none=True)
+    dt = p["dt"]
     if thesis and dt is None:
         dt = dem.timestep.compaction
-    voxel_res = _num(p, "voxel_resolution", 50, 2000, integer=True, allow_none=True)
-    voxel_res = int(dem.porosity.voxel_resolution) if voxel_res is None else voxel_res
-    curve_res = _num(p, "curve_voxel_resolution", 0, 2000, integer=True)
+    voxel_res = int(dem.porosity.voxel_resolution) if p["voxel_resolution"] is None else p["voxel_resolution"]
+    curve_res = p["curve_voxel_resolution"]
     if 0 < curve_res < 50:
         _err("curve_voxel_resolution", curve_res, "0 (off) or an integer in [50, 2000] (YADE's voxelPorosity refuses fewer than 50)")
-    shrink = _num(p, "voxel_box_shrink_d50", 0.0, 10.0, allow_none=True)
-    shrink = dem.porosity.box_shrink_d50 if shrink is None else shrink
-    state_format = _choice(p, "state_format", STATE_FORMATS)
-    dem_params = _choice(p, "dem_params", params.DEM_PARAMS)
-    overrides = {
-        "k1": _num(p, "k1", 0.0, 1e9, lo_open=True, allow_none=True),
-        "kp": _num(p, "kp", 0.0, 1e10, lo_open=True, allow_none=True),
-        "phi_f": _num(p, "phi_f", 0.0, 1.0, lo_open=True, allow_none=True),
-        "kc_over_k1": _num(p, "kc_over_k1", 0.0, 10.0, allow_none=True),
-    }
+    shrink = dem.porosity.box_shrink_d50 if p["voxel_box_shrink_d50"] is None else p["voxel_box_shrink_d50"]
+    dem_params = p["dem_params"]
+    overrides = {k: p[k] for k in ("k1", "kp", "phi_f", "kc_over_k1")}
     luding = {}
     for m in form.components:
         if dem_params == "calibrated" and m not in dem.luding_calibrated:
@@ -256,54 +197,27 @@ def _validate(raw: dict) -> CompactionConfig:
         if not luding[m]["k1"] < luding[m]["kp"]:
             bad = "k1" if overrides["k1"] is not None else "kp"
             _err(bad, luding[m][bad], f"k1 < kp (k1 = {luding[m]['k1']:g}, kp = {luding[m]['kp']:g} N/m for {m})", "the Luding law needs k1 < kp")
-    main = max(form.components, key=form.components.get)
-    k1, kp = luding[main]["k1"], luding[main]["kp"]
-    cfg = CompactionConfig(
-        formulation=p["formulation"],
-        out=str(p["out"] or f"runs/compact_{p['formulation']}"),
-        seed=_num(p, "seed", 0, 2**32 - 1, integer=True),
-        schedule=schedule,
-        scale=scale,
-        die_radius=die_radius,
-        sim_height=sim_height,
-        pressure=pressure,
-        pressure_convention=convention,
-        psd=_choice(p, "psd", PSDS),
-        density_scale=density_scale,
-        equal_time_scales=(not thesis) if p["equal_time_scales"] is None else _flag(p, "equal_time_scales"),
-        load_speed=load_speed,
-        unload_speed=unload_speed,
-        approach_speed=_num(p, "approach_speed", 0.0, 10.0, lo_open=True),
-        dt=dt,
-        dt_safety=_num(p, "dt_safety", 0.0, 1.0, lo_open=True),
-        damping=damping,
-        fill_solid_fraction=_num(p, "fill_solid_fraction", 0.05, 0.37),
-        settling_steps=settling,
-        relax_tol=_num(p, "relax_tol", 0.0, 1.0, lo_open=True),
-        relax_max_steps=_num(p, "relax_max_steps", 0, 1e8, integer=True),
-        relax_damping=_num(p, "relax_damping", 0.0, 1.0, hi_open=True),
-        relax_ke_fraction=_num(p, "relax_ke_fraction", 0.0, 1.0, lo_open=True),
-        check_every=_num(p, "check_every", 1, 1e6, integer=True),
-        record_every=_num(p, "record_every", 1, 1e8, integer=True),
-        curve_voxel_resolution=curve_res,
-        voxel_resolution=voxel_res,
-        voxel_box_shrink_d50=shrink,
-        max_inertial_number=max_i,
-        load_inertial_number=load_i,
-        solid_height=h_s,
-        approach_solid_fraction=_num(p, "approach_solid_fraction", 0.0, 0.64, lo_open=True),
-        touch_pressure_fraction=_num(p, "touch_pressure_fraction", 0.0, 0.5),
-        unload_force_fraction=_num(p, "unload_force_fraction", 0.0, 0.1),
-        threads=_num(p, "threads", 1, 64, integer=True),
-        state_format=state_format,
-        n_particles=n_particles,
-        k1=k1,
-        kp=kp,
-        dem_params=dem_params,
-        phi_f=overrides["phi_f"],
-        kc_over_k1=overrides["kc_over_k1"],
-        luding=luding,
-    )
+    main = form.main_material
+    cfg = CompactionConfig(**{
+        **p,
+        "out": str(p["out"] or f"runs/compact_{p['formulation']}"),
+        "die_radius": die_radius,
+        "sim_height": sim_height,
+        "pressure": pressure,
+        "density_scale": density_scale,
+        "equal_time_scales": (not thesis) if p["equal_time_scales"] is None else p["equal_time_scales"],
+        "load_speed": load_speed,
+        "unload_speed": unload_speed,
+        "dt": dt,
+        "damping": damping,
+        "settling_steps": settling,
+        "voxel_resolution": voxel_res,
+        "voxel_box_shrink_d50": shrink,
+        "solid_height": h_s,
+        "k1": luding[main]["k1"],
+        "kp": luding[main]["kp"],
+        "luding": luding,
+    })
     if cfg.record_every % cfg.check_every:
         _err("record_every", cfg.record_every, f"a multiple of check_every = {cfg.check_every}", "not a multiple")
     i_pred = predicted_inertial_number(cfg)

@@ -119,17 +119,14 @@ extended run finishes).  Either way only the parameters in
 from __future__ import annotations
 
 import math
-from dataclasses import asdict, dataclass
+from dataclasses import asdict, make_dataclass
 from pathlib import Path
 
 import params
 from liquid import regressions
 from measures.curves import MAX_REL_TOL
-from params.schema import ParameterError
+from params.schema import Declaration, Param, ParameterError
 from params.schema import bad_parameter as _err
-from params.schema import choice_parameter as _choice
-from params.schema import flag_parameter as _flag
-from params.schema import number_parameter as _num
 from runfolder.manifest import load_manifest
 
 SCHEMES = ("quasistatic", "realtime")
@@ -153,133 +150,91 @@ quasistatic 3: the relaxation also ends when the mean residual force is
 below ``relax_tol`` times the force floor (``relax_force_floor``).
 """
 
-DEFAULTS = dict(
-    state="runs/compact_PH101_e15",
-    out="",
-    liquid_mode="power_law",
-    z=None,
-    z_source="calibrated",
-    scheme="quasistatic",
-    fw_policy="initial",
-    fw_thesis_rules=False,
-    end_time=60.0,
-    stop="max",
-    stop_measure="front_face",
-    stop_hold=0.5,
-    stop_min_hold=None,
-    stop_rel_tol=MAX_REL_TOL,
-    snapshot_interval=2.0,
-    snapshot_times=(),
-    threads=1,
-    resume=False,
-    extend=False,
-    keep_checkpoint=True,
-    checkpoint_every=50,
-    voxel_resolution=100,
-    voxel_box_shrink_d50=None,
-    porosity_box="in_cylinder",
-    porosity_every=1,
-    cells_every=None,
-    wetted_porosity="cells",
-    # quasistatic
-    radius_step=0.01,
-    radius_step_minor=0.04,
-    front_step_d50=0.25,
-    dt_max=0.1,
-    dt_min=2.5e-4,
-    relax_tol=0.04,
-    relax_min_steps=20,
-    relax_max_steps=5000,
-    relax_chunk=25,
-    relax_damping=0.5,
-    relax_force_floor=0.1,
-    relax_mass="scaled",
-    dt_safety=0.45,
-    # realtime
-    rt_dt=1e-6,
-    update_steps=100000,
-    rt_damping=None,
-    rt_density_scale=None,
-    # safety
-    max_speed=5.0,
-    domain_margin=10.0,
-    vtk=True,
+N, I, C, F, V = "number", "integer", "choice", "flag", "value"
+PARAMETERS = Declaration(
+    state=Param("runs/compact_PH101_e15", V, doc="compaction run folder to reload (manifest.json and a state file)"),
+    out=Param("", V, doc="run folder (default: disintegrate_<formulation>_<liquid_mode>_<scheme> beside state)"),
+    liquid_mode=Param("power_law", C, choices=LIQUID_MODES, doc="front: Table 5.6 power law, or the chapter-6 model"),
+    z=Param(None, N, 0.0, 10.0, lo_open=True, doc="Carman-Kozeny factor of the model front (given: implies z_source = 'given')"),
+    z_source=Param("calibrated", C, choices=Z_SOURCES, doc="z from Table 6.4, the section 6.3.1 regressions, or given"),
+    scheme=Param("quasistatic", C, choices=SCHEMES, doc="quasi-static macro steps with relaxation, or the thesis's real time"),
+    fw_policy=Param("initial", C, choices=FW_POLICIES, doc="f_w (Eq. 5.6) from the compact, or recomputed every update"),
+    fw_thesis_rules=Param(False, F, doc="f_w with the appendix script's rules instead of the plain cap-area rule"),
+    end_time=Param(60.0, N, 0.0, 1e5, lo_open=True, unit="s", doc="physical time at which the run ends at the latest"),
+    stop=Param("max", C, choices=STOPS, doc="end once the swelling maximum has passed, or at end_time"),
+    stop_measure=Param("front_face", C, choices=STOP_MEASURES, doc="swelling the stop rule follows"),
+    stop_hold=Param(0.5, N, 0.0, 100.0, lo_open=True, doc="wait after the maximum, relative to t_max"),
+    stop_min_hold=Param(None, N, 0.0, 1e4, unit="s", doc="wait after the maximum at least (default: one swelling time)"),
+    stop_rel_tol=Param(MAX_REL_TOL, N, 0.0, 0.5, doc="relative tolerance of the swelling maximum"),
+    snapshot_interval=Param(2.0, N, 0.0, 1e5, unit="s", doc="snapshot every this physical time (0: only first and last)"),
+    snapshot_times=Param((), V, unit="s", doc="extra snapshot times"),
+    threads=Param(1, I, 1, 64, doc="threads YADE runs on (fixed at start-up: yade -j)"),
+    resume=Param(False, F, doc="continue an interrupted run from its newest checkpoint"),
+    extend=Param(False, F, doc="continue a finished run from its kept checkpoint"),
+    keep_checkpoint=Param(True, F, doc="keep the last checkpoint of a finished run (so that it can be extended)"),
+    checkpoint_every=Param(50, I, 1, 1e6, doc="checkpoint every this many updates"),
+    voxel_resolution=Param(100, I, 50, 1000, doc="voxelPorosity resolution"),
+    voxel_box_shrink_d50=Param(None, N, 0.0, 10.0, doc="voxel box shrink per face, in main-material D50 (default: the compact's)"),
+    porosity_box=Param("in_cylinder", C, choices=POROSITY_BOXES, doc="voxel porosity inside the tablet, or in the thesis's box"),
+    porosity_every=Param(1, I, 0, 1e6, doc="voxel porosity every this many updates (0: never)"),
+    cells_every=Param(None, I, 0, 1e6, doc="pore cells every this many updates (default: 1 with the model front, else 5)"),
+    wetted_porosity=Param("cells", C, choices=WETTED_POROSITY, doc="porosity of the wetted part from the pore cells or voxels"),
+    radius_step=Param(0.01, N, 0.0, 0.5, lo_open=True, doc="macro-step bound: relative radius change of a main-material particle"),
+    radius_step_minor=Param(0.04, N, 0.0, 0.5, lo_open=True, allow_none=True,
+                            doc="macro-step bound of the minor materials (None: radius_step)"),
+    front_step_d50=Param(0.25, N, 0.0, 20.0, lo_open=True, doc="macro-step bound: front advance, in main-material D50"),
+    dt_max=Param(0.1, N, 0.0, 100.0, lo_open=True, unit="s", doc="macro-step bound: physical time"),
+    dt_min=Param(2.5e-4, N, 0.0, 100.0, lo_open=True, unit="s", doc="shortest macro step"),
+    relax_tol=Param(0.04, N, 0.0, 1.0, lo_open=True, doc="relaxation ends below this unbalanced force"),
+    relax_min_steps=Param(20, I, 0, 1e7, doc="DEM steps of a relaxation at least"),
+    relax_max_steps=Param(5000, I, 1, 1e8, doc="DEM steps of a relaxation at most"),
+    relax_chunk=Param(25, I, 1, 1e5, doc="DEM steps between the relaxation's convergence tests"),
+    relax_damping=Param(0.5, N, 0.0, 0.99, doc="local damping of the relaxation"),
+    relax_force_floor=Param(0.1, N, 0.0, 1.0, doc="force floor of the relaxation, relative to the compact's mean contact force"),
+    relax_mass=Param("scaled", C, choices=RELAX_MASSES, doc="numerical masses of the relaxation"),
+    dt_safety=Param(0.45, N, 0.0, 1.0, lo_open=True, doc="DEM step as a fraction of sqrt(m_min / kp)"),
+    rt_dt=Param(1e-6, N, 0.0, 1e-3, lo_open=True, unit="s", doc="real-time scheme: DEM step (physical time)"),
+    update_steps=Param(100000, I, 1, 1e9, doc="real-time scheme: DEM steps between radius updates"),
+    rt_damping=Param(None, N, 0.0, 0.99, doc="real-time scheme: local damping (default: Table 5.5 / 5.7 by front)"),
+    rt_density_scale=Param(None, N, 1.0, 1e9, doc="real-time scheme: one density factor instead of 3 / (4 r)"),
+    max_speed=Param(5.0, N, 0.0, 1e3, lo_open=True, unit="m/s", doc="a faster particle stops the run (exploding packing)"),
+    domain_margin=Param(10.0, N, 0.5, 100.0, doc="domain around the tablet, in tablet sizes"),
+    vtk=Param(True, F, doc="write VTK files of the snapshots"),
 )
-"""Defaults of every parameter (``None``: taken from ``params/`` or the compaction run)."""
+"""Every parameter of a disintegration run, declared once (``None`` defaults: taken from ``params/`` or the compaction run)."""
+
+DEFAULTS = PARAMETERS.defaults
+"""Defaults of every parameter (what ``readParamsFromTable`` is given)."""
 
 
-@dataclass(frozen=True)
-class DisintegrationConfig:
-    """All inputs of one disintegration run, SI units."""
-
-    state: str
-    state_file: str
-    out: str
-    formulation: str
-    liquid_mode: str
-    z: float | None
-    z_source: str
-    scheme: str
-    fw_policy: str
-    fw_thesis_rules: bool
-    end_time: float
-    stop: str
-    stop_measure: str
-    stop_hold: float
-    stop_min_hold: float | None
-    stop_rel_tol: float
-    snapshot_interval: float
-    snapshot_times: tuple
-    threads: int
-    resume: bool
-    extend: bool
-    keep_checkpoint: bool
-    checkpoint_every: int
-    voxel_resolution: int
-    voxel_box_shrink_d50: float
-    porosity_box: str
-    porosity_every: int
-    cells_every: int
-    wetted_porosity: str
-    radius_step: float
-    radius_step_minor: float | None
-    front_step_d50: float
-    dt_max: float
-    dt_min: float
-    relax_tol: float
-    relax_min_steps: int
-    relax_max_steps: int
-    relax_chunk: int
-    relax_damping: float
-    relax_force_floor: float
-    relax_mass: str
-    dt_safety: float
-    rt_dt: float
-    update_steps: int
-    rt_damping: float
-    rt_density_scale: float | None
-    max_speed: float
-    domain_margin: float
-    vtk: bool
-
-    def as_dict(self) -> dict:
-        d = asdict(self)
-        d["snapshot_times"] = list(self.snapshot_times)
-        return d
-
-    def halved(self, what: str) -> dict:
-        """Parameters of the convergence checks: ``"step"`` halves every macro-step bound, ``"tol"`` the relaxation tolerance."""
-        d = self.as_dict()
-        if what == "step":
-            d.update(radius_step=self.radius_step / 2, radius_step_minor=None if self.radius_step_minor is None else self.radius_step_minor / 2, front_step_d50=self.front_step_d50 / 2, dt_max=self.dt_max / 2, dt_min=self.dt_min / 2)
-        elif what == "tol":
-            d.update(relax_tol=self.relax_tol / 2)
-        else:
-            raise ValueError(f"what must be 'step' or 'tol', got {what!r}")
-        return d
+def _as_dict(self) -> dict:
+    d = asdict(self)
+    d["snapshot_times"] = list(self.snapshot_times)
+    return d
 
 
+def _halved(self, what: str) -> dict:
+    """Parameters of the convergence checks: ``"step"`` halves every macro-step bound, ``"tol"`` the relaxation tolerance."""
+    d = self.as_dict()
+    if what == "step":
+        minor = None if self.radius_step_minor is None else self.radius_step_minor / 2
+        d.update(radius_step=self.radius_step / 2, radius_step_minor=minor, front_step_d50=self.front_step_d50 / 2,
+                 dt_max=self.dt_max / 2, dt_min=self.dt_min / 2)
+    elif what == "tol":
+        d.update(relax_tol=self.relax_tol / 2)
+    else:
+        raise ValueError(f"what must be 'step' or 'tol', got {what!r}")
+    return d
 
+
+DisintegrationConfig = make_dataclass(
+    "DisintegrationConfig",
+    [("state_file", str), ("formulation", str)] + PARAMETERS.fields({"snapshot_times": tuple, "state": str, "out": str}),
+    frozen=True,
+    namespace={"as_dict": _as_dict, "halved": _halved,
+               "__doc__": "All inputs of one disintegration run, SI units: :data:`PARAMETERS`, the compact's state file and formulation."},
+)
+DisintegrationConfig.__module__ = __name__
 
 
 def find_state_file(folder: Path) -> Path | None:
@@ -333,12 +288,7 @@ def validate(raw: dict, source: str = SOURCE) -> DisintegrationConfig:
 
 
 def _validate(raw: dict) -> DisintegrationConfig:
-    unknown = set(raw) - set(DEFAULTS)
-    if unknown:
-        k = sorted(unknown)[0]
-        _err(k, raw[k], f"parameters {sorted(DEFAULTS)}", "unknown parameter")
-    p = dict(DEFAULTS)
-    p.update(raw)
+    p = PARAMETERS.check(raw)
     if not isinstance(p["state"], (str, Path)) or not str(p["state"]):
         _err("state", p["state"], "the path of a compaction run folder", "expected a path")
     folder = Path(p["state"]).resolve()
@@ -349,12 +299,11 @@ def _validate(raw: dict) -> DisintegrationConfig:
     if state_file is None:
         _err("state", str(p["state"]), "a folder holding state.xml / .xml.bz2 / .yade.gz", "no state file")
     formulation = man["parameters"]["formulation"]
-    liquid_mode = _choice(p, "liquid_mode", LIQUID_MODES)
+    liquid_mode = p["liquid_mode"]
     liq = params.load_liquid()
     if liquid_mode == "power_law" and formulation not in liq.power_law:
         _err("liquid_mode", "power_law", f"'model' (Table 5.6 has power laws for {sorted(liq.power_law)})", f"no power law for {formulation}")
-    z_source = _choice(p, "z_source", Z_SOURCES)
-    z = _num(p, "z", 0.0, 10.0, lo_open=True, allow_none=True)
+    z, z_source = p["z"], p["z_source"]
     if z_source == "given" and z is None:
         _err("z", None, "a number in (0, 10] when z_source = 'given'", "missing")
     if z is not None and z_source != "given":
@@ -362,12 +311,11 @@ def _validate(raw: dict) -> DisintegrationConfig:
     if liquid_mode == "model" and z is None:
         form = params.load_formulation(formulation)
         z = z_for(formulation, z_source, form.experimental_porosity)
-    scheme = _choice(p, "scheme", SCHEMES)
     dem = params.load_dem()
-    rt_damping = _num(p, "rt_damping", 0.0, 0.99, allow_none=True)
+    rt_damping = p["rt_damping"]
     if rt_damping is None:
         rt_damping = dem.damping.swelling_model if liquid_mode == "model" else dem.damping.swelling_power_law
-    shrink = _num(p, "voxel_box_shrink_d50", 0.0, 10.0, allow_none=True)
+    shrink = p["voxel_box_shrink_d50"]
     if shrink is None:
         shrink = float(man["parameters"].get("voxel_box_shrink_d50", dem.porosity.box_shrink_d50))
     h_tab = man.get("results", {}).get("tablet_height_m")
@@ -379,7 +327,7 @@ def _validate(raw: dict) -> DisintegrationConfig:
                 f"a value below {h_tab / (2 * d50):.3g} for this tablet ({h_tab * 1e6:.0f} um thick, D50 = {d50 * 1e6:.0f} um)",
                 "the shrunk voxel box would be empty",
             )
-    cells_every = _num(p, "cells_every", 0, 1e6, integer=True, allow_none=True)
+    cells_every = p["cells_every"]
     if cells_every is None:
         cells_every = 1 if liquid_mode == "model" else 5
     if liquid_mode == "model" and cells_every != 1:
@@ -387,58 +335,20 @@ def _validate(raw: dict) -> DisintegrationConfig:
     snaps = p["snapshot_times"]
     if not isinstance(snaps, (list, tuple)) or not all(isinstance(t, (int, float)) and not isinstance(t, bool) and 0 <= t for t in snaps):
         _err("snapshot_times", snaps, "a list of times >= 0 [s]", "bad list")
-    out = p["out"] or str(folder.parent / f"disintegrate_{formulation}_{liquid_mode}_{scheme}")
-    cfg = DisintegrationConfig(
-        state=str(folder),
-        state_file=str(state_file),
-        out=str(out),
-        formulation=formulation,
-        liquid_mode=liquid_mode,
-        z=z,
-        z_source=z_source,
-        scheme=scheme,
-        fw_policy=_choice(p, "fw_policy", FW_POLICIES),
-        fw_thesis_rules=_flag(p, "fw_thesis_rules"),
-        end_time=_num(p, "end_time", 0.0, 1e5, lo_open=True),
-        stop=_choice(p, "stop", STOPS),
-        stop_measure=_choice(p, "stop_measure", STOP_MEASURES),
-        stop_hold=_num(p, "stop_hold", 0.0, 100.0, lo_open=True),
-        stop_min_hold=_num(p, "stop_min_hold", 0.0, 1e4, allow_none=True),
-        stop_rel_tol=_num(p, "stop_rel_tol", 0.0, 0.5),
-        snapshot_interval=_num(p, "snapshot_interval", 0.0, 1e5),
-        snapshot_times=tuple(sorted(float(t) for t in snaps)),
-        threads=_num(p, "threads", 1, 64, integer=True),
-        resume=_flag(p, "resume"),
-        extend=_flag(p, "extend"),
-        keep_checkpoint=_flag(p, "keep_checkpoint"),
-        checkpoint_every=_num(p, "checkpoint_every", 1, 1e6, integer=True),
-        voxel_resolution=_num(p, "voxel_resolution", 50, 1000, integer=True),
-        voxel_box_shrink_d50=shrink,
-        porosity_box=_choice(p, "porosity_box", POROSITY_BOXES),
-        porosity_every=_num(p, "porosity_every", 0, 1e6, integer=True),
-        cells_every=cells_every,
-        wetted_porosity=_choice(p, "wetted_porosity", WETTED_POROSITY),
-        radius_step=_num(p, "radius_step", 0.0, 0.5, lo_open=True),
-        radius_step_minor=_num(p, "radius_step_minor", 0.0, 0.5, lo_open=True, allow_none=True),
-        front_step_d50=_num(p, "front_step_d50", 0.0, 20.0, lo_open=True),
-        dt_max=_num(p, "dt_max", 0.0, 100.0, lo_open=True),
-        dt_min=_num(p, "dt_min", 0.0, 100.0, lo_open=True),
-        relax_tol=_num(p, "relax_tol", 0.0, 1.0, lo_open=True),
-        relax_min_steps=_num(p, "relax_min_steps", 0, 1e7, integer=True),
-        relax_max_steps=_num(p, "relax_max_steps", 1, 1e8, integer=True),
-        relax_chunk=_num(p, "relax_chunk", 1, 1e5, integer=True),
-        relax_damping=_num(p, "relax_damping", 0.0, 0.99),
-        relax_force_floor=_num(p, "relax_force_floor", 0.0, 1.0),
-        relax_mass=_choice(p, "relax_mass", RELAX_MASSES),
-        dt_safety=_num(p, "dt_safety", 0.0, 1.0, lo_open=True),
-        rt_dt=_num(p, "rt_dt", 0.0, 1e-3, lo_open=True),
-        update_steps=_num(p, "update_steps", 1, 1e9, integer=True),
-        rt_damping=rt_damping,
-        rt_density_scale=_num(p, "rt_density_scale", 1.0, 1e9, allow_none=True),
-        max_speed=_num(p, "max_speed", 0.0, 1e3, lo_open=True),
-        domain_margin=_num(p, "domain_margin", 0.5, 100.0),
-        vtk=_flag(p, "vtk"),
-    )
+    out = p["out"] or str(folder.parent / f"disintegrate_{formulation}_{liquid_mode}_{p['scheme']}")
+    cfg = DisintegrationConfig(**{
+        **p,
+        "state": str(folder),
+        "state_file": str(state_file),
+        "out": str(out),
+        "formulation": formulation,
+        "z": z,
+        "z_source": z_source,
+        "rt_damping": rt_damping,
+        "voxel_box_shrink_d50": shrink,
+        "cells_every": cells_every,
+        "snapshot_times": tuple(sorted(float(t) for t in snaps)),
+    })
     if cfg.dt_min > cfg.dt_max:
         _err("dt_min", cfg.dt_min, f"at most dt_max = {cfg.dt_max} s", "inconsistent")
     if cfg.relax_min_steps > cfg.relax_max_steps:

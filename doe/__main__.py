@@ -71,7 +71,7 @@ def main(argv=None) -> int:
         print(f"error: {exc}", file=sys.stderr)
         return 2
     if args.cmd == "expand":
-        from .sweep import expand
+        from .points import expand
 
         for p in expand(spec):
             print(f"{p.id:24s} {p.info['formulation']:11s} particles {p.info['particles']} z {p.info['z']:.5f} ({p.info['z_method']}) prior {p.info['pressure_prior_Pa'] / 1e6:.0f} MPa")
@@ -79,7 +79,7 @@ def main(argv=None) -> int:
         return 0
     if args.cmd == "tables":
         from .backends import write_manual_tables
-        from .sweep import expand
+        from .points import expand
 
         for p in write_manual_tables(spec, expand(spec), args.out or f"runs/doe_{spec.name}", args.table_dir):
             print(f"wrote {p}")

@@ -11,7 +11,7 @@ Dask (``backend="dask"``)
     project at the same paths (a shared file system) and have ``yade`` installed.  Every
     YADE process is started through :mod:`launch.loopback` (its prompt and XMLRPC server
     would otherwise listen on all interfaces).  Each
-    point is one task (:func:`doe.sweep.run_point`); a worker that dies fails that point
+    point is one task (:func:`doe.runner.run_point`); a worker that dies fails that point
     only.  SLURM clusters through dask-jobqueue: see ``docs/doe.md``.
 yade-batch (``backend="yade-batch"``)
     Rounds: each round writes the next job of every unfinished point into yade-batch
@@ -37,7 +37,8 @@ from pathlib import Path
 from runfolder.files import PROJECT_ROOT, write_text
 from launch.process import YADE_SCRIPTS, batch_command, table_value
 
-from .sweep import PointRun, _finish_status, point_complete, read_status, run_point, write_status
+from .runner import run_point
+from .state import PointRun, finish_status, point_complete, read_status, write_status
 
 
 
@@ -203,7 +204,7 @@ def run_yade_batch(points, out, progress, jobs=2, threads=1, table_dir=None, tim
     for pid, run in runs.items():
         t = run.next_task()
         if t is None:  # cannot happen for incomplete points, but keep the state machine honest
-            results.append(_finish_status(run, t0[pid], skipped=False))
+            results.append(finish_status(run, t0[pid], skipped=False))
             progress.set(pid, results[-1]["state"], wall_s=0.0)
         else:
             tasks[pid] = t
@@ -240,7 +241,7 @@ def run_yade_batch(points, out, progress, jobs=2, threads=1, table_dir=None, tim
                         tasks[pid] = nxt
                         continue
                 del tasks[pid]
-                r = _finish_status(runs[pid], t0[pid], skipped=False)
+                r = finish_status(runs[pid], t0[pid], skipped=False)
                 results.append(r)
                 progress.set(pid, r["state"], wall_s=r["wall_s"])
     return results

@@ -31,7 +31,8 @@ from runfolder.files import write_csv
 
 from runfolder.manifest import finished_manifest
 
-from .sweep import load_points, read_status
+from .points import load_points
+from .state import read_status
 
 NAN = float("nan")
 PS_KEYS = ("min_ps_ratio",)  # analysis.summary.run_summary key of the minimum PS/PS0 behind the front

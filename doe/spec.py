@@ -43,9 +43,11 @@ from pathlib import Path
 from types import MappingProxyType
 from typing import Mapping
 
-from params.schema import ParameterError, fail
+from params.schema import ParameterError, Range, fail
 
 from runfolder.files import PROJECT_ROOT
+
+from .points import expand, formulation_for
 
 DOE_DIR = PROJECT_ROOT / "params" / "doe"
 
@@ -147,15 +149,11 @@ def _unknown(path, table: dict, allowed, prefix: str) -> None:
 
 
 def _number(path, key, v, lo=None, hi=None, lo_open=False, hi_open=False, integer=False) -> float:
-    left = "(" if (lo is None or lo_open) else "["
-    right = ")" if (hi is None or hi_open) else "]"
-    rng = f"{'an integer' if integer else 'a number'} in {left}{'-inf' if lo is None else f'{lo:g}'}, {'inf' if hi is None else f'{hi:g}'}{right}"
-    if isinstance(v, bool) or not isinstance(v, (int, float)) or not math.isfinite(v):
-        fail(path, key, v, "expected a number", rng)
-    if (lo is not None and (v < lo or (lo_open and v == lo))) or (hi is not None and (v > hi or (hi_open and v == hi))):
-        fail(path, key, v, "out of range", rng)
-    if integer and v != int(v):
-        fail(path, key, v, "expected an integer", rng)
+    """``v`` checked against the :class:`params.schema.Range` ``lo``..``hi``; errors name the file and key."""
+    rng = Range(lo, hi, lo_open, hi_open, integer)
+    problem = rng.problem(v)
+    if problem:
+        fail(path, key, v, problem, rng.text())
     return int(v) if integer else float(v)
 
 
@@ -364,7 +362,6 @@ def load_spec(path) -> DoESpec:
 def _check_points(spec: DoESpec) -> None:
     """Every level combination must map to a formulation, a z and valid compaction parameters."""
     from . import zfactor
-    from .sweep import expand
 
     path = spec.path
     for c in spec.factors["c_ccs"]:
@@ -406,32 +403,3 @@ def _check_disintegration(spec: DoESpec) -> None:
     if extra:
         fail(spec.path, f"disintegration.{extra[0]}", spec.disintegration[extra[0]], "unknown disintegrate.py parameter", f"one of {sorted(known - DISINTEGRATION_OWNED)}")
 
-
-# --------------------------------------------------------------------------- formulations
-
-def formulation_for(c_ccs: float, eps0: float) -> str:
-    """The formulation of ``params/formulations.toml`` with CCS mass fraction ``c_ccs``.
-
-    Several formulations share a composition (``PH101_e10/e15/e22``): the one whose
-    nominal porosity is closest to ``eps0`` is taken (its name selects Table 6.4's z).
-
-    Parameters
-    ----------
-    c_ccs : float
-        CCS mass fraction [-].
-    eps0 : float
-        Target porosity [-].
-
-    Raises
-    ------
-    params.ParameterError
-        If no formulation has that CCS content.
-    """
-    import params
-
-    forms = params.load_formulations()
-    match = [f for f in forms.values() if abs(f.c_ccs - c_ccs) < 1e-9 and set(f.components) <= {"PH101", "CCS"}]
-    if not match:
-        have = sorted({round(100 * f.c_ccs, 6) for f in forms.values()})
-        raise ParameterError(f"no PH101/CCS formulation with c_CCS = {100 * c_ccs:g} % (have {have} %); add one to params/formulations.toml")
-    return min(match, key=lambda f: (abs(f.porosity - eps0), f.name)).name

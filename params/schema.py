@@ -47,6 +47,48 @@ class ParameterError(ValueError):
 
 
 @dataclass(frozen=True)
+class Range:
+    """The allowed values of a number: the one range check of the project (TOML tables, run
+    parameters, DoE specs).
+
+    Parameters
+    ----------
+    lo, hi : float, optional
+        Bounds; ``None`` for unbounded.
+    lo_open, hi_open : bool
+        Whether the bounds are excluded.
+    integer : bool
+        Whether the value must be a whole number.
+    """
+
+    lo: float | None = None
+    hi: float | None = None
+    lo_open: bool = False
+    hi_open: bool = False
+    integer: bool = False
+
+    def text(self) -> str:
+        """``number in (0, 0.5]``, ``integer in [1, 64]``."""
+        lo = "-inf" if self.lo is None else f"{self.lo:g}"
+        hi = "inf" if self.hi is None else f"{self.hi:g}"
+        left = "(" if (self.lo is None or self.lo_open) else "["
+        right = ")" if (self.hi is None or self.hi_open) else "]"
+        return f"{'integer' if self.integer else 'number'} in {left}{lo}, {hi}{right}"
+
+    def problem(self, v) -> str | None:
+        """Why ``v`` is not allowed (``"expected a number"``, ``"out of range"``), or ``None``."""
+        if isinstance(v, bool) or not isinstance(v, (int, float)) or not math.isfinite(v):
+            return "expected a number"
+        if self.lo is not None and (v < self.lo or (self.lo_open and v == self.lo)):
+            return "out of range"
+        if self.hi is not None and (v > self.hi or (self.hi_open and v == self.hi)):
+            return "out of range"
+        if self.integer and v != int(v):
+            return "out of range"
+        return None
+
+
+@dataclass(frozen=True)
 class Field:
     """One key of a table.
 
@@ -72,26 +114,15 @@ class Field:
     required: bool = True
     integer: bool = False
 
+    @property
+    def range(self) -> Range:
+        return Range(self.lo, self.hi, self.lo_open, self.hi_open, self.integer)
+
     def range_text(self) -> str:
-        if self.dim == "text":
-            return "a non-empty string"
-        lo = "-inf" if self.lo is None else f"{self.lo:g}"
-        hi = "inf" if self.hi is None else f"{self.hi:g}"
-        left = "(" if (self.lo is None or self.lo_open) else "["
-        right = ")" if (self.hi is None or self.hi_open) else "]"
-        kind = "integer" if self.integer else "number"
-        return f"{kind} in {left}{lo}, {hi}{right} (SI)"
+        return "a non-empty string" if self.dim == "text" else f"{self.range.text()} (SI)"
 
     def accepts(self, v: float) -> bool:
-        if not math.isfinite(v):
-            return False
-        if self.lo is not None and (v < self.lo or (self.lo_open and v == self.lo)):
-            return False
-        if self.hi is not None and (v > self.hi or (self.hi_open and v == self.hi)):
-            return False
-        if self.integer and v != int(v):
-            return False
-        return True
+        return self.range.problem(v) is None
 
 
 POSITIVE = dict(lo=0.0, lo_open=True)
@@ -193,8 +224,10 @@ def parse_table(path, prefix: str, raw, schema: dict[str, Field]) -> dict:
 
 
 # --------------------------------------------------------------------------- run parameters
-# Checks shared by the run configurations (compaction/config.py, disintegration/config.py):
-# a readParamsFromTable value by name, with the error naming key, value and allowed range.
+# The parameters of a run (compaction/config.py, disintegration/config.py): each declared once, as a
+# Param in a Declaration, with its default, kind, range, unit and meaning; the defaults, the config
+# dataclass's fields and the checks of single values all follow from it (the HOOMD pattern).
+# Checks that involve several parameters or the parameter tables stay in the config modules.
 
 
 def bad_parameter(key, value, allowed, problem="out of range"):
@@ -202,36 +235,102 @@ def bad_parameter(key, value, allowed, problem="out of range"):
     raise ParameterError(f"{key} = {value!r}: {problem}; allowed: {allowed}")
 
 
-def number_parameter(p, key, lo=None, hi=None, lo_open=False, hi_open=False, integer=False, allow_none=False):
-    """``p[key]`` as a finite float (or int) within the given bounds; ``None`` passes if ``allow_none``."""
-    v = p[key]
-    if v is None and allow_none:
-        return None
-    if isinstance(v, bool) or not isinstance(v, (int, float)) or not math.isfinite(v):
-        bad_parameter(key, v, "a finite number", "expected a number")
-    left = "(" if (lo is None or lo_open) else "["
-    right = ")" if (hi is None or hi_open) else "]"
-    rng = f"{'integer' if integer else 'number'} in {left}{'-inf' if lo is None else lo}, {'inf' if hi is None else hi}{right}"
-    if lo is not None and (v < lo or (lo_open and v == lo)):
-        bad_parameter(key, v, rng)
-    if hi is not None and (v > hi or (hi_open and v == hi)):
-        bad_parameter(key, v, rng)
-    if integer and v != int(v):
-        bad_parameter(key, v, rng)
-    return int(v) if integer else float(v)
+KINDS = ("number", "integer", "choice", "flag", "value")
 
 
-def choice_parameter(p, key, choices):
-    """``p[key]`` if it is one of ``choices``."""
-    v = p[key]
-    if v not in choices:
-        bad_parameter(key, v, f"one of {list(choices)}", "unknown value")
-    return v
+@dataclass(frozen=True)
+class Param:
+    """One run parameter.
+
+    Parameters
+    ----------
+    default
+        Value when the run does not give it; ``None`` means "derived" (from ``params/`` or other
+        parameters, by the config module) and is then always accepted (as it is with ``allow_none``).
+    kind : str
+        ``"number"``, ``"integer"`` (with :class:`Range` ``lo``..``hi``), ``"choice"`` (one of
+        ``choices``), ``"flag"`` (0/1/True/False) or ``"value"`` (checked by the config module).
+    unit : str
+        SI unit of the value (``""`` for dimensionless or text).
+    doc : str
+        What it sets.
+    """
+
+    default: object
+    kind: str = "number"
+    lo: float | None = None
+    hi: float | None = None
+    lo_open: bool = False
+    hi_open: bool = False
+    choices: tuple = ()
+    allow_none: bool = False
+    unit: str = ""
+    doc: str = ""
+
+    def __post_init__(self):
+        if self.kind not in KINDS:
+            raise ValueError(f"kind must be one of {KINDS}, got {self.kind!r}")
+
+    @property
+    def range(self) -> Range:
+        return Range(self.lo, self.hi, self.lo_open, self.hi_open, self.kind == "integer")
+
+    def check(self, key: str, v):
+        """``v`` checked (int for integers, float for numbers, bool for flags); raises :class:`ParameterError`."""
+        if v is None and (self.default is None or self.allow_none):
+            return None
+        if self.kind in ("number", "integer"):
+            problem = self.range.problem(v)
+            if problem == "expected a number":
+                bad_parameter(key, v, "a finite number", problem)
+            if problem:
+                bad_parameter(key, v, self.range.text(), problem)
+            return int(v) if self.kind == "integer" else float(v)
+        if self.kind == "choice":
+            if v not in self.choices:
+                bad_parameter(key, v, f"one of {list(self.choices)}", "unknown value")
+            return v
+        if self.kind == "flag":
+            if v in (0, 1, True, False) and not isinstance(v, float):
+                return bool(v)
+            bad_parameter(key, v, "0, 1, True or False", "expected a flag")
+        return v
 
 
-def flag_parameter(p, key):
-    """``p[key]`` as a bool; accepts 0, 1, True or False (a yade-batch table writes 0/1)."""
-    v = p[key]
-    if v in (0, 1, True, False) and not isinstance(v, float):
-        return bool(v)
-    bad_parameter(key, v, "0, 1, True or False", "expected a flag")
+class Declaration:
+    """The parameters of one kind of run, in order: ``Declaration(name=Param(...), ...)``."""
+
+    def __init__(self, **declared: Param):
+        self.params = dict(declared)
+
+    @property
+    def defaults(self) -> dict:
+        """Every parameter's default (what ``readParamsFromTable`` is given)."""
+        return {k: p.default for k, p in self.params.items()}
+
+    def __iter__(self):
+        return iter(self.params)
+
+    def __getitem__(self, key) -> Param:
+        return self.params[key]
+
+    def check(self, raw: dict) -> dict:
+        """All parameters: ``raw`` over the defaults, each value checked by its :class:`Param`.
+
+        Raises
+        ------
+        ParameterError
+            An unknown parameter, or a value outside its kind or range (the first in declaration order).
+        """
+        unknown = set(raw) - set(self.params)
+        if unknown:
+            k = sorted(unknown)[0]
+            bad_parameter(k, raw[k], f"parameters {sorted(self.params)}", "unknown parameter")
+        merged = {**self.defaults, **raw}
+        return {k: p.check(k, merged[k]) for k, p in self.params.items()}
+
+    def fields(self, types: dict | None = None) -> list[tuple]:
+        """``(name, type)`` of every parameter, for ``dataclasses.make_dataclass``."""
+        types = types or {}
+        kind_type = {"number": float, "integer": int, "choice": str, "flag": bool, "value": object}
+        return [(k, types.get(k, kind_type[p.kind])) for k, p in self.params.items()]

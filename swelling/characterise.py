@@ -44,7 +44,9 @@ from pathlib import Path
 import numpy as np
 import pandas as pd
 
-from . import fitting, imaging
+from runfolder.files import atomic_open, write_csv
+
+from . import fitting, frames, imaging, segmentation
 from .model import RHO_WATER
 
 EXIT_ERROR = 2
@@ -162,7 +164,7 @@ def build_parser():
     add("--out", required=True, type=Path, metavar="DIR", help="output directory")
     scale = p.add_mutually_exclusive_group(required=True)
     scale.add_argument(
-        "--magnification", type=int, choices=sorted(imaging.MAGNIFICATION_FOV_UM),
+        "--magnification", type=int, choices=sorted(frames.MAGNIFICATION_FOV_UM),
         help="objective magnification (pixel size from the Appendix A.1 table)",
     )  # fmt: skip
     scale.add_argument("--pixel-size", type=_positive(float), metavar="UM", help="isotropic pixel size [um]")
@@ -178,12 +180,12 @@ def build_parser():
     add("--density", type=_positive(float), metavar="KG_M3", help="true density of the dry particle [kg/m^3]")
     add("--liquid-density", type=_positive(float), default=RHO_WATER, metavar="KG_M3",
         help="liquid density [kg/m^3] (default 1000)")  # fmt: skip
-    add("--method", choices=imaging.METHODS, default="auto",
+    add("--method", choices=segmentation.METHODS, default="auto",
         help="binarisation (default auto: threshold above --size-threshold, else edges)")  # fmt: skip
     add("--size-threshold", type=_positive(float), default=250.0, metavar="UM",
         help="equivalent diameter above which auto thresholds [um] (default 250)")  # fmt: skip
     add("--bright-particle", action="store_true", help="particle brighter than the background")
-    add("--denoise", choices=imaging.DENOISERS, default="nl_means", help="denoising filter (default nl_means)")
+    add("--denoise", choices=segmentation.DENOISERS, default="nl_means", help="denoising filter (default nl_means)")
     add("--overlay-frames", default="first,last", metavar="LIST",
         help="comma-separated frame numbers, 'first', 'last', or 'none' (default first,last)")  # fmt: skip
     return p
@@ -251,7 +253,7 @@ def _save_fit_plots(out, tracks, names, per, joint):
         for j, (key, title) in enumerate(keys):
             _draw_fits(fig.add_subplot(1, len(keys), j + 1), tracks, names, per[key], key, joint[key], title)
         fig.tight_layout()
-        with imaging.atomic_write(out / filename, "wb") as fh:
+        with atomic_open(out / filename, "wb") as fh:
             fig.savefig(fh, format="png")
 
 
@@ -344,7 +346,7 @@ def measure_inputs(args, options, overlay_frames):
                 options=options,
                 overlay_frames=overlay_frames,
             )
-        except imaging.ImagingError as exc:
+        except frames.ImagingError as exc:
             raise CharacterisationError(str(exc)) from None
         missing = {k for k in overlay_frames if not isinstance(k, str)} - set(track.overlays)
         if missing:
@@ -435,7 +437,7 @@ def run(args):
     material = resolve_material(args)
     if args.stop_frame is not None and args.stop_frame <= args.start_frame:
         raise CharacterisationError("--stop-frame must be larger than --start-frame")
-    options = imaging.SegmentationOptions(
+    options = segmentation.SegmentationOptions(
         method=args.method,
         size_threshold_um=args.size_threshold,
         dark_particle=not args.bright_particle,
@@ -470,11 +472,11 @@ def run(args):
     out = Path(args.out)
     try:
         out.mkdir(parents=True, exist_ok=True)
-        imaging.write_csv(radius, out / "radius.csv")
-        with imaging.atomic_write(out / "fit.json", "w") as fh:
+        write_csv(out / "radius.csv", radius)
+        with atomic_open(out / "fit.json", "w") as fh:
             json.dump(report, fh, indent=2, allow_nan=False)
             fh.write("\n")
-        with imaging.atomic_write(out / "material.toml", "w") as fh:
+        with atomic_open(out / "material.toml", "w") as fh:
             fh.write(toml_text)
         _save_fit_plots(out, tracks, names, per, joint)
         for name, track in zip(names, tracks):

@@ -1,6 +1,6 @@
 """A stand-in for the YADE runner: writes plausible run folders in milliseconds (tests, dry runs).
 
-``FakeRunner`` has the runner signature of :func:`doe.sweep.run_point`.  Compactions get a
+``FakeRunner`` has the runner signature of :func:`doe.runner.run_point`.  Compactions get a
 porosity from a Heckel law ``ln(1/eps) = k P + A`` (optionally with noise); disintegrations
 get a manifest and a ``timeseries.csv``.  A job fails (exit code 3, a log line) when its
 ``formulation`` or ``state`` contains ``fail_marker``.  It is picklable, so Dask workers

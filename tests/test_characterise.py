@@ -13,7 +13,7 @@ import numpy as np
 import pandas as pd
 import pytest
 
-from swelling import characterise, imaging
+from swelling import characterise, measurement
 
 from testdata.synthetic_video import CCS, SyntheticParticle, write_mp4, write_tiff
 
@@ -94,7 +94,7 @@ def test_large_mp4_recovers_d_and_q_max(large_run):
 
 def test_large_mp4_radius_table(large_run):
     table = pd.read_csv(large_run / "radius.csv")
-    assert list(table.columns) == ["particle", *imaging.COLUMNS]
+    assert list(table.columns) == ["particle", *measurement.COLUMNS]
     assert sorted(table["particle"].unique()) == ["large_a", "large_b"]
     for name, truth in (("large_a", LARGE_A), ("large_b", LARGE_B)):
         t = table[table["particle"] == name]

@@ -101,7 +101,7 @@ def test_load_speed_follows_inertial_number():
     [
         ({"formulation": "PH101_e99"}, r"formulation = 'PH101_e99': unknown formulation; allowed: one of"),
         ({"pressure_convention": "mean"}, r"pressure_convention = 'mean': unknown value; allowed: one of \['sum', 'punch'\]"),
-        ({"scale": 0.0}, r"scale = 0.0: out of range; allowed: number in \(0.0, 1.0\]"),
+        ({"scale": 0.0}, r"scale = 0.0: out of range; allowed: number in \(0, 1\]"),
         ({"load_speed": 5.0}, r"load_speed = 5.0: inertial number .* too large"),
         ({"load_inertial_number": 0.02}, r"load_inertial_number = 0.02: above the allowed inertial number; allowed: \(0, max_inertial_number = 0.01\]"),
         ({"fill_solid_fraction": 0.5}, r"fill_solid_fraction = 0.5: out of range"),

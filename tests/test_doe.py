@@ -21,7 +21,8 @@ from doe.backends import write_batch_table, write_manual_tables
 from testdata.fake_runner import FakeRunner
 from doe.maps import figure_6_10, interpolate
 from launch.netcheck import is_loopback
-from doe.sweep import PointRun, Progress, point_complete, read_status
+from doe.state import PointRun, point_complete, read_status
+from doe.sweep import Progress
 from runfolder.manifest import finished_manifest as read_manifest
 from params import ParameterError
 

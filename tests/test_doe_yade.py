@@ -12,7 +12,7 @@ import pytest
 
 from doe import expand, load_spec, run_sweep
 from launch.netcheck import ListenWatcher
-from doe.sweep import read_status
+from doe.state import read_status
 from runfolder.manifest import finished_manifest as read_manifest
 
 ROOT = Path(__file__).resolve().parent.parent

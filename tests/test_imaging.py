@@ -7,9 +7,12 @@ import pandas as pd
 import pytest
 from skimage import draw
 
-from swelling import imaging
-from swelling.imaging import FrameSequence, NoParticleError, PixelSize, SegmentationOptions, UnreadableInputError
+from swelling import frames, imaging, measurement, segmentation
+from swelling.frames import FrameSequence, PixelSize, UnreadableInputError
+from swelling.segmentation import NoParticleError, SegmentationOptions
 
+from runfolder.files import atomic_open
+from runfolder.files import write_csv
 from testdata.synthetic_video import SyntheticParticle, write_mp4, write_tiff
 
 PX5 = (3206.29 / 1280, 2404.72 / 960)
@@ -32,7 +35,7 @@ def small(**kw):
 
 
 def test_pixel_size_from_magnification_table():
-    for mag, (fx, fy) in imaging.MAGNIFICATION_FOV_UM.items():
+    for mag, (fx, fy) in frames.MAGNIFICATION_FOV_UM.items():
         p = PixelSize.from_magnification(mag)
         assert p.x_um == pytest.approx(fx / 1280) and p.y_um == pytest.approx(fy / 960)
     p10 = PixelSize.from_magnification(10, frame_shape=(240, 320))  # a crop keeps the sensor pixel
@@ -82,12 +85,12 @@ def test_tiff_stack_frame_selection(tmp_path):
 def test_to_gray_handles_rgb_rgba_and_float():
     rgb = np.zeros((4, 5, 3), np.uint8)
     rgb[..., 1] = 255
-    g = imaging.to_gray(rgb)
+    g = frames.to_gray(rgb)
     assert g.shape == (4, 5) and g.max() == pytest.approx(0.7154, abs=1e-3)
-    assert imaging.to_gray(np.dstack([rgb, np.full((4, 5), 7, np.uint8)])).shape == (4, 5)
-    assert imaging.to_gray(np.full((3, 3), 0.25)).max() == 0.25
+    assert frames.to_gray(np.dstack([rgb, np.full((4, 5), 7, np.uint8)])).shape == (4, 5)
+    assert frames.to_gray(np.full((3, 3), 0.25)).max() == 0.25
     with pytest.raises(ValueError):
-        imaging.to_gray(np.zeros((2, 3, 4, 5)))
+        frames.to_gray(np.zeros((2, 3, 4, 5)))
 
 
 @pytest.mark.parametrize("content, name", [(b"not a video at all" * 50, "bad.mp4"), (b"II*\x00garbage", "bad.tif")])
@@ -109,7 +112,7 @@ def test_measure_ellipse_with_anisotropic_pixels():
     mask = np.zeros((200, 260), bool)
     rr, cc = draw.ellipse(100.3, 130.6, b_um / px.y_um, a_um / px.x_um, shape=mask.shape)
     mask[rr, cc] = True
-    m = imaging.measure_particle(mask, px)
+    m = measurement.measure_particle(mask, px)
     th = np.linspace(0, 2 * np.pi, 20001)[:-1]
     ds = np.hypot(a_um * np.sin(th), b_um * np.cos(th))  # arc-length element
     r_mean = np.sum(np.hypot(a_um * np.cos(th), b_um * np.sin(th)) * ds) / ds.sum()
@@ -133,9 +136,9 @@ def test_threshold_path_under_strong_uneven_illumination():
     p = large(vignetting=0.45, gradient=(0.35, -0.25))
     img = p.frames()[0] / 255.0
     px = PixelSize(*p.pixel_um)
-    assert imaging.choose_method(img, px) == "threshold"
-    seg = imaging.segment(img, SegmentationOptions(), "threshold")
-    m = imaging.measure_particle(seg.mask, px)
+    assert segmentation.choose_method(img, px) == "threshold"
+    seg = segmentation.segment(img, SegmentationOptions(), "threshold")
+    m = measurement.measure_particle(seg.mask, px)
     major, minor = truth_axes(p)
     assert m.major_axis_um == pytest.approx(major, abs=px.x_um)
     assert m.minor_axis_um == pytest.approx(minor, abs=px.x_um)
@@ -146,25 +149,25 @@ def test_edge_path_for_small_particles():
     p = small()
     img = p.frames()[0] / 255.0
     px = PixelSize(*p.pixel_um)
-    assert imaging.choose_method(img, px) == "edges"
-    seg = imaging.segment(img, SegmentationOptions(), "edges")
-    m = imaging.measure_particle(seg.mask, px, through_edge_pixels=True)
+    assert segmentation.choose_method(img, px) == "edges"
+    seg = segmentation.segment(img, SegmentationOptions(), "edges")
+    m = measurement.measure_particle(seg.mask, px, through_edge_pixels=True)
     major, minor = truth_axes(p)
     assert m.major_axis_um == pytest.approx(major, abs=px.x_um)
     assert m.minor_axis_um == pytest.approx(minor, abs=px.x_um)
     # the size switch and the method override
-    assert imaging.choose_method(img, px, SegmentationOptions(size_threshold_um=50.0)) == "threshold"
-    assert imaging.choose_method(img, px, SegmentationOptions(method="threshold")) == "threshold"
-    forced = imaging.measure_particle(imaging.segment(img, SegmentationOptions(), "threshold").mask, px)
+    assert segmentation.choose_method(img, px, SegmentationOptions(size_threshold_um=50.0)) == "threshold"
+    assert segmentation.choose_method(img, px, SegmentationOptions(method="threshold")) == "threshold"
+    forced = measurement.measure_particle(segmentation.segment(img, SegmentationOptions(), "threshold").mask, px)
     assert forced.major_axis_um == pytest.approx(major, abs=2 * px.x_um)
 
 
-@pytest.mark.parametrize("denoiser", imaging.DENOISERS)
+@pytest.mark.parametrize("denoiser", segmentation.DENOISERS)
 def test_every_denoiser_gives_the_particle(denoiser):
     p = large()
     img = p.frames()[0] / 255.0
     px = PixelSize(*p.pixel_um)
-    m = imaging.measure_particle(imaging.segment(img, SegmentationOptions(denoise=denoiser), "threshold").mask, px)
+    m = measurement.measure_particle(segmentation.segment(img, SegmentationOptions(denoise=denoiser), "threshold").mask, px)
     assert m.major_axis_um == pytest.approx(truth_axes(p)[0], abs=px.x_um)
 
 
@@ -173,7 +176,7 @@ def test_bright_particle_option():
     img = p.frames()[0] / 255.0
     px = PixelSize(*p.pixel_um)
     opts = SegmentationOptions(dark_particle=False, method="threshold")
-    m = imaging.measure_particle(imaging.segment(img, opts).mask, px)
+    m = measurement.measure_particle(segmentation.segment(img, opts).mask, px)
     assert m.major_axis_um == pytest.approx(truth_axes(p)[0], abs=px.x_um)
 
 
@@ -191,7 +194,7 @@ def test_particle_touching_the_border_is_not_taken():
     p = large(centre_px=(20.0, 120.0))  # cut by the left border
     img = p.frames()[0] / 255.0
     with pytest.raises(NoParticleError, match="border"):
-        imaging.segment(img, SegmentationOptions(), "threshold")
+        segmentation.segment(img, SegmentationOptions(), "threshold")
 
 
 # --------------------------------------------------------------------------- video -> table
@@ -208,7 +211,7 @@ def test_table_columns_units_and_error_propagation(short_track):
     p, track = short_track
     t = track.table
     assert track.method == "edges"
-    assert list(t.columns) == list(imaging.COLUMNS)
+    assert list(t.columns) == list(measurement.COLUMNS)
     for col in ("t_s", "area_um2", "perimeter_um", "major_axis_um", "minor_axis_um", "r_p_um", "sigma_r_um",
                 "delta_r_um", "sigma_delta_r_um", "r_rel_pct", "area_rel_pct", "volume_rel_pct"):
         assert col in t.columns
@@ -236,13 +239,13 @@ def test_table_columns_units_and_error_propagation(short_track):
 def test_write_csv_is_atomic(tmp_path, short_track):
     _, track = short_track
     out = tmp_path / "radius.csv"
-    imaging.write_csv(track.table, out)
+    write_csv(out, track.table)
     back = pd.read_csv(out)
-    assert list(back.columns) == list(imaging.COLUMNS)
+    assert list(back.columns) == list(measurement.COLUMNS)
     np.testing.assert_allclose(back["r_p_um"], track.table["r_p_um"])
     before = out.read_bytes()
     with pytest.raises(RuntimeError):
-        with imaging.atomic_write(out, "w") as fh:
+        with atomic_open(out, "w") as fh:
             fh.write("partial")
             raise RuntimeError("boom")
     assert out.read_bytes() == before  # the old file survives a failed write

@@ -7,7 +7,6 @@ spheres that change.
 
 from __future__ import annotations
 
-import numpy as np
 import yade.config
 from yade import O, export, utils
 from yade.wrapper import (
