@@ -96,7 +96,9 @@ def normalised_swelling(series: dict, out) -> Path:
         if not np.nanmax(s, initial=0) > 0:
             continue
         ax.plot(_col(df, "t_star"), _normalise(s), label=label)
-    ax.set(xlabel="T* = t D / H$_0^2$ [-]", ylabel="normalised swelling [-]", title="Normalised swelling (Fig. 5.7 / 6.9)")
+    ax.set(
+        xlabel="T* = t D / H$_0^2$ [-]", ylabel="normalised swelling [-]", title="Normalised swelling (Fig. 5.7 / 6.9)"
+    )
     ax.grid(alpha=0.3)
     ax.legend(fontsize=8)
     return _finish(fig, out)
@@ -127,7 +129,15 @@ def porosity_and_force(series: dict, out, cuboid: dict | None = None) -> Path:
         if cuboid and label in cuboid and cuboid[label] is not None and len(cuboid[label]):
             cb = cuboid[label]
             a.plot(cb["time_s"], cb["porosity_cuboid"], "o", color=c, ms=4, label=f"{label}: central cuboid")
-            a.plot(cb["time_s"], cb["porosity_cuboid_wetted"], "^", color=c, ms=4, mfc="none", label=f"{label}: cuboid, wetted part")
+            a.plot(
+                cb["time_s"],
+                cb["porosity_cuboid_wetted"],
+                "^",
+                color=c,
+                ms=4,
+                mfc="none",
+                label=f"{label}: cuboid, wetted part",
+            )
         b.plot(t, _col(df, "force_mean_N"), color=c, label=f"{label}: mean")
         if _has({label: df}, "force_max_N"):
             b.plot(t, _col(df, "force_max_N"), color=c, ls="--", label=f"{label}: max")
@@ -154,8 +164,17 @@ def pore_size_distributions(psd: dict, out) -> Path:
         for col, (w, name) in enumerate((("fraction_number", "by number"), ("fraction_volume", "by pore volume"))):
             ax = axes[row, col]
             for key, g in df.groupby("label", sort=False):
-                ax.step(g["r_mid_m"] * UM, g[w], where="mid", label=f"{KEY_NAMES.get(key, key)} ({g['time_s'].iloc[0]:.2f} s)")
-            ax.set(xlabel="pore radius (inscribed) [um]", ylabel="fraction of pores [-]" if col == 0 else "fraction of pore volume [-]", title=f"{label}: {name}")
+                ax.step(
+                    g["r_mid_m"] * UM,
+                    g[w],
+                    where="mid",
+                    label=f"{KEY_NAMES.get(key, key)} ({g['time_s'].iloc[0]:.2f} s)",
+                )
+            ax.set(
+                xlabel="pore radius (inscribed) [um]",
+                ylabel="fraction of pores [-]" if col == 0 else "fraction of pore volume [-]",
+                title=f"{label}: {name}",
+            )
             ax.grid(alpha=0.3)
             ax.legend(fontsize=7)
     return _finish(fig, out)
@@ -182,7 +201,16 @@ def porosity_maps(maps: dict, out, times: dict | None = None) -> Path:
         for c, ax_name in enumerate(("x", "y", "z")):
             arr, ext = maps[lab][ax_name]
             ax = axes[r, c]
-            im = ax.imshow(arr.T, origin="lower", extent=tuple(np.asarray(ext) * MM), vmin=vmin, vmax=vmax, cmap="viridis", aspect="equal", interpolation="nearest")
+            im = ax.imshow(
+                arr.T,
+                origin="lower",
+                extent=tuple(np.asarray(ext) * MM),
+                vmin=vmin,
+                vmax=vmax,
+                cmap="viridis",
+                aspect="equal",
+                interpolation="nearest",
+            )
             t = f", t = {times[lab]:.2f} s" if times and lab in times else ""
             ax.set(xlabel=names[ax_name][0], ylabel=names[ax_name][1])
             ax.set_title(f"{KEY_NAMES.get(lab, lab)}{t}\nsummed along {ax_name}", fontsize=9)
@@ -212,7 +240,11 @@ def porosity_profiles(profiles: pd.DataFrame, out, snapshots=None) -> Path:
         col = cmap(k / max(len(snapshots) - 1, 1))
         ax.plot(g["porosity"], g["z_m"] * MM, color=col, label=f"t = {g['time_s'].iloc[0]:.2f} s")
         ax.axhline(g["z_front_m"].iloc[0] * MM, color=col, ls=":", lw=1)
-    ax.set(xlabel="porosity of the slice [-]", ylabel="height z [mm]", title="Porosity along z, central cuboid (dotted: front)")
+    ax.set(
+        xlabel="porosity of the slice [-]",
+        ylabel="height z [mm]",
+        title="Porosity along z, central cuboid (dotted: front)",
+    )
     ax.grid(alpha=0.3)
     ax.legend(fontsize=7)
     return _finish(fig, out)
@@ -225,8 +257,23 @@ def mean_pore_size(depth: dict, out) -> Path:
     colours = plt.rcParams["axes.prop_cycle"].by_key()["color"]
     for k, (label, df) in enumerate(depth.items()):
         c = colours[k % len(colours)]
-        ax.plot(df["time_s"], _col(df, "mean_radius_wetted_m") * UM, "o-", color=c, ms=3, label=f"{label}: wetted (behind front)")
-        ax.plot(df["time_s"], _col(df, "mean_radius_ahead_m") * UM, "s--", color=c, ms=3, mfc="none", label=f"{label}: dry (ahead)")
+        ax.plot(
+            df["time_s"],
+            _col(df, "mean_radius_wetted_m") * UM,
+            "o-",
+            color=c,
+            ms=3,
+            label=f"{label}: wetted (behind front)",
+        )
+        ax.plot(
+            df["time_s"],
+            _col(df, "mean_radius_ahead_m") * UM,
+            "s--",
+            color=c,
+            ms=3,
+            mfc="none",
+            label=f"{label}: dry (ahead)",
+        )
     ax.set(xlabel="t [s]", ylabel="mean pore radius [um]", title="Mean pore size (Fig. 5.12a)")
     ax.grid(alpha=0.3)
     ax.legend(fontsize=7)
@@ -241,7 +288,11 @@ def ps_ratio_vs_depth(depth: dict, out, window=2e-4) -> Path:
         ok = np.isfinite(_col(df, "ps_ratio"))
         ax.plot(_col(df, "front_depth_m")[ok] * MM, _col(df, "ps_ratio")[ok], "o-", ms=3, label=label)
     ax.axhline(1.0, color="k", lw=0.8, ls=":")
-    ax.set(xlabel="liquid penetration depth L [mm]", ylabel="PS/PS$_0$ [-]", title=f"Pores up to {window * MM:.1f} mm behind the front (Fig. 5.12b)")
+    ax.set(
+        xlabel="liquid penetration depth L [mm]",
+        ylabel="PS/PS$_0$ [-]",
+        title=f"Pores up to {window * MM:.1f} mm behind the front (Fig. 5.12b)",
+    )
     ax.grid(alpha=0.3)
     ax.legend(fontsize=8)
     return _finish(fig, out)
@@ -286,7 +337,13 @@ def front_depth(series: dict, out, power_laws: dict | None = None) -> Path:
         law = (power_laws or {}).get(label)
         if law is not None:
             tt = np.linspace(0.0, np.nanmax(t), 200)
-            ax.plot(tt, law.depth(tt) * MM, color=c, ls="--", label=f"{label}: experimental L = {law.a * MM:.4g} t^{law.b:.3g}")
+            ax.plot(
+                tt,
+                law.depth(tt) * MM,
+                color=c,
+                ls="--",
+                label=f"{label}: experimental L = {law.a * MM:.4g} t^{law.b:.3g}",
+            )
     ax.set(xlabel="t [s]", ylabel="liquid penetration depth L [mm]", title="Liquid front (Fig. 6.6)")
     ax.grid(alpha=0.3)
     ax.legend(fontsize=7)
@@ -299,7 +356,11 @@ def capillary_pressure(series: dict, out) -> Path:
     fig, ax = plt.subplots(figsize=(6, 4))
     for label, df in series.items():
         ax.plot(_col(df, "front_depth_m") * MM, _col(df, "capillary_pressure_Pa") / 1e3, label=label)
-    ax.set(xlabel="liquid penetration depth L [mm]", ylabel="capillary pressure P$_c$ [kPa]", title="Capillary pressure (Fig. 6.7)")
+    ax.set(
+        xlabel="liquid penetration depth L [mm]",
+        ylabel="capillary pressure P$_c$ [kPa]",
+        title="Capillary pressure (Fig. 6.7)",
+    )
     ax.grid(alpha=0.3)
     ax.legend(fontsize=8)
     return _finish(fig, out)
@@ -347,11 +408,17 @@ def fragment_sizes(frag: pd.DataFrame, out) -> Path:
     tmax = float(frag["time_s"].max()) if len(frag) else 1.0
     for _, g in frag.groupby("snapshot"):
         sizes = np.sort(g["size"].to_numpy())[::-1]
-        ax.step(sizes, np.arange(1, len(sizes) + 1), where="post", color=cmap(float(g["time_s"].iloc[0]) / (tmax or 1.0)))
+        ax.step(
+            sizes, np.arange(1, len(sizes) + 1), where="post", color=cmap(float(g["time_s"].iloc[0]) / (tmax or 1.0))
+        )
     ax.set_xscale("log")
     ax.set_yscale("log")
     sm = plt.cm.ScalarMappable(cmap=cmap, norm=plt.Normalize(0, tmax))
     fig.colorbar(sm, ax=ax, label="t [s]")
-    ax.set(xlabel="fragment size [particles]", ylabel="fragments at least this size [-]", title="Fragment sizes (contact graph)")
+    ax.set(
+        xlabel="fragment size [particles]",
+        ylabel="fragments at least this size [-]",
+        title="Fragment sizes (contact graph)",
+    )
     ax.grid(alpha=0.3, which="both")
     return _finish(fig, out)

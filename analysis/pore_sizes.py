@@ -232,7 +232,9 @@ def pore_size_ratio(r0, r1) -> float:
     return float(r1.mean() / r0.mean())
 
 
-def matched_pores(cells0: dict, cells1: dict, rules: PoreSampling = PoreSampling(), max_distance=None, k=4) -> pd.DataFrame:
+def matched_pores(
+    cells0: dict, cells1: dict, rules: PoreSampling = PoreSampling(), max_distance=None, k=4
+) -> pd.DataFrame:
     """Matched pores of two snapshots as a table, both sizes passing the thesis's radius filter.
 
     Parameters
@@ -316,11 +318,24 @@ def ratio_by_height(pairs: pd.DataFrame, bin_width, z_range=None) -> pd.DataFram
     if edges[-1] < hi:
         edges = np.append(edges, edges[-1] + bin_width)
     k = np.clip(np.searchsorted(edges, z, side="right") - 1, 0, len(edges) - 2)
-    g = pd.DataFrame({"k": k, "r0": pairs["r0_m"].to_numpy(float), "r": pairs["r_m"].to_numpy(float), "ratio": pairs["ratio"].to_numpy(float)})
-    agg = g.groupby("k").agg(n=("r", "size"), r0=("r0", "mean"), r=("r", "mean"), ratio_median=("ratio", "median")).reset_index()
+    g = pd.DataFrame(
+        {
+            "k": k,
+            "r0": pairs["r0_m"].to_numpy(float),
+            "r": pairs["r_m"].to_numpy(float),
+            "ratio": pairs["ratio"].to_numpy(float),
+        }
+    )
+    agg = (
+        g.groupby("k")
+        .agg(n=("r", "size"), r0=("r0", "mean"), r=("r", "mean"), ratio_median=("ratio", "median"))
+        .reset_index()
+    )
     kk = agg["k"].to_numpy()
     r0m, rm = agg["r0"].to_numpy(), agg["r"].to_numpy()
-    ps_ratio = np.divide(rm, r0m, out=np.full(rm.shape, np.nan), where=r0m > 0)  # undefined where the initial pores had no size
+    ps_ratio = np.divide(
+        rm, r0m, out=np.full(rm.shape, np.nan), where=r0m > 0
+    )  # undefined where the initial pores had no size
     return pd.DataFrame(
         {
             "z_lo_m": edges[kk],

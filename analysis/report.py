@@ -37,9 +37,9 @@ import numpy as np
 import pandas as pd
 
 from runfolder import runs
+from runfolder.files import write_text
 
 from . import figures
-from runfolder.files import write_text
 from .run_analysis import AnalysisOptions, analyse_run
 from .summary import KEY_NUMBERS, run_summary
 
@@ -90,7 +90,9 @@ def table_html(df: pd.DataFrame, caption=None, float_fmt="{:.4g}", index=False) 
     """A pandas table as an HTML ``<table>`` (numbers right-aligned, NaN/None as a dash)."""
     d = df.reset_index() if index else df
     head = "".join(f"<th>{esc(c)}</th>" for c in d.columns)
-    body = "".join("<tr>" + "".join(_cell(v, float_fmt) for v in row) + "</tr>" for row in d.itertuples(index=False, name=None))
+    body = "".join(
+        "<tr>" + "".join(_cell(v, float_fmt) for v in row) + "</tr>" for row in d.itertuples(index=False, name=None)
+    )
     cap = f"<caption>{esc(caption)}</caption>" if caption else ""
     return f"<table>{cap}<thead><tr>{head}</tr></thead><tbody>{body}</tbody></table>"
 
@@ -140,9 +142,9 @@ def page(title, sections, subtitle=None) -> str:
     stamp = datetime.now(timezone.utc).isoformat(timespec="seconds")
     sub = f"<p>{esc(subtitle)}</p>" if subtitle else ""
     return (
-        "<!DOCTYPE html>\n<html lang=\"en\"><head><meta charset=\"utf-8\">"
+        '<!DOCTYPE html>\n<html lang="en"><head><meta charset="utf-8">'
         f"<title>{esc(title)}</title><style>{CSS}</style></head>\n<body>\n"
-        f"<h1>{esc(title)}</h1>{sub}<p class=\"note\">generated {esc(stamp)} by analysis.report</p>\n"
+        f'<h1>{esc(title)}</h1>{sub}<p class="note">generated {esc(stamp)} by analysis.report</p>\n'
         + "\n".join(sections)
         + f"\n<script>{IMAGE_CHECK}</script>\n</body></html>\n"
     )
@@ -179,7 +181,9 @@ def _formulation(man: dict):
 
 
 #: Figures of a run that a comparison report overlays for all runs (not repeated per run there).
-OVERLAID = frozenset({"swelling", "porosity_force", "front", "pc", "k", "released", "psd", "mean_pore", "ps_depth", "compaction"})
+OVERLAID = frozenset(
+    {"swelling", "porosity_force", "front", "pc", "k", "released", "psd", "mean_pore", "ps_depth", "compaction"}
+)
 
 
 def run_figures(run, analysis, out_dir=None, skip=()) -> list[tuple[str, Path, str]]:
@@ -208,33 +212,110 @@ def run_figures(run, analysis, out_dir=None, skip=()) -> list[tuple[str, Path, s
     voxel_um = (analysis.voxel_size or 0) * 1e6
     # key, title, caption, available, drawer(path)
     plan = [
-        ("swelling", "Normalised swelling", "Swelling / its maximum against T* = t D / H0^2 (Fig. 5.7 / 6.9).", True,
-         lambda p: figures.normalised_swelling({name: ts}, p)),
-        ("porosity_force", "Porosity and force", "Voxel porosity of the tablet and the wetted volume (driver), central-cuboid porosity at the snapshots, interparticle force (Fig. 5.8).", True,
-         lambda p: figures.porosity_and_force({name: ts}, p, {name: analysis.cuboid_porosity})),
-        ("front", "Liquid front", "Penetration depth L against time with the experimental power law of Table 5.6 (Fig. 6.6).", True,
-         lambda p: figures.front_depth({name: ts}, p, {name: law} if law else None)),
-        ("pc", "Capillary pressure", "P_c = gamma cos(theta) / r_c against L (Fig. 6.7).", True, lambda p: figures.capillary_pressure({name: ts}, p)),
-        ("k", "Permeability", "Modified Carman-Kozeny permeability of the wetted volume (Fig. 6.8).", True, lambda p: figures.permeability({name: ts}, p)),
-        ("released", "Released fraction", "Particles without contacts, overall and per material.", True, lambda p: figures.released_fraction({name: ts}, p)),
-        ("fragments", "Fragment sizes", "Fragments of the contact graph at each snapshot (released particles are fragments of size 1).", len(analysis.fragments) > 0,
-         lambda p: figures.fragment_sizes(analysis.fragments, p)),
-        ("psd", "Pore-size distributions", "Inscribed radii of the triangulation cells (< 100 um) at t = 0, half-way to and at maximum swelling (Fig. 5.9).", len(analysis.psd) > 0,
-         lambda p: figures.pore_size_distributions({name: analysis.psd}, p)),
-        ("maps", "Cumulative porosity maps", f"Void fraction of every voxel column of the central cuboid along x, y, z; voxel {voxel_um:g} um (Fig. 5.10/5.11).", bool(analysis.maps),
-         lambda p: figures.porosity_maps(analysis.maps, p, times)),
-        ("profiles", "Porosity profiles", "Porosity of each z slice of the central cuboid; dotted lines: the front.", analysis.porosity_profile is not None and len(analysis.porosity_profile) > 0,
-         lambda p: figures.porosity_profiles(analysis.porosity_profile, p)),
-        ("mean_pore", "Mean pore size", "Mean inscribed radius of the cells behind and ahead of the front (Fig. 5.12a).", bool(has("mean_radius_wetted_m")),
-         lambda p: figures.mean_pore_size({name: depth}, p)),
-        ("ps_depth", "PS/PS0 behind the front", "Mean size of the matched pores up to 0.2 mm behind the front over their size at t = 0 (Fig. 5.12b).", bool(has("ps_ratio")),
-         lambda p: figures.ps_ratio_vs_depth({name: depth}, p)),
-        ("ps_height", "PS/PS0 against height", "Pores with initial radius < 30 um; black line: the liquid front (Fig. 5.13).", len(analysis.ps_ratio_height_pores) > 0,
-         lambda p: figures.ps_ratio_vs_height(analysis.ps_ratio_height_pores, analysis.ps_ratio_height, p)),
-        ("compaction", "Compaction", f"Compression of the tablet this run started from ({cdir}).", cdir is not None,
-         lambda p: figures.compaction_curve({cdir.name: runs.load_compaction(cdir)}, p)),
+        (
+            "swelling",
+            "Normalised swelling",
+            "Swelling / its maximum against T* = t D / H0^2 (Fig. 5.7 / 6.9).",
+            True,
+            lambda p: figures.normalised_swelling({name: ts}, p),
+        ),
+        (
+            "porosity_force",
+            "Porosity and force",
+            "Voxel porosity of the tablet and the wetted volume (driver), central-cuboid porosity at the snapshots, interparticle force (Fig. 5.8).",
+            True,
+            lambda p: figures.porosity_and_force({name: ts}, p, {name: analysis.cuboid_porosity}),
+        ),
+        (
+            "front",
+            "Liquid front",
+            "Penetration depth L against time with the experimental power law of Table 5.6 (Fig. 6.6).",
+            True,
+            lambda p: figures.front_depth({name: ts}, p, {name: law} if law else None),
+        ),
+        (
+            "pc",
+            "Capillary pressure",
+            "P_c = gamma cos(theta) / r_c against L (Fig. 6.7).",
+            True,
+            lambda p: figures.capillary_pressure({name: ts}, p),
+        ),
+        (
+            "k",
+            "Permeability",
+            "Modified Carman-Kozeny permeability of the wetted volume (Fig. 6.8).",
+            True,
+            lambda p: figures.permeability({name: ts}, p),
+        ),
+        (
+            "released",
+            "Released fraction",
+            "Particles without contacts, overall and per material.",
+            True,
+            lambda p: figures.released_fraction({name: ts}, p),
+        ),
+        (
+            "fragments",
+            "Fragment sizes",
+            "Fragments of the contact graph at each snapshot (released particles are fragments of size 1).",
+            len(analysis.fragments) > 0,
+            lambda p: figures.fragment_sizes(analysis.fragments, p),
+        ),
+        (
+            "psd",
+            "Pore-size distributions",
+            "Inscribed radii of the triangulation cells (< 100 um) at t = 0, half-way to and at maximum swelling (Fig. 5.9).",
+            len(analysis.psd) > 0,
+            lambda p: figures.pore_size_distributions({name: analysis.psd}, p),
+        ),
+        (
+            "maps",
+            "Cumulative porosity maps",
+            f"Void fraction of every voxel column of the central cuboid along x, y, z; voxel {voxel_um:g} um (Fig. 5.10/5.11).",
+            bool(analysis.maps),
+            lambda p: figures.porosity_maps(analysis.maps, p, times),
+        ),
+        (
+            "profiles",
+            "Porosity profiles",
+            "Porosity of each z slice of the central cuboid; dotted lines: the front.",
+            analysis.porosity_profile is not None and len(analysis.porosity_profile) > 0,
+            lambda p: figures.porosity_profiles(analysis.porosity_profile, p),
+        ),
+        (
+            "mean_pore",
+            "Mean pore size",
+            "Mean inscribed radius of the cells behind and ahead of the front (Fig. 5.12a).",
+            bool(has("mean_radius_wetted_m")),
+            lambda p: figures.mean_pore_size({name: depth}, p),
+        ),
+        (
+            "ps_depth",
+            "PS/PS0 behind the front",
+            "Mean size of the matched pores up to 0.2 mm behind the front over their size at t = 0 (Fig. 5.12b).",
+            bool(has("ps_ratio")),
+            lambda p: figures.ps_ratio_vs_depth({name: depth}, p),
+        ),
+        (
+            "ps_height",
+            "PS/PS0 against height",
+            "Pores with initial radius < 30 um; black line: the liquid front (Fig. 5.13).",
+            len(analysis.ps_ratio_height_pores) > 0,
+            lambda p: figures.ps_ratio_vs_height(analysis.ps_ratio_height_pores, analysis.ps_ratio_height, p),
+        ),
+        (
+            "compaction",
+            "Compaction",
+            f"Compression of the tablet this run started from ({cdir}).",
+            cdir is not None,
+            lambda p: figures.compaction_curve({cdir.name: runs.load_compaction(cdir)}, p),
+        ),
     ]
-    return [(title, Path(draw(out / f"fig_{key}.png")), caption) for key, title, caption, ok, draw in plan if ok and key not in skip]
+    return [
+        (title, Path(draw(out / f"fig_{key}.png")), caption)
+        for key, title, caption, ok, draw in plan
+        if ok and key not in skip
+    ]
 
 
 def _figure_block(figs, base_dir, embed) -> str:
@@ -242,15 +323,24 @@ def _figure_block(figs, base_dir, embed) -> str:
 
 
 def _data_links(analysis, base_dir) -> str:
-    items = "".join(f'<li><a href="{esc(Path(os.path.relpath(f, base_dir)).as_posix())}">{esc(Path(f).name)}</a></li>' for f in analysis.files)
+    items = "".join(
+        f'<li><a href="{esc(Path(os.path.relpath(f, base_dir)).as_posix())}">{esc(Path(f).name)}</a></li>'
+        for f in analysis.files
+    )
     return f"<details><summary>data tables (CSV)</summary><ul>{items}</ul></details>" if items else ""
 
 
 def _compaction_section(run, base_dir, embed) -> str:
     run = Path(run)
     man = runs.load_manifest(run)
-    fig = figures.compaction_curve({run.name: runs.load_compaction(run)}, run / runs.ANALYSIS_DIR / "fig_compaction.png")
-    return section_html(f"Compaction run {run.name}", mapping_table_html(man, "manifest.json"), figure_html(fig, "Compression profile (Fig. 5.5/5.6).", base_dir, embed))
+    fig = figures.compaction_curve(
+        {run.name: runs.load_compaction(run)}, run / runs.ANALYSIS_DIR / "fig_compaction.png"
+    )
+    return section_html(
+        f"Compaction run {run.name}",
+        mapping_table_html(man, "manifest.json"),
+        figure_html(fig, "Compression profile (Fig. 5.5/5.6).", base_dir, embed),
+    )
 
 
 def build_report(run_dirs, out=None, options: AnalysisOptions = AnalysisOptions(), embed=True) -> Path:
@@ -289,7 +379,12 @@ def build_report(run_dirs, out=None, options: AnalysisOptions = AnalysisOptions(
             if runs.run_kind(r) == "compaction":
                 sections.append(_compaction_section(r, base, embed))
             else:
-                sections.append(section_html(r.name, note_html("not a run folder of docs/run_format.md (no timeseries.csv or compaction.csv)")))
+                sections.append(
+                    section_html(
+                        r.name,
+                        note_html("not a run folder of docs/run_format.md (no timeseries.csv or compaction.csv)"),
+                    )
+                )
             continue
         a = analyses[r.name]
         figs = run_figures(r, a, skip=OVERLAID if len(run_dirs) > 1 and dis else ())
@@ -304,7 +399,16 @@ def build_report(run_dirs, out=None, options: AnalysisOptions = AnalysisOptions(
             ),
             level=3,
         )
-        parts = [head, section_html("Manifest", mapping_table_html(man, "manifest.json") if man else note_html("no manifest.json: the run has not finished"), level=3)]
+        parts = [
+            head,
+            section_html(
+                "Manifest",
+                mapping_table_html(man, "manifest.json")
+                if man
+                else note_html("no manifest.json: the run has not finished"),
+                level=3,
+            ),
+        ]
         parts.append(_figure_block(figs, base, embed))
         parts.append(_data_links(a, base))
         sections.append(section_html(f"Run {r.name}", *parts, anchor=r.name))
@@ -321,39 +425,94 @@ def _comparison_section(dis, analyses, summaries, fig_dir, base, embed) -> str:
     depth = {k: a.ps_ratio_depth for k, a in analyses.items() if len(a.ps_ratio_depth)}
     psd = {k: a.psd for k, a in analyses.items() if len(a.psd)}
     figs = [
-        ("Normalised swelling", figures.normalised_swelling(series, fig_dir / "compare_swelling_tstar.png"), "Swelling / its maximum against T* (Fig. 5.7 / 6.9)."),
-        ("Liquid front", figures.front_depth(series, fig_dir / "compare_front_depth.png", laws), "L against t, dashed: Table 5.6 power laws (Fig. 6.6)."),
-        ("Capillary pressure", figures.capillary_pressure(series, fig_dir / "compare_capillary_pressure.png"), "P_c against L (Fig. 6.7)."),
+        (
+            "Normalised swelling",
+            figures.normalised_swelling(series, fig_dir / "compare_swelling_tstar.png"),
+            "Swelling / its maximum against T* (Fig. 5.7 / 6.9).",
+        ),
+        (
+            "Liquid front",
+            figures.front_depth(series, fig_dir / "compare_front_depth.png", laws),
+            "L against t, dashed: Table 5.6 power laws (Fig. 6.6).",
+        ),
+        (
+            "Capillary pressure",
+            figures.capillary_pressure(series, fig_dir / "compare_capillary_pressure.png"),
+            "P_c against L (Fig. 6.7).",
+        ),
         ("Permeability", figures.permeability(series, fig_dir / "compare_permeability.png"), "K against t (Fig. 6.8)."),
-        ("Porosity and force", figures.porosity_and_force(series, fig_dir / "compare_porosity_force.png", cub), "Fig. 5.8."),
-        ("Released fraction", figures.released_fraction(series, fig_dir / "compare_released_fraction.png"), "Particles without contacts."),
+        (
+            "Porosity and force",
+            figures.porosity_and_force(series, fig_dir / "compare_porosity_force.png", cub),
+            "Fig. 5.8.",
+        ),
+        (
+            "Released fraction",
+            figures.released_fraction(series, fig_dir / "compare_released_fraction.png"),
+            "Particles without contacts.",
+        ),
     ]
     if depth and any(np.isfinite(d["ps_ratio"].to_numpy(float)).any() for d in depth.values()):
-        figs.append(("PS/PS0 behind the front", figures.ps_ratio_vs_depth(depth, fig_dir / "compare_ps_ratio_depth.png"), "Fig. 5.12b."))
-        figs.append(("Mean pore size", figures.mean_pore_size(depth, fig_dir / "compare_mean_pore_size.png"), "Fig. 5.12a."))
+        figs.append(
+            (
+                "PS/PS0 behind the front",
+                figures.ps_ratio_vs_depth(depth, fig_dir / "compare_ps_ratio_depth.png"),
+                "Fig. 5.12b.",
+            )
+        )
+        figs.append(
+            ("Mean pore size", figures.mean_pore_size(depth, fig_dir / "compare_mean_pore_size.png"), "Fig. 5.12a.")
+        )
     if psd:
-        figs.append(("Pore-size distributions", figures.pore_size_distributions(psd, fig_dir / "compare_psd.png"), "Fig. 5.9, one row per run."))
+        figs.append(
+            (
+                "Pore-size distributions",
+                figures.pore_size_distributions(psd, fig_dir / "compare_psd.png"),
+                "Fig. 5.9, one row per run.",
+            )
+        )
     comp = {}
     for r in dis:
         c = runs.compaction_folder(r)
         if c is not None:
             comp[f"{r.name} ({c.name})"] = runs.load_compaction(c)
     if comp:
-        figs.append(("Compaction", figures.compaction_curve(comp, fig_dir / "compare_compaction.png"), "Compression profiles of the tablets the runs started from."))
+        figs.append(
+            (
+                "Compaction",
+                figures.compaction_curve(comp, fig_dir / "compare_compaction.png"),
+                "Compression profiles of the tablets the runs started from.",
+            )
+        )
     links = "".join(f'<li><a href="#{esc(r.name)}">{esc(r.name)}</a></li>' for r in dis)
-    return section_html(f"Comparison of {len(dis)} runs", key_numbers_table(summaries), f"<ul>{links}</ul>", _figure_block(figs, base, embed))
+    return section_html(
+        f"Comparison of {len(dis)} runs",
+        key_numbers_table(summaries),
+        f"<ul>{links}</ul>",
+        _figure_block(figs, base, embed),
+    )
 
 
 def main(argv=None) -> int:
-    ap = argparse.ArgumentParser(prog="python -m analysis.report", description="HTML report of one or more run folders (docs/run_format.md).")
+    ap = argparse.ArgumentParser(
+        prog="python -m analysis.report", description="HTML report of one or more run folders (docs/run_format.md)."
+    )
     ap.add_argument("runs", nargs="+", type=Path, help="run folders; several -> one comparison report")
     ap.add_argument("--out", type=Path, help="report file (default <first run>/report.html)")
     ap.add_argument("--voxel-size", type=float, help="voxel edge [m] (default measures.voxels.DEFAULT_VOXEL_SIZE)")
     ap.add_argument("--no-voxels", action="store_true", help="skip the voxel image, maps and profiles")
-    ap.add_argument("--height-times", type=float, nargs="*", help="times [s] of the PS/PS0-vs-height figure (Fig. 5.13)")
-    ap.add_argument("--link-images", action="store_true", help="reference the PNGs by relative path instead of embedding them")
+    ap.add_argument(
+        "--height-times", type=float, nargs="*", help="times [s] of the PS/PS0-vs-height figure (Fig. 5.13)"
+    )
+    ap.add_argument(
+        "--link-images", action="store_true", help="reference the PNGs by relative path instead of embedding them"
+    )
     args = ap.parse_args(argv)
-    opts = AnalysisOptions(voxel_size=args.voxel_size, voxels=not args.no_voxels, height_times_s=tuple(args.height_times) if args.height_times else None)
+    opts = AnalysisOptions(
+        voxel_size=args.voxel_size,
+        voxels=not args.no_voxels,
+        height_times_s=tuple(args.height_times) if args.height_times else None,
+    )
     path = build_report(args.runs, args.out, opts, embed=not args.link_images)
     print(path)
     return 0

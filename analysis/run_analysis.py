@@ -28,13 +28,12 @@ import numpy as np
 import pandas as pd
 
 from liquid.pores import PoreSampling
-
 from measures import fragments
+from measures.curves import MAX_REL_TOL, swelling_maximum
 from runfolder import runs
+from runfolder.files import write_csv
 
 from . import pore_sizes
-from measures.curves import MAX_REL_TOL, swelling_maximum
-from runfolder.files import write_csv
 
 KEY_LABELS = ("t0", "half", "max")
 
@@ -123,7 +122,15 @@ def key_times(ts: pd.DataFrame, index: pd.DataFrame, rel_tol: float = MAX_REL_TO
         if index.empty or not np.isfinite(target):
             continue
         i = runs.nearest_snapshot(index, target)
-        rows.append({"label": label, "target_s": target, "snapshot": i, "time_s": float(index["time_s"].iloc[i]), "path": index["path"].iloc[i]})
+        rows.append(
+            {
+                "label": label,
+                "target_s": target,
+                "snapshot": i,
+                "time_s": float(index["time_s"].iloc[i]),
+                "path": index["path"].iloc[i],
+            }
+        )
     return pd.DataFrame(rows, columns=["label", "target_s", "snapshot", "time_s", "path"])
 
 
@@ -147,7 +154,9 @@ def psd_table(snapshots: dict, rules: PoreSampling = PoreSampling(), bins=None) 
         r = np.asarray(snap["cell_radius_m"], float)
         keep = pore_sizes.pore_mask(r, rules=rules)
         num = pore_sizes.pore_size_distribution(r, bins=bins, mask=keep)
-        vol = pore_sizes.pore_size_distribution(r, weights=pore_sizes.void_volume(snap["cell_volume_m3"], snap["cell_porosity"]), bins=bins, mask=keep)
+        vol = pore_sizes.pore_size_distribution(
+            r, weights=pore_sizes.void_volume(snap["cell_volume_m3"], snap["cell_porosity"]), bins=bins, mask=keep
+        )
         df = num[["r_lo_m", "r_hi_m", "r_mid_m", "count"]].copy()
         df.insert(0, "time_s", t)
         df.insert(0, "label", label)
@@ -158,7 +167,9 @@ def psd_table(snapshots: dict, rules: PoreSampling = PoreSampling(), bins=None) 
     return pd.concat(out, ignore_index=True) if out else pd.DataFrame(columns=cols)
 
 
-def ps_ratio_depth(index: pd.DataFrame, options: AnalysisOptions = AnalysisOptions(), first: dict | None = None) -> pd.DataFrame:
+def ps_ratio_depth(
+    index: pd.DataFrame, options: AnalysisOptions = AnalysisOptions(), first: dict | None = None
+) -> pd.DataFrame:
     """PS/PS0 behind the front and mean pore sizes for every snapshot (Fig. 5.12a/b, Fig. 6.10b).
 
     Each snapshot's cells are matched to the first snapshot's (t = 0) with
@@ -171,7 +182,16 @@ def ps_ratio_depth(index: pd.DataFrame, options: AnalysisOptions = AnalysisOptio
         mean_radius_ahead_m`` (``ps_ratio`` NaN at t = 0, without cells, or with fewer than
         ``options.min_pairs`` matched pores in the band).
     """
-    cols = ["snapshot", "time_s", "front_depth_m", "z_front_m", "ps_ratio", "n_matched_behind", "mean_radius_wetted_m", "mean_radius_ahead_m"]
+    cols = [
+        "snapshot",
+        "time_s",
+        "front_depth_m",
+        "z_front_m",
+        "ps_ratio",
+        "n_matched_behind",
+        "mean_radius_wetted_m",
+        "mean_radius_ahead_m",
+    ]
     if index.empty:
         return pd.DataFrame(columns=cols)
     first = first if first is not None else runs.load_snapshot(index["path"].iloc[0])
@@ -179,7 +199,12 @@ def ps_ratio_depth(index: pd.DataFrame, options: AnalysisOptions = AnalysisOptio
     for i, row in index.iterrows():
         snap = first if i == 0 else runs.load_snapshot(row["path"])
         zf = snapshot_front(snap)
-        rec = {"snapshot": int(row["snapshot"]), "time_s": float(snap["time_s"]), "front_depth_m": float(snap["front_depth_m"]), "z_front_m": zf}
+        rec = {
+            "snapshot": int(row["snapshot"]),
+            "time_s": float(snap["time_s"]),
+            "front_depth_m": float(snap["front_depth_m"]),
+            "z_front_m": zf,
+        }
         if runs.has_cells(snap) and runs.has_cells(first):
             z = np.asarray(snap["cell_centre_m"], float)[:, 2]
             r = np.asarray(snap["cell_radius_m"], float)
@@ -195,7 +220,9 @@ def ps_ratio_depth(index: pd.DataFrame, options: AnalysisOptions = AnalysisOptio
     return pd.DataFrame(rows).reindex(columns=cols)
 
 
-def ps_ratio_height(index: pd.DataFrame, times_s, options: AnalysisOptions = AnalysisOptions(), first: dict | None = None, h0=None):
+def ps_ratio_height(
+    index: pd.DataFrame, times_s, options: AnalysisOptions = AnalysisOptions(), first: dict | None = None, h0=None
+):
     """PS/PS0 of the matched pores < 30 um against height at chosen times (Fig. 5.13).
 
     Returns
@@ -221,7 +248,9 @@ def ps_ratio_height(index: pd.DataFrame, times_s, options: AnalysisOptions = Ana
         if not runs.has_cells(snap):
             continue
         zf = snapshot_front(snap)
-        small = pore_sizes.small_pores(pore_sizes.matched_pores(first, snap, options.rules, options.match_distance), options.small_pore)
+        small = pore_sizes.small_pores(
+            pore_sizes.matched_pores(first, snap, options.rules, options.match_distance), options.small_pore
+        )
         p = small.copy()
         p.insert(0, "z_front_m", zf)
         p.insert(0, "time_s", float(snap["time_s"]))
@@ -260,7 +289,11 @@ def fragment_table(index: pd.DataFrame) -> pd.DataFrame:
                 }
             )
         )
-    return pd.concat(rows, ignore_index=True) if rows else pd.DataFrame(columns=["snapshot", "time_s", "rank", "size", "n_particles", "released_fraction"])
+    return (
+        pd.concat(rows, ignore_index=True)
+        if rows
+        else pd.DataFrame(columns=["snapshot", "time_s", "rank", "size", "n_particles", "released_fraction"])
+    )
 
 
 def initial_geometry(snap: dict) -> tuple[float, float]:
@@ -325,7 +358,11 @@ def voxel_tables(index: pd.DataFrame, key: pd.DataFrame, voxel_size: float, firs
             m = voxels.cumulative_porosity_maps(void)
             n = void.shape
             top = lo + np.asarray(n) * voxel_size
-            ext = {"x": (lo[1], top[1], lo[2], top[2]), "y": (lo[0], top[0], lo[2], top[2]), "z": (lo[0], top[0], lo[1], top[1])}
+            ext = {
+                "x": (lo[1], top[1], lo[2], top[2]),
+                "y": (lo[0], top[0], lo[2], top[2]),
+                "z": (lo[0], top[0], lo[1], top[1]),
+            }
             for lab in key_rows[i]:
                 maps[lab] = {ax: (m[ax], np.asarray(ext[ax], float)) for ax in m}
         del void
@@ -363,7 +400,10 @@ def analyse_run(run, options: AnalysisOptions = AnalysisOptions(), write=True) -
     first = runs.load_snapshot(index["path"].iloc[0]) if not index.empty else None
     key_snaps = {}
     for _, k in key.iterrows():
-        key_snaps[k["label"]] = (float(k["time_s"]), first if int(k["snapshot"]) == 0 else runs.load_snapshot(k["path"]))
+        key_snaps[k["label"]] = (
+            float(k["time_s"]),
+            first if int(k["snapshot"]) == 0 else runs.load_snapshot(k["path"]),
+        )
     psd = psd_table(key_snaps, options.rules)
     depth = ps_ratio_depth(index, options, first)
     h_times = options.height_times_s

@@ -35,8 +35,8 @@ from pathlib import Path
 
 import numpy as np
 
-from runfolder import runs
 from measures.curves import MAX_REL_TOL, swelling_maximum
+from runfolder import runs
 
 KEY_NUMBERS = {
     "eps0": ("initial porosity", "-"),

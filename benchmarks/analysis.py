@@ -34,17 +34,25 @@ import numpy as np
 import pandas as pd
 
 from analysis import report, run_analysis
+from campaigns.sections import write_section
 from measures import voxels
 from runfolder import runs
 from runfolder.files import PROJECT_ROOT, write_csv
-from campaigns.sections import write_section
-
 from testdata.synthetic_run import SyntheticSpec, write_disintegration_run
 
 VALIDATION = PROJECT_ROOT / "docs" / "validation"
 THESIS_SPEC = SyntheticSpec(
-    tablet_radius=1e-3, height=1e-3, r_mean=38e-6, overlap=0.08, cells="delaunay",
-    n_rows=21, snapshot_every=5, peak_row=10, rel_start_row=5, rel_end_row=20, s_max=60e-6,
+    tablet_radius=1e-3,
+    height=1e-3,
+    r_mean=38e-6,
+    overlap=0.08,
+    cells="delaunay",
+    n_rows=21,
+    snapshot_every=5,
+    peak_row=10,
+    rel_start_row=5,
+    rel_end_row=20,
+    s_max=60e-6,
 )
 CONVERGENCE_SIZES = (1e-6, 1.5e-6, 2e-6, 3e-6, 4e-6, 5e-6, 6e-6, 8e-6, 10e-6)
 COMPACT = PROJECT_ROOT / "runs" / "validation_compaction" / "PH101_e15_full"
@@ -84,9 +92,27 @@ def bench(workdir: Path, voxel_size: float) -> pd.DataFrame:
         "cuboid_voxels": int(np.prod(shape)),
     }
     rows = [
-        {"stage": "build synthetic run (not timed against the target)", **common, "wall_s": t_build, "peak_rss_MB": np.nan, "peak_traced_MB": np.nan},
-        {"stage": "analyse_run (all snapshots)", **common, "wall_s": t_analysis, "peak_rss_MB": rss_analysis, "peak_traced_MB": traced_analysis},
-        {"stage": "build_report (analysis + 14 figures + HTML)", **common, "wall_s": t_report, "peak_rss_MB": peak_rss_mb(), "peak_traced_MB": traced_report},
+        {
+            "stage": "build synthetic run (not timed against the target)",
+            **common,
+            "wall_s": t_build,
+            "peak_rss_MB": np.nan,
+            "peak_traced_MB": np.nan,
+        },
+        {
+            "stage": "analyse_run (all snapshots)",
+            **common,
+            "wall_s": t_analysis,
+            "peak_rss_MB": rss_analysis,
+            "peak_traced_MB": traced_analysis,
+        },
+        {
+            "stage": "build_report (analysis + 14 figures + HTML)",
+            **common,
+            "wall_s": t_report,
+            "peak_rss_MB": peak_rss_mb(),
+            "peak_traced_MB": traced_report,
+        },
     ]
     return pd.DataFrame(rows).round(2)
 
@@ -167,7 +193,11 @@ def convergence_markdown(table: pd.DataFrame) -> str:
         "",
         "Coarsest converged size per packing: " + "; ".join(f"{k}: {v * 1e6:g} um" for k, v in choice.items()) + ".",
         f"Rule's choice: **{default * 1e6:g} um**; `measures.voxels.DEFAULT_VOXEL_SIZE` = {voxels.DEFAULT_VOXEL_SIZE * 1e6:g} um"
-        + (" (agrees)." if abs(default - voxels.DEFAULT_VOXEL_SIZE) < 1e-12 else " (DIFFERS: update the default or the rule)."),
+        + (
+            " (agrees)."
+            if abs(default - voxels.DEFAULT_VOXEL_SIZE) < 1e-12
+            else " (DIFFERS: update the default or the rule)."
+        ),
         "",
     ]
     return "\n".join(lines)
@@ -178,7 +208,11 @@ def main(argv=None) -> int:
     ap.add_argument("--workdir", type=Path, default=PROJECT_ROOT / "runs" / "bench_analysis")
     ap.add_argument("--voxel-size", type=float, default=voxels.DEFAULT_VOXEL_SIZE)
     ap.add_argument("--skip-convergence", action="store_true")
-    ap.add_argument("--from-csv", action="store_true", help="only rewrite the docs section from the CSVs already in docs/validation/")
+    ap.add_argument(
+        "--from-csv",
+        action="store_true",
+        help="only rewrite the docs section from the CSVs already in docs/validation/",
+    )
     args = ap.parse_args(argv)
     if args.from_csv:
         df = pd.read_csv(VALIDATION / "analysis_bench.csv")
@@ -189,9 +223,12 @@ def main(argv=None) -> int:
     print(df.to_string(index=False))
     rep = df.iloc[-1]
     ok_t, ok_m = df["wall_s"].iloc[1:].max() < 300, df["peak_rss_MB"].max() < 4096
-    print(f"\nfull report of a {rep.particles}-particle thesis-scale run ({rep.snapshots} snapshots, {rep.cuboid_voxels:,} voxels per cuboid at "
-          f"{rep.voxel_size_um:g} um): {rep.wall_s:.0f} s, peak RSS {df['peak_rss_MB'].max():.0f} MB "
-          f"-> {'within' if ok_t and ok_m else 'OUTSIDE'} the 5 min / 4 GB targets", flush=True)
+    print(
+        f"\nfull report of a {rep.particles}-particle thesis-scale run ({rep.snapshots} snapshots, {rep.cuboid_voxels:,} voxels per cuboid at "
+        f"{rep.voxel_size_um:g} um): {rep.wall_s:.0f} s, peak RSS {df['peak_rss_MB'].max():.0f} MB "
+        f"-> {'within' if ok_t and ok_m else 'OUTSIDE'} the 5 min / 4 GB targets",
+        flush=True,
+    )
     conv_csv = VALIDATION / "voxel_convergence.csv"
     if not args.skip_convergence:
         table = convergence(args.workdir)

@@ -28,12 +28,18 @@ from pathlib import Path
 
 import pandas as pd
 
-from runfolder.files import PROJECT_ROOT, write_csv
-from launch.process import run_script
 from compaction.config import validate
+from launch.process import run_script
+from runfolder.files import PROJECT_ROOT, write_csv
 from runfolder.manifest import load_manifest
 
-PACKING = {"formulation": "PH101_e15", "n_particles": {"PH101": 400}, "die_radius": 0.35e-3, "seed": 11, "voxel_box_shrink_d50": 0.5}
+PACKING = {
+    "formulation": "PH101_e15",
+    "n_particles": {"PH101": 400},
+    "die_radius": 0.35e-3,
+    "seed": 11,
+    "voxel_box_shrink_d50": 0.5,
+}
 
 
 def reusable(out: Path, job: dict) -> dict | None:
@@ -62,9 +68,15 @@ def run(workdir: Path, n_particles: int, rerun: bool = False) -> pd.DataFrame:
         man = reusable(workdir / "thesis", jobs["thesis"])
         if man is not None:
             reused["thesis"] = man
-            print(f"thesis schedule: reusing the finished run in {workdir / 'thesis'} (commit {man['git_commit'][:12]}, same parameters)")
+            print(
+                f"thesis schedule: reusing the finished run in {workdir / 'thesis'} (commit {man['git_commit'][:12]}, same parameters)"
+            )
     with ThreadPoolExecutor(max_workers=2) as pool:
-        futures = {name: pool.submit(run_script, "compact.py", p, workdir / name) for name, p in jobs.items() if name not in reused}
+        futures = {
+            name: pool.submit(run_script, "compact.py", p, workdir / name)
+            for name, p in jobs.items()
+            if name not in reused
+        }
         results = {name: f.result() for name, f in futures.items()}
     for name, res in results.items():
         if res.returncode != 0:
@@ -102,16 +114,29 @@ def main(argv=None) -> int:
     ap = argparse.ArgumentParser(prog="python -m benchmarks.compaction")
     ap.add_argument("--workdir", type=Path, default=PROJECT_ROOT / "runs" / "bench_compaction")
     ap.add_argument("--particles", type=int, default=400)
-    ap.add_argument("--rerun", action="store_true", help="run the thesis schedule again even if a matching finished run exists")
+    ap.add_argument(
+        "--rerun", action="store_true", help="run the thesis schedule again even if a matching finished run exists"
+    )
     args = ap.parse_args(argv)
     df = run(args.workdir, args.particles, args.rerun)
-    write_csv(PROJECT_ROOT / "docs" / "validation" / "compaction_bench.csv", df[["schedule", "dem_steps", "wall_s", "final_porosity_pct"]])
+    write_csv(
+        PROJECT_ROOT / "docs" / "validation" / "compaction_bench.csv",
+        df[["schedule", "dem_steps", "wall_s", "final_porosity_pct"]],
+    )
     t, d = df.set_index("schedule").loc["thesis"], df.set_index("schedule").loc["default"]
     print(df.to_string(index=False))
-    print(f"\nDEM steps: thesis / default = {t.dem_steps / d.dem_steps:.1f}x;  wall time ratio {t.wall_s / d.wall_s:.1f}x")
-    print(f"final voxel porosity: default - thesis = {d.final_porosity_pct - t.final_porosity_pct:+.2f} percentage points")
-    print(f"in the die after unloading: default - thesis = {d.in_die_porosity_pct - t.in_die_porosity_pct:+.2f} percentage points")
-    print(f"({args.particles} PH101 spheres, die radius {PACKING['die_radius'] * 1e3} mm, voxel box shrunk by 0.5 D50; runs in {args.workdir})")
+    print(
+        f"\nDEM steps: thesis / default = {t.dem_steps / d.dem_steps:.1f}x;  wall time ratio {t.wall_s / d.wall_s:.1f}x"
+    )
+    print(
+        f"final voxel porosity: default - thesis = {d.final_porosity_pct - t.final_porosity_pct:+.2f} percentage points"
+    )
+    print(
+        f"in the die after unloading: default - thesis = {d.in_die_porosity_pct - t.in_die_porosity_pct:+.2f} percentage points"
+    )
+    print(
+        f"({args.particles} PH101 spheres, die radius {PACKING['die_radius'] * 1e3} mm, voxel box shrunk by 0.5 D50; runs in {args.workdir})"
+    )
     return 0
 
 

@@ -46,12 +46,12 @@ from pathlib import Path
 
 import pandas as pd
 
-from runfolder.files import PROJECT_ROOT, write_csv
+from benchmarks.schemes import current_revision
 from campaigns.sections import SECTIONS, md_table, write_section
 from campaigns.validation import COMPACTION_REDUCED_SCALE
 from launch.process import run_script
+from runfolder.files import PROJECT_ROOT, write_csv
 from runfolder.manifest import load_manifest
-from benchmarks.schemes import current_revision
 
 TARGET_S = 45 * 60
 TARGET_MB = 2048
@@ -60,8 +60,19 @@ FORMULATION = "PH101_e15"
 
 def _window(name: str, state: Path, workdir: Path, window: float, threads: int, rerun: bool) -> dict:
     out = workdir / name
-    p = dict(state=str(state), out=str(out), liquid_mode="power_law", end_time=window, stop="end_time", snapshot_interval=0.0, vtk=False, threads=threads)
-    stale = not (out / "manifest.json").exists() or load_manifest(out, required=True)["parameters"]["end_time"] != window
+    p = dict(
+        state=str(state),
+        out=str(out),
+        liquid_mode="power_law",
+        end_time=window,
+        stop="end_time",
+        snapshot_interval=0.0,
+        vtk=False,
+        threads=threads,
+    )
+    stale = (
+        not (out / "manifest.json").exists() or load_manifest(out, required=True)["parameters"]["end_time"] != window
+    )
     if out.exists() and (rerun or stale or not current_revision(out, p)):  # older scheme numerics run again
         shutil.rmtree(out)
     if not (out / "manifest.json").exists():
@@ -87,7 +98,15 @@ def _window(name: str, state: Path, workdir: Path, window: float, threads: int, 
     }
 
 
-def run(compaction_dir: Path, validation_dir: Path, workdir: Path, window: float, threads: int, rerun: bool, to_t_max: bool = False):
+def run(
+    compaction_dir: Path,
+    validation_dir: Path,
+    workdir: Path,
+    window: float,
+    threads: int,
+    rerun: bool,
+    to_t_max: bool = False,
+):
     reduced_state = compaction_dir / f"{FORMULATION}_scale{COMPACTION_REDUCED_SCALE}"
     full_state = compaction_dir / f"{FORMULATION}_full"
     for s in (reduced_state, full_state):
@@ -174,9 +193,21 @@ def main(argv=None) -> int:
     ap.add_argument("--window", type=float, default=0.5, help="physical time of both windows [s]")
     ap.add_argument("--threads", type=int, default=2)
     ap.add_argument("--rerun", action="store_true")
-    ap.add_argument("--to-t-max", action="store_true", help="also run the thesis-scale compact to the validation run's t_max (30-60 min)")
+    ap.add_argument(
+        "--to-t-max",
+        action="store_true",
+        help="also run the thesis-scale compact to the validation run's t_max (30-60 min)",
+    )
     args = ap.parse_args(argv)
-    df, ratios, projection = run(args.compaction_dir, args.validation_dir, args.workdir.resolve(), args.window, args.threads, args.rerun, args.to_t_max)
+    df, ratios, projection = run(
+        args.compaction_dir,
+        args.validation_dir,
+        args.workdir.resolve(),
+        args.window,
+        args.threads,
+        args.rerun,
+        args.to_t_max,
+    )
     write_csv(SECTIONS / "disintegration_scale.csv", df)
     lines = summary_lines(df, ratios, projection)
     print(df.to_string(index=False))
@@ -230,7 +261,9 @@ def summary_lines(df: pd.DataFrame, ratios: dict, projection: dict | None) -> li
                 f"{projection['projected_full_dem_steps']} steps, {w / 60:.0f} min at the measured {full.steps_per_s:.1f} steps/s {verdict}"
             )
     else:
-        lines.append("no finished reduced-scale validation run of PH101 15 % (power law) to project from: `make validate-disintegration ONLY=PH101_e15_power_law`")
+        lines.append(
+            "no finished reduced-scale validation run of PH101 15 % (power law) to project from: `make validate-disintegration ONLY=PH101_e15_power_law`"
+        )
     if measured is not None:
         w = float(measured.wall_s)
         lines.append(

@@ -35,15 +35,22 @@ from pathlib import Path
 import numpy as np
 import pandas as pd
 
+from benchmarks.schemes import plot, run_or_reuse
+from disintegration.config import DEFAULTS
+from launch.process import run_script
 from measures.curves import normalised_time, rmse_on_grid, swelling_maximum
 from runfolder.files import PROJECT_ROOT, write_csv
-from launch.process import run_script
-from benchmarks.schemes import run_or_reuse, plot
-from disintegration.config import DEFAULTS
 from runfolder.manifest import load_manifest, same_parameters
 
 FORMULATION = "PH101_CCS8"
-COMPACT = {"formulation": FORMULATION, "n_particles": {"PH101": 634, "CCS": 166}, "die_radius": 0.30e-3, "seed": 8, "voxel_box_shrink_d50": 0.5, "curve_voxel_resolution": 0}
+COMPACT = {
+    "formulation": FORMULATION,
+    "n_particles": {"PH101": 634, "CCS": 166},
+    "die_radius": 0.30e-3,
+    "seed": 8,
+    "voxel_box_shrink_d50": 0.5,
+    "curve_voxel_resolution": 0,
+}
 HALF = {k: DEFAULTS[k] / 2 for k in ("radius_step", "front_step_d50", "dt_max", "dt_min")}
 RUNS = {
     "reference": {"radius_step_minor": DEFAULTS["radius_step"]},
@@ -52,7 +59,19 @@ RUNS = {
     "minor_8pct": {"radius_step_minor": 0.08},
     "minor_4pct_half_step": {"radius_step_minor": 0.02, **HALF},
 }
-COMPARED = ("liquid_mode", "end_time", "radius_step", "radius_step_minor", "front_step_d50", "dt_max", "dt_min", "relax_tol", "relax_damping", "relax_mass", "dt_safety")
+COMPARED = (
+    "liquid_mode",
+    "end_time",
+    "radius_step",
+    "radius_step_minor",
+    "front_step_d50",
+    "dt_max",
+    "dt_min",
+    "relax_tol",
+    "relax_damping",
+    "relax_mass",
+    "dt_safety",
+)
 
 
 def _effective(params: dict) -> dict:
@@ -75,9 +94,23 @@ def run(workdir: Path, window: float, jobs: int = 2) -> tuple[pd.DataFrame, dict
         res = run_script("compact.py", dict(COMPACT, out=str(compact)), workdir / "compact_job")
         if res.returncode != 0:
             raise RuntimeError(f"compaction failed; see {res.stdout_path}")
-    base = dict(state=str(compact), liquid_mode="power_law", end_time=window, stop="end_time", snapshot_interval=0.0, vtk=False, voxel_resolution=50, porosity_every=5)
+    base = dict(
+        state=str(compact),
+        liquid_mode="power_law",
+        end_time=window,
+        stop="end_time",
+        snapshot_interval=0.0,
+        vtk=False,
+        voxel_resolution=50,
+        porosity_every=5,
+    )
     with ThreadPoolExecutor(max_workers=jobs) as pool:
-        futs = {n: pool.submit(run_or_reuse, n, dict(base, out=str(workdir / n), **extra), workdir / n, workdir, _same_parameters) for n, extra in RUNS.items()}
+        futs = {
+            n: pool.submit(
+                run_or_reuse, n, dict(base, out=str(workdir / n), **extra), workdir / n, workdir, _same_parameters
+            )
+            for n, extra in RUNS.items()
+        }
         series = {n: f.result() for n, f in futs.items()}
     return summarise(series), series
 
@@ -106,7 +139,9 @@ def summarise(series: dict) -> pd.DataFrame:
                 "wall_s": round(man["wall_s"], 1),
                 "t_star_max": float(normalised_time(swelling_maximum(t, s)[0], d, h0)),
                 "rmse_vs_reference": rmse_on_grid(ref["time_s"], ref["swelling_m"].fillna(0) / smax, t, s / smax),
-                "rmse_vs_half_step": rmse_on_grid(*curve(name), *curve(f"{name}_half_step")) if f"{name}_half_step" in series else np.nan,
+                "rmse_vs_half_step": rmse_on_grid(*curve(name), *curve(f"{name}_half_step"))
+                if f"{name}_half_step" in series
+                else np.nan,
                 "final_swelling_um": round(1e6 * float(s[-1]), 3),
             }
         )
@@ -122,13 +157,19 @@ def main(argv=None) -> int:
     args = ap.parse_args(argv)
     table, series = run(args.workdir, args.window, args.jobs)
     write_csv(args.csv, table)
-    plot(series, PROJECT_ROOT / "docs" / "validation" / "minor_step.png", f"{FORMULATION}: macro-step bound of the CCS particles")
+    plot(
+        series,
+        PROJECT_ROOT / "docs" / "validation" / "minor_step.png",
+        f"{FORMULATION}: macro-step bound of the CCS particles",
+    )
     print(table.to_string(index=False))
     ref = table.set_index("run")
     for name in ref.index:
         if name != "reference":
-            print(f"{name}: {ref.at['reference', 'updates'] / ref.at[name, 'updates']:.2f}x fewer updates, "
-                  f"{ref.at['reference', 'wall_s'] / ref.at[name, 'wall_s']:.2f}x less wall time than the reference")
+            print(
+                f"{name}: {ref.at['reference', 'updates'] / ref.at[name, 'updates']:.2f}x fewer updates, "
+                f"{ref.at['reference', 'wall_s'] / ref.at[name, 'wall_s']:.2f}x less wall time than the reference"
+            )
     print(f"wrote {args.csv}")
     return 0
 

@@ -34,14 +34,21 @@ from pathlib import Path
 import numpy as np
 import pandas as pd
 
-from measures.curves import normalised_time, rmse_on_grid, swelling_maximum
-from runfolder.files import PROJECT_ROOT, save_figure, write_csv
-from launch.process import run_script
-from runfolder.checkpoint import COMPLETE_MARK, latest_checkpoint
 from disintegration.config import DEFAULTS, SCHEME_REVISION
+from launch.process import run_script
+from measures.curves import normalised_time, rmse_on_grid, swelling_maximum
+from runfolder.checkpoint import COMPLETE_MARK, latest_checkpoint
+from runfolder.files import PROJECT_ROOT, save_figure, write_csv
 from runfolder.manifest import finished_with, load_manifest
 
-COMPACT = {"formulation": "PH101_e22", "n_particles": {"PH101": 200}, "die_radius": 0.25e-3, "seed": 21, "voxel_box_shrink_d50": 0.5, "curve_voxel_resolution": 0}
+COMPACT = {
+    "formulation": "PH101_e22",
+    "n_particles": {"PH101": 200},
+    "die_radius": 0.25e-3,
+    "seed": 21,
+    "voxel_box_shrink_d50": 0.5,
+    "curve_voxel_resolution": 0,
+}
 STEP_BOUNDS = ("radius_step", "front_step_d50", "dt_max", "dt_min")
 SCHEMES = {
     "quasistatic": {},
@@ -71,9 +78,31 @@ def run(workdir: Path, window: float, particles: int) -> tuple[pd.DataFrame, dic
     jobs = {}
     for name, extra in SCHEMES.items():
         out = workdir / name
-        p = dict(state=str(compact), out=str(out), end_time=window, stop="end_time", snapshot_interval=0.0, vtk=False, voxel_resolution=50, porosity_every=5, **extra)
+        p = dict(
+            state=str(compact),
+            out=str(out),
+            end_time=window,
+            stop="end_time",
+            snapshot_interval=0.0,
+            vtk=False,
+            voxel_resolution=50,
+            porosity_every=5,
+            **extra,
+        )
         jobs[name] = (p, out)
-    order = ["realtime_1e4", "realtime_5e4", "quasistatic", "quasistatic_half_step", "quasistatic_half_tol", "quasistatic_double_step", "quasistatic_dt_safety_0.3", "quasistatic_equal_mass", "quasistatic_equal_mass_half_step", "quasistatic_no_floor", "realtime_1e5"]
+    order = [
+        "realtime_1e4",
+        "realtime_5e4",
+        "quasistatic",
+        "quasistatic_half_step",
+        "quasistatic_half_tol",
+        "quasistatic_double_step",
+        "quasistatic_dt_safety_0.3",
+        "quasistatic_equal_mass",
+        "quasistatic_equal_mass_half_step",
+        "quasistatic_no_floor",
+        "realtime_1e5",
+    ]
     # the two long real-time runs side by side, the short quasi-static ones one after another beside them
     with ThreadPoolExecutor(max_workers=3) as pool:
         futs = {n: pool.submit(run_or_reuse, n, *jobs[n], workdir) for n in order}
@@ -82,7 +111,12 @@ def run(workdir: Path, window: float, particles: int) -> tuple[pd.DataFrame, dic
 
 
 COMMON = ("scheme", "end_time", "liquid_mode")
-COMPARED = {"quasistatic": COMMON + STEP_BOUNDS + ("relax_tol", "relax_damping", "relax_force_floor", "relax_mass", "dt_safety"), "realtime": COMMON + ("update_steps", "rt_dt")}
+COMPARED = {
+    "quasistatic": COMMON
+    + STEP_BOUNDS
+    + ("relax_tol", "relax_damping", "relax_force_floor", "relax_mass", "dt_safety"),
+    "realtime": COMMON + ("update_steps", "rt_dt"),
+}
 
 
 def _same_parameters(out: Path, p: dict) -> bool:
@@ -174,7 +208,9 @@ def main(argv=None) -> int:
     plot(series, PROJECT_ROOT / "docs" / "validation" / "schemes.png")
     print(df.to_string(index=False))
     d = df.set_index("scheme")
-    print(f"\nDEM steps realtime_1e5 / quasistatic = {d.loc['realtime_1e5', 'dem_steps'] / d.loc['quasistatic', 'dem_steps']:.0f}x")
+    print(
+        f"\nDEM steps realtime_1e5 / quasistatic = {d.loc['realtime_1e5', 'dem_steps'] / d.loc['quasistatic', 'dem_steps']:.0f}x"
+    )
     print(f"({args.particles} PH101 spheres, window {args.window} s; runs in {args.workdir})")
     return 0
 

@@ -34,10 +34,9 @@ from pathlib import Path
 
 import pandas as pd
 
-from runfolder.files import PROJECT_ROOT, save_figure, write_csv, write_json, write_text
-from launch.process import YADE_SCRIPTS, batch_command, run_script, table_value
-
 from compaction.luding_fit import best_k1, kp_for_porosity, loading_branch, scaled_loading_rmse
+from launch.process import YADE_SCRIPTS, batch_command, run_script, table_value
+from runfolder.files import PROJECT_ROOT, save_figure, write_csv, write_json, write_text
 from runfolder.manifest import load_manifest
 
 
@@ -69,8 +68,13 @@ def run_grid(jobs: dict[str, dict], workdir: Path, backend: str, parallel: int) 
         lines = ["description " + " ".join(names)]
         lines += [f"{name} " + " ".join(table_value(p[k]) for k in names) for name, p in jobs.items()]
         table = write_text(workdir / "grid.table", "\n".join(lines) + "\n")
-        subprocess.run(batch_command(table, YADE_SCRIPTS / "compact.py", parallel, 1, str(workdir / "@.log")), cwd=workdir, check=False,
-                       stdout=subprocess.DEVNULL, stderr=subprocess.STDOUT)
+        subprocess.run(
+            batch_command(table, YADE_SCRIPTS / "compact.py", parallel, 1, str(workdir / "@.log")),
+            cwd=workdir,
+            check=False,
+            stdout=subprocess.DEVNULL,
+            stderr=subprocess.STDOUT,
+        )
     else:
         with ThreadPoolExecutor(max_workers=parallel) as pool:
             list(pool.map(lambda item: run_script("compact.py", item[1], workdir / f"{item[0]}.job"), jobs.items()))
@@ -100,11 +104,22 @@ def calibrate(args) -> dict:
     runs = run_grid(k1_jobs, args.out / "k1", args.backend, args.jobs)
     rows = []
     for (name, run), k in zip(runs.items(), args.k1):
-        rows.append({"k1_N_m": k, "rmse_scaled": scaled_loading_rmse(simulated_branch(run, args.abscissa), exp_branch, args.abscissa)})
+        rows.append(
+            {
+                "k1_N_m": k,
+                "rmse_scaled": scaled_loading_rmse(simulated_branch(run, args.abscissa), exp_branch, args.abscissa),
+            }
+        )
     k1_grid = pd.DataFrame(rows)
     k1_opt, k1_best_grid = best_k1(k1_grid.k1_N_m, k1_grid.rmse_scaled)
     write_csv(args.out / "k1_grid.csv", k1_grid)
-    result = {"k1_N_m": k1_opt, "k1_best_grid_N_m": k1_best_grid, "abscissa": args.abscissa, "profile": str(args.profile), "k1_grid": rows}
+    result = {
+        "k1_N_m": k1_opt,
+        "k1_best_grid_N_m": k1_best_grid,
+        "abscissa": args.abscissa,
+        "profile": str(args.profile),
+        "k1_grid": rows,
+    }
     if args.target_porosity is not None:
         kps = [f * k1_opt for f in args.kp_factors]
         kp_jobs = {f"kp_{int(kp)}": dict(base, k1=k1_opt, kp=float(kp)) for kp in kps}
@@ -112,7 +127,13 @@ def calibrate(args) -> dict:
         kp_rows = []
         for (name, run), kp in zip(kp_runs.items(), kps):
             man = load_manifest(run, required=True)
-            kp_rows.append({"kp_N_m": kp, "final_porosity_cylinder": man["results"]["porosity_cylinder_final"], "final_porosity_voxel": man["results"]["porosity_voxel_final"]})
+            kp_rows.append(
+                {
+                    "kp_N_m": kp,
+                    "final_porosity_cylinder": man["results"]["porosity_cylinder_final"],
+                    "final_porosity_voxel": man["results"]["porosity_voxel_final"],
+                }
+            )
         kp_grid = pd.DataFrame(kp_rows)
         write_csv(args.out / "kp_grid.csv", kp_grid)
         result["kp_grid"] = kp_rows
@@ -163,7 +184,9 @@ def parse(argv=None):
     floats = lambda s: [float(v) for v in s.split(",")]  # noqa: E731
     ap.add_argument("--profile", type=Path, required=True, help="experimental compression profile CSV")
     ap.add_argument("--formulation", default="PH101_e15")
-    ap.add_argument("--k1", type=floats, default=[500, 1000, 2000, 5000, 10000, 20000], help="k1 grid [N/m], comma separated")
+    ap.add_argument(
+        "--k1", type=floats, default=[500, 1000, 2000, 5000, 10000, 20000], help="k1 grid [N/m], comma separated"
+    )
     ap.add_argument("--target-porosity", type=float, default=None, help="final porosity (fraction) that kp must reach")
     ap.add_argument("--kp-factors", type=floats, default=[6, 14, 30], help="kp grid as multiples of the chosen k1")
     ap.add_argument("--abscissa", choices=["pressure", "time"], default="pressure")

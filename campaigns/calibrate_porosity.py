@@ -44,13 +44,11 @@ import numpy as np
 import pandas as pd
 
 import params
-from runfolder.files import PROJECT_ROOT, save_figure, write_csv, write_json, write_text
-from runfolder.progress import ProgressLog
-from runfolder.manifest import git_commit
-from runfolder.manifest import finished_with
+from compaction.luding_fit import ResponseSurface, full_factorial, local_weights, parse_space, porosity_misfit, propose
 from launch.process import run_script
-
-from compaction.luding_fit import ResponseSurface, local_weights, full_factorial, parse_space, porosity_misfit, propose
+from runfolder.files import PROJECT_ROOT, save_figure, write_csv, write_json, write_text
+from runfolder.manifest import finished_with, git_commit
+from runfolder.progress import ProgressLog
 
 FREEDOMS = ("k1", "kp_over_k1", "phi_f", "kc_over_k1")
 """What can be searched or fixed: Luding k1 [N/m], kp / k1 [-], PhiF [-], kc / k1 [-] (compaction.config overrides)."""
@@ -67,7 +65,10 @@ def load_targets(spec: str, only: list[str] | None = None) -> pd.DataFrame:
     forms = params.load_formulations()
     if spec == "table5.8":
         df = pd.DataFrame(
-            [{"formulation": n, "pressure_Pa": f.pressure, "porosity": f.experimental_porosity} for n, f in forms.items()]
+            [
+                {"formulation": n, "pressure_Pa": f.pressure, "porosity": f.experimental_porosity}
+                for n, f in forms.items()
+            ]
         )
     else:
         try:
@@ -80,14 +81,18 @@ def load_targets(spec: str, only: list[str] | None = None) -> pd.DataFrame:
             df["porosity"] = df["porosity_pct"] / 100.0
         for col in ("formulation", "pressure_Pa", "porosity"):
             if col not in df:
-                raise SystemExit(f"error: --targets {spec}: needs a column {col!r} (or pressure_MPa / porosity_pct); has {list(df.columns)}")
+                raise SystemExit(
+                    f"error: --targets {spec}: needs a column {col!r} (or pressure_MPa / porosity_pct); has {list(df.columns)}"
+                )
         bad = sorted(set(df.formulation) - set(forms))
         if bad:
             raise SystemExit(f"error: --targets {spec}: formulation {bad[0]!r} unknown; allowed: {sorted(forms)}")
         for col, lo, hi in (("pressure_Pa", 0.0, 2e9), ("porosity", 0.0, 1.0)):
             v = pd.to_numeric(df[col], errors="coerce")
             if not (v.notna().all() and (v > lo).all() and (v < hi).all()):
-                raise SystemExit(f"error: --targets {spec}: {col} must be numbers in ({lo:g}, {hi:g}); got {list(df[col])}")
+                raise SystemExit(
+                    f"error: --targets {spec}: {col} must be numbers in ({lo:g}, {hi:g}); got {list(df[col])}"
+                )
         df = df[["formulation", "pressure_Pa", "porosity"]].astype({"pressure_Pa": float, "porosity": float})
     if only:
         df = df[df.formulation.isin(only)]
@@ -137,7 +142,9 @@ class Calibration:
         path = self.out / "evaluations.csv"
         if path.exists():
             self.rows = pd.read_csv(path).to_dict("records")
-        self.seen = set()  # run folders this process has evaluated: a resumed calibration replays its decisions on them only
+        self.seen = (
+            set()
+        )  # run folders this process has evaluated: a resumed calibration replays its decisions on them only
         self.planned = 0
         self.done = 0
         self.t0 = time.time()
@@ -164,9 +171,8 @@ class Calibration:
 
     def check(self, values_list: list[dict]) -> None:
         """Validate every run of these sets (compaction.config) before anything is simulated."""
-        from params import ParameterError
-
         from compaction.config import validate
+        from params import ParameterError
 
         for values in values_list:
             for t in self.targets.itertuples():
@@ -205,7 +211,11 @@ class Calibration:
                 frac = None if reused else self.done / max(self.planned, 1)
                 self.log(
                     f"{stage}: {set_id(values)} {t.formulation} at scale {scale:g}: "
-                    + (f"failed ({err})" if err else f"{self.rows[-1]['in_cylinder_porosity_pct']:.2f} % (target {100 * t.porosity:.1f} %)")
+                    + (
+                        f"failed ({err})"
+                        if err
+                        else f"{self.rows[-1]['in_cylinder_porosity_pct']:.2f} % (target {100 * t.porosity:.1f} %)"
+                    )
                     + (" (reused)" if reused else f" [{self.done} of {self.planned} compactions planned so far]"),
                     frac,
                 )
@@ -213,7 +223,12 @@ class Calibration:
 
     def _row(self, values, scale, stage, t, run, man, err) -> dict:
         row = {"set_id": set_id(values), "stage": stage, "scale": scale, **{f"p_{k}": v for k, v in values.items()}}
-        row.update(formulation=t.formulation, pressure_MPa=t.pressure_Pa / 1e6, experimental_porosity_pct=100 * t.porosity, run=run)
+        row.update(
+            formulation=t.formulation,
+            pressure_MPa=t.pressure_Pa / 1e6,
+            experimental_porosity_pct=100 * t.porosity,
+            run=run,
+        )
         if man is None:
             return {**row, "in_cylinder_porosity_pct": math.nan, "settled": False, "error": err}
         r = man["results"]
@@ -249,7 +264,7 @@ class Calibration:
                 continue  # an unfinished set
             row = {"set_id": sid, **{c: float(g[c].iloc[0]) for c in pcols}}
             row["settled"] = bool(g.settled.astype(bool).all())
-            row["eps"] = (g.in_cylinder_porosity_pct.to_numpy(float) / 100.0)
+            row["eps"] = g.in_cylinder_porosity_pct.to_numpy(float) / 100.0
             out.append(row)
         return pd.DataFrame(out)
 
@@ -293,7 +308,9 @@ def run(args) -> dict:
         tab = cal.table(args.scale)
         u_new, pred = propose(cal.surfaces(tab), targets, cal.unit(tab), seed=it)
         if u_new is None:
-            cal.log(f"refinement {it + 1}: the surfaces' minimum (predicted {pred:.2f} pp^2) is a simulated set: converged")
+            cal.log(
+                f"refinement {it + 1}: the surfaces' minimum (predicted {pred:.2f} pp^2) is a simulated set: converged"
+            )
             break
         cal.log(f"refinement {it + 1}: proposing {cal.values(u_new)} (predicted objective {pred:.2f} pp^2)")
         cal.evaluate([cal.values(u_new)], args.scale, f"refine{it + 1}")
@@ -307,7 +324,9 @@ def run(args) -> dict:
             ref = cal.table(args.reference_scale)
             ref_row = ref[ref.set_id == cand.set_id].iloc[0]
             offset = ref_row.eps - cand.eps
-            cal.log(f"reference {it}: {cand.set_id}: scale difference per point {np.round(100 * offset, 2).tolist()} pp; misfit at scale {args.reference_scale:g}: {porosity_misfit(ref_row.eps, targets)['rms_pp']:.2f} pp rms")
+            cal.log(
+                f"reference {it}: {cand.set_id}: scale difference per point {np.round(100 * offset, 2).tolist()} pp; misfit at scale {args.reference_scale:g}: {porosity_misfit(ref_row.eps, targets)['rms_pp']:.2f} pp rms"
+            )
             if it == args.reference_iterations:
                 break
             u_new, pred = propose(cal.surfaces(tab, offset), targets, cal.unit(tab), offset=offset, seed=100 + it)
@@ -328,7 +347,18 @@ def report(cal: Calibration, offset=None) -> dict:
         pcols = [c for c in tab.columns if c.startswith("p_")]
         for row in tab.itertuples():
             m = porosity_misfit(row.eps, targets)
-            sets.append({"set_id": row.set_id, "scale": scale, **{c: getattr(row, c) for c in pcols}, "settled": row.settled, "sse_pp2": m["sse_pp2"], "rms_pp": m["rms_pp"], "max_abs_pp": m["max_abs_pp"], **{f"diff_pp_{f}": d for f, d in zip(cal.targets.formulation, m["diff_pp"])}})
+            sets.append(
+                {
+                    "set_id": row.set_id,
+                    "scale": scale,
+                    **{c: getattr(row, c) for c in pcols},
+                    "settled": row.settled,
+                    "sse_pp2": m["sse_pp2"],
+                    "rms_pp": m["rms_pp"],
+                    "max_abs_pp": m["max_abs_pp"],
+                    **{f"diff_pp_{f}": d for f, d in zip(cal.targets.formulation, m["diff_pp"])},
+                }
+            )
     sets = pd.DataFrame(sets)
     write_csv(cal.out / "sets.csv", sets)
     final_scale = args.reference_scale or args.scale
@@ -339,14 +369,27 @@ def report(cal: Calibration, offset=None) -> dict:
     values = {d: float(best[f"p_{d}"]) for d in [x.name for x in cal.dims] + list(cal.fixed)}
     result = {
         "objective": "sum over the points of (simulated - experimental porosity inside the tablet)^2 [pp^2]",
-        "targets": cal.targets.assign(pressure_MPa=cal.targets.pressure_Pa / 1e6, porosity_pct=100 * cal.targets.porosity)[["formulation", "pressure_MPa", "porosity_pct"]].to_dict("records"),
+        "targets": cal.targets.assign(
+            pressure_MPa=cal.targets.pressure_Pa / 1e6, porosity_pct=100 * cal.targets.porosity
+        )[["formulation", "pressure_MPa", "porosity_pct"]].to_dict("records"),
         "space": args.space,
         "scale": args.scale,
         "reference_scale": args.reference_scale,
         "seed": args.seed,
-        "best": {"set_id": best.set_id, "scale": final_scale, "values": values, "compaction_parameters": compaction_parameters(values), "sse_pp2": best.sse_pp2, "rms_pp": best.rms_pp, "max_abs_pp": best.max_abs_pp, "diff_pp": {f: best[f"diff_pp_{f}"] for f in cal.targets.formulation}},
+        "best": {
+            "set_id": best.set_id,
+            "scale": final_scale,
+            "values": values,
+            "compaction_parameters": compaction_parameters(values),
+            "sse_pp2": best.sse_pp2,
+            "rms_pp": best.rms_pp,
+            "max_abs_pp": best.max_abs_pp,
+            "diff_pp": {f: best[f"diff_pp_{f}"] for f in cal.targets.formulation},
+        },
         "best_few": pool.head(5).to_dict("records"),
-        "scale_offset_pp": None if offset is None else dict(zip(cal.targets.formulation, np.round(100 * np.asarray(offset), 3).tolist())),
+        "scale_offset_pp": None
+        if offset is None
+        else dict(zip(cal.targets.formulation, np.round(100 * np.asarray(offset), 3).tolist())),
         "unsettled_sets": sorted(set(sets.set_id[~sets.settled.astype(bool)])),
         "runs": len(cal.rows),
         "git_commit": git_commit(),
@@ -354,7 +397,10 @@ def report(cal: Calibration, offset=None) -> dict:
     write_json(cal.out / "calibration.json", result)
     write_text(cal.out / "luding_calibrated.toml", params_snippet(result, cal.out))
     plot(cal, sets, cal.out / "surface.png")
-    cal.log(f"best set {best.set_id} at scale {final_scale:g}: rms {best.rms_pp:.2f} pp, max {best.max_abs_pp:.2f} pp; values {values}", 1.0)
+    cal.log(
+        f"best set {best.set_id} at scale {final_scale:g}: rms {best.rms_pp:.2f} pp, max {best.max_abs_pp:.2f} pp; values {values}",
+        1.0,
+    )
     return result
 
 
@@ -383,7 +429,9 @@ def params_snippet(result: dict, out: Path) -> str:
         lines.append(f"[luding_calibrated.{mat}]")
         for key, (val, unit) in vals.items():
             fitted = key in ("k1", "kp") and ("k1" in v or "kp_over_k1" in v) or key in v
-            lines.append(f'{key} = {{ value = {val:.6g}, unit = "{unit}", source = "{src if fitted else "thesis value kept (Table 5.5 / Appendix A.2)"}" }}')
+            lines.append(
+                f'{key} = {{ value = {val:.6g}, unit = "{unit}", source = "{src if fitted else "thesis value kept (Table 5.5 / Appendix A.2)"}" }}'
+            )
         lines.append("")
     return "\n".join(lines)
 
@@ -400,7 +448,14 @@ def plot(cal: Calibration, sets: pd.DataFrame, path: Path) -> None:
     x = search[f"p_{d[0].name}"]
     y = search[f"p_{d[1].name}"] if len(d) > 1 else search.rms_pp
     sc = a.scatter(x, y, c=np.where(search.settled, search.rms_pp, np.nan), cmap="viridis_r", s=60, edgecolors="k")
-    a.scatter(x[~search.settled.astype(bool)], y[~search.settled.astype(bool)], marker="x", c="r", s=60, label="did not settle")
+    a.scatter(
+        x[~search.settled.astype(bool)],
+        y[~search.settled.astype(bool)],
+        marker="x",
+        c="r",
+        s=60,
+        label="did not settle",
+    )
     for xi, yi, r in zip(x, y, search.rms_pp):
         a.annotate(f"{r:.1f}", (xi, yi), fontsize=7, xytext=(4, 4), textcoords="offset points")
     if d[0].log:
@@ -415,7 +470,12 @@ def plot(cal: Calibration, sets: pd.DataFrame, path: Path) -> None:
     forms = list(cal.targets.formulation)
     w = 0.8 / max(len(top), 1)
     for i, row in enumerate(top.itertuples()):
-        b.bar(np.arange(len(forms)) + i * w, [getattr(row, f"diff_pp_{f}") for f in forms], w, label=f"{row.set_id[:40]} (scale {row.scale:g}, rms {row.rms_pp:.2f})")
+        b.bar(
+            np.arange(len(forms)) + i * w,
+            [getattr(row, f"diff_pp_{f}") for f in forms],
+            w,
+            label=f"{row.set_id[:40]} (scale {row.scale:g}, rms {row.rms_pp:.2f})",
+        )
     b.axhline(0, color="k", lw=0.8)
     b.set_xticks(np.arange(len(forms)) + 0.4 - w / 2, forms, rotation=20, fontsize=8)
     b.set_ylabel("simulated - experimental porosity [pp]")
@@ -440,22 +500,54 @@ def _json_object(text: str) -> dict:
 
 def parse(argv=None):
     ap = argparse.ArgumentParser(prog="python -m campaigns.calibrate porosity", description=__doc__.split("\n\n")[0])
-    ap.add_argument("--targets", default="table5.8", help="'table5.8' or a CSV of formulation, pressure_MPa, porosity_pct")
+    ap.add_argument(
+        "--targets", default="table5.8", help="'table5.8' or a CSV of formulation, pressure_MPa, porosity_pct"
+    )
     ap.add_argument("--only", type=lambda s: s.split(","), default=None, help="comma-separated formulations to keep")
-    ap.add_argument("--space", default=DEFAULT_SPACE, help=f"freedoms: name=lo:hi[:log] searched, name=value fixed; names {list(FREEDOMS)}")
+    ap.add_argument(
+        "--space",
+        default=DEFAULT_SPACE,
+        help=f"freedoms: name=lo:hi[:log] searched, name=value fixed; names {list(FREEDOMS)}",
+    )
     ap.add_argument("--levels", type=int, default=3, help="grid levels per searched freedom")
     ap.add_argument("--iterations", type=int, default=6, help="response-surface refinements at --scale")
     ap.add_argument("--scale", type=float, default=0.1, help="share of the thesis particle counts in the search")
-    ap.add_argument("--reference-scale", type=float, default=None, help="scale at which the best set is checked and the offset measured")
+    ap.add_argument(
+        "--reference-scale",
+        type=float,
+        default=None,
+        help="scale at which the best set is checked and the offset measured",
+    )
     ap.add_argument("--reference-iterations", type=int, default=2)
-    ap.add_argument("--bandwidth", type=float, default=0.35, help="width (scaled parameters, box = 1) of the local fit around the best set")
+    ap.add_argument(
+        "--bandwidth",
+        type=float,
+        default=0.35,
+        help="width (scaled parameters, box = 1) of the local fit around the best set",
+    )
     ap.add_argument("--seed", type=int, default=1)
-    ap.add_argument("--relax-max-steps", type=int, default=40000, help="a tablet not settled after ejection by then counts as not settled")
+    ap.add_argument(
+        "--relax-max-steps",
+        type=int,
+        default=40000,
+        help="a tablet not settled after ejection by then counts as not settled",
+    )
     ap.add_argument("--jobs", type=int, default=2, help="compactions at a time")
-    ap.add_argument("--base", type=_json_object, default={}, help='other compact.py parameters for every run, as JSON (e.g. \'{"n_particles": {"PH101": 200}, "die_radius": 2.5e-4}\')')
+    ap.add_argument(
+        "--base",
+        type=_json_object,
+        default={},
+        help='other compact.py parameters for every run, as JSON (e.g. \'{"n_particles": {"PH101": 200}, "die_radius": 2.5e-4}\')',
+    )
     ap.add_argument("--out", type=Path, default=PROJECT_ROOT / "runs" / "calibration_porosity")
     a = ap.parse_args(argv)
-    for name, lo, hi in (("levels", 2, 9), ("iterations", 0, 50), ("reference_iterations", 0, 20), ("jobs", 1, 64), ("relax_max_steps", 1000, 10**8)):
+    for name, lo, hi in (
+        ("levels", 2, 9),
+        ("iterations", 0, 50),
+        ("reference_iterations", 0, 20),
+        ("jobs", 1, 64),
+        ("relax_max_steps", 1000, 10**8),
+    ):
         v = getattr(a, name)
         if not lo <= v <= hi:
             ap.error(f"--{name.replace('_', '-')} = {v}: allowed {lo}-{hi}")

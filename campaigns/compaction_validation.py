@@ -20,10 +20,9 @@ from pathlib import Path
 import pandas as pd
 
 import params
-
+from launch.process import run_script
 from runfolder.files import PROJECT_ROOT, write_csv
 from runfolder.manifest import finished_with
-from launch.process import run_script
 
 REDUCED_SCALE = 0.33
 """Share of Table 5.4's particle counts at the reduced validation scale (3,100-4,000 spheres, die radius 0.57 mm)."""
@@ -31,7 +30,10 @@ FULL_SCALE = {"thesis": ("PH101_e15",), "calibrated": ("PH101_e15", "PH101_CCS8"
 """Formulations also compacted at thesis scale (10,000-12,000 spheres, 2 YADE threads) per set."""
 CALIBRATION = PROJECT_ROOT / "runs" / "calibration_porosity"
 """The calibration folder whose result the section describes (copied into docs/validation/ when present)."""
-WORKDIRS = {"thesis": PROJECT_ROOT / "runs" / "validation_compaction", "calibrated": PROJECT_ROOT / "runs" / "validation_compaction_calibrated"}
+WORKDIRS = {
+    "thesis": PROJECT_ROOT / "runs" / "validation_compaction",
+    "calibrated": PROJECT_ROOT / "runs" / "validation_compaction_calibrated",
+}
 COLUMNS = [
     "formulation",
     "dem_params",
@@ -94,7 +96,11 @@ def table(dem_params: str, workdir: Path | None = None) -> pd.DataFrame:
         remeasure = workdir / name / "remeasure.json"
         if "porosity_in_cylinder_final" not in r and remeasure.exists():  # a run older than the in-tablet measure
             m = json.loads(remeasure.read_text())
-            r.update(porosity_voxel_final=m["porosity_voxel"], porosity_cylinder_final=m["porosity_cylinder"], porosity_in_cylinder_final=m.get("porosity_in_cylinder", math.nan))
+            r.update(
+                porosity_voxel_final=m["porosity_voxel"],
+                porosity_cylinder_final=m["porosity_cylinder"],
+                porosity_in_cylinder_final=m.get("porosity_in_cylinder", math.nan),
+            )
         f = forms[p["formulation"]]
         eps_in = r.get("porosity_in_cylinder_final", math.nan)
         rows.append(
@@ -107,7 +113,9 @@ def table(dem_params: str, workdir: Path | None = None) -> pd.DataFrame:
                 "diff_pp": round(100 * (eps_in - f.experimental_porosity), 2),
                 "thesis_box_porosity_pct": round(100 * r["porosity_voxel_final"], 2),
                 "sphere_volume_porosity_pct": round(100 * r["porosity_cylinder_final"], 2),
-                "mean_overlap_over_radius": round(r["mean_overlap_over_radius_final"], 4) if r.get("mean_overlap_over_radius_final") is not None else math.nan,
+                "mean_overlap_over_radius": round(r["mean_overlap_over_radius_final"], 4)
+                if r.get("mean_overlap_over_radius_final") is not None
+                else math.nan,
                 "particles": int(sum(r["particles"].values())),
                 "scale": p["scale"],
                 "dem_steps": man["dem_steps"],
@@ -133,7 +141,9 @@ def _luding_text(dem_params: str) -> str:
         return f"the thesis's one set for every material: k1 = {lud.k1:g} N/m, kp = {lud.kp:g} N/m, PhiF = {lud.phi_f:g}, kc = {lud.kc_over_k1:g} k1 (Tables 5.5/5.7)"
     parts = []
     for m, lud in dem.luding_calibrated.items():
-        parts.append(f"{m}: k1 = {lud.k1:.4g} N/m, kp = {lud.kp:.4g} N/m (kp/k1 = {lud.kp / lud.k1:.3g}), PhiF = {lud.phi_f:.3g}, kc = {lud.kc_over_k1:g} k1")
+        parts.append(
+            f"{m}: k1 = {lud.k1:.4g} N/m, kp = {lud.kp:.4g} N/m (kp/k1 = {lud.kp / lud.k1:.3g}), PhiF = {lud.phi_f:.3g}, kc = {lud.kc_over_k1:g} k1"
+        )
     src = next(iter(dem.luding_calibrated.values())).sources["k1"] if dem.luding_calibrated else "none"
     return "; ".join(parts) + f" (`params/dem.toml`, `[luding_calibrated.*]`; source: {src})"
 
@@ -149,7 +159,15 @@ def section(dem_params: str, workdir: Path | None = None, missing: list | None =
     thesis = table("thesis") if dem_params != "thesis" else df
     ok = within_target(df)
     shown = df[COLUMNS[:1] + ["scale"] + COLUMNS[2:9] + ["particles", "dem_steps", "wall_s", "settled", "git_commit"]]
-    fmt = {"in_cylinder_porosity_pct": ".2f", "thesis_box_porosity_pct": ".2f", "sphere_volume_porosity_pct": ".2f", "diff_pp": "+.2f", "wall_s": ".0f", "mean_overlap_over_radius": ".3f", "scale": "g"}
+    fmt = {
+        "in_cylinder_porosity_pct": ".2f",
+        "thesis_box_porosity_pct": ".2f",
+        "sphere_volume_porosity_pct": ".2f",
+        "diff_pp": "+.2f",
+        "wall_s": ".0f",
+        "mean_overlap_over_radius": ".3f",
+        "scale": "g",
+    }
     missing = missing if missing is not None else [k for k, v in plan(dem_params).items() if k not in set(df.run)]
     lines = [
         f"## Compaction inside the tablet with the {dem_params} Luding parameters (Table 5.3 / 5.8)",
@@ -169,7 +187,11 @@ def section(dem_params: str, workdir: Path | None = None, missing: list | None =
         "",
         md_table(shown, fmt),
         "",
-        (f"Not run yet (the command runs them): {', '.join(missing)}." if missing else "All planned runs are in the table.")
+        (
+            f"Not run yet (the command runs them): {', '.join(missing)}."
+            if missing
+            else "All planned runs are in the table."
+        )
         + f" {int(ok.sum())} of {len(df)} rows are within the bound (1.0 point at the reduced scale, 1.5 at thesis scale).",
     ]
     box = _box_agreement_text(thesis)
@@ -186,7 +208,11 @@ def calibration_text(calibration: Path = CALIBRATION) -> str:
 
     from .sections import SECTIONS, md_table
 
-    for src, dst in (("calibration.json", "luding_calibration.json"), ("sets.csv", "luding_calibration_sets.csv"), ("surface.png", "luding_calibration.png")):
+    for src, dst in (
+        ("calibration.json", "luding_calibration.json"),
+        ("sets.csv", "luding_calibration_sets.csv"),
+        ("surface.png", "luding_calibration.png"),
+    ):
         if (calibration / src).exists():
             shutil.copyfile(calibration / src, SECTIONS / dst)
     path = SECTIONS / "luding_calibration.json"
@@ -199,13 +225,15 @@ def calibration_text(calibration: Path = CALIBRATION) -> str:
     ref = res.get("reference_scale")
     top = sets[sets.settled.astype(bool)].sort_values(["scale", "sse_pp2"]).groupby("scale").head(4)
     pcols = [c for c in sets.columns if c.startswith("p_")]
-    shown = top[["scale"] + pcols + ["rms_pp", "max_abs_pp"] + [f"diff_pp_{f}" for f in forms]].rename(columns=lambda c: c.removeprefix("diff_pp_").removeprefix("p_"))
+    shown = top[["scale"] + pcols + ["rms_pp", "max_abs_pp"] + [f"diff_pp_{f}" for f in forms]].rename(
+        columns=lambda c: c.removeprefix("diff_pp_").removeprefix("p_")
+    )
     n_unsettled = len(res.get("unsettled_sets", []))
     return "\n".join(
         [
             "### How the calibrated set was found",
             "",
-            f"`python -m campaigns.calibrate porosity --space \"{res['space']}\"` (commit {res['git_commit'][:12]}; {res['runs']} compactions, "
+            f'`python -m campaigns.calibrate porosity --space "{res["space"]}"` (commit {res["git_commit"][:12]}; {res["runs"]} compactions, '
             f"seed {res['seed']}): objective = {res['objective']}, over {', '.join(forms)} together. A full-factorial grid and "
             f"response-surface refinements (a quadratic surface per point, the summed misfit minimised on them) on tablets of "
             f"{res['scale']:g} of Table 5.4's counts"
@@ -222,7 +250,18 @@ def calibration_text(calibration: Path = CALIBRATION) -> str:
             f"rms {best['rms_pp']:.2f} points, largest {best['max_abs_pp']:.2f} points. The best few sets per scale "
             "(misfit per point in percentage points, simulated minus experimental; every set in `docs/validation/luding_calibration_sets.csv`):",
             "",
-            md_table(shown, {"rms_pp": ".2f", "max_abs_pp": ".2f", **{f: "+.2f" for f in forms}, "scale": "g", "k1": ".4g", "phi_f": ".3g", "kp_over_k1": ".3g"}),
+            md_table(
+                shown,
+                {
+                    "rms_pp": ".2f",
+                    "max_abs_pp": ".2f",
+                    **{f: "+.2f" for f in forms},
+                    "scale": "g",
+                    "k1": ".4g",
+                    "phi_f": ".3g",
+                    "kp_over_k1": ".3g",
+                },
+            ),
             "",
             _noise_text(best, forms, table("calibrated")),
             "",

@@ -46,9 +46,18 @@ from launch.process import run_script
 from runfolder.manifest import load_manifest
 
 # 5 % w/w CCS as numbers of spheres: 0.05/0.95 (79/54)^3 (1561/1403) = 0.18 CCS per PH101 sphere
-COMPACTION = dict(formulation="PH101_CCS5", n_particles={"PH101": 338, "CCS": 62}, die_radius=0.40e-3, curve_voxel_resolution=0, voxel_box_shrink_d50=0.5, seed=1)
+COMPACTION = dict(
+    formulation="PH101_CCS5",
+    n_particles={"PH101": 338, "CCS": 62},
+    die_radius=0.40e-3,
+    curve_voxel_resolution=0,
+    voxel_box_shrink_d50=0.5,
+    seed=1,
+)
 # the default (converged) quasi-static scheme until the swelling maximum has passed (at most 40 s of physical time)
-DISINTEGRATION = dict(liquid_mode="model", scheme="quasistatic", stop="max", end_time=40.0, snapshot_interval=2.0, voxel_resolution=60)
+DISINTEGRATION = dict(
+    liquid_mode="model", scheme="quasistatic", stop="max", end_time=40.0, snapshot_interval=2.0, voxel_resolution=60
+)
 
 
 def _stage(name, script, params, out: Path, job: Path, threads: int) -> dict:
@@ -57,7 +66,9 @@ def _stage(name, script, params, out: Path, job: Path, threads: int) -> dict:
         print(f"== {name}: complete in {out} (skipped)")
     else:
         resume = (out / "checkpoint").exists()
-        print(f"== {name}: running {script}{' (resuming)' if resume else ''}; progress in {out / 'log.txt'}", flush=True)
+        print(
+            f"== {name}: running {script}{' (resuming)' if resume else ''}; progress in {out / 'log.txt'}", flush=True
+        )
         t0 = time.time()
         res = run_script(script, dict(params, out=str(out), **({"resume": 1} if resume else {})), job, threads=threads)
         if res.returncode != 0:
@@ -71,7 +82,14 @@ def run(out: Path, threads: int = 1) -> dict:
     out = out.resolve()
     comp_dir, dis_dir = out / "compact", out / "disintegrate"
     comp = _stage("compaction", "compact.py", COMPACTION, comp_dir, out / "jobs" / "compact", threads)
-    dis = _stage("disintegration", "disintegrate.py", dict(DISINTEGRATION, state=str(comp_dir)), dis_dir, out / "jobs" / "disintegrate", threads)
+    dis = _stage(
+        "disintegration",
+        "disintegrate.py",
+        dict(DISINTEGRATION, state=str(comp_dir)),
+        dis_dir,
+        out / "jobs" / "disintegrate",
+        threads,
+    )
     print("== analysis and report", flush=True)
     from analysis.report import build_report
 
@@ -107,7 +125,12 @@ def run(out: Path, threads: int = 1) -> dict:
 def main(argv=None) -> int:
     ap = argparse.ArgumentParser(prog="python -m campaigns.demo", description=__doc__.split("\n\n")[0])
     ap.add_argument("--out", type=Path, default=Path("runs/demo"))
-    ap.add_argument("--threads", type=int, default=1, help="OpenMP threads per YADE process (default 1: a second thread gave only 1.15x on 3,456 spheres, and with the other core busy the demo disintegration ran 5.6x slower on 2 threads than on 1: 488 s against 87 s to t = 1.04 s)")
+    ap.add_argument(
+        "--threads",
+        type=int,
+        default=1,
+        help="OpenMP threads per YADE process (default 1: a second thread gave only 1.15x on 3,456 spheres, and with the other core busy the demo disintegration ran 5.6x slower on 2 threads than on 1: 488 s against 87 s to t = 1.04 s)",
+    )
     args = ap.parse_args(argv)
     run(args.out, args.threads)
     return 0

@@ -28,7 +28,6 @@ import pandas as pd
 import liquid
 import params
 import swelling
-
 from runfolder.files import save_figure, write_csv, write_json
 from runfolder.manifest import manifest
 
@@ -118,7 +117,13 @@ def liquid_fronts(t_end=60.0, n=241):
         l_fit = front.closed_form(t, r_fit, eps0)
         rows.append(
             pd.DataFrame(
-                {"formulation": name, "t_s": t, "L_power_law_mm": l_exp * 1e3, "L_model_rh_mm": l_rh * 1e3, "L_model_fit_mm": l_fit * 1e3}
+                {
+                    "formulation": name,
+                    "t_s": t,
+                    "L_power_law_mm": l_exp * 1e3,
+                    "L_model_rh_mm": l_rh * 1e3,
+                    "L_model_fit_mm": l_fit * 1e3,
+                }
             )
         )
         i10 = int(np.argmin(np.abs(t - 10.0)))
@@ -174,8 +179,20 @@ def plot_fronts(fronts, summary, path):
         f = fronts[fronts.formulation == name]
         label = f"{s.loc[name, 'porosity_pct']:.0f} %"
         (line,) = ax.plot(f.t_s, f.L_power_law_mm, lw=2.5, label=f"{label}: power law (Table 5.6)")
-        ax.plot(f.t_s, f.L_model_rh_mm, color=line.get_color(), ls="--", label=f"{label}: Eq. 6.1, r_c = r_h = {s.loc[name, 'r_h_um']:.1f} um")
-        ax.plot(f.t_s, f.L_model_fit_mm, color=line.get_color(), ls=":", label=f"{label}: Eq. 6.1, r_c = {s.loc[name, 'r_c_fit_um']:.1f} um (fit)")
+        ax.plot(
+            f.t_s,
+            f.L_model_rh_mm,
+            color=line.get_color(),
+            ls="--",
+            label=f"{label}: Eq. 6.1, r_c = r_h = {s.loc[name, 'r_h_um']:.1f} um",
+        )
+        ax.plot(
+            f.t_s,
+            f.L_model_fit_mm,
+            color=line.get_color(),
+            ls=":",
+            label=f"{label}: Eq. 6.1, r_c = {s.loc[name, 'r_c_fit_um']:.1f} um (fit)",
+        )
     ax.set_xlabel("time t [s]")
     ax.set_ylabel("penetration depth L [mm]")
     ax.set_ylim(0, 2.5)
@@ -201,7 +218,12 @@ def run(out: Path) -> dict:
     plot_fronts(fronts, lf_summary, out / "liquid_front.png")
     man = manifest(
         "demo",
-        {"materials": sorted(materials), "formulations": PH101_TABLETS, "front_t_end_s": 60.0, "swelling_fraction_shown": 0.99},
+        {
+            "materials": sorted(materials),
+            "formulations": PH101_TABLETS,
+            "front_t_end_s": 60.0,
+            "swelling_fraction_shown": 0.99,
+        },
         wall_s=time.perf_counter() - t0,
     )
     write_json(out / "manifest.json", man)
@@ -218,7 +240,9 @@ def main(argv=None) -> int:
         print(res["swelling"].to_string(index=False))
         print("\nLiquid front in PH101 tablets (L at t = 10 s):")
         print(res["fronts"].to_string(index=False))
-    print(f"\nwrote {args.out}/: single_particle_swelling.{{csv,png}}, liquid_front.{{csv,png}}, *_summary.csv, manifest.json")
+    print(
+        f"\nwrote {args.out}/: single_particle_swelling.{{csv,png}}, liquid_front.{{csv,png}}, *_summary.csv, manifest.json"
+    )
     return 0
 
 

@@ -25,13 +25,13 @@ import pandas as pd
 import liquid
 import params
 import swelling
-
 from measures.curves import normalised_time
 from measures.voxels import porosity_inside_cylinder, voxel_box_corner_fraction
 from runfolder.files import PROJECT_ROOT, write_csv
+from runfolder.manifest import finished_with, load_manifest
 
 from .sections import SECTIONS, assemble, md_table, write_section
-from runfolder.manifest import finished_with, load_manifest
+
 
 def swelling_capacity_table() -> pd.DataFrame:
     """Closed-form ``delta r_max`` at ``r0 = D50/2`` next to Table 4.2 for the eight materials."""
@@ -68,7 +68,15 @@ def z_tables() -> tuple[pd.DataFrame, pd.DataFrame]:
             z_reg, which = liquid.z_ph101(f.porosity, reg.ph101_prefactor, reg.ph101_exponent), "1.2293 eps^2.5896"
         else:
             z_reg, which = liquid.z_ccs(f.c_ccs, reg.ccs_intercept, reg.ccs_slope), "0.0097 - 0.0781 c_CCS"
-        rows.append({"formulation": name, "z_table_6_4": zc.z, "regression": which, "z_regression": float(z_reg), "rel_diff_pct": 100 * (float(z_reg) / zc.z - 1)})
+        rows.append(
+            {
+                "formulation": name,
+                "z_table_6_4": zc.z,
+                "regression": which,
+                "z_regression": float(z_reg),
+                "rel_diff_pct": 100 * (float(z_reg) / zc.z - 1),
+            }
+        )
     t64 = pd.DataFrame(rows)
     z15 = {round(forms[n].c_ccs, 2): lp.z_calibrated[n].z for n in lp.z_calibrated if forms[n].c_ccs > 0}
     rows = []
@@ -158,8 +166,14 @@ def compaction_runs(workdir: Path, jobs: int = 2, reuse_only: bool = False) -> t
 
     from launch.process import run_script
 
-    plan = {f"{name}_scale{COMPACTION_REDUCED_SCALE}": {"formulation": name, "scale": COMPACTION_REDUCED_SCALE} for name in params.load_formulations()}
-    plan = {"PH101_e15_full": {"formulation": "PH101_e15", "scale": 1.0, "threads": 2}, **plan}  # thesis scale: 2 YADE threads
+    plan = {
+        f"{name}_scale{COMPACTION_REDUCED_SCALE}": {"formulation": name, "scale": COMPACTION_REDUCED_SCALE}
+        for name in params.load_formulations()
+    }
+    plan = {
+        "PH101_e15_full": {"formulation": "PH101_e15", "scale": 1.0, "threads": 2},
+        **plan,
+    }  # thesis scale: 2 YADE threads
     for name, p in plan.items():
         p["out"] = str(workdir / name)
 
@@ -193,7 +207,11 @@ def compaction_runs(workdir: Path, jobs: int = 2, reuse_only: bool = False) -> t
         f = params.load_formulation(p["formulation"])
         r = dict(man["results"])
         m = json.loads((Path(p["out"]) / "remeasure.json").read_text())
-        r.update(porosity_voxel_final=m["porosity_voxel"], porosity_cylinder_final=m["porosity_cylinder"], tablet_radius_m=m["tablet_radius_m"])
+        r.update(
+            porosity_voxel_final=m["porosity_voxel"],
+            porosity_cylinder_final=m["porosity_cylinder"],
+            tablet_radius_m=m["tablet_radius_m"],
+        )
         d50 = params.load_dem().psd["PH101"].dem_d50
         rows.append(
             {
@@ -204,7 +222,16 @@ def compaction_runs(workdir: Path, jobs: int = 2, reuse_only: bool = False) -> t
                 "simulated_porosity_pct": round(100 * r["porosity_voxel_final"], 2),
                 "sphere_volume_porosity_pct": round(100 * r["porosity_cylinder_final"], 2),
                 # measured inside the tablet by bridge.tablet_porosity (its own box and radius); older remeasures: the corner formula
-                "voxel_in_cylinder_pct": round(100 * m.get("porosity_in_cylinder", porosity_inside_cylinder(r["porosity_voxel_final"], voxel_box_corner_fraction(r["tablet_radius_m"], 2 * d50))), 2),
+                "voxel_in_cylinder_pct": round(
+                    100
+                    * m.get(
+                        "porosity_in_cylinder",
+                        porosity_inside_cylinder(
+                            r["porosity_voxel_final"], voxel_box_corner_fraction(r["tablet_radius_m"], 2 * d50)
+                        ),
+                    ),
+                    2,
+                ),
                 "particles": int(sum(r["particles"].values())),
                 "dem_steps": man["dem_steps"],
                 "wall_s": round(man["wall_s"], 1),
@@ -227,7 +254,13 @@ def plot_compaction_curves(workdir: Path, table: pd.DataFrame, path: Path) -> No
     for _, row in table.iterrows():
         c = pd.read_csv(workdir / row.run / "compaction.csv")
         c = c[c.phase.isin(["load", "unload"]) & (c.pressure_reported_Pa > 0)]
-        ax.plot(c.pressure_reported_Pa / 1e6, 100 * c.porosity_voxel, lw=1.2, ls="-" if "full" in row.run else "--", label=f"{row.run} ({row.particles})")
+        ax.plot(
+            c.pressure_reported_Pa / 1e6,
+            100 * c.porosity_voxel,
+            lw=1.2,
+            ls="-" if "full" in row.run else "--",
+            label=f"{row.run} ({row.particles})",
+        )
         ax.plot([row.pressure_MPa], [row.experimental_porosity_pct], "k*", ms=8)
     ax.set_xlabel("compaction pressure (sum of both punches) [MPa]")
     ax.set_ylabel("voxel porosity (curve resolution 60) [%]")
@@ -294,12 +327,46 @@ def _in_die_text(bench_dir: Path = PROJECT_ROOT / "runs" / "bench_compaction") -
 
 def compaction_section(workdir: Path, jobs: int = 2, reuse_only: bool = False) -> str:
     table, missing = compaction_runs(workdir, jobs, reuse_only)
-    write_csv(SECTIONS / "compaction.csv", table[["formulation", "c_ccs_pct", "pressure_MPa", "experimental_porosity_pct", "simulated_porosity_pct", "voxel_in_cylinder_pct", "particles", "dem_steps", "wall_s"]])
+    write_csv(
+        SECTIONS / "compaction.csv",
+        table[
+            [
+                "formulation",
+                "c_ccs_pct",
+                "pressure_MPa",
+                "experimental_porosity_pct",
+                "simulated_porosity_pct",
+                "voxel_in_cylinder_pct",
+                "particles",
+                "dem_steps",
+                "wall_s",
+            ]
+        ],
+    )
     plot_compaction_curves(workdir, table, SECTIONS / "compaction_curves.png")
     table = table.assign(diff_pp=table.simulated_porosity_pct - table.experimental_porosity_pct)
     within = int((table.diff_pp.abs() <= 2.0).sum())
-    shown = table[["run", "formulation", "pressure_MPa", "experimental_porosity_pct", "simulated_porosity_pct", "diff_pp", "voxel_in_cylinder_pct", "sphere_volume_porosity_pct", "particles", "dem_steps", "wall_s", "git_commit"]]
-    missing_text = f"Not run yet (the command runs them): {', '.join(missing)}." if missing else "All planned runs are in the table."
+    shown = table[
+        [
+            "run",
+            "formulation",
+            "pressure_MPa",
+            "experimental_porosity_pct",
+            "simulated_porosity_pct",
+            "diff_pp",
+            "voxel_in_cylinder_pct",
+            "sphere_volume_porosity_pct",
+            "particles",
+            "dem_steps",
+            "wall_s",
+            "git_commit",
+        ]
+    ]
+    missing_text = (
+        f"Not run yet (the command runs them): {', '.join(missing)}."
+        if missing
+        else "All planned runs are in the table."
+    )
     return f"""## Compaction (Table 5.3 / 5.8)
 
 Generated by `make validate-compaction` (`python -m campaigns.validation compaction`): the six
@@ -345,7 +412,18 @@ rule.
 
 # --------------------------------------------------------------------------- disintegration
 
-DISINTEGRATION_COLUMNS = ["formulation", "c_ccs_pct", "eps0_pct", "liquid_mode", "particles", "t_max_s", "t_star_max", "released_fraction", "dem_steps", "wall_s"]
+DISINTEGRATION_COLUMNS = [
+    "formulation",
+    "c_ccs_pct",
+    "eps0_pct",
+    "liquid_mode",
+    "particles",
+    "t_max_s",
+    "t_star_max",
+    "released_fraction",
+    "dem_steps",
+    "wall_s",
+]
 
 
 def disintegration_plan(compaction_dir: Path, workdir: Path, full_scale: bool = True) -> dict:
@@ -358,7 +436,10 @@ def disintegration_plan(compaction_dir: Path, workdir: Path, full_scale: bool = 
     plan = {}
     for name in params.load_formulations():
         for mode in ("power_law", "model"):
-            plan[f"{name}_{mode}_scale{COMPACTION_REDUCED_SCALE}"] = {"state": str(compaction_dir / f"{name}_scale{COMPACTION_REDUCED_SCALE}"), "liquid_mode": mode}
+            plan[f"{name}_{mode}_scale{COMPACTION_REDUCED_SCALE}"] = {
+                "state": str(compaction_dir / f"{name}_scale{COMPACTION_REDUCED_SCALE}"),
+                "liquid_mode": mode,
+            }
     if full_scale:  # last: it takes hours
         plan["PH101_e15_power_law_full"] = {"state": str(compaction_dir / "PH101_e15_full"), "liquid_mode": "power_law"}
     for name, p in plan.items():
@@ -367,13 +448,30 @@ def disintegration_plan(compaction_dir: Path, workdir: Path, full_scale: bool = 
 
 
 DISINTEGRATION_REPORTED = [
-    "stop_reason", "swelling_max_um", "wetted_at_t_max", "t_max_thickness_s", "thickness_swelling_max_um",
-    "thickness_max_confirmed", "porosity_box", "dt_safety", "radius_step_minor", "peak_rss_mb", "scheme_revisions", "git_commit",
+    "stop_reason",
+    "swelling_max_um",
+    "wetted_at_t_max",
+    "t_max_thickness_s",
+    "thickness_swelling_max_um",
+    "thickness_max_confirmed",
+    "porosity_box",
+    "dt_safety",
+    "radius_step_minor",
+    "peak_rss_mb",
+    "scheme_revisions",
+    "git_commit",
 ]
 """Columns of the docs/validation.md table beyond the CSV's DISINTEGRATION_COLUMNS."""
 
 
-def disintegration_runs(compaction_dir: Path, workdir: Path, jobs: int = 2, reuse_only: bool = False, only: str | None = None, threads: int = 1):
+def disintegration_runs(
+    compaction_dir: Path,
+    workdir: Path,
+    jobs: int = 2,
+    reuse_only: bool = False,
+    only: str | None = None,
+    threads: int = 1,
+):
     """Run (or reuse) the validation disintegrations; returns the table and the names still missing.
 
     ``only`` (a substring of the run names) restricts what is *run*; the table reports every finished run.
@@ -387,7 +485,12 @@ def disintegration_runs(compaction_dir: Path, workdir: Path, jobs: int = 2, reus
 
     def one(item):
         name, p = item
-        if reuse_only or finished_with(Path(p["out"]), p) is not None or (only and only not in name) or not (Path(p["state"]) / "manifest.json").exists():
+        if (
+            reuse_only
+            or finished_with(Path(p["out"]), p) is not None
+            or (only and only not in name)
+            or not (Path(p["state"]) / "manifest.json").exists()
+        ):
             return
         res = run_script("disintegrate.py", p, workdir / f"{name}.job", threads=threads)
         if res.returncode != 0:
@@ -405,7 +508,9 @@ def disintegration_runs(compaction_dir: Path, workdir: Path, jobs: int = 2, reus
         r = man["results"]
         f = params.load_formulation(man["compaction"]["formulation"])
         ts = pd.read_csv(run / "timeseries.csv")
-        thick_t_max, thick_max, thick_confirmed = _thickness_maximum(run, man["parameters"].get("stop_rel_tol", 0.01), ts)
+        thick_t_max, thick_max, thick_confirmed = _thickness_maximum(
+            run, man["parameters"].get("stop_rel_tol", 0.01), ts
+        )
         wetted_at_max = float(np.interp(r["t_max_s"], ts["time_s"], ts["wetted_fraction"]))
         rows.append(
             {
@@ -433,7 +538,9 @@ def disintegration_runs(compaction_dir: Path, workdir: Path, jobs: int = 2, reus
                 "radius_step_minor": man["parameters"].get("radius_step_minor") or man["parameters"].get("radius_step"),
                 "peak_rss_mb": round(r["peak_rss_mb"]) if r.get("peak_rss_mb") else None,
                 # numerics revision of every segment (disintegration.config.SCHEME_REVISION; unrecorded: 1)
-                "scheme_revisions": "+".join(str(v) for v in r.get("scheme_revisions_all_segments", [r.get("scheme_revision", 1)])),
+                "scheme_revisions": "+".join(
+                    str(v) for v in r.get("scheme_revisions_all_segments", [r.get("scheme_revision", 1)])
+                ),
                 "git_commit": man["git_commit"][:12],
             }
         )
@@ -464,7 +571,9 @@ def _thickness_note(table: pd.DataFrame) -> str:
     if not len(late):
         return ""
     names = ", ".join(f"{r.formulation} {r.liquid_mode}" for r in late.itertuples())
-    return f"The thickness is still rising in the last tenth of the run (`thickness_max_confirmed` false) in: {names}.\n\n"
+    return (
+        f"The thickness is still rising in the last tenth of the run (`thickness_max_confirmed` false) in: {names}.\n\n"
+    )
 
 
 def eps0_in_cylinder(run: Path) -> float | None:
@@ -507,8 +616,12 @@ def _scale_text(table: pd.DataFrame, workdir: Path | None = None) -> str:
         f"{100 * r.wetted_at_t_max:.0f} % wetted, thickness maximum {f.thickness_swelling_max_um:.0f} against {r.thickness_swelling_max_um:.0f} um "
         f"({'confirmed' if f.thickness_max_confirmed else 'not confirmed'} against {'confirmed' if r.thickness_max_confirmed else 'not confirmed'}). "
         f"The two are not a clean scale test: the compacts' voxel porosity in the thesis's box is {f.eps0_pct:.1f} % against {r.eps0_pct:.1f} %"
-        + (f" (inside the cylinder {100 * cyl[0]:.1f} % against {100 * cyl[1]:.1f} %: the full-scale box's corners lie outside the tablet, "
-           "see the compaction section)" if cyl else " (see the compaction section)")
+        + (
+            f" (inside the cylinder {100 * cyl[0]:.1f} % against {100 * cyl[1]:.1f} %: the full-scale box's corners lie outside the tablet, "
+            "see the compaction section)"
+            if cyl
+            else " (see the compaction section)"
+        )
         + f", and the runs differ in numerics (scheme revisions {f.scheme_revisions} against {r.scheme_revisions}, "
         f"dt_safety {f.dt_safety} against {r.dt_safety}).\n\n"
     )
@@ -528,14 +641,26 @@ def thesis_trends(table: pd.DataFrame) -> list[str]:
         if len(por) >= 2:
             vals = [float(sub.loc[f, "t_star_max"]) for f in por]
             holds = all(a > b for a, b in zip(vals, vals[1:]))
-            window = [f for f in por if "stop_reason" in sub.columns and sub.loc[f, "stop_reason"] != "swelling maximum passed"]
+            window = [
+                f
+                for f in por
+                if "stop_reason" in sub.columns and sub.loc[f, "stop_reason"] != "swelling maximum passed"
+            ]
             out.append(
-                f"{mode}: T*_max " + " > ".join(f"{f}{'*' if f in window else ''} {v:.4g}" for f, v in zip(por, vals)) + " expected (porosity ordering); "
+                f"{mode}: T*_max "
+                + " > ".join(f"{f}{'*' if f in window else ''} {v:.4g}" for f, v in zip(por, vals))
+                + " expected (porosity ordering); "
                 + ("it holds" if holds else "it does NOT hold")
-                + (" (* stopped at end_time: the largest swelling inside the window, not a confirmed maximum)." if window else ".")
+                + (
+                    " (* stopped at end_time: the largest swelling inside the window, not a confirmed maximum)."
+                    if window
+                    else "."
+                )
             )
         else:
-            out.append(f"{mode}: porosity ordering of T*_max not checkable yet ({len(por)} of the three PH101 runs finished).")
+            out.append(
+                f"{mode}: porosity ordering of T*_max not checkable yet ({len(por)} of the three PH101 runs finished)."
+            )
         if {"PH101_CCS2", "PH101_CCS8"} <= set(sub.index):
             ratio = float(sub.loc["PH101_CCS8", "t_star_max"]) / float(sub.loc["PH101_CCS2", "t_star_max"])
             line = f"{mode}: T*_max(CCS 8 %) / T*_max(CCS 2 %) = {ratio:.2f} (thesis: about 2)"
@@ -606,7 +731,11 @@ def thickness_rerun_text(workdir: Path, table: pd.DataFrame, reruns: Path = THIC
         ref = table[(table["formulation"] == "PH101_CCS2") & (table["liquid_mode"] == mode)] if len(table) else table
         if form == "PH101_CCS8" and len(ref) and bool(ref.iloc[0]["thickness_max_confirmed"]):
             ref_man = load_manifest(workdir / ref.iloc[0]["run"], required=True)["results"]
-            t2 = float(normalised_time(float(ref.iloc[0]["t_max_thickness_s"]), ref_man["diffusivity_for_t_star_m2_s"], ref_man["h0_m"]))
+            t2 = float(
+                normalised_time(
+                    float(ref.iloc[0]["t_max_thickness_s"]), ref_man["diffusivity_for_t_star_m2_s"], ref_man["h0_m"]
+                )
+            )
             text += f"; on the thickness, T*_max(CCS 8 %) / T*_max(CCS 2 %) = {r['t_star_max_thickness'] / t2:.2f} (thesis: about 2)"
         parts.append(text + ".")
     return ("Thickness-stopped reruns: " + " ".join(parts) + "\n\n") if parts else ""
@@ -618,7 +747,14 @@ def _rigid_text(workdir: Path, table: pd.DataFrame) -> str:
     for r in table.itertuples():
         run = workdir / r.run
         if (run / "snapshots" / "index.csv").exists():
-            rows.append({"run": r.run, **{k: round(v, 1) for k, v in rigid_drift(run).items()}, "thickness_swelling_max_um": r.thickness_swelling_max_um, "swelling_max_um": r.swelling_max_um})
+            rows.append(
+                {
+                    "run": r.run,
+                    **{k: round(v, 1) for k, v in rigid_drift(run).items()},
+                    "thickness_swelling_max_um": r.thickness_swelling_max_um,
+                    "swelling_max_um": r.swelling_max_um,
+                }
+            )
     if not rows:
         return ""
     df = pd.DataFrame(rows)
@@ -679,8 +815,8 @@ def _wetted_text(workdir: Path, table: pd.DataFrame) -> str:
         "union of spheres in the wetted slab. In these compacts neighbours overlap by a good fraction of their "
         "radius, and the solid-angle sum counts each overlap lens twice, so the cell porosity is biased low; "
         "the voxel value is the void fraction a mass-and-volume measurement would see. The model front uses "
-        "the cells by default (`wetted_porosity = \"cells\"`, as the thesis) and the voxels with "
-        "`wetted_porosity = \"voxel\"`.\n\n" + md_table(cmp_)
+        'the cells by default (`wetted_porosity = "cells"`, as the thesis) and the voxels with '
+        '`wetted_porosity = "voxel"`.\n\n' + md_table(cmp_)
     )
 
 
@@ -704,11 +840,22 @@ def _progress_text(workdir: Path, missing: list) -> str:
     return (" Checkpoints of the unfinished runs: " + "; ".join(parts) + ".") if parts else ""
 
 
-def disintegration_section(compaction_dir: Path, workdir: Path, jobs: int = 2, reuse_only: bool = False, only: str | None = None, threads: int = 1) -> str:
+def disintegration_section(
+    compaction_dir: Path,
+    workdir: Path,
+    jobs: int = 2,
+    reuse_only: bool = False,
+    only: str | None = None,
+    threads: int = 1,
+) -> str:
     table, missing = disintegration_runs(compaction_dir, workdir, jobs, reuse_only, only, threads)
     write_csv(SECTIONS / "disintegration.csv", table[DISINTEGRATION_COLUMNS])
     done = f"{len(table)} of {len(table) + len(missing)} planned runs are finished."
-    todo = f" Not finished yet (the command runs them, resuming from their checkpoints): {', '.join(missing)}." if missing else ""
+    todo = (
+        f" Not finished yet (the command runs them, resuming from their checkpoints): {', '.join(missing)}."
+        if missing
+        else ""
+    )
     todo += _progress_text(workdir, missing)
     body = md_table(table[DISINTEGRATION_COLUMNS + DISINTEGRATION_REPORTED]) if len(table) else "(no finished run yet)"
     trends = "\n".join(f"- {t}" for t in thesis_trends(table))
@@ -768,7 +915,11 @@ def schemes_section(bench_dir: Path = PROJECT_ROOT / "runs" / "bench_schemes") -
         return "## Disintegration schemes\n\nThe scheme benchmark (`make bench`) has not been run yet.\n"
     df = pd.read_csv(path).set_index("scheme")
     q = df.loc["quasistatic"]
-    comp = load_manifest(bench_dir / "compact", required=True) if (bench_dir / "compact" / "manifest.json").exists() else None
+    comp = (
+        load_manifest(bench_dir / "compact", required=True)
+        if (bench_dir / "compact" / "manifest.json").exists()
+        else None
+    )
     final = {}
     for name in df.index:
         ts_path = bench_dir / name / "timeseries.csv"
@@ -777,7 +928,11 @@ def schemes_section(bench_dir: Path = PROJECT_ROOT / "runs" / "bench_schemes") -
     table = df.reset_index()
     table["final_swelling_um"] = [final.get(n, np.nan) for n in table["scheme"]]
     table["t_star_max_change_pct"] = 100 * (table["t_star_max"] / q.t_star_max - 1)
-    conv = {n: (df.loc[n, "rmse_vs_quasistatic"], 100 * abs(df.loc[n, "t_star_max"] / q.t_star_max - 1)) for n in ("quasistatic_half_step", "quasistatic_half_tol") if n in df.index}
+    conv = {
+        n: (df.loc[n, "rmse_vs_quasistatic"], 100 * abs(df.loc[n, "t_star_max"] / q.t_star_max - 1))
+        for n in ("quasistatic_half_step", "quasistatic_half_tol")
+        if n in df.index
+    }
     ok = all(r < 0.05 and t < 5 for r, t in conv.values())
     rt = [n for n in ("realtime_1e5", "realtime_5e4", "realtime_1e4") if n in df.index]
     ratio = df.loc["realtime_1e5", "dem_steps"] / q.dem_steps if "realtime_1e5" in df.index else float("nan")
@@ -791,17 +946,37 @@ def schemes_section(bench_dir: Path = PROJECT_ROOT / "runs" / "bench_schemes") -
         "front-face swelling divided by the default run's maximum, on a common time grid; `t_star_max` is T* = t D / H0^2 (Eq. 5.14) "
         "at the largest swelling reached in the window. Numbers in `docs/validation/schemes.csv`, curves in `schemes.png`.",
         "",
-        md_table(table[["scheme", "particles", "physical_time_s", "dem_steps", "wall_s", "t_star_max", "t_star_max_change_pct", "rmse_vs_quasistatic", "final_swelling_um"]]),
+        md_table(
+            table[
+                [
+                    "scheme",
+                    "particles",
+                    "physical_time_s",
+                    "dem_steps",
+                    "wall_s",
+                    "t_star_max",
+                    "t_star_max_change_pct",
+                    "rmse_vs_quasistatic",
+                    "final_swelling_um",
+                ]
+            ]
+        ),
         "",
         "Convergence of the default: "
-        + "; ".join(f"{n.replace('quasistatic_', '')}: RMSE {r:.3f}, T*_max changed by {t:.1f} %" for n, (r, t) in conv.items())
+        + "; ".join(
+            f"{n.replace('quasistatic_', '')}: RMSE {r:.3f}, T*_max changed by {t:.1f} %" for n, (r, t) in conv.items()
+        )
         + (" - both within the 5 % criteria." if ok else " - NOT within the 5 % criteria."),
         "",
         f"DEM steps: the thesis's real-time scheme with 1e5-step updates took {ratio:.0f}x the default's steps over the same physical time."
-        if np.isfinite(ratio) else "",
+        if np.isfinite(ratio)
+        else "",
         "",
         "Real-time sensitivity to the radius-update interval: "
-        + ", ".join(f"{n.split('_')[1]} steps: RMSE {df.loc[n, 'rmse_vs_quasistatic']:.3f}, final swelling {final.get(n, float('nan')):.2f} um" for n in rt)
+        + ", ".join(
+            f"{n.split('_')[1]} steps: RMSE {df.loc[n, 'rmse_vs_quasistatic']:.3f}, final swelling {final.get(n, float('nan')):.2f} um"
+            for n in rt
+        )
         + f" (quasi-static: {final.get('quasistatic', float('nan')):.2f} um).",
         "",
         "Why they differ: in the real-time scheme every radius update is a jump - all wetted particles grow at once by what "
@@ -812,12 +987,14 @@ def schemes_section(bench_dir: Path = PROJECT_ROOT / "runs" / "bench_schemes") -
         + (
             f"Here the thesis's interval of 1e5 steps (0.1 s) ends {final['realtime_1e5'] / final['quasistatic']:.2f} times "
             f"as high as the converged quasi-static default, 1e4 steps (0.01 s) {final['realtime_1e4'] / final['quasistatic']:.2f} times; "
-            if {"realtime_1e5", "realtime_1e4", "quasistatic"} <= set(final) else ""
+            if {"realtime_1e5", "realtime_1e4", "quasistatic"} <= set(final)
+            else ""
         )
         + (
             f"the quasi-static scheme with doubled step bounds overshoots the same way "
             f"({final['quasistatic_double_step'] / final['quasistatic']:.2f} times). "
-            if {"quasistatic_double_step", "quasistatic"} <= set(final) else ""
+            if {"quasistatic_double_step", "quasistatic"} <= set(final)
+            else ""
         )
         + "The quasi-static scheme grows the particles in bounded increments and lets the packing reach force balance after "
         "each, so the answer stops depending on the step; the real-time scheme approaches it as its update interval shrinks, "
@@ -851,14 +1028,18 @@ def _relaxation_text(df: pd.DataFrame, bench_dir: Path) -> str:
         )
     if {"quasistatic_equal_mass", "quasistatic_equal_mass_half_step"} <= set(df.index):
         e = df.loc["quasistatic_equal_mass"]
-        ts = {n: pd.read_csv(bench_dir / n / "timeseries.csv") for n in ("quasistatic_equal_mass", "quasistatic_equal_mass_half_step") if (bench_dir / n / "timeseries.csv").exists()}
+        ts = {
+            n: pd.read_csv(bench_dir / n / "timeseries.csv")
+            for n in ("quasistatic_equal_mass", "quasistatic_equal_mass_half_step")
+            if (bench_dir / n / "timeseries.csv").exists()
+        }
         own = ""
         if len(ts) == 2:
             a, b = ts["quasistatic_equal_mass"], ts["quasistatic_equal_mass_half_step"]
             smax = float(np.nanmax(a["swelling_m"]))
             own = f"; its own half-step check gives {100 * rmse_on_grid(a['time_s'], a['swelling_m'].fillna(0) / smax, b['time_s'], b['swelling_m'].fillna(0) / smax):.1f} % RMSE"
         parts.append(
-            f"Equal numerical masses (`relax_mass = \"equal\"`) need {q.dem_steps / e.dem_steps:.2f}x fewer steps than the default "
+            f'Equal numerical masses (`relax_mass = "equal"`) need {q.dem_steps / e.dem_steps:.2f}x fewer steps than the default '
             f"but move the curve by {100 * e.rmse_vs_quasistatic:.1f} % RMSE{own}, so they stay an option."
         )
     if "quasistatic_no_floor" in df.index:
@@ -900,7 +1081,11 @@ def _minor_step_text(path: Path | None = None) -> str:
         lines.append(
             f"The default, {100 * DEFAULTS['radius_step_minor']:g} %, needs {ref.updates / d.updates:.1f}x fewer updates and "
             f"{ref.wall_s / d.wall_s:.1f}x less wall time than 1 % for a curve {100 * d.rmse_vs_reference:.1f} % RMSE away"
-            + (f"; halving all its bounds changes it by {100 * d.rmse_vs_half_step:.1f} % RMSE" if np.isfinite(d.rmse_vs_half_step) else "")
+            + (
+                f"; halving all its bounds changes it by {100 * d.rmse_vs_half_step:.1f} % RMSE"
+                if np.isfinite(d.rmse_vs_half_step)
+                else ""
+            )
             + "."
         )
     lines += ["", "![minor step](validation/minor_step.png)"]
@@ -917,7 +1102,8 @@ def _window_text(df: pd.DataFrame, q) -> str:
         values = ", ".join(f"{df.loc[n, 't_star_max']:.4g}" for n in peaked)
         text += f"; {', '.join(peaked)} peaked inside it (T*_max {values})"
     return (
-        text + ". The T*_max criterion of the convergence check is therefore weak here: the swelling maximum of the converged "
+        text
+        + ". The T*_max criterion of the convergence check is therefore weak here: the swelling maximum of the converged "
         "scheme needs several particle swelling times (r0^2 / (f_w D), about 8 s for PH101), and the real-time runs cannot be "
         "taken that far on this machine (two million DEM steps per 2 s)."
     )
@@ -926,13 +1112,23 @@ def _window_text(df: pd.DataFrame, q) -> str:
 def main(argv=None) -> int:
     ap = argparse.ArgumentParser(prog="python -m campaigns.validation")
     ap.add_argument("section", choices=["foundation", "compaction", "disintegration", "schemes", "assemble"])
-    ap.add_argument("--workdir", type=Path, default=PROJECT_ROOT / "runs" / "validation_compaction", help="compaction runs (input of the disintegration section)")
+    ap.add_argument(
+        "--workdir",
+        type=Path,
+        default=PROJECT_ROOT / "runs" / "validation_compaction",
+        help="compaction runs (input of the disintegration section)",
+    )
     ap.add_argument("--disintegration-workdir", type=Path, default=PROJECT_ROOT / "runs" / "validation_disintegration")
     ap.add_argument("--only", default=None, help="disintegration: run only the runs whose name contains this")
     ap.add_argument("--threads", type=int, default=1, help="disintegration: YADE threads per run")
     ap.add_argument("--jobs", type=int, default=2)
     ap.add_argument("--reuse-only", action="store_true", help="report finished runs only, run nothing new")
-    ap.add_argument("--dem-params", choices=params.DEM_PARAMS, default="thesis", help="compaction: the Luding set (thesis: the thesis's section; calibrated: its own)")
+    ap.add_argument(
+        "--dem-params",
+        choices=params.DEM_PARAMS,
+        default="thesis",
+        help="compaction: the Luding set (thesis: the thesis's section; calibrated: its own)",
+    )
     args = ap.parse_args(argv)
     if args.section == "foundation":
         print(f"wrote {write_section('foundation', foundation_section())}")
@@ -944,7 +1140,9 @@ def main(argv=None) -> int:
     elif args.section == "compaction":
         print(f"wrote {write_section('compaction', compaction_section(args.workdir, args.jobs, args.reuse_only))}")
     elif args.section == "disintegration":
-        print(f"wrote {write_section('disintegration', disintegration_section(args.workdir, args.disintegration_workdir, args.jobs, args.reuse_only, args.only, args.threads))}")
+        print(
+            f"wrote {write_section('disintegration', disintegration_section(args.workdir, args.disintegration_workdir, args.jobs, args.reuse_only, args.only, args.threads))}"
+        )
     elif args.section == "schemes":
         print(f"wrote {write_section('schemes', schemes_section())}")
     else:

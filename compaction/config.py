@@ -56,42 +56,87 @@ PARAMETERS = Declaration(
     out=Param("", V, doc="run folder (default runs/compact_<formulation>)"),
     seed=Param(1, I, 0, 2**32 - 1, doc="seed of the loose fill"),
     schedule=Param("fast", C, choices=SCHEDULES, doc="the fast default schedule, or the Appendix A.2 schedule"),
-    scale=Param(1.0, N, 0.0, 1.0, lo_open=True, doc="particle count relative to the thesis's (the die area scales with it)"),
-    die_radius=Param(None, N, 0.0, 1e-2, lo_open=True, unit="m", doc="die radius (default: params/dem.toml's, times sqrt(scale))"),
-    sim_height=Param(None, N, 0.0, None, lo_open=True, unit="m",
-                     doc="height of the cylinder the particle count is for (default 1 mm, the Appendix A.2 rule)"),
-    pressure=Param(None, N, 0.0, 2e9, lo_open=True, unit="Pa", doc="compaction pressure (default: the formulation's, Table 5.3)"),
-    pressure_convention=Param("sum", C, choices=CONVENTIONS, doc="pressure as (F_upper + F_lower) / A (thesis) or per punch"),
+    scale=Param(
+        1.0, N, 0.0, 1.0, lo_open=True, doc="particle count relative to the thesis's (the die area scales with it)"
+    ),
+    die_radius=Param(
+        None, N, 0.0, 1e-2, lo_open=True, unit="m", doc="die radius (default: params/dem.toml's, times sqrt(scale))"
+    ),
+    sim_height=Param(
+        None,
+        N,
+        0.0,
+        None,
+        lo_open=True,
+        unit="m",
+        doc="height of the cylinder the particle count is for (default 1 mm, the Appendix A.2 rule)",
+    ),
+    pressure=Param(
+        None, N, 0.0, 2e9, lo_open=True, unit="Pa", doc="compaction pressure (default: the formulation's, Table 5.3)"
+    ),
+    pressure_convention=Param(
+        "sum", C, choices=CONVENTIONS, doc="pressure as (F_upper + F_lower) / A (thesis) or per punch"
+    ),
     psd=Param("thesis", C, choices=PSDS, doc="size spread: the thesis's DEM distribution, or the measured D10/D50/D90"),
     density_scale=Param(None, N, 1.0, 1e8, doc="density factor of the pressing (default 1e4 fast, 1 thesis)"),
-    equal_time_scales=Param(None, F, doc="scale a material of smaller spheres further, to the main material's time step"),
-    load_speed=Param(None, N, 0.0, 10.0, lo_open=True, unit="m/s", doc="punch speed while pressing (default: load_inertial_number)"),
-    unload_speed=Param(None, N, 0.0, 20.0, lo_open=True, unit="m/s", doc="punch speed while unloading (default 2 load_speed)"),
+    equal_time_scales=Param(
+        None, F, doc="scale a material of smaller spheres further, to the main material's time step"
+    ),
+    load_speed=Param(
+        None, N, 0.0, 10.0, lo_open=True, unit="m/s", doc="punch speed while pressing (default: load_inertial_number)"
+    ),
+    unload_speed=Param(
+        None, N, 0.0, 20.0, lo_open=True, unit="m/s", doc="punch speed while unloading (default 2 load_speed)"
+    ),
     approach_speed=Param(0.2, N, 0.0, 10.0, lo_open=True, unit="m/s", doc="punch speed before the bed is reached"),
-    dt=Param(None, N, 0.0, 1e-3, lo_open=True, unit="s", doc="DEM step (default: dt_safety of the stable step; thesis 1e-8 s)"),
+    dt=Param(
+        None,
+        N,
+        0.0,
+        1e-3,
+        lo_open=True,
+        unit="s",
+        doc="DEM step (default: dt_safety of the stable step; thesis 1e-8 s)",
+    ),
     dt_safety=Param(0.3, N, 0.0, 1.0, lo_open=True, doc="DEM step as a fraction of the stable step"),
     damping=Param(None, N, 0.0, 1.0, hi_open=True, doc="local damping of the pressing (default: Table 5.5)"),
     fill_solid_fraction=Param(0.30, N, 0.05, 0.37, doc="solid fraction of the loose fill"),
     settling_steps=Param(None, I, 0, 1e9, doc="gravity settling steps (default: the thesis schedule's, else 0)"),
-    relax_tol=Param(0.01, N, 0.0, 1.0, lo_open=True, doc="the relaxation after ejection ends below this unbalanced force"),
+    relax_tol=Param(
+        0.01, N, 0.0, 1.0, lo_open=True, doc="the relaxation after ejection ends below this unbalanced force"
+    ),
     relax_max_steps=Param(200000, I, 0, 1e8, doc="DEM steps of the relaxation after ejection at most"),
     relax_damping=Param(0.5, N, 0.0, 1.0, hi_open=True, doc="local damping of the relaxation after ejection"),
-    relax_ke_fraction=Param(1e-3, N, 0.0, 1.0, lo_open=True, doc="... and once the kinetic energy is below this share of its peak"),
+    relax_ke_fraction=Param(
+        1e-3, N, 0.0, 1.0, lo_open=True, doc="... and once the kinetic energy is below this share of its peak"
+    ),
     check_every=Param(50, I, 1, 1e6, doc="DEM steps between controller checks"),
     record_every=Param(500, I, 1, 1e8, doc="DEM steps between rows of compaction.csv (a multiple of check_every)"),
     curve_voxel_resolution=Param(60, I, 0, 2000, doc="voxelPorosity resolution of the curve rows (0: off)"),
-    voxel_resolution=Param(None, I, 50, 2000, doc="voxelPorosity resolution of the final porosity (default: params/dem.toml)"),
-    voxel_box_shrink_d50=Param(None, N, 0.0, 10.0, doc="voxel box shrink per face, in main-material D50 (default: params/dem.toml)"),
+    voxel_resolution=Param(
+        None, I, 50, 2000, doc="voxelPorosity resolution of the final porosity (default: params/dem.toml)"
+    ),
+    voxel_box_shrink_d50=Param(
+        None, N, 0.0, 10.0, doc="voxel box shrink per face, in main-material D50 (default: params/dem.toml)"
+    ),
     max_inertial_number=Param(0.01, N, 0.0, 1.0, lo_open=True, doc="largest predicted inertial number a run may have"),
     load_inertial_number=Param(0.008, N, 0.0, 1.0, lo_open=True, doc="inertial number the default load_speed aims at"),
-    approach_solid_fraction=Param(0.5, N, 0.0, 0.64, lo_open=True, doc="solid fraction between the punches that ends the approach"),
-    touch_pressure_fraction=Param(0.005, N, 0.0, 0.5, doc="share of the target pressure below which the punches close fast"),
+    approach_solid_fraction=Param(
+        0.5, N, 0.0, 0.64, lo_open=True, doc="solid fraction between the punches that ends the approach"
+    ),
+    touch_pressure_fraction=Param(
+        0.005, N, 0.0, 0.5, doc="share of the target pressure below which the punches close fast"
+    ),
     unload_force_fraction=Param(1e-3, N, 0.0, 0.1, doc="unloading ends below this share of the peak punch force"),
     threads=Param(1, I, 1, 64, doc="threads YADE runs on (fixed at start-up: yade -j)"),
     state_format=Param(".xml", C, choices=STATE_FORMATS, doc="format of the saved state"),
     n_particles=Param(None, V, doc="particle count per material (default: the Appendix A.2 rule times scale)"),
-    k1=Param(None, N, 0.0, 1e9, lo_open=True, unit="N/m", doc="Luding loading stiffness override (default: dem_params)"),
-    kp=Param(None, N, 0.0, 1e10, lo_open=True, unit="N/m", doc="Luding plastic stiffness override (default: dem_params)"),
+    k1=Param(
+        None, N, 0.0, 1e9, lo_open=True, unit="N/m", doc="Luding loading stiffness override (default: dem_params)"
+    ),
+    kp=Param(
+        None, N, 0.0, 1e10, lo_open=True, unit="N/m", doc="Luding plastic stiffness override (default: dem_params)"
+    ),
     dem_params=Param("thesis", C, choices=params.DEM_PARAMS, doc="named Luding set of params/dem.toml"),
     phi_f=Param(None, N, 0.0, 1.0, lo_open=True, doc="Luding plasticity depth override (default: dem_params)"),
     kc_over_k1=Param(None, N, 0.0, 10.0, doc="Luding adhesion stiffness ratio override (default: dem_params)"),
@@ -103,11 +148,14 @@ DEFAULTS = PARAMETERS.defaults
 
 CompactionConfig = make_dataclass(
     "CompactionConfig",
-    PARAMETERS.fields({"formulation": str, "out": str, "n_particles": dict}) + [("solid_height", float), ("luding", dict)],
+    PARAMETERS.fields({"formulation": str, "out": str, "n_particles": dict})
+    + [("solid_height", float), ("luding", dict)],
     frozen=True,
-    namespace={"as_dict": lambda self: asdict(self),
-               "__doc__": "All inputs of one compaction run, SI units: :data:`PARAMETERS`, the nominal solid height [m] and "
-                          "the resolved Luding set per material (``k1``, ``kp``: the main material's)."},
+    namespace={
+        "as_dict": lambda self: asdict(self),
+        "__doc__": "All inputs of one compaction run, SI units: :data:`PARAMETERS`, the nominal solid height [m] and "
+        "the resolved Luding set per material (``k1``, ``kp``: the main material's).",
+    },
 )
 CompactionConfig.__module__ = __name__
 
@@ -146,11 +194,26 @@ def _validate(raw: dict) -> CompactionConfig:
     thesis = schedule == "thesis"
     for m in form.components:
         if mats[m].friction_angle is None:
-            _err("formulation", p["formulation"], "formulations whose materials have a friction angle in params/materials.toml", f"material {m} has no friction_angle")
+            _err(
+                "formulation",
+                p["formulation"],
+                "formulations whose materials have a friction angle in params/materials.toml",
+                f"material {m} has no friction_angle",
+            )
         if p["psd"] == "thesis" and m not in dem.psd:
-            _err("psd", "thesis", f"'measured' for {m} (no [psd.{m}] in params/dem.toml)", "no thesis size spread for this material")
+            _err(
+                "psd",
+                "thesis",
+                f"'measured' for {m} (no [psd.{m}] in params/dem.toml)",
+                "no thesis size spread for this material",
+            )
         if p["psd"] == "measured" and (mats[m].d10 is None or mats[m].d90 is None):
-            _err("psd", "measured", f"'thesis' for {m} (no D10/D90 in params/materials.toml)", "no measured PSD for this material")
+            _err(
+                "psd",
+                "measured",
+                f"'thesis' for {m} (no D10/D90 in params/materials.toml)",
+                "no measured PSD for this material",
+            )
     scale = p["scale"]
     die_radius = p["die_radius"]
     if die_radius is None:
@@ -164,16 +227,31 @@ def _validate(raw: dict) -> CompactionConfig:
     density_scale = (1.0 if thesis else 1e4) if p["density_scale"] is None else p["density_scale"]
     n_particles = p["n_particles"]
     if n_particles is not None:
-        if not isinstance(n_particles, dict) or set(n_particles) != set(form.components) or not all(isinstance(v, int) and v > 0 for v in n_particles.values()):
-            _err("n_particles", n_particles, f"a dict of positive integers for {sorted(form.components)}", "bad particle counts")
+        if (
+            not isinstance(n_particles, dict)
+            or set(n_particles) != set(form.components)
+            or not all(isinstance(v, int) and v > 0 for v in n_particles.values())
+        ):
+            _err(
+                "n_particles",
+                n_particles,
+                f"a dict of positive integers for {sorted(form.components)}",
+                "bad particle counts",
+            )
     max_i, load_i = p["max_inertial_number"], p["load_inertial_number"]
     if load_i > max_i:
-        _err("load_inertial_number", load_i, f"(0, max_inertial_number = {max_i:g}]", "above the allowed inertial number")
+        _err(
+            "load_inertial_number", load_i, f"(0, max_inertial_number = {max_i:g}]", "above the allowed inertial number"
+        )
     convention = p["pressure_convention"]
     h_s = nominal_solid_height(p["formulation"], scale, die_radius, n_particles)
     load_speed = p["load_speed"]
     if load_speed is None:
-        load_speed = dem.punch.loading_speed if thesis else speed_for_inertial_number(load_i, p["formulation"], pressure, density_scale, h_s, convention)
+        load_speed = (
+            dem.punch.loading_speed
+            if thesis
+            else speed_for_inertial_number(load_i, p["formulation"], pressure, density_scale, h_s, convention)
+        )
     unload_speed = p["unload_speed"]
     unload_speed = (dem.punch.unloading_speed if thesis else 2.0 * load_speed) if unload_speed is None else unload_speed
     damping = dem.damping.compaction if p["damping"] is None else p["damping"]
@@ -185,39 +263,55 @@ def _validate(raw: dict) -> CompactionConfig:
     voxel_res = int(dem.porosity.voxel_resolution) if p["voxel_resolution"] is None else p["voxel_resolution"]
     curve_res = p["curve_voxel_resolution"]
     if 0 < curve_res < 50:
-        _err("curve_voxel_resolution", curve_res, "0 (off) or an integer in [50, 2000] (YADE's voxelPorosity refuses fewer than 50)")
+        _err(
+            "curve_voxel_resolution",
+            curve_res,
+            "0 (off) or an integer in [50, 2000] (YADE's voxelPorosity refuses fewer than 50)",
+        )
     shrink = dem.porosity.box_shrink_d50 if p["voxel_box_shrink_d50"] is None else p["voxel_box_shrink_d50"]
     dem_params = p["dem_params"]
     overrides = {k: p[k] for k in ("k1", "kp", "phi_f", "kc_over_k1")}
     luding = {}
     for m in form.components:
         if dem_params == "calibrated" and m not in dem.luding_calibrated:
-            _err("dem_params", dem_params, f"'thesis', or a [luding_calibrated.{m}] table in params/dem.toml", f"no calibrated Luding parameters for {m}")
+            _err(
+                "dem_params",
+                dem_params,
+                f"'thesis', or a [luding_calibrated.{m}] table in params/dem.toml",
+                f"no calibrated Luding parameters for {m}",
+            )
         luding[m] = luding_set(params.luding_parameters(dem_params, m), **overrides)
         if not luding[m]["k1"] < luding[m]["kp"]:
             bad = "k1" if overrides["k1"] is not None else "kp"
-            _err(bad, luding[m][bad], f"k1 < kp (k1 = {luding[m]['k1']:g}, kp = {luding[m]['kp']:g} N/m for {m})", "the Luding law needs k1 < kp")
+            _err(
+                bad,
+                luding[m][bad],
+                f"k1 < kp (k1 = {luding[m]['k1']:g}, kp = {luding[m]['kp']:g} N/m for {m})",
+                "the Luding law needs k1 < kp",
+            )
     main = form.main_material
-    cfg = CompactionConfig(**{
-        **p,
-        "out": str(p["out"] or f"runs/compact_{p['formulation']}"),
-        "die_radius": die_radius,
-        "sim_height": sim_height,
-        "pressure": pressure,
-        "density_scale": density_scale,
-        "equal_time_scales": (not thesis) if p["equal_time_scales"] is None else p["equal_time_scales"],
-        "load_speed": load_speed,
-        "unload_speed": unload_speed,
-        "dt": dt,
-        "damping": damping,
-        "settling_steps": settling,
-        "voxel_resolution": voxel_res,
-        "voxel_box_shrink_d50": shrink,
-        "solid_height": h_s,
-        "k1": luding[main]["k1"],
-        "kp": luding[main]["kp"],
-        "luding": luding,
-    })
+    cfg = CompactionConfig(
+        **{
+            **p,
+            "out": str(p["out"] or f"runs/compact_{p['formulation']}"),
+            "die_radius": die_radius,
+            "sim_height": sim_height,
+            "pressure": pressure,
+            "density_scale": density_scale,
+            "equal_time_scales": (not thesis) if p["equal_time_scales"] is None else p["equal_time_scales"],
+            "load_speed": load_speed,
+            "unload_speed": unload_speed,
+            "dt": dt,
+            "damping": damping,
+            "settling_steps": settling,
+            "voxel_resolution": voxel_res,
+            "voxel_box_shrink_d50": shrink,
+            "solid_height": h_s,
+            "k1": luding[main]["k1"],
+            "kp": luding[main]["kp"],
+            "luding": luding,
+        }
+    )
     if cfg.record_every % cfg.check_every:
         _err("record_every", cfg.record_every, f"a multiple of check_every = {cfg.check_every}", "not a multiple")
     i_pred = predicted_inertial_number(cfg)
@@ -299,14 +393,25 @@ def _loading_pressure(pressure: float, convention: str = "sum") -> float:
     return P_FRACTION * target_punch_force(pressure, 1.0, convention)
 
 
-def speed_for_inertial_number(inertial: float, formulation: str, pressure: float, density_scale: float, solid_height: float, convention: str = "sum") -> float:
+def speed_for_inertial_number(
+    inertial: float,
+    formulation: str,
+    pressure: float,
+    density_scale: float,
+    solid_height: float,
+    convention: str = "sum",
+) -> float:
     """Punch speed [m/s] at which :func:`predicted_inertial_number` equals ``inertial``.
 
     ``v = I H / (2 d) sqrt(p / rho)`` with ``H`` the bed height at :data:`BED_SOLID_FRACTION`,
     ``p`` :data:`P_FRACTION` of the per-punch target pressure [Pa] and ``rho`` the scaled density.
     """
     d, rho = _mix(formulation)
-    return inertial / (_loading_strain_rate_per_speed(solid_height) * d * math.sqrt(rho * density_scale / _loading_pressure(pressure, convention)))
+    return inertial / (
+        _loading_strain_rate_per_speed(solid_height)
+        * d
+        * math.sqrt(rho * density_scale / _loading_pressure(pressure, convention))
+    )
 
 
 def predicted_inertial_number(cfg: CompactionConfig) -> float:
@@ -318,5 +423,8 @@ def predicted_inertial_number(cfg: CompactionConfig) -> float:
     """
     d, rho = _mix(cfg.formulation)
     return inertial_number(
-        _loading_strain_rate_per_speed(cfg.solid_height) * cfg.load_speed, d, rho * cfg.density_scale, _loading_pressure(cfg.pressure, cfg.pressure_convention)
+        _loading_strain_rate_per_speed(cfg.solid_height) * cfg.load_speed,
+        d,
+        rho * cfg.density_scale,
+        _loading_pressure(cfg.pressure, cfg.pressure_convention),
     )

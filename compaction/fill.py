@@ -85,5 +85,7 @@ def random_loose_fill(radii, die_radius, solid_fraction=0.30, z0=0.0, rng=None, 
                 grid.setdefault(key, []).append(i)
                 break
         else:
-            raise RuntimeError(f"could not place sphere {k + 1} of {radii.size} after {max_tries} tries; lower solid_fraction")
+            raise RuntimeError(
+                f"could not place sphere {k + 1} of {radii.size} after {max_tries} tries; lower solid_fraction"
+            )
     return centres, height

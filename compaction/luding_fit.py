@@ -131,7 +131,9 @@ def kp_for_porosity(kp_values, final_porosities, target):
     order = np.argsort(eps)
     eps, kp = eps[order], kp[order]
     if not eps[0] <= target <= eps[-1]:
-        raise ValueError(f"target porosity {target:.4f} outside the range {eps[0]:.4f}-{eps[-1]:.4f} of the kp grid; widen it")
+        raise ValueError(
+            f"target porosity {target:.4f} outside the range {eps[0]:.4f}-{eps[-1]:.4f} of the kp grid; widen it"
+        )
     return float(np.interp(target, eps, kp))
 
 

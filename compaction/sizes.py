@@ -58,7 +58,9 @@ def thesis_radii(n: int, r_mean: float, r_rel_fuzz: float, rng: np.random.Genera
     return r_mean * (1.0 + rng.uniform(-r_rel_fuzz, r_rel_fuzz, n))
 
 
-def measured_radii(n: int, dist: LogNormal, rng: np.random.Generator, basis: str = "volume", clip=(0.02, 0.98)) -> np.ndarray:
+def measured_radii(
+    n: int, dist: LogNormal, rng: np.random.Generator, basis: str = "volume", clip=(0.02, 0.98)
+) -> np.ndarray:
     """``n`` radii [m] from a fitted log-normal, truncated to the ``clip`` quantiles of the number distribution."""
     if basis not in ("volume", "number"):
         raise ValueError(f"basis must be 'volume' or 'number', got {basis!r}")

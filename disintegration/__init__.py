@@ -8,4 +8,15 @@ from .config import DEFAULTS, DisintegrationConfig, validate, z_for
 from .front_adapters import ModelFront, PowerLawFront
 from .macro import ParticleSwelling, StopRule, choose_interval, relaxation_converged
 
-__all__ = ["DEFAULTS", "DisintegrationConfig", "ModelFront", "ParticleSwelling", "PowerLawFront", "StopRule", "choose_interval", "relaxation_converged", "validate", "z_for"]
+__all__ = [
+    "DEFAULTS",
+    "DisintegrationConfig",
+    "ModelFront",
+    "ParticleSwelling",
+    "PowerLawFront",
+    "StopRule",
+    "choose_interval",
+    "relaxation_converged",
+    "validate",
+    "z_for",
+]

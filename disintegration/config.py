@@ -155,18 +155,33 @@ PARAMETERS = Declaration(
     state=Param("runs/compact_PH101_e15", V, doc="compaction run folder to reload (manifest.json and a state file)"),
     out=Param("", V, doc="run folder (default: disintegrate_<formulation>_<liquid_mode>_<scheme> beside state)"),
     liquid_mode=Param("power_law", C, choices=LIQUID_MODES, doc="front: Table 5.6 power law, or the chapter-6 model"),
-    z=Param(None, N, 0.0, 10.0, lo_open=True, doc="Carman-Kozeny factor of the model front (given: implies z_source = 'given')"),
+    z=Param(
+        None,
+        N,
+        0.0,
+        10.0,
+        lo_open=True,
+        doc="Carman-Kozeny factor of the model front (given: implies z_source = 'given')",
+    ),
     z_source=Param("calibrated", C, choices=Z_SOURCES, doc="z from Table 6.4, the section 6.3.1 regressions, or given"),
-    scheme=Param("quasistatic", C, choices=SCHEMES, doc="quasi-static macro steps with relaxation, or the thesis's real time"),
-    fw_policy=Param("initial", C, choices=FW_POLICIES, doc="f_w (Eq. 5.6) from the compact, or recomputed every update"),
+    scheme=Param(
+        "quasistatic", C, choices=SCHEMES, doc="quasi-static macro steps with relaxation, or the thesis's real time"
+    ),
+    fw_policy=Param(
+        "initial", C, choices=FW_POLICIES, doc="f_w (Eq. 5.6) from the compact, or recomputed every update"
+    ),
     fw_thesis_rules=Param(False, F, doc="f_w with the appendix script's rules instead of the plain cap-area rule"),
     end_time=Param(60.0, N, 0.0, 1e5, lo_open=True, unit="s", doc="physical time at which the run ends at the latest"),
     stop=Param("max", C, choices=STOPS, doc="end once the swelling maximum has passed, or at end_time"),
     stop_measure=Param("front_face", C, choices=STOP_MEASURES, doc="swelling the stop rule follows"),
     stop_hold=Param(0.5, N, 0.0, 100.0, lo_open=True, doc="wait after the maximum, relative to t_max"),
-    stop_min_hold=Param(None, N, 0.0, 1e4, unit="s", doc="wait after the maximum at least (default: one swelling time)"),
+    stop_min_hold=Param(
+        None, N, 0.0, 1e4, unit="s", doc="wait after the maximum at least (default: one swelling time)"
+    ),
     stop_rel_tol=Param(MAX_REL_TOL, N, 0.0, 0.5, doc="relative tolerance of the swelling maximum"),
-    snapshot_interval=Param(2.0, N, 0.0, 1e5, unit="s", doc="snapshot every this physical time (0: only first and last)"),
+    snapshot_interval=Param(
+        2.0, N, 0.0, 1e5, unit="s", doc="snapshot every this physical time (0: only first and last)"
+    ),
     snapshot_times=Param((), V, unit="s", doc="extra snapshot times"),
     threads=Param(1, I, 1, 64, doc="threads YADE runs on (fixed at start-up: yade -j)"),
     resume=Param(False, F, doc="continue an interrupted run from its newest checkpoint"),
@@ -174,14 +189,31 @@ PARAMETERS = Declaration(
     keep_checkpoint=Param(True, F, doc="keep the last checkpoint of a finished run (so that it can be extended)"),
     checkpoint_every=Param(50, I, 1, 1e6, doc="checkpoint every this many updates"),
     voxel_resolution=Param(100, I, 50, 1000, doc="voxelPorosity resolution"),
-    voxel_box_shrink_d50=Param(None, N, 0.0, 10.0, doc="voxel box shrink per face, in main-material D50 (default: the compact's)"),
-    porosity_box=Param("in_cylinder", C, choices=POROSITY_BOXES, doc="voxel porosity inside the tablet, or in the thesis's box"),
+    voxel_box_shrink_d50=Param(
+        None, N, 0.0, 10.0, doc="voxel box shrink per face, in main-material D50 (default: the compact's)"
+    ),
+    porosity_box=Param(
+        "in_cylinder", C, choices=POROSITY_BOXES, doc="voxel porosity inside the tablet, or in the thesis's box"
+    ),
     porosity_every=Param(1, I, 0, 1e6, doc="voxel porosity every this many updates (0: never)"),
-    cells_every=Param(None, I, 0, 1e6, doc="pore cells every this many updates (default: 1 with the model front, else 5)"),
-    wetted_porosity=Param("cells", C, choices=WETTED_POROSITY, doc="porosity of the wetted part from the pore cells or voxels"),
-    radius_step=Param(0.01, N, 0.0, 0.5, lo_open=True, doc="macro-step bound: relative radius change of a main-material particle"),
-    radius_step_minor=Param(0.04, N, 0.0, 0.5, lo_open=True, allow_none=True,
-                            doc="macro-step bound of the minor materials (None: radius_step)"),
+    cells_every=Param(
+        None, I, 0, 1e6, doc="pore cells every this many updates (default: 1 with the model front, else 5)"
+    ),
+    wetted_porosity=Param(
+        "cells", C, choices=WETTED_POROSITY, doc="porosity of the wetted part from the pore cells or voxels"
+    ),
+    radius_step=Param(
+        0.01, N, 0.0, 0.5, lo_open=True, doc="macro-step bound: relative radius change of a main-material particle"
+    ),
+    radius_step_minor=Param(
+        0.04,
+        N,
+        0.0,
+        0.5,
+        lo_open=True,
+        allow_none=True,
+        doc="macro-step bound of the minor materials (None: radius_step)",
+    ),
     front_step_d50=Param(0.25, N, 0.0, 20.0, lo_open=True, doc="macro-step bound: front advance, in main-material D50"),
     dt_max=Param(0.1, N, 0.0, 100.0, lo_open=True, unit="s", doc="macro-step bound: physical time"),
     dt_min=Param(2.5e-4, N, 0.0, 100.0, lo_open=True, unit="s", doc="shortest macro step"),
@@ -190,14 +222,18 @@ PARAMETERS = Declaration(
     relax_max_steps=Param(5000, I, 1, 1e8, doc="DEM steps of a relaxation at most"),
     relax_chunk=Param(25, I, 1, 1e5, doc="DEM steps between the relaxation's convergence tests"),
     relax_damping=Param(0.5, N, 0.0, 0.99, doc="local damping of the relaxation"),
-    relax_force_floor=Param(0.1, N, 0.0, 1.0, doc="force floor of the relaxation, relative to the compact's mean contact force"),
+    relax_force_floor=Param(
+        0.1, N, 0.0, 1.0, doc="force floor of the relaxation, relative to the compact's mean contact force"
+    ),
     relax_mass=Param("scaled", C, choices=RELAX_MASSES, doc="numerical masses of the relaxation"),
     dt_safety=Param(0.45, N, 0.0, 1.0, lo_open=True, doc="DEM step as a fraction of sqrt(m_min / kp)"),
     rt_dt=Param(1e-6, N, 0.0, 1e-3, lo_open=True, unit="s", doc="real-time scheme: DEM step (physical time)"),
     update_steps=Param(100000, I, 1, 1e9, doc="real-time scheme: DEM steps between radius updates"),
     rt_damping=Param(None, N, 0.0, 0.99, doc="real-time scheme: local damping (default: Table 5.5 / 5.7 by front)"),
     rt_density_scale=Param(None, N, 1.0, 1e9, doc="real-time scheme: one density factor instead of 3 / (4 r)"),
-    max_speed=Param(5.0, N, 0.0, 1e3, lo_open=True, unit="m/s", doc="a faster particle stops the run (exploding packing)"),
+    max_speed=Param(
+        5.0, N, 0.0, 1e3, lo_open=True, unit="m/s", doc="a faster particle stops the run (exploding packing)"
+    ),
     domain_margin=Param(10.0, N, 0.5, 100.0, doc="domain around the tablet, in tablet sizes"),
     vtk=Param(True, F, doc="write VTK files of the snapshots"),
 )
@@ -218,8 +254,13 @@ def _halved(self, what: str) -> dict:
     d = self.as_dict()
     if what == "step":
         minor = None if self.radius_step_minor is None else self.radius_step_minor / 2
-        d.update(radius_step=self.radius_step / 2, radius_step_minor=minor, front_step_d50=self.front_step_d50 / 2,
-                 dt_max=self.dt_max / 2, dt_min=self.dt_min / 2)
+        d.update(
+            radius_step=self.radius_step / 2,
+            radius_step_minor=minor,
+            front_step_d50=self.front_step_d50 / 2,
+            dt_max=self.dt_max / 2,
+            dt_min=self.dt_min / 2,
+        )
     elif what == "tol":
         d.update(relax_tol=self.relax_tol / 2)
     else:
@@ -229,10 +270,14 @@ def _halved(self, what: str) -> dict:
 
 DisintegrationConfig = make_dataclass(
     "DisintegrationConfig",
-    [("state_file", str), ("formulation", str)] + PARAMETERS.fields({"snapshot_times": tuple, "state": str, "out": str}),
+    [("state_file", str), ("formulation", str)]
+    + PARAMETERS.fields({"snapshot_times": tuple, "state": str, "out": str}),
     frozen=True,
-    namespace={"as_dict": _as_dict, "halved": _halved,
-               "__doc__": "All inputs of one disintegration run, SI units: :data:`PARAMETERS`, the compact's state file and formulation."},
+    namespace={
+        "as_dict": _as_dict,
+        "halved": _halved,
+        "__doc__": "All inputs of one disintegration run, SI units: :data:`PARAMETERS`, the compact's state file and formulation.",
+    },
 )
 DisintegrationConfig.__module__ = __name__
 
@@ -250,7 +295,12 @@ def compaction_manifest(folder) -> dict:
     folder = Path(folder)
     man_path = folder / "manifest.json"
     if not man_path.is_file():
-        _err("state", str(folder), "a compaction run folder with manifest.json (written by yade_scripts/compact.py)", "no manifest.json there")
+        _err(
+            "state",
+            str(folder),
+            "a compaction run folder with manifest.json (written by yade_scripts/compact.py)",
+            "no manifest.json there",
+        )
     try:
         man = load_manifest(folder, required=True)
     except ValueError as exc:
@@ -270,7 +320,12 @@ def z_for(formulation: str, z_source: str, porosity: float) -> float:
     liq = params.load_liquid()
     if z_source == "calibrated":
         if formulation not in liq.z_calibrated:
-            _err("z_source", "calibrated", f"'regression' or 'given' (Table 6.4 covers {sorted(liq.z_calibrated)})", f"no calibrated z for {formulation}")
+            _err(
+                "z_source",
+                "calibrated",
+                f"'regression' or 'given' (Table 6.4 covers {sorted(liq.z_calibrated)})",
+                f"no calibrated z for {formulation}",
+            )
         return float(liq.z_calibrated[formulation].z)
     form = params.load_formulation(formulation)
     c = float(form.components.get("CCS", 0.0))
@@ -293,7 +348,12 @@ def _validate(raw: dict) -> DisintegrationConfig:
         _err("state", p["state"], "the path of a compaction run folder", "expected a path")
     folder = Path(p["state"]).resolve()
     if not folder.is_dir():
-        _err("state", str(p["state"]), "an existing compaction run folder (run yade_scripts/compact.py first)", "no such folder")
+        _err(
+            "state",
+            str(p["state"]),
+            "an existing compaction run folder (run yade_scripts/compact.py first)",
+            "no such folder",
+        )
     man = compaction_manifest(folder)
     state_file = find_state_file(folder)
     if state_file is None:
@@ -302,7 +362,12 @@ def _validate(raw: dict) -> DisintegrationConfig:
     liquid_mode = p["liquid_mode"]
     liq = params.load_liquid()
     if liquid_mode == "power_law" and formulation not in liq.power_law:
-        _err("liquid_mode", "power_law", f"'model' (Table 5.6 has power laws for {sorted(liq.power_law)})", f"no power law for {formulation}")
+        _err(
+            "liquid_mode",
+            "power_law",
+            f"'model' (Table 5.6 has power laws for {sorted(liq.power_law)})",
+            f"no power law for {formulation}",
+        )
     z, z_source = p["z"], p["z_source"]
     if z_source == "given" and z is None:
         _err("z", None, "a number in (0, 10] when z_source = 'given'", "missing")
@@ -323,7 +388,8 @@ def _validate(raw: dict) -> DisintegrationConfig:
         d50 = params.main_d50(formulation)
         if 2 * shrink * d50 >= h_tab:
             _err(
-                "voxel_box_shrink_d50", shrink,
+                "voxel_box_shrink_d50",
+                shrink,
                 f"a value below {h_tab / (2 * d50):.3g} for this tablet ({h_tab * 1e6:.0f} um thick, D50 = {d50 * 1e6:.0f} um)",
                 "the shrunk voxel box would be empty",
             )
@@ -331,24 +397,33 @@ def _validate(raw: dict) -> DisintegrationConfig:
     if cells_every is None:
         cells_every = 1 if liquid_mode == "model" else 5
     if liquid_mode == "model" and cells_every != 1:
-        _err("cells_every", cells_every, "1 with liquid_mode = 'model' (the front needs the pores at every update)", "inconsistent")
+        _err(
+            "cells_every",
+            cells_every,
+            "1 with liquid_mode = 'model' (the front needs the pores at every update)",
+            "inconsistent",
+        )
     snaps = p["snapshot_times"]
-    if not isinstance(snaps, (list, tuple)) or not all(isinstance(t, (int, float)) and not isinstance(t, bool) and 0 <= t for t in snaps):
+    if not isinstance(snaps, (list, tuple)) or not all(
+        isinstance(t, (int, float)) and not isinstance(t, bool) and 0 <= t for t in snaps
+    ):
         _err("snapshot_times", snaps, "a list of times >= 0 [s]", "bad list")
     out = p["out"] or str(folder.parent / f"disintegrate_{formulation}_{liquid_mode}_{p['scheme']}")
-    cfg = DisintegrationConfig(**{
-        **p,
-        "state": str(folder),
-        "state_file": str(state_file),
-        "out": str(out),
-        "formulation": formulation,
-        "z": z,
-        "z_source": z_source,
-        "rt_damping": rt_damping,
-        "voxel_box_shrink_d50": shrink,
-        "cells_every": cells_every,
-        "snapshot_times": tuple(sorted(float(t) for t in snaps)),
-    })
+    cfg = DisintegrationConfig(
+        **{
+            **p,
+            "state": str(folder),
+            "state_file": str(state_file),
+            "out": str(out),
+            "formulation": formulation,
+            "z": z,
+            "z_source": z_source,
+            "rt_damping": rt_damping,
+            "voxel_box_shrink_d50": shrink,
+            "cells_every": cells_every,
+            "snapshot_times": tuple(sorted(float(t) for t in snaps)),
+        }
+    )
     if cfg.dt_min > cfg.dt_max:
         _err("dt_min", cfg.dt_min, f"at most dt_max = {cfg.dt_max} s", "inconsistent")
     if cfg.relax_min_steps > cfg.relax_max_steps:
@@ -357,8 +432,23 @@ def _validate(raw: dict) -> DisintegrationConfig:
 
 
 RESUME_MAY_CHANGE = frozenset(
-    {"out", "resume", "extend", "keep_checkpoint", "end_time", "stop", "stop_measure", "stop_hold", "stop_min_hold",
-     "stop_rel_tol", "snapshot_interval", "snapshot_times", "threads", "checkpoint_every", "vtk"}
+    {
+        "out",
+        "resume",
+        "extend",
+        "keep_checkpoint",
+        "end_time",
+        "stop",
+        "stop_measure",
+        "stop_hold",
+        "stop_min_hold",
+        "stop_rel_tol",
+        "snapshot_interval",
+        "snapshot_times",
+        "threads",
+        "checkpoint_every",
+        "vtk",
+    }
 )
 """Parameters a resumed or extended run may give differently from the segments before it: how long it runs,
 when it stops, what it writes and on how many threads.  Everything else defines what the run computes."""

@@ -146,7 +146,9 @@ class DisintegrationRun:
                         f"allowed to change on resume/extend: {', '.join(sorted(RESUME_MAY_CHANGE))}"
                     )
             else:
-                self.log(f"{self.resume_from} predates parameter checks on resume: its parameters are not compared with these")
+                self.log(
+                    f"{self.resume_from} predates parameter checks on resume: its parameters are not compared with these"
+                )
             if "mass0_kg" not in self.arrays:
                 commits = ", ".join(self.meta.get("git_commits", [])) or "unknown"
                 raise ParameterError(
@@ -185,7 +187,11 @@ class DisintegrationRun:
 
         # the domain: particles leaving it stop the run
         if resumed:
-            self.domain_lo, self.domain_hi, self.size0 = np.array(meta["domain_lo"]), np.array(meta["domain_hi"]), float(meta["size0"])
+            self.domain_lo, self.domain_hi, self.size0 = (
+                np.array(meta["domain_lo"]),
+                np.array(meta["domain_hi"]),
+                float(meta["size0"]),
+            )
         else:
             lo0, hi0 = (pos0 - rad0[:, None]).min(axis=0), (pos0 + rad0[:, None]).max(axis=0)
             self.size0 = float(np.max(hi0 - lo0))
@@ -199,18 +205,25 @@ class DisintegrationRun:
             inertia_scale = 15.0 / (16.0 * rad0) if cfg.rt_density_scale is None else s
             engine.set_mass(self.phys_mass0 * s, self.phys_inertia0 * inertia_scale[:, None])
             engine.stop()
-            log(f"mass scaled per particle by {s.min():.3g}..{s.max():.3g} (thesis 3/(4r) rule)" if cfg.rt_density_scale is None
-                else f"mass scaled by {cfg.rt_density_scale:g}")
+            log(
+                f"mass scaled per particle by {s.min():.3g}..{s.max():.3g} (thesis 3/(4r) rule)"
+                if cfg.rt_density_scale is None
+                else f"mass scaled by {cfg.rt_density_scale:g}"
+            )
             if self.equal_mass:  # numerical masses of the relaxation (config: relax_mass)
                 m_num = float(engine.masses().min())
                 engine.set_mass(np.full(self.n, m_num), np.repeat((0.4 * m_num * rad0**2)[:, None], 3, axis=1))
-                log(f"relax_mass = equal: every sphere integrates with the DEM mass {m_num:.4g} kg and inertia 0.4 m r^2")
+                log(
+                    f"relax_mass = equal: every sphere integrates with the DEM mass {m_num:.4g} kg and inertia 0.4 m r^2"
+                )
         else:
             self.phys_mass0, self.phys_inertia0 = arrays["mass0_kg"], arrays["inertia0_kg_m2"]
         self.m_num = float(engine.masses().min())  # with relax_mass = equal: the one numerical mass of every sphere
         # the compact's own Luding materials (thesis or calibrated set, see compaction.config) set the stable step
         self.kp_max = float(engine.kp_max)
-        self.dem_params = self.comp_man["parameters"].get("dem_params", "thesis")  # compacts before the parameter: thesis's set
+        self.dem_params = self.comp_man["parameters"].get(
+            "dem_params", "thesis"
+        )  # compacts before the parameter: thesis's set
         dt_crit = math.sqrt(self.m_num / self.kp_max)
         engine.dt = cfg.rt_dt if cfg.scheme == "realtime" else cfg.dt_safety * dt_crit
         self.dt_start = engine.dt
@@ -225,16 +238,26 @@ class DisintegrationRun:
         if resumed:
             self.swell.restore({k: arrays[k] for k in ("tau", "swell_start", "f_w")})
             self.probes_front, self.probes_back = arrays["probes_front"], arrays["probes_back"]
-            self.z_top, self.h0, self.eps0, self.z_front0, self.z_back0 = (meta[k] for k in ("z_top", "h0", "eps0", "front_probe_z0", "back_probe_z0"))
+            self.z_top, self.h0, self.eps0, self.z_front0, self.z_back0 = (
+                meta[k] for k in ("z_top", "h0", "eps0", "front_probe_z0", "back_probe_z0")
+            )
             self.eps0_box = meta.get("eps0_box", math.nan)
             if "probe_z0_front_m" in arrays:
                 self.probe_z0_front, self.probe_z0_back = arrays["probe_z0_front_m"], arrays["probe_z0_back_m"]
-                self.probe_lost_front, self.probe_lost_back = arrays["probe_lost_front"].astype(bool), arrays["probe_lost_back"].astype(bool)
+                self.probe_lost_front, self.probe_lost_back = (
+                    arrays["probe_lost_front"].astype(bool),
+                    arrays["probe_lost_back"].astype(bool),
+                )
             else:  # checkpoints before per-probe start heights: every probe referred to the mean start height (the old rule)
                 self.probe_z0_front = np.full(len(self.probes_front), self.z_front0)
                 self.probe_z0_back = np.full(len(self.probes_back), self.z_back0)
-                self.probe_lost_front, self.probe_lost_back = np.zeros(len(self.probes_front), bool), np.zeros(len(self.probes_back), bool)
-                log("checkpoint without per-probe start heights: probe displacements refer to the mean start height (mean-height rule)")
+                self.probe_lost_front, self.probe_lost_back = (
+                    np.zeros(len(self.probes_front), bool),
+                    np.zeros(len(self.probes_back), bool),
+                )
+                log(
+                    "checkpoint without per-probe start heights: probe displacements refer to the mean start height (mean-height rule)"
+                )
         else:
             self.swell.f_w = available_surface_fraction(pos, rad, pairs, points, thesis_rules=cfg.fw_thesis_rules)
             frag0 = fragment_summary(self.n, pairs)
@@ -245,13 +268,18 @@ class DisintegrationRun:
             self.h0 = float(hi[2] - lo[2])
             sh = cfg.voxel_box_shrink_d50 * self.d50
             # eps0_box: the thesis's box, corners outside the tablet included; eps0: as porosity_box says
-            self.eps0_box, self.eps0 = self._tablet_voxel_porosity(lo + sh, hi - sh, _tablet_cylinder(pos, rad, frag0["in_largest"], lo, hi))
+            self.eps0_box, self.eps0 = self._tablet_voxel_porosity(
+                lo + sh, hi - sh, _tablet_cylinder(pos, rad, frag0["in_largest"], lo, hi)
+            )
             if not math.isfinite(self.eps0):
                 self.eps0 = self.eps0_box = float(self.comp_man["results"]["porosity_voxel_final"])
             self.z_front0 = probe_height(pos, self.probes_front)
             self.z_back0 = probe_height(pos, self.probes_back)
             self.probe_z0_front, self.probe_z0_back = pos[self.probes_front, 2].copy(), pos[self.probes_back, 2].copy()
-            self.probe_lost_front, self.probe_lost_back = np.zeros(len(self.probes_front), bool), np.zeros(len(self.probes_back), bool)
+            self.probe_lost_front, self.probe_lost_back = (
+                np.zeros(len(self.probes_front), bool),
+                np.zeros(len(self.probes_back), bool),
+            )
         if engine.threads != cfg.threads:
             log(
                 f"WARNING: threads = {cfg.threads} requested but the engine runs {engine.threads} thread(s); YADE fixes it at "
@@ -269,20 +297,27 @@ class DisintegrationRun:
             self.front = PowerLawFront(PowerLaw(law.a, law.b))
         else:
             w = self.liq.water
-            self.front = ModelFront(FrontIntegrator(self.eps0, float(r0.mean()), cfg.z, w.surface_tension, w.contact_angle, w.viscosity))
+            self.front = ModelFront(
+                FrontIntegrator(self.eps0, float(r0.mean()), cfg.z, w.surface_tension, w.contact_angle, w.viscosity)
+            )
         self.pore_state = FrontPoreState(self.h0, self.rules)
         is_main = self.mat_index == self.material_names.index(main_mat)
         # macro-step bound of each particle's relative radius change: radius_step for the main material, radius_step_minor for the others
         minor = cfg.radius_step if cfg.radius_step_minor is None else cfg.radius_step_minor
         self.radius_step = np.where(is_main, cfg.radius_step, minor)
         # at least one swelling time of a median particle of the main material after the maximum (None: computed)
-        self.stop_min_hold = (cfg.stop_min_hold if cfg.stop_min_hold is not None
-                              else float(np.median(r0[is_main]) ** 2 / (float(self.swell.f_w[is_main].mean()) * self.d_main)))
+        self.stop_min_hold = (
+            cfg.stop_min_hold
+            if cfg.stop_min_hold is not None
+            else float(np.median(r0[is_main]) ** 2 / (float(self.swell.f_w[is_main].mean()) * self.d_main))
+        )
         self.stop_rule = StopRule(cfg.stop_hold, cfg.stop_rel_tol, self.stop_min_hold)
         self.stop_what = "swelling" if cfg.stop_measure == "front_face" else "thickness"
         if cfg.stop == "max":
-            log(f"stop: once the front is through and t >= max({1 + cfg.stop_hold:g} t_max, t_max + {self.stop_min_hold:.3g} s), t_max of the "
-                f"{'front-face swelling' if cfg.stop_measure == 'front_face' else 'two-face thickness'}")
+            log(
+                f"stop: once the front is through and t >= max({1 + cfg.stop_hold:g} t_max, t_max + {self.stop_min_hold:.3g} s), t_max of the "
+                f"{'front-face swelling' if cfg.stop_measure == 'front_face' else 'two-face thickness'}"
+            )
         self.rows: list[dict] = []
         self.snap_rows: list[dict] = []
         self.commits = [self.start_commit]  # code of every segment of a resumed run, oldest first
@@ -295,15 +330,21 @@ class DisintegrationRun:
             self.pore_state.r_c = meta["r_c_frozen"]
             self.r_c, self.eps_wet = meta["r_c"], meta["eps_wet"]
             prev = self.ts_prev.to_dict("records")
-            self.stop_rule.t, self.stop_rule.s = stop_measure_series(prev, cfg.stop_measure)  # the measure may change on extend
+            self.stop_rule.t, self.stop_rule.s = stop_measure_series(
+                prev, cfg.stop_measure
+            )  # the measure may change on extend
             self.counters.update(meta["counters"])
             # segments written before dem_wall_s was counted: their wall time is left out of the DEM share
-            self.counters.setdefault("dem_wall_uncounted_s", 0.0 if "dem_wall_s" in meta["counters"] else self.counters["wall_before"])
+            self.counters.setdefault(
+                "dem_wall_uncounted_s", 0.0 if "dem_wall_s" in meta["counters"] else self.counters["wall_before"]
+            )
             self.rows = prev
             self.snap_rows = list(meta["snapshots"])
             self.commits[:0] = [c for c in meta.get("git_commits", []) if c != self.start_commit]
             self.revisions[:0] = meta.get("scheme_revisions", [1])  # checkpoints before revisions were recorded: 1
-            log(f"resumed from {self.resume_from.name} at t = {self.front.time:.4g} s (update {self.counters['update']}, {len(self.rows)} rows)")
+            log(
+                f"resumed from {self.resume_from.name} at t = {self.front.time:.4g} s (update {self.counters['update']}, {len(self.rows)} rows)"
+            )
         self.swell_time_s = float(np.median(r0)) ** 2 / self.d_main  # one swelling time of a median particle [s]
         # the model front's arrival at the bottom is re-estimated every update from its current rate, then frozen once there
         self.t_front_bottom = self.front.law.time_to_depth(self.h0) if cfg.liquid_mode == "power_law" else math.nan
@@ -335,7 +376,9 @@ class DisintegrationRun:
     def _voxel_porosity(self, start, end):
         if np.any(np.asarray(end) - np.asarray(start) <= 0):
             return math.nan
-        return float(self.engine.voxel_porosity(int(self.cfg.voxel_resolution), tuple(map(float, start)), tuple(map(float, end))))
+        return float(
+            self.engine.voxel_porosity(int(self.cfg.voxel_resolution), tuple(map(float, start)), tuple(map(float, end)))
+        )
 
     def _tablet_voxel_porosity(self, start, end, cylinder):
         """Voxel porosity in the box, and the tablet's: with porosity_box = 'in_cylinder' without the box's share
@@ -384,7 +427,11 @@ class DisintegrationRun:
             eps_cells = wetted_porosity(c[:, 2], cp, cr, self.z_top, front.depth, self.eps0, rules)
         if cfg.liquid_mode == "model":
             if cfg.wetted_porosity == "voxel":
-                self.eps_wet = self.eps0 if front.depth <= rules.initial_porosity_depth or not math.isfinite(eps_wetv) else eps_wetv
+                self.eps_wet = (
+                    self.eps0
+                    if front.depth <= rules.initial_porosity_depth or not math.isfinite(eps_wetv)
+                    else eps_wetv
+                )
             else:
                 self.eps_wet = eps_cells
             if not math.isfinite(self.r_c):
@@ -392,10 +439,15 @@ class DisintegrationRun:
                 self.r_c = self.pore_state.r_c = float(cells[1][keep].mean())
         # face heights: the start height plus the mean displacement of the probes still attached (measures.probes)
         # (a probe that has left the tablet stays out: measures.probes.still_attached)
-        fz = self.z_front0 + probe_displacement(pos, self.probes_front, self.probe_z0_front,
-                                                still_attached(self.probes_front, in_tab, self.probe_lost_front))
-        bz = self.z_back0 + probe_displacement(pos, self.probes_back, self.probe_z0_back,
-                                               still_attached(self.probes_back, in_tab, self.probe_lost_back))
+        fz = self.z_front0 + probe_displacement(
+            pos,
+            self.probes_front,
+            self.probe_z0_front,
+            still_attached(self.probes_front, in_tab, self.probe_lost_front),
+        )
+        bz = self.z_back0 + probe_displacement(
+            pos, self.probes_back, self.probe_z0_back, still_attached(self.probes_back, in_tab, self.probe_lost_back)
+        )
         swelling_m = fz - self.z_front0 if math.isfinite(fz) else math.nan
         fmag = np.linalg.norm(fn, axis=1) if len(fn) else np.zeros(1)
         row = {
@@ -417,7 +469,9 @@ class DisintegrationRun:
             "front_probe_z_m": fz,
             "back_probe_z_m": bz,
             "swelling_m": swelling_m,
-            "thickness_swelling_m": (fz - bz) - (self.z_front0 - self.z_back0) if math.isfinite(fz) and math.isfinite(bz) else math.nan,
+            "thickness_swelling_m": (fz - bz) - (self.z_front0 - self.z_back0)
+            if math.isfinite(fz) and math.isfinite(bz)
+            else math.nan,
             "swelling_normalised": math.nan,
             "t_star": float(normalised_time(front.time, self.d_main, self.h0)),
             "wetted_fraction": float(self.swell.wet.mean()),
@@ -443,7 +497,9 @@ class DisintegrationRun:
         if not math.isfinite(vmax):
             raise InvalidSimulation("NaN in particle velocities")
         if vmax > self.cfg.max_speed:
-            raise InvalidSimulation(f"a particle moves at {vmax:.3g} m/s > max_speed = {self.cfg.max_speed} m/s (exploding packing)")
+            raise InvalidSimulation(
+                f"a particle moves at {vmax:.3g} m/s > max_speed = {self.cfg.max_speed} m/s (exploding packing)"
+            )
 
     def _check_valid(self, pos, rad, pairs):
         """Stop on NaN, exploding speeds or contact-bearing particles outside the domain.
@@ -460,7 +516,9 @@ class DisintegrationRun:
         if np.any(out):
             free = np.bincount(np.asarray(pairs, dtype=np.int64).ravel(), minlength=self.n) == 0
             if np.any(out & ~free):
-                raise InvalidSimulation(f"{int((out & ~free).sum())} particle(s) in contact left the domain (domain_margin = {cfg.domain_margin} tablet sizes)")
+                raise InvalidSimulation(
+                    f"{int((out & ~free).sum())} particle(s) in contact left the domain (domain_margin = {cfg.domain_margin} tablet sizes)"
+                )
             for k in np.flatnonzero(out):
                 if self.engine.freeze(int(k)):
                     counters["escaped"] = counters.get("escaped", 0) + 1
@@ -496,34 +554,56 @@ class DisintegrationRun:
         if self.cfg.vtk:
             (self.out / "vtk").mkdir(exist_ok=True)
             engine.export_vtk(self.out / "vtk" / f"particles_{k:04d}")
-        self.snap_rows.append({"snapshot": k, "time_s": front.time, "front_depth_m": front.depth, "file": f"snapshots/{name}"})
+        self.snap_rows.append(
+            {"snapshot": k, "time_s": front.time, "front_depth_m": front.depth, "file": f"snapshots/{name}"}
+        )
         write_csv(self.out / "snapshots" / "index.csv", pd.DataFrame(self.snap_rows))
 
     def _finish_rows(self):
         df = pd.DataFrame(self.rows)
         if len(df):
             smax = np.nanmax(df["swelling_m"].to_numpy()) if np.any(np.isfinite(df["swelling_m"])) else math.nan
-            df["swelling_normalised"] = df["swelling_m"] / smax if smax and math.isfinite(smax) and smax > 0 else math.nan
+            df["swelling_normalised"] = (
+                df["swelling_m"] / smax if smax and math.isfinite(smax) and smax > 0 else math.nan
+            )
         return df
 
     def _checkpoint(self):
         swell = self.swell
         meta = {
-            "domain_lo": self.domain_lo, "domain_hi": self.domain_hi, "size0": self.size0,
-            "z_top": self.z_top, "h0": self.h0, "eps0": self.eps0, "eps0_box": self.eps0_box,
-            "front_probe_z0": self.z_front0, "back_probe_z0": self.z_back0,
-            "front": self.front.state(), "r_c_frozen": self.pore_state.r_c, "r_c": self.r_c, "eps_wet": self.eps_wet,
-            "stop_t": self.stop_rule.t, "stop_s": self.stop_rule.s,
+            "domain_lo": self.domain_lo,
+            "domain_hi": self.domain_hi,
+            "size0": self.size0,
+            "z_top": self.z_top,
+            "h0": self.h0,
+            "eps0": self.eps0,
+            "eps0_box": self.eps0_box,
+            "front_probe_z0": self.z_front0,
+            "back_probe_z0": self.z_back0,
+            "front": self.front.state(),
+            "r_c_frozen": self.pore_state.r_c,
+            "r_c": self.r_c,
+            "eps_wet": self.eps_wet,
+            "stop_t": self.stop_rule.t,
+            "stop_s": self.stop_rule.s,
             "counters": {**self.counters, "wall_before": self._wall()},
             "snapshots": self.snap_rows,
             "git_commits": self.commits,
             "scheme_revisions": self.revisions,
             "parameters": self.cfg.as_dict(),
         }
-        arrays = {"radius0_m": swell.r0, "mass0_kg": self.phys_mass0, "inertia0_kg_m2": self.phys_inertia0,
-                  "probes_front": self.probes_front, "probes_back": self.probes_back,
-                  "probe_z0_front_m": self.probe_z0_front, "probe_z0_back_m": self.probe_z0_back,
-                  "probe_lost_front": self.probe_lost_front, "probe_lost_back": self.probe_lost_back, **swell.state()}
+        arrays = {
+            "radius0_m": swell.r0,
+            "mass0_kg": self.phys_mass0,
+            "inertia0_kg_m2": self.phys_inertia0,
+            "probes_front": self.probes_front,
+            "probes_back": self.probes_back,
+            "probe_z0_front_m": self.probe_z0_front,
+            "probe_z0_back_m": self.probe_z0_back,
+            "probe_lost_front": self.probe_lost_front,
+            "probe_lost_back": self.probe_lost_back,
+            **swell.state(),
+        }
         write_checkpoint(self.out, self.engine.save_state, arrays, meta, pd.DataFrame(self.rows))
 
     # ------------------------------------------------------------------------------------ one update
@@ -533,7 +613,9 @@ class DisintegrationRun:
         f = new_r / self.engine.radii()
         idx = np.flatnonzero(f != 1.0)
         if self.equal_mass:
-            self.engine.resize(idx, new_r[idx], inertia=np.repeat((0.4 * self.m_num * new_r[idx] ** 2)[:, None], 3, axis=1))
+            self.engine.resize(
+                idx, new_r[idx], inertia=np.repeat((0.4 * self.m_num * new_r[idx] ** 2)[:, None], 3, axis=1)
+            )
         else:
             self.engine.resize(idx, new_r[idx], mass_factor=f[idx] ** 3, inertia_factor=f[idx] ** 5)
         self.engine.redetect(self.domain_hi + self.size0)
@@ -574,8 +656,10 @@ class DisintegrationRun:
                 break
         else:
             counters["relax_capped"] = counters.get("relax_capped", 0) + 1
-            self.log(f"WARNING: relaxation stopped at relax_max_steps = {cfg.relax_max_steps} with unbalanced force "
-                     f"{engine.unbalanced_force():.3g} > relax_tol = {cfg.relax_tol} ({counters['relax_capped']} times so far)")
+            self.log(
+                f"WARNING: relaxation stopped at relax_max_steps = {cfg.relax_max_steps} with unbalanced force "
+                f"{engine.unbalanced_force():.3g} > relax_tol = {cfg.relax_tol} ({counters['relax_capped']} times so far)"
+            )
         self._check_speeds(engine.velocities())
         # the relaxed packing is at rest: its fictitious kinetic energy is not carried into the next step
         # (local damping acts on forces only, so a particle pushed free would otherwise drift forever)
@@ -608,7 +692,11 @@ class DisintegrationRun:
     def _bump_snapshot_clock(self, t):
         cfg = self.cfg
         future = [s for s in cfg.snapshot_times if s > t + 1e-12]
-        nxt = (math.floor(t / cfg.snapshot_interval + 1e-9) + 1) * cfg.snapshot_interval if cfg.snapshot_interval > 0 else math.inf
+        nxt = (
+            (math.floor(t / cfg.snapshot_interval + 1e-9) + 1) * cfg.snapshot_interval
+            if cfg.snapshot_interval > 0
+            else math.inf
+        )
         self.counters["snap_next"] = min([nxt] + future)
 
     def _record_update(self, pos, rad, pairs, fn):
@@ -619,7 +707,9 @@ class DisintegrationRun:
         self.rows.append(row)
         front_done = front.depth >= self.h0 or row["wetted_fraction"] >= 0.999
         measured = row["swelling_m" if cfg.stop_measure == "front_face" else "thickness_swelling_m"]
-        stop = cfg.stop == "max" and self.stop_rule.update(front.time, measured if math.isfinite(measured) else 0.0, front_done)
+        stop = cfg.stop == "max" and self.stop_rule.update(
+            front.time, measured if math.isfinite(measured) else 0.0, front_done
+        )
         done = stop or front.time >= cfg.end_time - 1e-12
         if snap or done:
             self._write_snapshot(pos, rad, pairs, self.engine.body_forces(), frag, cells)
@@ -628,15 +718,23 @@ class DisintegrationRun:
             write_csv(self.out / "timeseries.csv", self._finish_rows())
         if cfg.liquid_mode == "model":
             if not front_done:
-                self.t_front_bottom = front.time + front.time_for_advance(max(self.h0 - front.depth, 0.0), self.r_c, self.eps_wet)
+                self.t_front_bottom = front.time + front.time_for_advance(
+                    max(self.h0 - front.depth, 0.0), self.r_c, self.eps_wet
+                )
             else:  # there: the time it got there (or the last estimate, if that was earlier)
-                self.t_front_bottom = front.time if not math.isfinite(self.t_front_bottom) else min(self.t_front_bottom, front.time)
+                self.t_front_bottom = (
+                    front.time if not math.isfinite(self.t_front_bottom) else min(self.t_front_bottom, front.time)
+                )
             self.t_expected = self._expected_end(self.t_front_bottom)
         frac = min(0.99, front.time / self.t_expected) if self.t_expected > 0 else 0.0
         self.log(
             f"update {counters['update']:5d} t = {front.time:8.4f} s L = {front.depth * 1e6:7.1f} um wet {100 * row['wetted_fraction']:5.1f} % "
             f"swelling {row['swelling_m'] * 1e6:7.2f} um released {100 * row['released_fraction']:5.2f} % "
-            + (f"relax {row['relax_steps']:5d} steps" if cfg.scheme == "quasistatic" else f"{row['relax_steps']} DEM steps"),
+            + (
+                f"relax {row['relax_steps']:5d} steps"
+                if cfg.scheme == "quasistatic"
+                else f"{row['relax_steps']} DEM steps"
+            ),
             1.0 if done else frac,
         )
         return ((self.stop_what + " maximum passed") if stop else "end_time reached") if done else None
@@ -653,8 +751,15 @@ class DisintegrationRun:
         if cfg.scheme == "quasistatic":
             pos = engine.positions()
             dt = choose_interval(
-                front, swell, self.z_top - pos[:, 2], radius_step=self.radius_step, front_step=cfg.front_step_d50 * self.d50,
-                dt_max=cfg.dt_max, dt_min=cfg.dt_min, pore=(self.r_c, self.eps_wet), until=self._next_event_time(),
+                front,
+                swell,
+                self.z_top - pos[:, 2],
+                radius_step=self.radius_step,
+                front_step=cfg.front_step_d50 * self.d50,
+                dt_max=cfg.dt_max,
+                dt_min=cfg.dt_min,
+                pore=(self.r_c, self.eps_wet),
+                until=self._next_event_time(),
             )
             front.advance(dt, self.r_c, self.eps_wet)
             self._wet_new(pos, t_old)
@@ -696,8 +801,10 @@ class DisintegrationRun:
             # force scale of the relaxation floor: the mean contact force of the compact at t = 0 (kept in the time series)
             self.force_ref_n = float(self.rows[0]["force_mean_N"])
             if cfg.scheme == "quasistatic" and cfg.relax_force_floor > 0:
-                log(f"relaxation: unbalanced force < {cfg.relax_tol:g}, or mean residual force < {cfg.relax_tol:g} x "
-                    f"{cfg.relax_force_floor:g} x {self.force_ref_n:.3g} N (force floor)")
+                log(
+                    f"relaxation: unbalanced force < {cfg.relax_tol:g}, or mean residual force < {cfg.relax_tol:g} x "
+                    f"{cfg.relax_force_floor:g} x {self.force_ref_n:.3g} N (force floor)"
+                )
             while stop_reason is None:
                 self._step()
                 pos, rad, pairs, fn, _ = self._geometry()
@@ -753,9 +860,12 @@ class DisintegrationRun:
             "dt_start_s": self.dt_start,
             "dem_mass_kg_min": self.m_num,
             "stop_min_hold_s": self.stop_min_hold,
-            "peak_rss_mb": resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024.0,  # of this segment's process (Linux: kB)
+            "peak_rss_mb": resource.getrusage(resource.RUSAGE_SELF).ru_maxrss
+            / 1024.0,  # of this segment's process (Linux: kB)
             "relaxations_capped": counters.get("relax_capped", 0),
-            "relaxations_floored": counters.get("relax_floored", 0),  # ended by the force floor (macro.relaxation_converged)
+            "relaxations_floored": counters.get(
+                "relax_floored", 0
+            ),  # ended by the force floor (macro.relaxation_converged)
             "dem_wall_s": counters.get("dem_wall_s", 0.0),  # wall_s - dem_wall_s is the driver's Python work
             "dem_wall_covers_s": dem_counted,
             "diffusivity_for_t_star_m2_s": self.d_main,
@@ -768,19 +878,30 @@ class DisintegrationRun:
             dem_steps=counters["dem_steps"],
             wall_s=wall,
             commit=self.start_commit,
-            extra={"yade_version": engine.version, "results": results, "material_names": self.material_names,
-                   "compaction": {"path": cfg.state, "formulation": cfg.formulation, "dem_params": self.dem_params,
-                                  "luding": self.comp_man["parameters"].get("luding")}},
+            extra={
+                "yade_version": engine.version,
+                "results": results,
+                "material_names": self.material_names,
+                "compaction": {
+                    "path": cfg.state,
+                    "formulation": cfg.formulation,
+                    "dem_params": self.dem_params,
+                    "luding": self.comp_man["parameters"].get("luding"),
+                },
+            },
         )
         write_json(self.out / "manifest.json", man)
-        (self.out / "manifest.previous.json").unlink(missing_ok=True)  # an extension's earlier manifest: this one supersedes it
+        (self.out / "manifest.previous.json").unlink(
+            missing_ok=True
+        )  # an extension's earlier manifest: this one supersedes it
         if not cfg.keep_checkpoint:
             shutil.rmtree(self.out / "checkpoint", ignore_errors=True)
         self.log(
             f"done ({stop_reason}): t_max = {t_max:.3g} s, T*_max = {results['t_star_max']:.4g} (thickness: {t_max_h:.3g} s, "
             f"{results['t_star_max_thickness']:.4g}), released {100 * results['released_fraction_final']:.1f} %, "
             f"{counters['dem_steps']} DEM steps, {wall:.1f} s wall ({100 * counters.get('dem_wall_s', 0.0) / max(dem_counted, 1e-9):.0f} % of "
-            + (f"the {dem_counted:.0f} s where DEM time was counted" if dem_counted < wall else "it") + " in DEM)",
+            + (f"the {dem_counted:.0f} s where DEM time was counted" if dem_counted < wall else "it")
+            + " in DEM)",
             1.0,
         )
         self.log.close()

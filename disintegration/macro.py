@@ -90,7 +90,18 @@ class ParticleSwelling:
         self.f_w = np.asarray(s["f_w"], float).copy()
 
 
-def choose_interval(front, swelling: ParticleSwelling, depth_of_particles, *, radius_step, front_step, dt_max, dt_min, pore=(None, None), until=math.inf):
+def choose_interval(
+    front,
+    swelling: ParticleSwelling,
+    depth_of_particles,
+    *,
+    radius_step,
+    front_step,
+    dt_max,
+    dt_min,
+    pore=(None, None),
+    until=math.inf,
+):
     """Physical length [s] of the next quasi-static macro step.
 
     The step is the largest that keeps (i) the front advance below

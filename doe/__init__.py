@@ -10,7 +10,7 @@ point at a time per slot (:mod:`doe.runner`), skipping completed points and reco
 (:mod:`doe.report`).  Command line: ``python -m doe run|collect|tables|expand``; see ``docs/doe.md``.
 """
 
-from .spec import DoESpec, load_spec  # noqa: F401
 from .points import Job, Point, expand  # noqa: F401
 from .runner import run_point  # noqa: F401
+from .spec import DoESpec, load_spec  # noqa: F401
 from .sweep import collect, run_sweep  # noqa: F401

@@ -33,12 +33,19 @@ def _post(out: Path, point_reports: bool = False) -> None:
 
 
 def main(argv=None) -> int:
-    ap = argparse.ArgumentParser(prog="python -m doe", description="Virtual design of experiments over porosity and disintegrant content (Table 6.3, Figure 6.10).")
+    ap = argparse.ArgumentParser(
+        prog="python -m doe",
+        description="Virtual design of experiments over porosity and disintegrant content (Table 6.3, Figure 6.10).",
+    )
     sub = ap.add_subparsers(dest="cmd", required=True)
     r = sub.add_parser("run", help="run (or resume) a DoE sweep, then collect")
     r.add_argument("spec", help="DoE spec TOML (or a name in params/doe/)")
     r.add_argument("--backend", choices=["dask", "yade-batch", "local"], default="dask")
-    r.add_argument("--scheduler", default=None, help="address of a running Dask scheduler (tcp://host:port); default: a local cluster on 127.0.0.1")
+    r.add_argument(
+        "--scheduler",
+        default=None,
+        help="address of a running Dask scheduler (tcp://host:port); default: a local cluster on 127.0.0.1",
+    )
     r.add_argument("--workers", type=int, default=2, help="points at once (Dask local workers, yade-batch -j, threads)")
     r.add_argument("--out", type=Path, default=None, help="sweep folder (default runs/doe_<name>)")
     r.add_argument("--table-dir", type=Path, default=None, help="yade-batch tables (default params/batch/doe_<name>/)")
@@ -51,7 +58,11 @@ def main(argv=None) -> int:
     e.add_argument("spec")
     t = sub.add_parser("tables", help="write yade-batch tables to run the DoE by hand (first attempt pressures)")
     t.add_argument("spec")
-    t.add_argument("--out", default=None, help="sweep folder written into the tables, relative to the project root (default runs/doe_<name>)")
+    t.add_argument(
+        "--out",
+        default=None,
+        help="sweep folder written into the tables, relative to the project root (default runs/doe_<name>)",
+    )
     t.add_argument("--table-dir", type=Path, default=None)
     args = ap.parse_args(argv)
 
@@ -74,7 +85,9 @@ def main(argv=None) -> int:
         from .points import expand
 
         for p in expand(spec):
-            print(f"{p.id:24s} {p.info['formulation']:11s} particles {p.info['particles']} z {p.info['z']:.5f} ({p.info['z_method']}) prior {p.info['pressure_prior_Pa'] / 1e6:.0f} MPa")
+            print(
+                f"{p.id:24s} {p.info['formulation']:11s} particles {p.info['particles']} z {p.info['z']:.5f} ({p.info['z_method']}) prior {p.info['pressure_prior_Pa'] / 1e6:.0f} MPa"
+            )
         print(f"{spec.n_points} points")
         return 0
     if args.cmd == "tables":
@@ -87,9 +100,19 @@ def main(argv=None) -> int:
     from .sweep import run_sweep
 
     out = args.out or PROJECT_ROOT / "runs" / f"doe_{spec.name}"
-    res = run_sweep(spec, out, backend=args.backend, workers=args.workers, scheduler=args.scheduler, quiet=args.quiet, table_dir=args.table_dir)
+    res = run_sweep(
+        spec,
+        out,
+        backend=args.backend,
+        workers=args.workers,
+        scheduler=args.scheduler,
+        quiet=args.quiet,
+        table_dir=args.table_dir,
+    )
     _post(Path(out), args.point_reports)
-    print(f"{len(res['done'])} done ({len(res['skipped'])} already before), {len(res['failed'])} failed: {', '.join(res['failed']) or '-'}")
+    print(
+        f"{len(res['done'])} done ({len(res['skipped'])} already before), {len(res['failed'])} failed: {', '.join(res['failed']) or '-'}"
+    )
     return 1 if res["failed"] else 0
 
 

@@ -34,12 +34,11 @@ import uuid
 from concurrent.futures import FIRST_COMPLETED, ThreadPoolExecutor, wait
 from pathlib import Path
 
-from runfolder.files import PROJECT_ROOT, write_text
 from launch.process import YADE_SCRIPTS, batch_command, table_value
+from runfolder.files import PROJECT_ROOT, write_text
 
 from .runner import run_point
 from .state import PointRun, finish_status, point_complete, read_status, write_status
-
 
 
 def default_table_dir(name: str) -> Path:
@@ -72,6 +71,7 @@ def _poll_running(todo_ids, out, progress) -> None:
 
 # --------------------------------------------------------------------------- local threads
 
+
 def run_local(points, out, progress, workers=2, runner=None, threads=1, timeout=None) -> list[dict]:
     """Run the points in a thread pool of ``workers`` threads (each waits on its YADE processes)."""
     results, todo = _skip_completed(points, out, progress)
@@ -98,6 +98,7 @@ def _result_or_failure(fut, pid, out) -> dict:
 
 
 # --------------------------------------------------------------------------- Dask
+
 
 def local_cluster(workers: int = 2):
     """A ``distributed.LocalCluster`` on loopback only: ``workers`` processes x 1 thread, dashboard on 127.0.0.1:random."""
@@ -131,9 +132,24 @@ def run_dask(points, out, progress, workers=2, scheduler=None, runner=None, thre
     try:
         listen = ", ".join(sorted({str(a) for a in _cluster_addresses(client)}))
         with open(Path(out) / "progress.log", "a") as fh:
-            fh.write(f"{time.strftime('%Y-%m-%d %H:%M:%S')} [dask] scheduler {client.scheduler.address}; workers {listen}\n")
+            fh.write(
+                f"{time.strftime('%Y-%m-%d %H:%M:%S')} [dask] scheduler {client.scheduler.address}; workers {listen}\n"
+            )
         token = uuid.uuid4().hex[:8]
-        futs = {client.submit(run_point, p.as_dict(), str(out), runner, threads, timeout, key=f"doe-{p.id}-{token}", pure=False, retries=0): p.id for p in todo}
+        futs = {
+            client.submit(
+                run_point,
+                p.as_dict(),
+                str(out),
+                runner,
+                threads,
+                timeout,
+                key=f"doe-{p.id}-{token}",
+                pure=False,
+                retries=0,
+            ): p.id
+            for p in todo
+        }
         pending = set(futs)
         while pending:
             done = {f for f in pending if f.done()}
@@ -160,6 +176,7 @@ def _cluster_addresses(client) -> list:
 
 
 # --------------------------------------------------------------------------- yade-batch
+
 
 def write_batch_table(path, rows: list[tuple[str, dict]], comment: str = "") -> Path:
     """A yade-batch table: ``description`` then the parameters (all rows have the same keys)."""
@@ -221,11 +238,22 @@ def run_yade_batch(points, out, progress, jobs=2, threads=1, table_dir=None, tim
                 write_status(runs[pid].dir, "running", started=t0[pid], job=t.folder, round=rnd)
                 progress.set(pid, "running")
             rows = [(f"{pid}/{t.folder}.job/yade", t.params) for pid, t in members]
-            table = write_batch_table(table_dir / f"round{rnd:02d}_{Path(script).stem}_{gi}.table", rows, comment=f"doe sweep {out}, round {rnd}: {len(rows)} {script} jobs\nrun by doe.backends.run_yade_batch (yade-batch through launch/loopback.py)")
+            table = write_batch_table(
+                table_dir / f"round{rnd:02d}_{Path(script).stem}_{gi}.table",
+                rows,
+                comment=f"doe sweep {out}, round {rnd}: {len(rows)} {script} jobs\nrun by doe.backends.run_yade_batch (yade-batch through launch/loopback.py)",
+            )
             cmd = batch_command(table, YADE_SCRIPTS / script, jobs, threads, "points/@.out")
             limit = None if timeout is None else timeout * -(-len(rows) // max(1, jobs)) + 60
             with open(out / f"yade-batch_round{rnd:02d}_{gi}.log", "w") as fh:
-                proc = subprocess.Popen(cmd, cwd=out, stdout=fh, stderr=subprocess.STDOUT, start_new_session=True, env={**os.environ, "OMP_NUM_THREADS": str(threads)})
+                proc = subprocess.Popen(
+                    cmd,
+                    cwd=out,
+                    stdout=fh,
+                    stderr=subprocess.STDOUT,
+                    start_new_session=True,
+                    env={**os.environ, "OMP_NUM_THREADS": str(threads)},
+                )
                 if watcher is not None:
                     watcher(proc.pid)
                 try:
@@ -276,7 +304,9 @@ def write_manual_tables(spec, points, out_rel: str, table_dir=None) -> list[Path
         comp_out = f"{out_rel}/points/{p.id}/compaction_1"
         rows_c.append((p.id, {**job.params, "pressure": round(pressure, -4), "out": comp_out}))
         if len(p.jobs) > 1:
-            rows_d.append((p.id, {**p.jobs[1].params, "state": comp_out, "out": f"{out_rel}/points/{p.id}/disintegration"}))
+            rows_d.append(
+                (p.id, {**p.jobs[1].params, "state": comp_out, "out": f"{out_rel}/points/{p.id}/disintegration"})
+            )
     head = (
         f"DoE '{spec.name}' ({spec.description}), generated by `python -m doe tables {Path(spec.path).name}`.\n"
         "Pressures are the Heckel prior's (doe/pressure.py), without the search: the porosities can miss the target.\n"
@@ -287,6 +317,13 @@ def write_manual_tables(spec, points, out_rel: str, table_dir=None) -> list[Path
     )
     paths = [write_batch_table(table_dir / f"doe_{spec.name}_compaction.table", rows_c, comment=head)]
     if rows_d:
-        paths.append(write_batch_table(table_dir / f"doe_{spec.name}_disintegration.table", rows_d, comment=head.replace("compaction.table yade_scripts/compact.py", "disintegration.table yade_scripts/disintegrate.py")))
+        paths.append(
+            write_batch_table(
+                table_dir / f"doe_{spec.name}_disintegration.table",
+                rows_d,
+                comment=head.replace(
+                    "compaction.table yade_scripts/compact.py", "disintegration.table yade_scripts/disintegrate.py"
+                ),
+            )
+        )
     return paths
-

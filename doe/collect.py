@@ -28,7 +28,6 @@ from pathlib import Path
 import numpy as np
 
 from runfolder.files import write_csv
-
 from runfolder.manifest import finished_manifest
 
 from .points import load_points
@@ -143,11 +142,26 @@ def point_row(out: Path, point, released_times=()) -> dict:
         row["tablet_height_mm"] = 1e3 * r["tablet_height_m"]
         row["tablet_radius_mm"] = 1e3 * r["tablet_radius_m"]
     else:
-        for k in ("pressure_MPa", "eps0_pct", "eps0_error_pct", "porosity_voxel_pct", "tablet_height_mm", "tablet_radius_mm"):
+        for k in (
+            "pressure_MPa",
+            "eps0_pct",
+            "eps0_error_pct",
+            "porosity_voxel_pct",
+            "tablet_height_mm",
+            "tablet_radius_mm",
+        ):
             row[k] = NAN
     dis_dir = d / "disintegration"
     dman = finished_manifest(dis_dir) if len(point.jobs) > 1 else None
-    keys = {"eps0": ("eps0_run_pct", 100), "h0_m": ("h0_mm", 1e3), "t_max_s": ("t_max_s", 1), "t_star_max": ("t_star_max", 1), "swelling_max_m": ("swelling_max_um", 1e6), "released_fraction_final": ("released_fraction_final", 1), "time_to_50pct_released_s": ("time_to_50pct_released_s", 1)}
+    keys = {
+        "eps0": ("eps0_run_pct", 100),
+        "h0_m": ("h0_mm", 1e3),
+        "t_max_s": ("t_max_s", 1),
+        "t_star_max": ("t_star_max", 1),
+        "swelling_max_m": ("swelling_max_um", 1e6),
+        "released_fraction_final": ("released_fraction_final", 1),
+        "time_to_50pct_released_s": ("time_to_50pct_released_s", 1),
+    }
     res = dman["results"] if dman else {}
     for src, (col, fac) in keys.items():
         v = res.get(src)
@@ -156,14 +170,18 @@ def point_row(out: Path, point, released_times=()) -> dict:
     if not row["scheme"] and dman:
         row["scheme"] = (dman.get("parameters") or {}).get("scheme", "")
     summary = run_numbers(dis_dir, released_times) if dman else {}
-    released = _released_at(dis_dir, released_times) if dman else {f"released_fraction_at_{t:g}s": NAN for t in released_times}
+    released = (
+        _released_at(dis_dir, released_times) if dman else {f"released_fraction_at_{t:g}s": NAN for t in released_times}
+    )
     for k in released:
         if summary.get(k) is not None:
             released[k] = float(summary[k])
     row.update(released)
     if dman:
         row["min_ps_over_ps0"], row["ps_source"] = pore_size_ratio(summary, dis_dir)
-        row["min_ps_time_s"] = summary.get("min_ps_ratio_time_s") if summary.get("min_ps_ratio_time_s") is not None else NAN
+        row["min_ps_time_s"] = (
+            summary.get("min_ps_ratio_time_s") if summary.get("min_ps_ratio_time_s") is not None else NAN
+        )
     else:
         row["min_ps_over_ps0"], row["ps_source"], row["min_ps_time_s"] = NAN, "", NAN
     row["wall_s"] = st.get("wall_s", NAN)
@@ -196,7 +214,15 @@ def collect(out, spec=None):
     for p in load_points(out):
         st = read_status(out / "points" / p.id)
         if st.get("state") == "failed":
-            fails.append({"point": p.id, "job": st.get("folder", st.get("job")), "returncode": st.get("returncode"), "error": st.get("error"), "log": st.get("log")})
+            fails.append(
+                {
+                    "point": p.id,
+                    "job": st.get("folder", st.get("job")),
+                    "returncode": st.get("returncode"),
+                    "error": st.get("error"),
+                    "log": st.get("log"),
+                }
+            )
     write_csv(out / "failures.csv", pd.DataFrame(fails, columns=["point", "job", "returncode", "error", "log"]))
     return path
 

@@ -95,8 +95,16 @@ def figure_6_10(results, path, title: str = "", method: str = "auto", n: int = 1
     df = pd.read_csv(results) if not isinstance(results, pd.DataFrame) else results
     done = df[df.status == "done"]
     failed = df[df.status == "failed"]
-    xi = np.linspace(df.c_ccs_pct.min(), df.c_ccs_pct.max(), n) if df.c_ccs_pct.nunique() > 1 else np.array([df.c_ccs_pct.min() - 0.5, df.c_ccs_pct.min() + 0.5])
-    yi = np.linspace(df.eps0_target_pct.min(), df.eps0_target_pct.max(), n) if df.eps0_target_pct.nunique() > 1 else np.array([df.eps0_target_pct.min() - 0.5, df.eps0_target_pct.min() + 0.5])
+    xi = (
+        np.linspace(df.c_ccs_pct.min(), df.c_ccs_pct.max(), n)
+        if df.c_ccs_pct.nunique() > 1
+        else np.array([df.c_ccs_pct.min() - 0.5, df.c_ccs_pct.min() + 0.5])
+    )
+    yi = (
+        np.linspace(df.eps0_target_pct.min(), df.eps0_target_pct.max(), n)
+        if df.eps0_target_pct.nunique() > 1
+        else np.array([df.eps0_target_pct.min() - 0.5, df.eps0_target_pct.min() + 0.5])
+    )
     fig, axes = plt.subplots(1, 2, figsize=(12, 4.8), layout="constrained")
     grids = {}
     for ax, (col, label, cmap) in zip(axes, PANELS):
@@ -121,8 +129,16 @@ def figure_6_10(results, path, title: str = "", method: str = "auto", n: int = 1
             xmid = 0.5 * (xi[0] + xi[-1])
             for xx, yy, vv in zip(x[ok], y[ok], v[ok]):
                 right = xx > xmid  # label towards the inside of the map
-                ax.annotate(f"{vv:.3g}", (xx, yy), textcoords="offset points", xytext=(-5 if right else 5, 5), ha="right" if right else "left", fontsize=8,
-                            bbox=dict(boxstyle="round,pad=0.15", fc="w", ec="none", alpha=0.7), annotation_clip=False)
+                ax.annotate(
+                    f"{vv:.3g}",
+                    (xx, yy),
+                    textcoords="offset points",
+                    xytext=(-5 if right else 5, 5),
+                    ha="right" if right else "left",
+                    fontsize=8,
+                    bbox=dict(boxstyle="round,pad=0.15", fc="w", ec="none", alpha=0.7),
+                    annotation_clip=False,
+                )
             if (~ok).any():
                 ax.scatter(x[~ok], y[~ok], facecolors="none", edgecolors="k", s=30, zorder=3, label="no value")
         else:
@@ -144,7 +160,10 @@ def figure_6_10(results, path, title: str = "", method: str = "auto", n: int = 1
     save_figure(fig, path)
     plt.close(fig)
     X, Y = np.meshgrid(xi, yi)
-    write_csv(path.with_name(path.stem + "_grid.csv"), pd.DataFrame({"c_ccs_pct": X.ravel(), "eps0_pct": Y.ravel(), **{k: g.ravel() for k, g in grids.items()}}))
+    write_csv(
+        path.with_name(path.stem + "_grid.csv"),
+        pd.DataFrame({"c_ccs_pct": X.ravel(), "eps0_pct": Y.ravel(), **{k: g.ravel() for k, g in grids.items()}}),
+    )
     return path
 
 
@@ -158,4 +177,7 @@ def maps_for_sweep(out, results=None, method: str = "auto") -> list[Path]:
     if len(schemes) <= 1:
         label = f" ({schemes[0]})" if schemes else ""
         return [figure_6_10(df, out / "fig_6_10.png", title=f"vDoE {out.name}{label}", method=method)]
-    return [figure_6_10(df[df.scheme == s], out / f"fig_6_10_{s}.png", title=f"vDoE {out.name} ({s})", method=method) for s in schemes]
+    return [
+        figure_6_10(df[df.scheme == s], out / f"fig_6_10_{s}.png", title=f"vDoE {out.name} ({s})", method=method)
+        for s in schemes
+    ]

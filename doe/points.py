@@ -87,6 +87,7 @@ def point_id(factors: dict, varying=("scheme", "seed")) -> str:
 
 # --------------------------------------------------------------------------- inputs of a point
 
+
 def formulation_for(c_ccs: float, eps0: float) -> str:
     """The formulation of ``params/formulations.toml`` with CCS mass fraction ``c_ccs``.
 
@@ -157,6 +158,7 @@ def particle_counts(formulation: str, eps0: float, scale: float = 1.0, total: in
 
 
 # --------------------------------------------------------------------------- spec -> points
+
 
 def expand(spec) -> list[Point]:
     """All points of the full-factorial design of ``spec``, in a fixed order (eps0, c_ccs, scheme, seed)."""

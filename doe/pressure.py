@@ -101,7 +101,13 @@ def read_prior(path) -> "pd.DataFrame":  # noqa: F821
     need = {"formulation", "pressure_MPa", "simulated_porosity_pct"}
     if not need <= set(df.columns):
         raise ValueError(f"{path}: the pressure prior needs columns {sorted(need)}, has {list(df.columns)}")
-    out = pd.DataFrame({"formulation": df.formulation, "pressure_Pa": df.pressure_MPa * 1e6, "porosity": df.simulated_porosity_pct / 100})
+    out = pd.DataFrame(
+        {
+            "formulation": df.formulation,
+            "pressure_Pa": df.pressure_MPa * 1e6,
+            "porosity": df.simulated_porosity_pct / 100,
+        }
+    )
     if "particles" in df:
         out["particles"] = df.particles
     return out
@@ -116,7 +122,11 @@ def _local_or_global(p, e, label: str, target: float | None) -> HeckelRelation:
         for i in range(len(g) - 1):
             if ys[i] <= y_t <= ys[i + 1] and ys[i + 1] > ys[i]:
                 k = (ys[i + 1] - ys[i]) / (g[i + 1, 0] - g[i, 0])
-                return HeckelRelation(float(k), float(ys[i] - k * g[i, 0]), f"{label}: Heckel line through {g[i, 0] / 1e6:.0f} and {g[i + 1, 0] / 1e6:.0f} MPa")
+                return HeckelRelation(
+                    float(k),
+                    float(ys[i] - k * g[i, 0]),
+                    f"{label}: Heckel line through {g[i, 0] / 1e6:.0f} and {g[i + 1, 0] / 1e6:.0f} MPa",
+                )
     return fit_heckel(g[:, 0], g[:, 1], f"{label}: Heckel least-squares fit ({len(g)} pressures)")
 
 
@@ -128,7 +138,9 @@ def pd_groupby_mean(p, e) -> np.ndarray:
     return np.array([[q, float(np.mean(e[p == q]))] for q in ps])
 
 
-def family_relation(formulation: str, prior_csv, particles: int | None = None, target: float | None = None) -> HeckelRelation:
+def family_relation(
+    formulation: str, prior_csv, particles: int | None = None, target: float | None = None
+) -> HeckelRelation:
     """The Heckel prior of ``formulation`` (rule in the module docstring).
 
     Parameters
@@ -170,7 +182,9 @@ def family_relation(formulation: str, prior_csv, particles: int | None = None, t
     if len(own):
         y = float(np.mean(np.log(1.0 / own.porosity)))
         p = float(np.mean(own.pressure_Pa))
-        return HeckelRelation(ph101.k, y - ph101.k * p, f"PH101 slope ({ph101.source}), intercept through {formulation} in {name}")
+        return HeckelRelation(
+            ph101.k, y - ph101.k * p, f"PH101 slope ({ph101.source}), intercept through {formulation} in {name}"
+        )
     return HeckelRelation(ph101.k, ph101.A, f"PH101 relation (no {formulation} data in {name}): {ph101.source}")
 
 
@@ -184,7 +198,9 @@ class SearchStep:
     best: int | None = None  # index into the history of the accepted compaction
 
 
-def next_pressure(history, target: float, relation: HeckelRelation, tolerance: float, bounds, max_compactions: int) -> SearchStep:
+def next_pressure(
+    history, target: float, relation: HeckelRelation, tolerance: float, bounds, max_compactions: int
+) -> SearchStep:
     """Next compaction pressure of the search (see the module docstring).
 
     Parameters
@@ -278,5 +294,9 @@ def porosity_of(manifest: dict, measure: str = "voxel") -> float:
 
         par = manifest["parameters"]
         d50 = params.main_d50(par["formulation"])
-        return float(porosity_inside_cylinder(eps, voxel_box_corner_fraction(r["tablet_radius_m"], par["voxel_box_shrink_d50"] * d50)))
+        return float(
+            porosity_inside_cylinder(
+                eps, voxel_box_corner_fraction(r["tablet_radius_m"], par["voxel_box_shrink_d50"] * d50)
+            )
+        )
     raise ValueError(f"unknown porosity measure {measure!r}")

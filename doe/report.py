@@ -19,9 +19,27 @@ from pathlib import Path
 from runfolder.files import write_text
 
 SUMMARY_COLUMNS = [
-    "point", "status", "eps0_target_pct", "c_ccs_pct", "scheme", "formulation", "particles", "z", "z_method",
-    "pressure_MPa", "compactions", "eps0_pct", "eps0_error_pct", "t_max_s", "t_star_max", "swelling_max_um",
-    "min_ps_over_ps0", "released_fraction_final", "time_to_50pct_released_s", "stop_reason", "wall_s",
+    "point",
+    "status",
+    "eps0_target_pct",
+    "c_ccs_pct",
+    "scheme",
+    "formulation",
+    "particles",
+    "z",
+    "z_method",
+    "pressure_MPa",
+    "compactions",
+    "eps0_pct",
+    "eps0_error_pct",
+    "t_max_s",
+    "t_star_max",
+    "swelling_max_um",
+    "min_ps_over_ps0",
+    "released_fraction_final",
+    "time_to_50pct_released_s",
+    "stop_reason",
+    "wall_s",
 ]
 
 MAP_CAPTION = (
@@ -73,8 +91,14 @@ def build_report(out, point_reports: bool = False, embed: bool = True) -> Path:
     sections.append(ar.section_html("Sweep", intro))
     maps = sorted(out.glob("fig_6_10*.png"))
     if maps:
-        sections.append(ar.section_html("Maps (Figure 6.10)", *[ar.figure_html(p, MAP_CAPTION, base_dir=out, embed=embed) for p in maps]))
-    cols = [c for c in SUMMARY_COLUMNS if c in df.columns] + [c for c in df.columns if c.startswith("released_fraction_at_")]
+        sections.append(
+            ar.section_html(
+                "Maps (Figure 6.10)", *[ar.figure_html(p, MAP_CAPTION, base_dir=out, embed=embed) for p in maps]
+            )
+        )
+    cols = [c for c in SUMMARY_COLUMNS if c in df.columns] + [
+        c for c in df.columns if c.startswith("released_fraction_at_")
+    ]
     links = []
     for _, r in df.iterrows():
         rd = Path(str(r.get("run_dir", "")))
@@ -85,12 +109,15 @@ def build_report(out, point_reports: bool = False, embed: bool = True) -> Path:
             except Exception as exc:  # noqa: BLE001 - one broken run report must not stop the page
                 print(f"warning: run report of {r.point} failed: {type(exc).__name__}: {exc}")
         links.append(_link(rep, out, "run report") if rep.exists() else "")
-    parts = [ar.table_html(df[cols]), ar.note_html(
-        "eps0_pct: porosity reached (the targeted measure of the accepted compaction); compactions: attempts of the pressure "
-        "search (doe/pressure.py: Heckel prior, then secant on the point's own compactions); z_method: Table 6.4, Table 6.5 "
-        "or the section 6.3.1 regressions; T*_max and t_max from the disintegration manifest; min_ps_over_ps0 from "
-        "analysis.summary (ps_source in results.csv)."
-    )]
+    parts = [
+        ar.table_html(df[cols]),
+        ar.note_html(
+            "eps0_pct: porosity reached (the targeted measure of the accepted compaction); compactions: attempts of the pressure "
+            "search (doe/pressure.py: Heckel prior, then secant on the point's own compactions); z_method: Table 6.4, Table 6.5 "
+            "or the section 6.3.1 regressions; T*_max and t_max from the disintegration manifest; min_ps_over_ps0 from "
+            "analysis.summary (ps_source in results.csv)."
+        ),
+    ]
     if any(links):
         parts.append("<ul>" + "".join(f"<li>{ar.esc(p)}: {lk}</li>" for p, lk in zip(df.point, links) if lk) + "</ul>")
     sections.append(ar.section_html("Points", *parts))
@@ -105,7 +132,11 @@ def build_report(out, point_reports: bool = False, embed: bool = True) -> Path:
                 tail = "\n".join(Path(log).read_text(errors="replace").splitlines()[-15:]) if log else ""
             except OSError:
                 tail = ""
-            head = f"<p>{ar.esc(r.get('error', ''))}" + (f"; log {_link(Path(log), out, os.path.relpath(log, out))}" if log else "") + "</p>"
+            head = (
+                f"<p>{ar.esc(r.get('error', ''))}"
+                + (f"; log {_link(Path(log), out, os.path.relpath(log, out))}" if log else "")
+                + "</p>"
+            )
             blocks.append(ar.section_html(str(r.point), head, f"<pre>{ar.esc(tail)}</pre>", level=3))
         sections.append(ar.section_html("Failed points", *blocks))
     html = ar.page(f"Virtual DoE '{sweep['name']}'", sections, subtitle=str(out))

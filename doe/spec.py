@@ -44,7 +44,6 @@ from types import MappingProxyType
 from typing import Mapping
 
 from params.schema import ParameterError, Range, fail
-
 from runfolder.files import PROJECT_ROOT
 
 from .points import expand, formulation_for
@@ -132,6 +131,7 @@ class DoESpec:
 
 # --------------------------------------------------------------------------- helpers
 
+
 def _table(path, data, key, required=False) -> dict:
     if key not in data:
         if required:
@@ -186,13 +186,25 @@ def _scalar_params(path, prefix, table) -> dict:
     for k, v in table.items():
         if isinstance(v, dict):
             if not all(isinstance(x, (int, float, str, bool)) for x in v.values()):
-                fail(path, f"{prefix}.{k}", v, "nested tables are not passed to the scripts", "a flat table of numbers or strings")
+                fail(
+                    path,
+                    f"{prefix}.{k}",
+                    v,
+                    "nested tables are not passed to the scripts",
+                    "a flat table of numbers or strings",
+                )
         elif isinstance(v, list):
             if not all(isinstance(x, (int, float, str, bool)) for x in v):
                 fail(path, f"{prefix}.{k}", v, "expected a list of scalars", "a list of numbers or strings")
         elif isinstance(v, str):
             if any(c.isspace() for c in v):
-                fail(path, f"{prefix}.{k}", v, "yade-batch table values cannot contain whitespace", "a string without spaces")
+                fail(
+                    path,
+                    f"{prefix}.{k}",
+                    v,
+                    "yade-batch table values cannot contain whitespace",
+                    "a string without spaces",
+                )
         elif not isinstance(v, (int, float, bool)):
             fail(path, f"{prefix}.{k}", v, "unsupported value", "a number, string, list or flat table")
         out[k] = v
@@ -200,6 +212,7 @@ def _scalar_params(path, prefix, table) -> dict:
 
 
 # --------------------------------------------------------------------------- loading
+
 
 def load_spec(path) -> DoESpec:
     """Read and validate a DoE spec (see the module docstring for the format).
@@ -249,47 +262,97 @@ def load_spec(path) -> DoESpec:
         if k not in fac:
             fail(path, f"factors.{k}", None, "missing required factor", "a list of levels in %")
     factors = {
-        "eps0": tuple(x / 100 for x in _levels(path, "factors.eps0_pct", fac["eps0_pct"], lambda k, x: _number(path, k, x, 1.0, 60.0))),
-        "c_ccs": tuple(x / 100 for x in _levels(path, "factors.c_ccs_pct", fac["c_ccs_pct"], lambda k, x: _number(path, k, x, 0.0, 100.0, hi_open=True))),
+        "eps0": tuple(
+            x / 100
+            for x in _levels(path, "factors.eps0_pct", fac["eps0_pct"], lambda k, x: _number(path, k, x, 1.0, 60.0))
+        ),
+        "c_ccs": tuple(
+            x / 100
+            for x in _levels(
+                path, "factors.c_ccs_pct", fac["c_ccs_pct"], lambda k, x: _number(path, k, x, 0.0, 100.0, hi_open=True)
+            )
+        ),
     }
     if "scheme" in fac:
         factors["scheme"] = _levels(path, "factors.scheme", fac["scheme"], lambda k, x: _text(path, k, x, SCHEMES))
     if "seed" in fac:
-        factors["seed"] = _levels(path, "factors.seed", fac["seed"], lambda k, x: _number(path, k, x, 0, 2**32 - 1, integer=True))
+        factors["seed"] = _levels(
+            path, "factors.seed", fac["seed"], lambda k, x: _number(path, k, x, 0, 2**32 - 1, integer=True)
+        )
 
     tab = _table(path, data, "tablet")
     _unknown(path, tab, ("particles", "scale", "die_radius_mm", "seed"), "tablet")
     if "particles" in tab and "scale" in tab:
-        fail(path, "tablet.particles", tab["particles"], "give either particles or scale, not both", "one of tablet.particles, tablet.scale")
-    particles = _number(path, "tablet.particles", tab["particles"], 20, 1e7, integer=True) if "particles" in tab else None
+        fail(
+            path,
+            "tablet.particles",
+            tab["particles"],
+            "give either particles or scale, not both",
+            "one of tablet.particles, tablet.scale",
+        )
+    particles = (
+        _number(path, "tablet.particles", tab["particles"], 20, 1e7, integer=True) if "particles" in tab else None
+    )
     scale = _number(path, "tablet.scale", tab.get("scale", 1.0), 0.0, 1.0, lo_open=True)
-    die_radius = _number(path, "tablet.die_radius_mm", tab["die_radius_mm"], 0.0, 10.0, lo_open=True) * 1e-3 if "die_radius_mm" in tab else None
+    die_radius = (
+        _number(path, "tablet.die_radius_mm", tab["die_radius_mm"], 0.0, 10.0, lo_open=True) * 1e-3
+        if "die_radius_mm" in tab
+        else None
+    )
     if particles is not None and die_radius is None:
-        fail(path, "tablet.die_radius_mm", None, "a fixed particle count needs the die radius", "a number in (0, 10] mm")
+        fail(
+            path, "tablet.die_radius_mm", None, "a fixed particle count needs the die radius", "a number in (0, 10] mm"
+        )
     seed = _number(path, "tablet.seed", tab.get("seed", 1), 0, 2**32 - 1, integer=True)
 
     pr = _table(path, data, "pressure")
-    _unknown(path, pr, ("method", "porosity_measure", "prior", "tolerance_pct", "max_compactions", "bounds_MPa"), "pressure")
+    _unknown(
+        path, pr, ("method", "porosity_measure", "prior", "tolerance_pct", "max_compactions", "bounds_MPa"), "pressure"
+    )
     prior = _resolve(_text(path, "pressure.prior", pr.get("prior", "docs/validation/compaction.csv")))
     if not prior.exists():
-        fail(path, "pressure.prior", str(prior), "file not found", "a CSV with formulation, pressure_MPa, simulated_porosity_pct (see doe.pressure)")
+        fail(
+            path,
+            "pressure.prior",
+            str(prior),
+            "file not found",
+            "a CSV with formulation, pressure_MPa, simulated_porosity_pct (see doe.pressure)",
+        )
     bounds = pr.get("bounds_MPa", [20.0, 1000.0])
     if not (isinstance(bounds, list) and len(bounds) == 2):
         fail(path, "pressure.bounds_MPa", bounds, "expected [low, high]", "two numbers in (0, 2000] MPa, low < high")
-    lo_b, hi_b = (_number(path, f"pressure.bounds_MPa[{i}]", b, 0.0, 2000.0, lo_open=True) for i, b in enumerate(bounds))
+    lo_b, hi_b = (
+        _number(path, f"pressure.bounds_MPa[{i}]", b, 0.0, 2000.0, lo_open=True) for i, b in enumerate(bounds)
+    )
     if not lo_b < hi_b:
         fail(path, "pressure.bounds_MPa", bounds, "low must be below high", "[low, high] with low < high")
     method = _text(path, "pressure.method", pr.get("method", "search"), PRESSURE_METHODS)
     pressure = {
         "method": method,
-        "porosity_measure": _text(path, "pressure.porosity_measure", pr.get("porosity_measure", "voxel"), POROSITY_MEASURES),
+        "porosity_measure": _text(
+            path, "pressure.porosity_measure", pr.get("porosity_measure", "voxel"), POROSITY_MEASURES
+        ),
         "prior": prior,
-        "tolerance": _number(path, "pressure.tolerance_pct", pr.get("tolerance_pct", 0.5), 0.0, 10.0, lo_open=True) / 100,
-        "max_compactions": _number(path, "pressure.max_compactions", pr.get("max_compactions", 4 if method == "search" else 1), 1, 20, integer=True),
+        "tolerance": _number(path, "pressure.tolerance_pct", pr.get("tolerance_pct", 0.5), 0.0, 10.0, lo_open=True)
+        / 100,
+        "max_compactions": _number(
+            path,
+            "pressure.max_compactions",
+            pr.get("max_compactions", 4 if method == "search" else 1),
+            1,
+            20,
+            integer=True,
+        ),
         "bounds": (lo_b * 1e6, hi_b * 1e6),
     }
     if method == "relation" and pressure["max_compactions"] != 1:
-        fail(path, "pressure.max_compactions", pressure["max_compactions"], "method 'relation' runs one compaction per point", "1 (or method = 'search')")
+        fail(
+            path,
+            "pressure.max_compactions",
+            pressure["max_compactions"],
+            "method 'relation' runs one compaction per point",
+            "1 (or method = 'search')",
+        )
 
     zt = _table(path, data, "z")
     _unknown(path, zt, ("source", "value"), "z")
@@ -300,23 +363,47 @@ def load_spec(path) -> DoESpec:
             fail(path, "z.value", None, "z.source = 'given' needs a value", "a number in (0, 1)")
         zval = _number(path, "z.value", zt["value"], 0.0, 1.0, lo_open=True, hi_open=True)
     elif "value" in zt:
-        fail(path, "z.value", zt["value"], f"a value is only used with z.source = 'given' (here {zsrc!r})", "no z.value, or z.source = 'given'")
+        fail(
+            path,
+            "z.value",
+            zt["value"],
+            f"a value is only used with z.source = 'given' (here {zsrc!r})",
+            "no z.value, or z.source = 'given'",
+        )
     z = {"source": zsrc, "value": zval}
 
     comp = _scalar_params(path, "compaction", _table(path, data, "compaction"))
     owned = sorted(set(comp) & COMPACTION_OWNED)
     if owned:
-        fail(path, f"compaction.{owned[0]}", comp[owned[0]], "set by the DoE for every point", f"any compact.py parameter except {sorted(COMPACTION_OWNED)}")
+        fail(
+            path,
+            f"compaction.{owned[0]}",
+            comp[owned[0]],
+            "set by the DoE for every point",
+            f"any compact.py parameter except {sorted(COMPACTION_OWNED)}",
+        )
     dis = _scalar_params(path, "disintegration", _table(path, data, "disintegration"))
     owned = sorted(set(dis) & DISINTEGRATION_OWNED)
     if owned:
-        fail(path, f"disintegration.{owned[0]}", dis[owned[0]], "set by the DoE for every point", f"any disintegrate.py parameter except {sorted(DISINTEGRATION_OWNED)}")
+        fail(
+            path,
+            f"disintegration.{owned[0]}",
+            dis[owned[0]],
+            "set by the DoE for every point",
+            f"any disintegrate.py parameter except {sorted(DISINTEGRATION_OWNED)}",
+        )
     if "scheme" in fac and "scheme" in dis:
         fail(path, "disintegration.scheme", dis["scheme"], "scheme is a factor of this DoE", "no disintegration.scheme")
     dis.setdefault("liquid_mode", "model")
     _text(path, "disintegration.liquid_mode", dis["liquid_mode"], LIQUID_MODES)
     if dis["liquid_mode"] == "power_law":
-        fail(path, "disintegration.liquid_mode", "power_law", "the Table 5.6 power laws exist only for the six measured tablets, not for DoE points", "'model' (Darcy/Carman-Kozeny front with z)")
+        fail(
+            path,
+            "disintegration.liquid_mode",
+            "power_law",
+            "the Table 5.6 power laws exist only for the six measured tablets, not for DoE points",
+            "'model' (Darcy/Carman-Kozeny front with z)",
+        )
     if "scheme" in dis:
         _text(path, "disintegration.scheme", dis["scheme"], SCHEMES)
     for k in ("end_time", "snapshot_interval"):
@@ -328,7 +415,9 @@ def load_spec(path) -> DoESpec:
     rt = res.get("released_times_s", [])
     if not isinstance(rt, list):
         fail(path, "results.released_times_s", rt, "expected a list", "a list of times in s, e.g. [5, 10, 20]")
-    released = tuple(_number(path, f"results.released_times_s[{i}]", t, 0.0, 1e5, lo_open=True) for i, t in enumerate(rt))
+    released = tuple(
+        _number(path, f"results.released_times_s[{i}]", t, 0.0, 1e5, lo_open=True) for i, t in enumerate(rt)
+    )
 
     run = _table(path, data, "run")
     _unknown(path, run, ("threads", "timeout_s"), "run")
@@ -368,13 +457,25 @@ def _check_points(spec: DoESpec) -> None:
         try:
             formulation_for(c, spec.factors["eps0"][0])
         except ParameterError as exc:
-            fail(path, "factors.c_ccs_pct", round(100 * c, 6), str(exc), "CCS contents of the formulations in params/formulations.toml")
+            fail(
+                path,
+                "factors.c_ccs_pct",
+                round(100 * c, 6),
+                str(exc),
+                "CCS contents of the formulations in params/formulations.toml",
+            )
     for eps in spec.factors["eps0"]:
         for c in spec.factors["c_ccs"]:
             try:
                 zfactor.resolve(spec.z["source"], eps, c, spec.z["value"])
             except (ParameterError, ValueError) as exc:
-                fail(path, "z.source", spec.z["source"], f"no z for eps0 = {100 * eps:g} %, c_CCS = {100 * c:g} %: {exc}", f"one of {list(Z_SOURCES)} that covers every point")
+                fail(
+                    path,
+                    "z.source",
+                    spec.z["source"],
+                    f"no z for eps0 = {100 * eps:g} %, c_CCS = {100 * c:g} %: {exc}",
+                    f"one of {list(Z_SOURCES)} that covers every point",
+                )
     points = expand(spec)
     from compaction.config import validate
 
@@ -401,5 +502,10 @@ def _check_disintegration(spec: DoESpec) -> None:
         known |= set(spec.disintegration)
     extra = sorted(set(spec.disintegration) - known)
     if extra:
-        fail(spec.path, f"disintegration.{extra[0]}", spec.disintegration[extra[0]], "unknown disintegrate.py parameter", f"one of {sorted(known - DISINTEGRATION_OWNED)}")
-
+        fail(
+            spec.path,
+            f"disintegration.{extra[0]}",
+            spec.disintegration[extra[0]],
+            "unknown disintegrate.py parameter",
+            f"one of {sorted(known - DISINTEGRATION_OWNED)}",
+        )

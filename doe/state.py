@@ -41,6 +41,7 @@ STATUS = ("queued", "running", "done", "failed")
 
 # --------------------------------------------------------------------------- manifests
 
+
 def reusable(folder, params: dict) -> dict | None:
     """The manifest of a finished run in ``folder`` made with ``params`` (the DoE compares only what it recorded)."""
     man = finished_manifest(folder)
@@ -50,6 +51,7 @@ def reusable(folder, params: dict) -> dict | None:
 
 
 # --------------------------------------------------------------------------- point state machine
+
 
 @dataclass
 class Task:
@@ -169,6 +171,7 @@ def _tail(path, n=20) -> str:
 
 
 # --------------------------------------------------------------------------- status.json
+
 
 def write_status(point_dir: Path, state: str, **extra) -> None:
     """``status.json`` of a point (atomic)."""

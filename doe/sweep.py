@@ -37,8 +37,8 @@ from .points import Point, expand
 from .runner import Runner
 from .state import STATUS, read_status, write_status
 
-
 # --------------------------------------------------------------------------- progress
+
 
 class Progress:
     """Sweep-wide progress: counts, elapsed time and ETA, to ``progress.log``, ``progress.json`` and stdout.
@@ -133,6 +133,7 @@ def _hms(s: float) -> str:
 
 
 # --------------------------------------------------------------------------- sweep
+
 
 def prepare(spec, out) -> list[Point]:
     """Expand ``spec`` and write the sweep folder's inputs (``spec.toml``, ``sweep.json``, ``point.json``)."""

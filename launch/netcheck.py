@@ -41,7 +41,11 @@ def listening(pids) -> list[tuple[int, str, int]]:
     try:
         import psutil
 
-        return sorted((c.pid, c.laddr.ip, c.laddr.port) for c in psutil.net_connections(kind="tcp") if c.status == psutil.CONN_LISTEN and c.pid in pids)
+        return sorted(
+            (c.pid, c.laddr.ip, c.laddr.port)
+            for c in psutil.net_connections(kind="tcp")
+            if c.status == psutil.CONN_LISTEN and c.pid in pids
+        )
     except ImportError:  # pragma: no cover
         out = subprocess.run(["ss", "-ltnpH"], capture_output=True, text=True).stdout
         res = []

@@ -31,7 +31,9 @@ class LaunchError(RuntimeError):
 def _check_installed() -> None:
     for path, what in ((YADE_PYTHON, "the interpreter of Debian's yade"), (LOOPBACK, "the loopback wrapper")):
         if not Path(path).exists():
-            raise LaunchError(f"{path} ({what}) not found: install YADE with `make venv` (apt package yade) on Debian 12")
+            raise LaunchError(
+                f"{path} ({what}) not found: install YADE with `make venv` (apt package yade) on Debian 12"
+            )
 
 
 def yade_command(script, threads: int = 1) -> list[str]:
@@ -42,8 +44,20 @@ def yade_command(script, threads: int = 1) -> list[str]:
 
 def batch_command(table, script, jobs: int, threads: int, log_format: str) -> list[str]:
     """The yade-batch command line through the loopback wrapper (every job's servers on 127.0.0.1 too)."""
-    return [YADE_PYTHON, str(LOOPBACK), "yade-batch", "-j", str(jobs), "--job-threads", str(threads), "--log", log_format,
-            "--disable-pynotify", str(table), str(script)]
+    return [
+        YADE_PYTHON,
+        str(LOOPBACK),
+        "yade-batch",
+        "-j",
+        str(jobs),
+        "--job-threads",
+        str(threads),
+        "--log",
+        log_format,
+        "--disable-pynotify",
+        str(table),
+        str(script),
+    ]
 
 
 def table_value(v) -> str:
@@ -117,8 +131,15 @@ def run_script(script: str, params: dict, workdir, threads: int | None = None, t
     t0 = time.time()
     with open(out, "w") as fh:
         # a killed driver (benchmark, demo, DoE worker) must not leave its YADE run behind
-        proc = subprocess.Popen(yade_command(script, threads), cwd=workdir, env=env, stdout=fh, stderr=subprocess.STDOUT,
-                                start_new_session=True, preexec_fn=_die_with_parent)
+        proc = subprocess.Popen(
+            yade_command(script, threads),
+            cwd=workdir,
+            env=env,
+            stdout=fh,
+            stderr=subprocess.STDOUT,
+            start_new_session=True,
+            preexec_fn=_die_with_parent,
+        )
         try:
             code = proc.wait(timeout=timeout)
         except subprocess.TimeoutExpired:

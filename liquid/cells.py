@@ -91,7 +91,12 @@ def solid_angles(x):
         a, b, c = (x[:, j] - x[:, i] for j in others)
         la, lb, lc = (np.linalg.norm(v, axis=1) for v in (a, b, c))
         num = np.abs(np.einsum("ij,ij->i", a, np.cross(b, c)))
-        den = la * lb * lc + np.einsum("ij,ij->i", a, b) * lc + np.einsum("ij,ij->i", a, c) * lb + np.einsum("ij,ij->i", b, c) * la
+        den = (
+            la * lb * lc
+            + np.einsum("ij,ij->i", a, b) * lc
+            + np.einsum("ij,ij->i", a, c) * lb
+            + np.einsum("ij,ij->i", b, c) * la
+        )
         out[:, i] = 2.0 * np.arctan2(num, den)
     return out
 

@@ -96,7 +96,12 @@ def wetted_porosity(cell_z, cell_porosity, cell_radius, z_top, depth, eps0, rule
     z = np.asarray(cell_z, float)
     p = np.asarray(cell_porosity, float)
     r = np.asarray(cell_radius, float)
-    sel = (z >= z_top - depth) & (p >= rules.cell_porosity_min) & (p <= rules.cell_porosity_max) & (r <= rules.max_pore_radius)
+    sel = (
+        (z >= z_top - depth)
+        & (p >= rules.cell_porosity_min)
+        & (p <= rules.cell_porosity_max)
+        & (r <= rules.max_pore_radius)
+    )
     return float(p[sel].mean()) if np.any(sel) else float(eps0)
 
 

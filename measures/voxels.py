@@ -231,7 +231,9 @@ def porosity_profile(void, lo_z, voxel_size, axis=2) -> pd.DataFrame:
     import porespy
 
     res = porespy.metrics.porosity_profile(np.asarray(void), axis=axis, span=1, mode="tile", voxel_size=voxel_size)
-    return pd.DataFrame({f"{AXES[axis]}_m": lo_z + np.asarray(res.position, float), "porosity": np.asarray(res.porosity, float)})
+    return pd.DataFrame(
+        {f"{AXES[axis]}_m": lo_z + np.asarray(res.position, float), "porosity": np.asarray(res.porosity, float)}
+    )
 
 
 def convergence(centres, radii, lo, hi, voxel_sizes) -> pd.DataFrame:

@@ -129,7 +129,9 @@ def _record(name: str, parsed: dict) -> Record:
                 sd[k] = v.sd
         else:
             values[k] = v
-    return Record(name, MappingProxyType(values), MappingProxyType(sources), MappingProxyType(sd), MappingProxyType(units))
+    return Record(
+        name, MappingProxyType(values), MappingProxyType(sources), MappingProxyType(sd), MappingProxyType(units)
+    )
 
 
 def _parse_record(path, prefix, raw, schema) -> Record:
@@ -247,6 +249,7 @@ def water_density(path: str | Path | None = None) -> float:
 
 # --------------------------------------------------------------------------- DEM
 
+
 def _frac(**kw):
     return Field("dimensionless", **kw)
 
@@ -298,14 +301,24 @@ PSD_SCHEMA = {"dem_d50": positive("length"), "r_rel_fuzz": _frac(lo=0.0, hi=1.0,
 def _dem_cached(path: Path) -> Record:
     data = _read(path)
     _no_unknown(path, data, set(DEM_SCHEMA) | {"psd", "luding_calibrated"})
-    sections = {name: _parse_record(path, name, _section(path, data, name), schema) for name, schema in DEM_SCHEMA.items()}
+    sections = {
+        name: _parse_record(path, name, _section(path, data, name), schema) for name, schema in DEM_SCHEMA.items()
+    }
     _check_luding(path, "luding", sections["luding"])
-    psd = {name: _parse_record(path, f"psd.{name}", raw, PSD_SCHEMA) for name, raw in _section(path, data, "psd").items()}
+    psd = {
+        name: _parse_record(path, f"psd.{name}", raw, PSD_SCHEMA) for name, raw in _section(path, data, "psd").items()
+    }
     sections["psd"] = MappingProxyType(psd)
     calibrated = {}
     for name, raw in _section(path, data, "luding_calibrated", required=False).items():
         if not isinstance(raw, dict):
-            fail(path, f"luding_calibrated.{name}", raw, "expected a table", f"a [luding_calibrated.{name}] table of the [luding] keys")
+            fail(
+                path,
+                f"luding_calibrated.{name}",
+                raw,
+                "expected a table",
+                f"a [luding_calibrated.{name}] table of the [luding] keys",
+            )
         calibrated[name] = _parse_record(path, f"luding_calibrated.{name}", raw, DEM_SCHEMA["luding"])
         _check_luding(path, f"luding_calibrated.{name}", calibrated[name])
     sections["luding_calibrated"] = MappingProxyType(calibrated)
@@ -314,7 +327,13 @@ def _dem_cached(path: Path) -> Record:
 
 def _check_luding(path, key, lud) -> None:
     if not lud.k1 < lud.kp:
-        fail(path, f"{key}.k1", f"{lud.k1:g} N/m", f"the Luding law needs k1 < kp (kp = {lud.kp:g} N/m)", f"(0, {lud.kp:g}) N/m")
+        fail(
+            path,
+            f"{key}.k1",
+            f"{lud.k1:g} N/m",
+            f"the Luding law needs k1 < kp (kp = {lud.kp:g} N/m)",
+            f"(0, {lud.kp:g}) N/m",
+        )
 
 
 def load_dem(path: str | Path | None = None) -> Record:
@@ -352,9 +371,17 @@ def luding_parameters(dem_params: str, material: str, path: str | Path | None = 
         return dem.luding
     if dem_params == "calibrated":
         if material not in dem.luding_calibrated:
-            fail(path or DEM_FILE, f"luding_calibrated.{material}", None, "no calibrated Luding parameters for this material", f"a material of {sorted(dem.luding_calibrated)}, or dem_params = 'thesis'")
+            fail(
+                path or DEM_FILE,
+                f"luding_calibrated.{material}",
+                None,
+                "no calibrated Luding parameters for this material",
+                f"a material of {sorted(dem.luding_calibrated)}, or dem_params = 'thesis'",
+            )
         return dem.luding_calibrated[material]
-    raise ParameterError(f"dem_params = {dem_params!r}: unknown Luding parameter set; allowed: one of {list(DEM_PARAMS)}")
+    raise ParameterError(
+        f"dem_params = {dem_params!r}: unknown Luding parameter set; allowed: one of {list(DEM_PARAMS)}"
+    )
 
 
 # --------------------------------------------------------------------------- liquid
@@ -402,7 +429,9 @@ class LiquidParams:
 
 
 def _named(path, data, key, schema) -> Mapping:
-    return MappingProxyType({n: _parse_record(path, f"{key}.{n}", raw, schema) for n, raw in _section(path, data, key).items()})
+    return MappingProxyType(
+        {n: _parse_record(path, f"{key}.{n}", raw, schema) for n, raw in _section(path, data, key).items()}
+    )
 
 
 @lru_cache(maxsize=None)
@@ -420,7 +449,13 @@ def _liquid_cached(path: Path) -> LiquidParams:
     )
     fm = lp.front_model
     if not fm.cell_porosity_min < fm.cell_porosity_max:
-        fail(path, "front_model.cell_porosity_min", fm.cell_porosity_min, "must be below cell_porosity_max", f"< {fm.cell_porosity_max:g}")
+        fail(
+            path,
+            "front_model.cell_porosity_min",
+            fm.cell_porosity_min,
+            "must be below cell_porosity_max",
+            f"< {fm.cell_porosity_max:g}",
+        )
     return lp
 
 
@@ -513,7 +548,13 @@ def _formulation(path, name, raw, materials) -> Formulation:
     comps = _component_map(path, f"{prefix}.components", raw["components"], FRACTION, materials)
     total = sum(q.value for q in comps.values())
     if abs(total - 1.0) > 1e-9:
-        fail(path, f"{prefix}.components", {m: q.value for m, q in comps.items()}, f"mass fractions sum to {total:.6g}", "a sum of 1 (100 %)")
+        fail(
+            path,
+            f"{prefix}.components",
+            {m: q.value for m, q in comps.items()},
+            f"mass fractions sum to {total:.6g}",
+            "a sum of 1 (100 %)",
+        )
     counts = _component_map(path, f"{prefix}.dem_particles", raw["dem_particles"], COUNT, comps)
     sources = dict(rec.sources)
     sources.update({f"components.{m}": q.source for m, q in comps.items()})
@@ -539,7 +580,10 @@ def _formulations_cached(path: Path) -> tuple:
     forms = {n: _formulation(path, n, raw, materials) for n, raw in _section(path, data, "formulation").items()}
     tablets = _section(path, data, "tablet")
     _no_unknown(path, tablets, {"experimental", "simulated"}, "tablet.")
-    tabs = {n: _parse_record(path, f"tablet.{n}", _section(path, tablets, n), TABLET_SCHEMA) for n in ("experimental", "simulated")}
+    tabs = {
+        n: _parse_record(path, f"tablet.{n}", _section(path, tablets, n), TABLET_SCHEMA)
+        for n in ("experimental", "simulated")
+    }
     does = {n: _parse_record(path, f"doe.{n}", raw, DOE_SCHEMA) for n, raw in _section(path, data, "doe").items()}
     return MappingProxyType(forms), MappingProxyType(tabs), MappingProxyType(does)
 

@@ -162,7 +162,13 @@ def parse_field(path, key: str, raw, field: Field):
             fail(path, key, raw, "expected a text value", field.range_text())
         return raw
     if not isinstance(raw, dict):
-        fail(path, key, raw, "expected an inline table {value, unit, source}", "{ value = <number>, unit = \"...\", source = \"...\" }")
+        fail(
+            path,
+            key,
+            raw,
+            "expected an inline table {value, unit, source}",
+            '{ value = <number>, unit = "...", source = "..." }',
+        )
     unknown = set(raw) - _QUANTITY_KEYS
     if unknown:
         fail(path, key, raw, f"unknown key(s) {sorted(unknown)}", f"keys {sorted(_QUANTITY_KEYS)}")

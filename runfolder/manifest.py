@@ -16,8 +16,15 @@ from .files import PROJECT_ROOT
 def git_commit(root: Path = PROJECT_ROOT) -> str:
     """Current git commit of the project (``"unknown"`` outside a checkout), ``+dirty`` if modified."""
     try:
-        sha = subprocess.run(["git", "-C", str(root), "rev-parse", "HEAD"], capture_output=True, text=True, check=True).stdout.strip()
-        dirty = subprocess.run(["git", "-C", str(root), "status", "--porcelain", "--untracked-files=no"], capture_output=True, text=True, check=True).stdout.strip()
+        sha = subprocess.run(
+            ["git", "-C", str(root), "rev-parse", "HEAD"], capture_output=True, text=True, check=True
+        ).stdout.strip()
+        dirty = subprocess.run(
+            ["git", "-C", str(root), "status", "--porcelain", "--untracked-files=no"],
+            capture_output=True,
+            text=True,
+            check=True,
+        ).stdout.strip()
         return sha + ("+dirty" if dirty else "")
     except (OSError, subprocess.CalledProcessError):
         return "unknown"
@@ -88,7 +95,9 @@ def load_manifest(run, required: bool = False) -> dict:
         man = json.loads(path.read_text())
     except FileNotFoundError:
         if required:
-            raise FileNotFoundError(f"{path}: no manifest (the run has not finished, or {Path(run)} is not a run folder)") from None
+            raise FileNotFoundError(
+                f"{path}: no manifest (the run has not finished, or {Path(run)} is not a run folder)"
+            ) from None
         return {}
     except (OSError, ValueError) as exc:
         if required:

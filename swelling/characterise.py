@@ -409,8 +409,15 @@ def build_report(args, names, tracks, material, per, joint, entry_name):
         "material": args.material,
         "entry": entry_name,
         "units": {
-            "D": "m^2/s", "q_max": "1", "rmse": "m", "r0": "m", "delta_r_max": "m",
-            "rho_s": "kg/m^3", "rho_w": "kg/m^3", "fps": "1/s", "pixel_size_um": "um",
+            "D": "m^2/s",
+            "q_max": "1",
+            "rmse": "m",
+            "r0": "m",
+            "delta_r_max": "m",
+            "rho_s": "kg/m^3",
+            "rho_w": "kg/m^3",
+            "fps": "1/s",
+            "pixel_size_um": "um",
         },  # fmt: skip
         "time_origin": f"t = 0 at the first analysed frame (start frame {args.start_frame}); r0 = radius there",
         "ci": "95 % Wald intervals on ln D and ln(q_max - 1), Student t with dof = n_points - n_parameters",

@@ -52,8 +52,18 @@ class FakeEngine:
 
     version = "fake-engine 1"
 
-    def __init__(self, positions, radii, labels, density=1500.0, kp_max=1e4, k_n=1e3, relax_scale=150.0,
-                 interrupt_at_run=None, nan_at_run=None):
+    def __init__(
+        self,
+        positions,
+        radii,
+        labels,
+        density=1500.0,
+        kp_max=1e4,
+        k_n=1e3,
+        relax_scale=150.0,
+        interrupt_at_run=None,
+        nan_at_run=None,
+    ):
         self.pos = np.asarray(positions, float).copy()
         self.rad = np.asarray(radii, float).copy()
         self.labels = list(labels)
@@ -78,9 +88,23 @@ class FakeEngine:
     # --------------------------------------------------------------------- state
     def save_state(self, path):
         p0, r0, c = self._ref
-        write_npz(path, dict(pos=self.pos, rad=self.rad, mass=self.mass, inert=self.inert, frozen=self.frozen,
-                             labels=np.array(self.labels), ref_pos=p0, ref_r=np.array(r0), ref_c=c,
-                             dt=np.array(self.dt), ub=np.array(self.ub)), compressed=False)
+        write_npz(
+            path,
+            dict(
+                pos=self.pos,
+                rad=self.rad,
+                mass=self.mass,
+                inert=self.inert,
+                frozen=self.frozen,
+                labels=np.array(self.labels),
+                ref_pos=p0,
+                ref_r=np.array(r0),
+                ref_c=c,
+                dt=np.array(self.dt),
+                ub=np.array(self.ub),
+            ),
+            compressed=False,
+        )
 
     @classmethod
     def load(cls, path, **kwargs):
@@ -211,7 +235,9 @@ def fcc_packing(radius=1e-4, tablet_radius=6e-4, height=5e-4, overlap=0.02, mino
     a = 2.0 * np.sqrt(2.0) * radius * (1.0 - overlap / 2.0)  # cubic cell: neighbours at a / sqrt(2)
     n = int(np.ceil(2 * tablet_radius / a)) + 1
     base = np.array([[0, 0, 0], [0.5, 0.5, 0], [0.5, 0, 0.5], [0, 0.5, 0.5]])
-    g = np.array([(i, j, k) for i in range(-n, n + 1) for j in range(-n, n + 1) for k in range(0, int(height / a) + 1)], float)
+    g = np.array(
+        [(i, j, k) for i in range(-n, n + 1) for j in range(-n, n + 1) for k in range(0, int(height / a) + 1)], float
+    )
     pts = (g[:, None, :] + base[None]).reshape(-1, 3) * a
     keep = (np.hypot(pts[:, 0], pts[:, 1]) + radius <= tablet_radius) & (pts[:, 2] <= height - 2 * radius)
     pos = pts[keep] + np.array([0.0, 0.0, radius])
@@ -228,11 +254,14 @@ def write_compaction_folder(path, positions, radii, labels, formulation="PH101_C
     names = sorted(set(labels), key=list(labels).index)
     FakeEngine(positions, radii, labels).save_state(path / "state.yade.gz")
     h = float((np.asarray(positions)[:, 2] + radii).max() - (np.asarray(positions)[:, 2] - radii).min())
-    write_json(path / "manifest.json", {
-        "kind": "compaction",
-        "parameters": {"formulation": formulation, "voxel_box_shrink_d50": 0.5, "dem_params": "thesis"},
-        "results": {"porosity_voxel_final": porosity, "tablet_height_m": h},
-        "material_names": names,
-        "seeds": {"fill": 0},
-    })
+    write_json(
+        path / "manifest.json",
+        {
+            "kind": "compaction",
+            "parameters": {"formulation": formulation, "voxel_box_shrink_d50": 0.5, "dem_params": "thesis"},
+            "results": {"porosity_voxel_final": porosity, "tablet_height_m": h},
+            "material_names": names,
+            "seeds": {"fill": 0},
+        },
+    )
     return path

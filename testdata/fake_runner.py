@@ -14,6 +14,7 @@ import math
 import time
 from dataclasses import dataclass
 from pathlib import Path
+
 from runfolder.manifest import load_manifest
 
 
@@ -59,7 +60,12 @@ class FakeRunner:
         if script == "compact.py":
             p = params["pressure"]
             eps = math.exp(-(self.k * p + self.A)) + self.noise * math.sin(p / 7e6)
-            res = {"porosity_voxel_final": eps, "porosity_cylinder_final": eps, "tablet_height_m": 1e-3, "tablet_radius_m": 1e-3}
+            res = {
+                "porosity_voxel_final": eps,
+                "porosity_cylinder_final": eps,
+                "tablet_height_m": 1e-3,
+                "tablet_radius_m": 1e-3,
+            }
             man = {"kind": "compaction", "parameters": dict(params), "results": res, "wall_s": self.delay}
         else:
             comp = load_manifest(Path(params["state"]), required=True)
@@ -68,7 +74,9 @@ class FakeRunner:
             rows = ["time_s,released_fraction,mean_pore_radius_m,swelling_m"]
             for i in range(11):
                 t = t_end * i / 10
-                rows.append(f"{t},{min(1.0, t / t_end * (0.5 + eps))},{2e-5 * (1 - 0.3 * math.sin(math.pi * i / 10))},{1e-5 * i}")
+                rows.append(
+                    f"{t},{min(1.0, t / t_end * (0.5 + eps))},{2e-5 * (1 - 0.3 * math.sin(math.pi * i / 10))},{1e-5 * i}"
+                )
             (out / "timeseries.csv").write_text("\n".join(rows) + "\n")
             res = {
                 "eps0": eps,

@@ -35,14 +35,12 @@ from pathlib import Path
 
 import numpy as np
 import pandas as pd
-
-from measures.curves import MAX_REL_TOL
 from scipy.spatial import Delaunay, cKDTree
 
-from runfolder.manifest import manifest
-from runfolder.files import write_csv, write_json, write_text
 from liquid.cells import solid_angles
-
+from measures.curves import MAX_REL_TOL
+from runfolder.files import write_csv, write_json, write_text
+from runfolder.manifest import manifest
 
 # --------------------------------------------------------------------------- packings
 
@@ -235,7 +233,9 @@ def write_compaction_run(path, positions, radii, material_index, material_names,
         contact_point_m=0.5 * (p[pairs[:, 0]] + p[pairs[:, 1]]),
         contact_normal_force_N=rng.normal(0, 0.1, (len(pairs), 3)),
         contact_shear_force_N=rng.normal(0, 0.01, (len(pairs), 3)),
-        contact_overlap_m=np.maximum(r[pairs[:, 0]] + r[pairs[:, 1]] - np.linalg.norm(p[pairs[:, 0]] - p[pairs[:, 1]], axis=1), 0),
+        contact_overlap_m=np.maximum(
+            r[pairs[:, 0]] + r[pairs[:, 1]] - np.linalg.norm(p[pairs[:, 0]] - p[pairs[:, 1]], axis=1), 0
+        ),
         time_s=np.float64(0.05),
         iteration=np.int64(5000),
     )
@@ -246,7 +246,14 @@ def write_compaction_run(path, positions, radii, material_index, material_names,
     area = np.pi * 1e-6
     load = np.concatenate([np.zeros(5), np.linspace(0, 1, 20) ** 2, np.linspace(1, 0, 10) ** 2, np.zeros(5)])
     p_sum = 170e6 * load
-    por = np.concatenate([np.linspace(0.70, 0.50, 5), 0.50 - (0.50 - eps + 0.03) * np.sqrt(np.linspace(0, 1, 20)), np.linspace(eps - 0.03, eps, 10), np.full(5, eps)])
+    por = np.concatenate(
+        [
+            np.linspace(0.70, 0.50, 5),
+            0.50 - (0.50 - eps + 0.03) * np.sqrt(np.linspace(0, 1, 20)),
+            np.linspace(eps - 0.03, eps, 10),
+            np.full(5, eps),
+        ]
+    )
     df = pd.DataFrame(
         {
             "time_s": t,
@@ -275,11 +282,22 @@ def write_compaction_run(path, positions, radii, material_index, material_names,
         "tablet_radius_m": float((np.hypot(p[:, 0], p[:, 1]) + r).max()),
         "particles": {name: int(np.sum(np.asarray(material_index) == i)) for i, name in enumerate(material_names)},
     }
-    write_json(path / "manifest.json", manifest("compaction", {"formulation": formulation, "synthetic": True}, dem_steps=5000, wall_s=1.0, extra={"results": results}))
+    write_json(
+        path / "manifest.json",
+        manifest(
+            "compaction",
+            {"formulation": formulation, "synthetic": True},
+            dem_steps=5000,
+            wall_s=1.0,
+            extra={"results": results},
+        ),
+    )
     return path
 
 
-def write_disintegration_run(path, spec: SyntheticSpec | None = None, compaction_path=None, **overrides) -> SyntheticRun:
+def write_disintegration_run(
+    path, spec: SyntheticSpec | None = None, compaction_path=None, **overrides
+) -> SyntheticRun:
     """Write a synthetic disintegration run folder (and its compaction run) following docs/run_format.md.
 
     Parameters
@@ -306,7 +324,11 @@ def write_disintegration_run(path, spec: SyntheticSpec | None = None, compaction
     pos0, rad0 = pos0[touching], rad0[touching]  # no loose particle at t = 0
     pairs0 = contacts(pos0, rad0)  # the contact graph is prescribed: only releases remove contacts
     n = len(rad0)
-    mat = (rng.random(n) < spec.minor_fraction).astype(np.int64) if len(spec.material_names) > 1 else np.zeros(n, np.int64)
+    mat = (
+        (rng.random(n) < spec.minor_fraction).astype(np.int64)
+        if len(spec.material_names) > 1
+        else np.zeros(n, np.int64)
+    )
     write_compaction_run(comp_path, pos0, rad0, mat, spec.material_names, spec.formulation, spec.eps0)
     z_bottom = float((pos0[:, 2] - rad0).min())
     h0 = float((pos0[:, 2] + rad0).max() - z_bottom)
@@ -322,7 +344,9 @@ def write_disintegration_run(path, spec: SyntheticSpec | None = None, compaction
     t50 = t_a + 0.5 / spec.rel_max * (t_b - t_a) if spec.rel_max >= 0.5 else float("nan")
 
     if spec.cells == "grid":
-        cells0 = grid_cells(spec.tablet_radius, h0, spec.cell_spacing, spec.cell_r_lo, spec.cell_r_hi, seed=spec.seed + 1)
+        cells0 = grid_cells(
+            spec.tablet_radius, h0, spec.cell_spacing, spec.cell_r_lo, spec.cell_r_hi, seed=spec.seed + 1
+        )
         cells0["cell_centre_m"][:, 2] += z_bottom
     elif spec.cells == "delaunay":
         cells0 = delaunay_cells(pos0, rad0)
@@ -369,7 +393,11 @@ def write_disintegration_run(path, spec: SyntheticSpec | None = None, compaction
             c = cells0["cell_centre_m"].copy()
             c[:, 2] = z_bottom + (c[:, 2] - z_bottom) * (1.0 + strain)
             behind = c[:, 2] >= z_front
-            factor = np.where(behind, 1.0 - spec.ratio_drop * t / t_end, spec.ratio_ahead) if spec.cells == "grid" else np.ones(len(c))
+            factor = (
+                np.where(behind, 1.0 - spec.ratio_drop * t / t_end, spec.ratio_ahead)
+                if spec.cells == "grid"
+                else np.ones(len(c))
+            )
             snap.update(
                 cell_centre_m=c,
                 cell_radius_m=cells0["cell_radius_m"] * factor,

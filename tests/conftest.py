@@ -13,7 +13,9 @@ def pytest_collection_modifyitems(config, items):
     if shutil.which("yade"):
         return
     if REQUIRE_ALL and any("yade" in item.keywords for item in items):
-        raise pytest.UsageError("yade is not installed but `make test` requires it (REQUIRE_ALL=1): its system-deps step failed")
+        raise pytest.UsageError(
+            "yade is not installed but `make test` requires it (REQUIRE_ALL=1): its system-deps step failed"
+        )
     for item in items:
         if "yade" in item.keywords:
             item.add_marker(pytest.mark.skip(reason="yade not installed (run `make test`, which installs it)"))

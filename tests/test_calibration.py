@@ -7,9 +7,9 @@ import numpy as np
 import pandas as pd
 import pytest
 
-from launch.process import run_script
 from campaigns import calibrate
 from compaction import luding_fit as calibration
+from launch.process import run_script
 
 
 def test_scaled_rmse_ignores_offset_and_scale_of_porosity():
@@ -22,7 +22,13 @@ def test_scaled_rmse_ignores_offset_and_scale_of_porosity():
 
 
 def test_loading_branch_stops_at_the_peak():
-    df = pd.DataFrame({"pressure_Pa": [0, 1e6, 5e6, 1e7, 5e6, 0], "porosity": [0.6, 0.5, 0.4, 0.3, 0.31, 0.32], "time_s": np.arange(6.0)})
+    df = pd.DataFrame(
+        {
+            "pressure_Pa": [0, 1e6, 5e6, 1e7, 5e6, 0],
+            "porosity": [0.6, 0.5, 0.4, 0.3, 0.31, 0.32],
+            "time_s": np.arange(6.0),
+        }
+    )
     x, e = calibration.loading_branch(df)
     assert list(x) == [1e6, 5e6, 1e7] and list(e) == [0.5, 0.4, 0.3]
     t, _ = calibration.loading_branch(df, "time")
@@ -43,7 +49,14 @@ def test_kp_for_porosity_interpolates_and_refuses_extrapolation():
         calibration.kp_for_porosity([1e5, 2e5], [0.10, 0.14], 0.2)
 
 
-TINY = {"formulation": "PH101_e15", "n_particles": {"PH101": 200}, "die_radius": 0.25e-3, "seed": 5, "voxel_box_shrink_d50": 0.5, "curve_voxel_resolution": 0}
+TINY = {
+    "formulation": "PH101_e15",
+    "n_particles": {"PH101": 200},
+    "die_radius": 0.25e-3,
+    "seed": 5,
+    "voxel_box_shrink_d50": 0.5,
+    "curve_voxel_resolution": 0,
+}
 
 
 @pytest.mark.yade
@@ -52,8 +65,27 @@ def test_recovers_a_known_k1_through_yade_batch(tmp_path):
     assert truth.returncode == 0, truth.stdout_path.read_text()[-2000:]
     curve = pd.read_csv(tmp_path / "truth" / "compaction.csv")
     profile = tmp_path / "profile.csv"
-    curve[curve.phase.isin(["approach", "load"])].rename(columns={"pressure_reported_Pa": "pressure_Pa", "porosity_cylinder": "porosity"})[["time_s", "pressure_Pa", "porosity"]].to_csv(profile, index=False)
-    res = calibrate.calibrate(calibrate.parse(["--profile", str(profile), "--k1", "1500,4000,10000", "--particles", "200", "--die-radius", "0.25e-3", "--seed", "5", "--out", str(tmp_path / "cal")]))
+    curve[curve.phase.isin(["approach", "load"])].rename(
+        columns={"pressure_reported_Pa": "pressure_Pa", "porosity_cylinder": "porosity"}
+    )[["time_s", "pressure_Pa", "porosity"]].to_csv(profile, index=False)
+    res = calibrate.calibrate(
+        calibrate.parse(
+            [
+                "--profile",
+                str(profile),
+                "--k1",
+                "1500,4000,10000",
+                "--particles",
+                "200",
+                "--die-radius",
+                "0.25e-3",
+                "--seed",
+                "5",
+                "--out",
+                str(tmp_path / "cal"),
+            ]
+        )
+    )
     assert res["k1_best_grid_N_m"] == 4000.0
     rm = {row["k1_N_m"]: row["rmse_scaled"] for row in res["k1_grid"]}
     assert rm[4000.0] == pytest.approx(0.0, abs=1e-9) and rm[1500.0] > 0 and rm[10000.0] > 0
@@ -97,7 +129,9 @@ def test_response_surface_is_exact_for_a_quadratic_and_linear_when_data_are_few(
     assert s.quadratic
     test = rng.random((5, 2))
     assert s(test) == pytest.approx(truth(test), abs=1e-12)
-    lin = calibration.ResponseSurface.fit(u[:4], 0.3 + 0.1 * u[:4, 0], ridge=0.0)  # 4 samples: too few for 6 quadratic terms + 1
+    lin = calibration.ResponseSurface.fit(
+        u[:4], 0.3 + 0.1 * u[:4, 0], ridge=0.0
+    )  # 4 samples: too few for 6 quadratic terms + 1
     assert not lin.quadratic and lin(np.array([[0.5, 0.2]]))[0] == pytest.approx(0.35)
     with pytest.raises(ValueError, match="cannot fit"):
         calibration.ResponseSurface.fit(u[:2], [0.1, np.nan])
@@ -115,7 +149,13 @@ def test_porosity_misfit_sums_all_points():
 def _model(u):
     """A smooth synthetic 'simulator': three points' porosity against two scaled freedoms."""
     u = np.atleast_2d(u)
-    return np.column_stack([0.30 - 0.12 * u[:, 0] - 0.05 * u[:, 1] + 0.04 * u[:, 0] ** 2, 0.22 - 0.08 * u[:, 0] - 0.09 * u[:, 1], 0.15 - 0.02 * u[:, 0] - 0.10 * u[:, 1] + 0.03 * u[:, 1] ** 2])
+    return np.column_stack(
+        [
+            0.30 - 0.12 * u[:, 0] - 0.05 * u[:, 1] + 0.04 * u[:, 0] ** 2,
+            0.22 - 0.08 * u[:, 0] - 0.09 * u[:, 1],
+            0.15 - 0.02 * u[:, 0] - 0.10 * u[:, 1] + 0.03 * u[:, 1] ** 2,
+        ]
+    )
 
 
 def test_grid_and_refinement_recover_known_parameters_of_a_synthetic_simulator():
@@ -155,7 +195,11 @@ def test_calibration_targets_and_freedoms(tmp_path):
     csv.write_text("formulation,pressure_MPa,porosity_pct\nPH101_e15,170,140\n")
     with pytest.raises(SystemExit, match="porosity must be numbers in"):
         cp.load_targets(str(csv))
-    assert cp.compaction_parameters({"k1": 2e4, "kp_over_k1": 10.0, "phi_f": 0.3}) == {"k1": 2e4, "kp": 2e5, "phi_f": 0.3}
+    assert cp.compaction_parameters({"k1": 2e4, "kp_over_k1": 10.0, "phi_f": 0.3}) == {
+        "k1": 2e4,
+        "kp": 2e5,
+        "phi_f": 0.3,
+    }
     assert cp.compaction_parameters({"kp_over_k1": 14.0}) == {"kp": 1.4e5}  # the thesis's k1 stays
     with pytest.raises(ValueError, match="unknown freedom"):
         cp.compaction_parameters({"mu": 0.3})
@@ -180,13 +224,45 @@ def test_porosity_calibration_recovers_a_known_k1_on_tiny_tablets(tmp_path):
     base = '{"n_particles": {"PH101": 200}, "die_radius": 2.5e-4, "voxel_box_shrink_d50": 0.5}'
     targets = tmp_path / "targets.csv"
     targets.write_text("formulation,pressure_MPa,porosity_pct\nPH101_e15,170,15\nPH101_e22,105,22\n")
-    truth = cp.Calibration(cp.parse(["--targets", str(targets), "--space", "k1=1e4:2e4:log", "--base", base, "--seed", "3", "--out", str(tmp_path / "truth")]))
+    truth = cp.Calibration(
+        cp.parse(
+            [
+                "--targets",
+                str(targets),
+                "--space",
+                "k1=1e4:2e4:log",
+                "--base",
+                base,
+                "--seed",
+                "3",
+                "--out",
+                str(tmp_path / "truth"),
+            ]
+        )
+    )
     truth.evaluate([{"k1": 1.3e4}], 0.1, "truth")
     made = pd.DataFrame(truth.rows)
     assert made.settled.all(), made
-    made[["formulation", "pressure_MPa"]].assign(porosity_pct=made.in_cylinder_porosity_pct).to_csv(targets, index=False)
+    made[["formulation", "pressure_MPa"]].assign(porosity_pct=made.in_cylinder_porosity_pct).to_csv(
+        targets, index=False
+    )
     out = tmp_path / "cal"
-    argv = ["--targets", str(targets), "--space", "k1=8e3:1.8e4:log", "--levels", "3", "--iterations", "4", "--base", base, "--seed", "3", "--out", str(out)]
+    argv = [
+        "--targets",
+        str(targets),
+        "--space",
+        "k1=8e3:1.8e4:log",
+        "--levels",
+        "3",
+        "--iterations",
+        "4",
+        "--base",
+        base,
+        "--seed",
+        "3",
+        "--out",
+        str(out),
+    ]
     res = cp.run(cp.parse(argv))
     assert res["best"]["values"]["k1"] == pytest.approx(1.3e4, rel=0.15)
     assert res["best"]["rms_pp"] < 0.5
@@ -194,7 +270,9 @@ def test_porosity_calibration_recovers_a_known_k1_on_tiny_tablets(tmp_path):
     assert set(ev.stage) >= {"grid", "refine1"} and ev[ev.set_id == res["best"]["set_id"]].settled.all()
     # a set whose tablets did not settle (the stiff end of the grid springs apart) is reported and left out of the fit
     assert set(ev.set_id[~ev.settled.astype(bool)]) == set(res["unsettled_sets"])
-    assert (out / "surface.png").stat().st_size > 0 and "[luding_calibrated.PH101]" in (out / "luding_calibrated.toml").read_text()
+    assert (out / "surface.png").stat().st_size > 0 and "[luding_calibrated.PH101]" in (
+        out / "luding_calibrated.toml"
+    ).read_text()
     log = (out / "log.txt").read_text()
     assert "ETA" in log and "%" in log
     # resumable: a second run with the same arguments simulates nothing new (every folder is reused)

@@ -14,7 +14,6 @@ import pandas as pd
 import pytest
 
 from swelling import characterise, measurement
-
 from testdata.synthetic_video import CCS, SyntheticParticle, write_mp4, write_tiff
 
 PX5 = (3206.29 / 1280, 2404.72 / 960)

@@ -33,7 +33,9 @@ def test_lognormal_fit_of_table_5_2():
     ph = params.load_material("PH101")
     dist = compaction.fit_lognormal(ph.d10, ph.d50, ph.d90)
     assert dist.median == pytest.approx(ph.d50, rel=0.05)
-    assert dist.quantile(0.1) == pytest.approx(ph.d10, rel=0.05) and dist.quantile(0.9) == pytest.approx(ph.d90, rel=0.05)
+    assert dist.quantile(0.1) == pytest.approx(ph.d10, rel=0.05) and dist.quantile(0.9) == pytest.approx(
+        ph.d90, rel=0.05
+    )
     num = dist.number_from_volume()
     assert num.median == pytest.approx(dist.median * math.exp(-3 * dist.sigma**2))
     # sampled radii: number median of the converted distribution
@@ -100,10 +102,16 @@ def test_load_speed_follows_inertial_number():
     "raw, message",
     [
         ({"formulation": "PH101_e99"}, r"formulation = 'PH101_e99': unknown formulation; allowed: one of"),
-        ({"pressure_convention": "mean"}, r"pressure_convention = 'mean': unknown value; allowed: one of \['sum', 'punch'\]"),
+        (
+            {"pressure_convention": "mean"},
+            r"pressure_convention = 'mean': unknown value; allowed: one of \['sum', 'punch'\]",
+        ),
         ({"scale": 0.0}, r"scale = 0.0: out of range; allowed: number in \(0, 1\]"),
         ({"load_speed": 5.0}, r"load_speed = 5.0: inertial number .* too large"),
-        ({"load_inertial_number": 0.02}, r"load_inertial_number = 0.02: above the allowed inertial number; allowed: \(0, max_inertial_number = 0.01\]"),
+        (
+            {"load_inertial_number": 0.02},
+            r"load_inertial_number = 0.02: above the allowed inertial number; allowed: \(0, max_inertial_number = 0.01\]",
+        ),
         ({"fill_solid_fraction": 0.5}, r"fill_solid_fraction = 0.5: out of range"),
         ({"seed": -1}, r"seed = -1: out of range"),
         ({"colour": 1}, r"colour = 1: unknown parameter"),
@@ -121,10 +129,21 @@ def test_thesis_batch_table_rows_validate():
     """params/batch/compaction_thesis.table: every row is a valid compaction configuration."""
     import ast
 
-    lines = [ln for ln in (params.HERE / "batch" / "compaction_thesis.table").read_text().splitlines() if ln.strip() and not ln.lstrip().startswith("#")]
+    lines = [
+        ln
+        for ln in (params.HERE / "batch" / "compaction_thesis.table").read_text().splitlines()
+        if ln.strip() and not ln.lstrip().startswith("#")
+    ]
     header = lines[0].split()
     rows = [dict(zip(header, ln.split())) for ln in lines[1:]]
-    assert [r["description"] for r in rows] == ["PH101_e10", "PH101_e15", "PH101_e22", "PH101_CCS2", "PH101_CCS5", "PH101_CCS8"]
+    assert [r["description"] for r in rows] == [
+        "PH101_e10",
+        "PH101_e15",
+        "PH101_e22",
+        "PH101_CCS2",
+        "PH101_CCS5",
+        "PH101_CCS8",
+    ]
     for r in rows:
         cfg = config.validate({k: ast.literal_eval(v) for k, v in r.items() if k != "description"})
         assert cfg.pressure == params.load_formulation(cfg.formulation).pressure
@@ -136,11 +155,20 @@ def test_luding_parameter_sets_and_overrides():
     lud = params.load_dem().luding
     assert thesis.dem_params == "thesis" and set(thesis.luding) == {"PH101", "CCS"}
     for m in ("PH101", "CCS"):
-        assert thesis.luding[m] == {"k1": lud.k1, "kp": lud.kp, "kc": lud.kc_over_k1 * lud.k1, "ks": lud.ks_over_k1 * lud.k1, "phi_f": lud.phi_f, "g0": lud.g0}
+        assert thesis.luding[m] == {
+            "k1": lud.k1,
+            "kp": lud.kp,
+            "kc": lud.kc_over_k1 * lud.k1,
+            "ks": lud.ks_over_k1 * lud.k1,
+            "phi_f": lud.phi_f,
+            "g0": lud.g0,
+        }
     assert (thesis.k1, thesis.kp) == (lud.k1, lud.kp)
     over = config.validate({"k1": 2e4, "kp": 3e5, "phi_f": 0.4, "kc_over_k1": 0.2})
     assert over.luding["PH101"] == {"k1": 2e4, "kp": 3e5, "kc": 4e3, "ks": 2e3, "phi_f": 0.4, "g0": 0.0}
-    with pytest.raises(ParameterError, match=r"dem_params = 'fitted': unknown value; allowed: one of \['thesis', 'calibrated'\]"):
+    with pytest.raises(
+        ParameterError, match=r"dem_params = 'fitted': unknown value; allowed: one of \['thesis', 'calibrated'\]"
+    ):
         config.validate({"dem_params": "fitted"})
     with pytest.raises(ParameterError, match=r"k1 = 200000.0: the Luding law needs k1 < kp"):
         config.validate({"k1": 2e5})
@@ -178,7 +206,9 @@ def test_bulk_kinetic_energy_leaves_out_the_drift_and_the_rattlers():
     v[:, 2] = 4e-4  # the whole tablet drifts upward
     v[7] += (4e-4, 0, 0)  # one loose sphere rolls (1 % of 200 = 2 spheres are left out)
     v[9] -= (0, 3e-4, 0)
-    assert compaction.bulk_kinetic_energy(m, v) == pytest.approx(0.5 * 1e-6 * 2 * ((4e-4 / 200) ** 2 + (3e-4 / 200) ** 2) * 99, rel=0.05)
+    assert compaction.bulk_kinetic_energy(m, v) == pytest.approx(
+        0.5 * 1e-6 * 2 * ((4e-4 / 200) ** 2 + (3e-4 / 200) ** 2) * 99, rel=0.05
+    )
     assert compaction.bulk_kinetic_energy(m, v) < 1e-3 * 0.5 * float((m * (v**2).sum(1)).sum())
     breathing = np.random.default_rng(0).normal(0, 1e-5, (200, 3))  # every sphere moves: nothing hides it
     assert compaction.bulk_kinetic_energy(m, breathing) > 0.9 * 0.5 * float((m * (breathing**2).sum(1)).sum())
@@ -188,13 +218,24 @@ def test_calibrated_batch_table_rows_validate_with_the_calibrated_set():
     """params/batch/compaction_calibrated.table ('=' repeats the cell above, as in yade-batch): valid rows of the calibrated set."""
     import ast
 
-    lines = [ln for ln in (params.HERE / "batch" / "compaction_calibrated.table").read_text().splitlines() if ln.strip() and not ln.lstrip().startswith("#")]
+    lines = [
+        ln
+        for ln in (params.HERE / "batch" / "compaction_calibrated.table").read_text().splitlines()
+        if ln.strip() and not ln.lstrip().startswith("#")
+    ]
     header, rows, prev = lines[0].split(), [], None
     for ln in lines[1:]:
         cells = [p if c == "=" else c for c, p in zip(ln.split(), prev or ln.split())]
         rows.append(dict(zip(header, cells)))
         prev = cells
-    assert [r["formulation"] for r in rows] == ["'PH101_e10'", "'PH101_e15'", "'PH101_e22'", "'PH101_CCS2'", "'PH101_CCS5'", "'PH101_CCS8'"]
+    assert [r["formulation"] for r in rows] == [
+        "'PH101_e10'",
+        "'PH101_e15'",
+        "'PH101_e22'",
+        "'PH101_CCS2'",
+        "'PH101_CCS5'",
+        "'PH101_CCS8'",
+    ]
     cal = params.load_dem().luding_calibrated
     for r in rows:
         cfg = config.validate({k: ast.literal_eval(v) for k, v in r.items() if k != "description"})

@@ -1,8 +1,8 @@
 """A tiny die (250 spheres) pressed by yade_scripts/compact.py: target reached, curve, unloading, outputs."""
 
 import json
-import re
 import os
+import re
 import subprocess
 from pathlib import Path
 
@@ -55,7 +55,17 @@ def test_target_pressure_reached_and_porosity_falls_while_loading(run):
     man = json.loads((run / "manifest.json").read_text())
     target = man["parameters"]["pressure"]
     curve = pd.read_csv(run / "compaction.csv")
-    assert {"time_s", "z_upper_m", "z_lower_m", "force_upper_N", "force_lower_N", "pressure_upper_Pa", "pressure_lower_Pa", "porosity_voxel", "porosity_cylinder"} <= set(curve.columns)
+    assert {
+        "time_s",
+        "z_upper_m",
+        "z_lower_m",
+        "force_upper_N",
+        "force_lower_N",
+        "pressure_upper_Pa",
+        "pressure_lower_Pa",
+        "porosity_voxel",
+        "porosity_cylinder",
+    } <= set(curve.columns)
     assert man["results"]["peak_pressure_reported_Pa"] >= target
     load = curve[curve.phase == "load"]
     assert len(load) >= 5
@@ -148,7 +158,9 @@ def test_two_materials_equal_time_scales_and_real_masses_saved(tmp_path):
     # the smallest CCS sphere, scaled, weighs what the smallest PH101 sphere does, scaled
     assert scale["CCS"] * mass[k == ccs].min() == pytest.approx(scale["PH101"] * mass[k == main].min(), rel=1e-9)
     kp = man["parameters"]["kp"]
-    assert man["results"]["dt_s"] == pytest.approx(man["parameters"]["dt_safety"] * np.sqrt(scale["PH101"] * mass[k == main].min() / kp), rel=1e-9)
+    assert man["results"]["dt_s"] == pytest.approx(
+        man["parameters"]["dt_safety"] * np.sqrt(scale["PH101"] * mass[k == main].min() / kp), rel=1e-9
+    )
     assert np.allclose(snap["mass_kg"], mass, rtol=1e-9)
 
 
@@ -165,7 +177,15 @@ def test_thesis_parameters_reproduce_the_stored_compact_bit_for_bit(tmp_path):
     """
     from launch.process import run_script
 
-    p = {"formulation": "PH101_CCS5", "n_particles": {"PH101": 190, "CCS": 30}, "die_radius": 0.25e-3, "seed": 7, "voxel_box_shrink_d50": 0.5, "curve_voxel_resolution": 0, "out": str(tmp_path / "run")}
+    p = {
+        "formulation": "PH101_CCS5",
+        "n_particles": {"PH101": 190, "CCS": 30},
+        "die_radius": 0.25e-3,
+        "seed": 7,
+        "voxel_box_shrink_d50": 0.5,
+        "curve_voxel_resolution": 0,
+        "out": str(tmp_path / "run"),
+    }
     res = run_script("compact.py", p, tmp_path / "job")
     assert res.returncode == 0, res.stdout_path.read_text()[-2000:]
     ref, new = np.load(REFERENCE), np.load(tmp_path / "run" / "snapshot.npz")
@@ -177,7 +197,19 @@ def test_thesis_parameters_reproduce_the_stored_compact_bit_for_bit(tmp_path):
     r = man["results"]
     # the reduced-radius overlap of the stored contacts, and the in-tablet porosity beside the box's
     assert r["mean_overlap_over_radius_final"] == pytest.approx(
-        float(np.mean(ref["contact_overlap_m"] / (2 * np.prod(ref["radius_m"][new["contact_pair"]], axis=1) / ref["radius_m"][new["contact_pair"]].sum(axis=1)))), rel=1e-12
+        float(
+            np.mean(
+                ref["contact_overlap_m"]
+                / (
+                    2
+                    * np.prod(ref["radius_m"][new["contact_pair"]], axis=1)
+                    / ref["radius_m"][new["contact_pair"]].sum(axis=1)
+                )
+            )
+        ),
+        rel=1e-12,
     )
-    assert r["porosity_in_cylinder_final"] == pytest.approx((r["porosity_voxel_final"] - r["box_outside_fraction"]) / (1 - r["box_outside_fraction"]), rel=1e-12)
+    assert r["porosity_in_cylinder_final"] == pytest.approx(
+        (r["porosity_voxel_final"] - r["box_outside_fraction"]) / (1 - r["box_outside_fraction"]), rel=1e-12
+    )
     assert 0 < r["box_outside_fraction"] < 0.5  # a 0.25 mm tablet's box, shrunk by 0.5 D50 only, has corners outside it

@@ -11,7 +11,15 @@ from campaigns import model_showcase as demo
 
 def test_demo_outputs(tmp_path):
     res = demo.run(tmp_path)
-    for name in ("single_particle_swelling.csv", "single_particle_summary.csv", "liquid_front.csv", "liquid_front_summary.csv", "single_particle_swelling.png", "liquid_front.png", "manifest.json"):
+    for name in (
+        "single_particle_swelling.csv",
+        "single_particle_summary.csv",
+        "liquid_front.csv",
+        "liquid_front_summary.csv",
+        "single_particle_swelling.png",
+        "liquid_front.png",
+        "manifest.json",
+    ):
         assert (tmp_path / name).stat().st_size > 0, name
     sw = pd.read_csv(tmp_path / "single_particle_swelling.csv")
     assert set(sw.material) == {"PH101", "PH102", "MCC500", "MCC700", "MCC1000", "CCS", "SSG", "L-HPC"}
@@ -24,8 +32,16 @@ def test_demo_outputs(tmp_path):
     assert {"t_s", "L_power_law_mm", "L_model_rh_mm", "L_model_fit_mm"} <= set(fr.columns)
     # faster penetration in more porous tablets, for the power laws and the model alike
     l10 = res["fronts"].set_index("formulation")
-    assert l10.loc["PH101_e10", "L10_power_law_mm"] < l10.loc["PH101_e15", "L10_power_law_mm"] < l10.loc["PH101_e22", "L10_power_law_mm"]
-    assert l10.loc["PH101_e10", "L10_model_rh_mm"] < l10.loc["PH101_e15", "L10_model_rh_mm"] < l10.loc["PH101_e22", "L10_model_rh_mm"]
+    assert (
+        l10.loc["PH101_e10", "L10_power_law_mm"]
+        < l10.loc["PH101_e15", "L10_power_law_mm"]
+        < l10.loc["PH101_e22", "L10_power_law_mm"]
+    )
+    assert (
+        l10.loc["PH101_e10", "L10_model_rh_mm"]
+        < l10.loc["PH101_e15", "L10_model_rh_mm"]
+        < l10.loc["PH101_e22", "L10_model_rh_mm"]
+    )
     man = json.loads((tmp_path / "manifest.json").read_text())
     assert man["kind"] == "demo" and "git_commit" in man and man["versions"]["numpy"].startswith("1.")
     with open(tmp_path / "liquid_front.png", "rb") as fh:

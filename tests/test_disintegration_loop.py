@@ -28,7 +28,9 @@ def compact(tmp_path, packing):
 
 def start(compact, out, engine_kw=None, **raw):
     """The adapter's part, as yade_scripts/disintegrate.py does it: validate, open, load the scene, execute."""
-    run = DisintegrationRun(dict(dict(state=str(compact), out=str(out), voxel_resolution=50, vtk=False, threads=1), **raw), "test")
+    run = DisintegrationRun(
+        dict(dict(state=str(compact), out=str(out), voxel_resolution=50, vtk=False, threads=1), **raw), "test"
+    )
     if run.nothing_to_do:
         return run, None
     scene = run.open()

@@ -8,11 +8,20 @@ import pandas as pd
 import pytest
 
 import params
-from disintegration import ModelFront, ParticleSwelling, PowerLawFront, StopRule, choose_interval, relaxation_converged, validate, z_for
-from runfolder.checkpoint import latest_checkpoint, read_checkpoint, write_checkpoint
+from disintegration import (
+    ModelFront,
+    ParticleSwelling,
+    PowerLawFront,
+    StopRule,
+    choose_interval,
+    relaxation_converged,
+    validate,
+    z_for,
+)
 from liquid.cells import pore_cells, solid_angles
 from liquid.front import FrontIntegrator, PowerLaw
 from params import ParameterError
+from runfolder.checkpoint import latest_checkpoint, read_checkpoint, write_checkpoint
 from swelling.model import radius
 
 
@@ -22,7 +31,15 @@ def compact_folder(tmp_path):
     d = tmp_path / "compact"
     d.mkdir()
     (d / "state.xml").write_text("<yade/>")
-    (d / "manifest.json").write_text(json.dumps({"kind": "compaction", "parameters": {"formulation": "PH101_CCS5", "voxel_box_shrink_d50": 2.0}, "results": {}}))
+    (d / "manifest.json").write_text(
+        json.dumps(
+            {
+                "kind": "compaction",
+                "parameters": {"formulation": "PH101_CCS5", "voxel_box_shrink_d50": 2.0},
+                "results": {},
+            }
+        )
+    )
     return d
 
 
@@ -142,10 +159,14 @@ def test_choose_interval_respects_every_bound():
     assert dt == pytest.approx(min(front.law.time_to_depth(79e-6), 0.05 / onset), rel=1e-12)
     # a CCS particle within reach swells ~6x faster at onset and shortens the step
     dt_ccs = choose_interval(front, sw, np.array([10e-6, 60e-6, 70e-6, 400e-6]), **kw)
-    assert dt_ccs == pytest.approx(0.05 / sw.relative_rate(np.array([True, True, True, False]), at_onset=True).max(), rel=1e-12)
+    assert dt_ccs == pytest.approx(
+        0.05 / sw.relative_rate(np.array([True, True, True, False]), at_onset=True).max(), rel=1e-12
+    )
     assert choose_interval(front, sw, depth, **dict(kw, dt_max=1e-3)) == pytest.approx(1e-3)
     assert choose_interval(front, sw, depth, **kw, until=1e-3) == pytest.approx(1e-3)
-    assert choose_interval(front, sw, np.full(4, 10.0), **dict(kw, front_step=1.0)) == pytest.approx(0.5)  # nothing in reach
+    assert choose_interval(front, sw, np.full(4, 10.0), **dict(kw, front_step=1.0)) == pytest.approx(
+        0.5
+    )  # nothing in reach
     # per-particle bounds (radius_step_minor): a 4x looser bound on that CCS particle alone
     rates = sw.relative_rate(np.array([True, True, True, False]), at_onset=True)
     per = np.array([0.05, 0.05, 0.2, 0.05])
@@ -155,7 +176,10 @@ def test_choose_interval_respects_every_bound():
     # what the bound is for, checked on the swelling itself (not on the rate formula): particles wetted at the
     # start of the interval grow by at most radius_step over it; the onset rate is the fastest, so the bound is
     # conservative by how much the growth slows within the step (the CCS particle under its 4x bound reaches 72 %)
-    for d, step, chosen in ((np.array([10e-6, 60e-6, 70e-6, 400e-6]), 0.05, dt_ccs), (np.array([10e-6, 60e-6, 70e-6, 400e-6]), per, dt_per)):
+    for d, step, chosen in (
+        (np.array([10e-6, 60e-6, 70e-6, 400e-6]), 0.05, dt_ccs),
+        (np.array([10e-6, 60e-6, 70e-6, 400e-6]), per, dt_per),
+    ):
         fresh, _, _ = _pack()
         reach = d <= front.law.depth(chosen) + 79e-6
         fresh.wet_particles(reach, 0.0)
@@ -206,7 +230,9 @@ def test_stop_rule_waits_at_least_min_hold_after_a_dip():
     stops = [rule.update(a, b) for a, b in zip(t, s)]
     first = t[int(np.argmax(stops))]
     assert not any(stops[: int(np.searchsorted(t, 5.5))])  # 1.5 t_max = 0.75 s alone would have stopped at the dip
-    assert rule.t_max == pytest.approx(11.75) and first == pytest.approx(17.75)  # max(1.5 t_max, t_max + 5) = 17.625 -> next point
+    assert rule.t_max == pytest.approx(11.75) and first == pytest.approx(
+        17.75
+    )  # max(1.5 t_max, t_max + 5) = 17.625 -> next point
 
 
 def test_stop_measure_series_front_face_or_two_face_thickness():
@@ -216,7 +242,13 @@ def test_stop_measure_series_front_face_or_two_face_thickness():
         {"time_s": 0.0, "swelling_m": 0.0, "front_probe_z_m": 1.0e-3, "back_probe_z_m": 0.2e-3},
         {"time_s": 1.0, "swelling_m": 3e-6, "front_probe_z_m": 1.003e-3, "back_probe_z_m": 0.199e-3},
         {"time_s": 2.0, "swelling_m": math.nan, "front_probe_z_m": math.nan, "back_probe_z_m": 0.198e-3},
-        {"time_s": 3.0, "swelling_m": 2e-6, "thickness_swelling_m": 7e-6, "front_probe_z_m": 1.002e-3, "back_probe_z_m": 0.195e-3},
+        {
+            "time_s": 3.0,
+            "swelling_m": 2e-6,
+            "thickness_swelling_m": 7e-6,
+            "front_probe_z_m": 1.002e-3,
+            "back_probe_z_m": 0.195e-3,
+        },
     ]
     t, s = stop_measure_series(rows, "front_face")
     assert t == [0.0, 1.0, 2.0, 3.0] and s == [0.0, 3e-6, 0.0, 2e-6]  # NaN counts as 0, as StopRule.update records it
@@ -231,7 +263,10 @@ def test_resume_may_change_how_long_and_when_to_stop_but_not_the_physics(compact
     from disintegration.config import RESUME_MAY_CHANGE, resume_conflicts
 
     before = validate({"state": str(compact_folder), "end_time": 5.0}, source="t").as_dict()
-    later = validate({"state": str(compact_folder), "end_time": 9.0, "stop_measure": "thickness", "threads": 2, "extend": 1}, source="t").as_dict()
+    later = validate(
+        {"state": str(compact_folder), "end_time": 9.0, "stop_measure": "thickness", "threads": 2, "extend": 1},
+        source="t",
+    ).as_dict()
     assert resume_conflicts(before, later) == []
     changed = validate({"state": str(compact_folder), "radius_step": 0.02, "relax_tol": 0.02}, source="t").as_dict()
     assert [k for k, _, _ in resume_conflicts(before, changed)] == ["radius_step", "relax_tol"]

@@ -22,7 +22,15 @@ pytestmark = pytest.mark.yade
 def compact(tmp_path_factory):
     tmp = tmp_path_factory.mktemp("compact")
     out = tmp / "run"
-    p = dict(formulation="PH101_e22", n_particles={"PH101": 150}, die_radius=0.22e-3, out=str(out), voxel_box_shrink_d50=0.5, curve_voxel_resolution=0, seed=5)
+    p = dict(
+        formulation="PH101_e22",
+        n_particles={"PH101": 150},
+        die_radius=0.22e-3,
+        out=str(out),
+        voxel_box_shrink_d50=0.5,
+        curve_voxel_resolution=0,
+        seed=5,
+    )
     res = run_script("compact.py", p, tmp)
     assert res.returncode == 0, res.stdout_path.read_text()[-3000:]
     return out
@@ -128,10 +136,14 @@ def test_quasistatic_relaxes_with_equal_dem_masses_on_request(compact, tmp_path)
     for snap in (first, last):
         m = snap["dem_mass_kg"]
         np.testing.assert_allclose(m, m[0], rtol=0)
-        np.testing.assert_allclose(snap["dem_inertia_kg_m2"], (0.4 * m * snap["radius_m"] ** 2)[:, None] * np.ones(3), rtol=1e-12)
+        np.testing.assert_allclose(
+            snap["dem_inertia_kg_m2"], (0.4 * m * snap["radius_m"] ** 2)[:, None] * np.ones(3), rtol=1e-12
+        )
     assert first["dem_mass_kg"][0] == last["dem_mass_kg"][0]
     # the DEM mass is the smallest of the thesis's 3/(4 r) scaling (the time step is the thesis rule's)
-    assert first["dem_mass_kg"][0] == pytest.approx(float(np.min(first["mass_kg"] * 3.0 / (4.0 * first["radius0_m"]))), rel=1e-9)
+    assert first["dem_mass_kg"][0] == pytest.approx(
+        float(np.min(first["mass_kg"] * 3.0 / (4.0 * first["radius0_m"]))), rel=1e-9
+    )
 
 
 def test_outputs_and_manifest(quasistatic):
@@ -139,7 +151,17 @@ def test_outputs_and_manifest(quasistatic):
     assert man["kind"] == "disintegration" and man["results"]["stop_reason"] == "end_time reached"
     assert 50 < man["results"]["peak_rss_mb"] < 4000  # a YADE process with 150 spheres: some 100 MB
     ts = pd.read_csv(quasistatic / "timeseries.csv")
-    for col in ("front_depth_m", "swelling_m", "t_star", "released_fraction", "largest_fragment_fraction", "fragments", "force_mean_N", "porosity_voxel_tablet", "relax_steps"):
+    for col in (
+        "front_depth_m",
+        "swelling_m",
+        "t_star",
+        "released_fraction",
+        "largest_fragment_fraction",
+        "fragments",
+        "force_mean_N",
+        "porosity_voxel_tablet",
+        "relax_steps",
+    ):
         assert col in ts.columns
     assert ts["swelling_m"].iloc[-1] > 0
     assert (ts["relax_steps"].iloc[1:] > 0).all()
@@ -168,9 +190,13 @@ def test_outputs_and_manifest(quasistatic):
     lo, hi = (p0 - r0[:, None]).min(axis=0), (p0 + r0[:, None]).max(axis=0)
     sh = man["parameters"]["voxel_box_shrink_d50"] * params.load_dem().psd["PH101"].dem_d50
     axis = 0.5 * (lo[:2] + hi[:2])
-    f = box_outside_fraction(lo + sh, hi - sh, axis, float(np.max(np.hypot(p0[:, 0] - axis[0], p0[:, 1] - axis[1]) + r0)))
+    f = box_outside_fraction(
+        lo + sh, hi - sh, axis, float(np.max(np.hypot(p0[:, 0] - axis[0], p0[:, 1] - axis[1]) + r0))
+    )
     assert f > 0  # 1.7 % here
-    assert r["eps0"] == pytest.approx(porosity_inside_cylinder(r["eps0_box"], f), rel=1e-4)  # the t = 0 snapshot is one DEM step later
+    assert r["eps0"] == pytest.approx(
+        porosity_inside_cylinder(r["eps0_box"], f), rel=1e-4
+    )  # the t = 0 snapshot is one DEM step later
     man = json.loads((quasistatic / "manifest.json").read_text())
     assert 0 < man["results"]["dem_wall_s"] < man["wall_s"]
     assert man["results"]["dem_wall_covers_s"] == pytest.approx(man["wall_s"], rel=1e-9)  # counted from the start
@@ -251,7 +277,11 @@ def test_bulk_readers_match_the_per_interaction_loop(compact, tmp_path):
     script.write_text(READERS.format(root=str(ROOT), state=str(compact / "state.xml")))
     proc = subprocess.run(["yade", "-n", "-x", str(script)], capture_output=True, text=True, timeout=120, cwd=tmp_path)
     assert proc.returncode == 0, proc.stdout[-2000:] + proc.stderr[-2000:]
-    out = dict(ln.split(" ", 1) for ln in proc.stdout.splitlines() if ln.split(" ")[0] in ("N", "SAME_CONTACTS", "SAME_FULL", "SAME_SPHERES"))
+    out = dict(
+        ln.split(" ", 1)
+        for ln in proc.stdout.splitlines()
+        if ln.split(" ")[0] in ("N", "SAME_CONTACTS", "SAME_FULL", "SAME_SPHERES")
+    )
     n_slow, n_fast = map(int, out["N"].split())
     assert n_slow == n_fast > 0
     assert out["SAME_CONTACTS"] == "1" and out["SAME_FULL"] == "1" and out["SAME_SPHERES"] == "1"
@@ -287,7 +317,21 @@ def test_resume_after_sigkill_gives_the_same_time_series(compact, tmp_path):
     p = dict(state=str(compact), out=str(work / "run"), stop="end_time", voxel_resolution=50, vtk=False, **common)
     table = write_table(work / "params.table", p)
     env = {**os.environ, "YADE_BATCH": f"{table}:2", "OMP_NUM_THREADS": "1"}
-    proc = subprocess.Popen(["/usr/bin/python3.11", str(ROOT / "launch" / "loopback.py"), "yade", "-n", "-x", str(ROOT / "yade_scripts" / "disintegrate.py")], cwd=work, env=env, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL, start_new_session=True)
+    proc = subprocess.Popen(
+        [
+            "/usr/bin/python3.11",
+            str(ROOT / "launch" / "loopback.py"),
+            "yade",
+            "-n",
+            "-x",
+            str(ROOT / "yade_scripts" / "disintegrate.py"),
+        ],
+        cwd=work,
+        env=env,
+        stdout=subprocess.DEVNULL,
+        stderr=subprocess.DEVNULL,
+        start_new_session=True,
+    )
     ts_path = work / "run" / "timeseries.csv"
     for _ in range(1500):  # poll for up to ~5 min
         if ts_path.exists() and len(pd.read_csv(ts_path)) >= 6:
@@ -307,7 +351,7 @@ def test_resume_after_sigkill_gives_the_same_time_series(compact, tmp_path):
     resumed = resumed_at(work / "run" / "log.txt")
     assert 2 <= resumed < len(b) - 1
     cols = ["update", "time_s", "front_depth_m", "swelling_m", "thickness_swelling_m", "dem_steps"]
-    pd.testing.assert_frame_equal(a.iloc[:resumed + 1][cols], b.iloc[:resumed + 1][cols])
+    pd.testing.assert_frame_equal(a.iloc[: resumed + 1][cols], b.iloc[: resumed + 1][cols])
     # after the restart YADE rebuilds its interaction list in another order, so forces differ in the last bits and
     # the adaptive macro steps (which depend on positions) by a few parts per million (4.5e-6 measured)
     np.testing.assert_allclose(b["time_s"], a["time_s"], rtol=2e-5)
@@ -318,7 +362,9 @@ def test_resume_after_sigkill_gives_the_same_time_series(compact, tmp_path):
     np.testing.assert_allclose(b["dem_dt_s"], a["dem_dt_s"], rtol=1e-4)  # as the times: radii differ by ppm
     assert "resumed from" in (work / "run" / "log.txt").read_text()
     man = json.loads((work / "run" / "manifest.json").read_text())
-    assert man["results"]["dem_wall_covers_s"] == pytest.approx(man["wall_s"], rel=1e-9)  # DEM time counted in both segments
+    assert man["results"]["dem_wall_covers_s"] == pytest.approx(
+        man["wall_s"], rel=1e-9
+    )  # DEM time counted in both segments
 
 
 def test_extend_continues_a_finished_run_as_if_it_had_run_on(compact, quasistatic, tmp_path):
@@ -342,9 +388,16 @@ def test_extend_continues_a_finished_run_as_if_it_had_run_on(compact, quasistati
     k = resumed_at(run / "log.txt")
     assert b["time_s"].iloc[k] == pytest.approx(0.2, abs=1e-12) and len(b) > k + 1
     cols = ["update", "time_s", "front_depth_m", "swelling_m", "dem_steps"]
-    pd.testing.assert_frame_equal(a.iloc[:k + 1][cols], b.iloc[:k + 1][cols])  # the first run's rows, as the 0.4 s run had them
+    pd.testing.assert_frame_equal(
+        a.iloc[: k + 1][cols], b.iloc[: k + 1][cols]
+    )  # the first run's rows, as the 0.4 s run had them
     # as after a resume: the restarted process rebuilds its interactions in another order (last bits of the forces)
-    print("extend deviation: time", float((b["time_s"] / a["time_s"] - 1).abs().max()), "swelling", float((b["swelling_m"] - a["swelling_m"]).abs().max()))
+    print(
+        "extend deviation: time",
+        float((b["time_s"] / a["time_s"] - 1).abs().max()),
+        "swelling",
+        float((b["swelling_m"] - a["swelling_m"]).abs().max()),
+    )
     np.testing.assert_allclose(b["time_s"], a["time_s"], rtol=2e-5)
     np.testing.assert_allclose(b["swelling_m"], a["swelling_m"], rtol=0.02, atol=2e-8)
     assert "extending the finished run" in (run / "log.txt").read_text()
@@ -354,14 +407,30 @@ def test_a_calibrated_compact_carries_its_luding_set_downstream(tmp_path):
     """dem_params = "calibrated": the compact is built with the calibrated materials, and the disintegration
     takes its stable step from their kp and records the set in its manifest."""
     cal = params.load_dem().luding_calibrated["PH101"]
-    p = dict(formulation="PH101_e22", n_particles={"PH101": 150}, die_radius=0.22e-3, out=str(tmp_path / "compact"), voxel_box_shrink_d50=0.5, curve_voxel_resolution=0, seed=5, dem_params="calibrated")
+    p = dict(
+        formulation="PH101_e22",
+        n_particles={"PH101": 150},
+        die_radius=0.22e-3,
+        out=str(tmp_path / "compact"),
+        voxel_box_shrink_d50=0.5,
+        curve_voxel_resolution=0,
+        seed=5,
+        dem_params="calibrated",
+    )
     res = run_script("compact.py", p, tmp_path / "c")
     assert res.returncode == 0, res.stdout_path.read_text()[-3000:]
     comp = json.loads((tmp_path / "compact" / "manifest.json").read_text())
-    assert comp["parameters"]["luding"]["PH101"]["kp"] == cal.kp and comp["parameters"]["luding"]["PH101"]["phi_f"] == cal.phi_f
+    assert (
+        comp["parameters"]["luding"]["PH101"]["kp"] == cal.kp
+        and comp["parameters"]["luding"]["PH101"]["phi_f"] == cal.phi_f
+    )
     res, out = disintegrate(tmp_path / "compact", tmp_path / "d", end_time=0.1, snapshot_interval=0.1)
     assert res.returncode == 0, res.stdout_path.read_text()[-3000:]
     man = json.loads((out / "manifest.json").read_text())
-    assert man["compaction"]["dem_params"] == "calibrated" and man["compaction"]["luding"] == comp["parameters"]["luding"]
+    assert (
+        man["compaction"]["dem_params"] == "calibrated" and man["compaction"]["luding"] == comp["parameters"]["luding"]
+    )
     r = man["results"]
-    assert r["dt_start_s"] == pytest.approx(man["parameters"]["dt_safety"] * np.sqrt(r["dem_mass_kg_min"] / cal.kp), rel=1e-12)
+    assert r["dt_start_s"] == pytest.approx(
+        man["parameters"]["dt_safety"] * np.sqrt(r["dem_mass_kg_min"] / cal.kp), rel=1e-12
+    )

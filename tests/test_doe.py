@@ -14,17 +14,16 @@ import pandas as pd
 import pytest
 
 import params
-from doe import expand, load_spec, run_point, run_sweep
+from doe import expand, load_spec, run_point, run_sweep, zfactor
 from doe import pressure as pr
-from doe import zfactor
 from doe.backends import write_batch_table, write_manual_tables
-from testdata.fake_runner import FakeRunner
 from doe.maps import figure_6_10, interpolate
-from launch.netcheck import is_loopback
 from doe.state import PointRun, point_complete, read_status
 from doe.sweep import Progress
-from runfolder.manifest import finished_manifest as read_manifest
+from launch.netcheck import is_loopback
 from params import ParameterError
+from runfolder.manifest import finished_manifest as read_manifest
+from testdata.fake_runner import FakeRunner
 
 ROOT = Path(__file__).resolve().parent.parent
 TINY = ROOT / "params" / "doe" / "tiny.toml"
@@ -97,13 +96,25 @@ def test_tiny_spec_expands_to_four_tiny_points():
         (("eps0_pct = [15, 22]", "eps0_pct = [15, 95]"), "factors.eps0_pct[1]", "out of range"),
         (("eps0_pct = [15, 22]", "eps0_pct = []"), "factors.eps0_pct", "non-empty list"),
         (("eps0_pct = [15, 22]", "eps0_pct = [15, 15]"), "factors.eps0_pct", "levels repeat"),
-        (("c_ccs_pct = [0, 5]", "c_ccs_pct = [0, 3]"), "factors.c_ccs_pct", "no PH101/CCS formulation with c_CCS = 3 %"),
+        (
+            ("c_ccs_pct = [0, 5]", "c_ccs_pct = [0, 3]"),
+            "factors.c_ccs_pct",
+            "no PH101/CCS formulation with c_CCS = 3 %",
+        ),
         (("c_ccs_pct = [0, 5]", "c_ccs_pct = [0, 5]\nporosity = [1]"), "factors.porosity", "unknown key"),
         (("particles = 200", "particles = 200\nscale = 0.1"), "tablet.particles", "either particles or scale"),
         (("die_radius_mm = 0.25", "die_radius_mm = -1"), "tablet.die_radius_mm", "out of range"),
         (('prior = "params/doe/tiny_prior.csv"', 'prior = "nowhere.csv"'), "pressure.prior", "file not found"),
-        (('prior = "params/doe/tiny_prior.csv"', 'prior = "params/doe/tiny_prior.csv"\nmethod = "guess"'), "pressure.method", "unknown value"),
-        (('prior = "params/doe/tiny_prior.csv"', 'prior = "params/doe/tiny_prior.csv"\nbounds_MPa = [300, 100]'), "pressure.bounds_MPa", "low must be below high"),
+        (
+            ('prior = "params/doe/tiny_prior.csv"', 'prior = "params/doe/tiny_prior.csv"\nmethod = "guess"'),
+            "pressure.method",
+            "unknown value",
+        ),
+        (
+            ('prior = "params/doe/tiny_prior.csv"', 'prior = "params/doe/tiny_prior.csv"\nbounds_MPa = [300, 100]'),
+            "pressure.bounds_MPa",
+            "low must be below high",
+        ),
     ],
 )
 def test_spec_errors_name_file_key_value_and_range(tmp_path, patch, key, fragment):
@@ -146,7 +157,12 @@ def test_spec_by_name_and_missing_file():
 
 def test_cli_rejects_a_bad_spec_before_running(tmp_path):
     path = write_spec(tmp_path, BASE.replace("eps0_pct = [15, 22]", "eps0_pct = [0.15]"))
-    proc = subprocess.run([sys.executable, "-m", "doe", "run", str(path), "--backend", "local", "--out", str(tmp_path / "never")], cwd=ROOT, capture_output=True, text=True)
+    proc = subprocess.run(
+        [sys.executable, "-m", "doe", "run", str(path), "--backend", "local", "--out", str(tmp_path / "never")],
+        cwd=ROOT,
+        capture_output=True,
+        text=True,
+    )
     assert proc.returncode == 2 and "factors.eps0_pct[0] = 0.15" in proc.stderr
     assert not (tmp_path / "never").exists()
 
@@ -274,7 +290,18 @@ def test_sweep_runs_collects_and_resumes_after_a_point_is_deleted(tmp_path):
     assert sum(c["script"] == "disintegrate.py" for c in first) == 4
     df = pd.read_csv(res["results"])
     assert list(df.point) == ["e15_c0", "e15_c5", "e22_c0", "e22_c5"] and (df.status == "done").all()
-    for col in ("eps0_target_pct", "c_ccs_pct", "pressure_MPa", "eps0_pct", "t_star_max", "t_max_s", "min_ps_over_ps0", "released_fraction_at_0.2s", "released_fraction_at_0.4s", "z"):
+    for col in (
+        "eps0_target_pct",
+        "c_ccs_pct",
+        "pressure_MPa",
+        "eps0_pct",
+        "t_star_max",
+        "t_max_s",
+        "min_ps_over_ps0",
+        "released_fraction_at_0.2s",
+        "released_fraction_at_0.4s",
+        "z",
+    ):
         assert col in df and df[col].notna().all(), col
     assert (df.eps0_error_pct.abs() <= 1.0 + 1e-9).all()  # the spec's tolerance
     search = json.loads((out / "points" / "e15_c0" / "pressure_search.json").read_text())["compaction"]
@@ -289,7 +316,7 @@ def test_sweep_runs_collects_and_resumes_after_a_point_is_deleted(tmp_path):
     # delete one point's folder: only that point runs again
     shutil.rmtree(out / "points" / "e22_c5")
     res3 = run_sweep(spec, out, backend="local", workers=2, runner=runner, quiet=True)
-    new = _calls(calls)[len(first):]
+    new = _calls(calls)[len(first) :]
     assert new and all("/e22_c5/" in c["out"] for c in new)
     assert sorted(res3["skipped"]) == ["e15_c0", "e15_c5", "e22_c0"] and res3["done"] == res["done"]
     # an interrupted search resumes from its attempts: drop the disintegration and the last attempt
@@ -373,7 +400,9 @@ def test_dask_local_cluster_with_fake_runner_listens_on_loopback_only(tmp_path):
     points = expand(spec)
     points[1].jobs[0].params["formulation"] = "FAIL"
     with ListenWatcher(os.getpid(), 0.3) as w:
-        res = run_sweep(spec, tmp_path / "s", backend="dask", workers=2, runner=FakeRunner(delay=0.2), points=points, quiet=True)
+        res = run_sweep(
+            spec, tmp_path / "s", backend="dask", workers=2, runner=FakeRunner(delay=0.2), points=points, quiet=True
+        )
     assert res["failed"] == ["e15_c5"] and len(res["done"]) == 3
     assert w.seen and w.exposed() == [], w.exposed()
     assert "[dask] scheduler tcp://127.0.0.1:" in (tmp_path / "s" / "progress.log").read_text()
@@ -418,7 +447,15 @@ def test_figure_and_report_from_a_fake_sweep(tmp_path):
 
 
 def test_figure_6_10_with_one_level_per_axis(tmp_path):
-    df = pd.DataFrame({"status": ["done"], "c_ccs_pct": [5.0], "eps0_target_pct": [15.0], "t_star_max": [0.3], "min_ps_over_ps0": [0.8]})
+    df = pd.DataFrame(
+        {
+            "status": ["done"],
+            "c_ccs_pct": [5.0],
+            "eps0_target_pct": [15.0],
+            "t_star_max": [0.3],
+            "min_ps_over_ps0": [0.8],
+        }
+    )
     png = figure_6_10(df, tmp_path / "f.png")
     import matplotlib.image
 
@@ -430,7 +467,14 @@ def test_figure_6_10_with_one_level_per_axis(tmp_path):
 
 
 def test_batch_table_format_and_manual_tables(tmp_path):
-    t = write_batch_table(tmp_path / "a.table", [("p1/c.job/yade", {"b": 1.5, "a": "x", "n": {"PH101": 3}}), ("p2/c.job/yade", {"b": 2, "a": "y", "n": {"PH101": 4}})], comment="hello")
+    t = write_batch_table(
+        tmp_path / "a.table",
+        [
+            ("p1/c.job/yade", {"b": 1.5, "a": "x", "n": {"PH101": 3}}),
+            ("p2/c.job/yade", {"b": 2, "a": "y", "n": {"PH101": 4}}),
+        ],
+        comment="hello",
+    )
     lines = t.read_text().splitlines()
     assert lines[0] == "# hello" and lines[1] == "description a b n"
     assert lines[2] == "p1/c.job/yade 'x' 1.5 {\"PH101\":3}"
@@ -467,13 +511,20 @@ def test_loopback_launcher_rebinds_every_server(tmp_path):
     )
     launcher = ROOT / "launch" / "loopback.py"
     env = {**os.environ, "DOE_YADE_BATCH": str(fake), "DOE_YADE": str(fake)}
-    proc = subprocess.run(["/usr/bin/python3.11", str(launcher), "yade-batch", "-j", "2", "t.table"], env=env, capture_output=True, text=True)
+    proc = subprocess.run(
+        ["/usr/bin/python3.11", str(launcher), "yade-batch", "-j", "2", "t.table"],
+        env=env,
+        capture_output=True,
+        text=True,
+    )
     assert proc.returncode == 0, proc.stderr
     addrs, args = proc.stdout.split("|")
     assert addrs.split() == ["127.0.0.1", "127.0.0.1", "127.0.0.1", "builtins"]
     args = args.split()
     assert args[0] == "--executable" and args[2:4] == [str(launcher), "yade"] and args[-3:] == ["-j", "2", "t.table"]
-    proc = subprocess.run(["/usr/bin/python3.11", str(launcher), "yade", "-n", "-x", "s.py"], env=env, capture_output=True, text=True)
+    proc = subprocess.run(
+        ["/usr/bin/python3.11", str(launcher), "yade", "-n", "-x", "s.py"], env=env, capture_output=True, text=True
+    )
     assert proc.stdout.split("|")[1].split() == ["-n", "-x", "s.py"]
     assert subprocess.run(["/usr/bin/python3.11", str(launcher), "nothing"], capture_output=True).returncode == 2
 

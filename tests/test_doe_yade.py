@@ -11,8 +11,8 @@ import pandas as pd
 import pytest
 
 from doe import expand, load_spec, run_sweep
-from launch.netcheck import ListenWatcher
 from doe.state import read_status
+from launch.netcheck import ListenWatcher
 from runfolder.manifest import finished_manifest as read_manifest
 
 ROOT = Path(__file__).resolve().parent.parent
@@ -24,8 +24,14 @@ def test_yade_batch_backend_runs_points_and_nothing_listens_beyond_loopback(tmp_
     """Two tiny compactions through yade-batch (doe/yade_batch_loopback.py): every listening socket of
     yade-batch and its yade processes, polled every 0.2 s, is on 127.0.0.1 / ::1 - including the status
     server, which plain yade-batch binds to all interfaces."""
-    text = TINY.read_text().replace('name = "tiny"', 'name = "tiny_yb"').replace("eps0_pct = [15, 22]", "eps0_pct = [22]")
-    text = text.replace("[doe]\n", '[doe]\nstages = ["compaction"]\n', 1).replace('method = "search"', 'method = "relation"').replace("max_compactions = 3", "max_compactions = 1")
+    text = (
+        TINY.read_text().replace('name = "tiny"', 'name = "tiny_yb"').replace("eps0_pct = [15, 22]", "eps0_pct = [22]")
+    )
+    text = (
+        text.replace("[doe]\n", '[doe]\nstages = ["compaction"]\n', 1)
+        .replace('method = "search"', 'method = "relation"')
+        .replace("max_compactions = 3", "max_compactions = 1")
+    )
     spec_path = tmp_path / "tiny_yb.toml"
     spec_path.write_text(text)
     spec = load_spec(spec_path)
@@ -43,7 +49,9 @@ def test_yade_batch_backend_runs_points_and_nothing_listens_beyond_loopback(tmp_
     pts = prepare(spec, out)
     progress = Progress(out, [p.id for p in pts], 2, quiet=True)
     try:
-        res = backends.run_yade_batch(pts, out, progress, jobs=2, threads=1, table_dir=tmp_path / "tables", watcher=watch)
+        res = backends.run_yade_batch(
+            pts, out, progress, jobs=2, threads=1, table_dir=tmp_path / "tables", watcher=watch
+        )
     finally:
         for w in watchers:
             w.__exit__(None, None, None)
@@ -90,11 +98,23 @@ def test_tiny_2x2_doe_on_a_dask_local_cluster_fails_one_point_and_resumes(tmp_pa
     df = pd.read_csv(out / "results.csv").set_index("point")
     done = df.loc[["e15_c0", "e15_c5", "e22_c0"]]
     assert (done.status == "done").all() and (df.status["e22_c5"] == "failed")
-    for col in ("pressure_MPa", "eps0_pct", "t_star_max", "t_max_s", "swelling_max_um", "released_fraction_final", "released_fraction_at_0.2s"):
+    for col in (
+        "pressure_MPa",
+        "eps0_pct",
+        "t_star_max",
+        "t_max_s",
+        "swelling_max_um",
+        "released_fraction_final",
+        "released_fraction_at_0.2s",
+    ):
         assert done[col].notna().all(), col
     assert (done.eps0_error_pct.abs() < 3.0).all(), done.eps0_error_pct  # tiny tablets: noisy, but near the target
     assert (done.compactions >= 1).all() and (done.compactions <= 3).all()
-    assert (done.z > 0).all() and set(done.z_method) <= {"Table 6.4 PH101_e15", "Table 6.4 PH101_CCS5", "Table 6.4 PH101_e22"}
+    assert (done.z > 0).all() and set(done.z_method) <= {
+        "Table 6.4 PH101_e15",
+        "Table 6.4 PH101_CCS5",
+        "Table 6.4 PH101_e22",
+    }
     log = (out / "progress.log").read_text()
     assert "3/4 done" in log and "1 failed" in log and "ETA" in log and "[dask] scheduler tcp://127.0.0.1:" in log
 

@@ -143,7 +143,9 @@ def test_material_toml_round_trip():
         assert value.get("sd", 0.0) >= 0
     s = fitting.replicate_summary(fits)
     # the writer divides by 1e-12 m^2/s, this multiplies by 1e12: the two roundings may differ in the last bit
-    assert entry["diffusivity"]["unit"] == "um^2/s" and entry["diffusivity"]["value"] == pytest.approx(s.D_mean * 1e12, rel=1e-14)
+    assert entry["diffusivity"]["unit"] == "um^2/s" and entry["diffusivity"]["value"] == pytest.approx(
+        s.D_mean * 1e12, rel=1e-14
+    )
     assert entry["diffusivity"]["sd"] == pytest.approx(s.D_sd * 1e12)
     assert entry["q_max"]["value"] == pytest.approx(s.q_max_mean) and entry["q_max"]["unit"] == "1"
     assert entry["d50"]["value"] == pytest.approx(300.0) and "2 x mean" in entry["d50"]["source"]

@@ -28,7 +28,9 @@ def test_probe_selection_and_attached_height():
     x, y, z = np.meshgrid(g, g, np.arange(5) * d, indexing="ij")
     pos = np.column_stack([x.ravel(), y.ravel(), z.ravel()])
     front, back = probes.select_probes(pos, d)
-    assert len(front) == 7 * 7 * 2 and np.all(pos[front, 2] >= 3 * d - 1e-15)  # |x|,|y| <= 3 d; top two layers within 1 d
+    assert len(front) == 7 * 7 * 2 and np.all(
+        pos[front, 2] >= 3 * d - 1e-15
+    )  # |x|,|y| <= 3 d; top two layers within 1 d
     assert len(back) == 11 * 11 * 2 and np.all(pos[back, 2] <= d + 1e-15)
     h = probes.probe_height(pos, front)
     assert h == pytest.approx(3.5 * d)
@@ -70,7 +72,9 @@ def test_probe_displacement_does_not_jump_when_a_probe_reattaches():
     on = probes.probe_displacement(pos, probe_idx, z0, np.ones(4, bool))
     assert off == pytest.approx(2.0e-6, rel=1e-12) and on == pytest.approx(2.0e-6, rel=1e-12)
     # the mean height, by contrast, jumps by 146/3 - 27 = 21.7 um: the spike this rule removes
-    assert probes.probe_height(pos, probe_idx, np.ones(4, bool)) - probes.probe_height(pos, probe_idx, attached) == pytest.approx(146.0e-6 / 3 - 27.0e-6, rel=1e-12)
+    assert probes.probe_height(pos, probe_idx, np.ones(4, bool)) - probes.probe_height(
+        pos, probe_idx, attached
+    ) == pytest.approx(146.0e-6 / 3 - 27.0e-6, rel=1e-12)
     assert np.isnan(probes.probe_displacement(pos, probe_idx, z0, np.zeros(4, bool)))
 
 

@@ -7,12 +7,10 @@ import pandas as pd
 import pytest
 from skimage import draw
 
+from runfolder.files import atomic_open, write_csv
 from swelling import frames, imaging, measurement, segmentation
 from swelling.frames import FrameSequence, PixelSize, UnreadableInputError
 from swelling.segmentation import NoParticleError, SegmentationOptions
-
-from runfolder.files import atomic_open
-from runfolder.files import write_csv
 from testdata.synthetic_video import SyntheticParticle, write_mp4, write_tiff
 
 PX5 = (3206.29 / 1280, 2404.72 / 960)
@@ -167,7 +165,9 @@ def test_every_denoiser_gives_the_particle(denoiser):
     p = large()
     img = p.frames()[0] / 255.0
     px = PixelSize(*p.pixel_um)
-    m = measurement.measure_particle(segmentation.segment(img, SegmentationOptions(denoise=denoiser), "threshold").mask, px)
+    m = measurement.measure_particle(
+        segmentation.segment(img, SegmentationOptions(denoise=denoiser), "threshold").mask, px
+    )
     assert m.major_axis_um == pytest.approx(truth_axes(p)[0], abs=px.x_um)
 
 
@@ -212,8 +212,20 @@ def test_table_columns_units_and_error_propagation(short_track):
     t = track.table
     assert track.method == "edges"
     assert list(t.columns) == list(measurement.COLUMNS)
-    for col in ("t_s", "area_um2", "perimeter_um", "major_axis_um", "minor_axis_um", "r_p_um", "sigma_r_um",
-                "delta_r_um", "sigma_delta_r_um", "r_rel_pct", "area_rel_pct", "volume_rel_pct"):
+    for col in (
+        "t_s",
+        "area_um2",
+        "perimeter_um",
+        "major_axis_um",
+        "minor_axis_um",
+        "r_p_um",
+        "sigma_r_um",
+        "delta_r_um",
+        "sigma_delta_r_um",
+        "r_rel_pct",
+        "area_rel_pct",
+        "volume_rel_pct",
+    ):
         assert col in t.columns
     r, s = t["r_p_um"].to_numpy(), t["sigma_r_um"].to_numpy()
     r0, s0 = r[0], s[0]

@@ -32,7 +32,9 @@ ALLOWED = {
     "testdata": GROUND | PHYSICS,
     # the YADE side: thin scripts over the pure modules (never launch, analysis, doe or campaigns)
     "yade_scripts": GROUND | PHYSICS | {"compaction", "disintegration", "yade_scripts"},
-    "benchmarks": GROUND | PHYSICS | {"launch", "compaction", "disintegration", "analysis", "doe", "campaigns", "testdata"},
+    "benchmarks": GROUND
+    | PHYSICS
+    | {"launch", "compaction", "disintegration", "analysis", "doe", "campaigns", "testdata"},
 }
 """Project packages each package may import (besides itself); ARCHITECTURE.md draws the same table."""
 
@@ -82,7 +84,9 @@ def test_no_package_imports_a_higher_layer():
     for pkg, module, path, target, _, line in edges():
         other = project_package(target)
         if other and other != pkg and other not in ALLOWED[pkg]:
-            bad.append(f"{path.relative_to(ROOT)}:{line}: {pkg} imports {target} (allowed: {sorted(ALLOWED[pkg]) or 'nothing'})")
+            bad.append(
+                f"{path.relative_to(ROOT)}:{line}: {pkg} imports {target} (allowed: {sorted(ALLOWED[pkg]) or 'nothing'})"
+            )
     assert not bad, "imports against the layers:\n" + "\n".join(bad)
 
 
@@ -98,8 +102,11 @@ def test_no_private_names_across_packages_or_modules():
 
 
 def test_only_yade_scripts_import_yade():
-    bad = [f"{path.relative_to(ROOT)}:{line}: imports {target}" for pkg, _, path, target, _, line in edges()
-           if target.split(".")[0] == "yade" and pkg != "yade_scripts"]
+    bad = [
+        f"{path.relative_to(ROOT)}:{line}: imports {target}"
+        for pkg, _, path, target, _, line in edges()
+        if target.split(".")[0] == "yade" and pkg != "yade_scripts"
+    ]
     assert not bad, "\n".join(bad)
 
 
@@ -112,7 +119,7 @@ def _cycle(graph: dict) -> list | None:
         stack.append(n)
         for m in sorted(graph.get(n, ())):
             if state.get(m) == "open":
-                return stack[stack.index(m):] + [m]
+                return stack[stack.index(m) :] + [m]
             if m not in state:
                 found = visit(m)
                 if found:
@@ -163,5 +170,9 @@ def test_the_checker_sees_a_violation(tmp_path):
     src = tmp_path / "m.py"
     src.write_text("from . import sibling\nfrom .other import _private\ndef f():\n    import analysis.report\n")
     found = list(imports("measures", "measures.m", src))
-    assert ("measures.sibling", [], 1) in found and ("measures.other", ["_private"], 2) in found and ("analysis.report", [], 4) in found
+    assert (
+        ("measures.sibling", [], 1) in found
+        and ("measures.other", ["_private"], 2) in found
+        and ("analysis.report", [], 4) in found
+    )
     assert "analysis" not in ALLOWED["measures"]

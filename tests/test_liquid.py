@@ -78,14 +78,20 @@ def test_power_laws_of_table_5_6():
 
 def test_schuchard_berg_reduces_to_washburn_and_saturates():
     t = np.linspace(0, 10, 11)
-    assert np.allclose(liquid.schuchard_berg(t, 5e-6, 0.0, GAMMA, THETA, ETA), liquid.washburn(t, 5e-6, GAMMA, THETA, ETA), rtol=1e-14)
+    assert np.allclose(
+        liquid.schuchard_berg(t, 5e-6, 0.0, GAMMA, THETA, ETA), liquid.washburn(t, 5e-6, GAMMA, THETA, ETA), rtol=1e-14
+    )
     # with constriction it is Washburn with the integral of (r_h/r_c0)^2
     a_c = 2e-7
     L = liquid.schuchard_berg(10.0, 5e-6, a_c, GAMMA, THETA, ETA)
     k = a_c / 5e-6
-    assert L**2 == pytest.approx(5e-6 * GAMMA * math.cos(THETA) / (2 * ETA) * (10 - k * 100 + k**2 * 1000 / 3), rel=1e-13)
+    assert L**2 == pytest.approx(
+        5e-6 * GAMMA * math.cos(THETA) / (2 * ETA) * (10 - k * 100 + k**2 * 1000 / 3), rel=1e-13
+    )
     t_close = 5e-6 / a_c
-    assert liquid.schuchard_berg(2 * t_close, 5e-6, a_c, GAMMA, THETA, ETA) == pytest.approx(liquid.schuchard_berg(t_close, 5e-6, a_c, GAMMA, THETA, ETA))
+    assert liquid.schuchard_berg(2 * t_close, 5e-6, a_c, GAMMA, THETA, ETA) == pytest.approx(
+        liquid.schuchard_berg(t_close, 5e-6, a_c, GAMMA, THETA, ETA)
+    )
 
 
 def test_cai_yu_tortuosity():

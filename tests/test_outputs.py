@@ -4,8 +4,8 @@ import os
 
 import pytest
 
-from runfolder.progress import ProgressLog
 from runfolder.files import atomic_path, write_text
+from runfolder.progress import ProgressLog
 
 
 def test_written_files_get_umask_permissions_not_mkstemps_0600(tmp_path):

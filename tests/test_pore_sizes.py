@@ -57,7 +57,11 @@ def two_times(shift, ratio_behind, ratio_ahead, z_front, seed=0):
     c1 = c0 + shift
     behind = c1[:, 2] >= z_front
     r1 = r0 * np.where(behind, ratio_behind, ratio_ahead)
-    return {"cell_centre_m": c0, "cell_radius_m": r0, "position_m": particles0}, {"cell_centre_m": c1, "cell_radius_m": r1, "position_m": particles0 + shift}, behind
+    return (
+        {"cell_centre_m": c0, "cell_radius_m": r0, "position_m": particles0},
+        {"cell_centre_m": c1, "cell_radius_m": r1, "position_m": particles0 + shift},
+        behind,
+    )
 
 
 def test_advection_carries_points_with_a_uniform_translation():
@@ -75,7 +79,9 @@ def test_matching_needs_advection_when_the_tablet_rises_more_than_the_tolerance(
     assert pc.default_match_distance(a["cell_centre_m"]) == pytest.approx(12.5e-6, rel=0.2)
     raw0, raw1 = pc.match_pores(a["cell_centre_m"], b["cell_centre_m"])
     assert np.mean(raw0 == raw1) < 0.1  # positions alone pair a cell with its lower neighbour's successor
-    i0, i1 = pc.match_pores(a["cell_centre_m"], b["cell_centre_m"], particles0=a["position_m"], particles1=b["position_m"])
+    i0, i1 = pc.match_pores(
+        a["cell_centre_m"], b["cell_centre_m"], particles0=a["position_m"], particles1=b["position_m"]
+    )
     assert len(i0) == n and np.array_equal(i0, i1)  # every cell found its own successor
     pairs = pc.matched_pores(a, b)
     assert pairs["ratio"].to_numpy() == pytest.approx(0.8)

@@ -23,13 +23,21 @@ def test_ph101_power_law_regression_as_printed():
     lp = params.load_liquid()
     reg = lp.z_regression
     assert (reg.ph101_prefactor, reg.ph101_exponent) == (1.2293, 2.5896)
-    by_hand = {0.10: 0.0031626991, 0.15: 0.0090378225, 0.22: 0.0243666405}  # 1.2293 * eps ** 2.5896, evaluated separately
+    by_hand = {
+        0.10: 0.0031626991,
+        0.15: 0.0090378225,
+        0.22: 0.0243666405,
+    }  # 1.2293 * eps ** 2.5896, evaluated separately
     for eps, z in by_hand.items():
-        assert liquid.z_ph101(eps, reg.ph101_prefactor, reg.ph101_exponent) == pytest.approx(z, rel=1e-7)  # the hand values are given to 8 digits
+        assert liquid.z_ph101(eps, reg.ph101_prefactor, reg.ph101_exponent) == pytest.approx(
+            z, rel=1e-7
+        )  # the hand values are given to 8 digits
     misfit = {"PH101_e10": (0.10, 0.0012327), "PH101_e15": (0.15, -0.0008922), "PH101_e22": (0.22, 0.0001666)}
     for name, (eps, d) in misfit.items():
         z_table = lp.z_calibrated[name].z
-        assert liquid.z_ph101(eps, reg.ph101_prefactor, reg.ph101_exponent) - z_table == pytest.approx(d, abs=half_unit(z_table, 5) + 1e-7)
+        assert liquid.z_ph101(eps, reg.ph101_prefactor, reg.ph101_exponent) - z_table == pytest.approx(
+            d, abs=half_unit(z_table, 5) + 1e-7
+        )
 
 
 def test_ccs_linear_regression_as_printed():
@@ -38,7 +46,11 @@ def test_ccs_linear_regression_as_printed():
     lp = params.load_liquid()
     reg = lp.z_regression
     assert (reg.ccs_intercept, reg.ccs_slope) == (0.0097, -0.0781)
-    for name, c, z_hand, d in (("PH101_CCS2", 0.02, 0.008138, 0.000128), ("PH101_CCS5", 0.05, 0.005795, 0.000575), ("PH101_CCS8", 0.08, 0.003452, -0.000308)):
+    for name, c, z_hand, d in (
+        ("PH101_CCS2", 0.02, 0.008138, 0.000128),
+        ("PH101_CCS5", 0.05, 0.005795, 0.000575),
+        ("PH101_CCS8", 0.08, 0.003452, -0.000308),
+    ):
         z_fit = liquid.z_ccs(c, reg.ccs_intercept, reg.ccs_slope)
         assert z_fit == pytest.approx(z_hand, abs=1e-12)
         assert z_fit - lp.z_calibrated[name].z == pytest.approx(d, abs=1e-12)

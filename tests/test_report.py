@@ -7,21 +7,33 @@ import subprocess
 
 import pandas as pd
 import pytest
-from testdata.synthetic_run import write_disintegration_run
 
 from analysis import report
+from testdata.synthetic_run import write_disintegration_run
 
 CHROMIUM = shutil.which("chromium")
 if CHROMIUM is None and os.environ.get("REQUIRE_ALL") == "1":  # `make test` installed it: missing is a failed install
-    raise RuntimeError("chromium is not installed but `make test` requires it (REQUIRE_ALL=1): its system-deps step failed")
-needs_chromium = pytest.mark.skipif(CHROMIUM is None, reason="Debian's chromium is not installed (`make test` installs it through system-deps)")
+    raise RuntimeError(
+        "chromium is not installed but `make test` requires it (REQUIRE_ALL=1): its system-deps step failed"
+    )
+needs_chromium = pytest.mark.skipif(
+    CHROMIUM is None, reason="Debian's chromium is not installed (`make test` installs it through system-deps)"
+)
 
 
 def images_loaded(html_path, profile_dir):
     """(loaded, total) images of a page after its load event, read back from headless Chromium's DOM."""
     cmd = [
-        CHROMIUM, "--headless", "--disable-gpu", "--no-sandbox", "--no-first-run", "--disable-background-networking",
-        "--disable-component-update", f"--user-data-dir={profile_dir}", "--virtual-time-budget=5000", "--dump-dom",
+        CHROMIUM,
+        "--headless",
+        "--disable-gpu",
+        "--no-sandbox",
+        "--no-first-run",
+        "--disable-background-networking",
+        "--disable-component-update",
+        f"--user-data-dir={profile_dir}",
+        "--virtual-time-budget=5000",
+        "--dump-dom",
         html_path.resolve().as_uri(),
     ]
     dom = subprocess.run(cmd, capture_output=True, text=True, timeout=180).stdout
@@ -37,7 +49,9 @@ def images_loaded(html_path, profile_dir):
 def two_runs(tmp_path_factory):
     base = tmp_path_factory.mktemp("report_runs")
     a = write_disintegration_run(base / "ccs5")
-    b = write_disintegration_run(base / "ccs8", seed=2, formulation="PH101_CCS8", power_law=(0.0968e-3, 0.8739), ratio_drop=0.4)
+    b = write_disintegration_run(
+        base / "ccs8", seed=2, formulation="PH101_CCS8", power_law=(0.0968e-3, 0.8739), ratio_drop=0.4
+    )
     return a, b
 
 
@@ -57,9 +71,12 @@ def test_single_run_report_content(two_runs, single_report):
     figs = sorted((run.path / "analysis").glob("fig_*.png"))
     assert len(figs) == 14  # every figure of the run, compaction included
     assert text.count('<img src="data:image/png;base64,') == len(figs)
+
     # the key numbers in the page are the run's (4 significant digits)
     def shown(quantity):
-        return float(re.search(rf"<td>{re.escape(quantity)}</td><td>[^<]*</td><td class=\"num\">([^<]+)</td>", text).group(1))
+        return float(
+            re.search(rf"<td>{re.escape(quantity)}</td><td>[^<]*</td><td class=\"num\">([^<]+)</td>", text).group(1)
+        )
 
     assert shown("minimum PS/PS0 behind the front (0.2 mm band)") == pytest.approx(run.known["min_ps_ratio"], rel=5e-4)
     assert shown("time to 50 % released") == pytest.approx(run.t50_released_s, rel=5e-4)
@@ -82,7 +99,9 @@ def test_two_runs_in_one_linked_report_and_a_missing_image_is_detected(two_runs,
     assert "Comparison of 2 runs" in text and 'id="ccs5"' in text and 'id="ccs8"' in text
     assert "data:image" not in text and 'src="../' in text  # relative links from the report's folder
     compare = sorted((tmp_path / "compare" / "analysis").glob("compare_*.png"))
-    assert len(compare) == 10  # overlaid: swelling, L, Pc, K, porosity/force, released, PS/PS0, pore size, PSD, compaction
+    assert (
+        len(compare) == 10
+    )  # overlaid: swelling, L, Pc, K, porosity/force, released, PS/PS0, pore size, PSD, compaction
     loaded, total = images_loaded(out, tmp_path / "profile")
     assert total == len(compare) + 2 * 2 and loaded == total  # per run: fragment sizes and Fig. 5.13 (no voxels here)
     # the check is not vacuous: a missing file is counted as not loaded

@@ -5,11 +5,10 @@ import json
 import numpy as np
 import pandas as pd
 import pytest
-from testdata.synthetic_run import write_disintegration_run
 
 from analysis import run_analysis, summary
 from runfolder import runs
-
+from testdata.synthetic_run import write_disintegration_run
 
 
 @pytest.fixture(scope="module")
@@ -35,13 +34,37 @@ def test_synthetic_run_follows_the_contract(run):
     idx = runs.snapshot_index(run.path)
     assert list(idx.columns[:4]) == ["snapshot", "time_s", "front_depth_m", "file"]
     snap = runs.load_snapshot(idx["path"].iloc[1])
-    for key in ("time_s", "front_depth_m", "z_top_m", "position_m", "radius_m", "radius0_m", "material_index", "material_names",
-                "force_N", "swell_start_s", "f_w", "in_largest_fragment", "contact_pair", "cell_centre_m", "cell_radius_m",
-                "cell_porosity", "cell_volume_m3"):
+    for key in (
+        "time_s",
+        "front_depth_m",
+        "z_top_m",
+        "position_m",
+        "radius_m",
+        "radius0_m",
+        "material_index",
+        "material_names",
+        "force_N",
+        "swell_start_s",
+        "f_w",
+        "in_largest_fragment",
+        "contact_pair",
+        "cell_centre_m",
+        "cell_radius_m",
+        "cell_porosity",
+        "cell_volume_m3",
+    ):
         assert key in snap, key
     man = runs.load_manifest(run.path)
-    assert man["kind"] == "disintegration" and set(man["results"]) >= {"eps0", "h0_m", "t_max_s", "t_star_max", "swelling_max_m",
-                                                                        "released_fraction_final", "time_to_50pct_released_s", "stop_reason"}
+    assert man["kind"] == "disintegration" and set(man["results"]) >= {
+        "eps0",
+        "h0_m",
+        "t_max_s",
+        "t_star_max",
+        "swelling_max_m",
+        "released_fraction_final",
+        "time_to_50pct_released_s",
+        "stop_reason",
+    }
     assert runs.compaction_folder(run.path) == run.compaction_path
     assert runs.run_kind(run.compaction_path) == "compaction"
     assert "pressure_reported_Pa" in runs.load_compaction(run.compaction_path)
@@ -62,7 +85,16 @@ def test_key_numbers_match_the_prescribed_run(run):
 
 
 def test_never_half_released_and_porosity_fallback(tmp_path):
-    r = write_disintegration_run(tmp_path / "slow", rel_max=0.4, cells="none", n_rows=11, snapshot_every=5, peak_row=5, rel_start_row=2, rel_end_row=10)
+    r = write_disintegration_run(
+        tmp_path / "slow",
+        rel_max=0.4,
+        cells="none",
+        n_rows=11,
+        snapshot_every=5,
+        peak_row=5,
+        rel_start_row=2,
+        rel_end_row=10,
+    )
     man = json.loads((r.path / "manifest.json").read_text())
     del man["results"]["eps0"]
     (r.path / "manifest.json").write_text(json.dumps(man))
@@ -83,7 +115,9 @@ def test_key_times_and_psd(run, analysed):
     assert kt.loc["t0", "time_s"] == 0.0
     nearest = run.snapshot_times[np.argmin(np.abs(run.snapshot_times - run.t_max_s))]
     assert kt.loc["max", "time_s"] == pytest.approx(nearest)  # the snapshot nearest the swelling maximum
-    assert kt.loc["half", "time_s"] == pytest.approx(run.snapshot_times[np.argmin(np.abs(run.snapshot_times - run.t_max_s / 2))])
+    assert kt.loc["half", "time_s"] == pytest.approx(
+        run.snapshot_times[np.argmin(np.abs(run.snapshot_times - run.t_max_s / 2))]
+    )
     psd = analysed.psd
     assert set(psd["label"]) == {"t0", "half", "max"}
     for _, g in psd.groupby("label"):
@@ -100,7 +134,9 @@ def test_ps_ratio_against_depth_is_the_prescribed_one(run, analysed):
     assert later["ps_ratio"].to_numpy() == pytest.approx(run.ratio_behind(later["time_s"].to_numpy()), rel=1e-12)
     assert np.all(later["n_matched_behind"] > 0)
     assert d["z_front_m"].to_numpy() == pytest.approx(run.z_front)
-    assert d["front_depth_m"].to_numpy() == pytest.approx(run.spec.power_law[0] * run.snapshot_times ** run.spec.power_law[1])
+    assert d["front_depth_m"].to_numpy() == pytest.approx(
+        run.spec.power_law[0] * run.snapshot_times ** run.spec.power_law[1]
+    )
 
 
 def test_ps_ratio_against_height_splits_at_the_front(run, analysed):
@@ -131,7 +167,22 @@ def test_fragments_and_voxel_outputs(run, analysed):
     out = run.path / "analysis"
     m = pd.read_csv(out / "porosity_map_z_t0.csv")
     assert m.shape == (shape[0], shape[1] + 1) and m.columns[0] == "x_m"
-    nx, ny, nz = analysed.maps["t0"]["x"][0].shape[0], analysed.maps["t0"]["y"][0].shape[0], analysed.maps["t0"]["x"][0].shape[1]
-    assert shape == (analysed.maps["t0"]["y"][0].shape[0], nx) == (ny, nx) and nz == prof.groupby("snapshot").size().iloc[0]
-    for name in ("key_times.csv", "psd.csv", "ps_ratio_depth.csv", "ps_ratio_height.csv", "fragments.csv", "porosity_profile.csv", "cuboid_porosity.csv"):
+    nx, ny, nz = (
+        analysed.maps["t0"]["x"][0].shape[0],
+        analysed.maps["t0"]["y"][0].shape[0],
+        analysed.maps["t0"]["x"][0].shape[1],
+    )
+    assert (
+        shape == (analysed.maps["t0"]["y"][0].shape[0], nx) == (ny, nx)
+        and nz == prof.groupby("snapshot").size().iloc[0]
+    )
+    for name in (
+        "key_times.csv",
+        "psd.csv",
+        "ps_ratio_depth.csv",
+        "ps_ratio_height.csv",
+        "fragments.csv",
+        "porosity_profile.csv",
+        "cuboid_porosity.csv",
+    ):
         assert (out / name).exists(), name

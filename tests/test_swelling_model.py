@@ -57,11 +57,24 @@ def test_closed_form_capacity_of_other_materials_is_not_table_4_2():
 
 @pytest.mark.parametrize(
     "q_max, rho, r0, D",
-    [(3.16, 1403.0, 27e-6, 739.75e-12), (1.45, 1561.0, 39e-6, 396.39e-12), (10.04, 1414.0, 27e-6, 231.14e-12), (1.19, 1441.0, 331e-6, 194.95e-12)],
+    [
+        (3.16, 1403.0, 27e-6, 739.75e-12),
+        (1.45, 1561.0, 39e-6, 396.39e-12),
+        (10.04, 1414.0, 27e-6, 231.14e-12),
+        (1.19, 1441.0, 331e-6, 194.95e-12),
+    ],
 )
 def test_self_similar_solution_matches_solve_ivp(q_max, rho, r0, D):
     t = np.linspace(0.0, 30.0, 121)
-    ref = solve_ivp(lambda _t, r: swelling.growth_rate(r, r0, D, q_max, rho), (0, t[-1]), [r0], t_eval=t, rtol=1e-12, atol=1e-22, method="DOP853")
+    ref = solve_ivp(
+        lambda _t, r: swelling.growth_rate(r, r0, D, q_max, rho),
+        (0, t[-1]),
+        [r0],
+        t_eval=t,
+        rtol=1e-12,
+        atol=1e-22,
+        method="DOP853",
+    )
     assert ref.success
     got = swelling.radius(t, r0, D, q_max, rho)
     assert np.max(np.abs(got - ref.y[0]) / ref.y[0]) <= 1e-6
@@ -91,7 +104,14 @@ def test_time_varying_fw_by_accumulated_tau_matches_ode():
     m = params.load_material("CCS")
     r0 = 27e-6
     fw_of_t = lambda t: 0.3 + 0.5 * (t > 0.5) + 0.2 * (t > 1.5)  # noqa: E731
-    ref = solve_ivp(lambda t, r: swelling.growth_rate(r, r0, m.diffusivity, m.q_max, m.true_density, f_w=fw_of_t(t)), (0, 3), [r0], rtol=1e-12, atol=1e-22, max_step=1e-3)
+    ref = solve_ivp(
+        lambda t, r: swelling.growth_rate(r, r0, m.diffusivity, m.q_max, m.true_density, f_w=fw_of_t(t)),
+        (0, 3),
+        [r0],
+        rtol=1e-12,
+        atol=1e-22,
+        max_step=1e-3,
+    )
     tau = 0.0
     edges = [0.0, 0.5, 1.5, 3.0]
     for a, b in zip(edges[:-1], edges[1:]):
@@ -132,7 +152,9 @@ def test_growth_factor_mass_and_inertia_scaling():
     r0, t, dt = 39e-6, 0.5, 1e-4
     r_a = swelling.radius(t, r0, m_.diffusivity, m_.q_max, m_.true_density)
     r_b = swelling.radius(t + dt, r0, m_.diffusivity, m_.q_max, m_.true_density)
-    f_euler = swelling.growth_factor_euler(r_a, swelling.growth_rate(r_a, r0, m_.diffusivity, m_.q_max, m_.true_density), dt)
+    f_euler = swelling.growth_factor_euler(
+        r_a, swelling.growth_rate(r_a, r0, m_.diffusivity, m_.q_max, m_.true_density), dt
+    )
     assert f_euler == pytest.approx(r_b / r_a, rel=1e-8)
 
 

@@ -134,13 +134,19 @@ def test_box_outside_a_cylinder_against_the_closed_form():
     from measures.voxels import box_outside_fraction, porosity_inside_cylinder
 
     R = 1.0e-3
-    for a in (0.75e-3, 0.85e-3, 1.0e-3):  # square half-widths >= R / sqrt(2) (the closed form): corners just out, thesis scale, the whole square
+    for a in (
+        0.75e-3,
+        0.85e-3,
+        1.0e-3,
+    ):  # square half-widths >= R / sqrt(2) (the closed form): corners just out, thesis scale, the whole square
         inside = math.pi * R**2 - 4 * (R**2 * math.acos(min(a / R, 1.0)) - a * math.sqrt(max(R**2 - a**2, 0.0)))
         assert box_outside_fraction((-a, -a), (a, a), (0.0, 0.0), R) == pytest.approx(1 - inside / (4 * a**2), abs=2e-3)
     assert box_outside_fraction((-0.5e-3, -0.5e-3), (0.5e-3, 0.5e-3), (0.0, 0.0), R) == 0.0  # a < R / sqrt(2)
     # the axis need not be the origin: the same box shifted with it
     shift = np.array([3e-3, -2e-3])
-    assert box_outside_fraction(shift - 0.85e-3, shift + 0.85e-3, shift, R) == pytest.approx(box_outside_fraction((-0.85e-3,) * 2, (0.85e-3,) * 2, (0, 0), R), abs=1e-12)
+    assert box_outside_fraction(shift - 0.85e-3, shift + 0.85e-3, shift, R) == pytest.approx(
+        box_outside_fraction((-0.85e-3,) * 2, (0.85e-3,) * 2, (0, 0), R), abs=1e-12
+    )
     # a box porosity of 17.2 % with 5.6 % of it outside the tablet: 12.3 % inside
     assert porosity_inside_cylinder(0.172, 0.056) == pytest.approx((0.172 - 0.056) / 0.944, rel=1e-12)
     assert math.isnan(porosity_inside_cylinder(0.5, 1.0))

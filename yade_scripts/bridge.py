@@ -8,15 +8,14 @@ points, normal and shear forces and overlap.
 
 from __future__ import annotations
 
-
 import numpy as np
 from yade import O, utils
 from yade.wrapper import Sphere
 
-from measures.fragments import fragment_summary
 from compaction.control import cylinder_porosity
-from runfolder.files import atomic_path, write_npz
+from measures.fragments import fragment_summary
 from measures.voxels import box_outside_fraction, porosity_inside_cylinder
+from runfolder.files import atomic_path, write_npz
 
 
 def sphere_ids():
@@ -231,7 +230,9 @@ def tablet_porosity(ids, d50, shrink_d50, resolution):
     lo = np.sort(p - r[:, None], axis=0)[k]
     hi = np.sort(p + r[:, None], axis=0)[::-1][k]
     start, end = lo + shrink_d50 * d50, hi - shrink_d50 * d50
-    eps_vox = float(utils.voxelPorosity(int(resolution), tuple(start), tuple(end))) if np.all(end > start) else float("nan")
+    eps_vox = (
+        float(utils.voxelPorosity(int(resolution), tuple(start), tuple(end))) if np.all(end > start) else float("nan")
+    )
     r_tab = float(np.sort(np.hypot(p[:, 0], p[:, 1]) + r)[::-1][k])
     h_tab = float(hi[2] - lo[2])
     eps_cyl = cylinder_porosity(float(np.sum(4.0 / 3.0 * np.pi * r**3)), r_tab, h_tab)
@@ -255,4 +256,3 @@ def check_threads(requested, log):
             f"WARNING: threads = {requested} requested but YADE runs {O.numThreads} thread(s); YADE fixes it at "
             "start-up: yade -j N, yade-batch --job-threads N or a !OMP_NUM_THREADS column"
         )
-

@@ -74,7 +74,11 @@ for axis in range(3):
 O.engines = [
     ForceResetter(),
     InsertionSortCollider([Bo1_Sphere_Aabb(), Bo1_Wall_Aabb()], verletDist=0.0),
-    InteractionLoop([Ig2_Sphere_Sphere_ScGeom(), Ig2_Wall_Sphere_ScGeom()], [Ip2_LudingMat_LudingMat_LudingPhys()], [Law2_ScGeom_LudingPhys_Basic()]),
+    InteractionLoop(
+        [Ig2_Sphere_Sphere_ScGeom(), Ig2_Wall_Sphere_ScGeom()],
+        [Ip2_LudingMat_LudingMat_LudingPhys()],
+        [Law2_ScGeom_LudingPhys_Basic()],
+    ),
     NewtonIntegrator(damping=0.5, gravity=(0, 0, -9.81)),
 ]
 m_min = 4.0 / 3.0 * math.pi * r**3 * mat.true_density
@@ -106,7 +110,9 @@ summary = {
     "iterations": O.iter,
     "dt_s": O.dt,
     "max_force_N": max(forces),
-    "all_finite": bool(all(math.isfinite(v) for v in forces) and all(math.isfinite(c) for b in spheres for c in b.state.pos)),
+    "all_finite": bool(
+        all(math.isfinite(v) for v in forces) and all(math.isfinite(c) for b in spheres for c in b.state.pos)
+    ),
     "swollen_radius_m": top.shape.radius,
     "growth_factor": f,
     "mass_ratio": top.state.mass / m_before,

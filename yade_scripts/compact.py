@@ -51,12 +51,21 @@ from yade.wrapper import (  # noqa: E402
 
 import compaction  # noqa: E402
 import params  # noqa: E402
-from params import ParameterError  # noqa: E402
-from runfolder.progress import ProgressLog  # noqa: E402
-from runfolder.manifest import git_commit, manifest  # noqa: E402
-from runfolder.files import write_csv, write_json  # noqa: E402
 from compaction.config import DEFAULTS, predicted_inertial_number, run_counts, validate  # noqa: E402
-from yade_scripts.bridge import Spheres, check_threads, contact_arrays, save_state, sphere_arrays, sphere_ids, tablet_porosity, write_snapshot  # noqa: E402
+from params import ParameterError  # noqa: E402
+from runfolder.files import write_csv, write_json  # noqa: E402
+from runfolder.manifest import git_commit, manifest  # noqa: E402
+from runfolder.progress import ProgressLog  # noqa: E402
+from yade_scripts.bridge import (
+    Spheres,
+    check_threads,
+    contact_arrays,
+    save_state,
+    sphere_arrays,
+    sphere_ids,
+    tablet_porosity,
+    write_snapshot,
+)  # noqa: E402
 
 utils.readParamsFromTable(noTableOk=True, **DEFAULTS)
 from yade.params import table  # noqa: E402
@@ -101,14 +110,22 @@ centres, fill_h = compaction.random_loose_fill(radii, 0.999 * apothem, cfg.fill_
 solid_volume = float(np.sum(4.0 / 3.0 * np.pi * radii**3))
 AREA = math.pi * cfg.die_radius**2
 
+
 # ----------------------------------------------------------------------------- scene
 def luding(material, density, label):
     """A Luding material with ``material``'s contact parameters of the run's set (``cfg.luding``;
     all of k1, kp, kc, ks set: an unset ks gives NaN forces)."""
     c = cfg.luding[material]
     return LudingMat(
-        k1=c["k1"], kp=c["kp"], kc=c["kc"], ks=c["ks"], PhiF=c["phi_f"], G0=c["g0"],
-        frictionAngle=mats[material].friction_angle, density=density, label=label,
+        k1=c["k1"],
+        kp=c["kp"],
+        kc=c["kc"],
+        ks=c["ks"],
+        PhiF=c["phi_f"],
+        G0=c["g0"],
+        frictionAngle=mats[material].friction_angle,
+        density=density,
+        label=label,
     )
 
 
@@ -119,17 +136,33 @@ sphere_mass = 4.0 / 3.0 * np.pi * radii**3 * true_rho[mat_index]
 # (smallest sphere against smallest sphere) as the main one, so it does not shorten the time step
 m_floor = sphere_mass[mat_index == MATERIAL_NAMES.index(main)].min()
 rho_scale = np.array(
-    [cfg.density_scale * (max(1.0, m_floor / sphere_mass[mat_index == k].min()) if cfg.equal_time_scales else 1.0) for k in range(len(MATERIAL_NAMES))]
+    [
+        cfg.density_scale * (max(1.0, m_floor / sphere_mass[mat_index == k].min()) if cfg.equal_time_scales else 1.0)
+        for k in range(len(MATERIAL_NAMES))
+    ]
 )
 mat_ids = [O.materials.append(luding(m, mats[m].true_density * rho_scale[k], m)) for k, m in enumerate(MATERIAL_NAMES)]
 wall_mat = O.materials.append(luding(main, mats[main].true_density, "tooling"))
 for c, r, k in zip(centres, radii, mat_index):
     O.bodies.append(utils.sphere(tuple(c), float(r), material=mat_ids[int(k)]))
 die_height = dem.die.height
-die_ids = O.bodies.append(geom.facetCylinder((0, 0, die_height / 2 - 0.5 * cfg.die_radius), cfg.die_radius, die_height, segmentsNumber=segments, wallMask=4, material=wall_mat))
+die_ids = O.bodies.append(
+    geom.facetCylinder(
+        (0, 0, die_height / 2 - 0.5 * cfg.die_radius),
+        cfg.die_radius,
+        die_height,
+        segmentsNumber=segments,
+        wallMask=4,
+        material=wall_mat,
+    )
+)
 gap = 0.0 if not thesis else 1e-4
-lower_id = O.bodies.append(utils.wall((0, 0, float((centres[:, 2] - radii).min()) - gap), axis=2, sense=1, material=wall_mat))
-upper_id = O.bodies.append(utils.wall((0, 0, float((centres[:, 2] + radii).max()) + gap), axis=2, sense=-1, material=wall_mat))
+lower_id = O.bodies.append(
+    utils.wall((0, 0, float((centres[:, 2] - radii).min()) - gap), axis=2, sense=1, material=wall_mat)
+)
+upper_id = O.bodies.append(
+    utils.wall((0, 0, float((centres[:, 2] + radii).max()) + gap), axis=2, sense=-1, material=wall_mat)
+)
 if thesis:
     # the thesis places the punches only after settling; park the upper one far above
     O.bodies[upper_id].state.pos = (0, 0, die_height)
@@ -144,9 +177,15 @@ if O.dt > 0.5 * dt_crit:
 fac = dem.contact_detection
 O.engines = [
     ForceResetter(),
-    InsertionSortCollider([Bo1_Sphere_Aabb(aabbEnlargeFactor=fac.aabb_enlarge_factor), Bo1_Facet_Aabb(), Bo1_Wall_Aabb()]),
+    InsertionSortCollider(
+        [Bo1_Sphere_Aabb(aabbEnlargeFactor=fac.aabb_enlarge_factor), Bo1_Facet_Aabb(), Bo1_Wall_Aabb()]
+    ),
     InteractionLoop(
-        [Ig2_Sphere_Sphere_ScGeom(interactionDetectionFactor=fac.interaction_detection_factor), Ig2_Facet_Sphere_ScGeom(), Ig2_Wall_Sphere_ScGeom()],
+        [
+            Ig2_Sphere_Sphere_ScGeom(interactionDetectionFactor=fac.interaction_detection_factor),
+            Ig2_Facet_Sphere_ScGeom(),
+            Ig2_Wall_Sphere_ScGeom(),
+        ],
         [Ip2_LudingMat_LudingMat_LudingPhys()],
         [Law2_ScGeom_LudingPhys_Basic()],
     ),
@@ -168,11 +207,15 @@ log(
 check_threads(cfg.threads, log)
 log(
     f"Luding parameters ({cfg.dem_params}): "
-    + "; ".join(f"{m} k1 {c['k1']:.4g}, kp {c['kp']:.4g}, kc {c['kc']:.4g} N/m, PhiF {c['phi_f']:.4g}" for m, c in cfg.luding.items())
+    + "; ".join(
+        f"{m} k1 {c['k1']:.4g}, kp {c['kp']:.4g}, kc {c['kc']:.4g} N/m, PhiF {c['phi_f']:.4g}"
+        for m, c in cfg.luding.items()
+    )
 )
 log(
     f"dt = {O.dt:.3g} s = {O.dt / dt_crit:.3f} sqrt(m_min/kp) (m_min {m_min:.3g} kg incl. density scale "
-    + ", ".join(f"{m} {rho_scale[k]:.4g}" for k, m in enumerate(MATERIAL_NAMES)) + ")"
+    + ", ".join(f"{m} {rho_scale[k]:.4g}" for k, m in enumerate(MATERIAL_NAMES))
+    + ")"
 )
 log(
     f"load speed {cfg.load_speed:.4g} m/s per punch, unload {cfg.unload_speed:.4g} m/s; predicted inertial number while loading "
@@ -215,7 +258,9 @@ def record():
     zl, vl = O.bodies[lower_id].state.pos[2], O.bodies[lower_id].state.vel[2]
     h = zu - zl
     p_mean = 0.5 * (fu + fl) / AREA
-    i_num = compaction.inertial_number((vl - vu) / h if h > 0 else 0.0, d_mean, rho_dyn, p_mean) if p_mean > 0 else math.nan
+    i_num = (
+        compaction.inertial_number((vl - vu) / h if h > 0 else 0.0, d_mean, rho_dyn, p_mean) if p_mean > 0 else math.nan
+    )
     if state["phase"] == "load" and p_mean > 0.05 * cfg.pressure and math.isfinite(i_num):
         state["max_I_loading"] = max(state["max_I_loading"], i_num)
     rows.append(
@@ -230,7 +275,9 @@ def record():
             "pressure_upper_Pa": fu / AREA,
             "pressure_lower_Pa": fl / AREA,
             "pressure_reported_Pa": compaction.reported_pressure(fu, fl, AREA, cfg.pressure_convention),
-            "porosity_cylinder": compaction.cylinder_porosity(solid_volume, cfg.die_radius, h) if math.isfinite(h) and state["phase"] != "settle" else math.nan,
+            "porosity_cylinder": compaction.cylinder_porosity(solid_volume, cfg.die_radius, h)
+            if math.isfinite(h) and state["phase"] != "settle"
+            else math.nan,
             "porosity_voxel": voxel_porosity(cfg.curve_voxel_resolution) if fu + fl > 0 else math.nan,
             "inertial_number": i_num,
             "unbalanced_force": utils.unbalancedForce(),
@@ -262,7 +309,15 @@ def fraction_done(fu, fl):
     """Rough overall progress for the log: phases weighted, loading by the force reached."""
     # the thesis schedule spends about 3/4 of its steps settling under gravity (measured: 4e6 of 5.5e6)
     settle_w = 0.75 if cfg.settling_steps else 0.0
-    base = {"settle": 0.0, "approach": settle_w, "load": settle_w + 0.05, "unload": 0.85, "eject": 0.93, "relax": 0.95, "done": 1.0}
+    base = {
+        "settle": 0.0,
+        "approach": settle_w,
+        "load": settle_w + 0.05,
+        "unload": 0.85,
+        "eject": 0.93,
+        "relax": 0.95,
+        "done": 1.0,
+    }
     ph = state["phase"]
     if ph == "load":
         return base["load"] + (0.8 - settle_w) * min(1.0, min(fu, fl) / F_TARGET)
@@ -278,9 +333,17 @@ def finish():
     set_punch_speeds(0, 0)
     record()
     tab = tablet_porosity(ids, d50_main, cfg.voxel_box_shrink_d50, cfg.voxel_resolution)
-    eps_voxel, eps_in, eps_cyl, r_tab, h_tab = tab["porosity_voxel"], tab["porosity_in_cylinder"], tab["porosity_cylinder"], tab["tablet_radius_m"], tab["tablet_height_m"]
+    eps_voxel, eps_in, eps_cyl, r_tab, h_tab = (
+        tab["porosity_voxel"],
+        tab["porosity_in_cylinder"],
+        tab["porosity_cylinder"],
+        tab["tablet_radius_m"],
+        tab["tablet_height_m"],
+    )
     if tab["detached_spheres"]:
-        log(f"{tab['detached_spheres']} sphere(s) knocked off the tablet (not in its largest contact group): left out of its porosity and size")
+        log(
+            f"{tab['detached_spheres']} sphere(s) knocked off the tablet (not in its largest contact group): left out of its porosity and size"
+        )
     # restore real masses before saving (density scaling was for the pressing only)
     for i, k in zip(ids, mat_index):  # sphere ids are in creation order, as radii and mat_index
         b = O.bodies[int(i)]
@@ -290,7 +353,9 @@ def finish():
         O.materials[mid].density = mats[MATERIAL_NAMES[k]].true_density
     state_path = OUT / f"state{cfg.state_format}"
     save_state(state_path)
-    write_snapshot(OUT / "snapshot.npz", MATERIAL_NAMES, extra={"material_index_of_body": mat_index, "lower_punch_id": lower_id})
+    write_snapshot(
+        OUT / "snapshot.npz", MATERIAL_NAMES, extra={"material_index_of_body": mat_index, "lower_punch_id": lower_id}
+    )
     write_csv(OUT / "compaction.csv", pd.DataFrame(rows))
     wall = time.time() - T_START
     results = {
@@ -300,7 +365,9 @@ def finish():
         "porosity_cylinder_final": eps_cyl,
         "porosity_voxel_in_die": state.get("porosity_voxel_in_die"),
         "relax_settled": state.get("relax_settled"),
-        "relax_settled_by": state.get("relax_settled_by"),  # "total": all motion died out; "bulk": all but a rigid drift and rattlers
+        "relax_settled_by": state.get(
+            "relax_settled_by"
+        ),  # "total": all motion died out; "bulk": all but a rigid drift and rattlers
         "tablet_height_m": h_tab,
         "detached_spheres": tab["detached_spheres"],
         "tablet_radius_m": r_tab,
@@ -367,7 +434,11 @@ def controller():
             enter("load")
     elif ph == "load":
         # until the bed carries load, close a little faster (the dynamic pressure rho v^2 stays far below the threshold)
-        v = cfg.load_speed if min(fu, fl) / AREA >= cfg.touch_pressure_fraction * cfg.pressure else min(cfg.approach_speed, 2.5 * cfg.load_speed)
+        v = (
+            cfg.load_speed
+            if min(fu, fl) / AREA >= cfg.touch_pressure_fraction * cfg.pressure
+            else min(cfg.approach_speed, 2.5 * cfg.load_speed)
+        )
         if fu < F_TARGET or fl < F_TARGET:
             set_punch_speeds(-v, v)
         if fu >= F_TARGET and fl >= F_TARGET:
@@ -384,7 +455,9 @@ def controller():
             free = fl <= cfg.unload_force_fraction * F_TARGET
             travelled = state["z_lower_peak"] - O.bodies[lower_id].state.pos[2]
             if not free and travelled > 0.2 * state["h_peak"]:
-                log(f"WARNING: lower punch still carries {fl:.3g} N after moving {travelled * 1e6:.0f} um down; stopping it")
+                log(
+                    f"WARNING: lower punch still carries {fl:.3g} N after moving {travelled * 1e6:.0f} um down; stopping it"
+                )
                 free = True
             if free:
                 O.bodies[lower_id].state.vel = (0, 0, 0)
@@ -420,7 +493,13 @@ def controller():
         state["ke_peak"] = max(state["ke_peak"], ke)
         state["ke_int_peak"] = max(state.get("ke_int_peak", 0.0), ke_int)
         balanced = utils.unbalancedForce() < cfg.relax_tol
-        by = "total" if ke <= cfg.relax_ke_fraction * state["ke_peak"] else "bulk" if ke_int <= cfg.relax_ke_fraction * state["ke_int_peak"] else None
+        by = (
+            "total"
+            if ke <= cfg.relax_ke_fraction * state["ke_peak"]
+            else "bulk"
+            if ke_int <= cfg.relax_ke_fraction * state["ke_int_peak"]
+            else None
+        )
         settled = balanced and by is not None
         if settled:
             state["relax_settled_by"] = by

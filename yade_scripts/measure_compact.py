@@ -19,9 +19,9 @@ from pathlib import Path  # noqa: E402
 from yade import O, utils  # noqa: E402
 
 import params  # noqa: E402
-from runfolder.manifest import git_commit, load_manifest  # noqa: E402
-from runfolder.files import write_json  # noqa: E402
 from disintegration.config import find_state_file  # noqa: E402
+from runfolder.files import write_json  # noqa: E402
+from runfolder.manifest import git_commit, load_manifest  # noqa: E402
 from yade_scripts.bridge import sphere_ids, tablet_porosity  # noqa: E402
 
 utils.readParamsFromTable(noTableOk=True, run="")
@@ -31,7 +31,10 @@ run = Path(table.run)
 man_path = run / "manifest.json"
 state = find_state_file(run) if run.is_dir() else None
 if not man_path.exists() or state is None:
-    print(f"ERROR: run = {str(run)!r}: not a finished compaction run folder (needs manifest.json and state.*)", file=sys.stderr)
+    print(
+        f"ERROR: run = {str(run)!r}: not a finished compaction run folder (needs manifest.json and state.*)",
+        file=sys.stderr,
+    )
     sys.exit(2)
 man = load_manifest(run, required=True)
 p = man["parameters"]

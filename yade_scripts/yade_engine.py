@@ -37,7 +37,9 @@ def build_engines(damping: float, contact_detection) -> None:
     """The disintegration's engines: Luding contacts, local ``damping``, no gravity."""
     O.engines = [
         ForceResetter(),
-        InsertionSortCollider([Bo1_Sphere_Aabb(aabbEnlargeFactor=contact_detection.aabb_enlarge_factor)], label="collider"),
+        InsertionSortCollider(
+            [Bo1_Sphere_Aabb(aabbEnlargeFactor=contact_detection.aabb_enlarge_factor)], label="collider"
+        ),
         InteractionLoop(
             [Ig2_Sphere_Sphere_ScGeom(interactionDetectionFactor=contact_detection.interaction_detection_factor)],
             [Ip2_LudingMat_LudingMat_LudingPhys()],
@@ -145,4 +147,7 @@ class YadeEngine:
 
     def export_vtk(self, stem):
         vtk = export.VTKExporter(str(stem))
-        vtk.exportSpheres(ids=[int(i) for i in self.ids], what=dict(radius="b.shape.radius", velocity="b.state.vel", material="b.material.id"))
+        vtk.exportSpheres(
+            ids=[int(i) for i in self.ids],
+            what=dict(radius="b.shape.radius", velocity="b.state.vel", material="b.material.id"),
+        )
