@@ -299,7 +299,8 @@ def ps_ratio_vs_depth(depth: dict, out, window=2e-4) -> Path:
 
 
 def ps_ratio_vs_height(pores: pd.DataFrame, slabs: pd.DataFrame, out, small_pore=30e-6) -> Path:
-    """PS/PS0 of the matched pores below ``small_pore`` against height, one panel per time, front as a black line (Fig. 5.13)."""
+    """PS/PS0 of the matched pores below ``small_pore`` against height, one panel per time,
+    front as a black line (Fig. 5.13)."""
     plt = _plt()
     times = sorted(pores["time_s"].unique()) if len(pores) else []
     fig, axes = plt.subplots(1, max(len(times), 1), figsize=(5.5 * max(len(times), 1), 4), squeeze=False)

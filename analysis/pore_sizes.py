@@ -1,4 +1,5 @@
-"""Pore sizes from the triangulation cells: distributions, the front split, pores followed in time (Fig. 5.9, 5.12, 5.13, 6.10b).
+"""Pore sizes from the triangulation cells: distributions, the front split, pores followed in time
+(Fig. 5.9, 5.12, 5.13, 6.10b).
 
 A *pore* is a cell of the regular triangulation of the particle centres (YADE's
 PFV engine, section 5.2.3): its size is the inscribed radius, its position the

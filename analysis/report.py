@@ -222,7 +222,10 @@ def run_figures(run, analysis, out_dir=None, skip=()) -> list[tuple[str, Path, s
         (
             "porosity_force",
             "Porosity and force",
-            "Voxel porosity of the tablet and the wetted volume (driver), central-cuboid porosity at the snapshots, interparticle force (Fig. 5.8).",
+            (
+                "Voxel porosity of the tablet and the wetted volume (driver), central-cuboid porosity "
+                "at the snapshots, interparticle force (Fig. 5.8)."
+            ),
             True,
             lambda p: figures.porosity_and_force({name: ts}, p, {name: analysis.cuboid_porosity}),
         ),
@@ -264,14 +267,20 @@ def run_figures(run, analysis, out_dir=None, skip=()) -> list[tuple[str, Path, s
         (
             "psd",
             "Pore-size distributions",
-            "Inscribed radii of the triangulation cells (< 100 um) at t = 0, half-way to and at maximum swelling (Fig. 5.9).",
+            (
+                "Inscribed radii of the triangulation cells (< 100 um) at t = 0, half-way to and at maximum swelling "
+                "(Fig. 5.9)."
+            ),
             len(analysis.psd) > 0,
             lambda p: figures.pore_size_distributions({name: analysis.psd}, p),
         ),
         (
             "maps",
             "Cumulative porosity maps",
-            f"Void fraction of every voxel column of the central cuboid along x, y, z; voxel {voxel_um:g} um (Fig. 5.10/5.11).",
+            (
+                "Void fraction of every voxel column of the central cuboid along x, y, z; "
+                f"voxel {voxel_um:g} um (Fig. 5.10/5.11)."
+            ),
             bool(analysis.maps),
             lambda p: figures.porosity_maps(analysis.maps, p, times),
         ),
@@ -393,7 +402,8 @@ def build_report(run_dirs, out=None, options: AnalysisOptions = AnalysisOptions(
             "Key numbers",
             key_numbers_table({r.name: summaries[r.name]}),
             note_html(
-                "Initial porosity from the manifest (else the first tablet voxel porosity); T*_max = t_max D / H0^2 at the maximum "
+                "Initial porosity from the manifest (else the first tablet voxel porosity); "
+                "T*_max = t_max D / H0^2 at the maximum "
                 "front-face swelling; time to 50 % released interpolated between updates ('never' if not reached); "
                 "PS/PS0: mean size of the pores up to 0.2 mm behind the front, matched to t = 0 by position."
             ),

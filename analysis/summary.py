@@ -11,7 +11,8 @@ key                        meaning
 ``eps0``                   initial porosity [-]: manifest ``results.eps0``, else the first finite
                            ``porosity_voxel_tablet``, else the compaction run's ``porosity_voxel_final``
 ``h0_m``                   initial thickness [m] (manifest, else first ``tablet_height_m``)
-``t_max_s``                time of maximum front-face swelling [s] (:func:`measures.curves.swelling_maximum`, the run's ``stop_rel_tol``)
+``t_max_s``                time of maximum front-face swelling [s] (:func:`measures.curves.swelling_maximum`,
+                           the run's ``stop_rel_tol``)
 ``t_star_max``             ``T*`` at that time (Eq. 5.14, the ``t_star`` column)
 ``swelling_max_m``         maximum swelling [m]
 ``time_to_50pct_released_s`` first time the released fraction reaches 0.5, linearly interpolated

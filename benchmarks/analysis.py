@@ -2,7 +2,7 @@
 
 ``make bench-analysis`` (``python -m benchmarks.analysis``):
 
-1. builds a synthetic disintegration run at thesis scale (``tests/synthetic_run.py``: ~11,000
+1. builds a synthetic disintegration run at thesis scale (``testdata/synthetic_run.py``: ~11,000
    spheres of mean radius 38 um, jittered FCC, in a cylinder of radius 1 mm and height 1 mm;
    Delaunay cells; 5 snapshots), runs the full analysis (:func:`analysis.run_analysis.analyse_run`:
    cuboid voxel image, maps and profiles at every snapshot, PSDs, pore matching, fragments) and then
@@ -157,13 +157,18 @@ def bench_markdown(df: pd.DataFrame) -> str:
             "`docs/validation/analysis_bench.csv` and `voxel_convergence.csv`.",
             "",
             f"Benchmark: a synthetic thesis-scale run ({rep.particles:,} spheres, mean radius 38 um, jittered FCC in a",
-            f"cylinder of radius 1 mm and height 1 mm; {rep.cells_per_snapshot:,} Delaunay cells per snapshot; {rep.snapshots} snapshots).",
-            f"At the default voxel size ({rep.voxel_size_um:g} um, {rep.cuboid_voxels:,} voxels per cuboid image) the full analysis",
+            f"cylinder of radius 1 mm and height 1 mm; {rep.cells_per_snapshot:,} Delaunay cells per snapshot; "
+            f"{rep.snapshots} snapshots).",
+            f"At the default voxel size ({rep.voxel_size_um:g} um, {rep.cuboid_voxels:,} voxels per cuboid image) "
+            "the full analysis",
             "(`analyse_run`: voxel image, maps and z profile at every snapshot, PSDs, pore matching, fragments) took",
-            f"{ana.wall_s:.0f} s ({ana.wall_s / ana.snapshots:.0f} s per snapshot), and the whole report (analysis again, 14 figures, HTML)",
+            f"{ana.wall_s:.0f} s ({ana.wall_s / ana.snapshots:.0f} s per snapshot), and the whole report (analysis "
+            "again, 14 figures, HTML)",
             f"{rep.wall_s:.0f} s; peak resident memory",
-            f"{df['peak_rss_MB'].max():.0f} MB (tracemalloc peak of Python/numpy allocations {df['peak_traced_MB'].max():.0f} MB).",
-            "Targets: under 5 minutes and 4 GB. Measured on the 2-core development machine at a 1-minute load average of",
+            f"{df['peak_rss_MB'].max():.0f} MB (tracemalloc peak of Python/numpy allocations "
+            f"{df['peak_traced_MB'].max():.0f} MB).",
+            "Targets: under 5 minutes and 4 GB. Measured on the 2-core development machine at a 1-minute load "
+            "average of",
             f"{rep.load_avg_1min:g} (other jobs running), so the wall times are upper bounds.",
             "",
         ]
@@ -187,12 +192,14 @@ def convergence_markdown(table: pd.DataFrame) -> str:
     ]
     for _, r in table.iterrows():
         lines.append(
-            f"| {r.packing} | {r.cuboid_um} | {r.voxel_size_m * 1e6:g} | {r.voxels:,} | {100 * r.porosity:.2f} | {r.diff_to_finest_pp:+.2f} | {r.seconds:.1f} |"
+            f"| {r.packing} | {r.cuboid_um} | {r.voxel_size_m * 1e6:g} | {r.voxels:,} | {100 * r.porosity:.2f} | "
+            f"{r.diff_to_finest_pp:+.2f} | {r.seconds:.1f} |"
         )
     lines += [
         "",
         "Coarsest converged size per packing: " + "; ".join(f"{k}: {v * 1e6:g} um" for k, v in choice.items()) + ".",
-        f"Rule's choice: **{default * 1e6:g} um**; `measures.voxels.DEFAULT_VOXEL_SIZE` = {voxels.DEFAULT_VOXEL_SIZE * 1e6:g} um"
+        f"Rule's choice: **{default * 1e6:g} um**; `measures.voxels.DEFAULT_VOXEL_SIZE` = "
+        f"{voxels.DEFAULT_VOXEL_SIZE * 1e6:g} um"
         + (
             " (agrees)."
             if abs(default - voxels.DEFAULT_VOXEL_SIZE) < 1e-12
@@ -224,9 +231,9 @@ def main(argv=None) -> int:
     rep = df.iloc[-1]
     ok_t, ok_m = df["wall_s"].iloc[1:].max() < 300, df["peak_rss_MB"].max() < 4096
     print(
-        f"\nfull report of a {rep.particles}-particle thesis-scale run ({rep.snapshots} snapshots, {rep.cuboid_voxels:,} voxels per cuboid at "
-        f"{rep.voxel_size_um:g} um): {rep.wall_s:.0f} s, peak RSS {df['peak_rss_MB'].max():.0f} MB "
-        f"-> {'within' if ok_t and ok_m else 'OUTSIDE'} the 5 min / 4 GB targets",
+        f"\nfull report of a {rep.particles}-particle thesis-scale run ({rep.snapshots} snapshots, "
+        f"{rep.cuboid_voxels:,} voxels per cuboid at {rep.voxel_size_um:g} um): {rep.wall_s:.0f} s, peak RSS "
+        f"{df['peak_rss_MB'].max():.0f} MB -> {'within' if ok_t and ok_m else 'OUTSIDE'} the 5 min / 4 GB targets",
         flush=True,
     )
     conv_csv = VALIDATION / "voxel_convergence.csv"

@@ -69,7 +69,8 @@ def run(workdir: Path, n_particles: int, rerun: bool = False) -> pd.DataFrame:
         if man is not None:
             reused["thesis"] = man
             print(
-                f"thesis schedule: reusing the finished run in {workdir / 'thesis'} (commit {man['git_commit'][:12]}, same parameters)"
+                f"thesis schedule: reusing the finished run in {workdir / 'thesis'} (commit {man['git_commit'][:12]}, "
+                "same parameters)"
             )
     with ThreadPoolExecutor(max_workers=2) as pool:
         futures = {
@@ -132,10 +133,12 @@ def main(argv=None) -> int:
         f"final voxel porosity: default - thesis = {d.final_porosity_pct - t.final_porosity_pct:+.2f} percentage points"
     )
     print(
-        f"in the die after unloading: default - thesis = {d.in_die_porosity_pct - t.in_die_porosity_pct:+.2f} percentage points"
+        f"in the die after unloading: default - thesis = {d.in_die_porosity_pct - t.in_die_porosity_pct:+.2f} "
+        "percentage points"
     )
     print(
-        f"({args.particles} PH101 spheres, die radius {PACKING['die_radius'] * 1e3} mm, voxel box shrunk by 0.5 D50; runs in {args.workdir})"
+        f"({args.particles} PH101 spheres, die radius {PACKING['die_radius'] * 1e3} mm, voxel box shrunk by 0.5 D50; "
+        f"runs in {args.workdir})"
     )
     return 0
 

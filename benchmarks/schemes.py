@@ -55,7 +55,8 @@ SCHEMES = {
     "quasistatic_half_step": {k: DEFAULTS[k] / 2 for k in STEP_BOUNDS},
     "quasistatic_half_tol": {"relax_tol": DEFAULTS["relax_tol"] / 2},
     "quasistatic_double_step": {k: DEFAULTS[k] * 2 for k in STEP_BOUNDS},  # extra row: what coarser bounds do
-    # extra rows: the time step before (dt_safety 0.3), and equal numerical masses (relax_mass option) with its own half-step check
+    # extra rows: the time step before (dt_safety 0.3), and equal numerical masses (relax_mass option) with its own
+    # half-step check
     "quasistatic_dt_safety_0.3": {"dt_safety": 0.3},
     "quasistatic_equal_mass": {"relax_mass": "equal"},
     "quasistatic_equal_mass_half_step": {"relax_mass": "equal", **{k: DEFAULTS[k] / 2 for k in STEP_BOUNDS}},
@@ -126,7 +127,8 @@ def _same_parameters(out: Path, p: dict) -> bool:
 
 
 def current_revision(out: Path, p: dict) -> bool:
-    """Whether every segment of the run in ``out`` (finished, or its newest checkpoint) used the current scheme revision."""
+    """Whether every segment of the run in ``out`` (finished, or its newest checkpoint) used the current scheme
+    revision."""
     want = [SCHEME_REVISION[p.get("scheme", DEFAULTS["scheme"])]]
     if (out / "manifest.json").exists():
         res = load_manifest(out, required=True).get("results", {})
@@ -209,7 +211,8 @@ def main(argv=None) -> int:
     print(df.to_string(index=False))
     d = df.set_index("scheme")
     print(
-        f"\nDEM steps realtime_1e5 / quasistatic = {d.loc['realtime_1e5', 'dem_steps'] / d.loc['quasistatic', 'dem_steps']:.0f}x"
+        "\nDEM steps realtime_1e5 / quasistatic = "
+        f"{d.loc['realtime_1e5', 'dem_steps'] / d.loc['quasistatic', 'dem_steps']:.0f}x"
     )
     print(f"({args.particles} PH101 spheres, window {args.window} s; runs in {args.workdir})")
     return 0

@@ -82,7 +82,8 @@ def load_targets(spec: str, only: list[str] | None = None) -> pd.DataFrame:
         for col in ("formulation", "pressure_Pa", "porosity"):
             if col not in df:
                 raise SystemExit(
-                    f"error: --targets {spec}: needs a column {col!r} (or pressure_MPa / porosity_pct); has {list(df.columns)}"
+                    f"error: --targets {spec}: needs a column {col!r} (or pressure_MPa / porosity_pct); has "
+                    f"{list(df.columns)}"
                 )
         bad = sorted(set(df.formulation) - set(forms))
         if bad:
@@ -325,7 +326,9 @@ def run(args) -> dict:
             ref_row = ref[ref.set_id == cand.set_id].iloc[0]
             offset = ref_row.eps - cand.eps
             cal.log(
-                f"reference {it}: {cand.set_id}: scale difference per point {np.round(100 * offset, 2).tolist()} pp; misfit at scale {args.reference_scale:g}: {porosity_misfit(ref_row.eps, targets)['rms_pp']:.2f} pp rms"
+                f"reference {it}: {cand.set_id}: scale difference per point {np.round(100 * offset, 2).tolist()} pp; "
+                f"misfit at scale {args.reference_scale:g}: "
+                f"{porosity_misfit(ref_row.eps, targets)['rms_pp']:.2f} pp rms"
             )
             if it == args.reference_iterations:
                 break
@@ -398,7 +401,8 @@ def report(cal: Calibration, offset=None) -> dict:
     write_text(cal.out / "luding_calibrated.toml", params_snippet(result, cal.out))
     plot(cal, sets, cal.out / "surface.png")
     cal.log(
-        f"best set {best.set_id} at scale {final_scale:g}: rms {best.rms_pp:.2f} pp, max {best.max_abs_pp:.2f} pp; values {values}",
+        f"best set {best.set_id} at scale {final_scale:g}: rms {best.rms_pp:.2f} pp, max {best.max_abs_pp:.2f} pp; "
+        f"values {values}",
         1.0,
     )
     return result
@@ -409,7 +413,11 @@ def params_snippet(result: dict, out: Path) -> str:
     thesis = params.load_dem().luding
     v = result["best"]["values"]
     k1 = v.get("k1", thesis.k1)
-    src = f"campaigns.calibrate porosity, {out.name}, set {result['best']['set_id']} (objective: summed squared in-tablet porosity misfit over {', '.join(t['formulation'] for t in result['targets'])}; Table 5.3 pressures, Table 5.8 porosities)"
+    src = (
+        f"campaigns.calibrate porosity, {out.name}, set {result['best']['set_id']} (objective: summed squared "
+        f"in-tablet porosity misfit over {', '.join(t['formulation'] for t in result['targets'])}; "
+        "Table 5.3 pressures, Table 5.8 porosities)"
+    )
     vals = {
         "k1": (k1, "N/m"),
         "kp": (v.get("kp_over_k1", thesis.kp / thesis.k1) * k1, "N/m"),
@@ -430,7 +438,8 @@ def params_snippet(result: dict, out: Path) -> str:
         for key, (val, unit) in vals.items():
             fitted = key in ("k1", "kp") and ("k1" in v or "kp_over_k1" in v) or key in v
             lines.append(
-                f'{key} = {{ value = {val:.6g}, unit = "{unit}", source = "{src if fitted else "thesis value kept (Table 5.5 / Appendix A.2)"}" }}'
+                f'{key} = {{ value = {val:.6g}, unit = "{unit}", source = '
+                f'"{src if fitted else "thesis value kept (Table 5.5 / Appendix A.2)"}" }}'
             )
         lines.append("")
     return "\n".join(lines)
@@ -537,7 +546,8 @@ def parse(argv=None):
         "--base",
         type=_json_object,
         default={},
-        help='other compact.py parameters for every run, as JSON (e.g. \'{"n_particles": {"PH101": 200}, "die_radius": 2.5e-4}\')',
+        help='other compact.py parameters for every run, as JSON (e.g. \'{"n_particles": {"PH101": 200}, '
+        '"die_radius": 2.5e-4}\')',
     )
     ap.add_argument("--out", type=Path, default=PROJECT_ROOT / "runs" / "calibration_porosity")
     a = ap.parse_args(argv)

@@ -10,7 +10,8 @@
    report computes it at t = 0, from the reference surface), 11.0 % in the
    core (a 0.35-diameter square, +-30 um about the mid-plane), against 13.5,
    13.9 and 12.4 % for the 3,816-sphere validation compact of the same
-   formulation (measured on the compaction snapshots, 3 um voxels).  Pressing harder to bring the box reading to 15 % (295 MPa:
+   formulation (measured on the compaction snapshots, 3 um voxels).  Pressing
+   harder to bring the box reading to 15 % (295 MPa:
    15.1 %) leaves the core at 4.5 %, far denser than the thesis's tablet, so
    the demo keeps the thesis's pressure and reports the cuboid value too.
    (The issue asked for a few thousand particles.  A 2,000-sphere version of
@@ -109,13 +110,15 @@ def run(out: Path, threads: int = 1) -> dict:
         "report": str(report),
     }
     print(
-        f"\n{summary['formulation']}: {summary['particles']} particles, compact porosity {100 * summary['porosity_voxel_compact']:.1f} % "
-        f"in the thesis's voxel box, {100 * r['eps0']:.1f} % inside the tablet (the front's eps0), {100 * eps_cuboid:.1f} % in the "
-        "thesis's central cuboid (a tablet this thin is mostly surface), "
+        f"\n{summary['formulation']}: {summary['particles']} particles, compact porosity "
+        f"{100 * summary['porosity_voxel_compact']:.1f} % in the thesis's voxel box, {100 * r['eps0']:.1f} % inside "
+        f"the tablet (the front's eps0), {100 * eps_cuboid:.1f} % in the thesis's central cuboid (a tablet this thin "
+        "is mostly surface), "
         + (
             f"swelling maximum at t = {r['t_max_s']:.2f} s (T*_max = {r['t_star_max']:.4f})"
             if r["stop_reason"] == "swelling maximum passed"
-            else f"swelling still rising at the end time {r['t_max_s']:.2f} s (T* = {r['t_star_max']:.4f}; T*_max not reached)"
+            else f"swelling still rising at the end time {r['t_max_s']:.2f} s (T* = {r['t_star_max']:.4f}; T*_max not "
+            "reached)"
         )
         + f", released {100 * r['released_fraction_final']:.1f} %\nfiles: {comp_dir}, {dis_dir}\nreport: {report}"
     )
@@ -129,7 +132,9 @@ def main(argv=None) -> int:
         "--threads",
         type=int,
         default=1,
-        help="OpenMP threads per YADE process (default 1: a second thread gave only 1.15x on 3,456 spheres, and with the other core busy the demo disintegration ran 5.6x slower on 2 threads than on 1: 488 s against 87 s to t = 1.04 s)",
+        help="OpenMP threads per YADE process (default 1: a second thread gave only 1.15x on 3,456 spheres, and "
+        "with the other core busy the demo disintegration ran 5.6x slower on 2 threads than on 1: 488 s against "
+        "87 s to t = 1.04 s)",
     )
     args = ap.parse_args(argv)
     run(args.out, args.threads)

@@ -241,7 +241,8 @@ def main(argv=None) -> int:
         print("\nLiquid front in PH101 tablets (L at t = 10 s):")
         print(res["fronts"].to_string(index=False))
     print(
-        f"\nwrote {args.out}/: single_particle_swelling.{{csv,png}}, liquid_front.{{csv,png}}, *_summary.csv, manifest.json"
+        f"\nwrote {args.out}/: single_particle_swelling.{{csv,png}}, liquid_front.{{csv,png}}, *_summary.csv, "
+        "manifest.json"
     )
     return 0
 

@@ -42,7 +42,8 @@ def write_section(name: str, markdown: str) -> Path:
 def assemble() -> Path:
     """Concatenate the sections present into ``docs/validation.md`` (in pipeline order)."""
     parts = [
-        "# Validation against the thesis\n\nEvery number below was computed by the command named in its section; nothing is typed in by hand.\nSections missing here have not been generated yet.\n"
+        "# Validation against the thesis\n\nEvery number below was computed by the command named in its section; "
+        "nothing is typed in by hand.\nSections missing here have not been generated yet.\n"
     ]
     names = [n for n in ORDER if (SECTIONS / f"{n}.md").exists()]
     names += sorted(p.stem for p in SECTIONS.glob("*.md") if p.stem not in ORDER)

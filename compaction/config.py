@@ -50,11 +50,11 @@ STATE_FORMATS = (".xml", ".xml.bz2", ".yade.gz", ".yade")
 SOURCE = "readParamsFromTable / yade-batch table"
 
 
-N, I, C, F, V = "number", "integer", "choice", "flag", "value"
+N, INT, C, F, V = "number", "integer", "choice", "flag", "value"
 PARAMETERS = Declaration(
     formulation=Param("PH101_e15", V, doc="formulation of params/formulations.toml (Table 5.3)"),
     out=Param("", V, doc="run folder (default runs/compact_<formulation>)"),
-    seed=Param(1, I, 0, 2**32 - 1, doc="seed of the loose fill"),
+    seed=Param(1, INT, 0, 2**32 - 1, doc="seed of the loose fill"),
     schedule=Param("fast", C, choices=SCHEDULES, doc="the fast default schedule, or the Appendix A.2 schedule"),
     scale=Param(
         1.0, N, 0.0, 1.0, lo_open=True, doc="particle count relative to the thesis's (the die area scales with it)"
@@ -101,20 +101,20 @@ PARAMETERS = Declaration(
     dt_safety=Param(0.3, N, 0.0, 1.0, lo_open=True, doc="DEM step as a fraction of the stable step"),
     damping=Param(None, N, 0.0, 1.0, hi_open=True, doc="local damping of the pressing (default: Table 5.5)"),
     fill_solid_fraction=Param(0.30, N, 0.05, 0.37, doc="solid fraction of the loose fill"),
-    settling_steps=Param(None, I, 0, 1e9, doc="gravity settling steps (default: the thesis schedule's, else 0)"),
+    settling_steps=Param(None, INT, 0, 1e9, doc="gravity settling steps (default: the thesis schedule's, else 0)"),
     relax_tol=Param(
         0.01, N, 0.0, 1.0, lo_open=True, doc="the relaxation after ejection ends below this unbalanced force"
     ),
-    relax_max_steps=Param(200000, I, 0, 1e8, doc="DEM steps of the relaxation after ejection at most"),
+    relax_max_steps=Param(200000, INT, 0, 1e8, doc="DEM steps of the relaxation after ejection at most"),
     relax_damping=Param(0.5, N, 0.0, 1.0, hi_open=True, doc="local damping of the relaxation after ejection"),
     relax_ke_fraction=Param(
         1e-3, N, 0.0, 1.0, lo_open=True, doc="... and once the kinetic energy is below this share of its peak"
     ),
-    check_every=Param(50, I, 1, 1e6, doc="DEM steps between controller checks"),
-    record_every=Param(500, I, 1, 1e8, doc="DEM steps between rows of compaction.csv (a multiple of check_every)"),
-    curve_voxel_resolution=Param(60, I, 0, 2000, doc="voxelPorosity resolution of the curve rows (0: off)"),
+    check_every=Param(50, INT, 1, 1e6, doc="DEM steps between controller checks"),
+    record_every=Param(500, INT, 1, 1e8, doc="DEM steps between rows of compaction.csv (a multiple of check_every)"),
+    curve_voxel_resolution=Param(60, INT, 0, 2000, doc="voxelPorosity resolution of the curve rows (0: off)"),
     voxel_resolution=Param(
-        None, I, 50, 2000, doc="voxelPorosity resolution of the final porosity (default: params/dem.toml)"
+        None, INT, 50, 2000, doc="voxelPorosity resolution of the final porosity (default: params/dem.toml)"
     ),
     voxel_box_shrink_d50=Param(
         None, N, 0.0, 10.0, doc="voxel box shrink per face, in main-material D50 (default: params/dem.toml)"
@@ -128,7 +128,7 @@ PARAMETERS = Declaration(
         0.005, N, 0.0, 0.5, doc="share of the target pressure below which the punches close fast"
     ),
     unload_force_fraction=Param(1e-3, N, 0.0, 0.1, doc="unloading ends below this share of the peak punch force"),
-    threads=Param(1, I, 1, 64, doc="threads YADE runs on (fixed at start-up: yade -j)"),
+    threads=Param(1, INT, 1, 64, doc="threads YADE runs on (fixed at start-up: yade -j)"),
     state_format=Param(".xml", C, choices=STATE_FORMATS, doc="format of the saved state"),
     n_particles=Param(None, V, doc="particle count per material (default: the Appendix A.2 rule times scale)"),
     k1=Param(
@@ -319,9 +319,11 @@ def _validate(raw: dict) -> CompactionConfig:
         _err(
             "load_speed",
             cfg.load_speed,
-            f"a combination with I = 2 v / H * d * sqrt(rho * density_scale / p) <= max_inertial_number = {cfg.max_inertial_number} "
+            "a combination with I = 2 v / H * d * sqrt(rho * density_scale / p) "
+            f"<= max_inertial_number = {cfg.max_inertial_number} "
             f"(H = solid height {1e3 * h_s:.3f} mm / {BED_SOLID_FRACTION}, p = {P_FRACTION:g} of the per-punch target)",
-            f"inertial number {i_pred:.3g} too large (density_scale = {cfg.density_scale:g}); lower load_speed or density_scale",
+            f"inertial number {i_pred:.3g} too large (density_scale = {cfg.density_scale:g}); "
+            "lower load_speed or density_scale",
         )
     return cfg
 
@@ -346,7 +348,8 @@ def luding_set(record, k1=None, kp=None, phi_f=None, kc_over_k1=None) -> dict:
 BED_SOLID_FRACTION = 0.6
 """Solid fraction assumed for the bed in the inertial-number prediction (early loading)."""
 P_FRACTION = 0.1
-"""Share of the per-punch target pressure at which the inertial number is predicted (its largest value while loading)."""
+"""Share of the per-punch target pressure at which the inertial number is predicted
+(its largest value while loading)."""
 
 
 def _mix(formulation: str) -> tuple[float, float]:

@@ -119,7 +119,8 @@ RATTLER_SHARE = 0.01
 
 
 def bulk_kinetic_energy(masses, velocities, rattler_share: float = RATTLER_SHARE) -> float:
-    """Translational kinetic energy [J] of a tablet's bulk motion: relative to its centre of mass, without its fastest spheres.
+    """Translational kinetic energy [J] of a tablet's bulk motion: relative to its centre of mass,
+    without its fastest spheres.
 
     A free tablet's relaxation has to damp its internal motion (e.g. radial breathing).  Two kinds of
     motion that local damping does not slow are left out: the rigid translation of the whole tablet

@@ -201,7 +201,8 @@ def parse_space(text: str) -> tuple[list[Dimension], dict]:
 
 
 def full_factorial(dims, levels: int) -> np.ndarray:
-    """All combinations of ``levels`` equally spaced levels (in the scaled space) per dimension: (levels^d, d) in [0, 1]."""
+    """All combinations of ``levels`` equally spaced levels (in the scaled space) per dimension:
+    (levels^d, d) in [0, 1]."""
     if levels < 2:
         raise ValueError(f"levels must be >= 2, got {levels}")
     axes = [np.linspace(0.0, 1.0, levels)] * len(dims)
@@ -254,7 +255,8 @@ class ResponseSurface:
 
 
 def local_weights(u, centre, bandwidth: float = 0.35, floor: float = 0.02) -> np.ndarray:
-    """Gaussian weights ``exp(-|u - centre|^2 / (2 h^2))`` (at least ``floor``) of scaled parameter sets around ``centre``."""
+    """Gaussian weights ``exp(-|u - centre|^2 / (2 h^2))`` (at least ``floor``) of scaled parameter sets
+    around ``centre``."""
     u = np.atleast_2d(np.asarray(u, float))
     d2 = np.sum((u - np.asarray(centre, float)) ** 2, axis=1)
     return np.maximum(np.exp(-d2 / (2.0 * bandwidth**2)), floor)

@@ -150,7 +150,7 @@ quasistatic 3: the relaxation also ends when the mean residual force is
 below ``relax_tol`` times the force floor (``relax_force_floor``).
 """
 
-N, I, C, F, V = "number", "integer", "choice", "flag", "value"
+N, INT, C, F, V = "number", "integer", "choice", "flag", "value"
 PARAMETERS = Declaration(
     state=Param("runs/compact_PH101_e15", V, doc="compaction run folder to reload (manifest.json and a state file)"),
     out=Param("", V, doc="run folder (default: disintegrate_<formulation>_<liquid_mode>_<scheme> beside state)"),
@@ -183,21 +183,21 @@ PARAMETERS = Declaration(
         2.0, N, 0.0, 1e5, unit="s", doc="snapshot every this physical time (0: only first and last)"
     ),
     snapshot_times=Param((), V, unit="s", doc="extra snapshot times"),
-    threads=Param(1, I, 1, 64, doc="threads YADE runs on (fixed at start-up: yade -j)"),
+    threads=Param(1, INT, 1, 64, doc="threads YADE runs on (fixed at start-up: yade -j)"),
     resume=Param(False, F, doc="continue an interrupted run from its newest checkpoint"),
     extend=Param(False, F, doc="continue a finished run from its kept checkpoint"),
     keep_checkpoint=Param(True, F, doc="keep the last checkpoint of a finished run (so that it can be extended)"),
-    checkpoint_every=Param(50, I, 1, 1e6, doc="checkpoint every this many updates"),
-    voxel_resolution=Param(100, I, 50, 1000, doc="voxelPorosity resolution"),
+    checkpoint_every=Param(50, INT, 1, 1e6, doc="checkpoint every this many updates"),
+    voxel_resolution=Param(100, INT, 50, 1000, doc="voxelPorosity resolution"),
     voxel_box_shrink_d50=Param(
         None, N, 0.0, 10.0, doc="voxel box shrink per face, in main-material D50 (default: the compact's)"
     ),
     porosity_box=Param(
         "in_cylinder", C, choices=POROSITY_BOXES, doc="voxel porosity inside the tablet, or in the thesis's box"
     ),
-    porosity_every=Param(1, I, 0, 1e6, doc="voxel porosity every this many updates (0: never)"),
+    porosity_every=Param(1, INT, 0, 1e6, doc="voxel porosity every this many updates (0: never)"),
     cells_every=Param(
-        None, I, 0, 1e6, doc="pore cells every this many updates (default: 1 with the model front, else 5)"
+        None, INT, 0, 1e6, doc="pore cells every this many updates (default: 1 with the model front, else 5)"
     ),
     wetted_porosity=Param(
         "cells", C, choices=WETTED_POROSITY, doc="porosity of the wetted part from the pore cells or voxels"
@@ -218,9 +218,9 @@ PARAMETERS = Declaration(
     dt_max=Param(0.1, N, 0.0, 100.0, lo_open=True, unit="s", doc="macro-step bound: physical time"),
     dt_min=Param(2.5e-4, N, 0.0, 100.0, lo_open=True, unit="s", doc="shortest macro step"),
     relax_tol=Param(0.04, N, 0.0, 1.0, lo_open=True, doc="relaxation ends below this unbalanced force"),
-    relax_min_steps=Param(20, I, 0, 1e7, doc="DEM steps of a relaxation at least"),
-    relax_max_steps=Param(5000, I, 1, 1e8, doc="DEM steps of a relaxation at most"),
-    relax_chunk=Param(25, I, 1, 1e5, doc="DEM steps between the relaxation's convergence tests"),
+    relax_min_steps=Param(20, INT, 0, 1e7, doc="DEM steps of a relaxation at least"),
+    relax_max_steps=Param(5000, INT, 1, 1e8, doc="DEM steps of a relaxation at most"),
+    relax_chunk=Param(25, INT, 1, 1e5, doc="DEM steps between the relaxation's convergence tests"),
     relax_damping=Param(0.5, N, 0.0, 0.99, doc="local damping of the relaxation"),
     relax_force_floor=Param(
         0.1, N, 0.0, 1.0, doc="force floor of the relaxation, relative to the compact's mean contact force"
@@ -228,7 +228,7 @@ PARAMETERS = Declaration(
     relax_mass=Param("scaled", C, choices=RELAX_MASSES, doc="numerical masses of the relaxation"),
     dt_safety=Param(0.45, N, 0.0, 1.0, lo_open=True, doc="DEM step as a fraction of sqrt(m_min / kp)"),
     rt_dt=Param(1e-6, N, 0.0, 1e-3, lo_open=True, unit="s", doc="real-time scheme: DEM step (physical time)"),
-    update_steps=Param(100000, I, 1, 1e9, doc="real-time scheme: DEM steps between radius updates"),
+    update_steps=Param(100000, INT, 1, 1e9, doc="real-time scheme: DEM steps between radius updates"),
     rt_damping=Param(None, N, 0.0, 0.99, doc="real-time scheme: local damping (default: Table 5.5 / 5.7 by front)"),
     rt_density_scale=Param(None, N, 1.0, 1e9, doc="real-time scheme: one density factor instead of 3 / (4 r)"),
     max_speed=Param(
@@ -237,7 +237,8 @@ PARAMETERS = Declaration(
     domain_margin=Param(10.0, N, 0.5, 100.0, doc="domain around the tablet, in tablet sizes"),
     vtk=Param(True, F, doc="write VTK files of the snapshots"),
 )
-"""Every parameter of a disintegration run, declared once (``None`` defaults: taken from ``params/`` or the compaction run)."""
+"""Every parameter of a disintegration run, declared once (``None`` defaults: taken from ``params/``
+or the compaction run)."""
 
 DEFAULTS = PARAMETERS.defaults
 """Defaults of every parameter (what ``readParamsFromTable`` is given)."""
@@ -250,7 +251,8 @@ def _as_dict(self) -> dict:
 
 
 def _halved(self, what: str) -> dict:
-    """Parameters of the convergence checks: ``"step"`` halves every macro-step bound, ``"tol"`` the relaxation tolerance."""
+    """Parameters of the convergence checks: ``"step"`` halves every macro-step bound,
+    ``"tol"`` the relaxation tolerance."""
     d = self.as_dict()
     if what == "step":
         minor = None if self.radius_step_minor is None else self.radius_step_minor / 2
@@ -276,7 +278,8 @@ DisintegrationConfig = make_dataclass(
     namespace={
         "as_dict": _as_dict,
         "halved": _halved,
-        "__doc__": "All inputs of one disintegration run, SI units: :data:`PARAMETERS`, the compact's state file and formulation.",
+        "__doc__": "All inputs of one disintegration run, SI units: :data:`PARAMETERS`, "
+        "the compact's state file and formulation.",
     },
 )
 DisintegrationConfig.__module__ = __name__
@@ -390,7 +393,8 @@ def _validate(raw: dict) -> DisintegrationConfig:
             _err(
                 "voxel_box_shrink_d50",
                 shrink,
-                f"a value below {h_tab / (2 * d50):.3g} for this tablet ({h_tab * 1e6:.0f} um thick, D50 = {d50 * 1e6:.0f} um)",
+                f"a value below {h_tab / (2 * d50):.3g} for this tablet "
+                f"({h_tab * 1e6:.0f} um thick, D50 = {d50 * 1e6:.0f} um)",
                 "the shrunk voxel box would be empty",
             )
     cells_every = p["cells_every"]

@@ -1,4 +1,5 @@
-"""The disintegration loop (thesis 5.2.3, 6.2.2, Appendix A.2.1/A.2.2) against an :class:`~disintegration.engine.Engine`.
+"""The disintegration loop (thesis 5.2.3, 6.2.2, Appendix A.2.1/A.2.2) against an
+:class:`~disintegration.engine.Engine`.
 
 A compact is reloaded by the adapter (``yade_scripts/disintegrate.py``), which hands the scene to
 this loop as an engine.  The liquid enters through the top face; the reference surface is the
@@ -94,12 +95,14 @@ class DisintegrationRun:
         self.finished = (self.out / "manifest.json").exists()
         if self.finished and not (cfg.resume or cfg.extend):
             raise ParameterError(
-                f"out = {cfg.out!r}: a finished run is already there; allowed: a new folder, resume=1 (which then does nothing) "
+                f"out = {cfg.out!r}: a finished run is already there; allowed: a new folder, "
+                "resume=1 (which then does nothing) "
                 "or extend=1 (continue it from its kept checkpoint)"
             )
         if self.finished and cfg.extend and latest_checkpoint(self.out) is None:
             raise ParameterError(
-                f"extend = 1: {self.out} has no kept checkpoint (it finished with keep_checkpoint = 0 or before finished runs kept one); "
+                f"extend = 1: {self.out} has no kept checkpoint "
+                "(it finished with keep_checkpoint = 0 or before finished runs kept one); "
                 "allowed: resume=1 on an unfinished run, or a new run"
             )
 
@@ -147,18 +150,21 @@ class DisintegrationRun:
                     )
             else:
                 self.log(
-                    f"{self.resume_from} predates parameter checks on resume: its parameters are not compared with these"
+                    f"{self.resume_from} predates parameter checks on resume: "
+                    "its parameters are not compared with these"
                 )
             if "mass0_kg" not in self.arrays:
                 commits = ", ".join(self.meta.get("git_commits", [])) or "unknown"
                 raise ParameterError(
-                    f"{self.resume_from} was written before checkpoints kept the physical masses (mass0_kg); resume it with the "
+                    f"{self.resume_from} was written before checkpoints kept the physical masses (mass0_kg); "
+                    "resume it with the "
                     f"commit that started it ({commits}) or start the run again"
                 )
             if self.finished:  # extend = 1: the run is unfinished again until the extension writes its manifest
                 os.replace(out / "manifest.json", out / "manifest.previous.json")
                 self.log(
-                    f"extending the finished run from its kept checkpoint at t = {float(self.meta['front']['time']):.4g} s; "
+                    "extending the finished run from its kept checkpoint "
+                    f"at t = {float(self.meta['front']['time']):.4g} s; "
                     "its manifest is now manifest.previous.json"
                 )
         if self.resume_from:
@@ -214,7 +220,8 @@ class DisintegrationRun:
                 m_num = float(engine.masses().min())
                 engine.set_mass(np.full(self.n, m_num), np.repeat((0.4 * m_num * rad0**2)[:, None], 3, axis=1))
                 log(
-                    f"relax_mass = equal: every sphere integrates with the DEM mass {m_num:.4g} kg and inertia 0.4 m r^2"
+                    f"relax_mass = equal: every sphere integrates with the DEM mass {m_num:.4g} kg "
+                    "and inertia 0.4 m r^2"
                 )
         else:
             self.phys_mass0, self.phys_inertia0 = arrays["mass0_kg"], arrays["inertia0_kg_m2"]
@@ -248,7 +255,9 @@ class DisintegrationRun:
                     arrays["probe_lost_front"].astype(bool),
                     arrays["probe_lost_back"].astype(bool),
                 )
-            else:  # checkpoints before per-probe start heights: every probe referred to the mean start height (the old rule)
+            else:
+                # checkpoints before per-probe start heights: every probe referred to the mean start height
+                # (the old rule)
                 self.probe_z0_front = np.full(len(self.probes_front), self.z_front0)
                 self.probe_z0_back = np.full(len(self.probes_back), self.z_back0)
                 self.probe_lost_front, self.probe_lost_back = (
@@ -256,7 +265,8 @@ class DisintegrationRun:
                     np.zeros(len(self.probes_back), bool),
                 )
                 log(
-                    "checkpoint without per-probe start heights: probe displacements refer to the mean start height (mean-height rule)"
+                    "checkpoint without per-probe start heights: "
+                    "probe displacements refer to the mean start height (mean-height rule)"
                 )
         else:
             self.swell.f_w = available_surface_fraction(pos, rad, pairs, points, thesis_rules=cfg.fw_thesis_rules)
@@ -282,13 +292,17 @@ class DisintegrationRun:
             )
         if engine.threads != cfg.threads:
             log(
-                f"WARNING: threads = {cfg.threads} requested but the engine runs {engine.threads} thread(s); YADE fixes it at "
+                f"WARNING: threads = {cfg.threads} requested but the engine runs {engine.threads} thread(s); "
+                "YADE fixes it at "
                 "start-up: yade -j N, yade-batch --job-threads N or a !OMP_NUM_THREADS column"
             )
         log(
             f"disintegration {cfg.formulation}: {self.n} spheres, scheme {cfg.scheme}, front {cfg.liquid_mode}"
             + (f" (z = {cfg.z:.4g}, {cfg.z_source})" if cfg.liquid_mode == "model" else "")
-            + f", eps0 = {100 * self.eps0:.2f} %, H0 = {self.h0 * 1e6:.0f} um, dt = {engine.dt:.3g} s, f_w mean {self.swell.f_w.mean():.3f}"
+            + (
+                f", eps0 = {100 * self.eps0:.2f} %, H0 = {self.h0 * 1e6:.0f} um, dt = {engine.dt:.3g} s, "
+                f"f_w mean {self.swell.f_w.mean():.3f}"
+            )
         )
 
         # ------------------------------------------------------------------ front, stop rule, counters
@@ -302,7 +316,8 @@ class DisintegrationRun:
             )
         self.pore_state = FrontPoreState(self.h0, self.rules)
         is_main = self.mat_index == self.material_names.index(main_mat)
-        # macro-step bound of each particle's relative radius change: radius_step for the main material, radius_step_minor for the others
+        # macro-step bound of each particle's relative radius change: radius_step for the main material,
+        # radius_step_minor for the others
         minor = cfg.radius_step if cfg.radius_step_minor is None else cfg.radius_step_minor
         self.radius_step = np.where(is_main, cfg.radius_step, minor)
         # at least one swelling time of a median particle of the main material after the maximum (None: computed)
@@ -315,7 +330,8 @@ class DisintegrationRun:
         self.stop_what = "swelling" if cfg.stop_measure == "front_face" else "thickness"
         if cfg.stop == "max":
             log(
-                f"stop: once the front is through and t >= max({1 + cfg.stop_hold:g} t_max, t_max + {self.stop_min_hold:.3g} s), t_max of the "
+                f"stop: once the front is through and t >= max({1 + cfg.stop_hold:g} t_max, "
+                f"t_max + {self.stop_min_hold:.3g} s), t_max of the "
                 f"{'front-face swelling' if cfg.stop_measure == 'front_face' else 'two-face thickness'}"
             )
         self.rows: list[dict] = []
@@ -343,10 +359,12 @@ class DisintegrationRun:
             self.commits[:0] = [c for c in meta.get("git_commits", []) if c != self.start_commit]
             self.revisions[:0] = meta.get("scheme_revisions", [1])  # checkpoints before revisions were recorded: 1
             log(
-                f"resumed from {self.resume_from.name} at t = {self.front.time:.4g} s (update {self.counters['update']}, {len(self.rows)} rows)"
+                f"resumed from {self.resume_from.name} at t = {self.front.time:.4g} s "
+                f"(update {self.counters['update']}, {len(self.rows)} rows)"
             )
         self.swell_time_s = float(np.median(r0)) ** 2 / self.d_main  # one swelling time of a median particle [s]
-        # the model front's arrival at the bottom is re-estimated every update from its current rate, then frozen once there
+        # the model front's arrival at the bottom is re-estimated every update from its current rate,
+        # then frozen once there
         self.t_front_bottom = self.front.law.time_to_depth(self.h0) if cfg.liquid_mode == "power_law" else math.nan
         self.t_expected = self._expected_end(self.t_front_bottom)
 
@@ -389,7 +407,8 @@ class DisintegrationRun:
         return eps, porosity_inside_cylinder(eps, box_outside_fraction(start, end, *cylinder))
 
     def _pore_cells(self, pos, rad, in_tab):
-        """Pore cells of the connected tablet (liquid/cells.py) whose centre lies within its particle centres' extent (thesis filter)."""
+        """Pore cells of the connected tablet (liquid/cells.py) whose centre lies within its
+        particle centres' extent (thesis filter)."""
         cells = triangulate(pos[in_tab], rad[in_tab])
         c = cells.centre
         inside = np.all((c >= pos[in_tab].min(axis=0)) & (c <= pos[in_tab].max(axis=0)), axis=1)
@@ -517,7 +536,8 @@ class DisintegrationRun:
             free = np.bincount(np.asarray(pairs, dtype=np.int64).ravel(), minlength=self.n) == 0
             if np.any(out & ~free):
                 raise InvalidSimulation(
-                    f"{int((out & ~free).sum())} particle(s) in contact left the domain (domain_margin = {cfg.domain_margin} tablet sizes)"
+                    f"{int((out & ~free).sum())} particle(s) in contact left the domain "
+                    f"(domain_margin = {cfg.domain_margin} tablet sizes)"
                 )
             for k in np.flatnonzero(out):
                 if self.engine.freeze(int(k)):
@@ -658,7 +678,8 @@ class DisintegrationRun:
             counters["relax_capped"] = counters.get("relax_capped", 0) + 1
             self.log(
                 f"WARNING: relaxation stopped at relax_max_steps = {cfg.relax_max_steps} with unbalanced force "
-                f"{engine.unbalanced_force():.3g} > relax_tol = {cfg.relax_tol} ({counters['relax_capped']} times so far)"
+                f"{engine.unbalanced_force():.3g} > relax_tol = {cfg.relax_tol} "
+                f"({counters['relax_capped']} times so far)"
             )
         self._check_speeds(engine.velocities())
         # the relaxed packing is at rest: its fictitious kinetic energy is not carried into the next step
@@ -667,7 +688,8 @@ class DisintegrationRun:
         return n
 
     def _wet_new(self, pos, t_old):
-        """Wet the dry particles the front has passed; their start is the exact crossing time (quasistatic) or now (realtime)."""
+        """Wet the dry particles the front has passed; their start is the exact crossing time
+        (quasistatic) or now (realtime)."""
         front, swell = self.front, self.swell
         depth = self.z_top - pos[:, 2]
         crossed = (~swell.wet) & (depth <= front.depth)
@@ -728,7 +750,8 @@ class DisintegrationRun:
             self.t_expected = self._expected_end(self.t_front_bottom)
         frac = min(0.99, front.time / self.t_expected) if self.t_expected > 0 else 0.0
         self.log(
-            f"update {counters['update']:5d} t = {front.time:8.4f} s L = {front.depth * 1e6:7.1f} um wet {100 * row['wetted_fraction']:5.1f} % "
+            f"update {counters['update']:5d} t = {front.time:8.4f} s L = {front.depth * 1e6:7.1f} um "
+            f"wet {100 * row['wetted_fraction']:5.1f} % "
             f"swelling {row['swelling_m'] * 1e6:7.2f} um released {100 * row['released_fraction']:5.2f} % "
             + (
                 f"relax {row['relax_steps']:5d} steps"
@@ -798,7 +821,8 @@ class DisintegrationRun:
                 self._check_valid(pos, rad, pairs)
                 stop_reason = self._record_update(pos, rad, pairs, fn)
                 self._checkpoint()
-            # force scale of the relaxation floor: the mean contact force of the compact at t = 0 (kept in the time series)
+            # force scale of the relaxation floor: the mean contact force of the compact at t = 0
+            # (kept in the time series)
             self.force_ref_n = float(self.rows[0]["force_mean_N"])
             if cfg.scheme == "quasistatic" and cfg.relax_force_floor > 0:
                 log(
@@ -897,9 +921,11 @@ class DisintegrationRun:
         if not cfg.keep_checkpoint:
             shutil.rmtree(self.out / "checkpoint", ignore_errors=True)
         self.log(
-            f"done ({stop_reason}): t_max = {t_max:.3g} s, T*_max = {results['t_star_max']:.4g} (thickness: {t_max_h:.3g} s, "
+            f"done ({stop_reason}): t_max = {t_max:.3g} s, T*_max = {results['t_star_max']:.4g} "
+            f"(thickness: {t_max_h:.3g} s, "
             f"{results['t_star_max_thickness']:.4g}), released {100 * results['released_fraction_final']:.1f} %, "
-            f"{counters['dem_steps']} DEM steps, {wall:.1f} s wall ({100 * counters.get('dem_wall_s', 0.0) / max(dem_counted, 1e-9):.0f} % of "
+            f"{counters['dem_steps']} DEM steps, {wall:.1f} s wall "
+            f"({100 * counters.get('dem_wall_s', 0.0) / max(dem_counted, 1e-9):.0f} % of "
             + (f"the {dem_counted:.0f} s where DEM time was counted" if dem_counted < wall else "it")
             + " in DEM)",
             1.0,
@@ -913,7 +939,8 @@ def _tablet_box(pos, rad, mask):
 
 
 def _tablet_cylinder(pos, rad, mask, lo, hi):
-    """Axis (x, y) and radius [m] of the connected tablet: the middle of its extent ``lo``..``hi``, its outermost reach."""
+    """Axis (x, y) and radius [m] of the connected tablet: the middle of its extent ``lo``..``hi``,
+    its outermost reach."""
     axis = 0.5 * (lo[:2] + hi[:2])
     p, r = pos[mask], rad[mask]
     return axis, float(np.max(np.hypot(p[:, 0] - axis[0], p[:, 1] - axis[1]) + r))

@@ -3,7 +3,8 @@
 ::
 
     python -m doe run params/doe/tiny.toml --backend dask --workers 2 --out runs/doe_tiny
-    python -m doe run params/doe/thesis.toml --backend dask --scheduler tcp://10.0.0.5:8786 --out /shared/runs/doe_thesis
+    python -m doe run params/doe/thesis.toml --backend dask --scheduler tcp://10.0.0.5:8786 \\
+        --out /shared/runs/doe_thesis
     python -m doe run params/doe/tiny.toml --backend yade-batch --workers 2 --out runs/doe_tiny_yb
     python -m doe collect runs/doe_tiny          # results.csv, failures.csv, fig_6_10.png, report.html
     python -m doe expand params/doe/thesis.toml  # list the points (formulation, particles, z, prior pressure)
@@ -86,7 +87,8 @@ def main(argv=None) -> int:
 
         for p in expand(spec):
             print(
-                f"{p.id:24s} {p.info['formulation']:11s} particles {p.info['particles']} z {p.info['z']:.5f} ({p.info['z_method']}) prior {p.info['pressure_prior_Pa'] / 1e6:.0f} MPa"
+                f"{p.id:24s} {p.info['formulation']:11s} particles {p.info['particles']} z {p.info['z']:.5f} "
+                f"({p.info['z_method']}) prior {p.info['pressure_prior_Pa'] / 1e6:.0f} MPa"
             )
         print(f"{spec.n_points} points")
         return 0
@@ -111,7 +113,8 @@ def main(argv=None) -> int:
     )
     _post(Path(out), args.point_reports)
     print(
-        f"{len(res['done'])} done ({len(res['skipped'])} already before), {len(res['failed'])} failed: {', '.join(res['failed']) or '-'}"
+        f"{len(res['done'])} done ({len(res['skipped'])} already before), "
+        f"{len(res['failed'])} failed: {', '.join(res['failed']) or '-'}"
     )
     return 1 if res["failed"] else 0
 

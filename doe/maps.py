@@ -168,7 +168,8 @@ def figure_6_10(results, path, title: str = "", method: str = "auto", n: int = 1
 
 
 def maps_for_sweep(out, results=None, method: str = "auto") -> list[Path]:
-    """Figure 6.10 for a sweep folder: ``fig_6_10.png`` (one per scheme, ``fig_6_10_<scheme>.png``, if scheme is a factor)."""
+    """Figure 6.10 for a sweep folder: ``fig_6_10.png`` (one per scheme, ``fig_6_10_<scheme>.png``,
+    if scheme is a factor)."""
     import pandas as pd
 
     out = Path(out)

@@ -82,9 +82,11 @@ def build_report(out, point_reports: bool = False, embed: bool = True) -> Path:
     counts = df.status.value_counts().to_dict()
     sections = []
     intro = (
-        f"<p>Spec {ar.esc(sweep['spec'])} ({_link(out / 'spec.toml', out, 'copy')}), stages {ar.esc(', '.join(sweep['stages']))}; "
+        f"<p>Spec {ar.esc(sweep['spec'])} ({_link(out / 'spec.toml', out, 'copy')}), "
+        f"stages {ar.esc(', '.join(sweep['stages']))}; "
         f"{len(df)} points: {ar.esc(', '.join(f'{n} {s}' for s, n in sorted(counts.items())))}. "
-        f"Progress: {_link(out / 'progress.log', out, 'progress.log')}; all columns: {_link(out / 'results.csv', out, 'results.csv')}"
+        f"Progress: {_link(out / 'progress.log', out, 'progress.log')}; "
+        f"all columns: {_link(out / 'results.csv', out, 'results.csv')}"
         + (f"; failures: {_link(out / 'failures.csv', out, 'failures.csv')}" if (out / "failures.csv").exists() else "")
         + ".</p>"
     )
@@ -112,8 +114,10 @@ def build_report(out, point_reports: bool = False, embed: bool = True) -> Path:
     parts = [
         ar.table_html(df[cols]),
         ar.note_html(
-            "eps0_pct: porosity reached (the targeted measure of the accepted compaction); compactions: attempts of the pressure "
-            "search (doe/pressure.py: Heckel prior, then secant on the point's own compactions); z_method: Table 6.4, Table 6.5 "
+            "eps0_pct: porosity reached (the targeted measure of the accepted compaction); "
+            "compactions: attempts of the pressure "
+            "search (doe/pressure.py: Heckel prior, then secant on the point's own compactions); "
+            "z_method: Table 6.4, Table 6.5 "
             "or the section 6.3.1 regressions; T*_max and t_max from the disintegration manifest; min_ps_over_ps0 from "
             "analysis.summary (ps_source in results.csv)."
         ),

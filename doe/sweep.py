@@ -32,6 +32,7 @@ import time
 from pathlib import Path
 
 from runfolder.files import write_json, write_text
+from runfolder.progress import ProgressLog
 
 from .points import Point, expand
 from .runner import Runner
@@ -41,7 +42,8 @@ from .state import STATUS, read_status, write_status
 
 
 class Progress:
-    """Sweep-wide progress: counts, elapsed time and ETA, to ``progress.log``, ``progress.json`` and stdout.
+    """Sweep-wide progress: point counts and an ETA from their mean wall time, logged to ``progress.log``
+    (through :class:`runfolder.progress.ProgressLog`, with percent done) and ``progress.json``.
 
     Parameters
     ----------
@@ -59,13 +61,13 @@ class Progress:
         self.root = Path(root)
         self.state = {i: "queued" for i in ids}
         self.slots = max(1, slots)
-        self.quiet = quiet
         self.name = name
         self.t0 = time.time()
         self.walls: list[float] = []
         self.skipped = 0
         self._last = None
         self._last_t = 0.0
+        self.log = ProgressLog(self.root / "progress.log", echo=not quiet)
 
     def set(self, pid: str, state: str, wall_s: float | None = None, skipped: bool = False) -> None:
         """Record a point's state; a point's wall time counts once, when it first reaches done / failed."""
@@ -84,6 +86,11 @@ class Progress:
             c[s] += 1
         return c
 
+    def fraction(self) -> float:
+        """Share of the points finished (done or failed) [-]."""
+        c = self.counts()
+        return (c["done"] + c["failed"]) / max(1, len(self.state))
+
     def eta_s(self) -> float | None:
         c = self.counts()
         left = c["queued"] + c["running"]
@@ -97,23 +104,18 @@ class Progress:
 
     def line(self) -> str:
         c = self.counts()
-        eta = self.eta_s()
-        eta_txt = "?" if eta is None else _hms(eta)
         skipped = f" ({self.skipped} already done)" if self.skipped else ""
         return (
             f"[{self.name}] {c['done']}/{len(self.state)} done{skipped}, {c['running']} running, "
-            f"{c['failed']} failed, {c['queued']} queued | elapsed {_hms(time.time() - self.t0)} | ETA {eta_txt}"
+            f"{c['failed']} failed, {c['queued']} queued"
         )
 
     def emit(self, force: bool = False) -> None:
         line = self.line()
-        key = line.split("|")[0]
-        if not force and key == self._last and time.time() - self._last_t < 30:
+        if not force and line == self._last and time.time() - self._last_t < 30:
             return
-        self._last, self._last_t = key, time.time()
-        stamp = time.strftime("%Y-%m-%d %H:%M:%S")
-        with open(self.root / "progress.log", "a") as fh:
-            fh.write(f"{stamp} {line}\n")
+        self._last, self._last_t = line, time.time()
+        self.log(line, max(self.fraction(), 1e-9), eta_s=self.eta_s())
         state = {
             "time": time.time(),
             "elapsed_s": time.time() - self.t0,
@@ -123,13 +125,6 @@ class Progress:
             "points": self.state,
         }
         write_json(self.root / "progress.json", state)
-        if not self.quiet:
-            print(line, flush=True)
-
-
-def _hms(s: float) -> str:
-    s = int(round(s))
-    return f"{s // 3600}:{s % 3600 // 60:02d}:{s % 60:02d}"
 
 
 # --------------------------------------------------------------------------- sweep
@@ -222,6 +217,7 @@ def run_sweep(
     else:
         raise ValueError(f"unknown backend {backend!r}; allowed: dask, yade-batch, local")
     progress.emit(force=True)
+    progress.log.close()
     table = collect(out, spec=spec)
     return {
         "done": sorted(r["id"] for r in results if r["state"] == "done"),

@@ -33,7 +33,6 @@ PROGRAMS = {
     "yade-batch": os.environ.get("DOE_YADE_BATCH", "/usr/bin/yade-batch"),
 }
 WILDCARD = ("", "0.0.0.0", "::")
-PYTHON = "/usr/bin/python3.11"
 
 _server_bind = socketserver.TCPServer.server_bind
 
@@ -50,13 +49,13 @@ def loopback_server_bind(self):
 def main(argv=None):
     argv = list(sys.argv[1:] if argv is None else argv)
     if not argv or argv[0] not in PROGRAMS:
-        sys.stderr.write(f"usage: {PYTHON} {sys.argv[0]} {{yade,yade-batch}} [args...]\n")
+        sys.stderr.write(f"usage: {sys.executable} {sys.argv[0]} {{yade,yade-batch}} [args...]\n")
         return 2
     target, args = argv[0], argv[1:]
     socketserver.TCPServer.server_bind = loopback_server_bind
     if target == "yade-batch" and not any(a == "--executable" or a.startswith("--executable=") for a in args):
         # each job is started by os.system(command): run it through this launcher as well
-        me = f"{shlex.quote(sys.executable or PYTHON)} {shlex.quote(os.path.realpath(__file__))} yade"
+        me = f"{shlex.quote(sys.executable)} {shlex.quote(os.path.realpath(__file__))} yade"
         args = ["--executable", me] + args
     sys.argv = [PROGRAMS[target]] + args
     # as a real script: yade's __init__ does `__builtins__.collider = ...` in __main__'s

@@ -81,7 +81,8 @@ def write_table(path, params: dict) -> Path:
 
 @dataclass
 class YadeRun:
-    """A finished YADE process: its return code (:data:`TIMED_OUT` if killed at the time-out), wall time [s], output file."""
+    """A finished YADE process: its return code (:data:`TIMED_OUT` if killed at the time-out),
+    wall time [s], output file."""
 
     returncode: int
     wall_s: float

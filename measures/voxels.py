@@ -258,7 +258,8 @@ def convergence(centres, radii, lo, hi, voxel_sizes) -> pd.DataFrame:
 
 
 def coarsest_converged(table: pd.DataFrame, tolerance_pp=0.25) -> float:
-    """Largest voxel size whose porosity, and that of every finer one, is within ``tolerance_pp`` points of the finest."""
+    """Largest voxel size whose porosity, and that of every finer one, is within ``tolerance_pp`` points
+    of the finest."""
     t = table.sort_values("voxel_size_m").reset_index(drop=True)
     ok = (t["diff_to_finest_pp"].abs() <= tolerance_pp).to_numpy()
     n_ok = int(np.argmin(ok)) if not ok.all() else len(ok)
@@ -266,6 +267,7 @@ def coarsest_converged(table: pd.DataFrame, tolerance_pp=0.25) -> float:
 
 
 def voxel_box_corner_fraction(radius=1e-3, shrink=2 * 79e-6, n=2001) -> float:
-    """Share of the thesis's voxel box (the tablet's bounding square shrunk by ``shrink`` [m]) outside a cylinder of ``radius`` [m]."""
+    """Share of the thesis's voxel box (the tablet's bounding square shrunk by ``shrink`` [m])
+    outside a cylinder of ``radius`` [m]."""
     half = radius - shrink
     return box_outside_fraction((-half, -half), (half, half), (0.0, 0.0), radius, n)

@@ -1,4 +1,4 @@
-"""Progress of a long run: a log with percent done and ETA."""
+"""Progress of long work: the one log of percent done and ETA (runs, calibrations, sweeps)."""
 
 from __future__ import annotations
 
@@ -19,10 +19,18 @@ class ProgressLog:
         Log file; opened for appending, so a resumed run continues it.
     clock : callable, optional
         Returns the wall time [s] (``time.time``; tests pass a fake clock).
+    echo : bool
+        Print each line to stdout too.
+
+    A caller that knows its remaining time better (a sweep: queued points times their mean wall
+    time) passes it as ``eta_s``; otherwise the ETA is extrapolated from ``fraction``.
     """
 
-    def __init__(self, path, clock=time.time):
+    ESTIMATE = "estimate"
+
+    def __init__(self, path, clock=time.time, echo=True):
         self.fh = open(path, "a", buffering=1)
+        self.echo = echo
         self.clock = clock
         self.t0 = clock()
         self.first = None  # baseline (elapsed [s], fraction [-]) of the ETA
@@ -40,14 +48,26 @@ class ProgressLog:
             return None
         return (elapsed - e0) * (1.0 - fraction) / (fraction - f0)
 
-    def __call__(self, msg, fraction=None):
+    def __call__(self, msg, fraction=None, eta_s=ESTIMATE):
+        """Log ``msg``; with ``fraction`` done (0..1) also percent and ETA (``eta_s`` [s], None: unknown)."""
         elapsed = self.clock() - self.t0
         text = f"[{elapsed:8.1f} s] {msg}"
         if fraction is not None and fraction > 0:
-            eta = self.eta_s(elapsed, fraction)
-            text += f" | {100 * fraction:5.1f} % | ETA " + (f"{eta:7.0f} s" if eta is not None else "      ? s")
-        print(text, flush=True)
+            eta = self.eta_s(elapsed, fraction) if eta_s == self.ESTIMATE else eta_s
+            text += f" | {100 * fraction:5.1f} % | ETA " + format_duration(eta)
+        if self.echo:
+            print(text, flush=True)
         self.fh.write(text + "\n")
 
     def close(self):
         self.fh.close()
+
+
+def format_duration(seconds) -> str:
+    """``"    125 s"`` below an hour, ``"2:05:00"`` above, ``"      ? s"`` for None."""
+    if seconds is None:
+        return "      ? s"
+    if seconds < 3600:
+        return f"{seconds:7.0f} s"
+    s = int(round(seconds))
+    return f"{s // 3600}:{s % 3600 // 60:02d}:{s % 60:02d}"

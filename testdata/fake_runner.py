@@ -75,7 +75,8 @@ class FakeRunner:
             for i in range(11):
                 t = t_end * i / 10
                 rows.append(
-                    f"{t},{min(1.0, t / t_end * (0.5 + eps))},{2e-5 * (1 - 0.3 * math.sin(math.pi * i / 10))},{1e-5 * i}"
+                    f"{t},{min(1.0, t / t_end * (0.5 + eps))},"
+                    f"{2e-5 * (1 - 0.3 * math.sin(math.pi * i / 10))},{1e-5 * i}"
                 )
             (out / "timeseries.csv").write_text("\n".join(rows) + "\n")
             res = {

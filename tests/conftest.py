@@ -4,7 +4,8 @@ import shutil
 import pytest
 
 REQUIRE_ALL = os.environ.get("REQUIRE_ALL") == "1"
-"""Set by `make test` (which installs YADE and Chromium first): then a missing one fails the run instead of skipping tests."""
+"""Set by `make test` (which installs YADE and Chromium first): then a missing one fails the run
+instead of skipping tests."""
 
 
 def pytest_collection_modifyitems(config, items):

@@ -212,7 +212,8 @@ def test_calibration_targets_and_freedoms(tmp_path):
 
 @pytest.mark.yade
 def test_porosity_calibration_recovers_a_known_k1_on_tiny_tablets(tmp_path):
-    """Targets made by the simulator at k1 = 1.3e4 N/m (off the 3-level grid 8e3, 1.2e4, 1.8e4): the search finds it back.
+    """Targets made by the simulator at k1 = 1.3e4 N/m (off the 3-level grid 8e3, 1.2e4, 1.8e4):
+    the search finds it back.
 
     200-sphere PH101 tablets at two Table 5.3 pressures, the same seed as the targets.  The
     tolerance, 15 % in k1, is what the porosity of a 200-sphere tablet resolves: at these pressures

@@ -1,4 +1,5 @@
-"""Pure-Python compaction pieces: particle counts (Table 5.4), sizes, loose fill, control quantities, config validation."""
+"""Pure-Python compaction pieces: particle counts (Table 5.4), sizes, loose fill, control quantities,
+config validation."""
 
 import math
 
@@ -110,7 +111,10 @@ def test_load_speed_follows_inertial_number():
         ({"load_speed": 5.0}, r"load_speed = 5.0: inertial number .* too large"),
         (
             {"load_inertial_number": 0.02},
-            r"load_inertial_number = 0.02: above the allowed inertial number; allowed: \(0, max_inertial_number = 0.01\]",
+            (
+                r"load_inertial_number = 0.02: above the allowed inertial number; "
+                r"allowed: \(0, max_inertial_number = 0.01\]"
+            ),
         ),
         ({"fill_solid_fraction": 0.5}, r"fill_solid_fraction = 0.5: out of range"),
         ({"seed": -1}, r"seed = -1: out of range"),
@@ -150,7 +154,8 @@ def test_thesis_batch_table_rows_validate():
 
 
 def test_luding_parameter_sets_and_overrides():
-    """dem_params picks the named set per material; k1, kp, phi_f, kc_over_k1 override it (the calibration's freedoms)."""
+    """dem_params picks the named set per material; k1, kp, phi_f, kc_over_k1 override it
+    (the calibration's freedoms)."""
     thesis = config.validate({"formulation": "PH101_CCS5"})
     lud = params.load_dem().luding
     assert thesis.dem_params == "thesis" and set(thesis.luding) == {"PH101", "CCS"}
@@ -215,7 +220,8 @@ def test_bulk_kinetic_energy_leaves_out_the_drift_and_the_rattlers():
 
 
 def test_calibrated_batch_table_rows_validate_with_the_calibrated_set():
-    """params/batch/compaction_calibrated.table ('=' repeats the cell above, as in yade-batch): valid rows of the calibrated set."""
+    """params/batch/compaction_calibrated.table ('=' repeats the cell above, as in yade-batch):
+    valid rows of the calibrated set."""
     import ast
 
     lines = [

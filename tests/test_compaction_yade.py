@@ -29,7 +29,10 @@ def compact_tiny(tmp: Path, formulation: str, counts: str, curve_resolution: int
     """Press a tiny die (radius 0.25 mm) with compact.py; ``counts`` as a table value, e.g. '{"PH101":250}'."""
     out = tmp / "run"
     line = (
-        "formulation n_particles die_radius out record_every check_every voxel_box_shrink_d50 curve_voxel_resolution seed",
+        (
+            "formulation n_particles die_radius out record_every check_every voxel_box_shrink_d50 "
+            "curve_voxel_resolution seed"
+        ),
         f'"{formulation}" {counts} 0.25e-3 "{out}" 250 50 0.5 {curve_resolution} {seed}',
     )
     proc = run_yade([str(SCRIPT)], line, tmp)
@@ -120,7 +123,8 @@ def test_saved_state_reloads_with_the_same_particles(run, tmp_path):
         "from yade.wrapper import Sphere\n"
         f"O.load({str(run / 'state.xml')!r})\n"
         "s = [b for b in O.bodies if isinstance(b.shape, Sphere)]\n"
-        f"json.dump({{'n': len(s), 'r': [b.shape.radius for b in s], 'z': [b.state.pos[2] for b in s]}}, open({str(tmp_path / 'probe.json')!r}, 'w'))\n"
+        "json.dump({'n': len(s), 'r': [b.shape.radius for b in s], 'z': [b.state.pos[2] for b in s]}, "
+        f"open({str(tmp_path / 'probe.json')!r}, 'w'))\n"
     )
     proc = subprocess.run(["yade", "-n", "-x", str(probe)], cwd=tmp_path, capture_output=True, text=True, timeout=300)
     assert proc.returncode == 0, proc.stderr[-2000:]

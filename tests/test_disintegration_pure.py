@@ -1,4 +1,5 @@
-"""Pure pieces of the disintegration driver: configuration, fronts, swelling bookkeeping, macro steps, checkpoints, pore cells."""
+"""Pure pieces of the disintegration driver: configuration, fronts, swelling bookkeeping, macro steps,
+checkpoints, pore cells."""
 
 import json
 import math
@@ -221,7 +222,8 @@ def test_stop_rule_waits_after_the_maximum():
 
 
 def test_stop_rule_waits_at_least_min_hold_after_a_dip():
-    """A thin tablet: the front is through at once and the swelling dips; the rule waits min_hold [s] for it to recover."""
+    """A thin tablet: the front is through at once and the swelling dips; the rule waits min_hold [s]
+    for it to recover."""
     rule = StopRule(hold=0.5, rel_tol=0.0, min_hold=5.0)
     t = np.arange(0.0, 20.0, 0.25)
     s = np.where(t < 0.5, t, 0.5 - 0.1 * (t - 0.5))  # peak at 0.5 s, then a dip

@@ -1,4 +1,5 @@
-"""A tiny compact (150 spheres) swollen by yade_scripts/disintegrate.py: front, wetting, scaling, contacts, schemes, resume."""
+"""A tiny compact (150 spheres) swollen by yade_scripts/disintegrate.py: front, wetting, scaling, contacts,
+schemes, resume."""
 
 import json
 import os
@@ -109,7 +110,8 @@ def test_quasistatic_time_step_follows_the_growing_dem_masses(quasistatic):
 
 def test_model_front_advances_with_the_pore_state_it_measured(compact, tmp_path):
     """Eq. 6.1-6.4 on the packing: L^2 = 2 Pc / (eps0 eta) x the integral of K dt, each row's Pc and K being those
-    of the interval that ends at it (from the pore state measured before it); the progress line counts to a finite end."""
+    of the interval that ends at it (from the pore state measured before it); the progress line counts
+    to a finite end."""
     res, out = disintegrate(compact, tmp_path, liquid_mode="model", stop="max", end_time=0.3, snapshot_interval=0.0)
     assert res.returncode == 0, res.stdout_path.read_text()[-3000:]
     ts = pd.read_csv(out / "timeseries.csv")
@@ -200,7 +202,8 @@ def test_outputs_and_manifest(quasistatic):
     man = json.loads((quasistatic / "manifest.json").read_text())
     assert 0 < man["results"]["dem_wall_s"] < man["wall_s"]
     assert man["results"]["dem_wall_covers_s"] == pytest.approx(man["wall_s"], rel=1e-9)  # counted from the start
-    # relaxations ended by the force floor: counted per row and in the manifest; its force scale is the t = 0 mean contact force
+    # relaxations ended by the force floor: counted per row and in the manifest; its force scale is
+    # the t = 0 mean contact force
     floored = ts["relax_floored"].to_numpy()
     assert np.all(np.diff(floored) >= 0) and floored[0] == 0
     assert man["results"]["relaxations_floored"] == floored[-1]
@@ -218,7 +221,8 @@ O.materials.append(LudingMat(k1=1e4, kp=1.4e5, kc=1e3, ks=1e3, PhiF=0.999, G0=0,
 a = O.bodies.append(utils.sphere((0, 0, 0), 1e-4))
 b = O.bodies.append(utils.sphere((3.2e-4, 0, 0), 1e-4))
 O.engines = [ForceResetter(), InsertionSortCollider([Bo1_Sphere_Aabb(aabbEnlargeFactor=1.05)]),
-    InteractionLoop([Ig2_Sphere_Sphere_ScGeom(interactionDetectionFactor=1.05)], [Ip2_LudingMat_LudingMat_LudingPhys()], [Law2_ScGeom_LudingPhys_Basic()]),
+    InteractionLoop([Ig2_Sphere_Sphere_ScGeom(interactionDetectionFactor=1.05)],
+        [Ip2_LudingMat_LudingMat_LudingPhys()], [Law2_ScGeom_LudingPhys_Basic()]),
     NewtonIntegrator(damping=0.5)]
 O.dt = 1e-7
 O.run(20, True)
@@ -267,7 +271,8 @@ pos = np.array([tuple(O.bodies[int(i)].state.pos) for i in ids])
 rad = np.array([O.bodies[int(i)].shape.radius for i in ids])
 print("N", len(slow), len(fast))
 print("SAME_CONTACTS", int(slow.keys() == fast.keys() and all(slow[k] == fast[k] for k in slow)))
-print("SAME_FULL", int(np.array_equal(pairs2, pairs) and np.array_equal(fn2, fn) and len(points) == len(overlap) == len(pairs)))
+print("SAME_FULL", int(np.array_equal(pairs2, pairs) and np.array_equal(fn2, fn)
+                       and len(points) == len(overlap) == len(pairs)))
 print("SAME_SPHERES", int(np.array_equal(sph.positions(), pos) and np.array_equal(sph.radii(), rad)))
 """
 
@@ -358,7 +363,8 @@ def test_resume_after_sigkill_gives_the_same_time_series(compact, tmp_path):
     law = params.load_liquid().power_law["PH101_e22"]
     np.testing.assert_allclose(b["front_depth_m"], law.a * b["time_s"] ** law.b, rtol=1e-9)
     np.testing.assert_allclose(b["swelling_m"], a["swelling_m"], rtol=0.02, atol=2e-8)
-    # the time step follows the current masses (here it grows by 0.2 %), so the resumed process steps as the uninterrupted one
+    # the time step follows the current masses (here it grows by 0.2 %), so the resumed process steps
+    # as the uninterrupted one
     np.testing.assert_allclose(b["dem_dt_s"], a["dem_dt_s"], rtol=1e-4)  # as the times: radii differ by ppm
     assert "resumed from" in (work / "run" / "log.txt").read_text()
     man = json.loads((work / "run" / "manifest.json").read_text())

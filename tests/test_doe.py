@@ -388,7 +388,7 @@ def test_progress_counts_and_eta(tmp_path):
     assert pg.counts() == {"queued": 1, "running": 1, "done": 1, "failed": 1}
     assert pg.eta_s() == pytest.approx(20.0 * 1.5 / 2)
     line = (tmp_path / "progress.log").read_text().splitlines()[-1]
-    assert "1/4 done, 1 running, 1 failed, 1 queued" in line and "ETA 0:00:15" in line
+    assert "1/4 done, 1 running, 1 failed, 1 queued |  50.0 % | ETA      15 s" in line
     assert json.loads((tmp_path / "progress.json").read_text())["failed"] == 1
 
 

@@ -85,7 +85,8 @@ def test_no_package_imports_a_higher_layer():
         other = project_package(target)
         if other and other != pkg and other not in ALLOWED[pkg]:
             bad.append(
-                f"{path.relative_to(ROOT)}:{line}: {pkg} imports {target} (allowed: {sorted(ALLOWED[pkg]) or 'nothing'})"
+                f"{path.relative_to(ROOT)}:{line}: {pkg} imports {target} "
+                f"(allowed: {sorted(ALLOWED[pkg]) or 'nothing'})"
             )
     assert not bad, "imports against the layers:\n" + "\n".join(bad)
 

@@ -112,7 +112,10 @@ def _edit(path, old, new):
         ),
         (
             'rmse = { value = 0.35, unit = "um", source = "Table 4.2" }\n',
-            'rmse = { value = 0.35, unit = "um", source = "Table 4.2" }\ncolour = { value = 1, unit = "1", source = "x" }\n',
+            (
+                'rmse = { value = 0.35, unit = "um", source = "Table 4.2" }\n'
+                'colour = { value = 1, unit = "1", source = "x" }\n'
+            ),
             r"material\.PH101\.colour = .*unknown key",
         ),
         (
@@ -248,7 +251,10 @@ def test_named_luding_sets(tmp_path):
     assert (cal.k1, cal.kp, cal.phi_f) == (1.5e4, 2.1e5, 0.4) and cal.sources["k1"] == "test calibration"
     with pytest.raises(
         ParameterError,
-        match=r"luding_calibrated\.CCS = None: no calibrated Luding parameters for this material; allowed: a material of \['PH101'\]",
+        match=(
+            r"luding_calibrated\.CCS = None: no calibrated Luding parameters for this material; "
+            r"allowed: a material of \['PH101'\]"
+        ),
     ):
         params.luding_parameters("calibrated", "CCS", path)
     path = tmp_path / "dem_bad_kp.toml"  # a new name: loaded files are cached by path

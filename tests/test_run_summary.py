@@ -27,7 +27,8 @@ def test_synthetic_run_follows_the_contract(run):
         "update, time_s, front_depth_m, z_front_m, r_c_m, capillary_pressure_Pa, permeability_m2, eps_wetted, "
         "eps_wetted_cells, porosity_voxel_tablet, porosity_voxel_wetted, n_cells, mean_pore_radius_m, "
         "tablet_height_m, tablet_radius_m, front_probe_z_m, back_probe_z_m, swelling_m, swelling_normalised, t_star, "
-        "wetted_fraction, released_fraction, released_fraction_PH101, released_fraction_CCS, largest_fragment_fraction, fragments, "
+        "wetted_fraction, released_fraction, released_fraction_PH101, released_fraction_CCS, "
+        "largest_fragment_fraction, fragments, "
         "force_mean_N, force_max_N, dem_steps, relax_steps, unbalanced_force, wall_s"
     ).split(", ")
     assert list(ts.columns) == contract

@@ -218,8 +218,8 @@ def test_progress_of_unfinished_runs_comes_from_their_newest_checkpoint(tmp_path
     ).to_csv(ck / "timeseries.csv", index=False)
     text = validation._progress_text(tmp_path, ["PH101_CCS2_power_law_scale0.33", "PH101_CCS8_model_scale0.33"])
     assert (
-        "PH101_CCS2_power_law_scale0.33 at t = 3.25 s (update 50, 40 % wetted, front-face swelling 42.0 um, 9000 DEM steps)"
-        in text
+        "PH101_CCS2_power_law_scale0.33 at t = 3.25 s "
+        "(update 50, 40 % wetted, front-face swelling 42.0 um, 9000 DEM steps)" in text
     )
     assert "CCS8" not in text  # no checkpoint: nothing to report
     assert validation._progress_text(tmp_path, []) == ""
@@ -271,7 +271,8 @@ def test_thickness_maximum_of_a_run_and_whether_it_is_confirmed(tmp_path):
 
 
 def test_rigid_drift_separates_the_tablet_moving_from_it_swelling(tmp_path):
-    """Snapshots of a column that expands downward about its top (z' = z_top - 1.1 (z_top - z)) and is shifted up by 5 um."""
+    """Snapshots of a column that expands downward about its top (z' = z_top - 1.1 (z_top - z))
+    and is shifted up by 5 um."""
     import numpy as np
 
     rng = np.random.default_rng(3)

@@ -109,7 +109,8 @@ def _real_contacts(ids, index, fields):
 
 
 def contact_pairs_forces(ids=None, index=None):
-    """Real sphere-sphere contacts: index pairs into ``ids`` and normal forces [N] (a lighter :func:`contact_arrays`)."""
+    """Real sphere-sphere contacts: index pairs into ``ids`` and normal forces [N]
+    (a lighter :func:`contact_arrays`)."""
     ids = sphere_ids() if ids is None else ids
 
     def normal(i):

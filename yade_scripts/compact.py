@@ -201,7 +201,8 @@ rho_dyn = float(np.mean(true_rho[mat_index] * rho_scale[mat_index]))
 F_TARGET = compaction.target_punch_force(cfg.pressure, AREA, cfg.pressure_convention)
 
 log(
-    f"compaction {cfg.formulation}: {dict(counts)} spheres, schedule {cfg.schedule}, target {cfg.pressure / 1e6:.1f} MPa "
+    f"compaction {cfg.formulation}: {dict(counts)} spheres, schedule {cfg.schedule}, "
+    f"target {cfg.pressure / 1e6:.1f} MPa "
     f"({cfg.pressure_convention} convention, {F_TARGET:.3g} N per punch), die R = {cfg.die_radius * 1e3:.3f} mm"
 )
 check_threads(cfg.threads, log)
@@ -218,8 +219,10 @@ log(
     + ")"
 )
 log(
-    f"load speed {cfg.load_speed:.4g} m/s per punch, unload {cfg.unload_speed:.4g} m/s; predicted inertial number while loading "
-    f"{predicted_inertial_number(cfg):.3g} (solid height {cfg.solid_height * 1e3:.3f} mm; limit {cfg.max_inertial_number})"
+    f"load speed {cfg.load_speed:.4g} m/s per punch, unload {cfg.unload_speed:.4g} m/s; "
+    "predicted inertial number while loading "
+    f"{predicted_inertial_number(cfg):.3g} (solid height {cfg.solid_height * 1e3:.3f} mm; "
+    f"limit {cfg.max_inertial_number})"
 )
 
 
@@ -287,7 +290,8 @@ def record():
 
 
 def overlap_ratio():
-    """Mean overlap over reduced radius of the sphere-sphere contacts now (:func:`compaction.mean_overlap_over_radius`)."""
+    """Mean overlap over reduced radius of the sphere-sphere contacts now
+    (:func:`compaction.mean_overlap_over_radius`)."""
     pairs, _, _, _, overlap = contact_arrays(ids)
     return compaction.mean_overlap_over_radius(pairs, overlap, sphere_arrays(ids)[1])
 
@@ -342,7 +346,8 @@ def finish():
     )
     if tab["detached_spheres"]:
         log(
-            f"{tab['detached_spheres']} sphere(s) knocked off the tablet (not in its largest contact group): left out of its porosity and size"
+            f"{tab['detached_spheres']} sphere(s) knocked off the tablet (not in its largest contact group): "
+            "left out of its porosity and size"
         )
     # restore real masses before saving (density scaling was for the pressing only)
     for i, k in zip(ids, mat_index):  # sphere ids are in creation order, as radii and mat_index
@@ -398,7 +403,8 @@ def finish():
     )
     write_json(OUT / "manifest.json", man)
     log(
-        f"done: {O.iter} steps, {wall:.1f} s wall; porosity voxel {100 * eps_voxel:.2f} % (inside the tablet {100 * eps_in:.2f} %), cylinder {100 * eps_cyl:.2f} %, "
+        f"done: {O.iter} steps, {wall:.1f} s wall; porosity voxel {100 * eps_voxel:.2f} % "
+        f"(inside the tablet {100 * eps_in:.2f} %), cylinder {100 * eps_cyl:.2f} %, "
         f"peak {state['p_peak'] / 1e6:.1f} MPa, max I while loading {state['max_I_loading']:.3g}",
         1.0,
     )
@@ -414,7 +420,8 @@ def controller():
     if O.iter % cfg.record_every == 0:
         rec = record()
         log(
-            f"{ph:8s} step {O.iter:9d} P = {p_rep / 1e6:8.2f} MPa eps_cyl = {rec['porosity_cylinder']:.4f} eps_vox = {rec['porosity_voxel']:.4f} "
+            f"{ph:8s} step {O.iter:9d} P = {p_rep / 1e6:8.2f} MPa eps_cyl = {rec['porosity_cylinder']:.4f} "
+            f"eps_vox = {rec['porosity_voxel']:.4f} "
             f"I = {rec['inertial_number']:.2e}",
             fraction_done(fu, fl),
         )
@@ -456,7 +463,8 @@ def controller():
             travelled = state["z_lower_peak"] - O.bodies[lower_id].state.pos[2]
             if not free and travelled > 0.2 * state["h_peak"]:
                 log(
-                    f"WARNING: lower punch still carries {fl:.3g} N after moving {travelled * 1e6:.0f} um down; stopping it"
+                    f"WARNING: lower punch still carries {fl:.3g} N after moving {travelled * 1e6:.0f} um down; "
+                    "stopping it"
                 )
                 free = True
             if free:
