@@ -22,6 +22,7 @@ help:
 	@echo "make report RUN=runs/<name> - HTML report of a run folder (RUN=\"runs/a runs/b\": one comparison report in runs/a)"
 	@echo "make bench-analysis - thesis-scale pore-analysis benchmark + voxel-size convergence (docs/validation/analysis.md)"
 	@echo "make bench-compaction - default vs thesis compaction schedule (docs/validation/compaction_bench.csv)"
+	@echo "make bench-end-to-end - thesis-scale loose fill to a confirmed swelling maximum, baseline vs current defaults (docs/validation/end_to_end.csv)"
 	@echo "make bench-minor-step - macro-step bound of the fast-swelling disintegrant particles (docs/validation/minor_step.csv)"
 	@echo "make bench-compaction-scale / bench-disintegration-scale - compaction / disintegration cost (and memory) at thesis scale"
 	@echo "make validate-compaction / validate-disintegration - Table 5.3 formulations against the thesis (docs/validation.md)"
@@ -91,6 +92,12 @@ bench-compaction-scale: venv
 # Benchmark (a few minutes): disintegration cost and peak memory at thesis scale beside the reduced validation scale.
 bench-disintegration-scale: venv
 	$(PY) -m benchmarks.disintegration_scale
+
+.PHONY: bench-end-to-end
+# Benchmark (~75 min per formulation and variant here; resumable): thesis-scale loose fill -> confirmed swelling maximum,
+# the frozen baseline numerics against the current defaults (docs/validation/end_to_end.csv). FORM=PH101_CCS5 runs one.
+bench-end-to-end: venv
+	$(PY) -m benchmarks.end_to_end $(if $(FORM),--formulation $(FORM))
 
 .PHONY: bench-minor-step
 # Benchmark (~15 min): macro-step bound of the fast-swelling CCS particles (docs/validation/minor_step.csv).

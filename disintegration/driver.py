@@ -25,6 +25,7 @@ Use::
 
 from __future__ import annotations
 
+import contextlib
 import math
 import os
 import resource
@@ -174,6 +175,7 @@ class DisintegrationRun:
     # ------------------------------------------------------------------------------------ set-up
     def _setup(self, engine: Engine) -> None:
         cfg, log = self.cfg, self.log
+        self.counters = {"update": 0, "dem_steps": 0, "wall_before": 0.0, "snap_next": 0.0}
         self.engine = engine
         self.material_names = list(self.comp_man["material_names"])
         form = params.load_formulation(cfg.formulation)
@@ -338,7 +340,6 @@ class DisintegrationRun:
         self.snap_rows: list[dict] = []
         self.commits = [self.start_commit]  # code of every segment of a resumed run, oldest first
         self.revisions = [SCHEME_REVISION[cfg.scheme]]  # scheme revision of every segment (config.SCHEME_REVISION)
-        self.counters = {"update": 0, "dem_steps": 0, "wall_before": 0.0, "snap_next": 0.0}
         self.r_c = math.nan
         self.eps_wet = self.eps0
         if resumed:
@@ -386,17 +387,28 @@ class DisintegrationRun:
     def _wall(self) -> float:
         return self.counters["wall_before"] + self.clock() - self.t_start
 
+    @contextlib.contextmanager
+    def _timed(self, phase: str):
+        """Count the wall time of the block in ``counters["wall_<phase>_s"]`` (the profile of an update)."""
+        t0 = self.clock()
+        try:
+            yield
+        finally:
+            key = f"wall_{phase}_s"
+            self.counters[key] = self.counters.get(key, 0.0) + self.clock() - t0
+
     def _geometry(self, with_points=False):
         """Particles and contacts; contact points only when f_w is recomputed."""
-        pairs, fn, points = self.engine.contacts(with_points=with_points)
-        return self.engine.positions(), self.engine.radii(), pairs, fn, points
+        with self._timed("read"):
+            pairs, fn, points = self.engine.contacts(with_points=with_points)
+            return self.engine.positions(), self.engine.radii(), pairs, fn, points
 
     def _voxel_porosity(self, start, end):
         if np.any(np.asarray(end) - np.asarray(start) <= 0):
             return math.nan
-        return float(
-            self.engine.voxel_porosity(int(self.cfg.voxel_resolution), tuple(map(float, start)), tuple(map(float, end)))
-        )
+        with self._timed("voxels"):
+            lo, hi = tuple(map(float, start)), tuple(map(float, end))
+            return float(self.engine.voxel_porosity(int(self.cfg.voxel_resolution), lo, hi))
 
     def _tablet_voxel_porosity(self, start, end, cylinder):
         """Voxel porosity in the box, and the tablet's: with porosity_box = 'in_cylinder' without the box's share
@@ -409,11 +421,12 @@ class DisintegrationRun:
     def _pore_cells(self, pos, rad, in_tab):
         """Pore cells of the connected tablet (liquid/cells.py) whose centre lies within its
         particle centres' extent (thesis filter)."""
-        cells = triangulate(pos[in_tab], rad[in_tab])
-        c = cells.centre
-        inside = np.all((c >= pos[in_tab].min(axis=0)) & (c <= pos[in_tab].max(axis=0)), axis=1)
-        cells = cells.select(inside)
-        return cells.centre, cells.inscribed_radius, cells.porosity, cells.volume
+        with self._timed("cells"):
+            cells = triangulate(pos[in_tab], rad[in_tab])
+            c = cells.centre
+            inside = np.all((c >= pos[in_tab].min(axis=0)) & (c <= pos[in_tab].max(axis=0)), axis=1)
+            cells = cells.select(inside)
+            return cells.centre, cells.inscribed_radius, cells.porosity, cells.volume
 
     def _wetted_box_porosity(self, pos, rad, in_tab):
         lo, hi = _tablet_box(pos, rad, in_tab)
@@ -589,6 +602,10 @@ class DisintegrationRun:
         return df
 
     def _checkpoint(self):
+        with self._timed("checkpoint"):
+            self._write_checkpoint()
+
+    def _write_checkpoint(self):
         swell = self.swell
         meta = {
             "domain_lo": self.domain_lo,
@@ -630,6 +647,10 @@ class DisintegrationRun:
     def _set_radii(self, new_r):
         """Apply radii; DEM mass x f^3 and all inertia components x f^5 (Eq. 5.10-5.12), or, with equal
         numerical masses, the inertia 0.4 m_num r^2 of the new radius."""
+        with self._timed("radii"):
+            self._apply_radii(new_r)
+
+    def _apply_radii(self, new_r):
         f = new_r / self.engine.radii()
         idx = np.flatnonzero(f != 1.0)
         if self.equal_mass:
@@ -725,7 +746,8 @@ class DisintegrationRun:
         cfg, front, counters = self.cfg, self.front, self.counters
         need_cells = cfg.liquid_mode == "model" or (cfg.cells_every and counters["update"] % cfg.cells_every == 0)
         snap = self._snapshot_due(front.time) or counters["update"] == 0
-        row, frag, cells = self._measure(pos, rad, pairs, fn, need_cells or snap)
+        with self._timed("measure"):
+            row, frag, cells = self._measure(pos, rad, pairs, fn, need_cells or snap)
         self.rows.append(row)
         front_done = front.depth >= self.h0 or row["wetted_fraction"] >= 0.999
         measured = row["swelling_m" if cfg.stop_measure == "front_face" else "thickness_swelling_m"]
@@ -734,10 +756,12 @@ class DisintegrationRun:
         )
         done = stop or front.time >= cfg.end_time - 1e-12
         if snap or done:
-            self._write_snapshot(pos, rad, pairs, self.engine.body_forces(), frag, cells)
+            with self._timed("snapshot"):
+                self._write_snapshot(pos, rad, pairs, self.engine.body_forces(), frag, cells)
             self._bump_snapshot_clock(front.time)
         if snap or done or counters["update"] % cfg.checkpoint_every == 0:  # rewriting it every update grows as rows^2
-            write_csv(self.out / "timeseries.csv", self._finish_rows())
+            with self._timed("timeseries"):
+                write_csv(self.out / "timeseries.csv", self._finish_rows())
         if cfg.liquid_mode == "model":
             if not front_done:
                 self.t_front_bottom = front.time + front.time_for_advance(
@@ -769,24 +793,26 @@ class DisintegrationRun:
         t_old = front.time
         if cfg.fw_policy == "each_update" and counters["update"] > 1:
             pos, rad, pairs, _, points = self._geometry(with_points=True)
-            fw = available_surface_fraction(pos, rad, pairs, points, thesis_rules=cfg.fw_thesis_rules)
+            with self._timed("fw"):
+                fw = available_surface_fraction(pos, rad, pairs, points, thesis_rules=cfg.fw_thesis_rules)
             swell.f_w = np.where(swell.wet, fw, swell.f_w)
         if cfg.scheme == "quasistatic":
-            pos = engine.positions()
-            dt = choose_interval(
-                front,
-                swell,
-                self.z_top - pos[:, 2],
-                radius_step=self.radius_step,
-                front_step=cfg.front_step_d50 * self.d50,
-                dt_max=cfg.dt_max,
-                dt_min=cfg.dt_min,
-                pore=(self.r_c, self.eps_wet),
-                until=self._next_event_time(),
-            )
-            front.advance(dt, self.r_c, self.eps_wet)
-            self._wet_new(pos, t_old)
-            swell.advance(t_old, front.time)
+            with self._timed("swelling"):
+                pos = engine.positions()
+                dt = choose_interval(
+                    front,
+                    swell,
+                    self.z_top - pos[:, 2],
+                    radius_step=self.radius_step,
+                    front_step=cfg.front_step_d50 * self.d50,
+                    dt_max=cfg.dt_max,
+                    dt_min=cfg.dt_min,
+                    pore=(self.r_c, self.eps_wet),
+                    until=self._next_event_time(),
+                )
+                front.advance(dt, self.r_c, self.eps_wet)
+                self._wet_new(pos, t_old)
+                swell.advance(t_old, front.time)
             self._set_radii(swell.radii())
             self._update_time_step()
             n = self._relax()
@@ -891,6 +917,10 @@ class DisintegrationRun:
                 "relax_floored", 0
             ),  # ended by the force floor (macro.relaxation_converged)
             "dem_wall_s": counters.get("dem_wall_s", 0.0),  # wall_s - dem_wall_s is the driver's Python work
+            # the driver's Python work by phase [s] (measure includes cells and voxels); docs/run_format.md
+            "wall_by_phase_s": {
+                k[5:-2]: v for k, v in sorted(counters.items()) if k.startswith("wall_") and k != "wall_before"
+            },
             "dem_wall_covers_s": dem_counted,
             "diffusivity_for_t_star_m2_s": self.d_main,
             "z": cfg.z,

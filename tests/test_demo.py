@@ -1,12 +1,11 @@
 """The pure-Python showcase writes its CSVs, PNGs and manifest."""
 
-import json
-
 import numpy as np
 import pandas as pd
 import pytest
 
 from campaigns import model_showcase as demo
+from runfolder.manifest import load_manifest
 
 
 def test_demo_outputs(tmp_path):
@@ -42,7 +41,7 @@ def test_demo_outputs(tmp_path):
         < l10.loc["PH101_e15", "L10_model_rh_mm"]
         < l10.loc["PH101_e22", "L10_model_rh_mm"]
     )
-    man = json.loads((tmp_path / "manifest.json").read_text())
+    man = load_manifest(tmp_path, required=True)
     assert man["kind"] == "demo" and "git_commit" in man and man["versions"]["numpy"].startswith("1.")
     with open(tmp_path / "liquid_front.png", "rb") as fh:
         assert fh.read(8) == b"\x89PNG\r\n\x1a\n"

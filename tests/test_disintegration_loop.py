@@ -69,6 +69,12 @@ def test_a_run_swells_to_a_confirmed_maximum_and_writes_its_folder(compact, tmp_
     assert np.allclose(snap["dem_mass_kg"], m0 * 3.0 / (4.0 * snap["radius0_m"]) * f**3, rtol=1e-9)
     assert man["kind"] == "disintegration" and man["yade_version"] == "fake-engine 1" and man["dem_steps"] > 0
     assert latest_checkpoint(out) is not None  # kept (keep_checkpoint = 1), so that the run can be extended
+    # the profile of the updates: where the wall time went besides the DEM steps
+    phases = res["wall_by_phase_s"]
+    assert {"read", "swelling", "radii", "measure", "voxels", "snapshot", "timeseries", "checkpoint"} <= set(phases)
+    assert all(v >= 0 for v in phases.values()) and phases["voxels"] <= phases["measure"]
+    outside_measure = sum(v for k, v in phases.items() if k not in ("cells", "voxels"))
+    assert res["dem_wall_s"] + outside_measure <= man["wall_s"]
 
 
 def test_resume_after_a_kill_gives_the_uninterrupted_run(compact, tmp_path):

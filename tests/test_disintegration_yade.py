@@ -1,7 +1,6 @@
 """A tiny compact (150 spheres) swollen by yade_scripts/disintegrate.py: front, wetting, scaling, contacts,
 schemes, resume."""
 
-import json
 import os
 import signal
 import subprocess
@@ -13,7 +12,8 @@ import pandas as pd
 import pytest
 
 import params
-from launch.process import run_script, write_table
+from launch.process import YADE_PYTHON, run_script, write_table
+from runfolder.manifest import load_manifest
 
 ROOT = Path(__file__).resolve().parent.parent
 pytestmark = pytest.mark.yade
@@ -103,7 +103,7 @@ def test_quasistatic_time_step_follows_the_growing_dem_masses(quasistatic):
     for snap, t in zip(snapshots(quasistatic), idx["time_s"]):
         dt = ts.loc[np.isclose(ts["time_s"], t, rtol=0, atol=1e-9), "dem_dt_s"]
         assert len(dt) == 1
-        safety = json.loads((quasistatic / "manifest.json").read_text())["parameters"]["dt_safety"]
+        safety = load_manifest(quasistatic, required=True)["parameters"]["dt_safety"]
         assert float(dt.iloc[0]) == pytest.approx(safety * np.sqrt(snap["dem_mass_kg"].min() / kp), rel=1e-9)
     assert ts["dem_dt_s"].is_monotonic_increasing  # masses only grow
 
@@ -115,7 +115,7 @@ def test_model_front_advances_with_the_pore_state_it_measured(compact, tmp_path)
     res, out = disintegrate(compact, tmp_path, liquid_mode="model", stop="max", end_time=0.3, snapshot_interval=0.0)
     assert res.returncode == 0, res.stdout_path.read_text()[-3000:]
     ts = pd.read_csv(out / "timeseries.csv")
-    man = json.loads((out / "manifest.json").read_text())
+    man = load_manifest(out, required=True)
     eta, eps0 = params.load_liquid().water.viscosity, man["results"]["eps0"]
     assert len(ts) >= 4 and ts["time_s"].iloc[-1] == pytest.approx(0.3)
     steps = ts.iloc[1:]  # row 0 is t = 0, before any interval
@@ -149,7 +149,7 @@ def test_quasistatic_relaxes_with_equal_dem_masses_on_request(compact, tmp_path)
 
 
 def test_outputs_and_manifest(quasistatic):
-    man = json.loads((quasistatic / "manifest.json").read_text())
+    man = load_manifest(quasistatic, required=True)
     assert man["kind"] == "disintegration" and man["results"]["stop_reason"] == "end_time reached"
     assert 50 < man["results"]["peak_rss_mb"] < 4000  # a YADE process with 150 spheres: some 100 MB
     ts = pd.read_csv(quasistatic / "timeseries.csv")
@@ -199,7 +199,7 @@ def test_outputs_and_manifest(quasistatic):
     assert r["eps0"] == pytest.approx(
         porosity_inside_cylinder(r["eps0_box"], f), rel=1e-4
     )  # the t = 0 snapshot is one DEM step later
-    man = json.loads((quasistatic / "manifest.json").read_text())
+    man = load_manifest(quasistatic, required=True)
     assert 0 < man["results"]["dem_wall_s"] < man["wall_s"]
     assert man["results"]["dem_wall_covers_s"] == pytest.approx(man["wall_s"], rel=1e-9)  # counted from the start
     # relaxations ended by the force floor: counted per row and in the manifest; its force scale is
@@ -297,7 +297,7 @@ def test_realtime_scheme_runs_with_thesis_stepping(compact, tmp_path):
     assert res.returncode == 0, res.stdout_path.read_text()[-3000:]
     ts = pd.read_csv(out / "timeseries.csv")
     np.testing.assert_allclose(np.diff(ts["time_s"]), 2000 * 1e-6, rtol=1e-9)
-    man = json.loads((out / "manifest.json").read_text())
+    man = load_manifest(out, required=True)
     assert man["dem_steps"] == 1 + 5 * 2000 and man["results"]["dt_s"] == pytest.approx(1e-6)
     # the thesis's per-particle density scaling 3/(4 r0) on top of the physical mass, both grown by f^3
     last = snapshots(out)[-1]
@@ -324,7 +324,7 @@ def test_resume_after_sigkill_gives_the_same_time_series(compact, tmp_path):
     env = {**os.environ, "YADE_BATCH": f"{table}:2", "OMP_NUM_THREADS": "1"}
     proc = subprocess.Popen(
         [
-            "/usr/bin/python3.11",
+            YADE_PYTHON,
             str(ROOT / "launch" / "loopback.py"),
             "yade",
             "-n",
@@ -367,7 +367,7 @@ def test_resume_after_sigkill_gives_the_same_time_series(compact, tmp_path):
     # as the uninterrupted one
     np.testing.assert_allclose(b["dem_dt_s"], a["dem_dt_s"], rtol=1e-4)  # as the times: radii differ by ppm
     assert "resumed from" in (work / "run" / "log.txt").read_text()
-    man = json.loads((work / "run" / "manifest.json").read_text())
+    man = load_manifest(work / "run", required=True)
     assert man["results"]["dem_wall_covers_s"] == pytest.approx(
         man["wall_s"], rel=1e-9
     )  # DEM time counted in both segments
@@ -377,16 +377,16 @@ def test_extend_continues_a_finished_run_as_if_it_had_run_on(compact, quasistati
     # the same parameters as the quasistatic fixture (0.4 s, a snapshot at 0.2 s), stopped at 0.2 s and extended
     res, run = disintegrate(compact, tmp_path, end_time=0.2, snapshot_interval=0.2)
     assert res.returncode == 0, res.stdout_path.read_text()[-2000:]
-    first = json.loads((run / "manifest.json").read_text())
+    first = load_manifest(run, required=True)
     # a physics parameter may not change: refused before anything is touched
     res, _ = disintegrate(compact, tmp_path, end_time=0.4, snapshot_interval=0.2, extend=1, radius_step=0.02)
     assert res.returncode == 2
     text = res.stdout_path.read_text()
     assert "radius_step = 0.02 (the run has 0.01)" in text and "end_time" in text
-    assert json.loads((run / "manifest.json").read_text()) == first
+    assert load_manifest(run, required=True) == first
     res, _ = disintegrate(compact, tmp_path, end_time=0.4, snapshot_interval=0.2, extend=1)
     assert res.returncode == 0, res.stdout_path.read_text()[-2000:]
-    man = json.loads((run / "manifest.json").read_text())
+    man = load_manifest(run, required=True)
     assert man["parameters"]["end_time"] == 0.4 and man["results"]["stop_reason"] == "end_time reached"
     assert man["dem_steps"] > first["dem_steps"] and not (run / "manifest.previous.json").exists()
     a, b = pd.read_csv(quasistatic / "timeseries.csv"), pd.read_csv(run / "timeseries.csv")
@@ -425,14 +425,14 @@ def test_a_calibrated_compact_carries_its_luding_set_downstream(tmp_path):
     )
     res = run_script("compact.py", p, tmp_path / "c")
     assert res.returncode == 0, res.stdout_path.read_text()[-3000:]
-    comp = json.loads((tmp_path / "compact" / "manifest.json").read_text())
+    comp = load_manifest(tmp_path / "compact", required=True)
     assert (
         comp["parameters"]["luding"]["PH101"]["kp"] == cal.kp
         and comp["parameters"]["luding"]["PH101"]["phi_f"] == cal.phi_f
     )
     res, out = disintegrate(tmp_path / "compact", tmp_path / "d", end_time=0.1, snapshot_interval=0.1)
     assert res.returncode == 0, res.stdout_path.read_text()[-3000:]
-    man = json.loads((out / "manifest.json").read_text())
+    man = load_manifest(out, required=True)
     assert (
         man["compaction"]["dem_params"] == "calibrated" and man["compaction"]["luding"] == comp["parameters"]["luding"]
     )

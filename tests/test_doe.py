@@ -21,6 +21,7 @@ from doe.maps import figure_6_10, interpolate
 from doe.state import PointRun, point_complete, read_status
 from doe.sweep import Progress
 from launch.netcheck import is_loopback
+from launch.process import YADE_PYTHON
 from params import ParameterError
 from runfolder.manifest import finished_manifest as read_manifest
 from testdata.fake_runner import FakeRunner
@@ -512,7 +513,7 @@ def test_loopback_launcher_rebinds_every_server(tmp_path):
     launcher = ROOT / "launch" / "loopback.py"
     env = {**os.environ, "DOE_YADE_BATCH": str(fake), "DOE_YADE": str(fake)}
     proc = subprocess.run(
-        ["/usr/bin/python3.11", str(launcher), "yade-batch", "-j", "2", "t.table"],
+        [YADE_PYTHON, str(launcher), "yade-batch", "-j", "2", "t.table"],
         env=env,
         capture_output=True,
         text=True,
@@ -523,10 +524,10 @@ def test_loopback_launcher_rebinds_every_server(tmp_path):
     args = args.split()
     assert args[0] == "--executable" and args[2:4] == [str(launcher), "yade"] and args[-3:] == ["-j", "2", "t.table"]
     proc = subprocess.run(
-        ["/usr/bin/python3.11", str(launcher), "yade", "-n", "-x", "s.py"], env=env, capture_output=True, text=True
+        [YADE_PYTHON, str(launcher), "yade", "-n", "-x", "s.py"], env=env, capture_output=True, text=True
     )
     assert proc.stdout.split("|")[1].split() == ["-n", "-x", "s.py"]
-    assert subprocess.run(["/usr/bin/python3.11", str(launcher), "nothing"], capture_output=True).returncode == 2
+    assert subprocess.run([YADE_PYTHON, str(launcher), "nothing"], capture_output=True).returncode == 2
 
 
 def test_is_loopback():

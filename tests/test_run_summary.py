@@ -8,6 +8,7 @@ import pytest
 
 from analysis import run_analysis, summary
 from runfolder import runs
+from runfolder.manifest import load_manifest
 from testdata.synthetic_run import write_disintegration_run
 
 
@@ -96,7 +97,7 @@ def test_never_half_released_and_porosity_fallback(tmp_path):
         rel_start_row=2,
         rel_end_row=10,
     )
-    man = json.loads((r.path / "manifest.json").read_text())
+    man = load_manifest(r.path, required=True)
     del man["results"]["eps0"]
     (r.path / "manifest.json").write_text(json.dumps(man))
     s = summary.run_summary(r.path)

@@ -25,6 +25,7 @@ import sys
 sys.path.insert(0, os.path.dirname(os.path.dirname(os.path.realpath(sys.argv[0]))))
 
 import math  # noqa: E402
+import resource  # noqa: E402
 import time  # noqa: E402
 from pathlib import Path  # noqa: E402
 
@@ -387,6 +388,7 @@ def finish():
         "dt_s": O.dt,
         "density_scale_per_material": {m: float(rho_scale[k]) for k, m in enumerate(MATERIAL_NAMES)},
         "threads": O.numThreads,
+        "peak_rss_mb": resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024.0,  # of this YADE process (Linux: kB)
         "dt_over_sqrt_m_min_over_kp": O.dt / dt_crit,
         "steps_per_phase": state["steps"],
         "lower_punch_id": lower_id,

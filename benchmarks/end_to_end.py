@@ -1,0 +1,322 @@
+"""Benchmark: one thesis-scale formulation from loose fill to a confirmed swelling maximum, today's
+numerics (``baseline``, frozen here) against the current defaults (``default``), side by side.
+
+``make bench-end-to-end`` runs, for each ``--formulation`` (PH101 + 5 % CCS and PH101 15 % by
+default), at thesis scale (Table 5.4's particle counts), seed 1, on ``--threads`` YADE threads, one
+after the other:
+
+1. ``<form>/baseline/compact`` and ``<form>/default/compact``: compaction of the same loose fill
+   (same counts and seed) with the baseline's and the default's compaction numerics;
+2. ``<form>/baseline/disintegrate`` and ``<form>/default/disintegrate``: each on its own compact,
+   chapter-6 model front, to the stop rule (``stop = "max"``): the end-to-end cost;
+3. ``<form>/default/on_baseline_compact``: the default's disintegration on the *baseline* compact,
+   for the accuracy figures against the baseline on the same compact.
+
+and writes ``docs/validation/end_to_end.csv`` (one row per stage: DEM steps and wall time in all
+and to ``t_max``, peak memory, ``t_max``, ``T*_max``, the compact's porosity inside the tablet,
+commit, date, the 1-minute load average when it finished) and a generated section with the ratios
+and the accuracy figures of issue 19 (normalised front-face and thickness swelling within 2 % RMSE
+of their maximum, ``T*_max`` within 2 %, porosity within 0.3 points).
+
+While the current defaults equal the baseline, the ``default`` stages would repeat the baseline's
+runs; they are skipped and the section says so.  A benchmark, not a test: about 75 minutes per
+formulation and variant at today's speed.  Every stage is a run folder: a finished one with the same
+parameters is reused, an interrupted disintegration resumes from its checkpoint (an interrupted
+compaction starts again), so the bench can be stopped and started again across sessions.  Runs
+missing at the time of writing are listed in the section as pending.
+"""
+
+from __future__ import annotations
+
+import argparse
+import os
+import shutil
+import sys
+from pathlib import Path
+
+import pandas as pd
+
+from campaigns.sections import SECTIONS, md_table, write_section
+from compaction.config import DEFAULTS as COMPACTION_DEFAULTS
+from disintegration.config import DEFAULTS as DISINTEGRATION_DEFAULTS
+from launch.process import run_script
+from measures.curves import normalised_swelling, rmse_on_grid
+from runfolder.checkpoint import latest_checkpoint
+from runfolder.files import PROJECT_ROOT, write_csv
+from runfolder.manifest import finished_with, load_manifest
+
+FORMULATIONS = ("PH101_CCS5", "PH101_e15")
+WORKDIR = PROJECT_ROOT / "runs" / "bench_end_to_end"
+
+BASELINE = {
+    "compaction": {
+        "schedule": "fast",
+        "density_scale": None,
+        "equal_time_scales": None,
+        "load_speed": None,
+        "unload_speed": None,
+        "approach_speed": 0.2,
+        "dt": None,
+        "dt_safety": 0.3,
+        "damping": None,
+        "fill_solid_fraction": 0.3,
+        "relax_tol": 0.01,
+        "relax_max_steps": 200000,
+        "relax_damping": 0.5,
+        "relax_ke_fraction": 0.001,
+        "check_every": 50,
+        "record_every": 500,
+        "curve_voxel_resolution": 60,
+        "max_inertial_number": 0.01,
+        "load_inertial_number": 0.008,
+        "approach_solid_fraction": 0.5,
+        "touch_pressure_fraction": 0.005,
+        "unload_force_fraction": 0.001,
+    },
+    "disintegration": {
+        "scheme": "quasistatic",
+        "radius_step": 0.01,
+        "radius_step_minor": 0.04,
+        "front_step_d50": 0.25,
+        "dt_max": 0.1,
+        "dt_min": 0.00025,
+        "relax_tol": 0.04,
+        "relax_min_steps": 20,
+        "relax_max_steps": 5000,
+        "relax_chunk": 25,
+        "relax_damping": 0.5,
+        "relax_force_floor": 0.1,
+        "relax_mass": "scaled",
+        "dt_safety": 0.45,
+        "stop_hold": 0.5,
+        "stop_min_hold": None,
+        "stop_rel_tol": 0.01,
+        "stop_measure": "front_face",
+        "fw_policy": "initial",
+        "voxel_resolution": 100,
+        "porosity_every": 1,
+        "snapshot_interval": 2.0,
+        "checkpoint_every": 50,
+        "vtk": True,
+    },
+}
+"""The numerics of issue 19's starting point (the defaults at commit 9329999), frozen: the baseline
+stays what it was when the defaults change."""
+
+TARGET_TOTAL_S = 20 * 60
+TARGET_COMPACTION_S = 5 * 60
+ACCURACY = {"swelling_rmse": 0.02, "t_star_max_rel": 0.02, "porosity_pp": 0.3}
+
+
+def variant_parameters(variant: str, stage: str) -> dict:
+    """The parameters a variant gives explicitly: the frozen baseline, or the current defaults."""
+    if variant == "baseline":
+        return dict(BASELINE[stage])
+    defaults = COMPACTION_DEFAULTS if stage == "compaction" else DISINTEGRATION_DEFAULTS
+    return {k: defaults[k] for k in BASELINE[stage]}
+
+
+def default_equals_baseline() -> bool:
+    return all(variant_parameters("default", s) == BASELINE[s] for s in BASELINE)
+
+
+def _finished(out: Path, params: dict) -> dict | None:
+    """The manifest of a finished stage made with ``params`` (``None`` values - rules the config resolves,
+    recorded resolved - are not compared)."""
+    return finished_with(out, {k: v for k, v in params.items() if v is not None})
+
+
+def _run(script: str, params: dict, out: Path, threads: int, resumable: bool) -> dict:
+    """Run (or reuse, or resume) one stage; its manifest."""
+    man = _finished(out, params)
+    if man is not None:
+        return man
+    if (out / "manifest.json").exists():  # finished with other parameters: run again
+        shutil.rmtree(out)
+    p = dict(params, out=str(out))
+    if resumable and latest_checkpoint(out) is not None:
+        p["resume"] = True
+    elif out.exists():
+        shutil.rmtree(out)
+    print(
+        f"[end-to-end] running {out.relative_to(PROJECT_ROOT) if out.is_relative_to(PROJECT_ROOT) else out}", flush=True
+    )
+    res = run_script(script, p, out.parent / f"{out.name}.job", threads=threads)
+    if res.returncode != 0:
+        raise RuntimeError(f"{out} failed (exit {res.returncode}); see {res.stdout_path}")
+    return load_manifest(out, required=True)
+
+
+def stages(formulation: str, workdir: Path, threads: int, variants) -> list[tuple]:
+    """(name, script, parameters, folder, resumable) of every stage, in the order they run."""
+    out = []
+    base = workdir / formulation
+    for v in variants:
+        comp = dict(variant_parameters(v, "compaction"), formulation=formulation, scale=1.0, seed=1, threads=threads)
+        out.append((f"{v}/compact", "compact.py", comp, base / v / "compact", False))
+    for v in variants:
+        dis = dict(
+            variant_parameters(v, "disintegration"),
+            state=str(base / v / "compact"),
+            liquid_mode="model",
+            stop="max",
+            threads=threads,
+        )
+        out.append((f"{v}/disintegrate", "disintegrate.py", dis, base / v / "disintegrate", True))
+    if "default" in variants and "baseline" in variants:
+        dis = dict(
+            variant_parameters("default", "disintegration"),
+            state=str(base / "baseline" / "compact"),
+            liquid_mode="model",
+            stop="max",
+            threads=threads,
+        )
+        out.append(
+            ("default/on_baseline_compact", "disintegrate.py", dis, base / "default" / "on_baseline_compact", True)
+        )
+    return out
+
+
+def _at_t_max(run: Path, t_max: float) -> tuple[float, float]:
+    """DEM steps and wall time [s] of the first time-series row at or after ``t_max``."""
+    ts = pd.read_csv(run / "timeseries.csv")
+    row = ts[ts["time_s"] >= t_max - 1e-12].iloc[0]
+    return float(row["dem_steps"]), float(row["wall_s"])
+
+
+def stage_row(formulation: str, name: str, folder: Path) -> dict:
+    man = load_manifest(folder, required=True)
+    r = man["results"]
+    row = {
+        "formulation": formulation,
+        "stage": name,
+        "dem_steps": man["dem_steps"],
+        "wall_s": round(man["wall_s"], 1),
+        "git_commit": man["git_commit"][:12],
+        "measured_utc": str(man.get("created_utc", ""))[:16],
+    }
+    if man["kind"] == "compaction":
+        row.update(
+            particles=int(sum(r["particles"].values())),
+            porosity_in_cylinder_pct=round(100 * r["porosity_in_cylinder_final"], 3),
+            peak_rss_mb=round(r["peak_rss_mb"]) if "peak_rss_mb" in r else None,
+        )
+    else:
+        steps_max, wall_max = _at_t_max(folder, r["t_max_s"])
+        row.update(
+            particles=int(sum(r["particles"].values())),
+            t_max_s=round(r["t_max_s"], 4),
+            t_star_max=round(r["t_star_max"], 5),
+            dem_steps_to_t_max=int(steps_max),
+            wall_to_t_max_s=round(wall_max, 1),
+            peak_rss_mb=round(r["peak_rss_mb"]),
+            stop_reason=r["stop_reason"],
+        )
+    return row
+
+
+def accuracy(workdir: Path, formulation: str) -> dict | None:
+    """Default against baseline on the same (baseline) compact; porosity of the two compacts."""
+    base, cand = workdir / formulation / "baseline", workdir / formulation / "default"
+    if not all(
+        (d / "manifest.json").exists() for d in (base / "disintegrate", cand / "on_baseline_compact", cand / "compact")
+    ):
+        return None
+    a, b = (
+        pd.read_csv(base / "disintegrate" / "timeseries.csv"),
+        pd.read_csv(cand / "on_baseline_compact" / "timeseries.csv"),
+    )
+    out = {"formulation": formulation}
+    for col in ("swelling_m", "thickness_swelling_m"):
+        out[f"rmse_{col}"] = float(
+            rmse_on_grid(a["time_s"], normalised_swelling(a[col]), b["time_s"], normalised_swelling(b[col]))
+        )
+    ra = load_manifest(base / "disintegrate")["results"]
+    rb = load_manifest(cand / "on_baseline_compact")["results"]
+    out["t_star_max_rel"] = rb["t_star_max"] / ra["t_star_max"] - 1.0
+    pa = load_manifest(base / "compact")["results"]["porosity_in_cylinder_final"]
+    pb = load_manifest(cand / "compact")["results"]["porosity_in_cylinder_final"]
+    out["porosity_pp"] = 100 * (pb - pa)
+    return out
+
+
+def section(rows: pd.DataFrame, acc: list, pending: list, skipped_default: bool) -> str:
+    lines = [
+        "## End to end: loose fill to a confirmed swelling maximum at thesis scale (benchmark)",
+        "",
+        "Generated by `make bench-end-to-end` (`python -m benchmarks.end_to_end`): each formulation at thesis scale "
+        "(Table 5.4's counts, seed 1), compaction then the chapter-6 model front to the stop rule, on 2 YADE threads, "
+        "one stage after another; `baseline` is the numerics of issue 19's start (frozen in the bench), `default` the "
+        "current defaults. Numbers in `docs/validation/end_to_end.csv`; `load_1min` is the load average when a stage "
+        f"ended. Targets: {TARGET_TOTAL_S // 60} min in all, compaction {TARGET_COMPACTION_S // 60} min.",
+        "",
+    ]
+    if skipped_default:
+        lines += ["The current defaults are still the baseline's, so the `default` stages are not run.", ""]
+    if len(rows):
+        lines += [md_table(rows), ""]
+        totals = rows[rows["stage"].str.endswith(("/compact", "/disintegrate"))].copy()
+        totals["variant"] = totals["stage"].str.split("/").str[0]
+        for (form, variant), g in totals.groupby(["formulation", "variant"]):
+            if len(g) == 2:
+                wall = float(g["wall_s"].sum())
+                lines.append(f"- {form}, {variant}: {wall / 60:.1f} min in all ({wall:.0f} s).")
+        lines.append("")
+    for a in acc:
+        lines.append(
+            f"- {a['formulation']}, default on the baseline compact: normalised front-face swelling "
+            f"{100 * a['rmse_swelling_m']:.2f} % RMSE, thickness {100 * a['rmse_thickness_swelling_m']:.2f} %, "
+            f"T*_max {100 * a['t_star_max_rel']:+.2f} %, compact porosity {a['porosity_pp']:+.2f} points."
+        )
+    if pending:
+        lines += [
+            "",
+            "Pending (not finished when this section was written; `make bench-end-to-end` resumes them): "
+            + ", ".join(f"`{p}`" for p in pending)
+            + ".",
+        ]
+    return "\n".join(lines) + "\n"
+
+
+def main(argv=None) -> int:
+    ap = argparse.ArgumentParser(prog="python -m benchmarks.end_to_end", description=__doc__.split("\n\n")[0])
+    ap.add_argument("--formulation", action="append", help=f"repeatable; default {', '.join(FORMULATIONS)}")
+    ap.add_argument("--threads", type=int, default=2)
+    ap.add_argument("--workdir", type=Path, default=WORKDIR)
+    ap.add_argument(
+        "--report-only", action="store_true", help="write the section from the finished stages, run nothing"
+    )
+    args = ap.parse_args(argv)
+    forms = args.formulation or list(FORMULATIONS)
+    skipped_default = default_equals_baseline()
+    variants = ("baseline",) if skipped_default else ("baseline", "default")
+    rows, pending, acc = [], [], []
+    previous = pd.read_csv(SECTIONS / "end_to_end.csv") if (SECTIONS / "end_to_end.csv").exists() else pd.DataFrame()
+    for form in forms:
+        for name, script, p, folder, resumable in stages(form, args.workdir, args.threads, variants):
+            if not args.report_only:
+                _run(script, p, folder, args.threads, resumable)
+                row = stage_row(form, name, folder)
+                row["load_1min"] = round(os.getloadavg()[0], 2)
+                rows.append(row)
+            elif _finished(folder, p) is not None:
+                row = stage_row(form, name, folder)
+                same = (
+                    previous[(previous["formulation"] == form) & (previous["stage"] == name)] if len(previous) else []
+                )
+                row["load_1min"] = float(same["load_1min"].iloc[-1]) if len(same) else None  # as measured when it ran
+                rows.append(row)
+            else:
+                pending.append(f"{form}/{name}")
+        a = accuracy(args.workdir, form)
+        if a:
+            acc.append(a)
+    table = pd.DataFrame(rows)
+    if len(table):
+        write_csv(SECTIONS / "end_to_end.csv", table)
+    print(f"wrote {write_section('end_to_end', section(table, acc, pending, skipped_default))}")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

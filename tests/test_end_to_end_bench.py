@@ -1,0 +1,41 @@
+"""The end-to-end benchmark's plan (benchmarks/end_to_end.py): what it runs and compares, without running it."""
+
+from benchmarks import end_to_end as e2e
+from compaction.config import PARAMETERS as COMPACTION
+from disintegration.config import PARAMETERS as DISINTEGRATION
+
+
+def test_the_frozen_baseline_names_declared_parameters_with_valid_values():
+    for stage, declared in (("compaction", COMPACTION), ("disintegration", DISINTEGRATION)):
+        for key, value in e2e.BASELINE[stage].items():
+            assert key in declared.params, key
+            assert declared[key].check(key, value) == value  # a valid value of its declaration
+        assert set(e2e.variant_parameters("default", stage)) == set(e2e.BASELINE[stage])
+
+
+def test_stages_compare_both_variants_on_the_same_loose_fill_and_the_same_compact(tmp_path):
+    plan = e2e.stages("PH101_CCS5", tmp_path, 2, ("baseline", "default"))
+    names = [s[0] for s in plan]
+    assert names == [
+        "baseline/compact",
+        "default/compact",
+        "baseline/disintegrate",
+        "default/disintegrate",
+        "default/on_baseline_compact",
+    ]
+    params = {s[0]: s[2] for s in plan}
+    for v in ("baseline", "default"):  # same counts and seed: the same loose fill
+        assert params[f"{v}/compact"]["scale"] == 1.0 and params[f"{v}/compact"]["seed"] == 1
+    assert params["default/on_baseline_compact"]["state"] == str(tmp_path / "PH101_CCS5" / "baseline" / "compact")
+    assert params["default/disintegrate"]["state"] == str(tmp_path / "PH101_CCS5" / "default" / "compact")
+    disintegrations = [s[2] for s in plan if s[1] == "disintegrate.py"]
+    assert len(disintegrations) == 3 and all(
+        p["liquid_mode"] == "model" and p["stop"] == "max" for p in disintegrations
+    )
+
+
+def test_a_section_without_runs_lists_them_as_pending():
+    import pandas as pd
+
+    text = e2e.section(pd.DataFrame(), [], ["PH101_CCS5/baseline/compact"], skipped_default=True)
+    assert "Pending" in text and "`PH101_CCS5/baseline/compact`" in text and "not run" in text
