@@ -23,6 +23,7 @@ help:
 	@echo "make bench-analysis - thesis-scale pore-analysis benchmark + voxel-size convergence (docs/validation/analysis.md)"
 	@echo "make bench-compaction - default vs thesis compaction schedule (docs/validation/compaction_bench.csv)"
 	@echo "make bench-end-to-end - thesis-scale loose fill to a confirmed swelling maximum, baseline vs current defaults (docs/validation/end_to_end.csv)"
+	@echo "make bench-stop-rule - when other stop rules would have ended the finished runs, and whether early (seconds)"
 	@echo "make bench-minor-step - macro-step bound of the fast-swelling disintegrant particles (docs/validation/minor_step.csv)"
 	@echo "make bench-compaction-scale / bench-disintegration-scale - compaction / disintegration cost (and memory) at thesis scale"
 	@echo "make validate-compaction / validate-disintegration - Table 5.3 formulations against the thesis (docs/validation.md)"
@@ -98,6 +99,11 @@ bench-disintegration-scale: venv
 # the frozen baseline numerics against the current defaults (docs/validation/end_to_end.csv). FORM=PH101_CCS5 runs one.
 bench-end-to-end: venv
 	$(PY) -m benchmarks.end_to_end $(if $(FORM),--formulation $(FORM))
+
+.PHONY: bench-stop-rule
+# Benchmark (seconds, no simulation): stop-rule variants replayed over every finished stop = "max" run under runs/.
+bench-stop-rule: venv
+	$(PY) -m benchmarks.stop_rule
 
 .PHONY: bench-minor-step
 # Benchmark (~15 min): macro-step bound of the fast-swelling CCS particles (docs/validation/minor_step.csv).

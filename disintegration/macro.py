@@ -223,6 +223,25 @@ class StopRule:
         return time_of_max(np.array(self.t), np.array(self.s), self.rel_tol) if self.t else math.nan
 
 
+def replay_stop(t, swelling, front_done, rule: StopRule) -> int | None:
+    """Where ``rule`` would have stopped a finished run: the index of the first row at which
+    :meth:`StopRule.update` says stop, or ``None`` if it never does.
+
+    Parameters
+    ----------
+    t, swelling : sequence of float
+        The run's time series [s], [m] (:func:`stop_measure_series`).
+    front_done : sequence of bool
+        Whether the front was through at each row.
+    rule : StopRule
+        A fresh rule (it records the points).
+    """
+    for k, (tk, sk, done) in enumerate(zip(t, swelling, front_done)):
+        if rule.update(tk, sk, bool(done)):
+            return k
+    return None
+
+
 def stop_measure_series(rows, measure: str) -> tuple[list[float], list[float]]:
     """Times [s] and swelling [m] the stop rule follows, from a run's time-series rows.
 

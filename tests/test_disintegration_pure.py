@@ -332,3 +332,16 @@ def test_solid_angles_around_interior_points_close_the_sphere():
     from scipy.spatial import ConvexHull
 
     assert cells.volume.sum() == pytest.approx(ConvexHull(x).volume, rel=1e-9)
+
+
+def test_replaying_a_stop_rule_stops_where_the_live_rule_did():
+    from disintegration.macro import replay_stop
+
+    t = np.arange(0.0, 30.0, 0.25)
+    s = 1.0 - np.exp(-t / 3.0)  # a swelling curve rising to a plateau
+    done = t >= 4.0  # the front is through at 4 s
+    live = StopRule(hold=0.5, rel_tol=0.01, min_hold=2.0)
+    k_live = next(k for k in range(len(t)) if live.update(t[k], s[k], done[k]))
+    k = replay_stop(t, s, done, StopRule(hold=0.5, rel_tol=0.01, min_hold=2.0))
+    assert k == k_live and t[k] >= max(1.5 * live.t_max, live.t_max + 2.0)
+    assert replay_stop(t[:10], s[:10], done[:10], StopRule(hold=0.5, rel_tol=0.01)) is None  # not yet
