@@ -24,6 +24,7 @@ help:
 	@echo "make bench-compaction - default vs thesis compaction schedule (docs/validation/compaction_bench.csv)"
 	@echo "make bench-end-to-end - thesis-scale loose fill to a confirmed swelling maximum, baseline vs current defaults (docs/validation/end_to_end.csv)"
 	@echo "make bench-stop-rule - when other stop rules would have ended the finished runs, and whether early (seconds)"
+	@echo "make bench-pore-cells - pore cells of the validation compacts: Delaunay of the centres vs the regular triangulation (seconds)"
 	@echo "make bench-minor-step - macro-step bound of the fast-swelling disintegrant particles (docs/validation/minor_step.csv)"
 	@echo "make bench-compaction-scale / bench-disintegration-scale - compaction / disintegration cost (and memory) at thesis scale"
 	@echo "make validate-compaction / validate-disintegration - Table 5.3 formulations against the thesis (docs/validation.md)"
@@ -104,6 +105,12 @@ bench-end-to-end: venv
 # Benchmark (seconds, no simulation): stop-rule variants replayed over every finished stop = "max" run under runs/.
 bench-stop-rule: venv
 	$(PY) -m benchmarks.stop_rule
+
+.PHONY: bench-pore-cells
+# Measurement (seconds per compact): pore cells of the validation compacts, Delaunay of the centres vs PFV's regular
+# triangulation (docs/validation/pore_cells_triangulation.csv).
+bench-pore-cells: venv
+	$(PY) -m benchmarks.pore_cells_regular
 
 .PHONY: bench-minor-step
 # Benchmark (~15 min): macro-step bound of the fast-swelling CCS particles (docs/validation/minor_step.csv).

@@ -21,6 +21,10 @@ Why not ``TwoPhaseFlowEngine.initialization()``: in Debian's YADE 2023.02a a
 second triangulation in the same process failed with a CGAL precondition
 error or a segmentation fault on our compacts (also in a fresh scene), while
 the first one worked; a run needs one triangulation per update.
+
+``triangulation = "regular"`` uses CGAL's ``Regular_triangulation_3`` of the centres weighted by
+``r^2`` (the triangulation PFV builds; PyPI package ``cgal``) instead of SciPy's Delaunay
+triangulation; the cells are measured the same way.
 ``tests/test_disintegration_yade.py`` compares this module with PFV's first
 triangulation of a compact.  For equal radii the Delaunay triangulation of
 the centres and PFV's regular triangulation coincide; with the thesis's size
@@ -101,7 +105,41 @@ def solid_angles(x):
     return out
 
 
-def pore_cells(centres, radii, min_volume_fraction=1e-6) -> PoreCells:
+TRIANGULATIONS = ("delaunay", "regular")
+
+
+def regular_simplices(centres, radii) -> np.ndarray:
+    """Tetrahedra (M, 4) of the regular (weighted Delaunay) triangulation of spheres, weights ``r^2``.
+
+    CGAL's ``Regular_triangulation_3``, the triangulation of YADE's PFV.  A sphere whose power cell
+    is empty (hidden inside its neighbours' power cells) is no vertex of any tetrahedron.
+
+    Raises
+    ------
+    ImportError
+        The PyPI package ``cgal`` is not installed.
+    """
+    try:
+        from CGAL.CGAL_Kernel import Point_3, Weighted_point_3
+        from CGAL.CGAL_Triangulation_3 import Regular_triangulation_3
+    except ImportError as exc:  # pragma: no cover - cgal is pinned in requirements.lock
+        raise ImportError("triangulation = 'regular' needs the PyPI package cgal (make venv installs it)") from exc
+    x = np.asarray(centres, float)
+    r = np.asarray(radii, float)
+    rt = Regular_triangulation_3()
+    rt.insert([Weighted_point_3(Point_3(*map(float, p)), float(w * w)) for p, w in zip(x, r)])
+    index = {tuple(map(float, p)): i for i, p in enumerate(x)}
+    out = []
+    for cell in rt.finite_cells():
+        row = []
+        for k in range(4):
+            q = cell.vertex(k).point().point()
+            row.append(index[(q.x(), q.y(), q.z())])
+        out.append(row)
+    return np.array(out, dtype=np.int64).reshape(-1, 4)
+
+
+def pore_cells(centres, radii, min_volume_fraction=1e-6, triangulation="delaunay") -> PoreCells:
     """Triangulate a sphere packing and measure every cell.
 
     Parameters
@@ -113,6 +151,8 @@ def pore_cells(centres, radii, min_volume_fraction=1e-6) -> PoreCells:
     min_volume_fraction : float
         Cells with a volume below this fraction of the mean sphere volume
         (flat slivers on the hull) are dropped.
+    triangulation : str
+        ``"delaunay"`` (SciPy, of the centres) or ``"regular"`` (CGAL, weighted by ``r^2``, as PFV).
 
     Returns
     -------
@@ -122,8 +162,12 @@ def pore_cells(centres, radii, min_volume_fraction=1e-6) -> PoreCells:
     r = np.asarray(radii, float)
     if x.ndim != 2 or x.shape[1] != 3 or r.shape != (x.shape[0],):
         raise ValueError(f"centres must be (N, 3) and radii (N,), got {x.shape} and {r.shape}")
-    tri = Delaunay(x)
-    v = tri.simplices.astype(np.int64)
+    if triangulation == "delaunay":
+        v = Delaunay(x).simplices.astype(np.int64)
+    elif triangulation == "regular":
+        v = regular_simplices(x, r)
+    else:
+        raise ValueError(f"triangulation must be one of {TRIANGULATIONS}, got {triangulation!r}")
     X = x[v]
     R = r[v]
     e = X[:, 1:] - X[:, :1]

@@ -345,3 +345,17 @@ def test_replaying_a_stop_rule_stops_where_the_live_rule_did():
     k = replay_stop(t, s, done, StopRule(hold=0.5, rel_tol=0.01, min_hold=2.0))
     assert k == k_live and t[k] >= max(1.5 * live.t_max, live.t_max + 2.0)
     assert replay_stop(t[:10], s[:10], done[:10], StopRule(hold=0.5, rel_tol=0.01)) is None  # not yet
+
+
+def test_the_regular_triangulation_is_delaunay_for_equal_spheres_and_tiles_the_same_hull():
+    rng = np.random.default_rng(3)
+    x = rng.random((120, 3)) * 1e-3
+    equal = np.full(120, 4e-5)
+    a, b = pore_cells(x, equal, min_volume_fraction=0.0), pore_cells(x, equal, 0.0, triangulation="regular")
+    assert {tuple(sorted(v)) for v in a.vertices} == {tuple(sorted(v)) for v in b.vertices}
+    spread = equal * (1.0 + 0.3 * rng.standard_normal(120))  # weights r^2 change which tetrahedra there are
+    c, d = pore_cells(x, spread, 0.0), pore_cells(x, spread, 0.0, triangulation="regular")
+    assert {tuple(sorted(v)) for v in c.vertices} != {tuple(sorted(v)) for v in d.vertices}
+    assert d.volume.sum() == pytest.approx(c.volume.sum(), rel=1e-9)  # both tile the convex hull of the centres
+    with pytest.raises(ValueError, match="triangulation must be one of"):
+        pore_cells(x, equal, triangulation="power")
