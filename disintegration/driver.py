@@ -48,6 +48,7 @@ from measures.voxels import box_outside_fraction, porosity_inside_cylinder
 from params import ParameterError
 from runfolder.checkpoint import latest_checkpoint, read_checkpoint, write_checkpoint
 from runfolder.files import write_csv, write_json, write_npz
+from runfolder.lock import RunFolderBusy, RunLock
 from runfolder.manifest import git_commit, load_manifest, manifest
 from runfolder.progress import ProgressLog
 from swelling.surface import available_surface_fraction
@@ -129,13 +130,32 @@ class DisintegrationRun:
         """
         cfg, out = self.cfg, self.out
         out.mkdir(parents=True, exist_ok=True)
+        self.lock = RunLock(out)  # before anything is written: one live process per run folder
+        try:
+            stale = self.lock.acquire()
+        except RunFolderBusy as exc:
+            raise ParameterError(f"out = {cfg.out!r}: {exc}") from None
+        try:
+            return self._open(clock, stale)
+        except BaseException:
+            self.lock.release()
+            raise
+
+    def _open(self, clock, stale) -> Scene:
+        cfg, out = self.cfg, self.out
         (out / "snapshots").mkdir(exist_ok=True)
         self.log = ProgressLog(out / "log.txt", clock=clock)
+        if stale:
+            self.log(f"run folder lock: {stale}")
         self.clock = clock
         self.t_start = clock()
         self.start_commit = git_commit()  # the code this process runs (HEAD may move before it ends)
         self.comp_man = load_manifest(Path(cfg.state), required=True)
-        self.resume_from = latest_checkpoint(out) if (cfg.resume or cfg.extend) else None
+
+        def passed_over(path, problem):
+            self.log(f"WARNING: {path.name} failed its checks ({problem}): not resumed from")
+
+        self.resume_from = latest_checkpoint(out, report=passed_over) if (cfg.resume or cfg.extend) else None
         if (cfg.resume or cfg.extend) and self.resume_from is None:
             self.log("resume=1 but no complete checkpoint in the run folder: starting from the compact")
         self.arrays = self.meta = self.ts_prev = None
@@ -835,6 +855,12 @@ class DisintegrationRun:
         invalid (NaN, exploding speeds, particles in contact leaving the domain; the last good
         checkpoint is kept).  Any other error is logged and raised.
         """
+        try:
+            return self._execute(engine)
+        finally:
+            self.lock.release()
+
+    def _execute(self, engine: Engine) -> int:
         self._setup(engine)
         cfg, counters, log = self.cfg, self.counters, self.log
         stop_reason = None

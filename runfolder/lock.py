@@ -1,0 +1,102 @@
+"""Ownership of a run folder: one live process writes it at a time.
+
+``RunLock(folder).acquire()`` creates ``<folder>/.lock`` exclusively (``O_CREAT | O_EXCL``) holding the
+owner's host, PID, process start time and a random token.  A second writer finds the lock held by a
+live process (same host, the PID alive with the same start time, read from ``/proc``) and gets
+:class:`RunFolderBusy`; a lock left by a process that has died (or whose PID now belongs to another
+process) is stale and is taken over, which :meth:`RunLock.acquire` reports.  ``release()`` removes the
+lock only if it is still this owner's.
+"""
+
+from __future__ import annotations
+
+import json
+import os
+import socket
+import uuid
+from pathlib import Path
+
+LOCK_NAME = ".lock"
+
+
+class RunFolderBusy(RuntimeError):
+    """Another live process owns the run folder."""
+
+
+def process_start_time(pid: int) -> int | None:
+    """Start time of a process in clock ticks since boot (``/proc/<pid>/stat`` field 22), or None if none runs."""
+    try:
+        stat = Path(f"/proc/{pid}/stat").read_text()
+    except OSError:
+        return None
+    # the command name (field 2) is in parentheses and may hold spaces: split after its closing one
+    fields = stat[stat.rindex(")") + 2 :].split()
+    return int(fields[19])
+
+
+def _alive(owner: dict) -> bool:
+    if owner.get("host") != socket.gethostname():
+        return True  # another machine's process: cannot be checked from here, so it counts as alive
+    pid = owner.get("pid")
+    return isinstance(pid, int) and process_start_time(pid) == owner.get("start")
+
+
+class RunLock:
+    """The lock of one run folder (see the module docstring)."""
+
+    def __init__(self, folder):
+        self.path = Path(folder) / LOCK_NAME
+        self.owner = {
+            "host": socket.gethostname(),
+            "pid": os.getpid(),
+            "start": process_start_time(os.getpid()),
+            "token": uuid.uuid4().hex,
+        }
+
+    def _read(self) -> dict:
+        try:
+            owner = json.loads(self.path.read_text())
+        except (OSError, ValueError):
+            return {}
+        return owner if isinstance(owner, dict) else {}
+
+    def acquire(self) -> str | None:
+        """Take the lock; returns a note if a stale lock was taken over, else None.
+
+        Raises
+        ------
+        RunFolderBusy
+            A live process holds it.
+        """
+        self.path.parent.mkdir(parents=True, exist_ok=True)
+        text = json.dumps(self.owner)
+        try:
+            fd = os.open(self.path, os.O_CREAT | os.O_EXCL | os.O_WRONLY, 0o644)
+        except FileExistsError:
+            held = self._read()
+            if held and _alive(held):
+                raise RunFolderBusy(
+                    f"{self.path.parent}: another process (pid {held.get('pid')} on {held.get('host')}) "
+                    "is writing this run folder; allowed: wait for it to finish, or another out"
+                ) from None
+            tmp = self.path.with_name(f"{LOCK_NAME}.{self.owner['token']}")
+            tmp.write_text(text)
+            os.replace(tmp, self.path)
+            if self._read().get("token") != self.owner["token"]:  # another process took it over at the same time
+                raise RunFolderBusy(f"{self.path.parent}: another process took over its stale lock") from None
+            return f"took over the stale lock of pid {held.get('pid')} (no longer running)"
+        with os.fdopen(fd, "w") as fh:
+            fh.write(text)
+        return None
+
+    def release(self) -> None:
+        """Remove the lock if this owner still holds it."""
+        if self._read().get("token") == self.owner["token"]:
+            self.path.unlink(missing_ok=True)
+
+    def __enter__(self):
+        self.acquire()
+        return self
+
+    def __exit__(self, *exc):
+        self.release()

@@ -1,0 +1,85 @@
+"""Run folders are owned and checkpoints verified (issue 23): one live writer per run folder, a stale lock is
+taken over, a corrupted checkpoint is never resumed and the previous good one is used instead."""
+
+import json
+import os
+
+import pandas as pd
+import pytest
+
+from disintegration.driver import EXIT_DONE, DisintegrationRun
+from params import ParameterError
+from runfolder.checkpoint import checkpoint_problem, latest_checkpoint
+from runfolder.lock import RunFolderBusy, RunLock, process_start_time
+from testdata.fake_engine import FakeEngine, Interrupted, fcc_packing, write_compaction_folder
+
+
+@pytest.fixture()
+def compact(tmp_path):
+    return write_compaction_folder(
+        tmp_path / "compact", *fcc_packing(radius=40e-6, tablet_radius=250e-6, height=260e-6)
+    )
+
+
+def test_a_second_writer_is_refused_and_a_stale_lock_taken_over(tmp_path):
+    first = RunLock(tmp_path)
+    assert first.acquire() is None
+    with pytest.raises(RunFolderBusy, match="another process .* is writing this run folder"):
+        RunLock(tmp_path).acquire()
+    first.release()
+    assert not (tmp_path / ".lock").exists()
+    # a lock whose pid has gone (or now belongs to a process started at another time) is stale
+    dead = {
+        "host": first.owner["host"],
+        "pid": os.getpid(),
+        "start": (process_start_time(os.getpid()) or 0) + 1,
+        "token": "x",
+    }
+    (tmp_path / ".lock").write_text(json.dumps(dead))
+    second = RunLock(tmp_path)
+    assert "stale lock" in second.acquire()
+    second.release()
+
+
+def start(compact, out, engine_kw=None, **raw):
+    run = DisintegrationRun(dict(dict(state=str(compact), out=str(out), vtk=False), **raw), "test")
+    if run.nothing_to_do:
+        return run, None
+    scene = run.open()
+    return run, run.execute(FakeEngine.load(scene.state_file, **(engine_kw or {})))
+
+
+def test_two_runs_cannot_write_one_folder(compact, tmp_path):
+    out = tmp_path / "run"
+    a = DisintegrationRun(dict(state=str(compact), out=str(out), vtk=False, stop="end_time", end_time=1.0), "test")
+    a.open()
+    b = DisintegrationRun(dict(state=str(compact), out=str(out), vtk=False, stop="end_time", end_time=1.0), "test")
+    with pytest.raises(ParameterError, match="is writing this run folder"):
+        b.open()
+    assert a.execute(FakeEngine.load(str(compact / "state.yade.gz"))) == EXIT_DONE
+    assert not (out / ".lock").exists()  # released when the run ends
+
+
+@pytest.mark.parametrize("damage", ["truncate timeseries.csv", "garbage driver.json", "truncate state.yade.gz"])
+def test_a_corrupted_checkpoint_is_passed_over_for_the_previous_one(compact, tmp_path, damage):
+    kw = dict(stop="end_time", end_time=4.0, checkpoint_every=3, snapshot_interval=2.0)
+    _, code = start(compact, tmp_path / "whole", **kw)
+    assert code == EXIT_DONE
+    with pytest.raises(Interrupted):
+        start(compact, tmp_path / "cut", engine_kw={"interrupt_at_run": 150}, **kw)
+    newest = tmp_path / "cut" / "checkpoint"
+    what, name = damage.split(" ")
+    target = newest / name
+    if what == "truncate":
+        target.write_bytes(target.read_bytes()[: target.stat().st_size // 2])
+    else:
+        target.write_text("{not json")
+    assert checkpoint_problem(newest) is not None
+    assert latest_checkpoint(tmp_path / "cut") == tmp_path / "cut" / "checkpoint.previous"
+    _, code = start(compact, tmp_path / "cut", resume=1, **kw)
+    assert code == EXIT_DONE
+    log = (tmp_path / "cut" / "log.txt").read_text()
+    assert "checkpoint failed its checks" in log and "resumed from checkpoint.previous" in log
+    whole = pd.read_csv(tmp_path / "whole" / "timeseries.csv").drop(columns=["wall_s"])
+    cut = pd.read_csv(tmp_path / "cut" / "timeseries.csv").drop(columns=["wall_s"])
+    pd.testing.assert_frame_equal(whole, cut, check_exact=False, rtol=1e-12, atol=0)
