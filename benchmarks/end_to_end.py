@@ -29,6 +29,7 @@ missing at the time of writing are listed in the section as pending.
 from __future__ import annotations
 
 import argparse
+import math
 import os
 import shutil
 import sys
@@ -270,7 +271,6 @@ def section(rows: pd.DataFrame, acc: list, pending: list, skipped_default: bool)
         )
     if pending:
         lines += [
-            "",
             "Pending (not finished when this section was written; `make bench-end-to-end` resumes them): "
             + ", ".join(f"`{p}`" for p in pending)
             + ".",
@@ -290,31 +290,37 @@ def main(argv=None) -> int:
     forms = args.formulation or list(FORMULATIONS)
     skipped_default = default_equals_baseline()
     variants = ("baseline",) if skipped_default else ("baseline", "default")
-    rows, pending, acc = [], [], []
     previous = pd.read_csv(SECTIONS / "end_to_end.csv") if (SECTIONS / "end_to_end.csv").exists() else pd.DataFrame()
-    for form in forms:
-        for name, script, p, folder, resumable in stages(form, args.workdir, args.threads, variants):
-            if not args.report_only:
-                _run(script, p, folder, args.threads, resumable)
-                row = stage_row(form, name, folder)
-                row["load_1min"] = round(os.getloadavg()[0], 2)
-                rows.append(row)
-            elif _finished(folder, p) is not None:
-                row = stage_row(form, name, folder)
-                same = (
-                    previous[(previous["formulation"] == form) & (previous["stage"] == name)] if len(previous) else []
-                )
-                row["load_1min"] = float(same["load_1min"].iloc[-1]) if len(same) else None  # as measured when it ran
-                rows.append(row)
-            else:
+    plan = [(form, *stage) for form in forms for stage in stages(form, args.workdir, args.threads, variants)]
+
+    def load_when_run(form, name):
+        same = previous[(previous["formulation"] == form) & (previous["stage"] == name)] if len(previous) else []
+        return float(same["load_1min"].iloc[-1]) if len(same) else math.nan  # as measured when it ran
+
+    def publish(measured: dict):
+        """The CSV and the section from every finished stage (after each stage, so a stopped bench keeps them)."""
+        rows, pending = [], []
+        for form, name, _, p, folder, _ in plan:
+            if _finished(folder, p) is None:
                 pending.append(f"{form}/{name}")
-        a = accuracy(args.workdir, form)
-        if a:
-            acc.append(a)
-    table = pd.DataFrame(rows)
-    if len(table):
-        write_csv(SECTIONS / "end_to_end.csv", table)
-    print(f"wrote {write_section('end_to_end', section(table, acc, pending, skipped_default))}")
+                continue
+            row = stage_row(form, name, folder)
+            row["load_1min"] = measured.get((form, name), load_when_run(form, name))
+            rows.append(row)
+        acc = [a for a in (accuracy(args.workdir, f) for f in forms) if a]
+        table = pd.DataFrame(rows)
+        if len(table):
+            write_csv(SECTIONS / "end_to_end.csv", table)
+        print(f"wrote {write_section('end_to_end', section(table, acc, pending, skipped_default))}", flush=True)
+
+    measured = {}
+    for form, name, script, p, folder, resumable in plan:
+        if args.report_only:
+            break
+        _run(script, p, folder, args.threads, resumable)
+        measured[(form, name)] = round(os.getloadavg()[0], 2)
+        publish(measured)
+    publish(measured)
     return 0
 
 
