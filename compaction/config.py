@@ -53,7 +53,7 @@ SOURCE = "readParamsFromTable / yade-batch table"
 N, INT, C, F, V = "number", "integer", "choice", "flag", "value"
 PARAMETERS = Declaration(
     formulation=Param("PH101_e15", V, doc="formulation of params/formulations.toml (Table 5.3)"),
-    out=Param("", V, doc="run folder (default runs/compact_<formulation>)"),
+    out=Param("", "path", doc="run folder (default runs/compact_<formulation>)"),
     seed=Param(1, INT, 0, 2**32 - 1, doc="seed of the loose fill"),
     schedule=Param("fast", C, choices=SCHEDULES, doc="the fast default schedule, or the Appendix A.2 schedule"),
     scale=Param(
@@ -185,7 +185,7 @@ def _validate(raw: dict) -> CompactionConfig:
     """
     p = PARAMETERS.check(raw)
     forms = params.load_formulations()
-    if p["formulation"] not in forms:
+    if not isinstance(p["formulation"], str) or p["formulation"] not in forms:
         _err("formulation", p["formulation"], f"one of {sorted(forms)}", "unknown formulation")
     form = forms[p["formulation"]]
     dem = params.load_dem()

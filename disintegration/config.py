@@ -152,8 +152,8 @@ below ``relax_tol`` times the force floor (``relax_force_floor``).
 
 N, INT, C, F, V = "number", "integer", "choice", "flag", "value"
 PARAMETERS = Declaration(
-    state=Param("runs/compact_PH101_e15", V, doc="compaction run folder to reload (manifest.json and a state file)"),
-    out=Param("", V, doc="run folder (default: disintegrate_<formulation>_<liquid_mode>_<scheme> beside state)"),
+    state=Param("runs/compact_PH101_e15", "path", doc="compaction run folder to reload (manifest and state file)"),
+    out=Param("", "path", doc="run folder (default: disintegrate_<formulation>_<liquid_mode>_<scheme> beside state)"),
     liquid_mode=Param("power_law", C, choices=LIQUID_MODES, doc="front: Table 5.6 power law, or the chapter-6 model"),
     z=Param(
         None,

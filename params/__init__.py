@@ -477,8 +477,8 @@ COUNT = Field("count", lo=1.0, integer=True)
 TABLET_SCHEMA = {"description": Field("text"), "diameter": positive("length"), "thickness": positive("length")}
 DOE_SCHEMA = {
     "description": Field("text"),
-    "porosity": Field("fraction", lo=0.0, hi=1.0, lo_open=True, hi_open=True),
-    "c_ccs": Field("fraction", lo=0.0, hi=1.0, hi_open=True),
+    "porosity": Field("fraction", lo=0.0, hi=1.0, lo_open=True, hi_open=True, many=True),
+    "c_ccs": Field("fraction", lo=0.0, hi=1.0, hi_open=True, many=True),
 }
 
 

@@ -104,6 +104,8 @@ class Field:
         Whether the key must be present.
     integer : bool
         Whether the SI value must be an integer.
+    many : bool
+        Whether the value is a list of numbers (levels of a design); otherwise a list is an error.
     """
 
     dim: str
@@ -113,6 +115,7 @@ class Field:
     hi_open: bool = False
     required: bool = True
     integer: bool = False
+    many: bool = False
 
     @property
     def range(self) -> Range:
@@ -177,7 +180,7 @@ def parse_field(path, key: str, raw, field: Field):
             fail(path, key, raw, f"missing '{k}'", "value, unit and source are required")
     units = UNITS[field.dim]
     unit = raw["unit"]
-    if unit not in units:
+    if not isinstance(unit, str) or unit not in units:
         fail(path, f"{key}.unit", unit, f"unit not valid for a {field.dim}", f"one of {sorted(units)}")
     source = raw["source"]
     if not isinstance(source, str) or not source.strip():
@@ -193,6 +196,9 @@ def parse_field(path, key: str, raw, field: Field):
             fail(path, label, v, f"out of range ({si:g} in SI)", field.range_text())
         return int(si) if field.integer else si
 
+    if isinstance(value, list) != field.many:
+        problem = "expected a list" if field.many else "expected one number, not a list"
+        fail(path, f"{key}.value", value, problem, "a non-empty list of numbers" if field.many else field.range_text())
     if isinstance(value, list):
         if not value:
             fail(path, f"{key}.value", value, "empty list", "a number or a non-empty list of numbers")
@@ -241,7 +247,7 @@ def bad_parameter(key, value, allowed, problem="out of range"):
     raise ParameterError(f"{key} = {value!r}: {problem}; allowed: {allowed}")
 
 
-KINDS = ("number", "integer", "choice", "flag", "value")
+KINDS = ("number", "integer", "choice", "flag", "path", "value")
 
 
 @dataclass(frozen=True)
@@ -255,7 +261,8 @@ class Param:
         parameters, by the config module) and is then always accepted (as it is with ``allow_none``).
     kind : str
         ``"number"``, ``"integer"`` (with :class:`Range` ``lo``..``hi``), ``"choice"`` (one of
-        ``choices``), ``"flag"`` (0/1/True/False) or ``"value"`` (checked by the config module).
+        ``choices``), ``"flag"`` (0/1/True/False), ``"path"`` (a string or path without NUL; ``""``
+        where the default is ``""``) or ``"value"`` (checked by the config module).
     unit : str
         SI unit of the value (``""`` for dimensionless or text).
     doc : str
@@ -300,6 +307,10 @@ class Param:
             if v in (0, 1, True, False) and not isinstance(v, float):
                 return bool(v)
             bad_parameter(key, v, "0, 1, True or False", "expected a flag")
+        if self.kind == "path":
+            if not isinstance(v, (str, Path)) or "\x00" in str(v) or (str(v) == "" and self.default != ""):
+                bad_parameter(key, v, "a path (text without NUL)", "expected a path")
+            return str(v)
         return v
 
 
@@ -338,5 +349,5 @@ class Declaration:
     def fields(self, types: dict | None = None) -> list[tuple]:
         """``(name, type)`` of every parameter, for ``dataclasses.make_dataclass``."""
         types = types or {}
-        kind_type = {"number": float, "integer": int, "choice": str, "flag": bool, "value": object}
+        kind_type = {"number": float, "integer": int, "choice": str, "flag": bool, "path": str, "value": object}
         return [(k, types.get(k, kind_type[p.kind])) for k, p in self.params.items()]
