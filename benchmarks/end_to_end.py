@@ -29,6 +29,7 @@ missing at the time of writing are listed in the section as pending.
 from __future__ import annotations
 
 import argparse
+import json
 import math
 import os
 import shutil
@@ -241,7 +242,34 @@ def accuracy(workdir: Path, formulation: str) -> dict | None:
     return out
 
 
-def section(rows: pd.DataFrame, acc: list, pending: list, skipped_default: bool) -> str:
+PHASES = ("read", "swelling", "radii", "measure", "cells", "voxels", "fw", "snapshot", "timeseries", "checkpoint")
+
+
+def profile(counters: dict, wall_s: float) -> str:
+    """Where a disintegration's wall time went: DEM steps and the driver's phases (``wall_by_phase_s``)."""
+    dem = counters.get("dem_wall_s", 0.0)
+    parts = [f"DEM {dem:.0f} s ({100 * dem / wall_s:.0f} %)"]
+    for ph in PHASES:
+        v = counters.get(f"wall_{ph}_s", counters.get(ph))
+        if v:
+            parts.append(f"{ph} {v:.1f} s")
+    steps = counters.get("dem_steps")
+    rate = f", {steps / dem:.1f} DEM steps per DEM second" if steps and dem else ""
+    return f"{wall_s:.0f} s wall: " + ", ".join(parts) + f" (measure includes cells and voxels){rate}"
+
+
+def pending_profile(folder: Path) -> str | None:
+    """The profile of an unfinished disintegration so far, from its newest checkpoint."""
+    ck = latest_checkpoint(folder)
+    if ck is None:
+        return None
+    meta = json.loads((ck / "driver.json").read_text())
+    c = meta["counters"]
+    t = float(meta["front"]["time"])
+    return f"at update {c['update']} (t = {t:.3g} s, {c['dem_steps']} DEM steps): " + profile(c, c["wall_before"])
+
+
+def section(rows: pd.DataFrame, acc: list, pending: list, skipped_default: bool, notes=()) -> str:
     lines = [
         "## End to end: loose fill to a confirmed swelling maximum at thesis scale (benchmark)",
         "",
@@ -269,6 +297,8 @@ def section(rows: pd.DataFrame, acc: list, pending: list, skipped_default: bool)
             f"{100 * a['rmse_swelling_m']:.2f} % RMSE, thickness {100 * a['rmse_thickness_swelling_m']:.2f} %, "
             f"T*_max {100 * a['t_star_max_rel']:+.2f} %, compact porosity {a['porosity_pp']:+.2f} points."
         )
+    for note in notes:
+        lines.append(f"- {note}")
     if pending:
         lines += [
             "Pending (not finished when this section was written; `make bench-end-to-end` resumes them): "
@@ -299,11 +329,23 @@ def main(argv=None) -> int:
 
     def publish(measured: dict):
         """The CSV and the section from every finished stage (after each stage, so a stopped bench keeps them)."""
-        rows, pending = [], []
-        for form, name, _, p, folder, _ in plan:
+        rows, pending, notes = [], [], []
+        for form, name, script, p, folder, _ in plan:
             if _finished(folder, p) is None:
                 pending.append(f"{form}/{name}")
+                so_far = pending_profile(folder) if script == "disintegrate.py" else None
+                if so_far:
+                    load = os.getloadavg()[0]
+                    notes.append(f"{form}, {name} (pending), profile {so_far} (1-minute load {load:.2f} when written).")
                 continue
+            if script == "disintegrate.py":
+                man = load_manifest(folder, required=True)
+                c = {
+                    "dem_wall_s": man["results"]["dem_wall_s"],
+                    "dem_steps": man["dem_steps"],
+                    **man["results"].get("wall_by_phase_s", {}),
+                }
+                notes.append(f"{form}, {name}: profile " + profile(c, man["wall_s"]) + ".")
             row = stage_row(form, name, folder)
             row["load_1min"] = measured.get((form, name), load_when_run(form, name))
             rows.append(row)
@@ -311,7 +353,8 @@ def main(argv=None) -> int:
         table = pd.DataFrame(rows)
         if len(table):
             write_csv(SECTIONS / "end_to_end.csv", table)
-        print(f"wrote {write_section('end_to_end', section(table, acc, pending, skipped_default))}", flush=True)
+        text = section(table, acc, pending, skipped_default, notes)
+        print(f"wrote {write_section('end_to_end', text)}", flush=True)
 
     measured = {}
     for form, name, script, p, folder, resumable in plan:

@@ -39,3 +39,9 @@ def test_a_section_without_runs_lists_them_as_pending():
 
     text = e2e.section(pd.DataFrame(), [], ["PH101_CCS5/baseline/compact"], skipped_default=True)
     assert "Pending" in text and "`PH101_CCS5/baseline/compact`" in text and "not run" in text
+
+
+def test_the_profile_says_where_the_wall_time_went():
+    text = e2e.profile({"dem_wall_s": 80.0, "dem_steps": 800, "wall_cells_s": 10.0, "wall_measure_s": 12.0}, 100.0)
+    assert text.startswith("100 s wall: DEM 80 s (80 %)") and "measure 12.0 s" in text and "cells 10.0 s" in text
+    assert "10.0 DEM steps per DEM second" in text
