@@ -56,9 +56,18 @@ from swelling.surface import available_surface_fraction
 from .config import RESUME_MAY_CHANGE, SCHEME_REVISION, resume_conflicts, validate
 from .engine import Engine
 from .front_adapters import ModelFront, PowerLawFront
-from .macro import ParticleSwelling, StopRule, choose_interval, relaxation_converged, stop_measure_series
+from .macro import (
+    ParticleSwelling,
+    StopRule,
+    choose_interval,
+    relaxation_converged,
+    remaining_wall_s,
+    stop_measure_series,
+)
 
 EXIT_DONE, EXIT_OTHER, EXIT_BAD_PARAMETERS, EXIT_INVALID = 0, 1, 2, 3
+ETA_WINDOW = 10
+"""Updates over which the progress line's wall time per update is averaged (:func:`macro.remaining_wall_s`)."""
 
 
 class InvalidSimulation(RuntimeError):
@@ -793,6 +802,12 @@ class DisintegrationRun:
                 )
             self.t_expected = self._expected_end(self.t_front_bottom)
         frac = min(0.99, front.time / self.t_expected) if self.t_expected > 0 else 0.0
+        self._recent_walls = (getattr(self, "_recent_walls", []) + [self.clock()])[-(ETA_WINDOW + 1) :]
+        eta = ProgressLog.ESTIMATE
+        if len(self._recent_walls) > ETA_WINDOW and not done:
+            per_update = (self._recent_walls[-1] - self._recent_walls[0]) / ETA_WINDOW
+            longest = cfg.dt_max if cfg.scheme == "quasistatic" else cfg.update_steps * cfg.rt_dt
+            eta = remaining_wall_s(front.time, self.t_expected, longest, per_update)
         self.log(
             f"update {counters['update']:5d} t = {front.time:8.4f} s L = {front.depth * 1e6:7.1f} um "
             f"wet {100 * row['wetted_fraction']:5.1f} % "
@@ -803,6 +818,7 @@ class DisintegrationRun:
                 else f"{row['relax_steps']} DEM steps"
             ),
             1.0 if done else frac,
+            eta_s=eta,
         )
         return ((self.stop_what + " maximum passed") if stop else "end_time reached") if done else None
 

@@ -223,6 +223,23 @@ class StopRule:
         return time_of_max(np.array(self.t), np.array(self.s), self.rel_tol) if self.t else math.nan
 
 
+def remaining_wall_s(t_now: float, t_end: float, longest_step: float, wall_per_update: float) -> float:
+    """Wall time [s] still to go: the remaining physical time in macro steps of the longest length
+    (``dt_max``), each costing the recent wall time per update.
+
+    Early in a run the macro steps are short (fast-swelling particles at their onset) and get longer,
+    so extrapolating the rate since the start (or the recent rate of physical time) overestimates what
+    is left; counting the remaining steps at their longest is a lower bound on their number.  On the
+    two finished runs on the machine when it was chosen (the 400-sphere demo, a 170-sphere model-front
+    run), it gave 0.8-2.1x the true remaining time at 5-90 % of the run, against 3.3-6.4x for the
+    extrapolation since the start (``docs/decisions.md``; the estimator and its 10-update window
+    were chosen after looking at those two runs).
+    """
+    if not (t_end > t_now and longest_step > 0 and wall_per_update >= 0):
+        return 0.0
+    return (t_end - t_now) / longest_step * wall_per_update
+
+
 def replay_stop(t, swelling, front_done, rule: StopRule) -> int | None:
     """Where ``rule`` would have stopped a finished run: the index of the first row at which
     :meth:`StopRule.update` says stop, or ``None`` if it never does.

@@ -359,3 +359,10 @@ def test_the_regular_triangulation_is_delaunay_for_equal_spheres_and_tiles_the_s
     assert d.volume.sum() == pytest.approx(c.volume.sum(), rel=1e-9)  # both tile the convex hull of the centres
     with pytest.raises(ValueError, match="triangulation must be one of"):
         pore_cells(x, equal, triangulation="power")
+
+
+def test_the_remaining_wall_time_counts_the_steps_left_at_their_longest():
+    from disintegration.macro import remaining_wall_s
+
+    assert remaining_wall_s(5.0, 25.0, 0.1, 0.5) == pytest.approx(100.0)  # 200 steps of 0.5 s
+    assert remaining_wall_s(25.0, 25.0, 0.1, 0.5) == 0.0 and remaining_wall_s(30.0, 25.0, 0.1, 0.5) == 0.0
