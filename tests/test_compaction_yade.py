@@ -217,3 +217,27 @@ def test_thesis_parameters_reproduce_the_stored_compact_bit_for_bit(tmp_path):
         (r["porosity_voxel_final"] - r["box_outside_fraction"]) / (1 - r["box_outside_fraction"]), rel=1e-12
     )
     assert 0 < r["box_outside_fraction"] < 0.5  # a 0.25 mm tablet's box, shrunk by 0.5 D50 only, has corners outside it
+
+
+def test_a_second_compaction_into_a_folder_being_written_is_refused(tmp_path):
+    """Run-folder ownership (runfolder.lock): while one compaction writes ``out``, a second exits 2 at once."""
+    import threading
+    import time as clock
+
+    from launch.process import run_script
+
+    out = tmp_path / "run"
+    p = dict(formulation="PH101_e22", n_particles={"PH101": 400}, die_radius=0.3e-3, out=str(out), seed=3)
+    first = {}
+    worker = threading.Thread(target=lambda: first.update(res=run_script("compact.py", p, tmp_path / "a")))
+    worker.start()
+    for _ in range(600):  # the lock appears once the first has validated its parameters
+        if (out / ".lock").exists() or not worker.is_alive():
+            break
+        clock.sleep(0.1)
+    second = run_script("compact.py", p, tmp_path / "b")
+    worker.join()
+    assert first["res"].returncode == 0
+    assert second.returncode == 2
+    assert "is writing this run folder" in second.stdout_path.read_text()
+    assert not (out / ".lock").exists()  # released at exit
