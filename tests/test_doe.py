@@ -23,7 +23,7 @@ from doe.sweep import Progress
 from launch.netcheck import is_loopback
 from launch.process import YADE_PYTHON
 from params import ParameterError
-from runfolder.manifest import finished_manifest as read_manifest
+from runfolder.manifest import finished_manifest
 from testdata.fake_runner import FakeRunner
 
 ROOT = Path(__file__).resolve().parent.parent
@@ -308,7 +308,7 @@ def test_sweep_runs_collects_and_resumes_after_a_point_is_deleted(tmp_path):
     search = json.loads((out / "points" / "e15_c0" / "pressure_search.json").read_text())["compaction"]
     assert search[-1]["status"] == "converged" and len(search) - 1 == df.set_index("point").compactions["e15_c0"]
     # the disintegration got the accepted compaction as its state
-    dman = read_manifest(out / "points" / "e15_c0" / "disintegration")
+    dman = finished_manifest(out / "points" / "e15_c0" / "disintegration")
     assert Path(dman["parameters"]["state"]).name == search[-1]["accepted"]
 
     # nothing to do the second time
@@ -372,11 +372,11 @@ def test_point_runner_is_generic_and_records_runner_crashes(tmp_path):
 
 def test_a_manifest_without_results_is_not_valid(tmp_path):
     (tmp_path / "manifest.json").write_text(json.dumps({"kind": "compaction"}))
-    assert read_manifest(tmp_path) is None
+    assert finished_manifest(tmp_path) is None
     (tmp_path / "manifest.json").write_text("{not json")
-    assert read_manifest(tmp_path) is None
+    assert finished_manifest(tmp_path) is None
     (tmp_path / "manifest.json").write_text(json.dumps({"kind": "compaction", "results": {}}))
-    assert read_manifest(tmp_path) is not None
+    assert finished_manifest(tmp_path) is not None
 
 
 def test_progress_counts_and_eta(tmp_path):

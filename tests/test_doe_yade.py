@@ -13,7 +13,7 @@ import pytest
 from doe import expand, load_spec, run_sweep
 from doe.state import read_status
 from launch.netcheck import ListenWatcher
-from runfolder.manifest import finished_manifest as read_manifest
+from runfolder.manifest import finished_manifest
 
 ROOT = Path(__file__).resolve().parent.parent
 TINY = ROOT / "params" / "doe" / "tiny.toml"
@@ -61,7 +61,7 @@ def test_yade_batch_backend_runs_points_and_nothing_listens_beyond_loopback(tmp_
     for pid in ("e22_c0", "e22_c5"):
         log = out / "points" / pid / "compaction_1.job" / "yade.out"
         assert "done:" in log.read_text()  # yade-batch's --log put the job log where the other backends put it
-        assert read_manifest(out / "points" / pid / "compaction_1")["kind"] == "compaction"
+        assert finished_manifest(out / "points" / pid / "compaction_1")["kind"] == "compaction"
     seen = set().union(*(w.seen for w in watchers))
     assert sum(w.polls for w in watchers) > 5
     exposed = [s for w in watchers for s in w.exposed()]
@@ -126,7 +126,7 @@ def test_tiny_2x2_doe_on_a_dask_local_cluster_fails_one_point_and_resumes(tmp_pa
     assert res2["done"] == ["e15_c0", "e15_c5", "e22_c0"] and res2["failed"] == ["e22_c5"]
     for p, text in keep.items():
         assert (out / "points" / p / "disintegration" / "manifest.json").read_text() == text  # untouched
-    assert read_manifest(out / "points" / "e15_c0" / "disintegration")["kind"] == "disintegration"
+    assert finished_manifest(out / "points" / "e15_c0" / "disintegration")["kind"] == "disintegration"
 
     from doe.maps import maps_for_sweep
 
