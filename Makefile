@@ -23,6 +23,7 @@ help:
 	@echo "make bench-analysis - thesis-scale pore-analysis benchmark + voxel-size convergence (docs/validation/analysis.md)"
 	@echo "make bench-compaction - default vs thesis compaction schedule (docs/validation/compaction_bench.csv)"
 	@echo "make bench-end-to-end - thesis-scale loose fill to a confirmed swelling maximum, baseline vs current defaults (docs/validation/end_to_end.csv)"
+	@echo "make bench-speed-scan - quasi-static numerics candidates against the baseline on a 0.1-scale tablet (docs/validation/speed_scan.csv)"
 	@echo "make bench-stop-rule - when other stop rules would have ended the finished runs, and whether early (seconds)"
 	@echo "make bench-pore-cells - pore cells of the validation compacts: Delaunay of the centres vs the regular triangulation (seconds)"
 	@echo "make bench-minor-step - macro-step bound of the fast-swelling disintegrant particles (docs/validation/minor_step.csv)"
@@ -100,6 +101,12 @@ bench-disintegration-scale: venv
 # the frozen baseline numerics against the current defaults (docs/validation/end_to_end.csv). FORM=PH101_CCS5 runs one.
 bench-end-to-end: venv
 	$(PY) -m benchmarks.end_to_end $(if $(FORM),--formulation $(FORM))
+
+.PHONY: bench-speed-scan
+# Benchmark (~1-2 h; resumable): quasi-static numerics candidates against the baseline on one 0.1-scale PH101 + 5 % CCS
+# tablet, model front to the stop rule (docs/validation/speed_scan.csv).
+bench-speed-scan: venv
+	$(PY) -m benchmarks.speed_scan
 
 .PHONY: bench-stop-rule
 # Benchmark (seconds, no simulation): stop-rule variants replayed over every finished stop = "max" run under runs/.

@@ -61,6 +61,17 @@ Schemes
     front-face swelling curve within 2.3 % RMSE and the same T*_max; halving
     every bound of the 4 % setting changes its curve by 1.2 % RMSE.
 
+    Growth inside the relaxation (``growth_steps`` > 0): instead of jumping
+    to the update's radii and relaxing, the radii go from the old to the new
+    values in equal increments every ``growth_chunk`` DEM steps over
+    ``growth_steps`` steps, and the relaxation follows (continuation).  A jump
+    injects overlaps far larger than the compact's elastic ones; the packing
+    pushes them out with overshoot, breaks adhesive contacts and ends looser
+    than a slowly grown one (doubling every bound of the jump scheme raised the
+    200-sphere bench's final swelling by 23 %, see ``docs/validation.md``).
+    Spread over the steps, the growth per DEM step is what sets the error,
+    not the growth per update.
+
     The masses DEM integrates during relaxation are numerical (only the
     relaxed state is used).  ``relax_mass = "scaled"`` (default) keeps the
     thesis's per-particle ``3/(4 r)`` density scaling, grown by ``f^3``;
@@ -217,6 +228,14 @@ PARAMETERS = Declaration(
     front_step_d50=Param(0.25, N, 0.0, 20.0, lo_open=True, doc="macro-step bound: front advance, in main-material D50"),
     dt_max=Param(0.1, N, 0.0, 100.0, lo_open=True, unit="s", doc="macro-step bound: physical time"),
     dt_min=Param(2.5e-4, N, 0.0, 100.0, lo_open=True, unit="s", doc="shortest macro step"),
+    growth_steps=Param(
+        0,
+        INT,
+        0,
+        1e7,
+        doc="quasi-static: DEM steps over which an update's radius growth is spread before the relaxation (0: at once)",
+    ),
+    growth_chunk=Param(25, INT, 1, 1e5, doc="quasi-static: DEM steps between the radius increments of the growth"),
     relax_tol=Param(0.04, N, 0.0, 1.0, lo_open=True, doc="relaxation ends below this unbalanced force"),
     relax_min_steps=Param(20, INT, 0, 1e7, doc="DEM steps of a relaxation at least"),
     relax_max_steps=Param(5000, INT, 1, 1e8, doc="DEM steps of a relaxation at most"),
@@ -458,7 +477,7 @@ RESUME_MAY_CHANGE = frozenset(
 when it stops, what it writes and on how many threads.  Everything else defines what the run computes."""
 
 
-PREDATES = {"porosity_box": "thesis"}
+PREDATES = {"porosity_box": "thesis", "growth_steps": 0, "growth_chunk": 25}
 """What the code did before a parameter existed: a checkpoint without the key ran with this value."""
 
 

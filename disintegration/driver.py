@@ -707,6 +707,21 @@ class DisintegrationRun:
         self.engine.run(int(n))
         self.counters["dem_wall_s"] = self.counters.get("dem_wall_s", 0.0) + self.clock() - t0
 
+    def _grow(self, target):
+        """Continuation (``growth_steps`` > 0): go from the current radii to ``target`` in equal increments,
+        ``growth_chunk`` DEM steps after each, over ``growth_steps`` steps; the last increment (``target``
+        itself) is left to the caller, which relaxes after it.  Returns the DEM steps run."""
+        cfg = self.cfg
+        start = self.engine.radii()
+        parts = max(1, int(round(cfg.growth_steps / cfg.growth_chunk)))
+        n = 0
+        for j in range(1, parts):
+            self._set_radii(start + (target - start) * (j / parts))
+            self._update_time_step()
+            self._run_dem(cfg.growth_chunk)
+            n += cfg.growth_chunk
+        return n
+
     def _relax(self):
         """Quasi-static relaxation: run DEM until the residual force is below relax_tol times
         max(mean contact force, force floor) (macro.relaxation_converged), or the step cap."""
@@ -849,9 +864,11 @@ class DisintegrationRun:
                 front.advance(dt, self.r_c, self.eps_wet)
                 self._wet_new(pos, t_old)
                 swell.advance(t_old, front.time)
-            self._set_radii(swell.radii())
+            target = swell.radii()
+            n = self._grow(target) if cfg.growth_steps > 0 else 0
+            self._set_radii(target)
             self._update_time_step()
-            n = self._relax()
+            n += self._relax()
         else:
             n = cfg.update_steps
             self._run_dem(n)

@@ -128,6 +128,61 @@ def test_equal_masses_give_every_sphere_one_mass_and_the_inertia_of_its_radius(c
     assert math.isclose(load_manifest(out)["results"]["dem_mass_kg_min"], m[0])
 
 
+class RadiusLog(FakeEngine):
+    """A fake engine that records the largest radius after every resize, and the DEM steps between resizes."""
+
+    def __init__(self, *a, **kw):
+        super().__init__(*a, **kw)
+        self.resizes = []  # (DEM steps so far, radii)
+
+    def resize(self, idx, radius, **kw):
+        super().resize(idx, radius, **kw)
+        self.resizes.append((self.steps, self.rad.copy()))
+
+
+def test_growth_inside_the_relaxation_goes_to_the_same_radii_in_equal_increments(compact, tmp_path):
+    def one(name, **raw):
+        run = DisintegrationRun(
+            dict(
+                state=str(compact),
+                out=str(tmp_path / name),
+                voxel_resolution=50,
+                vtk=False,
+                threads=1,
+                stop="end_time",
+                end_time=0.5,
+                snapshot_interval=0.0,
+                **raw,
+            ),
+            "test",
+        )
+        scene = run.open()
+        engine = RadiusLog.load(scene.state_file)
+        assert run.execute(engine) == EXIT_DONE
+        return engine, pd.read_csv(tmp_path / name / "timeseries.csv")
+
+    jump, ts_jump = one("jump")
+    grown, ts_grown = one("grown", growth_steps=100, growth_chunk=25)
+    # same updates, same radii after each (the swelling is exact in time; growth only changes the path)
+    assert list(ts_grown["time_s"]) == list(ts_jump["time_s"])
+    assert np.allclose(grown.rad, jump.rad, rtol=1e-12)
+    # 4 resizes per update: three increments 25 DEM steps apart, then the update's radii
+    updates = len(ts_grown) - 1
+    assert len(grown.resizes) == 4 * len(jump.resizes) == 4 * updates
+    groups = [grown.resizes[4 * k : 4 * k + 4] for k in range(updates)]
+    assert all([b[0] - a[0] for a, b in zip(g, g[1:])] == [25, 25, 25] for g in groups)
+    # within an update the radii go in four equal increments from the last update's to this one's
+    swelled = 0
+    for prev, g in zip(groups, groups[1:]):
+        radii = np.array([prev[-1][1]] + [r for _, r in g])
+        inc = np.diff(radii, axis=0)
+        assert np.allclose(inc, inc[0], rtol=1e-9, atol=1e-18) and np.all(inc >= 0)
+        swelled += bool(np.any(inc[0] > 0))
+    assert swelled >= 3
+    # the growth's DEM steps count: 75 per update on top of the relaxation
+    assert ts_grown["relax_steps"].iloc[1:].min() >= 75 + 20
+
+
 def test_the_model_front_advances_on_the_pore_cells_of_the_packing(compact, tmp_path):
     out = tmp_path / "run"
     _, code = start(compact, out, liquid_mode="model", stop="end_time", end_time=1.0)

@@ -1,0 +1,157 @@
+"""Benchmark: which quasi-static numerics reach the same swelling curve in fewer DEM steps (issue 19)?
+
+``make bench-speed-scan`` compacts one PH101 + 5 % CCS tablet at ``--scale`` of the thesis's
+particle count (0.1: about 1,150 spheres; the die area scales, the 1 mm fill height and so the
+tablet's thickness and the front's transit time stay the thesis's) with the frozen baseline
+compaction of :mod:`benchmarks.end_to_end`, then swells it with the chapter-6 model front to the
+stop rule (``stop = "max"``) under each candidate of :data:`CANDIDATES`, two YADE processes at a
+time on one thread each.  ``baseline`` is the numerics of issue 19's start
+(:data:`benchmarks.end_to_end.BASELINE`); every candidate is the baseline with the overrides given.
+
+It prints and writes ``docs/validation/speed_scan.csv``: updates, DEM steps in all and to the
+front-face maximum, wall time, ``t_max`` and ``T*_max`` of the front face and of the two-face
+thickness, their change against the baseline, and the RMSE of the normalised front-face and
+thickness curves against the baseline's (``measures.curves.rmse_on_grid`` on their common span,
+each curve divided by its own maximum) - the accuracy figures of issue 19.  Wall times of runs made
+two at a time are comparable with each other, not with a quiet machine; DEM steps are.
+
+Finished runs with the same parameters are reused; an interrupted one resumes from its checkpoint.
+A benchmark, not a test.
+"""
+
+from __future__ import annotations
+
+import argparse
+import math
+import sys
+from concurrent.futures import ThreadPoolExecutor
+from pathlib import Path
+
+import pandas as pd
+
+from benchmarks.end_to_end import BASELINE
+from launch.process import run_script
+from measures.curves import normalised_swelling, rmse_on_grid, swelling_maximum
+from runfolder.files import PROJECT_ROOT, write_csv
+from runfolder.manifest import finished_with, load_manifest
+
+FORMULATION = "PH101_CCS5"
+
+CANDIDATES = {
+    "baseline": {},
+    # the same updates, the radii grown over 100 DEM steps inside each (continuation)
+    "grow100": {"growth_steps": 100},
+    # continuation with bounds four times the baseline's
+    "grow100_x4": {"growth_steps": 100, "radius_step": 0.04, "radius_step_minor": 0.16},
+    # jumps with bounds four times the baseline's (what continuation is measured against)
+    "jump_x4": {"radius_step": 0.04, "radius_step_minor": 0.16},
+    # the longest macro step 1 s instead of 0.1 s (acts once the front is through)
+    "dt_max1": {"dt_max": 1.0},
+    # a looser relaxation tolerance
+    "tol008": {"relax_tol": 0.08},
+}
+
+
+def disintegration_parameters(compact: Path, out: Path, extra: dict) -> dict:
+    p = dict(BASELINE["disintegration"], **extra)
+    p = {k: v for k, v in p.items() if v is not None}
+    return dict(p, state=str(compact), out=str(out), liquid_mode="model", stop="max", end_time=120.0, vtk=False)
+
+
+def _run(script: str, params: dict, out: Path, resumable: bool) -> dict:
+    want = {k: v for k, v in params.items() if k != "out"}
+    man = finished_with(out, want) if (out / "manifest.json").exists() else None
+    if man is not None:
+        return man
+    p = dict(params)
+    if resumable and (out / "checkpoint").exists():
+        p["resume"] = 1
+    res = run_script(script, p, out.parent / f"{out.name}.job", threads=1)
+    if res.returncode != 0:
+        raise RuntimeError(f"{out.name} failed (exit {res.returncode}); see {res.stdout_path}")
+    return load_manifest(out, required=True)
+
+
+def run(workdir: Path, scale: float, names, jobs: int = 2) -> dict:
+    workdir = workdir.resolve()
+    compact = workdir / "compact"
+    comp = {k: v for k, v in BASELINE["compaction"].items() if v is not None}
+    _run("compact.py", dict(comp, formulation=FORMULATION, scale=scale, seed=1, out=str(compact)), compact, False)
+
+    def one(name):
+        out = workdir / name
+        return name, _run("disintegrate.py", disintegration_parameters(compact, out, CANDIDATES[name]), out, True)
+
+    with ThreadPoolExecutor(max_workers=jobs) as pool:
+        return dict(pool.map(one, names))
+
+
+def summarise(workdir: Path, names) -> pd.DataFrame:
+    series = {n: pd.read_csv(workdir / n / "timeseries.csv") for n in names if (workdir / n / "manifest.json").exists()}
+    mans = {n: load_manifest(workdir / n, required=True) for n in series}
+    ref = series.get("baseline")
+    rows = []
+    for name, ts in series.items():
+        man, r = mans[name], mans[name]["results"]
+        t = ts["time_s"].to_numpy()
+        row = {
+            "run": name,
+            "overrides": " ".join(f"{k}={v}" for k, v in CANDIDATES.get(name, {}).items()) or "-",
+            "particles": int(sum(r["particles"].values())),
+            "updates": r["updates"],
+            "dem_steps": man["dem_steps"],
+            "wall_s": round(man["wall_s"], 1),
+            "t_stop_s": round(float(t[-1]), 3),
+            "t_max_s": round(r["t_max_s"], 4),
+            "t_star_max": r["t_star_max"],
+            "dem_steps_to_t_max": int(ts.loc[ts["time_s"] >= r["t_max_s"] - 1e-12, "dem_steps"].iloc[0]),
+        }
+        t_thk, _ = swelling_maximum(t, ts["thickness_swelling_m"])
+        row["t_max_thickness_s"] = round(t_thk, 4)
+        if ref is not None:
+            rr = mans["baseline"]["results"]
+            row["steps_ratio"] = round(mans["baseline"]["dem_steps"] / man["dem_steps"], 3)
+            row["t_star_max_change_pct"] = round(100 * (r["t_star_max"] / rr["t_star_max"] - 1), 2)
+            t_ref_thk, _ = swelling_maximum(ref["time_s"], ref["thickness_swelling_m"])
+            row["t_max_thickness_change_pct"] = round(100 * (t_thk / t_ref_thk - 1), 2)
+            for col, key in (("swelling_m", "rmse_front_face"), ("thickness_swelling_m", "rmse_thickness")):
+                row[key] = round(
+                    float(
+                        rmse_on_grid(
+                            ref["time_s"],
+                            normalised_swelling(ref[col].fillna(0.0)),
+                            t,
+                            normalised_swelling(ts[col].fillna(0.0)),
+                        )
+                    ),
+                    4,
+                )
+        row["git_commit"] = man["git_commit"][:12]
+        rows.append(row)
+    return pd.DataFrame(rows)
+
+
+def main(argv=None) -> int:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--workdir", type=Path, default=PROJECT_ROOT / "runs" / "bench_speed_scan")
+    ap.add_argument("--scale", type=float, default=0.1, help="particle count relative to the thesis's")
+    ap.add_argument("--runs", nargs="*", default=list(CANDIDATES), choices=list(CANDIDATES))
+    ap.add_argument("--jobs", type=int, default=2)
+    ap.add_argument("--report-only", action="store_true", help="summarise the finished runs, start nothing")
+    ap.add_argument("--csv", type=Path, default=PROJECT_ROOT / "docs" / "validation" / "speed_scan.csv")
+    args = ap.parse_args(argv)
+    if not args.report_only:
+        run(args.workdir, args.scale, args.runs, args.jobs)
+    table = summarise(args.workdir.resolve(), list(CANDIDATES))
+    if table.empty:
+        print("no finished runs")
+        return 1
+    write_csv(args.csv, table)
+    with pd.option_context("display.width", 250, "display.max_columns", 40):
+        print(table.to_string(index=False))
+    print(f"wrote {args.csv}")
+    return 0 if all(math.isfinite(v) for v in table["dem_steps"]) else 1
+
+
+if __name__ == "__main__":
+    sys.exit(main())
