@@ -148,6 +148,34 @@ def test_quasistatic_relaxes_with_equal_dem_masses_on_request(compact, tmp_path)
     )
 
 
+def test_growth_inside_the_relaxation_reaches_the_same_radii_and_force_balance(compact, quasistatic, tmp_path):
+    """growth_steps > 0: the same updates and radii as the jump (the swelling is exact in time), masses x f^3,
+    every relaxation converged to relax_tol, and a relaxed packing as the jump's (mean contact force)."""
+    res, out = disintegrate(compact, tmp_path, end_time=0.4, snapshot_interval=0.2, growth_steps=100, growth_chunk=25)
+    assert res.returncode == 0, res.stdout_path.read_text()[-3000:]
+    jump, grown = pd.read_csv(quasistatic / "timeseries.csv"), pd.read_csv(out / "timeseries.csv")
+    np.testing.assert_array_equal(grown["time_s"], jump["time_s"])
+    a, b = snapshots(quasistatic)[-1], snapshots(out)[-1]
+    # a particle is wetted when the front passes its centre, at the exact crossing time, and the path moves
+    # the centres a little: the same particles are wet (to one or two at the front), wetted at nearly the same times
+    wa, wb = np.isfinite(a["swell_start_s"]), np.isfinite(b["swell_start_s"])
+    assert wb.sum() > 10 and np.sum(wa != wb) <= 2
+    both = wa & wb
+    np.testing.assert_allclose(b["swell_start_s"][both], a["swell_start_s"][both], atol=0.01)
+    np.testing.assert_allclose(b["radius_m"][both], a["radius_m"][both], rtol=1e-3)
+    f = b["radius_m"] / b["radius0_m"]
+    np.testing.assert_allclose(b["dem_mass_kg"] / snapshots(out)[0]["dem_mass_kg"], f**3, rtol=1e-9)
+    tol = load_manifest(out, required=True)["parameters"]["relax_tol"]
+    assert (grown["relax_capped"] == 0).all() and (grown["unbalanced_force"].iloc[1:] < tol).all()
+    assert (grown["relax_steps"].iloc[1:] >= 75 + 25).all()  # three increments 25 steps apart, then the relaxation
+    # both relaxed to the same criterion, and the swelling agrees within the house's 5 % convergence criterion
+    # (measured when written: front face 3 %, thickness 1 %; the grown packing keeps 1.7x the jumped one's mean
+    # contact force: a jump pushes its overlaps out with overshoot and loosens the packing)
+    assert (jump["unbalanced_force"].iloc[1:] < tol).all()
+    for col in ("swelling_m", "thickness_swelling_m"):
+        assert grown[col].iloc[-1] == pytest.approx(jump[col].iloc[-1], rel=0.05)
+
+
 def test_outputs_and_manifest(quasistatic):
     man = load_manifest(quasistatic, required=True)
     assert man["kind"] == "disintegration" and man["results"]["stop_reason"] == "end_time reached"
