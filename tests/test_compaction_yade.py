@@ -241,3 +241,33 @@ def test_a_second_compaction_into_a_folder_being_written_is_refused(tmp_path):
     assert second.returncode == 2
     assert "is writing this run folder" in second.stdout_path.read_text()
     assert not (out / ".lock").exists()  # released at exit
+
+
+@pytest.mark.yade
+def test_a_low_pressure_tablet_settles_after_ejection_as_fast_as_a_high_pressure_one(tmp_path):
+    """Issue 19: a 600-sphere tablet pressed at 100-125 MPa once relaxed to the 200,000-step cap after ejection
+    (13 min instead of 1). The bulk kinetic-energy test ends the relaxation once all motion but a rigid drift and
+    the rattlers has died out: pressed at 100 MPa, a tiny tablet settles by the criterion within a few thousand
+    steps, as at the formulation's 162 MPa (runs of 600 spheres at 100/110/125/160 MPa: 650-1150 relax steps)."""
+    from launch.process import run_script
+    from runfolder.manifest import load_manifest
+
+    steps = {}
+    for mpa in (100, 162):
+        out = tmp_path / f"p{mpa}"
+        p = dict(
+            formulation="PH101_e15",
+            n_particles={"PH101": N},
+            die_radius=0.25e-3,
+            pressure=mpa * 1e6,
+            out=str(out),
+            voxel_box_shrink_d50=0.5,
+            curve_voxel_resolution=0,
+            seed=3,
+        )
+        res = run_script("compact.py", p, tmp_path / f"p{mpa}.job")
+        assert res.returncode == 0, res.stdout_path.read_text()[-3000:]
+        r = load_manifest(out, required=True)["results"]
+        assert r["relax_settled"] is True and r["relax_settled_by"] in ("bulk", "total")
+        steps[mpa] = r["steps_per_phase"]["relax"]
+    assert steps[100] <= 5000 and steps[162] <= 5000
