@@ -11,6 +11,7 @@ import pandas as pd
 import pytest
 
 import params
+from launch.process import LOOPBACK, YADE_PYTHON
 
 ROOT = Path(__file__).resolve().parent.parent
 SCRIPT = ROOT / "yade_scripts" / "compact.py"
@@ -22,7 +23,14 @@ def run_yade(args, table_line: str, tmp: Path, name="t.table"):
     header, values = table_line
     table.write_text(header + "\n" + values + "\n")
     env = {**os.environ, "YADE_BATCH": f"{table}:2"}
-    return subprocess.run(["yade", "-n", "-x", *args], cwd=tmp, env=env, capture_output=True, text=True, timeout=600)
+    return subprocess.run(
+        [YADE_PYTHON, str(LOOPBACK), "yade", "-n", "-x", *args],
+        cwd=tmp,
+        env=env,
+        capture_output=True,
+        text=True,
+        timeout=600,
+    )
 
 
 def compact_tiny(tmp: Path, formulation: str, counts: str, curve_resolution: int, seed: int) -> Path:
@@ -126,7 +134,13 @@ def test_saved_state_reloads_with_the_same_particles(run, tmp_path):
         "json.dump({'n': len(s), 'r': [b.shape.radius for b in s], 'z': [b.state.pos[2] for b in s]}, "
         f"open({str(tmp_path / 'probe.json')!r}, 'w'))\n"
     )
-    proc = subprocess.run(["yade", "-n", "-x", str(probe)], cwd=tmp_path, capture_output=True, text=True, timeout=300)
+    proc = subprocess.run(
+        [YADE_PYTHON, str(LOOPBACK), "yade", "-n", "-x", str(probe)],
+        cwd=tmp_path,
+        capture_output=True,
+        text=True,
+        timeout=300,
+    )
     assert proc.returncode == 0, proc.stderr[-2000:]
     got = json.loads((tmp_path / "probe.json").read_text())
     snap = np.load(run / "snapshot.npz")

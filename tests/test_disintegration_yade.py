@@ -12,7 +12,7 @@ import pandas as pd
 import pytest
 
 import params
-from launch.process import YADE_PYTHON, run_script, write_table
+from launch.process import LOOPBACK, YADE_PYTHON, run_script, write_table
 from runfolder.manifest import load_manifest
 
 ROOT = Path(__file__).resolve().parent.parent
@@ -268,7 +268,13 @@ print("CONTACT", int(real))
 def test_growth_made_contacts_need_a_forced_collider_run(tmp_path, force):
     script = tmp_path / "grow.py"
     script.write_text(GROW.format(root=str(ROOT), force=force))
-    proc = subprocess.run(["yade", "-n", "-x", str(script)], capture_output=True, text=True, timeout=120, cwd=tmp_path)
+    proc = subprocess.run(
+        [YADE_PYTHON, str(LOOPBACK), "yade", "-n", "-x", str(script)],
+        capture_output=True,
+        text=True,
+        timeout=120,
+        cwd=tmp_path,
+    )
     assert proc.returncode == 0, proc.stdout[-2000:] + proc.stderr[-2000:]
     line = [ln for ln in proc.stdout.splitlines() if ln.startswith("CONTACT")][0]
     # YADE's collider misses growth-made contacts unless forced; the driver forces it after every radius update
@@ -308,7 +314,13 @@ print("SAME_SPHERES", int(np.array_equal(sph.positions(), pos) and np.array_equa
 def test_bulk_readers_match_the_per_interaction_loop(compact, tmp_path):
     script = tmp_path / "readers.py"
     script.write_text(READERS.format(root=str(ROOT), state=str(compact / "state.xml")))
-    proc = subprocess.run(["yade", "-n", "-x", str(script)], capture_output=True, text=True, timeout=120, cwd=tmp_path)
+    proc = subprocess.run(
+        [YADE_PYTHON, str(LOOPBACK), "yade", "-n", "-x", str(script)],
+        capture_output=True,
+        text=True,
+        timeout=120,
+        cwd=tmp_path,
+    )
     assert proc.returncode == 0, proc.stdout[-2000:] + proc.stderr[-2000:]
     out = dict(
         ln.split(" ", 1)
