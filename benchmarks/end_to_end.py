@@ -82,6 +82,8 @@ BASELINE = {
         "front_step_d50": 0.25,
         "dt_max": 0.1,
         "dt_min": 0.00025,
+        "growth_steps": 0,
+        "growth_chunk": 25,
         "relax_tol": 0.04,
         "relax_min_steps": 20,
         "relax_max_steps": 5000,

@@ -50,6 +50,9 @@ CANDIDATES = {
     "dt_max1": {"dt_max": 1.0},
     # a looser relaxation tolerance
     "tol008": {"relax_tol": 0.08},
+    # the baseline with a DEM step 2 % shorter: how far a negligible change of the path moves the curves
+    # (the noise floor the candidates are judged against)
+    "noise_dt_safety": {"dt_safety": 0.44},
 }
 
 

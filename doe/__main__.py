@@ -33,6 +33,22 @@ def _post(out: Path, point_reports: bool = False) -> None:
     print(f"wrote {build_report(out, point_reports=point_reports)}")
 
 
+MAX_POINTS = 500
+"""Largest design ``run`` starts without ``--allow-large``: the thesis's DoE (Table 6.3) has 12 points, and a
+reduced-scale point costs tens of minutes here, so 500 are weeks of this machine."""
+MAX_WORKERS = 64
+
+
+def _workers(text: str) -> int:
+    try:
+        n = int(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"--workers = {text!r}: a whole number from 1 to {MAX_WORKERS}") from None
+    if not 1 <= n <= MAX_WORKERS:
+        raise argparse.ArgumentTypeError(f"--workers = {n}: allowed 1 to {MAX_WORKERS}")
+    return n
+
+
 def main(argv=None) -> int:
     ap = argparse.ArgumentParser(
         prog="python -m doe",
@@ -47,7 +63,10 @@ def main(argv=None) -> int:
         default=None,
         help="address of a running Dask scheduler (tcp://host:port); default: a local cluster on 127.0.0.1",
     )
-    r.add_argument("--workers", type=int, default=2, help="points at once (Dask local workers, yade-batch -j, threads)")
+    r.add_argument(
+        "--workers", type=_workers, default=2, help="points at once (Dask local workers, yade-batch -j, threads)"
+    )
+    r.add_argument("--allow-large", action="store_true", help=f"run a design of more than {MAX_POINTS} points")
     r.add_argument("--out", type=Path, default=None, help="sweep folder (default runs/doe_<name>)")
     r.add_argument("--table-dir", type=Path, default=None, help="yade-batch tables (default params/batch/doe_<name>/)")
     r.add_argument("--quiet", action="store_true", help="no progress lines on stdout (progress.log is still written)")
@@ -99,6 +118,13 @@ def main(argv=None) -> int:
         for p in write_manual_tables(spec, expand(spec), args.out or f"runs/doe_{spec.name}", args.table_dir):
             print(f"wrote {p}")
         return 0
+    if spec.n_points > MAX_POINTS and not args.allow_large:
+        print(
+            f"error: {args.spec}: the design has {spec.n_points} points (product of the factors' levels); "
+            f"allowed without --allow-large: at most {MAX_POINTS}",
+            file=sys.stderr,
+        )
+        return 2
     from .sweep import run_sweep
 
     out = args.out or PROJECT_ROOT / "runs" / f"doe_{spec.name}"

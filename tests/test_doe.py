@@ -168,6 +168,48 @@ def test_cli_rejects_a_bad_spec_before_running(tmp_path):
     assert not (tmp_path / "never").exists()
 
 
+@pytest.mark.parametrize("workers", ["0", "-1", "two"])
+def test_cli_refuses_workers_below_one_before_anything_runs(tmp_path, workers):
+    path = write_spec(tmp_path, BASE)
+    proc = subprocess.run(
+        [
+            sys.executable,
+            "-m",
+            "doe",
+            "run",
+            str(path),
+            "--backend",
+            "local",
+            "--workers",
+            workers,
+            "--out",
+            str(tmp_path / "never"),
+        ],
+        cwd=ROOT,
+        capture_output=True,
+        text=True,
+        timeout=60,
+    )
+    assert proc.returncode == 2 and "--workers" in proc.stderr and "Traceback" not in proc.stderr
+    assert not (tmp_path / "never").exists()
+
+
+def test_cli_refuses_a_design_above_the_cap_unless_allowed(tmp_path):
+    from doe.__main__ import MAX_POINTS
+
+    levels = ", ".join(str(10 + 0.01 * k) for k in range(MAX_POINTS + 1))
+    path = write_spec(tmp_path, BASE.replace("eps0_pct = [15, 22]", f"eps0_pct = [{levels}]"))
+    proc = subprocess.run(
+        [sys.executable, "-m", "doe", "run", str(path), "--backend", "local", "--out", str(tmp_path / "never")],
+        cwd=ROOT,
+        capture_output=True,
+        text=True,
+        timeout=60,
+    )
+    assert proc.returncode == 2 and "--allow-large" in proc.stderr and "Traceback" not in proc.stderr
+    assert not (tmp_path / "never").exists()
+
+
 # --------------------------------------------------------------------------- z
 
 
