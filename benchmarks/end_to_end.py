@@ -12,6 +12,8 @@ after the other:
 3. ``<form>/default/on_baseline_compact``: the default's disintegration on the *baseline* compact,
    for the accuracy figures against the baseline on the same compact.
 
+The baseline's disintegration, by far the longest stage, runs last; ``--stages`` runs only the stages named.
+
 and writes ``docs/validation/end_to_end.csv`` (one row per stage: DEM steps and wall time in all
 and to ``t_max``, peak memory, ``t_max``, ``T*_max``, the compact's porosity inside the tablet,
 commit, date, the 1-minute load average when it finished) and a generated section with the ratios
@@ -178,7 +180,8 @@ def stages(formulation: str, workdir: Path, threads: int, variants) -> list[tupl
         out.append(
             ("default/on_baseline_compact", "disintegrate.py", dis, base / "default" / "on_baseline_compact", True)
         )
-    return out
+    # the baseline's disintegration is by far the longest stage (hours): it runs last
+    return sorted(out, key=lambda st: st[0] == "baseline/disintegrate")
 
 
 def _at_t_max(run: Path, t_max: float) -> tuple[float, float]:
@@ -318,6 +321,12 @@ def main(argv=None) -> int:
     ap.add_argument(
         "--report-only", action="store_true", help="write the section from the finished stages, run nothing"
     )
+    ap.add_argument(
+        "--stages",
+        nargs="+",
+        default=None,
+        help="run only these stages (e.g. default/compact default/disintegrate); the others are reported as they are",
+    )
     args = ap.parse_args(argv)
     forms = args.formulation or list(FORMULATIONS)
     skipped_default = default_equals_baseline()
@@ -362,6 +371,8 @@ def main(argv=None) -> int:
     for form, name, script, p, folder, resumable in plan:
         if args.report_only:
             break
+        if args.stages is not None and name not in args.stages:
+            continue
         _run(script, p, folder, args.threads, resumable)
         measured[(form, name)] = round(os.getloadavg()[0], 2)
         publish(measured)

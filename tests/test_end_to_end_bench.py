@@ -19,9 +19,9 @@ def test_stages_compare_both_variants_on_the_same_loose_fill_and_the_same_compac
     assert names == [
         "baseline/compact",
         "default/compact",
-        "baseline/disintegrate",
         "default/disintegrate",
         "default/on_baseline_compact",
+        "baseline/disintegrate",  # hours: last
     ]
     params = {s[0]: s[2] for s in plan}
     for v in ("baseline", "default"):  # same counts and seed: the same loose fill
