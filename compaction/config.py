@@ -30,6 +30,13 @@ still breathing radially (voxel porosity swinging between 21 and 24 %) when
 the test passed.  ``thesis``: the Appendix A.2 schedule - real densities, ``dt`` from
 ``params/dem.toml`` (1e-8 s), gravity settling for ``settling_steps``, punches
 at 0.02 m/s placed 0.1 mm from the bed - kept to measure the speed-up against.
+
+Speed (issue 19).  ``dt_safety`` = 0.45 of the stable step (was 0.3) and
+``load_inertial_number`` = 0.012 (was 0.008; ``max_inertial_number`` 0.015, was 0.01).  Measured on the
+thesis-scale PH101 + 5 % CCS loose fill (11,564 spheres, seed 1, 162 MPa; ``python -m benchmarks.speed_scan
+--compaction``, ``docs/validation.md``): 6,400 DEM steps instead of 12,100 for the same porosity inside the
+tablet (13.51 % both, to 0.01 points); at 0.016 the porosity came out 0.80 points higher (14.31 %), outside
+issue 19's 0.3-point criterion, so 0.012 is the default.
 """
 
 from __future__ import annotations
@@ -98,7 +105,7 @@ PARAMETERS = Declaration(
         unit="s",
         doc="DEM step (default: dt_safety of the stable step; thesis 1e-8 s)",
     ),
-    dt_safety=Param(0.3, N, 0.0, 1.0, lo_open=True, doc="DEM step as a fraction of the stable step"),
+    dt_safety=Param(0.45, N, 0.0, 1.0, lo_open=True, doc="DEM step as a fraction of the stable step"),
     damping=Param(None, N, 0.0, 1.0, hi_open=True, doc="local damping of the pressing (default: Table 5.5)"),
     fill_solid_fraction=Param(0.30, N, 0.05, 0.37, doc="solid fraction of the loose fill"),
     settling_steps=Param(None, INT, 0, 1e9, doc="gravity settling steps (default: the thesis schedule's, else 0)"),
@@ -119,8 +126,8 @@ PARAMETERS = Declaration(
     voxel_box_shrink_d50=Param(
         None, N, 0.0, 10.0, doc="voxel box shrink per face, in main-material D50 (default: params/dem.toml)"
     ),
-    max_inertial_number=Param(0.01, N, 0.0, 1.0, lo_open=True, doc="largest predicted inertial number a run may have"),
-    load_inertial_number=Param(0.008, N, 0.0, 1.0, lo_open=True, doc="inertial number the default load_speed aims at"),
+    max_inertial_number=Param(0.015, N, 0.0, 1.0, lo_open=True, doc="largest predicted inertial number a run may have"),
+    load_inertial_number=Param(0.012, N, 0.0, 1.0, lo_open=True, doc="inertial number the default load_speed aims at"),
     approach_solid_fraction=Param(
         0.5, N, 0.0, 0.64, lo_open=True, doc="solid fraction between the punches that ends the approach"
     ),

@@ -113,7 +113,7 @@ def test_load_speed_follows_inertial_number():
             {"load_inertial_number": 0.02},
             (
                 r"load_inertial_number = 0.02: above the allowed inertial number; "
-                r"allowed: \(0, max_inertial_number = 0.01\]"
+                r"allowed: \(0, max_inertial_number = 0.015\]"
             ),
         ),
         ({"fill_solid_fraction": 0.5}, r"fill_solid_fraction = 0.5: out of range"),

@@ -203,6 +203,10 @@ def test_thesis_parameters_reproduce_the_stored_compact_bit_for_bit(tmp_path):
         "voxel_box_shrink_d50": 0.5,
         "curve_voxel_resolution": 0,
         "out": str(tmp_path / "run"),
+        # the numerics the reference was made with (the defaults until issue 19): the test is about the materials
+        "dt_safety": 0.3,
+        "load_inertial_number": 0.008,
+        "max_inertial_number": 0.01,
     }
     res = run_script("compact.py", p, tmp_path / "job")
     assert res.returncode == 0, res.stdout_path.read_text()[-2000:]
