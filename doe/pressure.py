@@ -100,7 +100,7 @@ def read_prior(path) -> "pd.DataFrame":  # noqa: F821
     df = pd.read_csv(path)
     need = {"formulation", "pressure_MPa", "simulated_porosity_pct"}
     if not need <= set(df.columns):
-        raise ValueError(f"{path}: the pressure prior needs columns {sorted(need)}, has {list(df.columns)}")
+        raise ValueError(f"{path}: the pressure prior needs columns {sorted(need)}")
     out = pd.DataFrame(
         {
             "formulation": df.formulation,

@@ -175,9 +175,28 @@ def _levels(path, key, v, check) -> tuple:
     return out
 
 
-def _resolve(p: str) -> Path:
+def _resolve(p: str, spec_path=None, key: str = "path") -> Path:
+    """A path a spec names: an absolute path as typed; a relative one inside the spec's folder (if it is there)
+    or else inside the project, never outside both (``../`` cannot climb out)."""
     q = Path(p)
-    return q if q.is_absolute() else PROJECT_ROOT / q
+    if q.is_absolute():
+        return q
+    bases = ([Path(spec_path).resolve().parent] if spec_path is not None else []) + [PROJECT_ROOT.resolve()]
+    for base in bases:
+        cand = (base / q).resolve()
+        if cand.is_relative_to(base) and cand.exists():
+            return cand
+    base = bases[-1]
+    cand = (base / q).resolve()
+    if not cand.is_relative_to(base):
+        fail(
+            spec_path,
+            key,
+            p,
+            "a relative path outside the spec's folder and the project",
+            "a path inside the spec's folder or the project, or an absolute path",
+        )
+    return cand
 
 
 def _scalar_params(path, prefix, table) -> dict:
@@ -309,15 +328,18 @@ def load_spec(path) -> DoESpec:
     _unknown(
         path, pr, ("method", "porosity_measure", "prior", "tolerance_pct", "max_compactions", "bounds_MPa"), "pressure"
     )
-    prior = _resolve(_text(path, "pressure.prior", pr.get("prior", "docs/validation/compaction.csv")))
-    if not prior.exists():
-        fail(
-            path,
-            "pressure.prior",
-            str(prior),
-            "file not found",
-            "a CSV with formulation, pressure_MPa, simulated_porosity_pct (see doe.pressure)",
-        )
+    prior = _resolve(
+        _text(path, "pressure.prior", pr.get("prior", "docs/validation/compaction.csv")), path, "pressure.prior"
+    )
+    prior_kind = "a CSV with formulation, pressure_MPa, simulated_porosity_pct (see doe.pressure)"
+    if not prior.is_file():
+        fail(path, "pressure.prior", str(prior), "file not found" if not prior.exists() else "not a file", prior_kind)
+    try:
+        from .pressure import read_prior
+
+        read_prior(prior)
+    except Exception:  # nothing of the refused file's content goes into the message
+        fail(path, "pressure.prior", str(prior), "not a readable pressure-prior CSV", prior_kind)
     bounds = pr.get("bounds_MPa", [20.0, 1000.0])
     if not (isinstance(bounds, list) and len(bounds) == 2):
         fail(path, "pressure.bounds_MPa", bounds, "expected [low, high]", "two numbers in (0, 2000] MPa, low < high")

@@ -210,6 +210,27 @@ def test_cli_refuses_a_design_above_the_cap_unless_allowed(tmp_path):
     assert not (tmp_path / "never").exists()
 
 
+def test_a_prior_outside_the_spec_folder_and_the_project_is_refused(tmp_path):
+    path = write_spec(
+        tmp_path, BASE.replace('prior = "params/doe/tiny_prior.csv"', 'prior = "../../../../../etc/passwd"')
+    )
+    with pytest.raises(ParameterError, match=r"pressure.prior = '../../../../../etc/passwd': a relative path outside"):
+        load_spec(path)
+
+
+def test_a_refused_prior_file_is_not_quoted(tmp_path):
+    secret = tmp_path / "secret.csv"
+    secret.write_text("the first line of a private file\nmore\n")
+    path = write_spec(tmp_path, BASE.replace('prior = "params/doe/tiny_prior.csv"', f'prior = "{secret}"'))
+    with pytest.raises(ParameterError, match="not a readable pressure-prior CSV") as err:
+        load_spec(path)
+    assert "private" not in str(err.value)
+    # a relative prior beside the spec is found there
+    (tmp_path / "mine.csv").write_text((ROOT / "params" / "doe" / "tiny_prior.csv").read_text())
+    path = write_spec(tmp_path, BASE.replace('prior = "params/doe/tiny_prior.csv"', 'prior = "mine.csv"'))
+    assert load_spec(path).pressure["prior"] == (tmp_path / "mine.csv").resolve()
+
+
 # --------------------------------------------------------------------------- z
 
 
