@@ -50,6 +50,8 @@ CANDIDATES = {
     "dt_max1": {"dt_max": 1.0},
     # a looser relaxation tolerance
     "tol008": {"relax_tol": 0.08},
+    # stronger local damping of the relaxation (0.8 instead of 0.5)
+    "damp08": {"relax_damping": 0.8},
     # the baseline with a DEM step 2 % shorter: how far a negligible change of the path moves the curves
     # (the noise floor the candidates are judged against)
     "noise_dt_safety": {"dt_safety": 0.44},
