@@ -50,8 +50,28 @@ CANDIDATES = {
     "dt_max1": {"dt_max": 1.0},
     # a looser relaxation tolerance
     "tol008": {"relax_tol": 0.08},
-    # stronger local damping of the relaxation (0.8 instead of 0.5)
-    "damp08": {"relax_damping": 0.8},
+    # the convergence check of jump_x4: every macro-step bound halved, and the tolerance halved
+    "jump_x4_half_step": {
+        "radius_step": 0.02,
+        "radius_step_minor": 0.08,
+        "front_step_d50": 0.125,
+        "dt_max": 0.05,
+        "dt_min": 1.25e-4,
+    },
+    "jump_x4_half_tol": {"radius_step": 0.04, "radius_step_minor": 0.16, "relax_tol": 0.02},
+    # jumps with bounds eight times the baseline's
+    "jump_x8": {"radius_step": 0.08, "radius_step_minor": 0.32},
+    # jumps with bounds four times the baseline's and the looser tolerance
+    "jump_x4_tol008": {"radius_step": 0.04, "radius_step_minor": 0.16, "relax_tol": 0.08},
+    # ... its convergence check: every macro-step bound halved (its half-tolerance check is jump_x4)
+    "jump_x4_tol008_half_step": {
+        "radius_step": 0.02,
+        "radius_step_minor": 0.08,
+        "front_step_d50": 0.125,
+        "dt_max": 0.05,
+        "dt_min": 1.25e-4,
+        "relax_tol": 0.08,
+    },
     # the baseline with a DEM step 2 % shorter: how far a negligible change of the path moves the curves
     # (the noise floor the candidates are judged against)
     "noise_dt_safety": {"dt_safety": 0.44},
