@@ -282,7 +282,8 @@ def section(rows: pd.DataFrame, acc: list, pending: list, skipped_default: bool,
         "(Table 5.4's counts, seed 1), compaction then the chapter-6 model front to the stop rule, on 2 YADE threads, "
         "one stage after another; `baseline` is the numerics of issue 19's start (frozen in the bench), `default` the "
         "current defaults. Numbers in `docs/validation/end_to_end.csv`; `load_1min` is the load average when a stage "
-        f"ended. Targets: {TARGET_TOTAL_S // 60} min in all, compaction {TARGET_COMPACTION_S // 60} min.",
+        f"ended (about 2: the stage's own two threads and nothing else). Targets: {TARGET_TOTAL_S // 60} min in all, "
+        f"compaction {TARGET_COMPACTION_S // 60} min.",
         "",
     ]
     if skipped_default:
@@ -295,6 +296,19 @@ def section(rows: pd.DataFrame, acc: list, pending: list, skipped_default: bool,
             if len(g) == 2:
                 wall = float(g["wall_s"].sum())
                 lines.append(f"- {form}, {variant}: {wall / 60:.1f} min in all ({wall:.0f} s).")
+        comp = rows[rows["stage"].str.endswith("/compact")].set_index(["formulation", "stage"])
+        for form in rows["formulation"].unique():
+            b, d = (form, "baseline/compact"), (form, "default/compact")
+            if b in comp.index and d in comp.index:
+                wall = float(comp.at[d, "wall_s"])
+                dpor = comp.at[d, "porosity_in_cylinder_pct"] - comp.at[b, "porosity_in_cylinder_pct"]
+                lines.append(
+                    f"- {form}, compaction: default {comp.at[b, 'dem_steps'] / comp.at[d, 'dem_steps']:.2f}x fewer DEM "
+                    f"steps and {comp.at[b, 'wall_s'] / wall:.2f}x less wall time than the baseline, porosity inside "
+                    f"the tablet {dpor:+.2f} "
+                    f"points; {wall:.0f} s against the {TARGET_COMPACTION_S} s target: "
+                    + ("met" if wall <= TARGET_COMPACTION_S else f"NOT met (by {wall - TARGET_COMPACTION_S:.0f} s)")
+                )
         lines.append("")
     for a in acc:
         lines.append(
