@@ -59,6 +59,8 @@ CANDIDATES = {
         "dt_min": 1.25e-4,
     },
     "jump_x4_half_tol": {"radius_step": 0.04, "radius_step_minor": 0.16, "relax_tol": 0.02},
+    # jump_x4 with each update's growth split in two increments 25 DEM steps apart (do fewer particles fly off?)
+    "jump_x4_grow50": {"radius_step": 0.04, "radius_step_minor": 0.16, "growth_steps": 50},
     # jumps with bounds eight times the baseline's
     "jump_x8": {"radius_step": 0.08, "radius_step_minor": 0.32},
     # jumps with bounds four times the baseline's and the looser tolerance
