@@ -72,6 +72,16 @@ Schemes
     Spread over the steps, the growth per DEM step is what sets the error,
     not the growth per update.
 
+    Speed (issue 19, ``make bench-speed-scan``, ``docs/decisions.md``): on a
+    0.1-scale PH101 + 5 % CCS tablet, model front to the stop rule, bounds four
+    times the defaults (``radius_step`` 0.04, ``radius_step_minor`` 0.16) need
+    2.0x fewer DEM steps for curves within 1 % RMSE and T*_max within 1.5 %,
+    but release 2.7 % of the spheres against 0.1 % (the jumps kick surface
+    particles off), so they are an option, not the default; continuation
+    (``growth_steps`` 100) with those bounds releases 0.2 % but moves T*_max
+    by +4.9 %.  The baseline itself, run with a 2 % shorter DEM step, moves
+    T*_max by 3.5 % (the path is chaotic).
+
     The masses DEM integrates during relaxation are numerical (only the
     relaxed state is used).  ``relax_mass = "scaled"`` (default) keeps the
     thesis's per-particle ``3/(4 r)`` density scaling, grown by ``f^3``;
