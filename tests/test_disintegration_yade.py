@@ -46,6 +46,17 @@ def resumed_at(log_path):
     return int(m.group(1))
 
 
+def run_yade_script(script, cwd):
+    """``yade -n -x script`` through the loopback wrapper (its servers on 127.0.0.1)."""
+    return subprocess.run(
+        [YADE_PYTHON, str(LOOPBACK), "yade", "-n", "-x", str(script)],
+        capture_output=True,
+        text=True,
+        timeout=120,
+        cwd=cwd,
+    )
+
+
 def disintegrate(compact, tmp, **extra):
     p = dict(dict(state=str(compact), out=str(tmp / "run"), stop="end_time", voxel_resolution=50, vtk=False), **extra)
     res = run_script("disintegrate.py", p, tmp)
@@ -268,13 +279,7 @@ print("CONTACT", int(real))
 def test_growth_made_contacts_need_a_forced_collider_run(tmp_path, force):
     script = tmp_path / "grow.py"
     script.write_text(GROW.format(root=str(ROOT), force=force))
-    proc = subprocess.run(
-        [YADE_PYTHON, str(LOOPBACK), "yade", "-n", "-x", str(script)],
-        capture_output=True,
-        text=True,
-        timeout=120,
-        cwd=tmp_path,
-    )
+    proc = run_yade_script(script, tmp_path)
     assert proc.returncode == 0, proc.stdout[-2000:] + proc.stderr[-2000:]
     line = [ln for ln in proc.stdout.splitlines() if ln.startswith("CONTACT")][0]
     # YADE's collider misses growth-made contacts unless forced; the driver forces it after every radius update
@@ -314,13 +319,7 @@ print("SAME_SPHERES", int(np.array_equal(sph.positions(), pos) and np.array_equa
 def test_bulk_readers_match_the_per_interaction_loop(compact, tmp_path):
     script = tmp_path / "readers.py"
     script.write_text(READERS.format(root=str(ROOT), state=str(compact / "state.xml")))
-    proc = subprocess.run(
-        [YADE_PYTHON, str(LOOPBACK), "yade", "-n", "-x", str(script)],
-        capture_output=True,
-        text=True,
-        timeout=120,
-        cwd=tmp_path,
-    )
+    proc = run_yade_script(script, tmp_path)
     assert proc.returncode == 0, proc.stdout[-2000:] + proc.stderr[-2000:]
     out = dict(
         ln.split(" ", 1)

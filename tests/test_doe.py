@@ -168,20 +168,18 @@ def test_cli_rejects_a_bad_spec_before_running(tmp_path):
     assert not (tmp_path / "never").exists()
 
 
-@pytest.mark.parametrize("workers", ["0", "-1", "two"])
-def test_cli_refuses_workers_below_one_before_anything_runs(tmp_path, workers):
-    path = write_spec(tmp_path, BASE)
-    proc = subprocess.run(
+def doe_run(tmp_path, spec_path, *extra):
+    """``python -m doe run SPEC --backend local ... --out tmp/never``; the sweep folder must never appear."""
+    return subprocess.run(
         [
             sys.executable,
             "-m",
             "doe",
             "run",
-            str(path),
+            str(spec_path),
             "--backend",
             "local",
-            "--workers",
-            workers,
+            *extra,
             "--out",
             str(tmp_path / "never"),
         ],
@@ -190,6 +188,11 @@ def test_cli_refuses_workers_below_one_before_anything_runs(tmp_path, workers):
         text=True,
         timeout=60,
     )
+
+
+@pytest.mark.parametrize("workers", ["0", "-1", "two"])
+def test_cli_refuses_workers_below_one_before_anything_runs(tmp_path, workers):
+    proc = doe_run(tmp_path, write_spec(tmp_path, BASE), "--workers", workers)
     assert proc.returncode == 2 and "--workers" in proc.stderr and "Traceback" not in proc.stderr
     assert not (tmp_path / "never").exists()
 
@@ -198,14 +201,7 @@ def test_cli_refuses_a_design_above_the_cap_unless_allowed(tmp_path):
     from doe.__main__ import MAX_POINTS
 
     levels = ", ".join(str(10 + 0.01 * k) for k in range(MAX_POINTS + 1))
-    path = write_spec(tmp_path, BASE.replace("eps0_pct = [15, 22]", f"eps0_pct = [{levels}]"))
-    proc = subprocess.run(
-        [sys.executable, "-m", "doe", "run", str(path), "--backend", "local", "--out", str(tmp_path / "never")],
-        cwd=ROOT,
-        capture_output=True,
-        text=True,
-        timeout=60,
-    )
+    proc = doe_run(tmp_path, write_spec(tmp_path, BASE.replace("eps0_pct = [15, 22]", f"eps0_pct = [{levels}]")))
     assert proc.returncode == 2 and "--allow-large" in proc.stderr and "Traceback" not in proc.stderr
     assert not (tmp_path / "never").exists()
 
