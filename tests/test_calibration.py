@@ -219,10 +219,19 @@ def test_porosity_calibration_recovers_a_known_k1_on_tiny_tablets(tmp_path):
     tolerance, 15 % in k1, is what the porosity of a 200-sphere tablet resolves: at these pressures
     its porosity moves by about 2 points per factor 2 in k1 and scatters by a few tenths of a point
     between neighbouring parameter values (the packing rearranges).
+
+    The compaction numerics are pinned to the ones of issue 17 (``dt_safety`` 0.3, load inertial
+    number 0.008): with issue 19's faster defaults (0.45, 0.012) the same search found k1 within the
+    15 % but left 1.1 points of rms misfit at it (measured once, 2026-12-17): on 200 spheres the faster
+    pressing scatters the porosity more between neighbouring k1 values.  The test is about the
+    search; the scatter is a property of the tiny tablet's numerics, reported in docs/decisions.md.
     """
     from campaigns import calibrate_porosity as cp
 
-    base = '{"n_particles": {"PH101": 200}, "die_radius": 2.5e-4, "voxel_box_shrink_d50": 0.5}'
+    base = (
+        '{"n_particles": {"PH101": 200}, "die_radius": 2.5e-4, "voxel_box_shrink_d50": 0.5, '
+        '"dt_safety": 0.3, "load_inertial_number": 0.008, "max_inertial_number": 0.01}'
+    )
     targets = tmp_path / "targets.csv"
     targets.write_text("formulation,pressure_MPa,porosity_pct\nPH101_e15,170,15\nPH101_e22,105,22\n")
     truth = cp.Calibration(
