@@ -216,6 +216,7 @@ def summarise(workdir: Path, names) -> pd.DataFrame:
             "wall_s": round(man["wall_s"], 1),
             "t_stop_s": round(float(t[-1]), 3),
             "t_max_s": round(r["t_max_s"], 4),
+            "released_pct": round(100 * r["released_fraction_final"], 2),
             "t_star_max": r["t_star_max"],
             "dem_steps_to_t_max": int(ts.loc[ts["time_s"] >= r["t_max_s"] - 1e-12, "dem_steps"].iloc[0]),
         }
@@ -258,7 +259,7 @@ def within(row) -> bool:
     )
 
 
-def section(table: pd.DataFrame, scale: float, pending) -> str:
+def section(table: pd.DataFrame, scale: float, pending, workdir: Path) -> str:
     lines = [
         "### Quasi-static numerics candidates (issue 19, benchmark)",
         "",
@@ -268,7 +269,9 @@ def section(table: pd.DataFrame, scale: float, pending) -> str:
         "to the stop rule under each candidate (the baseline with the overrides listed), two YADE processes at a time "
         "on one thread each, so wall times compare with each other only; DEM steps are machine-independent. "
         "`rmse_*` is the RMSE of the normalised front-face / thickness swelling against the baseline's, "
-        "`*_change_pct` the change of the time of maximum. Numbers in `docs/validation/speed_scan.csv`.",
+        "`*_change_pct` the change of the time of maximum, `released_pct` the share of spheres without contacts "
+        "at the end (an output of every run and the break-up issue's observable; not one of issue 19's figures). "
+        "Numbers in `docs/validation/speed_scan.csv`.",
         "",
         md_table(table.drop(columns=["git_commit"])),
         "",
@@ -283,9 +286,61 @@ def section(table: pd.DataFrame, scale: float, pending) -> str:
                 + ("within" if within(row) else "NOT within")
                 + " the 2 % criteria"
             )
+    for check in convergence_checks(workdir):
+        lines.append(
+            f"- convergence check of {check['run']}: {check['check']} - front-face RMSE "
+            f"{100 * check['rmse_front_face']:.1f} %, thickness RMSE {100 * check['rmse_thickness']:.1f} %, "
+            f"T*_max {check['t_star_max_change_pct']:+.1f} %, "
+            f"thickness t_max {check['t_max_thickness_change_pct']:+.1f} %: "
+            f"{'within' if check['within_5pct'] else 'NOT within'} the 5 % criteria"
+        )
     if pending:
         lines += ["", "Pending (not finished when this section was written): " + ", ".join(pending) + "."]
     return "\n".join(lines)
+
+
+def _curve_figures(a: pd.DataFrame, b: pd.DataFrame, ra: dict, rb: dict) -> dict:
+    """RMSE of the normalised front-face and thickness curves of ``b`` against ``a``, and the changes of both
+    times of maximum [%]."""
+    out = {}
+    for col, key in (("swelling_m", "rmse_front_face"), ("thickness_swelling_m", "rmse_thickness")):
+        out[key] = float(
+            rmse_on_grid(
+                a["time_s"],
+                normalised_swelling(a[col].fillna(0.0)),
+                b["time_s"],
+                normalised_swelling(b[col].fillna(0.0)),
+            )
+        )
+    out["t_star_max_change_pct"] = 100 * (rb["t_star_max"] / ra["t_star_max"] - 1)
+    ta, _ = swelling_maximum(a["time_s"], a["thickness_swelling_m"])
+    tb, _ = swelling_maximum(b["time_s"], b["thickness_swelling_m"])
+    out["t_max_thickness_change_pct"] = 100 * (tb / ta - 1)
+    return out
+
+
+def convergence_checks(workdir: Path) -> list[dict]:
+    """The half-step and half-tolerance runs (``<name>_half_step``, ``<name>_half_tol``) against ``<name>``."""
+    out = []
+    for name in CANDIDATES:
+        for suffix, what in (("_half_step", "every macro-step bound halved"), ("_half_tol", "relax_tol halved")):
+            a, b = workdir / name, workdir / f"{name}{suffix}"
+            if name.endswith(("_half_step", "_half_tol")) or not all((d / "manifest.json").exists() for d in (a, b)):
+                continue
+            fig = _curve_figures(
+                pd.read_csv(a / "timeseries.csv"),
+                pd.read_csv(b / "timeseries.csv"),
+                load_manifest(a)["results"],
+                load_manifest(b)["results"],
+            )
+            fig.update(run=name, check=what)
+            fig["within_5pct"] = (
+                max(fig["rmse_front_face"], fig["rmse_thickness"]) <= 0.05
+                and abs(fig["t_star_max_change_pct"]) <= 5
+                and abs(fig["t_max_thickness_change_pct"]) <= 5
+            )
+            out.append(fig)
+    return out
 
 
 def main(argv=None) -> int:
@@ -318,7 +373,7 @@ def main(argv=None) -> int:
         return 1
     write_csv(args.csv, table)
     pending = [n for n in CANDIDATES if n not in set(table["run"])]
-    write_section("speed_scan", section(table, args.scale, pending))
+    write_section("speed_scan", section(table, args.scale, pending, args.workdir.resolve()))
     with pd.option_context("display.width", 250, "display.max_columns", 40):
         print(table.to_string(index=False))
     print(f"wrote {args.csv}")
