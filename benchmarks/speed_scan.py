@@ -142,7 +142,69 @@ def compaction_scan(workdir: Path, names, jobs: int) -> pd.DataFrame:
     return table
 
 
-def compaction_section(table: pd.DataFrame) -> str:
+REDUCED_COMPACTIONS = {
+    "baseline": {},
+    "noise_dt_safety029": {"dt_safety": 0.29},
+    "dt_safety045_I008": {"dt_safety": 0.45},
+    "dt_safety030_I012": {"load_inertial_number": 0.012, "max_inertial_number": 0.015},
+    "dt_safety040_I012": {"dt_safety": 0.40, "load_inertial_number": 0.012, "max_inertial_number": 0.015},
+    "dt_safety045_I012": {"dt_safety": 0.45, "load_inertial_number": 0.012, "max_inertial_number": 0.015},
+}
+"""The compaction candidates at the validation's scale (0.33), on PH101 22 % (106 MPa) and PH101 + 5 % CCS (162 MPa),
+each the baseline compaction with the overrides given; ``noise_dt_safety029`` is the baseline with a 3 % shorter
+step (the noise floor)."""
+REDUCED_FORMULATIONS = {
+    "PH101_e22": (
+        "baseline",
+        "noise_dt_safety029",
+        "dt_safety045_I008",
+        "dt_safety030_I012",
+        "dt_safety040_I012",
+        "dt_safety045_I012",
+    ),
+    "PH101_CCS5": ("baseline", "dt_safety045_I012"),
+}
+
+
+def reduced_compaction_scan(workdir: Path, jobs: int) -> pd.DataFrame:
+    """Run (or reuse) :data:`REDUCED_COMPACTIONS` at 0.33 scale, one thread each; porosity change against the
+    formulation's own baseline."""
+    workdir = workdir.resolve()
+    comp = {k: v for k, v in BASELINE["compaction"].items() if v is not None}
+    plan = [(f, n) for f, names in REDUCED_FORMULATIONS.items() for n in names]
+
+    def one(item):
+        form, name = item
+        out = workdir / f"{form}_{name}"
+        p = dict(comp, formulation=form, scale=0.33, seed=1, **REDUCED_COMPACTIONS[name], out=str(out))
+        return item, _run("compact.py", p, out, False)
+
+    with ThreadPoolExecutor(max_workers=jobs) as pool:
+        mans = dict(pool.map(one, plan))
+    rows = []
+    for (form, name), man in mans.items():
+        r = man["results"]
+        rows.append(
+            {
+                "formulation": form,
+                "run": name,
+                "overrides": " ".join(f"{k}={v}" for k, v in REDUCED_COMPACTIONS[name].items()) or "-",
+                "particles": int(sum(r["particles"].values())),
+                "dem_steps": man["dem_steps"],
+                "porosity_in_cylinder_pct": round(100 * r["porosity_in_cylinder_final"], 3),
+                "git_commit": man["git_commit"][:12],
+            }
+        )
+    table = pd.DataFrame(rows)
+    base = table[table["run"] == "baseline"].set_index("formulation")
+    table["steps_ratio"] = (table["formulation"].map(base["dem_steps"]) / table["dem_steps"]).round(3)
+    table["porosity_change_pp"] = (
+        table["porosity_in_cylinder_pct"] - table["formulation"].map(base["porosity_in_cylinder_pct"])
+    ).round(3)
+    return table
+
+
+def compaction_section(table: pd.DataFrame, reduced: pd.DataFrame | None = None) -> str:
     lines = [
         "### Compaction candidates (issue 19, benchmark)",
         "",
@@ -162,6 +224,22 @@ def compaction_section(table: pd.DataFrame) -> str:
             f"- {row['run']}: {row['steps_ratio']:.2f}x fewer DEM steps, porosity {row['porosity_change_pp']:+.2f} "
             f"points: {'within' if ok else 'NOT within'} 0.3 points"
         )
+    if reduced is not None:
+        lines += [
+            "",
+            "At the validation's scale (0.33 of the thesis's counts, seed 1), on PH101 22 % (106 MPa) and PH101 + "
+            "5 % CCS (162 MPa); `noise_dt_safety029` is the baseline with a 3 % shorter DEM step "
+            "(`docs/validation/speed_scan_compaction_reduced.csv`):",
+            "",
+            md_table(reduced.drop(columns=["git_commit"])),
+            "",
+        ]
+        for _, row in reduced[reduced["run"] != "baseline"].iterrows():
+            ok = abs(row["porosity_change_pp"]) <= 0.3
+            lines.append(
+                f"- {row['formulation']} {row['run']}: {row['steps_ratio']:.2f}x fewer DEM steps, porosity "
+                f"{row['porosity_change_pp']:+.2f} points: {'within' if ok else 'NOT within'} 0.3 points"
+            )
     return "\n".join(lines)
 
 
@@ -362,7 +440,9 @@ def main(argv=None) -> int:
     if args.compaction is not None:
         ctab = compaction_scan(args.workdir / "compaction", args.compaction or list(COMPACTION_CANDIDATES), args.jobs)
         write_csv(PROJECT_ROOT / "docs" / "validation" / "speed_scan_compaction.csv", ctab)
-        write_section("speed_scan_compaction", compaction_section(ctab))
+        rtab = reduced_compaction_scan(args.workdir / "compaction_033", args.jobs)
+        write_csv(PROJECT_ROOT / "docs" / "validation" / "speed_scan_compaction_reduced.csv", rtab)
+        write_section("speed_scan_compaction", compaction_section(ctab, rtab))
         print(ctab.to_string(index=False))
         return 0
     if not args.report_only:

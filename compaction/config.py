@@ -31,12 +31,14 @@ the test passed.  ``thesis``: the Appendix A.2 schedule - real densities, ``dt``
 ``params/dem.toml`` (1e-8 s), gravity settling for ``settling_steps``, punches
 at 0.02 m/s placed 0.1 mm from the bed - kept to measure the speed-up against.
 
-Speed (issue 19).  ``dt_safety`` = 0.45 of the stable step (was 0.3) and
-``load_inertial_number`` = 0.012 (was 0.008; ``max_inertial_number`` 0.015, was 0.01).  Measured on the
-thesis-scale PH101 + 5 % CCS loose fill (11,564 spheres, seed 1, 162 MPa; ``python -m benchmarks.speed_scan
---compaction``, ``docs/validation.md``): 6,400 DEM steps instead of 12,100 for the same porosity inside the
-tablet (13.51 % both, to 0.01 points); at 0.016 the porosity came out 0.80 points higher (14.31 %), outside
-issue 19's 0.3-point criterion, so 0.012 is the default.
+Speed (issue 19).  ``dt_safety`` = 0.40 of the stable step (was 0.3) and
+``load_inertial_number`` = 0.012 (was 0.008; ``max_inertial_number`` 0.015, was 0.01).  Measured against the
+old numerics on the same loose fills (``python -m benchmarks.speed_scan --compaction``, ``docs/decisions.md``):
+0.45 / 0.012 took 6,400 DEM steps instead of 12,100 for PH101 + 5 % CCS at thesis scale (in-tablet porosity
++0.04 points) and at 0.33 scale (-0.09 points), but left PH101 22 % at 0.33 scale (106 MPa) 0.36 points looser,
+outside issue 19's 0.3-point criterion (the old numerics with a 3 % shorter step: 0.00 points, so this is the
+numerics, not noise).  0.40 / 0.012 gave +0.23 points there with 7,200 instead of 12,400 steps; 0.40 was
+chosen after those results (the levels 0.30 / 0.012: +0.26, 0.45 / 0.008: +0.29 were measured beside it).
 """
 
 from __future__ import annotations
@@ -105,7 +107,7 @@ PARAMETERS = Declaration(
         unit="s",
         doc="DEM step (default: dt_safety of the stable step; thesis 1e-8 s)",
     ),
-    dt_safety=Param(0.45, N, 0.0, 1.0, lo_open=True, doc="DEM step as a fraction of the stable step"),
+    dt_safety=Param(0.40, N, 0.0, 1.0, lo_open=True, doc="DEM step as a fraction of the stable step"),
     damping=Param(None, N, 0.0, 1.0, hi_open=True, doc="local damping of the pressing (default: Table 5.5)"),
     fill_solid_fraction=Param(0.30, N, 0.05, 0.37, doc="solid fraction of the loose fill"),
     settling_steps=Param(None, INT, 0, 1e9, doc="gravity settling steps (default: the thesis schedule's, else 0)"),
