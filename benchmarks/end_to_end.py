@@ -10,10 +10,9 @@ after the other:
 2. ``<form>/baseline/disintegrate`` and ``<form>/default/disintegrate``: each on its own compact,
    chapter-6 model front, to the stop rule (``stop = "max"``): the end-to-end cost;
 3. ``<form>/default/on_baseline_compact``: the default's disintegration on the *baseline* compact,
-   for the accuracy figures against the baseline on the same compact.
+   for the accuracy figures against the baseline on the same compact
 
-The baseline's disintegration, by far the longest stage, runs last; ``--stages`` runs only the stages named.
-
+(the baseline's disintegration, by far the longest stage, runs last; ``--stages`` runs only the stages named),
 and writes ``docs/validation/end_to_end.csv`` (one row per stage: DEM steps and wall time in all
 and to ``t_max``, peak memory, ``t_max``, ``T*_max``, the compact's porosity inside the tablet,
 commit, date, the 1-minute load average when it finished) and a generated section with the ratios
