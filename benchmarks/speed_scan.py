@@ -240,6 +240,13 @@ def compaction_section(table: pd.DataFrame, reduced: pd.DataFrame | None = None)
                 f"- {row['formulation']} {row['run']}: {row['steps_ratio']:.2f}x fewer DEM steps, porosity "
                 f"{row['porosity_change_pp']:+.2f} points: {'within' if ok else 'NOT within'} 0.3 points"
             )
+        lines += [
+            "",
+            "The default (`compaction.config`: `dt_safety` 0.40, `load_inertial_number` 0.012) was chosen after these "
+            "results: 0.45 / 0.012 had been the candidate, and the 0.40, 0.30 / 0.012 and 0.45 / 0.008 levels were run "
+            "once it missed the criterion on PH101 22 %. Its thesis-scale run is the `default/compact` stage of the "
+            "end-to-end section.",
+        ]
     return "\n".join(lines)
 
 
@@ -364,6 +371,13 @@ def section(table: pd.DataFrame, scale: float, pending, workdir: Path) -> str:
                 + ("within" if within(row) else "NOT within")
                 + " the 2 % criteria"
             )
+    if "baseline" in set(table["run"]):
+        base_rel = float(table.loc[table["run"] == "baseline", "released_pct"].iloc[0])
+        lines.append(
+            f"- The disintegration defaults stay the baseline's: a candidate within the criteria that releases more "
+            f"spheres than the baseline ({base_rel:.2f} %) is not made the default - a criterion added after these "
+            "results had been seen (`docs/decisions.md`, issue 19)."
+        )
     for check in convergence_checks(workdir):
         lines.append(
             f"- convergence check of {check['run']}: {check['check']} - front-face RMSE "
@@ -373,7 +387,11 @@ def section(table: pd.DataFrame, scale: float, pending, workdir: Path) -> str:
             f"{'within' if check['within_5pct'] else 'NOT within'} the 5 % criteria"
         )
     if pending:
-        lines += ["", "Pending (not finished when this section was written): " + ", ".join(pending) + "."]
+        lines += [
+            "",
+            "Pending (not finished when this section was written; `make bench-speed-scan` runs them, resuming "
+            "interrupted ones): " + ", ".join(pending) + ".",
+        ]
     return "\n".join(lines)
 
 
