@@ -131,8 +131,8 @@ def _finished(out: Path, params: dict) -> dict | None:
     return finished_with(out, {k: v for k, v in params.items() if v is not None})
 
 
-def _run(script: str, params: dict, out: Path, threads: int, resumable: bool) -> dict:
-    """Run (or reuse, or resume) one stage; its manifest."""
+def run_stage(script: str, params: dict, out: Path, threads: int, resumable: bool) -> dict:
+    """Run (or reuse, or resume) one stage; its manifest (the speed scan runs its candidates through it too)."""
     man = _finished(out, params)
     if man is not None:
         return man
@@ -143,9 +143,7 @@ def _run(script: str, params: dict, out: Path, threads: int, resumable: bool) ->
         p["resume"] = True
     elif out.exists():
         shutil.rmtree(out)
-    print(
-        f"[end-to-end] running {out.relative_to(PROJECT_ROOT) if out.is_relative_to(PROJECT_ROOT) else out}", flush=True
-    )
+    print(f"[bench] running {out.relative_to(PROJECT_ROOT) if out.is_relative_to(PROJECT_ROOT) else out}", flush=True)
     res = run_script(script, p, out.parent / f"{out.name}.job", threads=threads)
     if res.returncode != 0:
         raise RuntimeError(f"{out} failed (exit {res.returncode}); see {res.stdout_path}")
@@ -386,7 +384,7 @@ def main(argv=None) -> int:
             break
         if args.stages is not None and name not in args.stages:
             continue
-        _run(script, p, folder, args.threads, resumable)
+        run_stage(script, p, folder, args.threads, resumable)
         measured[(form, name)] = round(os.getloadavg()[0], 2)
         publish(measured)
     publish(measured)

@@ -29,12 +29,11 @@ from pathlib import Path
 
 import pandas as pd
 
-from benchmarks.end_to_end import BASELINE
+from benchmarks.end_to_end import BASELINE, run_stage
 from campaigns.sections import md_table, write_section
-from launch.process import run_script
 from measures.curves import normalised_swelling, rmse_on_grid, swelling_maximum
 from runfolder.files import PROJECT_ROOT, write_csv
-from runfolder.manifest import finished_with, load_manifest
+from runfolder.manifest import load_manifest
 
 FORMULATION = "PH101_CCS5"
 
@@ -257,17 +256,8 @@ def disintegration_parameters(compact: Path, out: Path, extra: dict) -> dict:
 
 
 def _run(script: str, params: dict, out: Path, resumable: bool) -> dict:
-    want = {k: v for k, v in params.items() if k != "out"}
-    man = finished_with(out, want) if (out / "manifest.json").exists() else None
-    if man is not None:
-        return man
-    p = dict(params)
-    if resumable and (out / "checkpoint").exists():
-        p["resume"] = 1
-    res = run_script(script, p, out.parent / f"{out.name}.job", threads=1)
-    if res.returncode != 0:
-        raise RuntimeError(f"{out.name} failed (exit {res.returncode}); see {res.stdout_path}")
-    return load_manifest(out, required=True)
+    """One run of the scan on one thread (:func:`benchmarks.end_to_end.run_stage`: reused, resumed or run)."""
+    return run_stage(script, params, out, 1, resumable)
 
 
 def run(workdir: Path, scale: float, names, jobs: int = 2) -> dict:
