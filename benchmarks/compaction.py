@@ -74,7 +74,7 @@ def run(workdir: Path, n_particles: int, rerun: bool = False) -> pd.DataFrame:
             )
     with ThreadPoolExecutor(max_workers=2) as pool:
         futures = {
-            name: pool.submit(run_script, "compact.py", p, workdir / name)
+            name: pool.submit(run_script, "compact.py", dict(p, overwrite=1), workdir / name)
             for name, p in jobs.items()
             if name not in reused
         }

@@ -37,7 +37,7 @@ def run(workdir: Path, formulations, threads: int, rerun: bool) -> pd.DataFrame:
         job = {"formulation": name, "scale": 1.0, "threads": threads, "out": str(out)}
         man = None if rerun else reusable(out, job)
         if man is None:
-            res = run_script("compact.py", job, workdir / f"{name}.job", threads=threads)
+            res = run_script("compact.py", dict(job, overwrite=1), workdir / f"{name}.job", threads=threads)
             if res.returncode != 0:
                 raise RuntimeError(f"{name} failed (exit {res.returncode}); see {res.stdout_path}")
             man = load_manifest(out, required=True)

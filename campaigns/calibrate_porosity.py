@@ -197,7 +197,7 @@ class Calibration:
             values, t, run, p, reused = job
             man = Path(run) / "manifest.json"
             if not reused:
-                res = run_script("compact.py", dict(p, out=run), Path(run + ".job"))
+                res = run_script("compact.py", dict(p, out=run, overwrite=1), Path(run + ".job"))
                 if res.returncode != 0 or not man.exists():
                     return job, None, f"exit {res.returncode}; log {res.stdout_path}"
             return job, json.loads(man.read_text()), None

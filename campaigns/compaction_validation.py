@@ -72,7 +72,7 @@ def run_plan(dem_params: str, workdir: Path | None = None, jobs: int = 2, reuse_
 
         def one(item):
             name, p = item
-            res = run_script("compact.py", dict(p, out=str(workdir / name)), workdir / f"{name}.job")
+            res = run_script("compact.py", dict(p, out=str(workdir / name), overwrite=1), workdir / f"{name}.job")
             if res.returncode != 0:
                 print(f"compaction {name} failed (exit {res.returncode}); see {res.stdout_path}", flush=True)
 

@@ -200,7 +200,8 @@ def compaction_runs(workdir: Path, jobs: int = 2, reuse_only: bool = False) -> t
         run = Path(p["out"])
         if finished_with(run, p) is not None or reuse_only:
             return name
-        res = run_script("compact.py", p, workdir / f"{name}.job")
+        # a finished run with other parameters is moved aside, not overwritten (runfolder.lock.take_folder)
+        res = run_script("compact.py", dict(p, overwrite=1), workdir / f"{name}.job")
         if res.returncode != 0:
             raise RuntimeError(f"compaction {name} failed; see {res.stdout_path}")
         return name

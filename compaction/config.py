@@ -63,6 +63,7 @@ N, INT, C, F, V = "number", "integer", "choice", "flag", "value"
 PARAMETERS = Declaration(
     formulation=Param("PH101_e15", V, doc="formulation of params/formulations.toml (Table 5.3)"),
     out=Param("", "path", doc="run folder (default runs/compact_<formulation>)"),
+    overwrite=Param(False, F, doc="replace a finished run in out (moved aside to <out>.replaced-<UTC time> first)"),
     seed=Param(1, INT, 0, 2**32 - 1, doc="seed of the loose fill"),
     schedule=Param("fast", C, choices=SCHEDULES, doc="the fast default schedule, or the Appendix A.2 schedule"),
     scale=Param(

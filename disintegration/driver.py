@@ -48,7 +48,7 @@ from measures.voxels import box_outside_fraction, porosity_inside_cylinder
 from params import ParameterError
 from runfolder.checkpoint import latest_checkpoint, read_checkpoint, write_checkpoint
 from runfolder.files import write_csv, write_json, write_npz
-from runfolder.lock import RunFolderBusy, RunLock
+from runfolder.lock import RunFolderBusy, RunFolderFinished, take_folder
 from runfolder.manifest import git_commit, load_manifest, manifest
 from runfolder.progress import ProgressLog
 from swelling.surface import available_surface_fraction
@@ -104,11 +104,19 @@ class DisintegrationRun:
         self.cfg = cfg = validate(raw, source=source)
         self.out = Path(cfg.out)
         self.finished = (self.out / "manifest.json").exists()
+        if cfg.overwrite and (cfg.resume or cfg.extend):
+            raise ParameterError(
+                f"overwrite = 1 with {'resume' if cfg.resume else 'extend'} = 1: allowed: one of them "
+                "(overwrite starts a new run, resume and extend continue the one in out)"
+            )
+        if self.finished and cfg.overwrite:
+            self.finished = False  # open() moves it aside, then this is a new run
         if self.finished and not (cfg.resume or cfg.extend):
             raise ParameterError(
                 f"out = {cfg.out!r}: a finished run is already there; allowed: a new folder, "
-                "resume=1 (which then does nothing) "
-                "or extend=1 (continue it from its kept checkpoint)"
+                "resume=1 (which then does nothing), "
+                "extend=1 (continue it from its kept checkpoint) "
+                f"or overwrite=1 (moves it aside to {self.out.name}.replaced-<UTC time>)"
             )
         if self.finished and cfg.extend and latest_checkpoint(self.out) is None:
             raise ParameterError(
@@ -138,24 +146,22 @@ class DisintegrationRun:
             checkpoint too old to resume.
         """
         cfg, out = self.cfg, self.out
-        out.mkdir(parents=True, exist_ok=True)
-        self.lock = RunLock(out)  # before anything is written: one live process per run folder
-        try:
-            stale = self.lock.acquire()
-        except RunFolderBusy as exc:
+        try:  # before anything is written: one live process per run folder; overwrite moves a finished run aside
+            self.lock, notes = take_folder(out, overwrite=cfg.overwrite)
+        except (RunFolderBusy, RunFolderFinished) as exc:
             raise ParameterError(f"out = {cfg.out!r}: {exc}") from None
         try:
-            return self._open(clock, stale)
+            return self._open(clock, notes)
         except BaseException:
             self.lock.release()
             raise
 
-    def _open(self, clock, stale) -> Scene:
+    def _open(self, clock, notes) -> Scene:
         cfg, out = self.cfg, self.out
         (out / "snapshots").mkdir(exist_ok=True)
         self.log = ProgressLog(out / "log.txt", clock=clock)
-        if stale:
-            self.log(f"run folder lock: {stale}")
+        for note in notes:
+            self.log(note)
         self.clock = clock
         self.t_start = clock()
         self.start_commit = git_commit()  # the code this process runs (HEAD may move before it ends)

@@ -6,6 +6,11 @@ live process (same host, the PID alive with the same start time, read from ``/pr
 :class:`RunFolderBusy`; a lock left by a process that has died (or whose PID now belongs to another
 process) is stale and is taken over, which :meth:`RunLock.acquire` reports.  ``release()`` removes the
 lock only if it is still this owner's.
+
+:func:`take_folder` is how a run claims its folder before it writes anything: a folder that already
+holds a finished run (its ``manifest.json``) is refused with :class:`RunFolderFinished`, or, with
+``overwrite``, moved aside whole to ``<name>.replaced-<UTC time>`` (one rename: nothing of the old run
+is lost or mixed with the new one) before the lock is taken.
 """
 
 from __future__ import annotations
@@ -13,14 +18,21 @@ from __future__ import annotations
 import json
 import os
 import socket
+import time
 import uuid
 from pathlib import Path
+
+from .manifest import MANIFEST
 
 LOCK_NAME = ".lock"
 
 
 class RunFolderBusy(RuntimeError):
     """Another live process owns the run folder."""
+
+
+class RunFolderFinished(RuntimeError):
+    """The run folder holds a finished run, and replacing it was not asked for."""
 
 
 def process_start_time(pid: int) -> int | None:
@@ -100,3 +112,61 @@ class RunLock:
 
     def __exit__(self, *exc):
         self.release()
+
+
+def set_aside(folder, clock=time.time) -> Path:
+    """Rename ``folder`` to ``<name>.replaced-<UTC time>`` beside it (``-2``, ``-3``, ... if taken); the new path."""
+    folder = Path(folder)
+    stamp = time.strftime("%Y%m%dT%H%M%SZ", time.gmtime(clock()))
+    for k in range(1, 1000):
+        dest = folder.with_name(f"{folder.name}.replaced-{stamp}" + (f"-{k}" if k > 1 else ""))
+        if not dest.exists():
+            os.rename(folder, dest)  # atomic on one file system; fails rather than merge into an existing folder
+            return dest
+    raise FileExistsError(f"{folder}: no free name to move it aside to")  # pragma: no cover
+
+
+def take_folder(folder, overwrite: bool = False) -> tuple[RunLock, list[str]]:
+    """Claim ``folder`` for a new run before anything is written into it.
+
+    Parameters
+    ----------
+    folder : path-like
+        The run folder (created if missing).
+    overwrite : bool
+        Replace a finished run found there: it is moved aside first (:func:`set_aside`).
+
+    Returns
+    -------
+    lock : RunLock
+        Held; release it when the run ends.
+    notes : list of str
+        What was done (old run moved aside, stale lock taken over), for the run's log.
+
+    Raises
+    ------
+    RunFolderFinished
+        A finished run is there and ``overwrite`` is false.
+    RunFolderBusy
+        A live process writes the folder.
+    """
+    folder = Path(folder)
+    notes = []
+    if (folder / MANIFEST).exists():
+        if not overwrite:
+            raise RunFolderFinished(
+                f"{folder}: a finished run is already there; allowed: another out, "
+                f"or overwrite=1 (moves the finished run aside to {folder.name}.replaced-<UTC time>)"
+            )
+        held = RunLock(folder)._read()
+        if held and _alive(held):
+            raise RunFolderBusy(
+                f"{folder}: another process (pid {held.get('pid')} on {held.get('host')}) "
+                "is writing this run folder; allowed: wait for it to finish, or another out"
+            )
+        notes.append(f"overwrite = 1: the finished run that was here is now {set_aside(folder)}")
+    lock = RunLock(folder)
+    stale = lock.acquire()
+    if stale:
+        notes.append(f"run folder lock: {stale}")
+    return lock, notes

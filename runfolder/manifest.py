@@ -81,7 +81,7 @@ def manifest(kind: str, parameters: dict, *, seeds=None, dem_steps=None, wall_s=
 
 MANIFEST = "manifest.json"
 # parameters that do not change what a run computes: a finished run that differs only in these is reused
-REUSE_IGNORES = frozenset({"out", "threads", "resume", "extend", "keep_checkpoint"})
+REUSE_IGNORES = frozenset({"out", "threads", "resume", "extend", "overwrite", "keep_checkpoint"})
 
 
 def load_manifest(run, required: bool = False) -> dict:

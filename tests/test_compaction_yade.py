@@ -238,7 +238,8 @@ def test_thesis_parameters_reproduce_the_stored_compact_bit_for_bit(tmp_path):
 
 
 def test_a_second_compaction_into_a_folder_being_written_is_refused(tmp_path):
-    """Run-folder ownership (runfolder.lock): while one compaction writes ``out``, a second exits 2 at once."""
+    """Run-folder ownership (runfolder.lock): while one compaction writes ``out``, a second exits 2 at once; a
+    finished one is refused too, unless ``overwrite=1``, which moves it aside."""
     import threading
     import time as clock
 
@@ -259,6 +260,17 @@ def test_a_second_compaction_into_a_folder_being_written_is_refused(tmp_path):
     assert second.returncode == 2
     assert "is writing this run folder" in second.stdout_path.read_text()
     assert not (out / ".lock").exists()  # released at exit
+    # a finished run is not overwritten: exit 2 and nothing touched; overwrite=1 moves it aside whole first
+    before = {f.name: f.read_bytes() for f in out.iterdir() if f.is_file()}
+    third = run_script("compact.py", p, tmp_path / "c")
+    assert third.returncode == 2
+    assert "a finished run is already there" in third.stdout_path.read_text()
+    assert {f.name: f.read_bytes() for f in out.iterdir() if f.is_file()} == before
+    fourth = run_script("compact.py", dict(p, overwrite=1), tmp_path / "d")
+    assert fourth.returncode == 0, fourth.stdout_path.read_text()[-2000:]
+    (aside,) = tmp_path.glob("run.replaced-*")
+    assert {f.name: f.read_bytes() for f in aside.iterdir() if f.is_file()} == before
+    assert "is now" in (out / "log.txt").read_text() and (out / "manifest.json").exists()
 
 
 @pytest.mark.yade

@@ -10,7 +10,7 @@ import pytest
 from disintegration.driver import EXIT_DONE, DisintegrationRun
 from params import ParameterError
 from runfolder.checkpoint import checkpoint_problem, latest_checkpoint
-from runfolder.lock import RunFolderBusy, RunLock, process_start_time
+from runfolder.lock import RunFolderBusy, RunFolderFinished, RunLock, process_start_time, take_folder
 from testdata.fake_engine import FakeEngine, Interrupted, fcc_packing, write_compaction_folder
 
 
@@ -83,3 +83,42 @@ def test_a_corrupted_checkpoint_is_passed_over_for_the_previous_one(compact, tmp
     whole = pd.read_csv(tmp_path / "whole" / "timeseries.csv").drop(columns=["wall_s"])
     cut = pd.read_csv(tmp_path / "cut" / "timeseries.csv").drop(columns=["wall_s"])
     pd.testing.assert_frame_equal(whole, cut, check_exact=False, rtol=1e-12, atol=0)
+
+
+def test_a_finished_run_is_refused_or_moved_aside_whole(tmp_path):
+    out = tmp_path / "run"
+    out.mkdir()
+    (out / "manifest.json").write_text('{"kind": "compaction", "results": {}}')
+    (out / "state.xml").write_text("old state")
+    with pytest.raises(RunFolderFinished, match="a finished run is already there; allowed: another out, or overwrite"):
+        take_folder(out)
+    assert sorted(f.name for f in out.iterdir()) == ["manifest.json", "state.xml"]  # nothing written
+    lock, notes = take_folder(out, overwrite=True)
+    (aside,) = tmp_path.glob("run.replaced-*")
+    assert (aside / "state.xml").read_text() == "old state" and (aside / "manifest.json").exists()
+    assert [f.name for f in out.iterdir()] == [".lock"] and str(aside) in notes[0]
+    # a second overwrite in the same second gets its own name
+    (out / "manifest.json").write_text("{}")
+    with pytest.raises(RunFolderBusy):  # ... but not while a live process holds the folder
+        take_folder(out, overwrite=True)
+    lock.release()
+    lock2, _ = take_folder(out, overwrite=True)
+    assert len(list(tmp_path.glob("run.replaced-*"))) == 2
+    lock2.release()
+
+
+def test_a_finished_disintegration_is_replaced_only_when_asked(compact, tmp_path):
+    out = tmp_path / "run"
+    kw = dict(stop="end_time", end_time=1.0)
+    _, code = start(compact, out, **kw)
+    assert code == EXIT_DONE
+    first = (out / "manifest.json").read_text()
+    with pytest.raises(ParameterError, match="a finished run is already there.*overwrite=1"):
+        DisintegrationRun(dict(state=str(compact), out=str(out), vtk=False, **kw), "test")
+    with pytest.raises(ParameterError, match="overwrite = 1 with resume = 1"):
+        DisintegrationRun(dict(state=str(compact), out=str(out), vtk=False, overwrite=1, resume=1, **kw), "test")
+    _, code = start(compact, out, overwrite=1, **kw)
+    assert code == EXIT_DONE
+    (aside,) = tmp_path.glob("run.replaced-*")
+    assert (aside / "manifest.json").read_text() == first
+    assert "is now" in (out / "log.txt").read_text()

@@ -56,7 +56,7 @@ import params  # noqa: E402
 from compaction.config import DEFAULTS, predicted_inertial_number, run_counts, validate  # noqa: E402
 from params import ParameterError  # noqa: E402
 from runfolder.files import write_csv, write_json  # noqa: E402
-from runfolder.lock import RunFolderBusy, RunLock  # noqa: E402
+from runfolder.lock import RunFolderBusy, RunFolderFinished, take_folder  # noqa: E402
 from runfolder.manifest import git_commit, manifest  # noqa: E402
 from runfolder.progress import ProgressLog  # noqa: E402
 from yade_scripts.bridge import (
@@ -83,17 +83,15 @@ except ParameterError as exc:  # before anything is built or written
     sys.exit(2)
 
 OUT = Path(cfg.out)
-OUT.mkdir(parents=True, exist_ok=True)
-LOCK = RunLock(OUT)  # one live process per run folder, before anything is written (runfolder.lock)
-try:
-    STALE_LOCK = LOCK.acquire()
-except RunFolderBusy as exc:
+try:  # one live process per run folder, a finished run never overwritten unasked (runfolder.lock)
+    LOCK, CLAIM_NOTES = take_folder(OUT, overwrite=cfg.overwrite)
+except (RunFolderBusy, RunFolderFinished) as exc:
     print(f"ERROR: compaction parameters: out = {cfg.out!r}: {exc}", file=sys.stderr)
     sys.exit(2)
 atexit.register(LOCK.release)
 log = ProgressLog(OUT / "log.txt")
-if STALE_LOCK:
-    log(f"run folder lock: {STALE_LOCK}")
+for note in CLAIM_NOTES:
+    log(note)
 T_START = time.time()
 START_COMMIT = git_commit()  # the code this process runs (HEAD may move before it ends)
 form = params.load_formulation(cfg.formulation)
