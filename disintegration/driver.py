@@ -47,9 +47,9 @@ from measures.probes import probe_displacement, probe_height, select_probes, sti
 from measures.voxels import box_outside_fraction, porosity_inside_cylinder
 from params import ParameterError
 from runfolder.checkpoint import latest_checkpoint, read_checkpoint, write_checkpoint
-from runfolder.files import write_csv, write_json, write_npz
+from runfolder.files import write_csv, write_npz
 from runfolder.lock import RunFolderBusy, RunFolderFinished, take_folder
-from runfolder.manifest import git_commit, load_manifest, manifest
+from runfolder.manifest import git_commit, load_manifest, manifest, publish_manifest
 from runfolder.progress import ProgressLog
 from swelling.surface import available_surface_fraction
 
@@ -1009,7 +1009,7 @@ class DisintegrationRun:
                 },
             },
         )
-        write_json(self.out / "manifest.json", man)
+        publish_manifest(self.out, man)  # last, with the checksums of every output it publishes
         (self.out / "manifest.previous.json").unlink(
             missing_ok=True
         )  # an extension's earlier manifest: this one supersedes it

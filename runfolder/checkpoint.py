@@ -15,7 +15,6 @@ it passed over, so a truncated or corrupted checkpoint is never resumed.
 
 from __future__ import annotations
 
-import hashlib
 import json
 import os
 import shutil
@@ -24,7 +23,7 @@ from pathlib import Path
 import numpy as np
 import pandas as pd
 
-from .files import json_default
+from .files import file_digest, json_default
 
 COMPLETE_MARK = "driver.json"
 FILES = ("state.yade.gz", "driver.npz", "timeseries.csv")
@@ -38,15 +37,6 @@ def _fsync_dir(path: Path) -> None:
         os.fsync(fd)
     finally:
         os.close(fd)
-
-
-def file_digest(path) -> dict:
-    """``{"sha256": hex digest, "bytes": size}`` of a file."""
-    h = hashlib.sha256()
-    with open(path, "rb") as fh:
-        for block in iter(lambda: fh.read(1 << 20), b""):
-            h.update(block)
-    return {"sha256": h.hexdigest(), "bytes": Path(path).stat().st_size}
 
 
 def write_checkpoint(run_dir, save_state, arrays: dict, meta: dict, timeseries: pd.DataFrame) -> Path:

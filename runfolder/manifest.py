@@ -10,7 +10,7 @@ from datetime import datetime, timezone
 from importlib import metadata
 from pathlib import Path
 
-from .files import PROJECT_ROOT
+from .files import PROJECT_ROOT, file_digest, write_json
 
 
 def git_commit(root: Path = PROJECT_ROOT) -> str:
@@ -110,10 +110,74 @@ def load_manifest(run, required: bool = False) -> dict:
     return man
 
 
+NOT_OUTPUTS = frozenset({MANIFEST, "manifest.previous.json", "log.txt", ".lock"})
+"""Files of a run folder a manifest does not vouch for: itself, the log (appended to after it) and the lock."""
+NOT_OUTPUT_DIRS = frozenset({"checkpoint", "checkpoint.previous", "checkpoint.tmp", "analysis"})
+"""Folders it does not vouch for: checkpoints (verified by their own checksums) and later analyses."""
+
+
+def output_files(run) -> list[str]:
+    """The outputs of a run folder a manifest names (relative POSIX paths, sorted): every file but
+    :data:`NOT_OUTPUTS` and the contents of :data:`NOT_OUTPUT_DIRS`."""
+    run = Path(run)
+    out = []
+    for path in sorted(run.rglob("*")):
+        rel = path.relative_to(run)
+        if path.is_file() and rel.parts[0] not in NOT_OUTPUT_DIRS and rel.as_posix() not in NOT_OUTPUTS:
+            out.append(rel.as_posix())
+    return out
+
+
+def publish_manifest(run, man: dict) -> Path:
+    """Write ``manifest.json`` last, naming the SHA-256 and size of every output (``files``): the run's outputs
+    are then published as a set, and a folder whose named files do not match (:func:`manifest_problem`) counts
+    as unfinished."""
+    run = Path(run)
+    man = dict(man, files={name: file_digest(run / name) for name in output_files(run)})
+    return write_json(run / MANIFEST, man)
+
+
+_VERIFIED: dict = {}  # (path, size, mtime_ns) -> digest already computed in this process
+
+
+def _digest_cached(path: Path) -> dict:
+    st = path.stat()
+    key = (str(path.resolve()), st.st_size, st.st_mtime_ns)
+    if key not in _VERIFIED:
+        _VERIFIED[key] = file_digest(path)
+    return _VERIFIED[key]
+
+
+def manifest_problem(run, man: dict | None = None) -> str | None:
+    """Why the files a manifest names do not match it (missing, other size, other SHA-256), else ``None``.
+
+    A manifest written before manifests named their files (no ``files``) has nothing to check.
+    """
+    run = Path(run)
+    man = load_manifest(run) if man is None else man
+    files = man.get("files")
+    if files is None:
+        return None
+    if not isinstance(files, dict):
+        return "its files entry is not a table"
+    for name, want in files.items():
+        path = run / name
+        if not path.is_file():
+            return f"{name} is missing"
+        if not isinstance(want, dict) or path.stat().st_size != want.get("bytes"):
+            return f"{name} has another size than the manifest's"
+        if _digest_cached(path) != want:
+            return f"{name} does not match its SHA-256 in the manifest"
+    return None
+
+
 def finished_manifest(run) -> dict | None:
-    """The manifest of a finished run (it parses and has ``kind`` and ``results``), else ``None``."""
+    """The manifest of a finished run (it parses, has ``kind`` and ``results``, and the files it names match
+    it), else ``None``."""
     man = load_manifest(run)
-    return man if "kind" in man and isinstance(man.get("results"), dict) else None
+    if "kind" in man and isinstance(man.get("results"), dict) and manifest_problem(run, man) is None:
+        return man
+    return None
 
 
 def _comparable(v):
@@ -151,10 +215,11 @@ def finished_with(run, parameters: dict, ignore=REUSE_IGNORES, unrecorded: str =
     """The manifest of a finished run whose parameters include ``parameters`` (``ignore`` left out), else ``None``.
 
     What "this finished run can be reused" means for every driver that would start the same job again
-    (validation, calibration, benchmarks, DoE, demo).
+    (validation, calibration, benchmarks, DoE, demo): a run whose files do not match its manifest
+    (:func:`manifest_problem`) is not.
     """
     man = load_manifest(run)
     have = man.get("parameters")
-    if not isinstance(have, dict):
+    if not isinstance(have, dict) or not same_parameters(have, parameters, ignore, unrecorded):
         return None
-    return man if same_parameters(have, parameters, ignore, unrecorded) else None
+    return man if manifest_problem(run, man) is None else None

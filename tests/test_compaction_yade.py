@@ -271,6 +271,14 @@ def test_a_second_compaction_into_a_folder_being_written_is_refused(tmp_path):
     (aside,) = tmp_path.glob("run.replaced-*")
     assert {f.name: f.read_bytes() for f in aside.iterdir() if f.is_file()} == before
     assert "is now" in (out / "log.txt").read_text() and (out / "manifest.json").exists()
+    # the manifest names the checksums of the outputs; a damaged state makes the run unfinished for reuse
+    from runfolder.manifest import finished_with, manifest_problem
+
+    named = json.loads((out / "manifest.json").read_text())["files"]
+    assert {"state.xml", "snapshot.npz", "compaction.csv"} <= set(named)
+    assert finished_with(out, {"seed": 3}) is not None
+    (out / "state.xml").write_text("<truncated")
+    assert "state.xml has another size" in manifest_problem(out) and finished_with(out, {"seed": 3}) is None
 
 
 @pytest.mark.yade

@@ -122,3 +122,25 @@ def test_a_finished_disintegration_is_replaced_only_when_asked(compact, tmp_path
     (aside,) = tmp_path.glob("run.replaced-*")
     assert (aside / "manifest.json").read_text() == first
     assert "is now" in (out / "log.txt").read_text()
+
+
+def test_the_manifest_vouches_for_every_output_and_a_damaged_one_is_not_finished(compact, tmp_path):
+    from runfolder.manifest import finished_manifest, finished_with, manifest_problem, output_files
+
+    out = tmp_path / "run"
+    _, code = start(compact, out, stop="end_time", end_time=1.0)
+    assert code == EXIT_DONE
+    man = json.loads((out / "manifest.json").read_text())
+    named = set(man["files"])
+    assert {"timeseries.csv", "snapshots/index.csv"} <= named and named == set(output_files(out))
+    assert not any(n.startswith("checkpoint") or n in ("log.txt", "manifest.json") for n in named)
+    assert manifest_problem(out) is None and finished_with(out, {"end_time": 1.0}) is not None
+    ts = out / "timeseries.csv"
+    ts.write_bytes(ts.read_bytes()[:-10])  # truncated after publishing
+    assert "timeseries.csv has another size" in manifest_problem(out)
+    assert finished_with(out, {"end_time": 1.0}) is None and finished_manifest(out) is None
+    snap = sorted(n for n in named if n.endswith(".npz"))[0]
+    ts.write_bytes(b"x" * man["files"]["timeseries.csv"]["bytes"])  # same size, other content
+    assert "does not match its SHA-256" in manifest_problem(out)
+    (out / snap).unlink()
+    assert manifest_problem(out) == f"{snap} is missing"  # files are checked in name order: snapshots/ first

@@ -55,9 +55,9 @@ import compaction  # noqa: E402
 import params  # noqa: E402
 from compaction.config import DEFAULTS, predicted_inertial_number, run_counts, validate  # noqa: E402
 from params import ParameterError  # noqa: E402
-from runfolder.files import write_csv, write_json  # noqa: E402
+from runfolder.files import write_csv  # noqa: E402
 from runfolder.lock import RunFolderBusy, RunFolderFinished, take_folder  # noqa: E402
-from runfolder.manifest import git_commit, manifest  # noqa: E402
+from runfolder.manifest import git_commit, manifest, publish_manifest  # noqa: E402
 from runfolder.progress import ProgressLog  # noqa: E402
 from yade_scripts.bridge import (
     Spheres,
@@ -412,7 +412,7 @@ def finish():
         commit=START_COMMIT,
         extra={"yade_version": yade.config.version, "results": results, "material_names": MATERIAL_NAMES},
     )
-    write_json(OUT / "manifest.json", man)
+    publish_manifest(OUT, man)  # last, naming the checksums of every output: the set is published at once
     log(
         f"done: {O.iter} steps, {wall:.1f} s wall; porosity voxel {100 * eps_voxel:.2f} % "
         f"(inside the tablet {100 * eps_in:.2f} %), cylinder {100 * eps_cyl:.2f} %, "
