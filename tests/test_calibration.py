@@ -1,6 +1,7 @@
 """k1/kp calibration (section 5.2.3): pure pieces, and recovering a known k1 from a profile the simulator made."""
 
 import json
+import os
 from pathlib import Path
 
 import numpy as np
@@ -59,16 +60,8 @@ TINY = {
 }
 
 
-@pytest.mark.yade
-def test_recovers_a_known_k1_through_yade_batch(tmp_path):
-    truth = run_script("compact.py", dict(TINY, k1=4000.0, out=str(tmp_path / "truth")), tmp_path / "truth.job")
-    assert truth.returncode == 0, truth.stdout_path.read_text()[-2000:]
-    curve = pd.read_csv(tmp_path / "truth" / "compaction.csv")
-    profile = tmp_path / "profile.csv"
-    curve[curve.phase.isin(["approach", "load"])].rename(
-        columns={"pressure_reported_Pa": "pressure_Pa", "porosity_cylinder": "porosity"}
-    )[["time_s", "pressure_Pa", "porosity"]].to_csv(profile, index=False)
-    res = calibrate.calibrate(
+def run_calibration(profile, tmp_path):
+    return calibrate.calibrate(
         calibrate.parse(
             [
                 "--profile",
@@ -86,6 +79,23 @@ def test_recovers_a_known_k1_through_yade_batch(tmp_path):
             ]
         )
     )
+
+
+@pytest.mark.yade
+def test_recovers_a_known_k1_through_yade_batch(tmp_path):
+    truth = run_script("compact.py", dict(TINY, k1=4000.0, out=str(tmp_path / "truth")), tmp_path / "truth.job")
+    assert truth.returncode == 0, truth.stdout_path.read_text()[-2000:]
+    curve = pd.read_csv(tmp_path / "truth" / "compaction.csv")
+    profile = tmp_path / "profile.csv"
+    curve[curve.phase.isin(["approach", "load"])].rename(
+        columns={"pressure_reported_Pa": "pressure_Pa", "porosity_cylinder": "porosity"}
+    )[["time_s", "pressure_Pa", "porosity"]].to_csv(profile, index=False)
+    from launch.netcheck import ListenWatcher
+
+    with ListenWatcher(os.getpid(), 0.2) as watch:  # yade-batch and its jobs, children of this process
+        res = run_calibration(profile, tmp_path)
+    assert any(9080 <= port < 11000 for _, _, port in watch.seen), watch.seen  # yade-batch's status page ran
+    assert watch.exposed() == [], f"calibration listens beyond loopback: {watch.exposed()}"
     assert res["k1_best_grid_N_m"] == 4000.0
     rm = {row["k1_N_m"]: row["rmse_scaled"] for row in res["k1_grid"]}
     assert rm[4000.0] == pytest.approx(0.0, abs=1e-9) and rm[1500.0] > 0 and rm[10000.0] > 0

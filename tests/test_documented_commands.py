@@ -1,0 +1,72 @@
+"""The README's own commands listen on loopback only (issue 23): ``bin/yade -n -x`` for a compaction and a
+disintegration and ``bin/yade-batch`` for a table, each watched while it runs (every listening TCP socket of
+its process tree, polled).  YADE opens its Python prompt (9000+) and XMLRPC server (21000+), yade-batch its
+status page (9080+): plain, they bind all interfaces.  The DoE's backends are covered in test_doe*.py, the
+calibration in test_calibration.py."""
+
+import os
+import subprocess
+from pathlib import Path
+
+import pytest
+
+from launch.netcheck import ListenWatcher
+from runfolder.manifest import finished_manifest
+
+ROOT = Path(__file__).resolve().parent.parent
+TINY = "description formulation n_particles die_radius voxel_box_shrink_d50 curve_voxel_resolution seed out\n"
+TINY_ROW = "{name} 'PH101_e22' {{'PH101':150}} 0.22e-3 0.5 0 5 '{out}'\n"
+
+
+def watched(cmd, tmp_path, env=None):
+    """Run ``cmd`` from the project root; (completed process, every socket seen, the sockets beyond loopback)."""
+    proc = subprocess.Popen(
+        cmd, cwd=ROOT, env={**os.environ, **(env or {})}, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True
+    )
+    with ListenWatcher(proc.pid, 0.1) as w:
+        out, _ = proc.communicate(timeout=600)
+    return proc.returncode, out, w
+
+
+@pytest.mark.yade
+def test_bin_yade_compaction_and_disintegration_listen_on_loopback_only(tmp_path):
+    table = tmp_path / "c.table"
+    table.write_text(TINY + TINY_ROW.format(name="c", out=tmp_path / "compact"))
+    code, out, w = watched(
+        [str(ROOT / "bin" / "yade"), "-n", "-x", "yade_scripts/compact.py"], tmp_path, env={"YADE_BATCH": f"{table}:2"}
+    )
+    assert code == 0, out[-3000:]
+    assert finished_manifest(tmp_path / "compact")["kind"] == "compaction"
+    assert any(port >= 9000 for _, _, port in w.seen), f"no YADE server seen: {w.seen} after {w.polls} polls"
+    assert w.exposed() == [], w.exposed()
+
+    table = tmp_path / "d.table"
+    table.write_text(f"state end_time out\n'{tmp_path / 'compact'}' 0.3 '{tmp_path / 'dis'}'\n")
+    code, out, w = watched(
+        [str(ROOT / "bin" / "yade"), "-n", "-x", "yade_scripts/disintegrate.py"],
+        tmp_path,
+        env={"YADE_BATCH": f"{table}:2"},
+    )
+    assert code == 0, out[-3000:]
+    assert finished_manifest(tmp_path / "dis")["kind"] == "disintegration"
+    assert w.seen and w.exposed() == [], (w.seen, w.exposed())
+
+
+@pytest.mark.yade
+def test_bin_yade_batch_checks_runs_and_logs_under_runs_on_loopback_only(tmp_path):
+    table = tmp_path / "two.table"
+    table.write_text(
+        TINY + TINY_ROW.format(name="a", out=tmp_path / "a") + TINY_ROW.format(name="b", out=tmp_path / "b")
+    )
+    logs = tmp_path / "logs"
+    code, out, w = watched(
+        [str(ROOT / "bin" / "yade-batch"), "-j", "2", "--disable-pynotify", str(table), "yade_scripts/compact.py"],
+        tmp_path,
+        env={"PROJECT_BATCH_LOGS": str(logs)},
+    )
+    assert code == 0, out[-3000:]
+    assert all(finished_manifest(tmp_path / n) for n in ("a", "b"))
+    assert len(list((logs / "two").glob("*.log"))) == 2  # not beside the script
+    assert not list((ROOT / "yade_scripts").glob("*.log"))
+    assert any(9080 <= port < 11000 and addr == "127.0.0.1" for _, addr, port in w.seen), w.seen  # status page
+    assert w.exposed() == [], w.exposed()
