@@ -148,7 +148,7 @@ from liquid import regressions
 from measures.curves import MAX_REL_TOL
 from params.schema import Declaration, Param, ParameterError
 from params.schema import bad_parameter as _err
-from runfolder.manifest import load_manifest
+from runfolder.manifest import load_manifest, manifest_problem
 
 SCHEMES = ("quasistatic", "realtime")
 LIQUID_MODES = ("power_law", "model")
@@ -340,6 +340,11 @@ def compaction_manifest(folder) -> dict:
         _err("state", str(folder), "a readable manifest.json", f"manifest.json is not valid JSON ({exc})")
     if man.get("kind") != "compaction":
         _err("state", str(folder), "a compaction run folder", f"manifest kind is {man.get('kind')!r}")
+    if not isinstance(man.get("parameters"), dict) or "formulation" not in man["parameters"]:
+        _err("state", str(folder), "a compaction manifest with its parameters", "manifest.json has no parameters")
+    problem = manifest_problem(folder, man)
+    if problem:
+        _err("state", str(folder), "a complete compaction run (its files as its manifest names them)", problem)
     return man
 
 

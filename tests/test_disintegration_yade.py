@@ -1,6 +1,7 @@
 """A tiny compact (150 spheres) swollen by yade_scripts/disintegrate.py: front, wetting, scaling, contacts,
 schemes, resume."""
 
+import json
 import os
 import signal
 import subprocess
@@ -479,3 +480,21 @@ def test_a_calibrated_compact_carries_its_luding_set_downstream(tmp_path):
     assert r["dt_start_s"] == pytest.approx(
         man["parameters"]["dt_safety"] * np.sqrt(r["dem_mass_kg_min"] / cal.kp), rel=1e-12
     )
+
+
+@pytest.mark.yade
+@pytest.mark.parametrize("content", [b"", b"<truncated", b"\x00\x01garbage"])
+def test_a_state_yade_cannot_read_is_one_clear_error(tmp_path, content):
+    """A compaction folder whose manifest predates checksums and whose state.xml is empty, truncated or garbage:
+    exit 2 with one line naming the file, no traceback, no manifest written."""
+    comp = tmp_path / "compact"
+    comp.mkdir()
+    (comp / "manifest.json").write_text(
+        json.dumps({"kind": "compaction", "results": {}, "parameters": {"formulation": "PH101_e15"}})
+    )
+    (comp / "state.xml").write_bytes(content)
+    res = run_script("disintegrate.py", {"state": str(comp), "out": str(tmp_path / "dis")}, tmp_path / "job")
+    text = res.stdout_path.read_text()
+    assert res.returncode == 2, text[-2000:]
+    assert "Traceback" not in text and f"{comp / 'state.xml'} cannot be loaded by YADE" in text
+    assert not (tmp_path / "dis" / "manifest.json").exists() and not (tmp_path / "dis" / ".lock").exists()

@@ -144,3 +144,19 @@ def test_the_manifest_vouches_for_every_output_and_a_damaged_one_is_not_finished
     assert "does not match its SHA-256" in manifest_problem(out)
     (out / snap).unlink()
     assert manifest_problem(out) == f"{snap} is missing"  # files are checked in name order: snapshots/ first
+
+
+def test_a_compact_whose_files_do_not_match_its_manifest_is_refused_before_anything_is_written(compact, tmp_path):
+    from runfolder.manifest import publish_manifest
+
+    man = json.loads((compact / "manifest.json").read_text())
+    publish_manifest(compact, man)  # the fake compact with checksums, as compact.py writes them now
+    state = compact / "state.yade.gz"
+    state.write_bytes(state.read_bytes()[:-100])
+    with pytest.raises(ParameterError, match="state .* state.yade.gz has another size than the manifest's"):
+        DisintegrationRun(dict(state=str(compact), out=str(tmp_path / "run")), "test")
+    assert not (tmp_path / "run").exists()
+    del man["parameters"]
+    (compact / "manifest.json").write_text(json.dumps(man))
+    with pytest.raises(ParameterError, match="manifest.json has no parameters"):
+        DisintegrationRun(dict(state=str(compact), out=str(tmp_path / "run")), "test")

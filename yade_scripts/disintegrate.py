@@ -44,7 +44,16 @@ def main() -> int:
     except ParameterError as exc:
         print(f"ERROR: {exc}", file=sys.stderr)
         return EXIT_BAD_PARAMETERS
-    load_scene(scene.state_file, scene.fresh)
+    try:
+        load_scene(scene.state_file, scene.fresh)
+    except RuntimeError as exc:  # YADE's reader on a truncated, empty or foreign file
+        print(
+            f"ERROR: disintegration parameters: state = {run.cfg.state!r}: {scene.state_file} cannot be loaded "
+            f"by YADE ({str(exc).splitlines()[0][:80]}); allowed: a state saved by yade_scripts/compact.py",
+            file=sys.stderr,
+        )
+        run.lock.release()
+        return EXIT_BAD_PARAMETERS
     build_engines(run.damping, params.load_dem().contact_detection)
     return run.execute(YadeEngine())
 
