@@ -38,6 +38,7 @@ import pandas as pd
 
 from runfolder import runs
 from runfolder.files import write_text
+from runfolder.manifest import manifest_problem
 
 from . import figures
 from .run_analysis import AnalysisOptions, analyse_run
@@ -352,6 +353,27 @@ def _compaction_section(run, base_dir, embed) -> str:
     )
 
 
+def integrity_problem(run, man: dict) -> str | None:
+    """Why a finished disintegration's files cannot be trusted as it published them, else ``None``: a file that
+    does not match its manifest's checksum, or (manifests before checksums) a time series with other than one
+    row per update or a last row cut short."""
+    if not man:
+        return None
+    problem = manifest_problem(run, man)
+    if problem:
+        return f"{problem} (changed or damaged since the run published it)"
+    updates = (man.get("results") or {}).get("updates")
+    try:
+        ts = pd.read_csv(Path(run) / "timeseries.csv")
+    except (OSError, ValueError) as exc:
+        return f"timeseries.csv cannot be read ({type(exc).__name__})"
+    if isinstance(updates, int) and len(ts) != updates + 1:
+        return f"timeseries.csv has {len(ts)} rows for the manifest's {updates} updates (truncated?)"
+    if len(ts) > 1 and ts.iloc[-1].isna().sum() > ts.iloc[-2].isna().sum():
+        return "the last row of timeseries.csv is cut short (truncated?)"
+    return None
+
+
 def build_report(run_dirs, out=None, options: AnalysisOptions = AnalysisOptions(), embed=True) -> Path:
     """Analyse the runs, draw their figures and write one HTML report.
 
@@ -375,6 +397,11 @@ def build_report(run_dirs, out=None, options: AnalysisOptions = AnalysisOptions(
     for r in run_dirs:
         if not r.is_dir():
             raise FileNotFoundError(f"{r}: not a run folder")
+        if runs.run_kind(r) == "unknown":
+            raise ValueError(
+                f"{r}: not a run folder (no manifest.json, timeseries.csv or compaction.csv); "
+                "allowed: a compaction or disintegration run folder (docs/run_format.md)"
+            )
     out = Path(out) if out else run_dirs[0] / "report.html"
     base = out.parent
     dis = [r for r in run_dirs if runs.run_kind(r) == "disintegration"]
@@ -398,6 +425,9 @@ def build_report(run_dirs, out=None, options: AnalysisOptions = AnalysisOptions(
         a = analyses[r.name]
         figs = run_figures(r, a, skip=OVERLAID if len(run_dirs) > 1 and dis else ())
         man = runs.load_manifest(r)
+        damaged = integrity_problem(r, man)
+        if damaged:
+            print(f"WARNING: {r}: {damaged}; the report shows what is there", file=sys.stderr)
         head = section_html(
             "Key numbers",
             key_numbers_table({r.name: summaries[r.name]}),
@@ -410,6 +440,7 @@ def build_report(run_dirs, out=None, options: AnalysisOptions = AnalysisOptions(
             level=3,
         )
         parts = [
+            note_html(f"WARNING: {damaged}; this report shows what is there.") if damaged else "",
             head,
             section_html(
                 "Manifest",
@@ -523,7 +554,11 @@ def main(argv=None) -> int:
         voxels=not args.no_voxels,
         height_times_s=tuple(args.height_times) if args.height_times else None,
     )
-    path = build_report(args.runs, args.out, opts, embed=not args.link_images)
+    try:
+        path = build_report(args.runs, args.out, opts, embed=not args.link_images)
+    except (FileNotFoundError, ValueError) as exc:
+        print(f"ERROR: {exc}", file=sys.stderr)
+        return 2
     print(path)
     return 0
 

@@ -125,18 +125,25 @@ def main(argv=None) -> int:
             file=sys.stderr,
         )
         return 2
+    from launch.process import interrupt_on_signals
+
     from .sweep import run_sweep
 
     out = args.out or PROJECT_ROOT / "runs" / f"doe_{spec.name}"
-    res = run_sweep(
-        spec,
-        out,
-        backend=args.backend,
-        workers=args.workers,
-        scheduler=args.scheduler,
-        quiet=args.quiet,
-        table_dir=args.table_dir,
-    )
+    interrupt_on_signals()  # Ctrl-C and SIGTERM end the sweep and its YADE processes within seconds
+    try:
+        res = run_sweep(
+            spec,
+            out,
+            backend=args.backend,
+            workers=args.workers,
+            scheduler=args.scheduler,
+            quiet=args.quiet,
+            table_dir=args.table_dir,
+        )
+    except KeyboardInterrupt as exc:
+        print(f"interrupted ({exc or 'Ctrl-C'}): the same command resumes the sweep in {out}", file=sys.stderr)
+        return 130
     _post(Path(out), args.point_reports)
     print(
         f"{len(res['done'])} done ({len(res['skipped'])} already before), "

@@ -34,7 +34,7 @@ import uuid
 from concurrent.futures import FIRST_COMPLETED, ThreadPoolExecutor, wait
 from pathlib import Path
 
-from launch.process import YADE_SCRIPTS, batch_command, table_value
+from launch.process import YADE_SCRIPTS, batch_command, table_value, terminate_running
 from runfolder.files import PROJECT_ROOT, write_text
 
 from .runner import run_point
@@ -75,7 +75,8 @@ def _poll_running(todo_ids, out, progress) -> None:
 def run_local(points, out, progress, workers=2, runner=None, threads=1, timeout=None) -> list[dict]:
     """Run the points in a thread pool of ``workers`` threads (each waits on its YADE processes)."""
     results, todo = _skip_completed(points, out, progress)
-    with ThreadPoolExecutor(max_workers=workers) as pool:
+    pool = ThreadPoolExecutor(max_workers=workers)
+    try:
         futs = {pool.submit(run_point, p, out, runner, threads, timeout): p.id for p in todo}
         pending = set(futs)
         while pending:
@@ -85,6 +86,12 @@ def run_local(points, out, progress, workers=2, runner=None, threads=1, timeout=
                 results.append(r)
                 progress.set(r["id"], r["state"], wall_s=r.get("wall_s"))
             _poll_running([futs[f] for f in pending], out, progress)
+    except KeyboardInterrupt:  # Ctrl-C or SIGTERM: the running points' YADE processes end with the sweep
+        pool.shutdown(wait=False, cancel_futures=True)
+        terminate_running()
+        raise
+    finally:
+        pool.shutdown(wait=True)
     return results
 
 
@@ -159,6 +166,13 @@ def run_dask(points, out, progress, workers=2, scheduler=None, runner=None, thre
                 progress.set(r["id"], r["state"], wall_s=r.get("wall_s"))
             pending -= done
             _poll_running([futs[f] for f in pending], out, progress)
+    except KeyboardInterrupt:  # end the workers' YADE processes first: closing the cluster would wait for them
+        try:
+            client.cancel(list(futs))
+            client.run(terminate_running, 2.0)
+        except Exception:  # noqa: BLE001 - the cluster may already be going down
+            pass
+        raise
     finally:
         client.close()
         if cluster is not None:
@@ -262,6 +276,13 @@ def run_yade_batch(points, out, progress, jobs=2, threads=1, table_dir=None, tim
                 except subprocess.TimeoutExpired:
                     os.killpg(proc.pid, signal.SIGTERM)
                     proc.wait()
+                except KeyboardInterrupt:  # yade-batch's jobs are in its process group (os.system)
+                    os.killpg(proc.pid, signal.SIGTERM)
+                    try:
+                        proc.wait(timeout=3.0)
+                    except subprocess.TimeoutExpired:
+                        os.killpg(proc.pid, signal.SIGKILL)
+                    raise
             for pid, t in members:
                 ok = runs[pid].finished(t, 0 if (t.out / "manifest.json").exists() else 1)
                 if ok:

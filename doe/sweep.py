@@ -201,6 +201,33 @@ def run_sweep(
             write_status(out / "points" / p.id, "queued", interrupted=True)
     progress.emit(force=True)
     threads, timeout = spec.threads, spec.timeout
+    try:
+        results = _run_backend(
+            backends, backend, pts, out, progress, workers, scheduler, runner, threads, timeout, table_dir, spec
+        )
+    except KeyboardInterrupt:  # SIGINT / SIGTERM: the running points go back to the queue for the next run
+        for p in pts:
+            if read_status(out / "points" / p.id).get("state") == "running":
+                write_status(out / "points" / p.id, "queued", interrupted=True)
+        c = progress.counts()
+        progress.log(
+            f"[doe {spec.name}] interrupted: {c.get('done', 0)} done, {c.get('failed', 0)} failed; the points that "
+            "were running are queued again (the same command resumes the sweep)"
+        )
+        progress.log.close()
+        raise
+    progress.emit(force=True)
+    progress.log.close()
+    table = collect(out, spec=spec)
+    return {
+        "done": sorted(r["id"] for r in results if r["state"] == "done"),
+        "failed": sorted(r["id"] for r in results if r["state"] == "failed"),
+        "skipped": sorted(r["id"] for r in results if r.get("skipped")),
+        "results": table,
+    }
+
+
+def _run_backend(backends, backend, pts, out, progress, workers, scheduler, runner, threads, timeout, table_dir, spec):
     if backend == "dask":
         results = backends.run_dask(
             pts, out, progress, workers=workers, scheduler=scheduler, runner=runner, threads=threads, timeout=timeout
@@ -216,15 +243,7 @@ def run_sweep(
         )
     else:
         raise ValueError(f"unknown backend {backend!r}; allowed: dask, yade-batch, local")
-    progress.emit(force=True)
-    progress.log.close()
-    table = collect(out, spec=spec)
-    return {
-        "done": sorted(r["id"] for r in results if r["state"] == "done"),
-        "failed": sorted(r["id"] for r in results if r["state"] == "failed"),
-        "skipped": sorted(r["id"] for r in results if r.get("skipped")),
-        "results": table,
-    }
+    return results
 
 
 def _prepare_given(spec, out: Path, points) -> list:

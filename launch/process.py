@@ -12,6 +12,7 @@ import json
 import os
 import signal
 import subprocess
+import threading
 import time
 from dataclasses import dataclass
 from pathlib import Path
@@ -22,6 +23,53 @@ YADE_SCRIPTS = PROJECT_ROOT / "yade_scripts"
 LOOPBACK = Path(__file__).resolve().parent / "loopback.py"
 YADE_PYTHON = "/usr/bin/python3.11"  # the interpreter of Debian's yade and yade-batch (their shebang)
 TIMED_OUT = -9  # return code of a process killed at its time-out
+
+
+_LIVE: set = set()  # the YADE processes run_script is waiting on, in any thread of this process
+_LIVE_LOCK = threading.Lock()
+
+
+_INTERRUPTED = threading.Event()
+
+
+class Interrupted(KeyboardInterrupt):
+    """The driver was asked to stop (SIGINT or SIGTERM): raised in the threads whose YADE run it ended."""
+
+
+def interrupt_on_signals() -> None:
+    """Make SIGTERM behave as Ctrl-C does (``KeyboardInterrupt`` in the main thread), for long drivers."""
+
+    def handler(signum, frame):
+        _INTERRUPTED.set()
+        raise Interrupted(f"signal {signal.Signals(signum).name}")
+
+    signal.signal(signal.SIGTERM, handler)
+    signal.signal(signal.SIGINT, handler)
+
+
+def terminate_running(grace_s: float = 3.0) -> int:
+    """End every YADE process group :func:`run_script` is waiting on (SIGTERM, SIGKILL after ``grace_s``).
+
+    For a driver that is interrupted (SIGINT, SIGTERM): its worker threads wait on their YADE children, which
+    run in their own sessions and do not see the terminal's Ctrl-C.  Returns how many were running.
+    """
+    with _LIVE_LOCK:
+        procs = list(_LIVE)
+    for proc in procs:
+        try:
+            os.killpg(proc.pid, signal.SIGTERM)
+        except ProcessLookupError:
+            pass
+    deadline = time.time() + grace_s
+    for proc in procs:
+        try:
+            proc.wait(timeout=max(0.0, deadline - time.time()))
+        except subprocess.TimeoutExpired:
+            try:
+                os.killpg(proc.pid, signal.SIGKILL)
+            except ProcessLookupError:
+                pass
+    return len(procs)
 
 
 class LaunchError(RuntimeError):
@@ -141,6 +189,8 @@ def run_script(script: str, params: dict, workdir, threads: int | None = None, t
             start_new_session=True,
             preexec_fn=_die_with_parent,
         )
+        with _LIVE_LOCK:
+            _LIVE.add(proc)
         try:
             code = proc.wait(timeout=timeout)
         except subprocess.TimeoutExpired:
@@ -152,4 +202,9 @@ def run_script(script: str, params: dict, workdir, threads: int | None = None, t
             os.killpg(proc.pid, signal.SIGKILL)
             proc.wait()
             raise
+        finally:
+            with _LIVE_LOCK:
+                _LIVE.discard(proc)
+    if code in (-signal.SIGTERM, -signal.SIGKILL) and _INTERRUPTED.is_set():
+        raise Interrupted(f"{script} stopped: the driver was interrupted")
     return YadeRun(code, time.time() - t0, out)

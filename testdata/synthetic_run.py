@@ -39,8 +39,8 @@ from scipy.spatial import Delaunay, cKDTree
 
 from liquid.cells import solid_angles
 from measures.curves import MAX_REL_TOL
-from runfolder.files import write_csv, write_json, write_text
-from runfolder.manifest import manifest
+from runfolder.files import write_csv, write_text
+from runfolder.manifest import manifest, publish_manifest
 
 # --------------------------------------------------------------------------- packings
 
@@ -282,8 +282,8 @@ def write_compaction_run(path, positions, radii, material_index, material_names,
         "tablet_radius_m": float((np.hypot(p[:, 0], p[:, 1]) + r).max()),
         "particles": {name: int(np.sum(np.asarray(material_index) == i)) for i, name in enumerate(material_names)},
     }
-    write_json(
-        path / "manifest.json",
+    publish_manifest(  # as compact.py does: last, with the checksums of the outputs
+        path,
         manifest(
             "compaction",
             {"formulation": formulation, "synthetic": True},
@@ -429,11 +429,12 @@ def write_disintegration_run(
         "released_fraction_final": float(released[-1]),
         "time_to_50pct_released_s": t50 if np.isfinite(t50) else None,
         "stop_reason": "front reached the bottom",
+        "updates": len(ts) - 1,  # the driver's count: one row per update after the t = 0 row
     }
     params_ = {k: (list(v) if isinstance(v, tuple) else v) for k, v in dataclasses.asdict(spec).items()}
     params_["synthetic"] = True
-    write_json(
-        path / "manifest.json",
+    publish_manifest(  # as the driver does: last, with the checksums of the outputs
+        path,
         manifest(
             "disintegration",
             params_,

@@ -136,3 +136,65 @@ def test_tiny_2x2_doe_on_a_dask_local_cluster_fails_one_point_and_resumes(tmp_pa
 
     page = build_report(out).read_text()
     assert "e22_c5" in page and "Failed points" in page
+
+
+@pytest.mark.yade
+@pytest.mark.parametrize("backend, sig", [("local", "SIGINT"), ("yade-batch", "SIGTERM")])
+def test_a_signal_ends_the_sweep_and_its_yade_processes_within_seconds_and_the_same_command_resumes(
+    tmp_path, backend, sig
+):
+    """Ctrl-C (SIGINT) or SIGTERM to ``python -m doe run`` while points run: exit 130 within seconds, no YADE
+    process left, the running points queued again (``interrupted``); the same command then completes."""
+    import signal
+    import subprocess
+    import time
+
+    import psutil
+
+    out = tmp_path / "sweep"
+    spec = tmp_path / "tiny.toml"
+    spec.write_text(  # two of the four points (enough to have two running at once)
+        TINY.read_text()
+        .replace('prior = "params/doe/tiny_prior.csv"', f'prior = "{ROOT}/params/doe/tiny_prior.csv"')
+        .replace("eps0_pct = [15, 22]", "eps0_pct = [22]")
+    )
+    cmd = [
+        str(ROOT / ".venv" / "bin" / "python"),
+        "-m",
+        "doe",
+        "run",
+        str(spec),
+        "--backend",
+        backend,
+        "--workers",
+        "2",
+        "--out",
+        str(out),
+        "--quiet",
+        "--table-dir",
+        str(tmp_path / "tables"),
+    ]
+    proc = subprocess.Popen(cmd, cwd=ROOT, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
+    me = psutil.Process(proc.pid)
+    deadline = time.time() + 120
+    while time.time() < deadline and not any("yade" in " ".join(c.cmdline()) for c in me.children(recursive=True)):
+        time.sleep(0.2)
+    time.sleep(2.0)  # YADE is running the points
+    kids = me.children(recursive=True)
+    assert any("yade" in " ".join(c.cmdline()) for c in kids), "no YADE process started"
+    t0 = time.time()
+    proc.send_signal(getattr(signal, sig))
+    text, _ = proc.communicate(timeout=30)
+    took = time.time() - t0
+    assert proc.returncode == 130, text[-3000:]
+    assert took < 10, f"{took:.1f} s to stop"
+    assert "the same command resumes the sweep" in text
+    _, alive = psutil.wait_procs(kids, timeout=5)
+    assert alive == [], f"left running: {[p.cmdline() for p in alive]}"
+    states = {p.name: read_status(p) for p in (out / "points").iterdir()}
+    assert not any(s.get("state") == "running" for s in states.values()), states
+    assert any(s.get("interrupted") for s in states.values()), states
+    assert "interrupted" in (out / "progress.log").read_text()
+    again = subprocess.run(cmd, cwd=ROOT, capture_output=True, text=True, timeout=900)
+    assert again.returncode == 0, again.stdout[-3000:] + again.stderr[-3000:]
+    assert "2 done" in again.stdout and "0 failed" in again.stdout

@@ -125,3 +125,20 @@ def test_building_blocks():
     assert "p.q" in m and "p.r" in m and "[1, 2]" in m
     html = report.page("T", [report.section_html("S", "<p>x</p>")])
     assert html.startswith("<!DOCTYPE html>") and "data-images-loaded" in html and "<h2>S</h2>" in html
+
+
+def test_a_folder_that_is_not_a_run_gets_no_report_and_a_damaged_run_a_warning(two_runs, tmp_path, capsys):
+    other = tmp_path / "photos"
+    other.mkdir()
+    (other / "a.txt").write_text("x")
+    assert report.main([str(other)]) == 2
+    assert "not a run folder" in capsys.readouterr().err and sorted(p.name for p in other.iterdir()) == ["a.txt"]
+    run = tmp_path / "cut"
+    shutil.copytree(two_runs[0].path, run)
+    ts = run / "timeseries.csv"
+    ts.write_text("".join(ts.read_text().splitlines(keepends=True)[:-3]))  # rows lost after the run finished
+    problem = report.integrity_problem(run, report.runs.load_manifest(run))
+    assert problem and "timeseries.csv" in problem
+    out = report.build_report([run], out=tmp_path / "cut.html", options=report.AnalysisOptions(voxels=False))
+    assert "WARNING: " + problem in out.read_text().replace("&#x27;", "'")
+    assert report.integrity_problem(two_runs[0].path, report.runs.load_manifest(two_runs[0].path)) is None
