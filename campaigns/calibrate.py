@@ -35,7 +35,7 @@ from pathlib import Path
 import pandas as pd
 
 from compaction.luding_fit import best_k1, kp_for_porosity, loading_branch, scaled_loading_rmse
-from launch.process import YADE_SCRIPTS, batch_command, run_script, table_value
+from launch.process import YADE_SCRIPTS, batch_command, die_with_parent, run_script, table_value
 from runfolder.files import PROJECT_ROOT, save_figure, write_csv, write_json, write_text
 from runfolder.manifest import load_manifest
 
@@ -74,6 +74,7 @@ def run_grid(jobs: dict[str, dict], workdir: Path, backend: str, parallel: int) 
             check=False,
             stdout=subprocess.DEVNULL,
             stderr=subprocess.STDOUT,
+            preexec_fn=die_with_parent,  # a killed calibration takes yade-batch and its jobs along
         )
     else:
         with ThreadPoolExecutor(max_workers=parallel) as pool:

@@ -34,7 +34,7 @@ import uuid
 from concurrent.futures import FIRST_COMPLETED, ThreadPoolExecutor, wait
 from pathlib import Path
 
-from launch.process import YADE_SCRIPTS, batch_command, table_value, terminate_running
+from launch.process import YADE_SCRIPTS, batch_command, die_with_parent, table_value, terminate_running
 from runfolder.files import PROJECT_ROOT, write_text
 
 from .runner import run_point
@@ -268,6 +268,7 @@ def run_yade_batch(points, out, progress, jobs=2, threads=1, table_dir=None, tim
                     stderr=subprocess.STDOUT,
                     start_new_session=True,
                     env={**os.environ, "OMP_NUM_THREADS": str(threads)},
+                    preexec_fn=die_with_parent,  # a killed sweep takes yade-batch (and so its jobs) along
                 )
                 if watcher is not None:
                     watcher(proc.pid)

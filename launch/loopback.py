@@ -8,8 +8,9 @@ status server (9080+) the same way (``HTTPServer(('', port), ...)``).  None has 
 turn this off.  This launcher patches ``socketserver.TCPServer.server_bind`` (the base of all
 three) so that an empty or wildcard host becomes 127.0.0.1, then executes the real program
 in the same interpreter.  For yade-batch it also makes every job run through this launcher
-(``--executable``), so the jobs' prompts are on loopback too.  Everything still works
-locally (http://127.0.0.1:9080/ shows the batch status).
+(``--executable``), so the jobs' prompts are on loopback too, and each job ends when its
+yade-batch has gone (yade-batch starts jobs with ``os.system``; killed, it would leave them
+running).  Everything still works locally (http://127.0.0.1:9080/ shows the batch status).
 
 Usage, with the interpreter YADE runs on (stdlib only; nothing of the project is imported)::
 
@@ -46,6 +47,32 @@ def loopback_server_bind(self):
     return _server_bind(self)
 
 
+BATCH_ENV = "LOOPBACK_BATCH_PARENT"  # "<pid>:<start time>" of the yade-batch a job belongs to
+
+
+def _start_time(pid: int):
+    try:
+        stat = open(f"/proc/{pid}/stat").read()
+    except OSError:
+        return None
+    return stat[stat.rindex(")") + 2 :].split()[19]
+
+
+def _exit_with_batch(pid: int, start: str) -> None:
+    """A yade-batch job ends when its yade-batch has gone (killed, or its driver killed): yade-batch starts
+    jobs through ``os.system``, so nothing else would stop them."""
+    import threading
+    import time
+
+    def watch():
+        while _start_time(pid) == start:
+            time.sleep(1.0)
+        sys.stderr.write(f"[loopback] yade-batch (pid {pid}) has gone: this job ends too\n")
+        os._exit(143)
+
+    threading.Thread(target=watch, daemon=True, name="batch-watch").start()
+
+
 def main(argv=None):
     argv = list(sys.argv[1:] if argv is None else argv)
     if not argv or argv[0] not in PROGRAMS:
@@ -53,6 +80,12 @@ def main(argv=None):
         return 2
     target, args = argv[0], argv[1:]
     socketserver.TCPServer.server_bind = loopback_server_bind
+    if target == "yade-batch":
+        os.environ[BATCH_ENV] = f"{os.getpid()}:{_start_time(os.getpid())}"  # inherited by its jobs
+    elif os.environ.get(BATCH_ENV):
+        pid, _, start = os.environ.pop(BATCH_ENV).partition(":")
+        if pid.isdigit():
+            _exit_with_batch(int(pid), start)
     if target == "yade-batch" and not any(a == "--executable" or a.startswith("--executable=") for a in args):
         # each job is started by os.system(command): run it through this launcher as well
         me = f"{shlex.quote(sys.executable)} {shlex.quote(os.path.realpath(__file__))} yade"

@@ -141,8 +141,9 @@ class YadeRun:
         return self.returncode == TIMED_OUT
 
 
-def _die_with_parent():  # pragma: no cover - runs in the child between fork and exec
-    """Linux: the YADE child gets SIGTERM when the Python process that started it dies."""
+def die_with_parent():  # pragma: no cover - runs in the child between fork and exec
+    """Linux: the child (YADE, yade-batch) gets SIGTERM when the Python process that started it dies
+    (``preexec_fn`` of ``subprocess.Popen``)."""
     try:
         import ctypes
 
@@ -187,7 +188,7 @@ def run_script(script: str, params: dict, workdir, threads: int | None = None, t
             stdout=fh,
             stderr=subprocess.STDOUT,
             start_new_session=True,
-            preexec_fn=_die_with_parent,
+            preexec_fn=die_with_parent,
         )
         with _LIVE_LOCK:
             _LIVE.add(proc)

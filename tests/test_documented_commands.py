@@ -70,3 +70,43 @@ def test_bin_yade_batch_checks_runs_and_logs_under_runs_on_loopback_only(tmp_pat
     assert not list((ROOT / "yade_scripts").glob("*.log"))
     assert any(9080 <= port < 11000 and addr == "127.0.0.1" for _, addr, port in w.seen), w.seen  # status page
     assert w.exposed() == [], w.exposed()
+
+
+@pytest.mark.yade
+def test_yade_batch_jobs_end_when_yade_batch_is_killed(tmp_path):
+    """yade-batch starts its jobs with os.system: SIGKILLed, it used to leave them running (parent 1).  Through
+    the launcher each job watches its yade-batch and ends within about a second of it."""
+    import signal
+    import time
+
+    import psutil
+
+    table = tmp_path / "long.table"
+    row = "{name} 'PH101_e22' {{'PH101':3000}} 0.6e-3 0.5 0 5 '{out}'\n"  # runs for minutes
+    table.write_text(TINY + row.format(name="a", out=tmp_path / "a") + row.format(name="b", out=tmp_path / "b"))
+    proc = subprocess.Popen(
+        [str(ROOT / "bin" / "yade-batch"), "-j", "2", "--disable-pynotify", str(table), "yade_scripts/compact.py"],
+        cwd=ROOT,
+        env={**os.environ, "PROJECT_BATCH_LOGS": str(tmp_path / "logs")},
+        stdout=subprocess.DEVNULL,
+        stderr=subprocess.DEVNULL,
+        start_new_session=True,
+    )
+    batch = psutil.Process(proc.pid)
+    jobs = []
+    for _ in range(300):
+        jobs = [c for c in batch.children(recursive=True) if "-x" in c.cmdline() and "yade" in " ".join(c.cmdline())]
+        if len(jobs) == 2:
+            break
+        time.sleep(0.2)
+    assert len(jobs) == 2, "the two jobs did not start"
+    time.sleep(1.0)
+    os.kill(proc.pid, signal.SIGKILL)
+    proc.wait()
+    gone, alive = psutil.wait_procs(jobs, timeout=10)
+    try:
+        assert alive == [], f"jobs still running after yade-batch was killed: {[p.pid for p in alive]}"
+    finally:
+        for p in alive:
+            p.kill()
+    assert not (tmp_path / "a" / "manifest.json").exists()
