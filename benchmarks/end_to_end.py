@@ -22,8 +22,8 @@ of their maximum, ``T*_max`` within 2 %, porosity within 0.3 points).
 While the current defaults equal the baseline, the ``default`` stages would repeat the baseline's
 runs; they are skipped and the section says so.  A benchmark, not a test: about 75 minutes per
 formulation and variant at today's speed.  Every stage is a run folder: a finished one with the same
-parameters is reused, an interrupted disintegration resumes from its checkpoint (an interrupted
-compaction starts again), so the bench can be stopped and started again across sessions.  Runs
+parameters is reused, an interrupted stage resumes from its checkpoint (a compaction's wall time then
+sums its segments), so the bench can be stopped and started again across sessions.  Runs
 missing at the time of writing are listed in the section as pending.
 """
 
@@ -156,7 +156,7 @@ def stages(formulation: str, workdir: Path, threads: int, variants) -> list[tupl
     base = workdir / formulation
     for v in variants:
         comp = dict(variant_parameters(v, "compaction"), formulation=formulation, scale=1.0, seed=1, threads=threads)
-        out.append((f"{v}/compact", "compact.py", comp, base / v / "compact", False))
+        out.append((f"{v}/compact", "compact.py", comp, base / v / "compact", True))
     for v in variants:
         dis = dict(
             variant_parameters(v, "disintegration"),

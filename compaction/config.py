@@ -64,6 +64,10 @@ PARAMETERS = Declaration(
     formulation=Param("PH101_e15", V, doc="formulation of params/formulations.toml (Table 5.3)"),
     out=Param("", "path", doc="run folder (default runs/compact_<formulation>)"),
     overwrite=Param(False, F, doc="replace a finished run in out (moved aside to <out>.replaced-<UTC time> first)"),
+    resume=Param(False, F, doc="continue an interrupted run from its newest checkpoint (same parameters)"),
+    checkpoint_every_s=Param(
+        120.0, N, 0.0, 1e6, unit="s", doc="wall time between checkpoints (0: none); resume=1 continues from one"
+    ),
     seed=Param(1, INT, 0, 2**32 - 1, doc="seed of the loose fill"),
     schedule=Param("fast", C, choices=SCHEDULES, doc="the fast default schedule, or the Appendix A.2 schedule"),
     scale=Param(
@@ -441,3 +445,18 @@ def predicted_inertial_number(cfg: CompactionConfig) -> float:
         rho * cfg.density_scale,
         _loading_pressure(cfg.pressure, cfg.pressure_convention),
     )
+
+
+RESUME_MAY_CHANGE = frozenset({"out", "threads", "resume", "overwrite", "checkpoint_every_s"})
+"""Parameters a resumed compaction may give differently from the run it continues; all others define the run."""
+
+
+def resume_conflicts(previous: dict, current: dict) -> list[tuple[str, object, object]]:
+    """``(key, previous, current)`` of every parameter outside :data:`RESUME_MAY_CHANGE` that differs."""
+    from runfolder.manifest import same_parameters
+
+    return [
+        (k, previous.get(k), v)
+        for k, v in current.items()
+        if k not in RESUME_MAY_CHANGE and not same_parameters(previous, {k: v}, ignore=())
+    ]

@@ -309,3 +309,73 @@ def test_a_low_pressure_tablet_settles_after_ejection_as_fast_as_a_high_pressure
         assert r["relax_settled"] is True and r["relax_settled_by"] in ("bulk", "total")
         steps[mpa] = r["steps_per_phase"]["relax"]
     assert steps[100] <= 5000 and steps[162] <= 5000
+
+
+@pytest.mark.yade
+def test_a_killed_compaction_resumes_from_its_checkpoint_to_the_same_tablet(tmp_path):
+    """Issue 23: compaction checkpoints (every checkpoint_every_s of wall time) and resume=1 continues from the
+    newest good one.  Killed (SIGKILL) mid-way, then resumed, it ends with the tablet of the uninterrupted run;
+    a resume with another physical parameter is refused."""
+    import signal
+    import time as clock
+
+    from launch.process import run_script, write_table, yade_command
+    from runfolder.checkpoint import latest_checkpoint
+    from runfolder.manifest import load_manifest
+
+    p = dict(
+        formulation="PH101_e22",
+        n_particles={"PH101": 600},
+        die_radius=0.35e-3,
+        seed=4,
+        voxel_box_shrink_d50=0.5,
+        curve_voxel_resolution=0,
+        checkpoint_every_s=0.5,
+    )
+    whole = run_script("compact.py", dict(p, out=str(tmp_path / "whole")), tmp_path / "whole.job")
+    assert whole.returncode == 0, whole.stdout_path.read_text()[-2000:]
+    ref = load_manifest(tmp_path / "whole", required=True)
+    assert not (tmp_path / "whole" / "checkpoint").exists()  # removed once the run has finished
+
+    out = tmp_path / "cut"
+    job = tmp_path / "cut.job"
+    job.mkdir()
+    table = write_table(job / "params.table", dict(p, out=str(out)))
+    proc = subprocess.Popen(
+        yade_command("compact.py"),
+        cwd=job,
+        env={**os.environ, "YADE_BATCH": f"{table}:2"},
+        stdout=subprocess.DEVNULL,
+        stderr=subprocess.DEVNULL,
+        start_new_session=True,
+    )
+    deadline = clock.time() + 300
+    while clock.time() < deadline and (latest_checkpoint(out) is None or "-> load" not in _log(out)):
+        clock.sleep(0.2)
+    clock.sleep(1.0)
+    os.killpg(proc.pid, signal.SIGKILL)
+    proc.wait()
+    assert not (out / "manifest.json").exists(), "the run finished before it was killed; make it longer"
+    assert latest_checkpoint(out) is not None
+
+    refused = run_script("compact.py", dict(p, out=str(out), resume=1, seed=5), tmp_path / "bad.job")
+    assert refused.returncode == 2 and "seed = 5 (the run has 4)" in refused.stdout_path.read_text()
+    res = run_script("compact.py", dict(p, out=str(out), resume=1), tmp_path / "resume.job")
+    assert res.returncode == 0, res.stdout_path.read_text()[-2000:]
+    assert "resumed from" in _log(out)
+    man = load_manifest(out, required=True)
+    assert man["results"]["resumed"] is True
+    a, b = ref["results"], man["results"]
+    # the same tablet (a resumed step sequence repeats at most one step's bookkeeping)
+    assert abs(man["dem_steps"] - ref["dem_steps"]) <= 0.02 * ref["dem_steps"]
+    assert b["porosity_in_cylinder_final"] == pytest.approx(a["porosity_in_cylinder_final"], abs=2e-3)
+    assert b["peak_pressure_reported_Pa"] == pytest.approx(a["peak_pressure_reported_Pa"], rel=0.02)
+    rows = pd.read_csv(out / "compaction.csv")
+    assert rows["iteration"].is_monotonic_increasing and set(rows["phase"]) >= {"approach", "load", "unload"}
+
+
+def _log(run):
+    try:
+        return (run / "log.txt").read_text()
+    except OSError:
+        return ""

@@ -27,6 +27,7 @@ sys.path.insert(0, os.path.dirname(os.path.dirname(os.path.realpath(sys.argv[0])
 import atexit  # noqa: E402
 import math  # noqa: E402
 import resource  # noqa: E402
+import shutil  # noqa: E402
 import time  # noqa: E402
 from pathlib import Path  # noqa: E402
 
@@ -53,8 +54,16 @@ from yade.wrapper import (  # noqa: E402
 
 import compaction  # noqa: E402
 import params  # noqa: E402
-from compaction.config import DEFAULTS, predicted_inertial_number, run_counts, validate  # noqa: E402
+from compaction.config import (  # noqa: E402
+    DEFAULTS,
+    RESUME_MAY_CHANGE,
+    predicted_inertial_number,
+    resume_conflicts,
+    run_counts,
+    validate,
+)
 from params import ParameterError  # noqa: E402
+from runfolder.checkpoint import latest_checkpoint, read_checkpoint, write_checkpoint  # noqa: E402
 from runfolder.files import write_csv  # noqa: E402
 from runfolder.lock import RunFolderBusy, RunFolderFinished, take_folder  # noqa: E402
 from runfolder.manifest import git_commit, manifest, publish_manifest  # noqa: E402
@@ -83,6 +92,12 @@ except ParameterError as exc:  # before anything is built or written
     sys.exit(2)
 
 OUT = Path(cfg.out)
+if cfg.resume and cfg.overwrite:
+    print("ERROR: compaction parameters: overwrite = 1 with resume = 1; allowed: one of them", file=sys.stderr)
+    sys.exit(2)
+if cfg.resume and (OUT / "manifest.json").exists():
+    print(f"{OUT}: run already complete (manifest.json present); nothing to do")
+    sys.exit(0)
 try:  # one live process per run folder, a finished run never overwritten unasked (runfolder.lock)
     LOCK, CLAIM_NOTES = take_folder(OUT, overwrite=cfg.overwrite)
 except (RunFolderBusy, RunFolderFinished) as exc:
@@ -94,6 +109,24 @@ for note in CLAIM_NOTES:
     log(note)
 T_START = time.time()
 START_COMMIT = git_commit()  # the code this process runs (HEAD may move before it ends)
+RESUME_FROM, RESUMED = None, None
+if cfg.resume:
+    RESUME_FROM = latest_checkpoint(
+        OUT, report=lambda path, problem: log(f"WARNING: {path.name} failed its checks ({problem}): not resumed from")
+    )
+    if RESUME_FROM is None:
+        log("resume=1 but no complete checkpoint in the run folder: starting from the loose fill")
+    else:
+        _, RESUMED, RESUMED_ROWS = read_checkpoint(RESUME_FROM)
+        bad = resume_conflicts(RESUMED["parameters"], cfg.as_dict())
+        if bad:
+            msg = "; ".join(f"{k} = {b!r} (the run has {a!r})" for k, a, b in bad)
+            print(
+                f"ERROR: compaction parameters ({cfg.out}): resuming {RESUME_FROM} with {msg}; "
+                f"allowed to change on resume: {', '.join(sorted(RESUME_MAY_CHANGE))}",
+                file=sys.stderr,
+            )
+            sys.exit(2)
 form = params.load_formulation(cfg.formulation)
 mats = params.load_materials()
 dem = params.load_dem()
@@ -203,6 +236,8 @@ O.engines = [
     NewtonIntegrator(damping=cfg.damping, gravity=(0, 0, -9.81 / cfg.density_scale), label="newton"),
     PyRunner(command="controller()", iterPeriod=cfg.check_every, label="ctrl"),
 ]
+if RESUMED is not None:  # the scene as checkpointed (same bodies and ids: the fill above is rebuilt from the seed)
+    O.load(str(RESUME_FROM / "state.yade.gz"))
 ids = sphere_ids()
 SPH = Spheres(ids)
 d50_main = params.main_d50(form)
@@ -260,6 +295,34 @@ def voxel_porosity(resolution):
 
 rows = []
 state = {"phase": "settle" if thesis else "approach", "steps": {}, "max_I_loading": 0.0, "p_peak": 0.0}
+WALL = {"before": 0.0, "checkpoint": time.time(), "segments": [START_COMMIT]}
+if RESUMED is not None:
+    state = RESUMED["state"]
+    rows = RESUMED_ROWS.to_dict("records")
+    WALL["before"] = float(RESUMED["wall_s"])
+    WALL["segments"] = list(RESUMED.get("git_commits", [])) + [START_COMMIT]
+    log(
+        f"resumed from {RESUME_FROM} at step {O.iter} (phase {state['phase']}, "
+        f"{WALL['before']:.0f} s of wall time before)"
+    )
+
+
+def newton_engine():
+    """The scene's NewtonIntegrator (the label ``newton`` would name the pre-resume one)."""
+    return next(e for e in O.engines if isinstance(e, NewtonIntegrator))
+
+
+def checkpoint():
+    """Save the scene and the controller's state (runfolder.checkpoint: verified, the previous one kept)."""
+    meta = {
+        "state": state,
+        "parameters": cfg.as_dict(),
+        "wall_s": WALL["before"] + time.time() - T_START,
+        "iteration": O.iter,
+        "git_commits": WALL["segments"],
+    }
+    write_checkpoint(OUT, save_state, {}, meta, pd.DataFrame(rows))
+    WALL["checkpoint"] = time.time()
 
 
 def record():
@@ -372,7 +435,7 @@ def finish():
         OUT / "snapshot.npz", MATERIAL_NAMES, extra={"material_index_of_body": mat_index, "lower_punch_id": lower_id}
     )
     write_csv(OUT / "compaction.csv", pd.DataFrame(rows))
-    wall = time.time() - T_START
+    wall = WALL["before"] + time.time() - T_START  # all segments of a resumed run
     results = {
         "porosity_voxel_final": eps_voxel,
         "porosity_in_cylinder_final": eps_in,
@@ -402,6 +465,8 @@ def finish():
         "steps_per_phase": state["steps"],
         "lower_punch_id": lower_id,
         "state_file": state_path.name,
+        "resumed": RESUMED is not None,
+        "git_commits_all_segments": WALL["segments"],
     }
     man = manifest(
         "compaction",
@@ -413,6 +478,8 @@ def finish():
         extra={"yade_version": yade.config.version, "results": results, "material_names": MATERIAL_NAMES},
     )
     publish_manifest(OUT, man)  # last, naming the checksums of every output: the set is published at once
+    for name in ("checkpoint", "checkpoint.previous"):  # a finished compaction is not resumed (nor extended)
+        shutil.rmtree(OUT / name, ignore_errors=True)
     log(
         f"done: {O.iter} steps, {wall:.1f} s wall; porosity voxel {100 * eps_voxel:.2f} % "
         f"(inside the tablet {100 * eps_in:.2f} %), cylinder {100 * eps_cyl:.2f} %, "
@@ -424,6 +491,8 @@ def finish():
 
 
 def controller():
+    if cfg.checkpoint_every_s and time.time() - WALL["checkpoint"] >= cfg.checkpoint_every_s:
+        checkpoint()
     fu, fl = punch_forces()
     p_rep = compaction.reported_pressure(fu, fl, AREA, cfg.pressure_convention)
     state["p_peak"] = max(state["p_peak"], p_rep)
@@ -498,7 +567,7 @@ def controller():
                 O.bodies.erase(i)
             enter("eject")
     elif ph == "eject":
-        newton.damping = cfg.relax_damping  # noqa: F821 - YADE makes engine labels globals
+        newton_engine().damping = cfg.relax_damping
         state["ke_peak"] = 0.0
         enter("relax")
     elif ph == "relax":
