@@ -23,11 +23,11 @@
 
 from __future__ import annotations
 
-import ast
 import os
-import re
 import sys
 from pathlib import Path
+
+from params.batch_table import TableError, read_table, table_rows
 
 PROJECT_ROOT = Path(__file__).resolve().parent.parent
 LOOPBACK = PROJECT_ROOT / "launch" / "loopback.py"
@@ -55,10 +55,6 @@ VALUE_OPTIONS = {
 }
 
 
-class TableError(ValueError):
-    """A yade-batch table a job would fail on (the message names file, line, column, value, what is allowed)."""
-
-
 def split_arguments(args: list[str]) -> tuple[list[str], list[str]]:
     """yade-batch's command line as (options with their values, positional arguments)."""
     opts, pos = [], []
@@ -81,44 +77,6 @@ def option_value(opts: list[str], *names: str) -> str | None:
             if n.startswith("--") and a.startswith(n + "="):
                 return a.split("=", 1)[1]
     return None
-
-
-def read_table(path: Path) -> tuple[list[str], dict[int, dict[str, str]]]:
-    """Headings (``!`` stripped) and ``{line number: {column: raw value}}`` as YADE's reader sees them.
-
-    Raises
-    ------
-    TableError
-        No heading, a row of another length than the heading, or ``=`` with nothing above it.
-    """
-    try:
-        text = path.read_text()
-    except (OSError, UnicodeDecodeError) as exc:
-        raise TableError(f"{path}: cannot be read as a text table ({type(exc).__name__})") from None
-    lines = [""] + [re.sub(r"\s*#.*", "", raw) for raw in text.splitlines()]
-    usable = [i for i, s in enumerate(lines) if s.strip()]
-    if not usable:
-        raise TableError(f"{path}: no heading line; allowed: a line of column names, then one line per job")
-    headings = [h[:-1] if h.endswith("!") and len(h) > 1 else h for h in lines[usable[0]].split()]
-    rows: dict[int, dict[str, str]] = {}
-    previous = None
-    for i in usable[1:]:
-        cells = lines[i].split()
-        if len(cells) != len(headings):
-            raise TableError(
-                f"{path}, line {i}: {len(cells)} values for {len(headings)} columns ({' '.join(headings)}); "
-                "allowed: one value per column, blank-separated, no spaces inside a value"
-            )
-        row = {}
-        for h, v in zip(headings, cells):
-            if v == "=":
-                if previous is None:
-                    raise TableError(f"{path}, line {i}, column {h}: '=' repeats the line above, and there is none")
-                v = previous[h]
-            row[h] = v
-        rows[i] = row
-        previous = row
-    return headings, rows
 
 
 def selected_lines(spec: str | None, available: list[int], path: Path) -> list[int]:
@@ -160,40 +118,14 @@ def check_table(table, script) -> int:
     from params import ParameterError
 
     table, script = Path(table), Path(script)
-    headings, rows = read_table(table)
     config = _config(script)
     if config is None:  # a script of someone else's: only YADE's own rules
-        return len(rows)
-    declared = config.PARAMETERS.defaults
-    for h in headings:
-        if h == "description" or h.startswith("!"):
-            continue
-        if h not in declared:
-            raise TableError(
-                f"{table}: column {h!r} is not a parameter of {script.name}; allowed: "
-                f"{', '.join(sorted(declared))} (and description, !ENV columns)"
-            )
-    if "description" not in headings:  # yade-batch names each job (and its log file) by its values then
-        for i, row in rows.items():
-            desc = ",".join(f"{h}={v}" for h, v in row.items() if not h.startswith("!"))
-            if "/" in desc:
-                raise TableError(
-                    f"{table}, line {i}: without a description column yade-batch names the job and its log file "
-                    "after the values, and a value holding '/' makes that an unusable path (the job never "
-                    "starts); allowed: add a description column (one short name per line)"
-                )
-    for i, row in rows.items():
-        raw = {}
-        for h, v in row.items():
-            if h == "description" or h.startswith("!") or v == "*":
-                continue
-            try:
-                raw[h] = ast.literal_eval(v)
-            except (ValueError, SyntaxError):
-                raise TableError(
-                    f"{table}, line {i}, column {h}: {v!r} is not a literal; allowed: a number, True/False, "
-                    "a quoted string (paths too: 'runs/x'), a list or a {...} table"
-                ) from None
+        return len(read_table(table)[1])
+    try:
+        rows = table_rows(table, config.PARAMETERS.defaults)
+    except TableError as exc:
+        raise TableError(str(exc).replace("of the script", f"of {script.name}")) from None
+    for i, raw in rows.items():
         source = f"{table}, line {i}"
         try:
             if script.name == "compact.py":

@@ -48,7 +48,7 @@ from measures.voxels import box_outside_fraction, porosity_inside_cylinder
 from params import ParameterError
 from runfolder.checkpoint import latest_checkpoint, read_checkpoint, write_checkpoint
 from runfolder.files import write_csv, write_npz
-from runfolder.lock import RunFolderBusy, RunFolderFinished, take_folder
+from runfolder.lock import RunFolderError, take_folder
 from runfolder.manifest import git_commit, load_manifest, manifest, publish_manifest
 from runfolder.progress import ProgressLog
 from swelling.surface import available_surface_fraction
@@ -148,7 +148,7 @@ class DisintegrationRun:
         cfg, out = self.cfg, self.out
         try:  # before anything is written: one live process per run folder; overwrite moves a finished run aside
             self.lock, notes = take_folder(out, overwrite=cfg.overwrite)
-        except (RunFolderBusy, RunFolderFinished) as exc:
+        except RunFolderError as exc:
             raise ParameterError(f"out = {cfg.out!r}: {exc}") from None
         try:
             return self._open(clock, notes)

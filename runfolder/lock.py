@@ -27,12 +27,20 @@ from .manifest import MANIFEST
 LOCK_NAME = ".lock"
 
 
-class RunFolderBusy(RuntimeError):
+class RunFolderError(RuntimeError):
+    """The run folder cannot take this run (the message says why and what is allowed)."""
+
+
+class RunFolderBusy(RunFolderError):
     """Another live process owns the run folder."""
 
 
-class RunFolderFinished(RuntimeError):
+class RunFolderFinished(RunFolderError):
     """The run folder holds a finished run, and replacing it was not asked for."""
+
+
+class RunFolderUnusable(RunFolderError):
+    """The run folder cannot be created or written (no such parent, no permission, a file in the way)."""
 
 
 def process_start_time(pid: int) -> int | None:
@@ -149,6 +157,8 @@ def take_folder(folder, overwrite: bool = False) -> tuple[RunLock, list[str]]:
         A finished run is there and ``overwrite`` is false.
     RunFolderBusy
         A live process writes the folder.
+    RunFolderUnusable
+        It cannot be created or written.
     """
     folder = Path(folder)
     notes = []
@@ -166,7 +176,13 @@ def take_folder(folder, overwrite: bool = False) -> tuple[RunLock, list[str]]:
             )
         notes.append(f"overwrite = 1: the finished run that was here is now {set_aside(folder)}")
     lock = RunLock(folder)
-    stale = lock.acquire()
+    try:
+        stale = lock.acquire()
+    except OSError as exc:
+        raise RunFolderUnusable(
+            f"{folder}: cannot be created or written ({type(exc).__name__}: {exc.strerror or exc}); "
+            "allowed: a folder you can write (its parent must exist or be creatable)"
+        ) from None
     if stale:
         notes.append(f"run folder lock: {stale}")
     return lock, notes

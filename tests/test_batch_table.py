@@ -1,6 +1,7 @@
 """bin/yade-batch checks a yade-batch table before YADE's reader runs (issue 23): every table a job would fail
 on ends in one line naming file, line, column and value, exit 2, and nothing starts or is written."""
 
+import re
 import subprocess
 from pathlib import Path
 
@@ -93,3 +94,33 @@ def test_bin_yade_batch_exits_2_with_one_line_and_starts_nothing(tmp_path):
         timeout=60,
     )
     assert res.returncode == 2 and "no such table file" in res.stderr
+
+
+@pytest.mark.yade
+@pytest.mark.parametrize(
+    "script, text, message",
+    [
+        (COMPACT, "description formulation bogus\na 'PH101_e22' 1\n", "column 'bogus' is not a parameter"),
+        (COMPACT, "description formulation seed\na 'PH101_e22'\n", "line 2: 2 values for 3 columns"),
+        (DISINTEGRATE, "description state end_time\na runs/x 1.0\n", "line 2, column state: 'runs/x' is not a literal"),
+    ],
+)
+def test_a_table_yade_cannot_read_given_to_the_script_itself_is_one_clear_error(tmp_path, script, text, message):
+    """``YADE_BATCH=table:2 bin/yade -n -x script``: YADE's own reader fails before the project's checks; the
+    script explains it in one line (params.batch_table) and exits 2, without a traceback and writing nothing."""
+    import os
+
+    path = table(tmp_path, text)
+    res = subprocess.run(
+        [str(ROOT / "bin" / "yade"), "-n", "-x", str(script)],
+        cwd=tmp_path,
+        env={**os.environ, "YADE_BATCH": f"{path}:2"},
+        capture_output=True,
+        text=True,
+        timeout=120,
+    )
+    assert res.returncode == 2, res.stdout[-2000:] + res.stderr[-2000:]
+    errors = [ln for ln in res.stderr.splitlines() if ln.startswith("ERROR")]
+    assert len(errors) == 1 and re.search(message, errors[0]), res.stderr[-2000:]
+    assert "Traceback" not in res.stderr + res.stdout
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["t.table"]

@@ -160,3 +160,15 @@ def test_a_compact_whose_files_do_not_match_its_manifest_is_refused_before_anyth
     (compact / "manifest.json").write_text(json.dumps(man))
     with pytest.raises(ParameterError, match="manifest.json has no parameters"):
         DisintegrationRun(dict(state=str(compact), out=str(tmp_path / "run")), "test")
+
+
+@pytest.mark.parametrize("where", ["missing_parent", "a_file"])
+def test_an_out_that_cannot_be_written_is_one_clear_error(tmp_path, where):
+    from runfolder.lock import RunFolderUnusable
+
+    blocker = tmp_path / "file"
+    blocker.write_text("x")
+    out = blocker / "run" if where == "missing_parent" else blocker
+    with pytest.raises(RunFolderUnusable, match="cannot be created or written .*allowed: a folder you can write"):
+        take_folder(out)
+    assert blocker.read_text() == "x"

@@ -63,9 +63,10 @@ from compaction.config import (  # noqa: E402
     validate,
 )
 from params import ParameterError  # noqa: E402
+from params.batch_table import explain_reader_failure  # noqa: E402
 from runfolder.checkpoint import latest_checkpoint, read_checkpoint, write_checkpoint  # noqa: E402
 from runfolder.files import write_csv  # noqa: E402
-from runfolder.lock import RunFolderBusy, RunFolderFinished, take_folder  # noqa: E402
+from runfolder.lock import RunFolderError, take_folder  # noqa: E402
 from runfolder.manifest import git_commit, manifest, publish_manifest  # noqa: E402
 from runfolder.progress import ProgressLog  # noqa: E402
 from yade_scripts.bridge import (
@@ -79,7 +80,14 @@ from yade_scripts.bridge import (
     write_snapshot,
 )  # noqa: E402
 
-utils.readParamsFromTable(noTableOk=True, **DEFAULTS)
+try:
+    utils.readParamsFromTable(noTableOk=True, **DEFAULTS)
+except Exception as exc:  # YADE's reader: unknown column, short row, a value eval cannot read (params.batch_table)
+    print(
+        f"ERROR: compaction parameters: {explain_reader_failure(os.environ.get('YADE_BATCH'), DEFAULTS, exc)}",
+        file=sys.stderr,
+    )
+    sys.exit(2)
 from yade.params import table  # noqa: E402
 
 raw = {k: getattr(table, k) for k in DEFAULTS}
@@ -100,7 +108,7 @@ if cfg.resume and (OUT / "manifest.json").exists():
     sys.exit(0)
 try:  # one live process per run folder, a finished run never overwritten unasked (runfolder.lock)
     LOCK, CLAIM_NOTES = take_folder(OUT, overwrite=cfg.overwrite)
-except (RunFolderBusy, RunFolderFinished) as exc:
+except RunFolderError as exc:
     print(f"ERROR: compaction parameters: out = {cfg.out!r}: {exc}", file=sys.stderr)
     sys.exit(2)
 atexit.register(LOCK.release)

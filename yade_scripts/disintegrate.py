@@ -25,11 +25,17 @@ import params  # noqa: E402
 from disintegration.config import DEFAULTS  # noqa: E402
 from disintegration.driver import EXIT_BAD_PARAMETERS, DisintegrationRun  # noqa: E402
 from params import ParameterError  # noqa: E402
+from params.batch_table import explain_reader_failure  # noqa: E402
 from yade_scripts.yade_engine import YadeEngine, build_engines, load_scene  # noqa: E402
 
 
 def main() -> int:
-    utils.readParamsFromTable(noTableOk=True, **DEFAULTS)
+    try:
+        utils.readParamsFromTable(noTableOk=True, **DEFAULTS)
+    except Exception as exc:  # YADE's reader: unknown column, short row, a value eval cannot read
+        why = explain_reader_failure(os.environ.get("YADE_BATCH"), DEFAULTS, exc)
+        print(f"ERROR: disintegration parameters: {why}", file=sys.stderr)
+        return EXIT_BAD_PARAMETERS
     from yade.params import table
 
     raw = {k: getattr(table, k) for k in DEFAULTS}
