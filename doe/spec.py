@@ -512,16 +512,13 @@ def _check_points(spec: DoESpec) -> None:
 
 
 def _check_disintegration(spec: DoESpec) -> None:
-    """Unknown ``[disintegration]`` keys are errors once the driver's parameter list is importable."""
+    """``[disintegration]``: unknown keys, and every value's type and range as disintegrate.py declares them
+    (``disintegration.config.PARAMETERS``), are errors when the spec loads - not after the compactions."""
     if "disintegration" not in spec.stages:
         return
-    known = set(DISINTEGRATION_KNOWN)
-    try:  # the disintegration package (issue 4) lists its parameters; use it when present
-        from disintegration import config as dcfg  # type: ignore
+    from disintegration import config as dcfg
 
-        known |= set(getattr(dcfg, "DEFAULTS", {}))
-    except Exception:  # noqa: BLE001 - not there yet, or not importable here: fall back to the known list
-        known |= set(spec.disintegration)
+    known = set(DISINTEGRATION_KNOWN) | set(dcfg.DEFAULTS)
     extra = sorted(set(spec.disintegration) - known)
     if extra:
         fail(
@@ -531,3 +528,7 @@ def _check_disintegration(spec: DoESpec) -> None:
             "unknown disintegrate.py parameter",
             f"one of {sorted(known - DISINTEGRATION_OWNED)}",
         )
+    try:
+        dcfg.PARAMETERS.check({k: v for k, v in spec.disintegration.items() if k in dcfg.DEFAULTS})
+    except ParameterError as exc:
+        raise ParameterError(f"{spec.path}: [disintegration] {exc}") from None
