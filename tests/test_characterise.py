@@ -244,3 +244,13 @@ def test_material_without_library_needs_density(monkeypatch):
         characterise.resolve_material(args_for(material="CCS"))
     m = characterise.resolve_material(args_for(material="CCS", density=1403.0, q_max=3.16, fit="D"))
     assert (m.rho_s, m.q_max, m.d50) == (1403.0, 3.16, None)
+
+
+@pytest.mark.parametrize("value", ["inf", "nan", "-3", "0", "1e400", "fast"])
+def test_a_frame_rate_that_is_not_a_finite_positive_number_is_refused_at_the_flag(tmp_path, capsys, value):
+    with pytest.raises(SystemExit) as stop:
+        characterise.main(["x.tif", "--fps", value, "--pixel-size", "1", "--density", "1500", "--out", str(tmp_path)])
+    assert stop.value.code == 2
+    err = capsys.readouterr().err
+    assert "argument --fps" in err and ("finite number > 0" in err or "not a number" in err)
+    assert list(tmp_path.iterdir()) == []
