@@ -353,6 +353,30 @@ def _compaction_section(run, base_dir, embed) -> str:
     )
 
 
+TIMESERIES_NEEDS = ("time_s", "swelling_m", "front_depth_m", "released_fraction")
+"""Columns of ``timeseries.csv`` (docs/run_format.md) the report cannot do without (older runs lack some others,
+which it skips)."""
+COMPACTION_NEEDS = ("time_s", "phase")
+
+
+def unreadable(run) -> str | None:
+    """Why the report cannot read a run folder's table (missing, not CSV, columns missing), else ``None``."""
+    kind = runs.run_kind(run)
+    name, needs = (
+        ("timeseries.csv", TIMESERIES_NEEDS) if kind == "disintegration" else ("compaction.csv", COMPACTION_NEEDS)
+    )
+    try:
+        head = pd.read_csv(Path(run) / name, nrows=2)
+    except FileNotFoundError:
+        return f"{run}: no {name} (the {kind} run's table)"
+    except (OSError, ValueError, UnicodeDecodeError) as exc:
+        return f"{run}/{name}: not a readable CSV table ({type(exc).__name__})"
+    missing = [c for c in needs if c not in head.columns]
+    if missing:
+        return f"{run}/{name}: no column {missing[0]!r}; allowed: a table of docs/run_format.md"
+    return None
+
+
 def integrity_problem(run, man: dict) -> str | None:
     """Why a finished disintegration's files cannot be trusted as it published them, else ``None``: a file that
     does not match its manifest's checksum, or (manifests before checksums) a time series with other than one
@@ -402,6 +426,9 @@ def build_report(run_dirs, out=None, options: AnalysisOptions = AnalysisOptions(
                 f"{r}: not a run folder (no manifest.json, timeseries.csv or compaction.csv); "
                 "allowed: a compaction or disintegration run folder (docs/run_format.md)"
             )
+        problem = unreadable(r)
+        if problem:
+            raise ValueError(problem)
     out = Path(out) if out else run_dirs[0] / "report.html"
     base = out.parent
     dis = [r for r in run_dirs if runs.run_kind(r) == "disintegration"]
