@@ -108,6 +108,11 @@ bench-end-to-end: venv
 bench-speed-scan: venv
 	$(PY) -m benchmarks.speed_scan
 
+# docs/reliability.md: hostile inputs through every entry point, measured (about two minutes)
+.PHONY: reliability
+reliability: venv
+	$(PY) -m benchmarks.reliability
+
 .PHONY: bench-stop-rule
 # Benchmark (seconds, no simulation): stop-rule variants replayed over every finished stop = "max" run under runs/.
 bench-stop-rule: venv

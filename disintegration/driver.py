@@ -146,8 +146,9 @@ class DisintegrationRun:
             checkpoint too old to resume.
         """
         cfg, out = self.cfg, self.out
+        self._new_folder = not out.exists()
         try:  # before anything is written: one live process per run folder; overwrite moves a finished run aside
-            self.lock, notes = take_folder(out, overwrite=cfg.overwrite)
+            self.lock, notes = take_folder(out, overwrite=cfg.overwrite, reopen=bool(cfg.extend))
         except RunFolderError as exc:
             raise ParameterError(f"out = {cfg.out!r}: {exc}") from None
         try:
@@ -155,6 +156,15 @@ class DisintegrationRun:
         except BaseException:
             self.lock.release()
             raise
+
+    def abandon(self) -> None:
+        """Give the folder up after :meth:`open` when the run cannot start (e.g. YADE cannot read the state):
+        a folder this run created is removed again (it holds only its log), an existing one keeps its content."""
+        if getattr(self, "log", None) is not None:
+            self.log.close()
+        self.lock.release()
+        if self._new_folder:
+            shutil.rmtree(self.out, ignore_errors=True)
 
     def _open(self, clock, notes) -> Scene:
         cfg, out = self.cfg, self.out

@@ -9,7 +9,8 @@ first, with one message naming the table, line, column and value: unknown column
 length, values that are not Python literals, and (without a ``description`` column) values holding
 ``/``, which yade-batch would put into its job-log file names.  The per-script validation on top is
 ``campaigns.batch`` (the ``bin/yade-batch`` launcher); the scripts themselves call
-:func:`explain_reader_failure` when YADE's reader fails on a table given through ``YADE_BATCH``.
+:func:`check_job_table` on their line before YADE's reader runs (which ``eval`` s the values), and
+:func:`explain_reader_failure` if that reader still fails.
 """
 
 from __future__ import annotations
@@ -64,7 +65,7 @@ def read_table(path) -> tuple[list[str], dict[int, dict[str, str]]]:
     return headings, rows
 
 
-def table_rows(table, declared) -> dict[int, dict]:
+def table_rows(table, declared, line: int | None = None, batch: bool = True) -> dict[int, dict]:
     """``{line: {parameter: value}}`` of every job line of ``table``, values parsed as Python literals.
 
     Parameters
@@ -72,6 +73,11 @@ def table_rows(table, declared) -> dict[int, dict]:
     table : path-like
     declared : collection of str
         The parameters the script declares (``PARAMETERS.defaults``).
+    line : int, optional
+        Only this job line (a job checks its own line: ``YADE_BATCH=table:line``).
+    batch : bool
+        The table is for yade-batch, which names job logs after the values when there is no ``description``
+        column (a single job started with ``YADE_BATCH`` names nothing after them).
 
     Raises
     ------
@@ -88,7 +94,7 @@ def table_rows(table, declared) -> dict[int, dict]:
                 f"{table}: column {h!r} is not a parameter of the script; allowed: "
                 f"{', '.join(sorted(declared))} (and description, !ENV columns)"
             )
-    if "description" not in headings:  # yade-batch names each job (and its log file) by its values then
+    if batch and "description" not in headings:  # yade-batch names each job (and its log file) by its values then
         for i, row in rows.items():
             desc = ",".join(f"{h}={v}" for h, v in row.items() if not h.startswith("!"))
             if "/" in desc:
@@ -97,6 +103,10 @@ def table_rows(table, declared) -> dict[int, dict]:
                     "after the values, and a value holding '/' makes that an unusable path (the job never "
                     "starts); allowed: add a description column (one short name per line)"
                 )
+    if line is not None:
+        if line not in rows:
+            raise TableError(f"{table}: line {line} holds no job; allowed: one of lines {sorted(rows)}")
+        rows = {line: rows[line]}
     out = {}
     for i, row in rows.items():
         raw = {}
@@ -114,13 +124,31 @@ def table_rows(table, declared) -> dict[int, dict]:
     return out
 
 
+def check_job_table(yade_batch: str | None, declared) -> None:
+    """Before YADE's reader ``eval``s a job's table values: check the line ``YADE_BATCH`` (``file:line``) names.
+
+    Raises
+    ------
+    TableError
+        The line would not be read as literals of declared parameters (nothing of YADE has run yet).
+    """
+    if not yade_batch:
+        return
+    where, _, line = yade_batch.rpartition(":")
+    if not where or not line.isdigit():
+        raise TableError(f"YADE_BATCH = {yade_batch!r}: allowed: <table file>:<line number>")
+    if not Path(where).is_file():
+        raise TableError(f"YADE_BATCH = {yade_batch!r}: no such table file")
+    table_rows(where, declared, line=int(line), batch=False)
+
+
 def explain_reader_failure(yade_batch: str | None, declared, exc: BaseException) -> str:
     """The one-line error for a table YADE's reader failed on (``YADE_BATCH`` = ``file:line``): the first
     problem :func:`table_rows` finds in it, else what YADE said (its first line)."""
     where = (yade_batch or "").rpartition(":")[0] or (yade_batch or "")
     if where and Path(where).is_file():
         try:
-            table_rows(where, declared)
+            table_rows(where, declared, batch=False)
         except TableError as err:
             return str(err)
     first = (str(exc).splitlines() or [""])[0][:160]

@@ -134,7 +134,7 @@ def set_aside(folder, clock=time.time) -> Path:
     raise FileExistsError(f"{folder}: no free name to move it aside to")  # pragma: no cover
 
 
-def take_folder(folder, overwrite: bool = False) -> tuple[RunLock, list[str]]:
+def take_folder(folder, overwrite: bool = False, reopen: bool = False) -> tuple[RunLock, list[str]]:
     """Claim ``folder`` for a new run before anything is written into it.
 
     Parameters
@@ -143,6 +143,8 @@ def take_folder(folder, overwrite: bool = False) -> tuple[RunLock, list[str]]:
         The run folder (created if missing).
     overwrite : bool
         Replace a finished run found there: it is moved aside first (:func:`set_aside`).
+    reopen : bool
+        Continue the finished run found there (a disintegration's ``extend``): it is neither refused nor moved.
 
     Returns
     -------
@@ -162,7 +164,7 @@ def take_folder(folder, overwrite: bool = False) -> tuple[RunLock, list[str]]:
     """
     folder = Path(folder)
     notes = []
-    if (folder / MANIFEST).exists():
+    if (folder / MANIFEST).exists() and not reopen:
         if not overwrite:
             raise RunFolderFinished(
                 f"{folder}: a finished run is already there; allowed: another out, "

@@ -103,6 +103,8 @@ def test_bin_yade_batch_exits_2_with_one_line_and_starts_nothing(tmp_path):
         (COMPACT, "description formulation bogus\na 'PH101_e22' 1\n", "column 'bogus' is not a parameter"),
         (COMPACT, "description formulation seed\na 'PH101_e22'\n", "line 2: 2 values for 3 columns"),
         (DISINTEGRATE, "description state end_time\na runs/x 1.0\n", "line 2, column state: 'runs/x' is not a literal"),
+        # YADE's reader would eval this (and run a default compaction): the job checks its line before
+        (COMPACT, "description seed\na __import__('os').getpid()\n", "column seed: .* is not a literal"),
     ],
 )
 def test_a_table_yade_cannot_read_given_to_the_script_itself_is_one_clear_error(tmp_path, script, text, message):

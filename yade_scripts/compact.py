@@ -63,7 +63,7 @@ from compaction.config import (  # noqa: E402
     validate,
 )
 from params import ParameterError  # noqa: E402
-from params.batch_table import explain_reader_failure  # noqa: E402
+from params.batch_table import TableError, check_job_table, explain_reader_failure  # noqa: E402
 from runfolder.checkpoint import latest_checkpoint, read_checkpoint, write_checkpoint  # noqa: E402
 from runfolder.files import write_csv  # noqa: E402
 from runfolder.lock import RunFolderError, take_folder  # noqa: E402
@@ -80,6 +80,11 @@ from yade_scripts.bridge import (
     write_snapshot,
 )  # noqa: E402
 
+try:  # the job's table line, as literals of declared parameters, before YADE's reader evals it
+    check_job_table(os.environ.get("YADE_BATCH"), DEFAULTS)
+except TableError as exc:
+    print(f"ERROR: compaction parameters: {exc}", file=sys.stderr)
+    sys.exit(2)
 try:
     utils.readParamsFromTable(noTableOk=True, **DEFAULTS)
 except Exception as exc:  # YADE's reader: unknown column, short row, a value eval cannot read (params.batch_table)

@@ -25,11 +25,16 @@ import params  # noqa: E402
 from disintegration.config import DEFAULTS  # noqa: E402
 from disintegration.driver import EXIT_BAD_PARAMETERS, DisintegrationRun  # noqa: E402
 from params import ParameterError  # noqa: E402
-from params.batch_table import explain_reader_failure  # noqa: E402
+from params.batch_table import TableError, check_job_table, explain_reader_failure  # noqa: E402
 from yade_scripts.yade_engine import YadeEngine, build_engines, load_scene  # noqa: E402
 
 
 def main() -> int:
+    try:  # the job's table line, as literals of declared parameters, before YADE's reader evals it
+        check_job_table(os.environ.get("YADE_BATCH"), DEFAULTS)
+    except TableError as exc:
+        print(f"ERROR: disintegration parameters: {exc}", file=sys.stderr)
+        return EXIT_BAD_PARAMETERS
     try:
         utils.readParamsFromTable(noTableOk=True, **DEFAULTS)
     except Exception as exc:  # YADE's reader: unknown column, short row, a value eval cannot read
@@ -58,7 +63,7 @@ def main() -> int:
             f"by YADE ({str(exc).splitlines()[0][:80]}); allowed: a state saved by yade_scripts/compact.py",
             file=sys.stderr,
         )
-        run.lock.release()
+        run.abandon()  # nothing of this run was written but its log: leave the folder as it was
         return EXIT_BAD_PARAMETERS
     build_engines(run.damping, params.load_dem().contact_detection)
     return run.execute(YadeEngine())
