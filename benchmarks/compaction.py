@@ -29,7 +29,7 @@ from pathlib import Path
 import pandas as pd
 
 from compaction.config import validate
-from launch.process import run_script
+from launch.process import interrupt_on_signals, run_script
 from runfolder.files import PROJECT_ROOT, write_csv
 from runfolder.manifest import load_manifest
 
@@ -112,6 +112,7 @@ def run(workdir: Path, n_particles: int, rerun: bool = False) -> pd.DataFrame:
 
 
 def main(argv=None) -> int:
+    interrupt_on_signals()  # Ctrl-C / SIGTERM end the running YADE processes at once
     ap = argparse.ArgumentParser(prog="python -m benchmarks.compaction")
     ap.add_argument("--workdir", type=Path, default=PROJECT_ROOT / "runs" / "bench_compaction")
     ap.add_argument("--particles", type=int, default=400)

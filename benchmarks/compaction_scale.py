@@ -23,7 +23,7 @@ import pandas as pd
 import params
 from benchmarks.compaction import reusable
 from campaigns.sections import md_table, write_section
-from launch.process import run_script
+from launch.process import interrupt_on_signals, run_script
 from runfolder.files import PROJECT_ROOT, write_csv
 from runfolder.manifest import load_manifest
 
@@ -63,6 +63,7 @@ def run(workdir: Path, formulations, threads: int, rerun: bool) -> pd.DataFrame:
 
 
 def main(argv=None) -> int:
+    interrupt_on_signals()  # Ctrl-C / SIGTERM end the running YADE processes at once
     ap = argparse.ArgumentParser(prog="python -m benchmarks.compaction_scale")
     ap.add_argument("--workdir", type=Path, default=PROJECT_ROOT / "runs" / "bench_compaction_scale")
     ap.add_argument("--only", nargs="*", default=None, help="formulations (default: all of Table 5.3)")

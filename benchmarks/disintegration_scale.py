@@ -49,7 +49,7 @@ import pandas as pd
 from benchmarks.schemes import current_revision
 from campaigns.sections import SECTIONS, md_table, write_section
 from campaigns.validation import COMPACTION_REDUCED_SCALE
-from launch.process import run_script
+from launch.process import interrupt_on_signals, run_script
 from runfolder.files import PROJECT_ROOT, write_csv
 from runfolder.manifest import load_manifest
 
@@ -186,6 +186,7 @@ def steps_to_t_max(run: Path, man: dict) -> int | None:
 
 
 def main(argv=None) -> int:
+    interrupt_on_signals()  # Ctrl-C / SIGTERM end the running YADE processes at once
     ap = argparse.ArgumentParser(prog="python -m benchmarks.disintegration_scale")
     ap.add_argument("--compaction-dir", type=Path, default=PROJECT_ROOT / "runs" / "validation_compaction")
     ap.add_argument("--validation-dir", type=Path, default=PROJECT_ROOT / "runs" / "validation_disintegration")

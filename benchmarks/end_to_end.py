@@ -42,7 +42,7 @@ import pandas as pd
 from campaigns.sections import SECTIONS, md_table, write_section
 from compaction.config import DEFAULTS as COMPACTION_DEFAULTS
 from disintegration.config import DEFAULTS as DISINTEGRATION_DEFAULTS
-from launch.process import run_script
+from launch.process import interrupt_on_signals, run_script
 from measures.curves import normalised_swelling, rmse_on_grid
 from runfolder.checkpoint import latest_checkpoint
 from runfolder.files import PROJECT_ROOT, write_csv
@@ -325,6 +325,7 @@ def section(rows: pd.DataFrame, acc: list, pending: list, skipped_default: bool,
 
 
 def main(argv=None) -> int:
+    interrupt_on_signals()  # Ctrl-C / SIGTERM end the running YADE processes at once
     ap = argparse.ArgumentParser(prog="python -m benchmarks.end_to_end", description=__doc__.split("\n\n")[0])
     ap.add_argument("--formulation", action="append", help=f"repeatable; default {', '.join(FORMULATIONS)}")
     ap.add_argument("--threads", type=int, default=2)

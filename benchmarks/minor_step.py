@@ -37,7 +37,7 @@ import pandas as pd
 
 from benchmarks.schemes import plot, run_or_reuse
 from disintegration.config import DEFAULTS
-from launch.process import run_script
+from launch.process import interrupt_on_signals, run_script
 from measures.curves import normalised_time, rmse_on_grid, swelling_maximum
 from runfolder.files import PROJECT_ROOT, write_csv
 from runfolder.manifest import load_manifest, same_parameters
@@ -149,6 +149,7 @@ def summarise(series: dict) -> pd.DataFrame:
 
 
 def main(argv=None) -> int:
+    interrupt_on_signals()  # Ctrl-C / SIGTERM end the running YADE processes at once
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--workdir", type=Path, default=PROJECT_ROOT / "runs" / "bench_minor_step")
     ap.add_argument("--window", type=float, default=4.0, help="physical time of every run [s]")

@@ -334,6 +334,19 @@ GUARANTEES = """\
 - `tests/test_documented_commands.py`, `tests/test_calibration.py`: every listening socket of `bin/yade` (a
   compaction and a disintegration), `bin/yade-batch` and the calibration, polled while they run, is on loopback;
   yade-batch's jobs end when it is killed.
+
+## Limits (known, not closed)
+
+- The catalogue below is the project's own: 35 cases in six classes, re-run by `make reliability`. The 138 cases
+  of the probe that opened issue 23 are not in the repository, so they are not re-run one by one; each class it
+  named has tests above.
+- A resumed compaction is not bit-identical to an uninterrupted one (YADE rebuilds its collider on load; on 600
+  spheres: the same DEM steps, in-tablet porosity 19.87 % against 19.82 %). A resumed disintegration is.
+- Ctrl-C and SIGTERM end the validation campaigns, the calibration, the demo and the benches within seconds too
+  (`launch.process.interrupt_on_signals`: the YADE processes first, then the driver); they resume from their run
+  folders, but only the DoE marks in its own files which points were interrupted.
+- Files a run writes after its manifest (the report, `analysis/`) are not named by the manifest; checkpoints carry
+  their own checksums.
 """
 
 

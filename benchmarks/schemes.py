@@ -35,7 +35,7 @@ import numpy as np
 import pandas as pd
 
 from disintegration.config import DEFAULTS, SCHEME_REVISION
-from launch.process import run_script
+from launch.process import interrupt_on_signals, run_script
 from measures.curves import normalised_time, rmse_on_grid, swelling_maximum
 from runfolder.checkpoint import COMPLETE_MARK, latest_checkpoint
 from runfolder.files import PROJECT_ROOT, save_figure, write_csv
@@ -200,6 +200,7 @@ def plot(series: dict, path: Path, title: str | None = None) -> None:
 
 
 def main(argv=None) -> int:
+    interrupt_on_signals()  # Ctrl-C / SIGTERM end the running YADE processes at once
     ap = argparse.ArgumentParser(prog="python -m benchmarks.schemes")
     ap.add_argument("--workdir", type=Path, default=PROJECT_ROOT / "runs" / "bench_schemes")
     ap.add_argument("--window", type=float, default=2.0, help="physical time simulated by every scheme [s]")

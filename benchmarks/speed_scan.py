@@ -31,6 +31,7 @@ import pandas as pd
 
 from benchmarks.end_to_end import BASELINE, run_stage
 from campaigns.sections import md_table, write_section
+from launch.process import interrupt_on_signals
 from measures.curves import normalised_swelling, rmse_on_grid, swelling_maximum
 from runfolder.files import PROJECT_ROOT, write_csv
 from runfolder.manifest import load_manifest
@@ -430,6 +431,7 @@ def convergence_checks(workdir: Path) -> list[dict]:
 
 
 def main(argv=None) -> int:
+    interrupt_on_signals()  # Ctrl-C / SIGTERM end the running YADE processes at once
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--workdir", type=Path, default=PROJECT_ROOT / "runs" / "bench_speed_scan")
     ap.add_argument("--scale", type=float, default=0.1, help="particle count relative to the thesis's")

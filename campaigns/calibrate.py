@@ -35,7 +35,7 @@ from pathlib import Path
 import pandas as pd
 
 from compaction.luding_fit import best_k1, kp_for_porosity, loading_branch, scaled_loading_rmse
-from launch.process import YADE_SCRIPTS, batch_command, die_with_parent, run_script, table_value
+from launch.process import YADE_SCRIPTS, batch_command, die_with_parent, interrupt_on_signals, run_script, table_value
 from runfolder.files import PROJECT_ROOT, save_figure, write_csv, write_json, write_text
 from runfolder.manifest import load_manifest
 
@@ -201,6 +201,7 @@ def parse(argv=None):
 
 
 def main(argv=None) -> int:
+    interrupt_on_signals()  # Ctrl-C / SIGTERM end the running YADE processes at once
     argv = list(sys.argv[1:] if argv is None else argv)
     if argv[:1] == ["porosity"]:  # the fit of all (pressure, porosity) points at once
         from .calibrate_porosity import main as porosity_main

@@ -45,7 +45,7 @@ import pandas as pd
 
 import params
 from compaction.luding_fit import ResponseSurface, full_factorial, local_weights, parse_space, porosity_misfit, propose
-from launch.process import run_script
+from launch.process import interrupt_on_signals, run_script
 from runfolder.files import PROJECT_ROOT, save_figure, write_csv, write_json, write_text
 from runfolder.manifest import finished_with, git_commit
 from runfolder.progress import ProgressLog
@@ -573,6 +573,7 @@ def parse(argv=None):
 
 
 def main(argv=None) -> int:
+    interrupt_on_signals()  # Ctrl-C / SIGTERM end the running YADE processes at once
     res = run(parse(argv))
     print(json.dumps(res["best"], indent=2, default=float))
     return 0

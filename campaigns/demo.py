@@ -43,7 +43,7 @@ from pathlib import Path
 
 import pandas as pd
 
-from launch.process import run_script
+from launch.process import interrupt_on_signals, run_script
 from runfolder.manifest import load_manifest
 
 # 5 % w/w CCS as numbers of spheres: 0.05/0.95 (79/54)^3 (1561/1403) = 0.18 CCS per PH101 sphere
@@ -126,6 +126,7 @@ def run(out: Path, threads: int = 1) -> dict:
 
 
 def main(argv=None) -> int:
+    interrupt_on_signals()  # Ctrl-C / SIGTERM end the running YADE processes at once
     ap = argparse.ArgumentParser(prog="python -m campaigns.demo", description=__doc__.split("\n\n")[0])
     ap.add_argument("--out", type=Path, default=Path("runs/demo"))
     ap.add_argument(

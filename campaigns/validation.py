@@ -25,6 +25,7 @@ import pandas as pd
 import liquid
 import params
 import swelling
+from launch.process import interrupt_on_signals
 from measures.curves import normalised_time
 from measures.voxels import porosity_inside_cylinder, voxel_box_corner_fraction
 from runfolder.files import PROJECT_ROOT, write_csv
@@ -1171,6 +1172,7 @@ def _window_text(df: pd.DataFrame, q) -> str:
 
 
 def main(argv=None) -> int:
+    interrupt_on_signals()  # Ctrl-C / SIGTERM end the running YADE processes at once
     ap = argparse.ArgumentParser(prog="python -m campaigns.validation")
     ap.add_argument("section", choices=["foundation", "compaction", "disintegration", "schemes", "assemble"])
     ap.add_argument(

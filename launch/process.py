@@ -12,6 +12,7 @@ import json
 import os
 import signal
 import subprocess
+import sys
 import threading
 import time
 from dataclasses import dataclass
@@ -37,14 +38,26 @@ class Interrupted(KeyboardInterrupt):
 
 
 def interrupt_on_signals() -> None:
-    """Make SIGTERM behave as Ctrl-C does (``KeyboardInterrupt`` in the main thread), for long drivers."""
+    """For long drivers: SIGINT (Ctrl-C) and SIGTERM end every YADE process :func:`run_script` is waiting on, in
+    any thread, then raise :class:`Interrupted` (a ``KeyboardInterrupt``) in the main thread."""
 
     def handler(signum, frame):
         _INTERRUPTED.set()
+        terminate_running()  # the YADE children first: a thread pool would otherwise wait for them to finish
         raise Interrupted(f"signal {signal.Signals(signum).name}")
 
-    signal.signal(signal.SIGTERM, handler)
-    signal.signal(signal.SIGINT, handler)
+    def report(kind, exc, tb):  # an interruption is one line and exit 130, not a traceback
+        if issubclass(kind, KeyboardInterrupt):
+            sys.stderr.write(f"interrupted ({exc or 'Ctrl-C'}): finished runs are kept; the same command resumes\n")
+            sys.stderr.flush()
+            os._exit(130)
+        previous(kind, exc, tb)
+
+    if threading.current_thread() is threading.main_thread():  # signal handlers can only be set there
+        signal.signal(signal.SIGTERM, handler)
+        signal.signal(signal.SIGINT, handler)
+        previous = sys.excepthook
+        sys.excepthook = report
 
 
 def terminate_running(grace_s: float = 3.0) -> int:
@@ -200,7 +213,10 @@ def run_script(script: str, params: dict, workdir, threads: int | None = None, t
             fh.write(f"\n[launch] killed after the time-out of {timeout} s\n")
             code = TIMED_OUT
         except BaseException:  # interrupted driver: take the YADE process group down with it
-            os.killpg(proc.pid, signal.SIGKILL)
+            try:
+                os.killpg(proc.pid, signal.SIGKILL)
+            except ProcessLookupError:  # already ended (terminate_running)
+                pass
             proc.wait()
             raise
         finally:

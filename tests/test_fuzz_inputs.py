@@ -17,8 +17,10 @@ from params.batch_table import TableError, table_rows
 from swelling import characterise
 
 ROOT = Path(__file__).resolve().parent.parent
-TINY = (ROOT / "params" / "doe" / "tiny.toml").read_text().replace(
-    'prior = "params/doe/tiny_prior.csv"', f'prior = "{ROOT}/params/doe/tiny_prior.csv"'
+TINY = (
+    (ROOT / "params" / "doe" / "tiny.toml")
+    .read_text()
+    .replace('prior = "params/doe/tiny_prior.csv"', f'prior = "{ROOT}/params/doe/tiny_prior.csv"')
 )
 FUZZ = settings(max_examples=60, deadline=None, database=None, suppress_health_check=[HealthCheck.too_slow])
 ASSIGNMENTS = list(re.finditer(r"(?m)^(\w+) = (.*?)(\s*#.*)?$", TINY))
@@ -109,4 +111,3 @@ def test_a_hostile_run_folder_gets_a_report_or_one_line_and_exit_2(tmp_path_fact
     assert code in (0, 2)
     if code == 2:
         assert sorted(p.name for p in run.iterdir()) == before  # refused: nothing written
-
