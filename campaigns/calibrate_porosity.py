@@ -47,6 +47,7 @@ import params
 from compaction.luding_fit import ResponseSurface, full_factorial, local_weights, parse_space, porosity_misfit, propose
 from launch.process import interrupt_on_signals, run_script
 from runfolder.files import PROJECT_ROOT, save_figure, write_csv, write_json, write_text
+from runfolder.lock import RunFolderBusy, owned
 from runfolder.manifest import finished_with, git_commit
 from runfolder.progress import ProgressLog
 
@@ -574,7 +575,14 @@ def parse(argv=None):
 
 def main(argv=None) -> int:
     interrupt_on_signals()  # Ctrl-C / SIGTERM end the running YADE processes at once
-    res = run(parse(argv))
+    args = parse(argv)
+    Path(args.out).mkdir(parents=True, exist_ok=True)
+    try:
+        with owned(args.out, "calibration"):  # one calibration process per folder
+            res = run(args)
+    except RunFolderBusy as exc:
+        print(f"error: {exc}", file=sys.stderr)
+        return 2
     print(json.dumps(res["best"], indent=2, default=float))
     return 0
 

@@ -126,6 +126,7 @@ def main(argv=None) -> int:
         )
         return 2
     from launch.process import interrupt_on_signals
+    from runfolder.lock import RunFolderBusy
 
     from .sweep import run_sweep
 
@@ -144,6 +145,9 @@ def main(argv=None) -> int:
     except KeyboardInterrupt as exc:
         print(f"interrupted ({exc or 'Ctrl-C'}): the same command resumes the sweep in {out}", file=sys.stderr)
         return 130
+    except RunFolderBusy as exc:
+        print(f"error: {exc}", file=sys.stderr)
+        return 2
     _post(Path(out), args.point_reports)
     print(
         f"{len(res['done'])} done ({len(res['skipped'])} already before), "

@@ -32,6 +32,7 @@ import time
 from pathlib import Path
 
 from runfolder.files import write_json, write_text
+from runfolder.lock import owned
 from runfolder.progress import ProgressLog
 
 from .points import Point, expand
@@ -190,9 +191,15 @@ def run_sweep(
     dict
         ``{"done": [...], "failed": [...], "skipped": [...], "results": Path}``.
     """
-    from . import backends
 
     out = Path(out).resolve()
+    with owned(out, "sweep"):  # one sweep process per sweep folder (runfolder.lock)
+        return _run_sweep(spec, out, backend, workers, scheduler, runner, points, quiet, table_dir)
+
+
+def _run_sweep(spec, out, backend, workers, scheduler, runner, points, quiet, table_dir) -> dict:
+    from . import backends
+
     pts = prepare(spec, out) if points is None else _prepare_given(spec, out, points)
     progress = Progress(out, [p.id for p in pts], workers, quiet=quiet, name=f"doe {spec.name}")
     for p in pts:

@@ -15,6 +15,7 @@ is lost or mixed with the new one) before the lock is taken.
 
 from __future__ import annotations
 
+import contextlib
 import json
 import os
 import socket
@@ -188,3 +189,23 @@ def take_folder(folder, overwrite: bool = False, reopen: bool = False) -> tuple[
     if stale:
         notes.append(f"run folder lock: {stale}")
     return lock, notes
+
+
+@contextlib.contextmanager
+def owned(folder, what: str = "folder"):
+    """Hold the lock of a folder that many runs write into (a DoE sweep, a calibration) while the block runs.
+
+    Raises
+    ------
+    RunFolderBusy
+        Another live process (a second sweep or calibration) holds it.
+    """
+    lock = RunLock(folder)
+    try:
+        note = lock.acquire()
+    except RunFolderBusy as exc:
+        raise RunFolderBusy(f"{what} {exc}") from None
+    try:
+        yield note
+    finally:
+        lock.release()

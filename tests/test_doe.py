@@ -625,3 +625,16 @@ def test_a_doe_on_the_calibrated_luding_set(tmp_path):
     """[compaction] dem_params = "calibrated" reaches every point's compaction (validated at spec load)."""
     pts = expand(load_spec(write_spec(tmp_path, BASE + '[compaction]\ndem_params = "calibrated"\n')))
     assert {p.jobs[0].params["dem_params"] for p in pts} == {"calibrated"}
+
+
+def test_a_second_sweep_into_a_folder_a_live_sweep_holds_is_refused(tmp_path):
+    from runfolder.lock import RunFolderBusy, owned
+
+    spec = load_spec(TINY)
+    out = tmp_path / "sweep"
+    with owned(out, "sweep"):  # another sweep process holds it (here: this one)
+        with pytest.raises(RunFolderBusy, match="sweep .* is writing this run folder"):
+            run_sweep(spec, out, backend="local", workers=1, runner=FakeRunner(), quiet=True)
+    assert not (out / "points").exists()  # nothing of the second sweep was written
+    res = run_sweep(spec, out, backend="local", workers=2, runner=FakeRunner(), quiet=True)
+    assert len(res["done"]) == 4 and not (out / ".lock").exists()
