@@ -10,7 +10,9 @@ after the other:
 2. ``<form>/baseline/disintegrate`` and ``<form>/default/disintegrate``: each on its own compact,
    chapter-6 model front, to the stop rule (``stop = "max"``): the end-to-end cost;
 3. ``<form>/default/on_baseline_compact``: the default's disintegration on the *baseline* compact,
-   for the accuracy figures against the baseline on the same compact
+   for the accuracy figures against the baseline on the same compact (not run while the default
+   disintegration numerics are the baseline's: it would repeat ``baseline/disintegrate`` exactly, so the
+   curve figures are zero by construction and only the compacts' porosity is compared)
 
 (the baseline's disintegration, by far the longest stage, runs last; ``--stages`` runs only the stages named),
 and writes ``docs/validation/end_to_end.csv`` (one row per stage: DEM steps and wall time in all
@@ -125,6 +127,12 @@ def default_equals_baseline() -> bool:
     return all(variant_parameters("default", s) == BASELINE[s] for s in BASELINE)
 
 
+def same_disintegration_numerics() -> bool:
+    """Whether the default disintegration is the baseline's: then the default's run on the baseline compact would
+    repeat ``baseline/disintegrate`` exactly (hours), and that run stands in for it."""
+    return variant_parameters("default", "disintegration") == BASELINE["disintegration"]
+
+
 def _finished(out: Path, params: dict) -> dict | None:
     """The manifest of a finished stage made with ``params`` (``None`` values - rules the config resolves,
     recorded resolved - are not compared)."""
@@ -166,7 +174,7 @@ def stages(formulation: str, workdir: Path, threads: int, variants) -> list[tupl
             threads=threads,
         )
         out.append((f"{v}/disintegrate", "disintegrate.py", dis, base / v / "disintegrate", True))
-    if "default" in variants and "baseline" in variants:
+    if "default" in variants and "baseline" in variants and not same_disintegration_numerics():
         dis = dict(
             variant_parameters("default", "disintegration"),
             state=str(base / "baseline" / "compact"),
@@ -222,13 +230,12 @@ def stage_row(formulation: str, name: str, folder: Path) -> dict:
 def accuracy(workdir: Path, formulation: str) -> dict | None:
     """Default against baseline on the same (baseline) compact; porosity of the two compacts."""
     base, cand = workdir / formulation / "baseline", workdir / formulation / "default"
-    if not all(
-        (d / "manifest.json").exists() for d in (base / "disintegrate", cand / "on_baseline_compact", cand / "compact")
-    ):
+    on_base = base / "disintegrate" if same_disintegration_numerics() else cand / "on_baseline_compact"
+    if not all((d / "manifest.json").exists() for d in (base / "disintegrate", on_base, cand / "compact")):
         return None
     a, b = (
         pd.read_csv(base / "disintegrate" / "timeseries.csv"),
-        pd.read_csv(cand / "on_baseline_compact" / "timeseries.csv"),
+        pd.read_csv(on_base / "timeseries.csv"),
     )
     out = {"formulation": formulation}
     for col in ("swelling_m", "thickness_swelling_m"):
@@ -236,7 +243,7 @@ def accuracy(workdir: Path, formulation: str) -> dict | None:
             rmse_on_grid(a["time_s"], normalised_swelling(a[col]), b["time_s"], normalised_swelling(b[col]))
         )
     ra = load_manifest(base / "disintegrate")["results"]
-    rb = load_manifest(cand / "on_baseline_compact")["results"]
+    rb = load_manifest(on_base)["results"]
     out["t_star_max_rel"] = rb["t_star_max"] / ra["t_star_max"] - 1.0
     pa = load_manifest(base / "compact")["results"]["porosity_in_cylinder_final"]
     pb = load_manifest(cand / "compact")["results"]["porosity_in_cylinder_final"]

@@ -13,7 +13,9 @@ def test_the_frozen_baseline_names_declared_parameters_with_valid_values():
         assert set(e2e.variant_parameters("default", stage)) == set(e2e.BASELINE[stage])
 
 
-def test_stages_compare_both_variants_on_the_same_loose_fill_and_the_same_compact(tmp_path):
+def test_stages_compare_both_variants_on_the_same_loose_fill_and_the_same_compact(tmp_path, monkeypatch):
+    # a default whose disintegration numerics differ from the baseline's (as when they change)
+    monkeypatch.setitem(e2e.BASELINE, "disintegration", dict(e2e.BASELINE["disintegration"], radius_step=0.005))
     plan = e2e.stages("PH101_CCS5", tmp_path, 2, ("baseline", "default"))
     names = [s[0] for s in plan]
     assert names == [
@@ -45,3 +47,12 @@ def test_the_profile_says_where_the_wall_time_went():
     text = e2e.profile({"dem_wall_s": 80.0, "dem_steps": 800, "wall_cells_s": 10.0, "wall_measure_s": 12.0}, 100.0)
     assert text.startswith("100 s wall: DEM 80 s (80 %)") and "measure 12.0 s" in text and "cells 10.0 s" in text
     assert "10.0 DEM steps per DEM second" in text
+
+
+def test_while_the_disintegration_numerics_are_the_baselines_the_repeat_on_the_baseline_compact_is_not_run(
+    tmp_path, monkeypatch
+):
+    monkeypatch.setitem(e2e.BASELINE, "disintegration", e2e.variant_parameters("default", "disintegration"))
+    assert e2e.same_disintegration_numerics()
+    names = [s[0] for s in e2e.stages("PH101_CCS5", tmp_path, 2, ("baseline", "default"))]
+    assert "default/on_baseline_compact" not in names and names[-1] == "baseline/disintegrate"
