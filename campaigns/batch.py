@@ -125,8 +125,18 @@ def check_table(table, script) -> int:
         rows = table_rows(table, config.PARAMETERS.defaults)
     except TableError as exc:
         raise TableError(str(exc).replace("of the script", f"of {script.name}")) from None
+    paths = [k for k, prm in config.PARAMETERS.params.items() if prm.kind == "path"]
     for i, raw in rows.items():
         source = f"{table}, line {i}"
+        for k in paths:  # relative paths stay inside the folder yade-batch runs in, or the project
+            v = raw.get(k)
+            if isinstance(v, str) and v and not Path(v).is_absolute():
+                where = (Path.cwd() / v).resolve()
+                if not (where.is_relative_to(Path.cwd().resolve()) or where.is_relative_to(PROJECT_ROOT)):
+                    raise TableError(
+                        f"{source}, column {k}: {v!r} leads out of the working folder and the project; "
+                        "allowed: a path inside them, or an absolute path"
+                    )
         try:
             if script.name == "compact.py":
                 cfg = config.validate(raw, source=source)

@@ -126,3 +126,14 @@ def test_a_table_yade_cannot_read_given_to_the_script_itself_is_one_clear_error(
     assert len(errors) == 1 and re.search(message, errors[0]), res.stderr[-2000:]
     assert "Traceback" not in res.stderr + res.stdout
     assert sorted(p.name for p in tmp_path.iterdir()) == ["t.table"]
+
+
+def test_a_relative_path_that_climbs_out_is_refused_and_an_absolute_one_is_taken_as_typed(tmp_path, monkeypatch):
+    monkeypatch.chdir(tmp_path)
+    climbs = table(tmp_path, "description formulation out\na 'PH101_e22' '../../../../tmp/elsewhere'\n")
+    with pytest.raises(TableError, match="column out: .* leads out of the working folder and the project"):
+        check_table(climbs, COMPACT)
+    inside = table(tmp_path, "description formulation out\na 'PH101_e22' 'runs/x'\n", "in.table")
+    assert check_table(inside, COMPACT) == 1
+    absolute = table(tmp_path, f"description formulation out\na 'PH101_e22' '{tmp_path.parent}/y'\n", "abs.table")
+    assert check_table(absolute, COMPACT) == 1

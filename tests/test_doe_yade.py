@@ -198,3 +198,42 @@ def test_a_signal_ends_the_sweep_and_its_yade_processes_within_seconds_and_the_s
     again = subprocess.run(cmd, cwd=ROOT, capture_output=True, text=True, timeout=900)
     assert again.returncode == 0, again.stdout[-3000:] + again.stderr[-3000:]
     assert "2 done" in again.stdout and "0 failed" in again.stdout
+
+
+@pytest.mark.yade
+def test_a_dask_worker_killed_mid_point_takes_its_yade_process_with_it(tmp_path):
+    """Issue 23: a Dask worker killed (SIGKILL) while its point runs used to leave the YADE child running (parent
+    1) while Dask reran the point into the same folder. The child dies with the worker (PR_SET_PDEATHSIG), and a
+    rerun into that folder could not mix with it anyway (run-folder lock)."""
+    import signal
+    import subprocess
+    import time
+
+    import psutil
+
+    spec = tmp_path / "tiny.toml"
+    spec.write_text(
+        TINY.read_text()
+        .replace('prior = "params/doe/tiny_prior.csv"', f'prior = "{ROOT}/params/doe/tiny_prior.csv"')
+        .replace("eps0_pct = [15, 22]", "eps0_pct = [22]")
+    )
+    cmd = [str(ROOT / ".venv" / "bin" / "python"), "-m", "doe", "run", str(spec), "--backend", "dask",
+           "--workers", "2", "--out", str(tmp_path / "sweep"), "--quiet"]  # fmt: skip
+    proc = subprocess.Popen(cmd, cwd=ROOT, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+    try:
+        me = psutil.Process(proc.pid)
+        yade = None
+        deadline = time.time() + 120
+        while yade is None and time.time() < deadline:
+            kids = [c for c in me.children(recursive=True) if "loopback.py" in " ".join(c.cmdline())]
+            yade = kids[0] if kids else None
+            time.sleep(0.2)
+        assert yade is not None, "no YADE process started"
+        worker = psutil.Process(yade.ppid())
+        assert "loopback.py" not in " ".join(worker.cmdline())  # the Dask worker process, not the launcher
+        os.kill(worker.pid, signal.SIGKILL)
+        gone, alive = psutil.wait_procs([yade], timeout=10)
+        assert alive == [], "the YADE process outlived its killed Dask worker"
+    finally:
+        proc.send_signal(signal.SIGINT)
+        proc.wait(timeout=60)
