@@ -43,6 +43,7 @@ import pandas as pd
 
 from campaigns.sections import SECTIONS, md_table, write_section
 from compaction.config import DEFAULTS as COMPACTION_DEFAULTS
+from compaction.config import PREDATES as COMPACTION_PREDATES
 from disintegration.config import DEFAULTS as DISINTEGRATION_DEFAULTS
 from launch.process import interrupt_on_signals, run_script
 from measures.curves import normalised_swelling, rmse_on_grid
@@ -77,6 +78,7 @@ BASELINE = {
         "approach_solid_fraction": 0.5,
         "touch_pressure_fraction": 0.005,
         "unload_force_fraction": 0.001,
+        "unload_clearance": "all",
     },
     "disintegration": {
         "scheme": "quasistatic",
@@ -136,7 +138,12 @@ def same_disintegration_numerics() -> bool:
 def _finished(out: Path, params: dict) -> dict | None:
     """The manifest of a finished stage made with ``params`` (``None`` values - rules the config resolves,
     recorded resolved - are not compared)."""
-    return finished_with(out, {k: v for k, v in params.items() if v is not None})
+    want = {k: v for k, v in params.items() if v is not None}
+    have = load_manifest(out).get("parameters") or {}
+    for key, before in COMPACTION_PREDATES.items():  # a run older than the parameter ran with its earlier rule
+        if key in want and key not in have and want[key] == before:
+            del want[key]
+    return finished_with(out, want)
 
 
 def run_stage(script: str, params: dict, out: Path, threads: int, resumable: bool) -> dict:

@@ -142,6 +142,13 @@ PARAMETERS = Declaration(
         0.005, N, 0.0, 0.5, doc="share of the target pressure below which the punches close fast"
     ),
     unload_force_fraction=Param(1e-3, N, 0.0, 0.1, doc="unloading ends below this share of the peak punch force"),
+    unload_clearance=Param(
+        "tablet",
+        C,
+        choices=("tablet", "all"),
+        doc="the upper punch is clear once above the tablet without the spheres stuck to it (tablet), or above every "
+        "sphere (all: before issue 19, which waited for stuck spheres to let go)",
+    ),
     threads=Param(1, INT, 1, 64, doc="threads YADE runs on (fixed at start-up: yade -j)"),
     state_format=Param(".xml", C, choices=STATE_FORMATS, doc="format of the saved state"),
     n_particles=Param(None, V, doc="particle count per material (default: the Appendix A.2 rule times scale)"),
@@ -448,6 +455,9 @@ def predicted_inertial_number(cfg: CompactionConfig) -> float:
 
 
 RESUME_MAY_CHANGE = frozenset({"out", "threads", "resume", "overwrite", "checkpoint_every_s"})
+
+PREDATES = {"unload_clearance": "all"}
+"""What compact.py did before a parameter existed: a run whose manifest lacks the key ran with this value."""
 """Parameters a resumed compaction may give differently from the run it continues; all others define the run."""
 
 

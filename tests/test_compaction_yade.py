@@ -207,6 +207,7 @@ def test_thesis_parameters_reproduce_the_stored_compact_bit_for_bit(tmp_path):
         "dt_safety": 0.3,
         "load_inertial_number": 0.008,
         "max_inertial_number": 0.01,
+        "unload_clearance": "all",
     }
     res = run_script("compact.py", p, tmp_path / "job")
     assert res.returncode == 0, res.stdout_path.read_text()[-2000:]

@@ -296,6 +296,20 @@ def tablet_box():
     return (pos - rad[:, None]).min(axis=0), (pos + rad[:, None]).max(axis=0)
 
 
+def tablet_top():
+    """Top of the tablet [m] for the punch clearance: of every sphere (``unload_clearance = "all"``), or of those
+    not touching the upper punch (``"tablet"``): a few spheres stuck to the retreating punch by adhesion used to
+    hold the unloading for thousands of steps (3,100 of 9,700 at thesis scale) while they were dragged up."""
+    pos, rad = SPH.positions(), SPH.radii()
+    top = pos[:, 2] + rad
+    if cfg.unload_clearance == "tablet" and O.bodies[upper_id] is not None:
+        stuck = [i.id1 if i.id2 == upper_id else i.id2 for i in O.interactions.withBody(upper_id) if i.isReal]
+        keep = ~np.isin(SPH.ids, np.asarray(stuck, dtype=np.int64))
+        if keep.any():
+            return float(top[keep].max())
+    return float(top.max())
+
+
 def voxel_porosity(resolution):
     """``voxelPorosity`` in the tablet's box shrunk by box_shrink_d50 * D50 on each side (thesis)."""
     lo, hi = tablet_box()
@@ -569,8 +583,7 @@ def controller():
         if state.get("lower_stopped") and fu <= cfg.unload_force_fraction * F_TARGET:
             # the upper punch no longer touches the tablet: lift it clear at the approach speed
             O.bodies[upper_id].state.vel = (0, 0, max(cfg.unload_speed, cfg.approach_speed))
-        lo, hi = tablet_box()
-        if state.get("lower_stopped") and O.bodies[upper_id].state.pos[2] > hi[2] + 2e-4:
+        if state.get("lower_stopped") and O.bodies[upper_id].state.pos[2] > tablet_top() + 2e-4:
             set_punch_speeds(0, 0)
             # the thesis script saves here, in the die: keep that porosity too
             state["porosity_voxel_in_die"] = voxel_porosity(cfg.voxel_resolution)
