@@ -213,6 +213,7 @@ def stage_row(formulation: str, name: str, folder: Path) -> dict:
         "wall_s": round(man["wall_s"], 1),
         "git_commit": man["git_commit"][:12],
         "measured_utc": str(man.get("created_utc", ""))[:16],
+        "threads": int(man["parameters"].get("threads", 1)),  # wall times compare only at equal threads and load
     }
     if man["kind"] == "compaction":
         row.update(
@@ -313,6 +314,11 @@ def section(rows: pd.DataFrame, acc: list, pending: list, skipped_default: bool,
             if b in comp.index and d in comp.index:
                 wall = float(comp.at[d, "wall_s"])
                 dpor = comp.at[d, "porosity_in_cylinder_pct"] - comp.at[b, "porosity_in_cylinder_pct"]
+                if comp.at[b, "threads"] != comp.at[d, "threads"]:
+                    lines.append(
+                        f"- {form}, compaction: the two ran on {comp.at[b, 'threads']} and {comp.at[d, 'threads']} "
+                        "threads (see load_1min): compare their DEM steps, not their wall times"
+                    )
                 lines.append(
                     f"- {form}, compaction: default {comp.at[b, 'dem_steps'] / comp.at[d, 'dem_steps']:.2f}x fewer DEM "
                     f"steps and {comp.at[b, 'wall_s'] / wall:.2f}x less wall time than the baseline, porosity inside "

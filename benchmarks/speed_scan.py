@@ -149,10 +149,17 @@ REDUCED_COMPACTIONS = {
     "dt_safety030_I012": {"load_inertial_number": 0.012, "max_inertial_number": 0.015},
     "dt_safety040_I012": {"dt_safety": 0.40, "load_inertial_number": 0.012, "max_inertial_number": 0.015},
     "dt_safety045_I012": {"dt_safety": 0.45, "load_inertial_number": 0.012, "max_inertial_number": 0.015},
+    "default_clear_tablet": {
+        "dt_safety": 0.40,
+        "load_inertial_number": 0.012,
+        "max_inertial_number": 0.015,
+        "unload_clearance": "tablet",
+    },
 }
 """The compaction candidates at the validation's scale (0.33), on PH101 22 % (106 MPa) and PH101 + 5 % CCS (162 MPa),
 each the baseline compaction with the overrides given; ``noise_dt_safety029`` is the baseline with a 3 % shorter
-step (the noise floor)."""
+step (the noise floor); ``default_clear_tablet`` is today's default (the 0.40 / 0.012 numerics and the punch clearance
+that ignores spheres stuck to the upper punch), so its change against ``dt_safety040_I012`` is the clearance rule's."""
 REDUCED_FORMULATIONS = {
     "PH101_e22": (
         "baseline",
@@ -161,8 +168,9 @@ REDUCED_FORMULATIONS = {
         "dt_safety030_I012",
         "dt_safety040_I012",
         "dt_safety045_I012",
+        "default_clear_tablet",
     ),
-    "PH101_CCS5": ("baseline", "dt_safety045_I012"),
+    "PH101_CCS5": ("baseline", "dt_safety040_I012", "dt_safety045_I012", "default_clear_tablet"),
 }
 
 
@@ -246,6 +254,12 @@ def compaction_section(table: pd.DataFrame, reduced: pd.DataFrame | None = None)
             "results: 0.45 / 0.012 had been the candidate, and the 0.40, 0.30 / 0.012 and 0.45 / 0.008 levels were run "
             "once it missed the criterion on PH101 22 %. Its thesis-scale run is the `default/compact` stage of the "
             "end-to-end section.",
+            "",
+            "The punch clearance of `default_clear_tablet` (`unload_clearance = \"tablet\"`, now the default) was "
+            "adopted after reading the thesis-scale default's log: two spheres stuck to the retreating upper punch "
+            "held its unloading for 3,100 of 9,700 DEM steps while the old rule waited for every sphere to be below "
+            "the punch. Where no sphere sticks it changes nothing (both 0.33-scale tablets: the same runs as "
+            "`dt_safety040_I012`, step for step); at thesis scale see the end-to-end section.",
         ]
     return "\n".join(lines)
 
