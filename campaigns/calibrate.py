@@ -37,7 +37,6 @@ import pandas as pd
 from compaction.luding_fit import best_k1, kp_for_porosity, loading_branch, scaled_loading_rmse
 from launch.process import YADE_SCRIPTS, batch_command, die_with_parent, interrupt_on_signals, run_script, table_value
 from runfolder.files import PROJECT_ROOT, save_figure, write_csv, write_json, write_text
-from runfolder.lock import RunFolderBusy, owned
 from runfolder.manifest import load_manifest
 
 
@@ -210,14 +209,11 @@ def main(argv=None) -> int:
         return porosity_main(argv[1:])
     if argv[:1] == ["profile"]:
         argv = argv[1:]
-    args = parse(argv)
-    args.out.mkdir(parents=True, exist_ok=True)
-    try:
-        with owned(args.out, "calibration"):  # one calibration process per folder
-            res = calibrate(args)
-    except RunFolderBusy as exc:
-        print(f"error: {exc}", file=sys.stderr)
-        return 2
+    from .calibrate_porosity import run_owned
+
+    res, code = run_owned(calibrate, parse(argv))
+    if code:
+        return code
     print(json.dumps({k: v for k, v in res.items() if not k.endswith("grid")}, indent=2))
     return 0
 

@@ -573,16 +573,23 @@ def parse(argv=None):
     return a
 
 
-def main(argv=None) -> int:
-    interrupt_on_signals()  # Ctrl-C / SIGTERM end the running YADE processes at once
-    args = parse(argv)
+def run_owned(calibration, args):
+    """``calibration(args)`` while holding the calibration folder ``args.out`` (one calibration process per
+    folder); ``(result, 0)``, or ``(None, 2)`` after one error line if another live calibration holds it."""
     Path(args.out).mkdir(parents=True, exist_ok=True)
     try:
-        with owned(args.out, "calibration"):  # one calibration process per folder
-            res = run(args)
+        with owned(args.out, "calibration"):
+            return calibration(args), 0
     except RunFolderBusy as exc:
         print(f"error: {exc}", file=sys.stderr)
-        return 2
+        return None, 2
+
+
+def main(argv=None) -> int:
+    interrupt_on_signals()  # Ctrl-C / SIGTERM end the running YADE processes at once
+    res, code = run_owned(run, parse(argv))
+    if code:
+        return code
     print(json.dumps(res["best"], indent=2, default=float))
     return 0
 

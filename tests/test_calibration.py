@@ -312,3 +312,16 @@ def test_local_weights_make_a_local_fit():
     truth = 0.15 - 0.4 * 0.3
     err_local, err_whole = abs(local(np.array([[0.8]]))[0] - truth), abs(whole(np.array([[0.8]]))[0] - truth)
     assert err_local < 5e-3 and err_local < err_whole / 2
+
+
+def test_a_second_calibration_into_a_folder_a_live_one_holds_is_one_error(tmp_path, capsys):
+    from types import SimpleNamespace
+
+    from campaigns.calibrate_porosity import run_owned
+    from runfolder.lock import owned
+
+    args = SimpleNamespace(out=tmp_path / "cal")
+    with owned(args.out, "calibration"):
+        assert run_owned(lambda a: "ran", args) == (None, 2)
+    assert "calibration" in capsys.readouterr().err
+    assert run_owned(lambda a: "ran", args) == ("ran", 0) and not (args.out / ".lock").exists()
