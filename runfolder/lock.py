@@ -62,6 +62,13 @@ def _alive(owner: dict) -> bool:
     return isinstance(pid, int) and process_start_time(pid) == owner.get("start")
 
 
+def _busy(folder, held: dict) -> RunFolderBusy:
+    return RunFolderBusy(
+        f"{folder}: another process (pid {held.get('pid')} on {held.get('host')}) "
+        "is writing this run folder; allowed: wait for it to finish, or another out"
+    )
+
+
 class RunLock:
     """The lock of one run folder (see the module docstring)."""
 
@@ -96,10 +103,7 @@ class RunLock:
         except FileExistsError:
             held = self._read()
             if held and _alive(held):
-                raise RunFolderBusy(
-                    f"{self.path.parent}: another process (pid {held.get('pid')} on {held.get('host')}) "
-                    "is writing this run folder; allowed: wait for it to finish, or another out"
-                ) from None
+                raise _busy(self.path.parent, held) from None
             tmp = self.path.with_name(f"{LOCK_NAME}.{self.owner['token']}")
             tmp.write_text(text)
             os.replace(tmp, self.path)
@@ -173,10 +177,7 @@ def take_folder(folder, overwrite: bool = False, reopen: bool = False) -> tuple[
             )
         held = RunLock(folder)._read()
         if held and _alive(held):
-            raise RunFolderBusy(
-                f"{folder}: another process (pid {held.get('pid')} on {held.get('host')}) "
-                "is writing this run folder; allowed: wait for it to finish, or another out"
-            )
+            raise _busy(folder, held)
         notes.append(f"overwrite = 1: the finished run that was here is now {set_aside(folder)}")
     lock = RunLock(folder)
     try:
