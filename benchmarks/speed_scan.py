@@ -255,7 +255,7 @@ def compaction_section(table: pd.DataFrame, reduced: pd.DataFrame | None = None)
             "once it missed the criterion on PH101 22 %. Its thesis-scale run is the `default/compact` stage of the "
             "end-to-end section.",
             "",
-            "The punch clearance of `default_clear_tablet` (`unload_clearance = \"tablet\"`, now the default) was "
+            'The punch clearance of `default_clear_tablet` (`unload_clearance = "tablet"`, now the default) was '
             "adopted after reading the thesis-scale default's log: two spheres stuck to the retreating upper punch "
             "held its unloading for 3,100 of 9,700 DEM steps while the old rule waited for every sphere to be below "
             "the punch. Where no sphere sticks it changes nothing (both 0.33-scale tablets: the same runs as "

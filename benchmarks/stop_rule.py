@@ -56,7 +56,11 @@ def replay(run: Path, tolerance: float) -> list[dict]:
     ts = pd.read_csv(run / "timeseries.csv")
     t, s = stop_measure_series(ts.to_dict("records"), par.get("stop_measure", "front_face"))
     front_done = (ts["front_depth_m"] >= res["h0_m"]) | (ts["wetted_fraction"] >= 0.999)
-    own_t_max = res["t_max_s"] if par.get("stop_measure", "front_face") == "front_face" else res["t_max_thickness_s"]
+    own_t_max = {
+        "front_face": res["t_max_s"],
+        "thickness": res.get("t_max_thickness_s"),
+        "holder": res.get("t_max_holder_s"),
+    }[par.get("stop_measure", "front_face")]
     rows = []
     for name, v in VARIANTS.items():
         rule = StopRule(v["hold"], par["stop_rel_tol"], res["stop_min_hold_s"])

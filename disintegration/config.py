@@ -119,6 +119,22 @@ the PH101 15 % compacts: 17.2 % in the box against 12.2 % inside the cylinder at
 12.5 against 12.1 % at 0.33 scale; the demo tablet 22.2 against 14.4 % in the driver's box
 (its core, a small central box, 11.0 %).  The manifest keeps the box value as ``eps0_box``.
 
+Sample holder
+-------------
+``holder = "front"`` or ``"back"`` puts a rigid plane (a YADE ``Wall``) against that face of the tablet
+at the start, touching its outermost sphere; ``"none"`` (default) leaves the tablet floating free, as
+the thesis's DEM did.  In the flow cell of section 5.2.2 the TPI measures the back face of a tablet held
+in a sample holder; "the front face swelling lifts the tablet off the sample holder", so the holder
+touches the wetted front face and the signal is the back face's displacement away from it
+(``"front"``).  ``"back"`` (a holder under the dry back face, as the decomposition issue words it)
+gives the front face's rise instead.  The measure is ``holder_signal_m`` in the time series: the
+displacement of the probes of the face opposite the holder, away from it; with the holder's face
+pressed against the plane, it is the thickness change.  Sphere-wall contacts of YADE's Luding law are
+linear springs of stiffness ``kp`` with friction and no adhesion or plasticity
+(``../shared/yade-notes.md``): the holder supports the tablet and never bonds to it.  The wall takes
+the compact's tooling material (the main material's contact parameters).  ``stop_measure = "holder"``
+stops on the holder signal.
+
 Stopping, resuming, extending
 -----------------------------
 ``stop = "max"`` ends a run once the swelling maximum has passed
@@ -155,7 +171,8 @@ LIQUID_MODES = ("power_law", "model")
 Z_SOURCES = ("calibrated", "regression", "given")
 FW_POLICIES = ("initial", "each_update")
 STOPS = ("max", "end_time")
-STOP_MEASURES = ("front_face", "thickness")
+STOP_MEASURES = ("front_face", "thickness", "holder")
+HOLDERS = ("none", "front", "back")
 WETTED_POROSITY = ("cells", "voxel")
 POROSITY_BOXES = ("in_cylinder", "thesis")
 RELAX_MASSES = ("equal", "scaled")
@@ -194,7 +211,12 @@ PARAMETERS = Declaration(
     fw_thesis_rules=Param(False, F, doc="f_w with the appendix script's rules instead of the plain cap-area rule"),
     end_time=Param(60.0, N, 0.0, 1e5, lo_open=True, unit="s", doc="physical time at which the run ends at the latest"),
     stop=Param("max", C, choices=STOPS, doc="end once the swelling maximum has passed, or at end_time"),
-    stop_measure=Param("front_face", C, choices=STOP_MEASURES, doc="swelling the stop rule follows"),
+    stop_measure=Param(
+        "front_face", C, choices=STOP_MEASURES, doc="swelling the stop rule follows (holder: needs a holder)"
+    ),
+    holder=Param(
+        "none", C, choices=HOLDERS, doc="rigid sample holder (a wall) against the front or back face, or none"
+    ),
     stop_hold=Param(0.5, N, 0.0, 100.0, lo_open=True, doc="wait after the maximum, relative to t_max"),
     stop_min_hold=Param(
         None, N, 0.0, 1e4, unit="s", doc="wait after the maximum at least (default: one swelling time)"
@@ -467,6 +489,13 @@ def _validate(raw: dict) -> DisintegrationConfig:
         _err("dt_min", cfg.dt_min, f"at most dt_max = {cfg.dt_max} s", "inconsistent")
     if cfg.relax_min_steps > cfg.relax_max_steps:
         _err("relax_min_steps", cfg.relax_min_steps, f"at most relax_max_steps = {cfg.relax_max_steps}", "inconsistent")
+    if cfg.stop_measure == "holder" and cfg.holder == "none":
+        _err(
+            "stop_measure",
+            "holder",
+            "'front_face' or 'thickness' without a holder (or give holder = 'front' / 'back')",
+            "no holder to measure against",
+        )
     return cfg
 
 

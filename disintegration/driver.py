@@ -57,6 +57,8 @@ from .config import RESUME_MAY_CHANGE, SCHEME_REVISION, resume_conflicts, valida
 from .engine import Engine
 from .front_adapters import ModelFront, PowerLawFront
 from .macro import (
+    MEASURE_COLUMNS,
+    MEASURE_NAMES,
     ParticleSwelling,
     StopRule,
     choose_interval,
@@ -337,6 +339,17 @@ class DisintegrationRun:
                 np.zeros(len(self.probes_front), bool),
                 np.zeros(len(self.probes_back), bool),
             )
+            self.holder_z = math.nan
+            if cfg.holder != "none":  # the plane touches the outermost sphere of the tablet's held face
+                held = frag0["in_largest"]
+                if cfg.holder == "front":
+                    self.holder_z = float((pos[held, 2] + rad[held]).max())
+                else:
+                    self.holder_z = float((pos[held, 2] - rad[held]).min())
+                engine.add_holder(self.holder_z, -1 if cfg.holder == "front" else 1)
+                log(f"sample holder against the {cfg.holder} face at z = {self.holder_z * 1e6:.1f} um")
+        if resumed:
+            self.holder_z = float(meta.get("holder_z", math.nan))
         if engine.threads != cfg.threads:
             log(
                 f"WARNING: threads = {cfg.threads} requested but the engine runs {engine.threads} thread(s); "
@@ -374,12 +387,14 @@ class DisintegrationRun:
             else float(np.median(r0[is_main]) ** 2 / (float(self.swell.f_w[is_main].mean()) * self.d_main))
         )
         self.stop_rule = StopRule(cfg.stop_hold, cfg.stop_rel_tol, self.stop_min_hold)
-        self.stop_what = "swelling" if cfg.stop_measure == "front_face" else "thickness"
+        self.stop_what = {"front_face": "swelling", "thickness": "thickness", "holder": "holder signal"}[
+            cfg.stop_measure
+        ]
         if cfg.stop == "max":
             log(
                 f"stop: once the front is through and t >= max({1 + cfg.stop_hold:g} t_max, "
                 f"t_max + {self.stop_min_hold:.3g} s), t_max of the "
-                f"{'front-face swelling' if cfg.stop_measure == 'front_face' else 'two-face thickness'}"
+                f"{MEASURE_NAMES[cfg.stop_measure]}"
             )
         self.rows: list[dict] = []
         self.snap_rows: list[dict] = []
@@ -549,6 +564,10 @@ class DisintegrationRun:
             "thickness_swelling_m": (fz - bz) - (self.z_front0 - self.z_back0)
             if math.isfinite(fz) and math.isfinite(bz)
             else math.nan,
+            # the face opposite the holder, away from it (config: Sample holder); NaN without a holder
+            "holder_signal_m": (self.z_back0 - bz if cfg.holder == "front" else fz - self.z_front0)
+            if cfg.holder != "none"
+            else math.nan,
             "swelling_normalised": math.nan,
             "t_star": float(normalised_time(front.time, self.d_main, self.h0)),
             "wetted_fraction": float(self.swell.wet.mean()),
@@ -662,6 +681,7 @@ class DisintegrationRun:
             "eps0_box": self.eps0_box,
             "front_probe_z0": self.z_front0,
             "back_probe_z0": self.z_back0,
+            "holder_z": self.holder_z,
             "front": self.front.state(),
             "r_c_frozen": self.pore_state.r_c,
             "r_c": self.r_c,
@@ -810,7 +830,7 @@ class DisintegrationRun:
             row, frag, cells = self._measure(pos, rad, pairs, fn, need_cells or snap)
         self.rows.append(row)
         front_done = front.depth >= self.h0 or row["wetted_fraction"] >= 0.999
-        measured = row["swelling_m" if cfg.stop_measure == "front_face" else "thickness_swelling_m"]
+        measured = row[MEASURE_COLUMNS[cfg.stop_measure]]
         stop = cfg.stop == "max" and self.stop_rule.update(
             front.time, measured if math.isfinite(measured) else 0.0, front_done
         )
@@ -957,6 +977,8 @@ class DisintegrationRun:
         h = df["thickness_swelling_m"].to_numpy(dtype=float)
         t_max_h = swelling_maximum(t, h, cfg.stop_rel_tol)[0] if np.isfinite(h).sum() >= 2 else math.nan
         h_max = float(np.nanmax(h)) if np.isfinite(h).any() else math.nan
+        g = df["holder_signal_m"].to_numpy(dtype=float) if "holder_signal_m" in df else np.full(len(df), np.nan)
+        t_max_g = swelling_maximum(t, g, cfg.stop_rel_tol)[0] if np.isfinite(g).sum() >= 2 else math.nan
         rel = df["released_fraction"].to_numpy()
         t50 = float(t[np.argmax(rel >= 0.5)]) if np.any(rel >= 0.5) else None
         wall = self._wall()
@@ -972,10 +994,15 @@ class DisintegrationRun:
             "t_max_s": t_max,
             "t_star_max": float(normalised_time(t_max, self.d_main, self.h0)),
             "swelling_max_m": s_max,
-            "stop_measure": cfg.stop_measure,  # which of the two maxima the stop rule waited for
+            "stop_measure": cfg.stop_measure,  # which of the maxima the stop rule waited for
             "t_max_thickness_s": t_max_h,
             "t_star_max_thickness": float(normalised_time(t_max_h, self.d_main, self.h0)),
             "thickness_swelling_max_m": h_max,
+            "holder": cfg.holder,
+            "holder_z_m": self.holder_z,
+            "t_max_holder_s": t_max_g,
+            "t_star_max_holder": float(normalised_time(t_max_g, self.d_main, self.h0)),
+            "holder_signal_max_m": float(np.nanmax(g)) if np.isfinite(g).any() else math.nan,
             "released_fraction_final": float(rel[-1]),
             "time_to_50pct_released_s": t50,
             "stop_reason": stop_reason,

@@ -82,6 +82,11 @@ class Engine(Protocol):
     def voxel_porosity(self, resolution: int, lo, hi) -> float:
         """Void fraction [-] of the box ``lo``..``hi`` [m] on a ``resolution``-voxel grid."""
 
+    def add_holder(self, z: float, sense: int) -> None:
+        """Add a fixed rigid plane at height ``z`` [m] normal to the tablet's axis; ``sense`` +1: the spheres
+        are above it (a holder under the back face), -1: below it (against the front face).  Part of the
+        saved state."""
+
     def save_state(self, path) -> None:
         """Save the scene to ``path`` (atomically), so that the adapter can load it to resume."""
 

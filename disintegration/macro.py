@@ -259,10 +259,22 @@ def replay_stop(t, swelling, front_done, rule: StopRule) -> int | None:
     return None
 
 
+MEASURE_COLUMNS = {"front_face": "swelling_m", "thickness": "thickness_swelling_m", "holder": "holder_signal_m"}
+"""Time-series column of each swelling measure a run can stop on (``stop_measure``) [m]."""
+
+MEASURE_NAMES = {
+    "front_face": "front-face swelling",
+    "thickness": "two-face thickness",
+    "holder": "signal of the face opposite the holder",
+}
+"""How logs and reports name each measure."""
+
+
 def stop_measure_series(rows, measure: str) -> tuple[list[float], list[float]]:
     """Times [s] and swelling [m] the stop rule follows, from a run's time-series rows.
 
-    ``measure`` is ``"front_face"`` (column ``swelling_m``) or ``"thickness"``
+    ``measure`` is ``"front_face"`` (column ``swelling_m``), ``"holder"``
+    (``holder_signal_m``) or ``"thickness"``
     (``thickness_swelling_m``; rows written before that column existed get it
     from ``front_probe_z_m - back_probe_z_m`` relative to the first row, as
     :func:`measures.curves.thickness_swelling`).  A missing or non-finite value
@@ -278,13 +290,13 @@ def stop_measure_series(rows, measure: str) -> tuple[list[float], list[float]]:
     -------
     (list of float, list of float)
     """
-    if measure not in ("front_face", "thickness"):
-        raise ValueError(f"stop measure {measure!r}; allowed: 'front_face', 'thickness'")
+    if measure not in MEASURE_COLUMNS:
+        raise ValueError(f"stop measure {measure!r}; allowed: {', '.join(map(repr, MEASURE_COLUMNS))}")
     t, s = [], []
     ref = None
     for row in rows:
-        if measure == "front_face":
-            v = row.get("swelling_m", math.nan)
+        if measure != "thickness":
+            v = row.get(MEASURE_COLUMNS[measure], math.nan)
         else:
             v = row.get("thickness_swelling_m", math.nan)
             if not _finite(v):

@@ -78,6 +78,7 @@ class FakeEngine:
         self.steps = 0
         self.interrupt_at_run, self.nan_at_run = interrupt_at_run, nan_at_run
         self._ref = None  # (dry positions, mean dry radius, bottom centre) of the affine expansion
+        self.holder = None  # (z, sense) of a sample holder: the expanded tablet is shifted to stay on its side
         self._set_reference()
 
     def _set_reference(self):
@@ -102,6 +103,7 @@ class FakeEngine:
                 ref_c=c,
                 dt=np.array(self.dt),
                 ub=np.array(self.ub),
+                holder=np.array(self.holder if self.holder else (np.nan, 0.0)),
             ),
             compressed=False,
         )
@@ -114,6 +116,8 @@ class FakeEngine:
         eng.mass, eng.inert, eng.frozen = d["mass"], d["inert"], d["frozen"].astype(bool)
         eng._ref = (d["ref_pos"], float(d["ref_r"]), d["ref_c"])
         eng.dt, eng.ub = float(d["dt"]), float(d["ub"])
+        if "holder" in d and np.isfinite(d["holder"][0]):
+            eng.holder = (float(d["holder"][0]), int(d["holder"][1]))
         return eng
 
     # --------------------------------------------------------------------- reads
@@ -191,6 +195,12 @@ class FakeEngine:
         scale = float(self.rad.mean()) / r0
         moving = ~self.frozen
         self.pos[moving] = c + (p0[moving] - c) * scale
+        if self.holder is not None:  # a rigid push off the plane, the whole tablet at once
+            z, sense = self.holder
+            if sense > 0:
+                self.pos[moving, 2] += max(0.0, z - float((self.pos[moving, 2] - self.rad[moving]).min()))
+            else:
+                self.pos[moving, 2] -= max(0.0, float((self.pos[moving, 2] + self.rad[moving]).max()) - z)
         self.ub *= float(np.exp(-int(steps) / self.relax_scale))
         if self.nan_at_run is not None and self.runs >= self.nan_at_run:
             self.pos[:] = np.nan
@@ -222,6 +232,9 @@ class FakeEngine:
             return False
         self.frozen[k] = True
         return True
+
+    def add_holder(self, z, sense):
+        self.holder = (float(z), int(sense))
 
     def export_vtk(self, stem):
         write_text(f"{stem}.vtu.txt", f"{self.rad.size} spheres (fake engine)\n")

@@ -197,3 +197,33 @@ def test_the_model_front_advances_on_the_pore_cells_of_the_packing(compact, tmp_
     assert np.allclose(ts["capillary_pressure_Pa"].to_numpy()[2:], pc[1:-1], rtol=1e-9)
     assert np.all(np.diff(ts["front_depth_m"]) > 0) and np.all(np.isfinite(ts["eps_wetted"]))
     assert man["parameters"]["z"] == pytest.approx(0.00522)  # Table 6.4, PH101 + 5 % CCS
+
+
+@pytest.mark.parametrize("face", ["front", "back"])
+def test_a_holder_is_recorded_and_its_signal_is_the_opposite_face_moving_away(compact, tmp_path, face):
+    out = tmp_path / f"held_{face}"
+    run, code = start(compact, out, end_time=2.0, stop="end_time", holder=face, stop_measure="holder")
+    assert code == EXIT_DONE
+    res = load_manifest(out, required=True)["results"]
+    ts = pd.read_csv(out / "timeseries.csv")
+    assert res["holder"] == face and math.isfinite(res["holder_z_m"])
+    assert res["holder_signal_max_m"] == pytest.approx(ts["holder_signal_m"].max())
+    t_max = swelling_maximum(ts["time_s"], ts["holder_signal_m"].fillna(0.0), 0.01)[0]
+    assert res["t_max_holder_s"] == pytest.approx(t_max)
+    # the fake engine's affine swelling splits the tablet within a second: compare while both faces are attached
+    ok = ts[["front_probe_z_m", "back_probe_z_m", "holder_signal_m"]].notna().all(axis=1)
+    ts = ts[ok]
+    grown = ts["thickness_swelling_m"].max()
+    assert len(ts) >= 5 and grown > 1e-7
+    # the signal is the free face moving away from the holder (the YADE test checks the held face stays)
+    free = "back_probe_z_m" if face == "front" else "front_probe_z_m"
+    sign = -1.0 if face == "front" else 1.0
+    assert np.allclose(ts["holder_signal_m"], sign * (ts[free] - ts[free].iloc[0]), atol=1e-12)
+    assert ts["holder_signal_m"].max() > 0
+
+
+def test_free_tablet_has_no_holder_signal_and_the_holder_measure_needs_a_holder(compact, tmp_path):
+    run, code = start(compact, tmp_path / "free", end_time=2.0)
+    assert code == EXIT_DONE and pd.read_csv(tmp_path / "free" / "timeseries.csv")["holder_signal_m"].isna().all()
+    with pytest.raises(ParameterError, match="stop_measure.*holder"):
+        start(compact, tmp_path / "bad", stop_measure="holder")

@@ -498,3 +498,25 @@ def test_a_state_yade_cannot_read_is_one_clear_error(tmp_path, content):
     assert res.returncode == 2, text[-2000:]
     assert "Traceback" not in text and f"{comp / 'state.xml'} cannot be loaded by YADE" in text
     assert not (tmp_path / "dis" / "manifest.json").exists() and not (tmp_path / "dis" / ".lock").exists()
+
+
+def test_a_front_holder_keeps_the_wetted_face_back_and_the_back_face_carries_the_swelling(
+    compact, quasistatic, tmp_path
+):
+    res, out = disintegrate(compact, tmp_path, end_time=0.4, snapshot_interval=0.2, holder="front")
+    assert res.returncode == 0, res.stdout_path.read_text()[-3000:]
+    r = load_manifest(out, required=True)["results"]
+    free = pd.read_csv(quasistatic / "timeseries.csv")
+    held = pd.read_csv(out / "timeseries.csv")
+    z_plane = r["holder_z_m"]
+    # no sphere crosses the plane by more than an elastic overlap (sphere-wall contacts: springs of kp)
+    for snap in snapshots(out):
+        top = float((snap["position_m"][:, 2] + snap["radius_m"]).max())
+        assert top - z_plane < 0.02 * float(snap["radius0_m"].mean())
+    # free, the front face rises; held, it cannot, and the back face moves away from the holder instead
+    assert free["swelling_m"].iloc[-1] > 0
+    assert held["swelling_m"].iloc[-1] < 0.25 * free["swelling_m"].iloc[-1]
+    assert held["holder_signal_m"].iloc[-1] > 0
+    np.testing.assert_allclose(
+        held["holder_signal_m"], held["back_probe_z_m"].iloc[0] - held["back_probe_z_m"], rtol=0, atol=1e-12
+    )

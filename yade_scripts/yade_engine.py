@@ -11,8 +11,10 @@ import yade.config
 from yade import O, export, utils
 from yade.wrapper import (
     Bo1_Sphere_Aabb,
+    Bo1_Wall_Aabb,
     ForceResetter,
     Ig2_Sphere_Sphere_ScGeom,
+    Ig2_Wall_Sphere_ScGeom,
     InsertionSortCollider,
     InteractionLoop,
     Ip2_LudingMat_LudingMat_LudingPhys,
@@ -34,14 +36,18 @@ def load_scene(state_file: str, fresh: bool) -> None:
 
 
 def build_engines(damping: float, contact_detection) -> None:
-    """The disintegration's engines: Luding contacts, local ``damping``, no gravity."""
+    """The disintegration's engines: Luding contacts, local ``damping``, no gravity (walls: a sample holder)."""
     O.engines = [
         ForceResetter(),
         InsertionSortCollider(
-            [Bo1_Sphere_Aabb(aabbEnlargeFactor=contact_detection.aabb_enlarge_factor)], label="collider"
+            [Bo1_Sphere_Aabb(aabbEnlargeFactor=contact_detection.aabb_enlarge_factor), Bo1_Wall_Aabb()],
+            label="collider",
         ),
         InteractionLoop(
-            [Ig2_Sphere_Sphere_ScGeom(interactionDetectionFactor=contact_detection.interaction_detection_factor)],
+            [
+                Ig2_Sphere_Sphere_ScGeom(interactionDetectionFactor=contact_detection.interaction_detection_factor),
+                Ig2_Wall_Sphere_ScGeom(),
+            ],
             [Ip2_LudingMat_LudingMat_LudingPhys()],
             [Law2_ScGeom_LudingPhys_Basic()],
         ),
@@ -138,6 +144,12 @@ class YadeEngine:
         st.vel = (0, 0, 0)
         st.angVel = (0, 0, 0)
         return True
+
+    def add_holder(self, z, sense):
+        # the compact's tooling material (its punches'); sphere-wall Luding contacts are linear springs of kp
+        # with friction, no adhesion (yade-notes)
+        mat = next((m for m in O.materials if m.label == "tooling"), O.bodies[int(self.ids[0])].material)
+        O.bodies.append(utils.wall((0, 0, float(z)), axis=2, sense=int(sense), material=mat))
 
     def voxel_porosity(self, resolution, lo, hi):
         return float(utils.voxelPorosity(int(resolution), tuple(lo), tuple(hi)))
