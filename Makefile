@@ -29,6 +29,7 @@ help:
 	@echo "make bench-minor-step - macro-step bound of the fast-swelling disintegrant particles (docs/validation/minor_step.csv)"
 	@echo "make bench-compaction-scale / bench-disintegration-scale - compaction / disintegration cost (and memory) at thesis scale"
 	@echo "make validate-compaction / validate-disintegration - Table 5.3 formulations against the thesis (docs/validation.md)"
+	@echo "make validate-ccs-trend - the disintegrant-trend decomposition, one ingredient at a time (docs/validation.md)"
 	@echo "make validate - the pure-model part of docs/validation.md; validate-schemes - its schemes section from finished bench runs"
 	@echo "make doe-tiny - 2 x 2 tiny DoE on a local Dask cluster; doe-thesis - the thesis DoE (days here)"
 
@@ -142,6 +143,13 @@ validate-compaction: venv
 # finished runs): needs the compacts of validate-compaction. ONLY=<substring> runs a subset.
 validate-disintegration: venv
 	$(PY) -m campaigns.validation disintegration $(if $(ONLY),--only $(ONLY))
+
+.PHONY: validate-ccs-trend
+# The disintegrant-trend decomposition (issue 20; days here: 22 runs of 220-1,250 spheres, two in the thesis's real
+# time; resumable, reuses finished runs, one job at a time unless JOBS=2). ONLY=<substring> runs a subset;
+# REPORT=1 only writes the section from the finished runs.
+validate-ccs-trend: venv
+	$(PY) -m campaigns.ccs_trend $(if $(REPORT),report,run) $(if $(ONLY),--only $(ONLY)) $(if $(JOBS),--jobs $(JOBS))
 
 .PHONY: doe-tiny doe-thesis
 # Virtual DoE (docs/doe.md). doe-tiny: 2 x 2 tiny tablets on a two-worker Dask local cluster, a few minutes.

@@ -1,0 +1,393 @@
+"""The disintegrant-trend decomposition (issue 20, part 1): which ingredient decides whether more CCS swells
+slower or faster.
+
+The thesis finds the PH101 + 8 % CCS tablet slower to its swelling maximum than the 2 % one, about twice
+(Fig. 6.10, section 6.4; section 5.3 in the experiment and its DEM); our validation runs give the
+opposite (``docs/validation.md``).  This campaign swells one pair of compacts (PH101 + 2 % and + 8 % CCS,
+the same scale, seed and fill rule) under configurations that differ from a base in one ingredient each,
+and reports T*_max(8 %) / T*_max(2 %) for every configuration and every measure of the swelling:
+
+``base``
+    The code's defaults (quasi-static scheme, plain cap-area f_w, eps0 inside the cylinder, pore-cell
+    wetted porosity, Delaunay cells of the centres, thesis Luding set, chapter-6 model front with Table
+    6.4 z), stopped on the two-face thickness so that the front-face maximum, which comes first, is
+    confirmed in the same run.
+``power_law``, ``fw_thesis_rules``, ``box_thesis``, ``wetted_voxel``, ``holder_front``, ``holder_back``,
+``calibrated``
+    One switch of the base each (:data:`CONFIGS`).
+``thesis_quasistatic``
+    Every switch at the thesis's value except the scheme.
+``small_quasistatic`` / ``small_realtime``
+    The scheme switch: the thesis's configuration on a smaller tablet (:data:`SMALL_SCALE`) with the
+    quasi-static scheme and with the thesis's real-time scheme (1e5-step updates, its damping and 3/(4 r)
+    mass scaling).  Real time costs about 0.4 ms per DEM step at 200 spheres here, 3.5e7 steps per 35 s,
+    so the pair is compared on the small tablet with both schemes, as the issue allows.
+
+The measure (front face, two-face thickness, the signal against a sample holder) is a switch too: every
+run reports each measure its time series has, with its own maximum and whether the run's stop rule
+(:class:`disintegration.macro.StopRule`, the run's own hold and tolerance) confirms it.
+
+The eighth ingredient of the issue, the regular (weighted) triangulation of PFV against SciPy's Delaunay
+of the centres, is decided by ``make bench-pore-cells`` (``docs/validation.md``): on every validation
+compact the mean inscribed radius differs by 2-6 % and the cell porosity by 0.2-1.8 %, and the 8 %
+compacts differ from the 2 % ones by less than 3 points of that; it is not run (see the section).
+
+``python -m campaigns.ccs_trend run`` runs what is missing (one job at a time by default, each resumable:
+an interrupted campaign continues where it stopped), ``report`` writes ``docs/validation/ccs_trend.csv``
+and the section from the finished runs, listing the pending ones.
+"""
+
+from __future__ import annotations
+
+import argparse
+import math
+import sys
+from concurrent.futures import ThreadPoolExecutor
+from pathlib import Path
+
+import numpy as np
+import pandas as pd
+
+from disintegration.macro import MEASURE_COLUMNS, StopRule, replay_stop
+from launch.process import interrupt_on_signals, run_script
+from measures.curves import normalised_time, swelling_maximum
+from runfolder.files import PROJECT_ROOT, write_csv
+from runfolder.lock import RunFolderBusy, owned
+from runfolder.manifest import finished_with
+
+from .sections import SECTIONS, md_table, write_section
+
+WORKDIR = PROJECT_ROOT / "runs" / "ccs_trend"
+CSV = SECTIONS / "ccs_trend.csv"
+FORMULATIONS = ("PH101_CCS2", "PH101_CCS8")
+STUDY_SCALE = 0.1
+"""Share of Table 5.4's counts: about 1,100-1,250 spheres, die radius 0.32 mm, the thesis's thickness (the die
+area scales with the count).  On the 0.1-scale PH101 + 5 % CCS bench tablet the model-front maximum came at
+20.3 s, against 20.0 s at 0.33 scale (``make bench-speed-scan``, validation table), at a third of the cost."""
+SMALL_SCALE = 0.02
+"""The real-time pair's tablet: about 220-250 spheres (``small_*``)."""
+SEED = 1
+
+SWITCHES = {
+    "scheme": ("realtime", "quasistatic"),
+    "fw_thesis_rules": (True, False),
+    "porosity_box": ("thesis", "in_cylinder"),
+    "wetted_porosity": ("cells", "voxel"),
+    "holder": ("none", "front"),
+    "dem_params": ("thesis", "calibrated"),
+    "liquid_mode": ("model", "power_law"),
+}
+"""Each ingredient: (the thesis's value, the alternative); ``triangulation`` and ``measure`` are reported too.
+For the front, the thesis's chapter 6 (Fig. 6.10) uses the model; chapter 5 the power law."""
+
+THESIS = {"scheme": "realtime", "fw_thesis_rules": True, "porosity_box": "thesis", "wetted_porosity": "cells"}
+
+CONFIGS = {
+    "base": {},
+    "power_law": {"liquid_mode": "power_law"},
+    "fw_thesis_rules": {"fw_thesis_rules": True},
+    "holder_front": {"holder": "front", "stop_measure": "holder"},
+    "box_thesis": {"porosity_box": "thesis"},
+    "wetted_voxel": {"wetted_porosity": "voxel"},
+    "calibrated": {"dem_params": "calibrated"},
+    "thesis_quasistatic": {"fw_thesis_rules": True, "porosity_box": "thesis"},
+    "small_quasistatic": {"fw_thesis_rules": True, "porosity_box": "thesis", "scale": SMALL_SCALE},
+    "small_realtime": {
+        "fw_thesis_rules": True,
+        "porosity_box": "thesis",
+        "scheme": "realtime",
+        "scale": SMALL_SCALE,
+    },
+    "holder_back": {"holder": "back", "stop_measure": "holder"},
+}
+"""Configuration -> what differs from the base (in :data:`CONFIGS` order: the order they are run in).
+``scale`` and ``dem_params`` pick the compact; the rest are disintegration parameters."""
+
+BASE_DISINTEGRATION = {"stop_measure": "thickness", "resume": True}
+COMPACT_KEYS = ("scale", "dem_params")
+
+
+def compact_name(formulation: str, scale: float, dem_params: str) -> str:
+    return f"compact_{formulation}_scale{scale:g}_{dem_params}"
+
+
+def compaction_plan(workdir: Path = WORKDIR) -> dict:
+    """Compact name -> compact.py parameters, for every compact a configuration needs."""
+    plan = {}
+    for cfg in CONFIGS.values():
+        scale, dem = cfg.get("scale", STUDY_SCALE), cfg.get("dem_params", "thesis")
+        for f in FORMULATIONS:
+            name = compact_name(f, scale, dem)
+            plan[name] = {
+                "formulation": f,
+                "scale": scale,
+                "dem_params": dem,
+                "seed": SEED,
+                "out": str(workdir / name),
+                "resume": True,
+            }
+    return plan
+
+
+def disintegration_plan(workdir: Path = WORKDIR) -> dict:
+    """Run name -> disintegrate.py parameters, configuration by configuration (the run order)."""
+    plan = {}
+    for cname, cfg in CONFIGS.items():
+        scale, dem = cfg.get("scale", STUDY_SCALE), cfg.get("dem_params", "thesis")
+        extra = {k: v for k, v in cfg.items() if k not in COMPACT_KEYS}
+        for f in FORMULATIONS:
+            name = f"{cname}_{f}"
+            plan[name] = dict(
+                BASE_DISINTEGRATION,
+                **extra,
+                state=str(workdir / compact_name(f, scale, dem)),
+                out=str(workdir / name),
+            )
+    return plan
+
+
+def _reusable(p: dict) -> dict:
+    """The parameters a finished run must carry to be reused (the flags that only say how to start it left out)."""
+    return {k: v for k, v in p.items() if k not in ("resume",)}
+
+
+def run_all(workdir: Path = WORKDIR, only: str | None = None, jobs: int = 1, threads: int = 1) -> list[str]:
+    """Run the missing compactions, then the missing disintegrations (``jobs`` at a time, in plan order);
+    returns the runs still missing.  ``only``: run only names containing it."""
+    comp = compaction_plan(workdir)
+    runs = disintegration_plan(workdir)
+
+    def one(script, name, p):
+        if finished_with(Path(p["out"]), _reusable(p)) is not None or (only and only not in name):
+            return
+        if script == "disintegrate.py" and finished_with(Path(p["state"]), {}) is None:
+            print(f"{name}: its compact {p['state']} is not finished; skipped", flush=True)
+            return
+        print(f"[ccs_trend] running {name}", flush=True)
+        res = run_script(script, dict(p, threads=threads), workdir / f"{name}.job", threads=threads)
+        if res.returncode != 0:
+            print(f"{name} failed (exit {res.returncode}); see {res.stdout_path}", flush=True)
+
+    needed = {Path(p["state"]).name for n, p in runs.items() if not only or only in n}
+    with ThreadPoolExecutor(max_workers=jobs) as pool:
+        list(pool.map(lambda kv: one("compact.py", *kv), [kv for kv in comp.items() if kv[0] in needed]))
+    with ThreadPoolExecutor(max_workers=jobs) as pool:
+        list(pool.map(lambda kv: one("disintegrate.py", *kv), runs.items()))
+    return [n for n, p in runs.items() if finished_with(Path(p["out"]), _reusable(p)) is None]
+
+
+# --------------------------------------------------------------------------- the table
+
+
+def measure_maximum(ts: pd.DataFrame, measure: str, par: dict, res: dict) -> dict | None:
+    """Maximum of one measure of a finished run's time series and whether the run's stop rule confirms it.
+
+    Returns None when the run does not have the measure (the holder signal of a free tablet).
+    ``confirmed``: :class:`~disintegration.macro.StopRule` with the run's ``stop_hold``, ``stop_rel_tol``
+    and ``stop_min_hold_s`` would have stopped on this series inside the run (the maximum is followed by
+    the wait the rule asks for, with the front through).
+    """
+    col = MEASURE_COLUMNS[measure]
+    if col not in ts or not ts[col].notna().any():
+        return None
+    t = ts["time_s"].to_numpy(float)
+    s = ts[col].fillna(0.0).to_numpy(float)
+    t_max, s_max = swelling_maximum(t, s, par["stop_rel_tol"])
+    front_done = ((ts["front_depth_m"] >= res["h0_m"]) | (ts["wetted_fraction"] >= 0.999)).to_numpy()
+    rule = StopRule(par["stop_hold"], par["stop_rel_tol"], res["stop_min_hold_s"])
+    return {
+        "t_max_s": float(t_max),
+        "t_star_max": float(normalised_time(t_max, res["diffusivity_for_t_star_m2_s"], res["h0_m"])),
+        "confirmed": replay_stop(t, s, front_done, rule) is not None,
+        "swelling_max_um": 1e6 * float(s_max),
+        "wetted_at_t_max": float(np.interp(t_max, t, ts["wetted_fraction"].to_numpy(float))),
+    }
+
+
+COLUMNS = [
+    "configuration",
+    "formulation",
+    "measure",
+    "scheme",
+    "fw_thesis_rules",
+    "porosity_box",
+    "wetted_porosity",
+    "holder",
+    "dem_params",
+    "liquid_mode",
+    "triangulation",
+    "scale",
+    "t_max_s",
+    "t_star_max",
+    "confirmed",
+    "swelling_max_um",
+    "wetted_at_t_max",
+    "released_fraction",
+    "eps0_pct",
+    "stop_reason",
+    "dem_steps",
+    "wall_s",
+    "particles",
+    "git_commit",
+]
+
+
+def table(workdir: Path = WORKDIR) -> tuple[pd.DataFrame, list[str]]:
+    """One row per finished run and measure (:data:`COLUMNS`), and the names of the runs not finished."""
+    rows, missing = [], []
+    for cname, cfg in CONFIGS.items():
+        for f in FORMULATIONS:
+            name = f"{cname}_{f}"
+            p = disintegration_plan(workdir)[name]
+            run = Path(p["out"])
+            man = finished_with(run, _reusable(p))
+            if man is None:
+                missing.append(name)
+                continue
+            par, res = man["parameters"], man["results"]
+            ts = pd.read_csv(run / "timeseries.csv")
+            for measure in MEASURE_COLUMNS:
+                m = measure_maximum(ts, measure, par, res)
+                if m is None:
+                    continue
+                rows.append(
+                    {
+                        "configuration": cname,
+                        "formulation": f,
+                        "measure": measure,
+                        "scheme": par["scheme"],
+                        "fw_thesis_rules": bool(par["fw_thesis_rules"]),
+                        "porosity_box": par["porosity_box"],
+                        "wetted_porosity": par["wetted_porosity"] if par["liquid_mode"] == "model" else "-",
+                        "holder": par.get("holder", "none"),
+                        "dem_params": man["compaction"].get("dem_params", "thesis"),
+                        "liquid_mode": par["liquid_mode"],
+                        "triangulation": "delaunay" if par["liquid_mode"] == "model" else "-",
+                        "scale": cfg.get("scale", STUDY_SCALE),
+                        **{k: (round(v, 5) if isinstance(v, float) else v) for k, v in m.items()},
+                        "released_fraction": round(res["released_fraction_final"], 4),
+                        "eps0_pct": round(100 * res["eps0"], 2),
+                        "stop_reason": res["stop_reason"],
+                        "dem_steps": man["dem_steps"],
+                        "wall_s": round(man["wall_s"], 1),
+                        "particles": int(sum(res["particles"].values())),
+                        "git_commit": man["git_commit"][:12],
+                    }
+                )
+    return pd.DataFrame(rows, columns=COLUMNS), missing
+
+
+def ratios(df: pd.DataFrame) -> pd.DataFrame:
+    """T*_max(8 % CCS) / T*_max(2 % CCS) per configuration and measure, with whether both maxima are confirmed."""
+    out = []
+    for (cname, measure), sub in df.groupby(["configuration", "measure"], sort=False):
+        by = sub.set_index("formulation")
+        if not set(FORMULATIONS) <= set(by.index):
+            continue
+        lo, hi = by.loc[FORMULATIONS[0]], by.loc[FORMULATIONS[1]]
+        out.append(
+            {
+                "configuration": cname,
+                "measure": measure,
+                "t_star_max_2pct": lo["t_star_max"],
+                "t_star_max_8pct": hi["t_star_max"],
+                "ratio_8_to_2": round(hi["t_star_max"] / lo["t_star_max"], 3) if lo["t_star_max"] > 0 else math.nan,
+                "both_confirmed": bool(lo["confirmed"] and hi["confirmed"]),
+                "wetted_at_t_max_8pct": hi["wetted_at_t_max"],
+            }
+        )
+    return pd.DataFrame(out)
+
+
+def section(workdir: Path = WORKDIR, pore_cells_csv: Path = SECTIONS / "pore_cells_triangulation.csv") -> str:
+    df, missing = table(workdir)
+    write_csv(CSV, df)
+    r = ratios(df)
+    parts = [
+        "## The disintegrant effect: decomposition (issue 20, part 1)\n",
+        "Generated by `make validate-ccs-trend` (`python -m campaigns.ccs_trend run`, then `report`): one pair of "
+        f"compacts, PH101 + 2 % and + 8 % CCS at {STUDY_SCALE:g} of Table 5.4's counts (seed {SEED}, same fill "
+        "rule and compaction defaults; the thesis's thickness), swollen under configurations that each change one "
+        "ingredient of the base (the code's defaults, model front, stopped on the two-face thickness so that the "
+        "earlier front-face maximum is confirmed in the same run). `confirmed`: the run's own stop rule, replayed on "
+        "that measure's series, would have stopped inside the run. Every row of every measure in "
+        "`docs/validation/ccs_trend.csv`. The thesis: T*_max(8 %) / T*_max(2 %) about 2 (Fig. 6.10, section 6.4).\n",
+    ]
+    if len(r):
+        parts.append("T*_max(8 %) / T*_max(2 %) by configuration and measure:\n")
+        parts.append(md_table(r, {"t_star_max_2pct": ".4g", "t_star_max_8pct": ".4g", "wetted_at_t_max_8pct": ".3g"}))
+        above = r[r.ratio_8_to_2 > 1]
+        parts.append(
+            "\nRatio above 1 (8 % slower, the thesis's direction): "
+            + (
+                ", ".join(f"{a.configuration} / {a.measure} ({a.ratio_8_to_2:.2f})" for a in above.itertuples())
+                if len(above)
+                else "none of the finished configurations"
+            )
+            + ".\n"
+        )
+        shown = df[[c for c in COLUMNS if c not in ("triangulation", "git_commit")]]
+        parts.append("\nEvery run and measure:\n")
+        parts.append(md_table(shown))
+    parts.append("\n" + _triangulation_text(pore_cells_csv))
+    if missing:
+        parts.append(
+            f"\nPending ({len(missing)} of {len(df.groupby(['configuration', 'formulation'])) + len(missing)} runs "
+            "not finished when this section was written; `make validate-ccs-trend` resumes them): "
+            + ", ".join(f"`{m}`" for m in missing)
+            + ".\n"
+        )
+    return "\n".join(parts)
+
+
+def _triangulation_text(path: Path) -> str:
+    if not path.exists():
+        return "Pore cells (regular against Delaunay triangulation): `make bench-pore-cells` has not been run.\n"
+    d = pd.read_csv(path)
+    rel = d[d.triangulation.str.startswith("regular /")]
+    ccs = rel[rel.compact.str.contains("CCS2|CCS8")]
+    lines = [
+        "Pore cells, the eighth ingredient: the regular (weighted) triangulation PFV uses against the Delaunay "
+        "triangulation of the centres (`make bench-pore-cells`, every validation compact): the mean inscribed radius "
+        f"differs by {rel.pore_radius_mean_um.abs().min():.1f} to {rel.pore_radius_mean_um.abs().max():.1f} %, the "
+        f"cell porosity by {rel.cell_porosity_mean.abs().min():.1f} to {rel.cell_porosity_mean.abs().max():.1f} %."
+    ]
+    if len(ccs):
+        lines.append(
+            " On the 2 % and 8 % CCS compacts: "
+            + ", ".join(f"{c.compact.split('/')[-1]} {c.pore_radius_mean_um:+.1f} % radius" for c in ccs.itertuples())
+            + ". The model front's rate goes as the square root of the radius (Eq. 6.3 with Carman-Kozeny), so the "
+            "difference between the two compacts moves the front's 8 %-to-2 % speed ratio by about 1-2 %, too little "
+            "to turn a ratio of T*_max from below 1 to about 2; the pair is not run."
+        )
+    return "".join(lines) + "\n"
+
+
+def main(argv=None) -> int:
+    interrupt_on_signals()
+    ap = argparse.ArgumentParser(prog="python -m campaigns.ccs_trend", description=__doc__.splitlines()[0])
+    ap.add_argument("what", choices=["run", "report", "plan"])
+    ap.add_argument("--workdir", type=Path, default=WORKDIR)
+    ap.add_argument("--only", default=None, help="run only the runs whose name contains this")
+    ap.add_argument("--jobs", type=int, default=1, help="runs at a time (each on --threads YADE threads)")
+    ap.add_argument("--threads", type=int, default=1)
+    args = ap.parse_args(argv)
+    if args.what == "plan":
+        for name, p in disintegration_plan(args.workdir).items():
+            print(name, {k: v for k, v in p.items() if k not in ("out", "resume")})
+        return 0
+    if args.what == "run":
+        args.workdir.mkdir(parents=True, exist_ok=True)
+        try:
+            with owned(args.workdir, "ccs_trend campaign"):
+                missing = run_all(args.workdir, args.only, args.jobs, args.threads)
+        except RunFolderBusy as exc:
+            print(f"error: {exc}", file=sys.stderr)
+            return 2
+        print(f"{len(missing)} runs still missing: {', '.join(missing) or '-'}")
+    print(f"wrote {write_section('ccs_trend', section(args.workdir))}")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
