@@ -65,7 +65,10 @@ STUDY_SCALE = 0.1
 area scales with the count).  On the 0.1-scale PH101 + 5 % CCS bench tablet the model-front maximum came at
 20.3 s, against 20.0 s at 0.33 scale (``make bench-speed-scan``, validation table), at a third of the cost."""
 SMALL_SCALE = 0.02
-"""The real-time pair's tablet: about 220-250 spheres (``small_*``)."""
+"""The real-time pair's tablet: about 220-250 spheres (``small_*``), die radius 0.14 mm."""
+SMALL_SHRINK_D50 = 0.5
+"""Voxel-box shrink of the small tablet, per face in D50: the thesis's 2 D50 exceed its 0.14 mm die radius (the
+box would be empty); 0.5 as the 150-sphere test compacts."""
 SEED = 1
 
 SWITCHES = {
@@ -108,7 +111,9 @@ COMPACT_KEYS = ("scale", "dem_params")
 
 
 def compact_name(formulation: str, scale: float, dem_params: str) -> str:
-    return f"compact_{formulation}_scale{scale:g}_{dem_params}"
+    return f"compact_{formulation}_scale{scale:g}_{dem_params}" + (
+        f"_shrink{SMALL_SHRINK_D50:g}" if scale == SMALL_SCALE else ""
+    )
 
 
 def compaction_plan(workdir: Path = WORKDIR) -> dict:
@@ -126,6 +131,8 @@ def compaction_plan(workdir: Path = WORKDIR) -> dict:
                 "out": str(workdir / name),
                 "resume": True,
             }
+            if scale == SMALL_SCALE:
+                plan[name]["voxel_box_shrink_d50"] = SMALL_SHRINK_D50
     return plan
 
 

@@ -290,6 +290,15 @@ def _validate(raw: dict) -> CompactionConfig:
             "0 (off) or an integer in [50, 2000] (YADE's voxelPorosity refuses fewer than 50)",
         )
     shrink = dem.porosity.box_shrink_d50 if p["voxel_box_shrink_d50"] is None else p["voxel_box_shrink_d50"]
+    d50 = params.main_d50(p["formulation"])
+    if shrink * d50 >= die_radius:  # the voxel box (the tablet's extent shrunk per face) would be empty: NaN porosities
+        _err(
+            "voxel_box_shrink_d50",
+            shrink,
+            f"a value below {die_radius / d50:.3g} for a die radius of {die_radius * 1e6:.0f} um "
+            f"(D50 = {d50 * 1e6:.0f} um)",
+            "the shrunk voxel box would be empty",
+        )
     dem_params = p["dem_params"]
     overrides = {k: p[k] for k in ("k1", "kp", "phi_f", "kc_over_k1")}
     luding = {}

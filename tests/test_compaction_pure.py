@@ -249,3 +249,13 @@ def test_calibrated_batch_table_rows_validate_with_the_calibrated_set():
         for m, c in cfg.luding.items():
             assert (c["k1"], c["kp"], c["phi_f"]) == (cal[m].k1, cal[m].kp, cal[m].phi_f)
     assert len({r["out"] for r in rows}) == len(rows)
+
+
+def test_a_die_too_narrow_for_the_voxel_box_is_refused_before_compaction():
+    # 0.02 of the thesis's counts: die radius 0.14 mm, and the thesis's 2 D50 per face would leave no box
+    with pytest.raises(
+        ParameterError,
+        match=r"voxel_box_shrink_d50 = 2.0: the shrunk voxel box would be empty; allowed: a value below 1.7",
+    ):
+        config.validate({"formulation": "PH101_CCS2", "scale": 0.02})
+    assert config.validate({"formulation": "PH101_CCS2", "scale": 0.02, "voxel_box_shrink_d50": 0.5})
