@@ -466,8 +466,10 @@ def build_report(run_dirs, out=None, options: AnalysisOptions = AnalysisOptions(
             ),
             level=3,
         )
+        ff_warnings = ((man or {}).get("formulation_file") or {}).get("warnings") or []
         parts = [
             note_html(f"WARNING: {damaged}; this report shows what is there.") if damaged else "",
+            *(note_html(f"WARNING (formulation file): {w}") for w in ff_warnings),
             head,
             section_html(
                 "Manifest",

@@ -62,6 +62,9 @@ SOURCE = "readParamsFromTable / yade-batch table"
 N, INT, C, F, V = "number", "integer", "choice", "flag", "value"
 PARAMETERS = Declaration(
     formulation=Param("PH101_e15", V, doc="formulation of params/formulations.toml (Table 5.3)"),
+    formulation_file=Param(
+        "", "path", doc="a formulation file of your own (docs/formulations.md); replaces formulation"
+    ),
     out=Param("", "path", doc="run folder (default runs/compact_<formulation>)"),
     overwrite=Param(False, F, doc="replace a finished run in out (moved aside to <out>.replaced-<UTC time> first)"),
     resume=Param(False, F, doc="continue an interrupted run from its newest checkpoint (same parameters)"),
@@ -205,6 +208,12 @@ def _validate(raw: dict) -> CompactionConfig:
     CompactionConfig
     """
     p = PARAMETERS.check(raw)
+    if p["formulation_file"]:  # laid over the library for this process: every table lookup below sees it
+        if p["formulation"] != DEFAULTS["formulation"]:
+            _err("formulation", p["formulation"], "left out when formulation_file is given", "given twice")
+        ff = params.use_formulation_file(p["formulation_file"])
+        p["formulation"] = ff.formulation.name
+        p["formulation_file"] = str(ff.path)
     forms = params.load_formulations()
     if not isinstance(p["formulation"], str) or p["formulation"] not in forms:
         _err("formulation", p["formulation"], f"one of {sorted(forms)}", "unknown formulation")

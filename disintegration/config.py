@@ -201,7 +201,12 @@ PARAMETERS = Declaration(
         lo_open=True,
         doc="Carman-Kozeny factor of the model front (given: implies z_source = 'given')",
     ),
-    z_source=Param("calibrated", C, choices=Z_SOURCES, doc="z from Table 6.4, the section 6.3.1 regressions, or given"),
+    z_source=Param(
+        "calibrated",
+        C,
+        choices=Z_SOURCES,
+        doc="z from Table 6.4 (or the formulation file), the section 6.3.1 regressions, or given",
+    ),
     scheme=Param(
         "quasistatic", C, choices=SCHEMES, doc="quasi-static macro steps with relaxation, or the thesis's real time"
     ),
@@ -388,6 +393,15 @@ def z_for(formulation: str, z_source: str, porosity: float) -> float:
             )
         return float(liq.z_calibrated[formulation].z)
     form = params.load_formulation(formulation)
+    covered = {"PH101", "CCS"}  # section 6.3.1 regresses z on porosity for PH101 and on c_CCS for PH101/CCS
+    if not set(form.components) <= covered:
+        _err(
+            "z_source",
+            "regression",
+            f"'given' (z = ...), or z in the formulation file; the section 6.3.1 regressions cover PH101 and "
+            f"PH101/CCS tablets, not {'/'.join(sorted(set(form.components) - covered))}",
+            f"no z regression for {formulation}",
+        )
     c = float(form.components.get("CCS", 0.0))
     if c == 0.0:
         return float(regressions.z_ph101(porosity))
@@ -418,6 +432,12 @@ def _validate(raw: dict) -> DisintegrationConfig:
     state_file = find_state_file(folder)
     if state_file is None:
         _err("state", str(p["state"]), "a folder holding state.xml / .xml.bz2 / .yade.gz", "no state file")
+    ff = man.get("formulation_file")
+    if ff:  # the compact's own formulation file, unchanged since (its materials, DEM and liquid data)
+        try:
+            params.use_formulation_file(ff["path"], expect=ff["sha256"])
+        except ParameterError as exc:
+            _err("state", str(p["state"]), "a compact whose formulation file is still there, unchanged", str(exc))
     formulation = man["parameters"]["formulation"]
     liquid_mode = p["liquid_mode"]
     liq = params.load_liquid()

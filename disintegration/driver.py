@@ -350,6 +350,9 @@ class DisintegrationRun:
                 log(f"sample holder against the {cfg.holder} face at z = {self.holder_z * 1e6:.1f} um")
         if resumed:
             self.holder_z = float(meta.get("holder_z", math.nan))
+        self.formulation_file = params.active_formulation_file()  # a user's file, activated by validate()
+        for w in self.formulation_file.warnings if self.formulation_file else ():
+            log(f"WARNING: {w}")
         if engine.threads != cfg.threads:
             log(
                 f"WARNING: threads = {cfg.threads} requested but the engine runs {engine.threads} thread(s); "
@@ -1038,6 +1041,17 @@ class DisintegrationRun:
                 "yade_version": engine.version,
                 "results": results,
                 "material_names": self.material_names,
+                **(
+                    {
+                        "formulation_file": {
+                            "path": str(self.formulation_file.path),
+                            "sha256": dict(self.formulation_file.files),
+                            "warnings": list(self.formulation_file.warnings),
+                        }
+                    }
+                    if self.formulation_file
+                    else {}
+                ),
                 "compaction": {
                     "path": cfg.state,
                     "formulation": cfg.formulation,

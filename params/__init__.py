@@ -18,6 +18,7 @@ Public API::
     load_tablets(path=None)    -> {"experimental": Record, "simulated": Record}
     load_doe(name="thesis")    -> Record
     water_density()            -> float [kg/m^3]
+    use_formulation_file(path) -> FormulationFile (a user's file, laid over the library)
 """
 
 from __future__ import annotations
@@ -54,6 +55,11 @@ __all__ = [
     "load_tablets",
     "luding_parameters",
     "water_density",
+    "FormulationFile",
+    "active_formulation_file",
+    "load_formulation_file",
+    "use_formulation_file",
+    "clear_formulation_file",
     "DEM_PARAMS",
 ]
 
@@ -226,8 +232,10 @@ def _materials_cached(path: Path) -> tuple:
 
 
 def load_materials(path: str | Path | None = None) -> Mapping[str, Material]:
-    """All materials of a materials file (default ``params/materials.toml``)."""
-    return _materials_cached(Path(path or MATERIALS_FILE).resolve())[0]
+    """All materials of a materials file (default ``params/materials.toml``, with those of an active formulation
+    file, :func:`use_formulation_file`)."""
+    lib = _materials_cached(Path(path or MATERIALS_FILE).resolve())[0]
+    return _overlay_mapping(lib, _ACTIVE[0].materials) if _ACTIVE and path is None else lib
 
 
 def load_material(name: str, path: str | Path | None = None) -> Material:
@@ -340,7 +348,11 @@ def load_dem(path: str | Path | None = None) -> Record:
     """DEM parameters (``params/dem.toml``): ``.luding``, ``.timestep``, ``.damping``, ``.die``,
     ``.punch``, ``.contact_detection``, ``.porosity`` (records), ``.psd`` and ``.luding_calibrated``
     ({material: record})."""
-    return _dem_cached(Path(path or DEM_FILE).resolve())
+    dem = _dem_cached(Path(path or DEM_FILE).resolve())
+    if not (_ACTIVE and path is None and _ACTIVE[0].psd):
+        return dem
+    values = dict(dem.values, psd=_overlay_mapping(dem.psd, _ACTIVE[0].psd))
+    return Record(dem.name, MappingProxyType(values), dem.sources, dem.sd, dem.units)
 
 
 DEM_PARAMS = ("thesis", "calibrated")
@@ -461,7 +473,15 @@ def _liquid_cached(path: Path) -> LiquidParams:
 
 def load_liquid(path: str | Path | None = None) -> LiquidParams:
     """Liquid parameters: Table 6.1 water, Table 5.6 power laws, Tables 6.4/6.5 and the regressions."""
-    return _liquid_cached(Path(path or LIQUID_FILE).resolve())
+    lp = _liquid_cached(Path(path or LIQUID_FILE).resolve())
+    if not (_ACTIVE and path is None):
+        return lp
+    from dataclasses import replace
+
+    ff = _ACTIVE[0]
+    return replace(
+        lp, power_law=_overlay_mapping(lp.power_law, ff.power_law), z_calibrated=_overlay_mapping(lp.z_calibrated, ff.z)
+    )
 
 
 # --------------------------------------------------------------------------- formulations
@@ -589,8 +609,12 @@ def _formulations_cached(path: Path) -> tuple:
 
 
 def load_formulations(path: str | Path | None = None) -> Mapping[str, Formulation]:
-    """All formulations (Table 5.3) by name, e.g. ``"PH101_e15"``, ``"PH101_CCS5"``."""
-    return _formulations_cached(Path(path or FORMULATIONS_FILE).resolve())[0]
+    """All formulations (Table 5.3) by name, e.g. ``"PH101_e15"``, ``"PH101_CCS5"`` (with that of an active
+    formulation file, :func:`use_formulation_file`)."""
+    forms = _formulations_cached(Path(path or FORMULATIONS_FILE).resolve())[0]
+    if _ACTIVE and path is None:
+        return _overlay_mapping(forms, {_ACTIVE[0].formulation.name: _ACTIVE[0].formulation})
+    return forms
 
 
 def load_formulation(name: str, path: str | Path | None = None) -> Formulation:
@@ -612,3 +636,306 @@ def load_doe(name: str = "thesis", path: str | Path | None = None) -> Record:
     if name not in does:
         raise ParameterError(f"{path or FORMULATIONS_FILE}: unknown DoE {name!r}; known: {sorted(does)}")
     return does[name]
+
+
+# --------------------------------------------------------------------------- a formulation file of the user's
+# One formulation with its own materials, DEM and liquid data, in a TOML file outside the repository
+# (docs/formulations.md).  use_formulation_file() validates it and lays it over the library for the rest of
+# the process: load_formulations(), load_materials(), load_dem() and load_liquid() (default paths) then see
+# its entries beside the library's, so every driver takes it by name.
+
+USER_FORMULATION_SCHEMA = {
+    "name": Field("text", required=False),
+    "description": Field("text", required=False),
+    "pressure": positive("pressure"),
+    "porosity": Field("fraction", lo=0.0, hi=1.0, lo_open=True, hi_open=True),
+    "experimental_porosity": Field("fraction", lo=0.0, hi=1.0, lo_open=True, hi_open=True, required=False),
+}
+FILLER_SCHEMA = {
+    "description": Field("text", required=False),
+    "d50": positive("length"),
+    "true_density": positive("density"),
+    "d10": positive("length", required=False),
+    "d90": positive("length", required=False),
+    "s50": Field("dimensionless", lo=0.0, hi=1.0, lo_open=True, required=False),
+    "friction_angle": Field("angle", lo=0.0, hi=math.pi / 2, required=False),
+}
+USER_DEM_SCHEMA = {
+    "friction_angle": Field("angle", lo=0.0, hi=math.pi / 2, required=False),
+    "dem_d50": positive("length", required=False),
+    "r_rel_fuzz": _frac(lo=0.0, hi=1.0, hi_open=True, required=False),
+}
+DEFAULT_DEM_MATERIAL = "PH101"
+"""Whose DEM data a material without its own takes (friction angle, size spread): the thesis fitted its one
+Luding set and measured its angle of repose for PH101 (Table 5.5)."""
+THESIS_DEM_MATERIALS = ("PH101", "CCS")
+"""Materials the thesis's DEM was set up for (Tables 5.2, 5.5); any other takes PH101's contact law."""
+
+
+@dataclass(frozen=True)
+class FormulationFile:
+    """A user's formulation file, validated (:func:`use_formulation_file`).
+
+    Attributes
+    ----------
+    path : Path
+        The file (absolute).
+    files : Mapping[str, str]
+        SHA-256 of the file and of every material file it names, by absolute path.
+    formulation : Formulation
+    materials : Mapping[str, Material]
+        Every material of the formulation, with the DEM data the drivers need filled in.
+    psd : Mapping[str, Record]
+        ``dem_d50``, ``r_rel_fuzz`` of the materials the library has no ``[psd.<material>]`` for.
+    power_law, z : Mapping[str, Record]
+        The formulation's front (``a``, ``b``; ``z``, ``rmse``), if the file gives it.
+    warnings : tuple of str
+        What was not given and what was used instead; written to logs, manifests and reports.
+    """
+
+    path: Path
+    files: Mapping
+    formulation: Formulation
+    materials: Mapping
+    psd: Mapping
+    power_law: Mapping
+    z: Mapping
+    warnings: tuple
+
+
+_ACTIVE: list = []  # the formulation file laid over the library (at most one per process)
+
+
+def _sha256(path: Path) -> str:
+    import hashlib
+
+    return hashlib.sha256(path.read_bytes()).hexdigest()
+
+
+def _percent_map(path, key, raw) -> dict:
+    """``{MATERIAL: 95, ...}`` (%w/w) or ``{MATERIAL: {value, unit, source}}``, as fractions summing to 1."""
+    if not isinstance(raw, dict) or not raw:
+        fail(path, key, raw, "expected a table of mass fractions", "{MATERIAL = percent, ...}, at least one")
+    out = {}
+    for mat, q in raw.items():
+        if isinstance(q, bool) or not isinstance(q, (int, float, dict)):
+            fail(path, f"{key}.{mat}", q, "expected a number in %w/w", "a number in (0, 100]")
+        if isinstance(q, dict):
+            out[mat] = parse_field(path, f"{key}.{mat}", q, FRACTION).value
+        else:
+            if not 0 < q <= 100:
+                fail(path, f"{key}.{mat}", q, "mass fraction out of range", "a number in (0, 100] (%w/w)")
+            out[mat] = q / 100.0
+    total = sum(out.values())
+    if abs(total - 1.0) > 1e-6:
+        fail(path, key, {m: round(100 * v, 6) for m, v in out.items()}, f"sums to {100 * total:.6g} %", "100 %")
+    return out
+
+
+def _user_material(path: Path, name: str, raw, warnings: list) -> Material:
+    key = f"material.{name}"
+    if not isinstance(raw, dict):
+        fail(path, key, raw, "expected a table", "a table of material keys, 'file = ...' or 'swelling = false'")
+    if "file" in raw:  # a characterised material: the [material.X] table swelling.characterise writes
+        extra = set(raw) - {"file"}
+        if extra:
+            fail(path, f"{key}.{sorted(extra)[0]}", raw[sorted(extra)[0]], "unknown key beside 'file'", "file only")
+        ref = (path.parent / str(raw["file"])).resolve()
+        if not ref.is_file():
+            fail(path, f"{key}.file", raw["file"], f"no such file ({ref})", "a material.toml of swelling.characterise")
+        tables = _section(ref, _read(ref), "material")
+        if len(tables) != 1:
+            fail(ref, "material", sorted(tables), "expected exactly one [material.NAME] table", "one material")
+        (inner,) = tables.values()
+        return _material(ref, name, inner)
+    if raw.get("swelling", True) is False:  # a filler: no liquid uptake (q_max = 1)
+        rec = parse_table(path, key, {k: v for k, v in raw.items() if k != "swelling"}, FILLER_SCHEMA)
+        if rec["s50"] is None:
+            warnings.append(f"{name}: no circularity s50 given; 1 (a sphere) recorded")
+        lib = _materials_cached(MATERIALS_FILE)[0]
+        return Material(
+            name=name,
+            description=rec["description"] or f"{name} (non-swelling, from {path.name})",
+            d50=rec["d50"].value,
+            s50=rec["s50"].value if rec["s50"] else 1.0,
+            true_density=rec["true_density"].value,
+            q_max=1.0,
+            diffusivity=lib[DEFAULT_DEM_MATERIAL].diffusivity,  # never used: at q_max = 1 nothing is absorbed
+            delta_r_max=0.0,
+            rmse=0.0,
+            d10=rec["d10"].value if rec["d10"] else None,
+            d90=rec["d90"].value if rec["d90"] else None,
+            friction_angle=rec["friction_angle"].value if rec["friction_angle"] else None,
+            sources=MappingProxyType({k: q.source for k, q in rec.items() if isinstance(q, Quantity)}),
+        )
+    if "swelling" in raw and raw["swelling"] is not True:
+        fail(path, f"{key}.swelling", raw["swelling"], "expected true or false", "true, false")
+    return _material(path, name, {k: v for k, v in raw.items() if k != "swelling"})
+
+
+def _z_from_file(path: Path, ref_raw, files: dict) -> Record:
+    ref = (path.parent / str(ref_raw)).resolve()
+    if not ref.is_file():
+        fail(path, "liquid.z_file", ref_raw, f"no such file ({ref})", "a .z.toml of python -m analysis.calibrate_z")
+    files[str(ref)] = _sha256(ref)
+    z = _read(ref).get("z", {})
+    if not isinstance(z, dict) or not isinstance(z.get("value"), (int, float)) or not z["value"] > 0:
+        fail(ref, "z.value", z.get("value") if isinstance(z, dict) else z, "no positive z", "a calibrate_z output")
+    src = f"{ref.name}: section 6.3.1 calibration of {z.get('curve', '?')} on {z.get('compact', '?')}"
+    return _record("z", {"z": Quantity(float(z["value"]), src, unit="1"), "rmse": Quantity(0.0, src, unit="m")})
+
+
+def load_formulation_file(path) -> FormulationFile:
+    """Read and validate a user's formulation file (without laying it over the library)."""
+    path = Path(path).resolve()
+    if not path.is_file():
+        raise ParameterError(f"{path}: no such formulation file; allowed: a TOML file (docs/formulations.md)")
+    data = _read(path)
+    _no_unknown(path, data, {"formulation", "material", "dem", "liquid"})
+    raw = _section(path, data, "formulation")
+    if "components" not in raw:
+        fail(path, "formulation.components", None, "missing required key", "{MATERIAL = percent, ...}")
+    comps = _percent_map(path, "formulation.components", raw["components"])
+    rec = parse_table(path, "formulation", {k: v for k, v in raw.items() if k != "components"}, USER_FORMULATION_SCHEMA)
+    name = rec["name"] or path.stem
+    library = _materials_cached(MATERIALS_FILE)[0]  # the library's own (not an active file's)
+    forms = _formulations_cached(FORMULATIONS_FILE)[0]
+    if name in forms:
+        fail(path, "formulation.name", name, "the name of a library formulation", f"a name not in {sorted(forms)}")
+    warnings: list[str] = []
+    files = {str(path): _sha256(path)}
+    own = _section(path, data, "material", required=False)
+    materials = {}
+    for mname, mraw in own.items():
+        if mname in library:
+            fail(path, f"material.{mname}", "...", "a library material's name", f"a name not in {sorted(library)}")
+        materials[mname] = _user_material(path, mname, mraw, warnings)
+        if isinstance(mraw, dict) and "file" in mraw:
+            ref = (path.parent / str(mraw["file"])).resolve()
+            files[str(ref)] = _sha256(ref)
+    for m in comps:
+        if m not in materials and m not in library:
+            fail(
+                path,
+                f"formulation.components.{m}",
+                100 * comps[m],
+                "unknown material",
+                f"a material of params/materials.toml ({', '.join(sorted(library))}) or a [material.{m}] table",
+            )
+        if m not in materials:
+            materials[m] = library[m]
+    materials = {m: materials[m] for m in comps}
+    dem_raw = _section(path, data, "dem", required=False)
+    for m in dem_raw:
+        if m not in comps:
+            fail(path, f"dem.{m}", "...", "not a component of the formulation", f"one of {sorted(comps)}")
+    dem_lib = _dem_cached(DEM_FILE)
+    ref_mat, ref_psd = library[DEFAULT_DEM_MATERIAL], dem_lib.psd[DEFAULT_DEM_MATERIAL]
+    psd = {}
+    for m in comps:
+        d = parse_table(path, f"dem.{m}", dem_raw.get(m, {}), USER_DEM_SCHEMA)
+        mat = materials[m]
+        if d["friction_angle"] is not None:
+            mat = _replace_material(mat, friction_angle=d["friction_angle"].value)
+        elif mat.friction_angle is None:
+            mat = _replace_material(mat, friction_angle=ref_mat.friction_angle)
+            warnings.append(
+                f"{m}: no friction angle measured; {DEFAULT_DEM_MATERIAL}'s {ref_mat.friction_angle:g} rad "
+                "(Table 5.5) used"
+            )
+        materials[m] = mat
+        if m not in dem_lib.psd or d["dem_d50"] is not None or d["r_rel_fuzz"] is not None:
+            base = dem_lib.psd[m] if m in dem_lib.psd else None
+            d50 = d["dem_d50"].value if d["dem_d50"] else (base.dem_d50 if base else mat.d50)
+            if d["r_rel_fuzz"] is not None:
+                fuzz = d["r_rel_fuzz"].value
+            elif base is not None:
+                fuzz = base.r_rel_fuzz
+            else:
+                fuzz = ref_psd.r_rel_fuzz
+                warnings.append(
+                    f"{m}: no DEM size spread given; uniform radii of D50 {1e6 * d50:.0f} um +- "
+                    f"{100 * fuzz:g} % ({DEFAULT_DEM_MATERIAL}'s spread of the thesis's packings) used"
+                )
+            psd[m] = _record(
+                f"psd.{m}",
+                {"dem_d50": Quantity(d50, str(path), unit="m"), "r_rel_fuzz": Quantity(fuzz, str(path), unit="1")},
+            )
+        if m not in THESIS_DEM_MATERIALS:
+            warnings.append(
+                f"DEM parameters of {m} not calibrated: {DEFAULT_DEM_MATERIAL}'s Luding set (Table 5.5) used"
+            )
+    liq = data.get("liquid", {})
+    _no_unknown(path, liq, {"power_law", "z", "z_file"}, "liquid.")
+    power_law, z = {}, {}
+    if "power_law" in liq:
+        power_law[name] = _parse_record(path, "liquid.power_law", liq["power_law"], POWER_LAW_SCHEMA)
+    if "z" in liq and "z_file" in liq:
+        fail(path, "liquid.z", liq["z"], "given twice (z and z_file)", "one of z, z_file")
+    if "z" in liq:
+        zq = parse_field(path, "liquid.z", liq["z"], positive("dimensionless"))
+        z[name] = _record("z", {"z": zq, "rmse": Quantity(0.0, zq.source, unit="m")})
+    elif "z_file" in liq:
+        z[name] = _z_from_file(path, liq["z_file"], files)
+    eps = rec["porosity"].value
+    form = Formulation(
+        name=name,
+        description=rec["description"] or f"{name} ({path.name})",
+        components=MappingProxyType(comps),
+        pressure=rec["pressure"].value,
+        porosity=eps,
+        experimental_porosity=rec["experimental_porosity"].value if rec["experimental_porosity"] else eps,
+        experimental_porosity_sd=None,
+        dem_particles=MappingProxyType({}),
+        sources=MappingProxyType({k: q.source for k, q in rec.items() if isinstance(q, Quantity)}),
+    )
+    return FormulationFile(
+        path=path,
+        files=MappingProxyType(files),
+        formulation=form,
+        materials=MappingProxyType(materials),
+        psd=MappingProxyType(psd),
+        power_law=MappingProxyType(power_law),
+        z=MappingProxyType(z),
+        warnings=tuple(warnings),
+    )
+
+
+def _replace_material(mat: Material, **kw) -> Material:
+    from dataclasses import replace
+
+    return replace(mat, **kw)
+
+
+def use_formulation_file(path, expect: Mapping | None = None) -> FormulationFile:
+    """Validate a user's formulation file and lay it over the library for the rest of the process.
+
+    ``expect`` (absolute path -> SHA-256, as :attr:`FormulationFile.files` and a run's manifest record them):
+    refuse the file if it or a material file it names changed since.
+    """
+    ff = load_formulation_file(path)
+    if expect:
+        changed = [p for p, h in expect.items() if ff.files.get(p) != h]
+        if changed:
+            raise ParameterError(
+                f"{changed[0]}: changed since the run that used it (SHA-256 differs); allowed: the file as it was "
+                "(or compact again)"
+            )
+    if _ACTIVE and _ACTIVE[0].path != ff.path:
+        raise ParameterError(f"{ff.path}: a second formulation file in one process (first: {_ACTIVE[0].path})")
+    _ACTIVE[:] = [ff]
+    return ff
+
+
+def active_formulation_file() -> FormulationFile | None:
+    """The formulation file laid over the library in this process, if any."""
+    return _ACTIVE[0] if _ACTIVE else None
+
+
+def _overlay_mapping(base: Mapping, extra: Mapping) -> Mapping:
+    return MappingProxyType({**base, **extra}) if extra else base
+
+
+def clear_formulation_file() -> None:
+    """Lift the formulation file off the library (tests; a driver keeps one for its whole process)."""
+    _ACTIVE.clear()

@@ -65,7 +65,7 @@ from compaction.config import (  # noqa: E402
 from params import ParameterError  # noqa: E402
 from params.batch_table import TableError, check_job_table, explain_reader_failure  # noqa: E402
 from runfolder.checkpoint import latest_checkpoint, read_checkpoint, write_checkpoint  # noqa: E402
-from runfolder.files import write_csv  # noqa: E402
+from runfolder.files import write_csv, write_text  # noqa: E402
 from runfolder.lock import RunFolderError, take_folder  # noqa: E402
 from runfolder.manifest import git_commit, manifest, publish_manifest  # noqa: E402
 from runfolder.progress import ProgressLog  # noqa: E402
@@ -141,6 +141,11 @@ if cfg.resume:
             )
             sys.exit(2)
 form = params.load_formulation(cfg.formulation)
+FORMULATION_FILE = params.active_formulation_file()  # a user's file (formulation_file), validated with the rest
+if FORMULATION_FILE is not None:
+    write_text(OUT / "formulation.toml", FORMULATION_FILE.path.read_text())  # the file as this run read it
+    for w in FORMULATION_FILE.warnings:
+        log(f"WARNING: {w}")
 mats = params.load_materials()
 dem = params.load_dem()
 MATERIAL_NAMES = list(form.components)
@@ -502,7 +507,22 @@ def finish():
         dem_steps=O.iter,
         wall_s=wall,
         commit=START_COMMIT,
-        extra={"yade_version": yade.config.version, "results": results, "material_names": MATERIAL_NAMES},
+        extra={
+            "yade_version": yade.config.version,
+            "results": results,
+            "material_names": MATERIAL_NAMES,
+            **(
+                {
+                    "formulation_file": {
+                        "path": str(FORMULATION_FILE.path),
+                        "sha256": dict(FORMULATION_FILE.files),
+                        "warnings": list(FORMULATION_FILE.warnings),
+                    }
+                }
+                if FORMULATION_FILE is not None
+                else {}
+            ),
+        },
     )
     publish_manifest(OUT, man)  # last, naming the checksums of every output: the set is published at once
     for name in ("checkpoint", "checkpoint.previous"):  # a finished compaction is not resumed (nor extended)
