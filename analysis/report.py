@@ -398,7 +398,9 @@ def integrity_problem(run, man: dict) -> str | None:
     return None
 
 
-def build_report(run_dirs, out=None, options: AnalysisOptions = AnalysisOptions(), embed=True) -> Path:
+def build_report(
+    run_dirs, out=None, options: AnalysisOptions = AnalysisOptions(), embed=True, lead=None
+) -> Path:
     """Analyse the runs, draw their figures and write one HTML report.
 
     Parameters
@@ -410,6 +412,8 @@ def build_report(run_dirs, out=None, options: AnalysisOptions = AnalysisOptions(
     options : AnalysisOptions
     embed : bool
         Embed the PNGs (self-contained page) or link them relatively.
+    lead : (str, DataFrame, str), optional
+        A table shown first, with its title and a note (a comparison's ranking).
 
     Returns
     -------
@@ -435,6 +439,8 @@ def build_report(run_dirs, out=None, options: AnalysisOptions = AnalysisOptions(
     analyses = {r.name: analyse_run(r, options) for r in dis}
     summaries = {r.name: run_summary(r) for r in dis}
     sections = []
+    if lead is not None:
+        sections.append(section_html(lead[0], table_html(lead[1]), note_html(lead[2])))
     if len(run_dirs) > 1 and dis:
         sections.append(_comparison_section(dis, analyses, summaries, base / runs.ANALYSIS_DIR, base, embed))
     for r in run_dirs:

@@ -691,6 +691,9 @@ class FormulationFile:
         The formulation's front (``a``, ``b``; ``z``, ``rmse``), if the file gives it.
     warnings : tuple of str
         What was not given and what was used instead; written to logs, manifests and reports.
+    run : Mapping
+        The ``[run]`` table as written: compaction and disintegration parameters of ``python -m tablet``
+        (checked there, against the drivers' declarations, before anything runs).
     """
 
     path: Path
@@ -701,6 +704,7 @@ class FormulationFile:
     power_law: Mapping
     z: Mapping
     warnings: tuple
+    run: Mapping = field(default_factory=lambda: MappingProxyType({}))
 
 
 _ACTIVE: list = []  # the formulation file laid over the library (at most one per process)
@@ -791,7 +795,10 @@ def load_formulation_file(path) -> FormulationFile:
     if not path.is_file():
         raise ParameterError(f"{path}: no such formulation file; allowed: a TOML file (docs/formulations.md)")
     data = _read(path)
-    _no_unknown(path, data, {"formulation", "material", "dem", "liquid"})
+    _no_unknown(path, data, {"formulation", "material", "dem", "liquid", "run"})
+    run = data.get("run", {})
+    if not isinstance(run, dict):
+        fail(path, "run", run, "expected a table", "a [run] table of run parameters")
     raw = _section(path, data, "formulation")
     if "components" not in raw:
         fail(path, "formulation.components", None, "missing required key", "{MATERIAL = percent, ...}")
@@ -898,6 +905,7 @@ def load_formulation_file(path) -> FormulationFile:
         power_law=MappingProxyType(power_law),
         z=MappingProxyType(z),
         warnings=tuple(warnings),
+        run=MappingProxyType(dict(run)),
     )
 
 

@@ -29,6 +29,8 @@ ALLOWED = {
     # drivers of many runs
     "doe": GROUND | PHYSICS | {"launch", "compaction", "disintegration", "analysis"},
     "campaigns": GROUND | PHYSICS | {"launch", "compaction", "disintegration", "analysis", "doe"},
+    # one formulation file through the pipeline, and a comparison of several
+    "tablet": GROUND | PHYSICS | {"launch", "compaction", "disintegration", "analysis"},
     "testdata": GROUND | PHYSICS,
     # the YADE side: thin scripts over the pure modules (never launch, analysis, doe or campaigns)
     "yade_scripts": GROUND | PHYSICS | {"compaction", "disintegration", "yade_scripts"},

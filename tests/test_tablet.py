@@ -1,0 +1,77 @@
+"""python -m tablet: one formulation file end to end, and a ranking of several (tiny tablets)."""
+
+import pandas as pd
+import pytest
+
+from tablet.__main__ import main
+
+TINY = """
+[run]
+end_time = 0.6
+[run.compaction]
+n_particles = {counts}
+die_radius = 0.25e-3
+voxel_box_shrink_d50 = 0.5
+curve_voxel_resolution = 0
+[run.disintegration]
+voxel_resolution = 50
+"""
+
+
+def blend(tmp_path, name, comps, counts, liquid='z = { value = 0.005, unit = "1", source = "assumed for the test" }'):
+    p = tmp_path / "files" / f"{name}.toml"
+    p.parent.mkdir(exist_ok=True)
+    p.write_text(
+        f'[formulation]\nname = "{name}"\ncomponents = {{ {comps} }}\n'
+        'pressure = { value = 150, unit = "MPa", source = "t" }\nporosity = { value = 18, unit = "%", source = "t" }\n'
+        f"[liquid]\n{liquid}\n" + TINY.format(counts=counts)
+    )
+    return p
+
+
+@pytest.mark.parametrize(
+    "extra, match",
+    [
+        ("[run]\nbogus = 1\n", "run.bogus = 1: unknown run parameter"),
+        ("[run]\nrelax_tol = 0.1\n", r"run.relax_tol = 0.1: both the compaction and the disintegration have it"),
+        ("[run]\nstate = 'x'\n", r"run.state = 'x': set by python -m tablet"),
+        ("[run]\nliquid_mode = 'power_law'\n", "gives no \\[liquid\\] power_law for SSGX"),
+        ("[run]\nscale = 2.0\n", "scale = 2.0"),
+    ],
+)
+def test_bad_run_settings_are_one_error_before_anything_runs(tmp_path, capsys, extra, match):
+    p = tmp_path / "SSGX.toml"
+    p.write_text(
+        '[formulation]\ncomponents = { PH101 = 95, SSG = 5 }\n'
+        'pressure = { value = 150, unit = "MPa", source = "t" }\nporosity = { value = 15, unit = "%", source = "t" }\n'
+        '[liquid]\nz = { value = 0.005, unit = "1", source = "t" }\n' + extra
+    )
+    assert main(["run", str(p), "--out", str(tmp_path / "out")]) == 2
+    err = capsys.readouterr().err
+    assert match.replace("\\", "") in err, err
+    assert not (tmp_path / "out" / "compact").exists()
+
+
+def test_a_blend_without_a_z_for_the_model_front_is_refused_before_compaction(tmp_path, capsys):
+    p = blend(tmp_path, "NOZ", "PH101 = 95, SSG = 5", "{ PH101 = 100, SSG = 10 }", liquid="")
+    assert main(["run", str(p), "--out", str(tmp_path / "out")]) == 2
+    err = capsys.readouterr().err
+    assert "no calibrated z for NOZ" in err and str(p) in err
+
+
+@pytest.mark.yade
+def test_compare_runs_each_file_and_ranks_them_in_one_report(tmp_path, capsys):
+    a = blend(tmp_path, "T_SSG5", "PH101 = 95, SSG = 5", "{ PH101 = 120, SSG = 15 }")
+    b = blend(tmp_path, "T_CCS5", "PH101 = 95, CCS = 5", "{ PH101 = 120, CCS = 20 }")
+    out = tmp_path / "cmp"
+    assert main(["compare", str(a), str(b), "--out", str(out)]) == 0
+    table = pd.read_csv(out / "ranking.csv")
+    assert list(table["rank"]) == [1, 2] and set(table.formulation) == {"T_SSG5", "T_CCS5"}
+    assert table.t_max_s.notna().all() and (table.d_for_t_star_um2_s > 0).all()
+    ssg = table.set_index("formulation").loc["T_SSG5"]
+    assert "DEM parameters of SSG not calibrated" in ssg.warnings
+    html = (out / "report.html").read_text()
+    assert "Ranking" in html and "T_SSG5" in html and "T_CCS5" in html
+    capsys.readouterr()
+    assert main(["compare", str(a), str(b), "--out", str(out)]) == 0  # everything reused
+    assert capsys.readouterr().out.count("finished run reused") == 4
