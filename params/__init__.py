@@ -789,6 +789,26 @@ def _z_from_file(path: Path, ref_raw, files: dict) -> Record:
     return _record("z", {"z": Quantity(float(z["value"]), src, unit="1"), "rmse": Quantity(0.0, src, unit="m")})
 
 
+def _power_law_from_file(path: Path, ref_raw, files: dict) -> Record:
+    """``L = a t^b`` fitted to a measured curve by ``python -m analysis.calibrate_z`` (its ``[power_law]``)."""
+    ref = (path.parent / str(ref_raw)).resolve()
+    if not ref.is_file():
+        fail(path, "liquid.power_law_file", ref_raw, f"no such file ({ref})", "a .z.toml of analysis.calibrate_z")
+    files[str(ref)] = _sha256(ref)
+    pl = _read(ref).get("power_law", {})
+    ok = isinstance(pl, dict) and all(isinstance(pl.get(k), (int, float)) and pl[k] > 0 for k in ("a", "b"))
+    if not ok:
+        fail(ref, "power_law", pl, "no positive a and b", "the [power_law] table python -m analysis.calibrate_z writes")
+    src = (
+        f"{ref.name}: least-squares fit of the measured curve "
+        f"(95 % a {pl.get('a_interval_95')} mm s^-b, b {pl.get('b_interval_95')})"
+    )
+    return _record(
+        "power_law",
+        {"a": Quantity(1e-3 * float(pl["a"]), src, unit="mm s^-b"), "b": Quantity(float(pl["b"]), src, unit="1")},
+    )
+
+
 def load_formulation_file(path) -> FormulationFile:
     """Read and validate a user's formulation file (without laying it over the library)."""
     path = Path(path).resolve()
@@ -873,10 +893,14 @@ def load_formulation_file(path) -> FormulationFile:
                 f"DEM parameters of {m} not calibrated: {DEFAULT_DEM_MATERIAL}'s Luding set (Table 5.5) used"
             )
     liq = data.get("liquid", {})
-    _no_unknown(path, liq, {"power_law", "z", "z_file"}, "liquid.")
+    _no_unknown(path, liq, {"power_law", "power_law_file", "z", "z_file"}, "liquid.")
     power_law, z = {}, {}
+    if "power_law" in liq and "power_law_file" in liq:
+        fail(path, "liquid.power_law", "...", "given twice (power_law and power_law_file)", "one of them")
     if "power_law" in liq:
         power_law[name] = _parse_record(path, "liquid.power_law", liq["power_law"], POWER_LAW_SCHEMA)
+    elif "power_law_file" in liq:
+        power_law[name] = _power_law_from_file(path, liq["power_law_file"], files)
     if "z" in liq and "z_file" in liq:
         fail(path, "liquid.z", liq["z"], "given twice (z and z_file)", "one of z, z_file")
     if "z" in liq:

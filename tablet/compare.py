@@ -14,7 +14,7 @@ from pathlib import Path
 
 import pandas as pd
 
-from runfolder.files import write_csv
+from runfolder.files import write_csv, write_text
 
 from .pipeline import Plan, run_formulation
 
@@ -68,6 +68,13 @@ def rank(rows: list[dict]) -> pd.DataFrame:
     return df[RANKING_COLUMNS]
 
 
+def markdown(df: pd.DataFrame) -> str:
+    """The ranking as a markdown table (for docs/formulations.md and a user's notes)."""
+    cells = [[("" if isinstance(v, float) and math.isnan(v) else str(v)) for v in row] for row in df.itertuples(False)]
+    lines = ["| " + " | ".join(df.columns) + " |", "|" + "|".join("---" for _ in df.columns) + "|"]
+    return "\n".join(lines + ["| " + " | ".join(c) + " |" for c in cells]) + "\n"
+
+
 def compare(plans: list[Plan], out, jobs: int = 1, log=print) -> pd.DataFrame:
     """Run every plan (``jobs`` at a time), rank them, write ``ranking.csv`` and one comparison report."""
     out = Path(out)
@@ -79,6 +86,7 @@ def compare(plans: list[Plan], out, jobs: int = 1, log=print) -> pd.DataFrame:
         mans = list(pool.map(lambda pl: run_formulation(pl, log=lambda m, n=pl.name: log(f"[{n}] {m}")), plans))
     table = rank([ranking_row(pl, man) for pl, man in zip(plans, mans)])
     write_csv(out / "ranking.csv", table)
+    write_text(out / "ranking.md", markdown(table))
     from analysis.report import build_report
 
     note = (

@@ -58,3 +58,22 @@ def test_a_folder_that_is_not_a_finished_compaction_is_one_error(tmp_path, capsy
     assert cz.main([str(curve), "--compact", str(tmp_path)]) == 2
     assert "not a finished compaction run" in capsys.readouterr().err
     assert not (tmp_path / "curve.z.toml").exists()
+
+
+def test_a_formulation_file_takes_z_and_the_power_law_from_the_calibration(compact, tmp_path):
+    curve = tmp_path / "curve.csv"
+    t = np.linspace(0.5, 30.0, 60)
+    pd.DataFrame({"time_s": t, "depth_mm": 0.19 * t**0.73}).to_csv(curve, index=False)
+    assert cz.main([str(curve), "--compact", str(compact)]) == 0
+    f = tmp_path / "mine.toml"
+    f.write_text(
+        "[formulation]\ncomponents = { PH101 = 95, SSG = 5 }\n"
+        'pressure = { value = 150, unit = "MPa", source = "t" }\nporosity = { value = 15, unit = "%", source = "t" }\n'
+        '[liquid]\nz_file = "curve.z.toml"\npower_law_file = "curve.z.toml"\n'
+    )
+    params.clear_formulation_file()
+    ff = params.load_formulation_file(f)
+    written = tomllib.loads((tmp_path / "curve.z.toml").read_text())
+    assert ff.z["mine"].z == pytest.approx(written["z"]["value"])
+    assert ff.power_law["mine"].a == pytest.approx(0.19e-3, rel=1e-4) and ff.power_law["mine"].b == pytest.approx(0.73)
+    assert str((tmp_path / "curve.z.toml").resolve()) in ff.files  # a changed calibration invalidates the runs

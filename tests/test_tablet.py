@@ -42,7 +42,7 @@ def blend(tmp_path, name, comps, counts, liquid='z = { value = 0.005, unit = "1"
 def test_bad_run_settings_are_one_error_before_anything_runs(tmp_path, capsys, extra, match):
     p = tmp_path / "SSGX.toml"
     p.write_text(
-        '[formulation]\ncomponents = { PH101 = 95, SSG = 5 }\n'
+        "[formulation]\ncomponents = { PH101 = 95, SSG = 5 }\n"
         'pressure = { value = 150, unit = "MPa", source = "t" }\nporosity = { value = 15, unit = "%", source = "t" }\n'
         '[liquid]\nz = { value = 0.005, unit = "1", source = "t" }\n' + extra
     )
@@ -70,6 +70,7 @@ def test_compare_runs_each_file_and_ranks_them_in_one_report(tmp_path, capsys):
     assert table.t_max_s.notna().all() and (table.d_for_t_star_um2_s > 0).all()
     ssg = table.set_index("formulation").loc["T_SSG5"]
     assert "DEM parameters of SSG not calibrated" in ssg.warnings
+    assert (out / "ranking.md").read_text().startswith("| rank | formulation | t_max_s |")
     html = (out / "report.html").read_text()
     assert "Ranking" in html and "T_SSG5" in html and "T_CCS5" in html
     capsys.readouterr()
