@@ -398,9 +398,7 @@ def integrity_problem(run, man: dict) -> str | None:
     return None
 
 
-def build_report(
-    run_dirs, out=None, options: AnalysisOptions = AnalysisOptions(), embed=True, lead=None
-) -> Path:
+def build_report(run_dirs, out=None, options: AnalysisOptions = AnalysisOptions(), embed=True, lead=None) -> Path:
     """Analyse the runs, draw their figures and write one HTML report.
 
     Parameters

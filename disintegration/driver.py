@@ -51,6 +51,7 @@ from runfolder.files import write_csv, write_npz
 from runfolder.lock import RunFolderError, take_folder
 from runfolder.manifest import git_commit, load_manifest, manifest, publish_manifest
 from runfolder.progress import ProgressLog
+from runfolder.vtk import write_collection, write_particles
 from swelling.surface import available_surface_fraction
 
 from .config import RESUME_MAY_CHANGE, SCHEME_REVISION, resume_conflicts, validate
@@ -651,12 +652,29 @@ class DisintegrationRun:
             data.update(cell_centre_m=cells[0], cell_radius_m=cells[1], cell_porosity=cells[2], cell_volume_m3=cells[3])
         name = f"snap_{k:04d}.npz"
         write_npz(self.out / "snapshots" / name, data)
-        if self.cfg.vtk:
-            (self.out / "vtk").mkdir(exist_ok=True)
-            engine.export_vtk(self.out / "vtk" / f"particles_{k:04d}")
         self.snap_rows.append(
             {"snapshot": k, "time_s": front.time, "front_depth_m": front.depth, "file": f"snapshots/{name}"}
         )
+        if self.cfg.vtk:  # ParaView: vtk/particles.pvd, one .vtp per snapshot at its physical time
+            write_particles(
+                self.out / "vtk" / f"particles_{k:04d}.vtp",
+                pos,
+                {
+                    "radius_m": rad,
+                    "radius0_m": swell.r0,
+                    "swelling_ratio": rad / swell.r0,
+                    "wetted": swell.wet,
+                    "material_index": self.mat_index.astype(np.int64),
+                    "f_w": swell.f_w,
+                    "in_largest_fragment": frag["in_largest"],
+                    "velocity_m_s": engine.velocities(),
+                },
+                {"material_names": self.material_names},
+            )
+            write_collection(
+                self.out / "vtk" / "particles.pvd",
+                [(r["time_s"], f"particles_{r['snapshot']:04d}.vtp") for r in self.snap_rows],
+            )
         write_csv(self.out / "snapshots" / "index.csv", pd.DataFrame(self.snap_rows))
 
     def _finish_rows(self):

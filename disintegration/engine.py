@@ -89,6 +89,3 @@ class Engine(Protocol):
 
     def save_state(self, path) -> None:
         """Save the scene to ``path`` (atomically), so that the adapter can load it to resume."""
-
-    def export_vtk(self, stem) -> None:
-        """Write the spheres (radius, velocity, material) as VTK to ``<stem>...vtu``."""

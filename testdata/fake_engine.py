@@ -20,7 +20,7 @@ from pathlib import Path
 import numpy as np
 from scipy.spatial import cKDTree
 
-from runfolder.files import write_json, write_npz, write_text
+from runfolder.files import write_json, write_npz
 
 
 class Interrupted(RuntimeError):
@@ -235,9 +235,6 @@ class FakeEngine:
 
     def add_holder(self, z, sense):
         self.holder = (float(z), int(sense))
-
-    def export_vtk(self, stem):
-        write_text(f"{stem}.vtu.txt", f"{self.rad.size} spheres (fake engine)\n")
 
 
 def fcc_packing(radius=1e-4, tablet_radius=6e-4, height=5e-4, overlap=0.02, minor_every=0):

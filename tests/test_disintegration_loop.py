@@ -227,3 +227,32 @@ def test_free_tablet_has_no_holder_signal_and_the_holder_measure_needs_a_holder(
     assert code == EXIT_DONE and pd.read_csv(tmp_path / "free" / "timeseries.csv")["holder_signal_m"].isna().all()
     with pytest.raises(ParameterError, match="stop_measure.*holder"):
         start(compact, tmp_path / "bad", stop_measure="holder")
+
+
+def test_vtk_snapshots_carry_what_the_driver_knows_and_a_collection_with_physical_times(compact, tmp_path):
+    import xml.etree.ElementTree as ET
+
+    out = tmp_path / "vtk_run"
+    run, code = start(compact, out, end_time=1.0, stop="end_time", snapshot_interval=0.5, vtk=True)
+    assert code == EXIT_DONE
+    idx = pd.read_csv(out / "snapshots" / "index.csv")
+    pvd = ET.parse(out / "vtk" / "particles.pvd").getroot()
+    steps = pvd.findall("./Collection/DataSet")
+    assert [float(d.get("timestep")) for d in steps] == pytest.approx(list(idx["time_s"]))
+    last = ET.parse(out / "vtk" / steps[-1].get("file")).getroot()
+    snap = dict(np.load(out / idx["file"].iloc[-1]))
+    arrays = {a.get("Name"): a for a in last.iter("DataArray")}
+    n = int(last.find("./PolyData/Piece").get("NumberOfPoints"))
+    assert n == len(snap["radius_m"])
+
+    def values(name):
+        return np.array(arrays[name].text.split(), dtype=float)
+
+    np.testing.assert_allclose(values("radius0_m"), snap["radius0_m"])
+    np.testing.assert_allclose(values("swelling_ratio"), snap["radius_m"] / snap["radius0_m"])
+    np.testing.assert_array_equal(values("wetted"), np.isfinite(snap["swell_start_s"]).astype(float))
+    np.testing.assert_array_equal(values("material_index"), snap["material_index"])
+    np.testing.assert_allclose(values("position_m").reshape(-1, 3), snap["position_m"])
+    names = last.find("./PolyData/FieldData/Array[@Name='material_names']").text.split()
+    assert names == list(snap["material_names"])
+    assert values("swelling_ratio").max() > 1.0 and 0 < values("wetted").mean() <= 1

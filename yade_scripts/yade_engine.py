@@ -8,7 +8,7 @@ spheres that change.
 from __future__ import annotations
 
 import yade.config
-from yade import O, export, utils
+from yade import O, utils
 from yade.wrapper import (
     Bo1_Sphere_Aabb,
     Bo1_Wall_Aabb,
@@ -156,10 +156,3 @@ class YadeEngine:
 
     def save_state(self, path):
         save_state(path)
-
-    def export_vtk(self, stem):
-        vtk = export.VTKExporter(str(stem))
-        vtk.exportSpheres(
-            ids=[int(i) for i in self.ids],
-            what=dict(radius="b.shape.radius", velocity="b.state.vel", material="b.material.id"),
-        )
