@@ -235,11 +235,16 @@ def porosity_profiles(profiles: pd.DataFrame, out, snapshots=None) -> Path:
     if snapshots is None:
         snapshots = [ids[i] for i in np.unique(np.linspace(0, len(ids) - 1, min(6, len(ids))).round().astype(int))]
     cmap = plt.get_cmap("viridis")
+    z_lo, z_hi = profiles["z_m"].min() * MM, profiles["z_m"].max() * MM
     for k, s in enumerate(snapshots):
         g = profiles[profiles["snapshot"] == s]
         col = cmap(k / max(len(snapshots) - 1, 1))
         ax.plot(g["porosity"], g["z_m"] * MM, color=col, label=f"t = {g['time_s'].iloc[0]:.2f} s")
-        ax.axhline(g["z_front_m"].iloc[0] * MM, color=col, ls=":", lw=1)
+        z_front = g["z_front_m"].iloc[0] * MM
+        if z_lo <= z_front <= z_hi:  # a front through the tablet is not drawn below it (the axis stays the tablet's)
+            ax.axhline(z_front, color=col, ls=":", lw=1)
+    if z_hi > z_lo:
+        ax.set_ylim(z_lo, z_hi)
     ax.set(
         xlabel="porosity of the slice [-]",
         ylabel="height z [mm]",
@@ -310,7 +315,12 @@ def ps_ratio_vs_height(pores: pd.DataFrame, slabs: pd.DataFrame, out, small_pore
         if len(slabs):
             s = slabs[slabs["time_s"] == t]
             ax.plot(s["z_mid_m"] * MM, s["ps_ratio"], "r-", lw=1.5, label="slab mean")
-        ax.axvline(p["z_front_m"].iloc[0] * MM, color="k", lw=1.5, label="liquid front")
+        z_lo, z_hi = p["z_m"].min() * MM, p["z_m"].max() * MM
+        z_front = p["z_front_m"].iloc[0] * MM
+        if z_lo <= z_front <= z_hi:  # the front once through the tablet is left off (the axis stays the tablet's)
+            ax.axvline(z_front, color="k", lw=1.5, label="liquid front")
+        if z_hi > z_lo:
+            ax.set_xlim(z_lo, z_hi)
         ax.axhline(1.0, color="grey", lw=0.8, ls=":")
         ax.set(xlabel="height z [mm]", ylabel="PS/PS$_0$ [-]", title=f"pores < {small_pore * UM:.0f} um, t = {t:.2f} s")
         ax.grid(alpha=0.3)

@@ -346,11 +346,27 @@ def _compaction_section(run, base_dir, embed) -> str:
     fig = figures.compaction_curve(
         {run.name: runs.load_compaction(run)}, run / runs.ANALYSIS_DIR / "fig_compaction.png"
     )
+    table = runs.load_compaction(run)
+    empty = "pressure_reported_Pa" not in table or not table["pressure_reported_Pa"].notna().any()
     return section_html(
         f"Compaction run {run.name}",
-        mapping_table_html(man, "manifest.json"),
+        note_html("no compression profile was recorded in compaction.csv: the panels below are empty") if empty else "",
         figure_html(fig, "Compression profile (Fig. 5.5/5.6).", base_dir, embed),
+        folded_html(f"manifest.json ({_count_leaves(man)} values)", mapping_table_html(man, "manifest.json")),
     )
+
+
+def folded_html(summary, inner) -> str:
+    """``inner`` behind a click (an HTML ``details`` element)."""
+    return f"<details><summary>{html.escape(str(summary))}</summary>{inner}</details>"
+
+
+def _count_leaves(obj) -> int:
+    if isinstance(obj, dict):
+        return sum(_count_leaves(v) for v in obj.values())
+    if isinstance(obj, (list, tuple)):
+        return sum(_count_leaves(v) for v in obj) if obj else 1
+    return 1
 
 
 TIMESERIES_NEEDS = ("time_s", "swelling_m", "front_depth_m", "released_fraction")
@@ -475,16 +491,18 @@ def build_report(run_dirs, out=None, options: AnalysisOptions = AnalysisOptions(
             note_html(f"WARNING: {damaged}; this report shows what is there.") if damaged else "",
             *(note_html(f"WARNING (formulation file): {w}") for w in ff_warnings),
             head,
-            section_html(
-                "Manifest",
-                mapping_table_html(man, "manifest.json")
-                if man
-                else note_html("no manifest.json: the run has not finished"),
-                level=3,
-            ),
         ]
         parts.append(_figure_block(figs, base, embed))
         parts.append(_data_links(a, base))
+        parts.append(  # last and folded: a hundred rows a formulator rarely needs first
+            section_html(
+                "Manifest",
+                folded_html(f"manifest.json ({_count_leaves(man)} values)", mapping_table_html(man, "manifest.json"))
+                if man
+                else note_html("no manifest.json: the run has not finished"),
+                level=3,
+            )
+        )
         sections.append(section_html(f"Run {r.name}", *parts, anchor=r.name))
     title = "Tablet disintegration report: " + ", ".join(r.name for r in run_dirs)
     write_text(out, page(title, sections, subtitle=" | ".join(str(r) for r in run_dirs)))

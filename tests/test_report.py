@@ -142,3 +142,37 @@ def test_a_folder_that_is_not_a_run_gets_no_report_and_a_damaged_run_a_warning(t
     out = report.build_report([run], out=tmp_path / "cut.html", options=report.AnalysisOptions(voxels=False))
     assert "WARNING: " + problem in out.read_text().replace("&#x27;", "'")
     assert report.integrity_problem(two_runs[0].path, report.runs.load_manifest(two_runs[0].path)) is None
+
+
+def test_key_numbers_and_figures_come_first_and_the_manifest_is_folded_at_the_end(single_report):
+    text = single_report.read_text()
+    key, fig = text.index("Key numbers"), text.index("<img")
+    folded = text.index("<details><summary>manifest.json (")
+    assert key < fig < folded and text.rindex("manifest.json") > fig
+
+
+def test_profiles_stay_on_the_tablet_when_the_front_has_gone_through(tmp_path, monkeypatch):
+    import matplotlib
+
+    matplotlib.use("Agg")
+    from analysis import figures
+
+    prof = pd.DataFrame(
+        {
+            "snapshot": [0, 0, 1, 1],
+            "time_s": [0.0, 0.0, 9.0, 9.0],
+            "z_front_m": [0.33e-3, 0.33e-3, -3.2e-3, -3.2e-3],  # the second front is 3.5 mm below the top
+            "z_m": [0.05e-3, 0.30e-3, 0.05e-3, 0.30e-3],
+            "porosity": [0.2, 0.25, 0.3, 0.35],
+        }
+    )
+    captured = {}
+    orig = figures._finish
+
+    def keep(fig, out):
+        captured["ylim"] = fig.axes[0].get_ylim()
+        return orig(fig, out)
+
+    monkeypatch.setattr(figures, "_finish", keep)
+    figures.porosity_profiles(prof, tmp_path / "p.png")
+    assert captured["ylim"] == pytest.approx((0.05, 0.30))
