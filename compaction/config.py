@@ -254,6 +254,14 @@ def _validate(raw: dict) -> CompactionConfig:
     if sim_height is None:
         sim_height = 1e-3  # Appendix A.2 script: particle count for a 1 mm high cylinder
     pressure = form.pressure if p["pressure"] is None else p["pressure"]
+    if not math.isfinite(pressure):  # a formulation file with a target porosity only
+        _err(
+            "pressure",
+            None,
+            "a pressure in Pa (the formulation file gives a target porosity only: python -m tablet searches the "
+            "pressure for it)",
+            "no compaction pressure",
+        )
     density_scale = (1.0 if thesis else 1e4) if p["density_scale"] is None else p["density_scale"]
     n_particles = p["n_particles"]
     if n_particles is not None:

@@ -34,108 +34,19 @@ The accuracies measured are in ``docs/doe.md``.
 
 from __future__ import annotations
 
-import math
-from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
 
-
-@dataclass(frozen=True)
-class HeckelRelation:
-    """``ln(1/eps) = k P + A``.
-
-    Attributes
-    ----------
-    k : float
-        Slope [1/Pa].
-    A : float
-        Intercept [-].
-    source : str
-        What it was fitted to.
-    """
-
-    k: float
-    A: float
-    source: str = ""
-
-    def porosity(self, pressure):
-        """Porosity [-] at ``pressure`` [Pa]."""
-        return np.exp(-(self.k * np.asarray(pressure, float) + self.A))
-
-    def pressure_for(self, porosity):
-        """Pressure [Pa] that gives ``porosity`` [-] (may be <= 0 outside the fitted range)."""
-        eps = np.asarray(porosity, float)
-        if np.any((eps <= 0) | (eps >= 1)):
-            raise ValueError(f"porosity must lie in (0, 1), got {porosity!r}")
-        return (np.log(1.0 / eps) - self.A) / self.k
-
-
-def fit_heckel(pressure, porosity, source: str = "") -> HeckelRelation:
-    """Least-squares Heckel fit.
-
-    Parameters
-    ----------
-    pressure : array_like
-        Pressures [Pa], at least two distinct values.
-    porosity : array_like
-        Porosities [-] in (0, 1).
-    """
-    p = np.asarray(pressure, float)
-    e = np.asarray(porosity, float)
-    if p.size < 2 or np.unique(p).size < 2:
-        raise ValueError("a Heckel fit needs at least two distinct pressures")
-    if np.any((e <= 0) | (e >= 1)):
-        raise ValueError(f"porosities must lie in (0, 1), got {e!r}")
-    k, a = np.polyfit(p, np.log(1.0 / e), 1)
-    if not k > 0:
-        raise ValueError(f"porosity does not fall with pressure in these data (k = {k:.3g} 1/Pa)")
-    return HeckelRelation(float(k), float(a), source)
-
-
-def read_prior(path) -> "pd.DataFrame":  # noqa: F821
-    """The prior CSV as a frame with ``formulation, pressure_Pa, porosity`` (and ``particles`` if given)."""
-    import pandas as pd
-
-    df = pd.read_csv(path)
-    need = {"formulation", "pressure_MPa", "simulated_porosity_pct"}
-    if not need <= set(df.columns):
-        raise ValueError(f"{path}: the pressure prior needs columns {sorted(need)}")
-    out = pd.DataFrame(
-        {
-            "formulation": df.formulation,
-            "pressure_Pa": df.pressure_MPa * 1e6,
-            "porosity": df.simulated_porosity_pct / 100,
-        }
-    )
-    if "particles" in df:
-        out["particles"] = df.particles
-    return out
-
-
-def _local_or_global(p, e, label: str, target: float | None) -> HeckelRelation:
-    """Heckel line through the two measured pressures that bracket ``target``, else the least-squares fit."""
-    g = pd_groupby_mean(p, e)
-    if target is not None and len(g) >= 3:
-        y_t = math.log(1.0 / target)
-        ys = np.log(1.0 / g[:, 1])
-        for i in range(len(g) - 1):
-            if ys[i] <= y_t <= ys[i + 1] and ys[i + 1] > ys[i]:
-                k = (ys[i + 1] - ys[i]) / (g[i + 1, 0] - g[i, 0])
-                return HeckelRelation(
-                    float(k),
-                    float(ys[i] - k * g[i, 0]),
-                    f"{label}: Heckel line through {g[i, 0] / 1e6:.0f} and {g[i + 1, 0] / 1e6:.0f} MPa",
-                )
-    return fit_heckel(g[:, 0], g[:, 1], f"{label}: Heckel least-squares fit ({len(g)} pressures)")
-
-
-def pd_groupby_mean(p, e) -> np.ndarray:
-    """``(pressure, mean porosity)`` rows sorted by pressure (repeats averaged)."""
-    p = np.asarray(p, float)
-    e = np.asarray(e, float)
-    ps = np.unique(p)
-    return np.array([[q, float(np.mean(e[p == q]))] for q in ps])
+from compaction.pressure_search import (  # noqa: F401  (the DoE's names for them)
+    HeckelRelation,
+    SearchStep,
+    fit_heckel,
+    local_or_global,
+    next_pressure,
+    pd_groupby_mean,
+    read_prior,
+)
 
 
 def family_relation(
@@ -173,12 +84,12 @@ def family_relation(
     base = df[df.c_ccs == 0]
     if base.pressure_Pa.nunique() < 2:
         raise ValueError(f"{prior_csv}: needs pure-PH101 compactions at two or more pressures for the family slope")
-    ph101 = _local_or_global(base.pressure_Pa, base.porosity, f"PH101 in {name}", target)
+    ph101 = local_or_global(base.pressure_Pa, base.porosity, f"PH101 in {name}", target)
     if c == 0:
         return ph101
     own = df[(df.c_ccs - c).abs() < 1e-9]
     if own.pressure_Pa.nunique() >= 2:
-        return _local_or_global(own.pressure_Pa, own.porosity, f"{formulation} in {name}", target)
+        return local_or_global(own.pressure_Pa, own.porosity, f"{formulation} in {name}", target)
     if len(own):
         y = float(np.mean(np.log(1.0 / own.porosity)))
         p = float(np.mean(own.pressure_Pa))
@@ -186,87 +97,6 @@ def family_relation(
             ph101.k, y - ph101.k * p, f"PH101 slope ({ph101.source}), intercept through {formulation} in {name}"
         )
     return HeckelRelation(ph101.k, ph101.A, f"PH101 relation (no {formulation} data in {name}): {ph101.source}")
-
-
-@dataclass(frozen=True)
-class SearchStep:
-    """Outcome of :func:`next_pressure`: the next pressure to try, or the decision."""
-
-    pressure: float | None
-    done: bool
-    status: str  # "try", "converged", "max_compactions", "stalled"
-    best: int | None = None  # index into the history of the accepted compaction
-
-
-def next_pressure(
-    history, target: float, relation: HeckelRelation, tolerance: float, bounds, max_compactions: int
-) -> SearchStep:
-    """Next compaction pressure of the search (see the module docstring).
-
-    Parameters
-    ----------
-    history : sequence of (pressure [Pa], porosity [-])
-        Compactions done so far for this point, in order.
-    target : float
-        Target porosity [-].
-    relation : HeckelRelation
-        The prior.
-    tolerance : float
-        Accepted absolute porosity error [-].
-    bounds : (float, float)
-        Allowed pressures [Pa].
-    max_compactions : int
-        Compactions allowed per point.
-
-    Returns
-    -------
-    SearchStep
-    """
-    lo_b, hi_b = bounds
-    y_t = math.log(1.0 / target)
-    hist = [(float(p), float(e)) for p, e in history]
-    if hist:
-        best = int(np.argmin([abs(e - target) for _, e in hist]))
-        if abs(hist[best][1] - target) <= tolerance:
-            return SearchStep(None, True, "converged", best)
-        if len(hist) >= max_compactions:
-            return SearchStep(None, True, "max_compactions", best)
-    else:
-        best = None
-
-    def clip(p):
-        return float(min(max(p, lo_b), hi_b))
-
-    if not hist:
-        return SearchStep(clip(float(relation.pressure_for(target))), False, "try")
-    ys = [(p, math.log(1.0 / e)) for p, e in hist]
-    if len(hist) == 1:
-        p1, y1 = ys[0]
-        p = p1 + (y_t - y1) / relation.k
-    else:
-        below = [(p, y) for p, y in ys if y < y_t]  # too porous: need more pressure
-        above = [(p, y) for p, y in ys if y > y_t]  # too dense: need less
-        if below and above:
-            pl, yl = max(below)
-            ph, yh = min(above)
-            if pl < ph and yh > yl:
-                p = pl + (y_t - yl) * (ph - pl) / (yh - yl)
-                if not (pl < p < ph) or min(p - pl, ph - p) < 0.05 * (ph - pl):
-                    p = math.sqrt(pl * ph)
-            else:  # noisy, non-monotone data: bisect between the nearest pair
-                p = math.sqrt(pl * ph)
-        else:
-            (pa, ya), (pb, yb) = ys[-2], ys[-1]
-            slope = (yb - ya) / (pb - pa) if pb != pa else 0.0
-            if not slope > 0:
-                slope = relation.k
-            p = pb + (y_t - yb) / slope
-            # do not extrapolate further than doubling / halving the pressure in one step
-            p = min(max(p, 0.5 * pb), 2.0 * pb)
-    p = clip(p)
-    if any(abs(p - q) <= 0.005 * q for q, _ in hist):
-        return SearchStep(None, True, "stalled", best)
-    return SearchStep(p, False, "try")
 
 
 def porosity_of(manifest: dict, measure: str = "voxel") -> float:

@@ -647,7 +647,7 @@ def load_doe(name: str = "thesis", path: str | Path | None = None) -> Record:
 USER_FORMULATION_SCHEMA = {
     "name": Field("text", required=False),
     "description": Field("text", required=False),
-    "pressure": positive("pressure"),
+    "pressure": positive("pressure", required=False),
     "porosity": Field("fraction", lo=0.0, hi=1.0, lo_open=True, hi_open=True),
     "experimental_porosity": Field("fraction", lo=0.0, hi=1.0, lo_open=True, hi_open=True, required=False),
 }
@@ -913,7 +913,7 @@ def load_formulation_file(path) -> FormulationFile:
         name=name,
         description=rec["description"] or f"{name} ({path.name})",
         components=MappingProxyType(comps),
-        pressure=rec["pressure"].value,
+        pressure=rec["pressure"].value if rec["pressure"] else math.nan,  # none: python -m tablet searches it
         porosity=eps,
         experimental_porosity=rec["experimental_porosity"].value if rec["experimental_porosity"] else eps,
         experimental_porosity_sd=None,

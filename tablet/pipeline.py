@@ -10,15 +10,26 @@ declared parameters, and the front (a power law or a z for the model, or a regre
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+import math
+from dataclasses import dataclass, field
 from pathlib import Path
+
+import pandas as pd
 
 import params
 from compaction import config as compaction_config
+from compaction.pressure_search import HeckelRelation, local_or_global, next_pressure, read_prior
 from disintegration import config as disintegration_config
 from launch.process import run_script
 from params import ParameterError
+from runfolder.files import PROJECT_ROOT, write_csv
 from runfolder.manifest import finished_with, load_manifest
+
+PRIOR = PROJECT_ROOT / "docs" / "validation" / "compaction.csv"
+"""Measured compactions whose pure-PH101 rows give the Heckel prior of the pressure search (as the DoE's)."""
+SEARCH = {"tolerance": 0.005, "max_compactions": 5, "bounds": (20e6, 1000e6)}
+"""Pressure search for a target porosity inside the tablet: within 0.5 points, at most five compactions, 20-1000 MPa
+(the DoE's defaults, ``doe/spec.py``)."""
 
 DEFAULT_SCALE = 0.1
 """Share of the Appendix A.2 particle counts (about 1,100-1,300 spheres, the thesis's thickness): minutes per
@@ -79,6 +90,8 @@ class Plan:
     disintegration: dict
     warnings: tuple
     files: dict
+    target_porosity: float | None = None  # the file gives no pressure: search it (SEARCH)
+    relation: HeckelRelation | None = field(default=None, compare=False)
 
 
 def plan(file, out, overrides: dict | None = None) -> Plan:
@@ -98,6 +111,13 @@ def _plan(file, out, overrides):
     comp, dis = split_run_settings(ff.path, {**dict(ff.run), **(overrides or {})})
     out = Path(out).resolve()
     comp = dict({"scale": DEFAULT_SCALE}, **comp, formulation_file=str(ff.path), out=str(out / "compact"))
+    target, relation = None, None
+    if not math.isfinite(ff.formulation.pressure) and "pressure" not in comp:
+        target = ff.formulation.porosity
+        prior = read_prior(PRIOR)
+        ph101 = prior[prior.formulation.str.fullmatch(r"PH101_e\d+")]
+        relation = local_or_global(ph101.pressure_Pa, ph101.porosity, f"PH101 in {PRIOR.name}", target)
+        comp["pressure"] = next_pressure([], target, relation, **SEARCH).pressure  # the first try, checked below
     try:
         compaction_config.validate(dict(comp))  # the whole compaction, with the file laid over the library
     except ParameterError as exc:
@@ -106,6 +126,10 @@ def _plan(file, out, overrides):
     name = ff.formulation.name
     mode = dis.get("liquid_mode") or ("power_law" if name in liq.power_law else "model")
     dis["liquid_mode"] = mode
+    warnings = list(ff.warnings)
+    if mode == "model" and name not in liq.z_calibrated and "z" not in dis and "z_source" not in dis:
+        dis["z_source"] = "regression"  # no z in the file: the section 6.3.1 regressions, where they cover the blend
+        warnings.append(f"{name}: no z given; the section 6.3.1 regression for PH101 / PH101+CCS tablets used")
     try:
         checked = disintegration_config.PARAMETERS.check(dict(disintegration_config.DEFAULTS, **dis))
         if mode == "power_law" and name not in liq.power_law:
@@ -118,7 +142,7 @@ def _plan(file, out, overrides):
     except ParameterError as exc:
         raise ParameterError(f"{ff.path} [run]: {exc}") from None
     dis.update(state=str(out / "compact"), out=str(out / "disintegrate"))
-    return Plan(ff.path, name, out, comp, dis, ff.warnings, dict(ff.files))
+    return Plan(ff.path, name, out, comp, dis, tuple(warnings), dict(ff.files), target, relation)
 
 
 def _stage(script: str, p: dict, files: dict, log, rerun: bool = False) -> tuple[dict, bool]:
@@ -145,11 +169,56 @@ def run_formulation(pl: Plan, log=print, report: bool = True) -> dict:
     pl.out.mkdir(parents=True, exist_ok=True)
     for w in pl.warnings:
         log(f"WARNING: {w}")
-    _, compacted = _stage("compact.py", pl.compaction, pl.files, log)
-    man, _ = _stage("disintegrate.py", pl.disintegration, pl.files, log, rerun=compacted)
+    if pl.target_porosity is None:
+        _, compacted = _stage("compact.py", pl.compaction, pl.files, log)
+        dis = pl.disintegration
+    else:
+        best, compacted = search_pressure(pl, log)
+        dis = dict(pl.disintegration, state=best)
+    man, _ = _stage("disintegrate.py", dis, pl.files, log, rerun=compacted)
     if report:
         from analysis.report import build_report
 
-        path = build_report([Path(pl.disintegration["out"]), Path(pl.compaction["out"])], out=pl.out / "report.html")
+        path = build_report([Path(dis["out"]), Path(dis["state"])], out=pl.out / "report.html")
         log(f"report: {path}")
     return man
+
+
+def search_pressure(pl: Plan, log) -> tuple[str, bool]:
+    """Compact at the pressures of the secant search (:func:`compaction.pressure_search.next_pressure`) until the
+    porosity inside the tablet is within 0.5 points of the target; the compact closest to it, and whether any
+    compaction ran.  Every try is a run folder ``compact_<MPa>MPa`` (reused when finished); ``pressure_search.csv``
+    lists them.  A try that did not settle after ejection is named in the log and the table."""
+    history, folders, rows, ran = [], [], [], False
+    while True:
+        step = next_pressure(history, pl.target_porosity, pl.relation, **SEARCH)
+        if step.done:
+            break
+        p = dict(pl.compaction, pressure=step.pressure, out=str(pl.out / f"compact_{step.pressure / 1e6:.1f}MPa"))
+        man, did = _stage("compact.py", p, pl.files, log)
+        ran |= did
+        r = man["results"]
+        eps = float(r["porosity_in_cylinder_final"])
+        settled = bool(r.get("relax_settled", True))
+        history.append((step.pressure, eps))
+        folders.append(p["out"])
+        rows.append(
+            {
+                "pressure_MPa": round(step.pressure / 1e6, 2),
+                "porosity_in_tablet_pct": round(100 * eps, 3),
+                "settled": settled,
+                "folder": p["out"],
+            }
+        )
+        log(
+            f"pressure search: {step.pressure / 1e6:.1f} MPa -> {100 * eps:.2f} % inside the tablet "
+            f"(target {100 * pl.target_porosity:.2f} %)"
+            + ("" if settled else "; WARNING: did not settle after ejection")
+        )
+    write_csv(pl.out / "pressure_search.csv", pd.DataFrame(rows))
+    best = folders[step.best]
+    log(
+        f"pressure search {step.status}: {history[step.best][0] / 1e6:.1f} MPa, {100 * history[step.best][1]:.2f} % "
+        f"against {100 * pl.target_porosity:.2f} % ({len(history)} compactions; prior: {pl.relation.source})"
+    )
+    return best, ran

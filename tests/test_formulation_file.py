@@ -131,3 +131,18 @@ def test_the_z_regressions_refuse_a_disintegrant_they_do_not_cover():
         z_for("PH101_SSG5", "regression", 0.15)
     assert z_for("PH101_SSG5", "calibrated", 0.15) == pytest.approx(0.00491)  # the file's own z
     assert z_for("PH101_CCS5", "regression", 0.15) > 0
+
+
+def test_a_file_with_only_a_target_porosity_needs_the_search_or_a_pressure(tmp_path):
+    from compaction import config
+
+    p = write(
+        tmp_path,
+        HEAD.format(comps="PH101 = 100").replace('pressure = { value = 150, unit = "MPa", source = "test" }\n', ""),
+    )
+    ff = params.load_formulation_file(p)
+    assert ff.formulation.porosity == pytest.approx(0.15) and not ff.formulation.pressure == ff.formulation.pressure
+    with pytest.raises(ParameterError, match="pressure = None: no compaction pressure.*python -m tablet searches"):
+        config.validate({"formulation_file": str(p)})
+    params.clear_formulation_file()
+    assert config.validate({"formulation_file": str(p), "pressure": 150e6}).pressure == 150e6

@@ -56,7 +56,7 @@ def test_a_blend_without_a_z_for_the_model_front_is_refused_before_compaction(tm
     p = blend(tmp_path, "NOZ", "PH101 = 95, SSG = 5", "{ PH101 = 100, SSG = 10 }", liquid="")
     assert main(["run", str(p), "--out", str(tmp_path / "out")]) == 2
     err = capsys.readouterr().err
-    assert "no calibrated z for NOZ" in err and str(p) in err
+    assert "no z regression for NOZ" in err and "not SSG" in err and str(p) in err
 
 
 @pytest.mark.yade
@@ -76,3 +76,23 @@ def test_compare_runs_each_file_and_ranks_them_in_one_report(tmp_path, capsys):
     capsys.readouterr()
     assert main(["compare", str(a), str(b), "--out", str(out)]) == 0  # everything reused
     assert capsys.readouterr().out.count("finished run reused") == 4
+
+
+@pytest.mark.yade
+def test_a_file_with_a_target_porosity_only_gets_the_pressure_searched(tmp_path, capsys):
+    p = tmp_path / "TARGET.toml"
+    p.write_text(
+        '[formulation]\ncomponents = { PH101 = 100 }\nporosity = { value = 16, unit = "%", source = "target" }\n'
+        "[run]\nend_time = 0.3\n" + TINY.split("[run]\nend_time = 0.6\n")[1].format(counts="{ PH101 = 150 }")
+    )
+    out = tmp_path / "t"
+    assert main(["run", str(p), "--out", str(out)]) == 0
+    tries = pd.read_csv(out / "pressure_search.csv")
+    assert 1 <= len(tries) <= 5 and tries.pressure_MPa.is_unique
+    best = tries.loc[(tries.porosity_in_tablet_pct - 16).abs().idxmin()]
+    from runfolder.manifest import load_manifest
+
+    dis = load_manifest(out / "disintegrate", required=True)
+    assert dis["parameters"]["state"] == best.folder  # the try closest to the target became the tablet
+    log = capsys.readouterr().out
+    assert "pressure search" in log and "prior: PH101 in compaction.csv" in log
