@@ -24,6 +24,7 @@ help:
 	@echo "make bench-compaction - default vs thesis compaction schedule (docs/validation/compaction_bench.csv)"
 	@echo "make bench-end-to-end - thesis-scale loose fill to a confirmed swelling maximum, baseline vs current defaults (docs/validation/end_to_end.csv)"
 	@echo "make bench-speed-scan - quasi-static numerics candidates against the baseline on a 0.1-scale tablet (docs/validation/speed_scan.csv)"
+	@echo "make bench-eta - how far off the logs' ETA was on the finished runs (seconds)"
 	@echo "make bench-stop-rule - when other stop rules would have ended the finished runs, and whether early (seconds)"
 	@echo "make bench-pore-cells - pore cells of the validation compacts: Delaunay of the centres vs the regular triangulation (seconds)"
 	@echo "make bench-minor-step - macro-step bound of the fast-swelling disintegrant particles (docs/validation/minor_step.csv)"
@@ -114,6 +115,11 @@ bench-speed-scan: venv
 .PHONY: reliability
 reliability: venv
 	$(PY) -m benchmarks.reliability
+
+.PHONY: bench-eta
+# Benchmark (seconds, no simulation): the ETA of every finished run's log against the time it really still took.
+bench-eta: venv
+	$(PY) -m benchmarks.eta_accuracy
 
 .PHONY: bench-stop-rule
 # Benchmark (seconds, no simulation): stop-rule variants replayed over every finished stop = "max" run under runs/.

@@ -1,0 +1,28 @@
+"""benchmarks/eta_accuracy.py reads the progress lines back and compares each ETA with the time really left."""
+
+import pytest
+
+from benchmarks.eta_accuracy import log_rows, parse_eta, run_rows
+from runfolder.progress import ProgressLog, format_duration
+
+
+@pytest.mark.parametrize("seconds", [0.0, 125.0, 3599.0, 7500.0])
+def test_an_eta_reads_back_as_it_was_printed(seconds):
+    assert parse_eta(format_duration(seconds).strip().removesuffix(" s").strip()) == pytest.approx(seconds, abs=0.5)
+
+
+def test_each_mark_compares_the_printed_eta_with_the_wall_time_still_to_go(tmp_path):
+    clock = iter(float(t) for t in range(0, 1000))
+    log = ProgressLog(tmp_path / "log.txt", clock=lambda: next(clock), echo=False)
+    for k in range(1, 101):  # 1 s per percent, the ETA always says 50 s
+        log(f"step {k}", k / 100, eta_s=50.0)
+    log.close()
+    df = log_rows(tmp_path / "log.txt")
+    assert len(df) == 100 and df.eta_s.eq(50.0).all()
+    rows = run_rows(tmp_path, {"kind": "disintegration"})
+    by_mark = {r["mark_pct"]: r for r in rows}
+    assert set(by_mark) == {10, 25, 50, 75, 90}
+    left = df.wall_s.iloc[-1] - df.wall_s.iloc[49]  # from the 50 % line to the last one
+    assert by_mark[50]["actual_remaining_s"] == pytest.approx(left) and by_mark[50]["eta_over_actual"] == pytest.approx(
+        50.0 / left, rel=1e-3
+    )
