@@ -106,7 +106,9 @@ CONFIGS = {
 """Configuration -> what differs from the base (in :data:`CONFIGS` order: the order they are run in).
 ``scale`` and ``dem_params`` pick the compact; the rest are disintegration parameters."""
 
-BASE_DISINTEGRATION = {"stop_measure": "thickness", "resume": True}
+BASE_DISINTEGRATION = {"liquid_mode": "model", "stop_measure": "thickness", "resume": True}
+"""The base's disintegration parameters beyond the code's defaults: the chapter-6 model front (Fig. 6.10; the
+driver's default front is the power law) and the stop on the thickness."""
 COMPACT_KEYS = ("scale", "dem_params")
 
 

@@ -184,6 +184,8 @@ def run_script(script: str, params: dict, workdir, threads: int | None = None, t
         YADE's interpreter or the loopback wrapper is missing.
     """
     _check_installed()
+    if _INTERRUPTED.is_set():  # a thread pool's queued job after Ctrl-C / SIGTERM: start nothing new
+        raise Interrupted(f"{script} not started: the driver was interrupted")
     if threads is None:
         threads = int(params.get("threads", 1))
     workdir = Path(workdir).resolve()
@@ -205,6 +207,8 @@ def run_script(script: str, params: dict, workdir, threads: int | None = None, t
         )
         with _LIVE_LOCK:
             _LIVE.add(proc)
+        if _INTERRUPTED.is_set():  # interrupted while it was starting: terminate_running may have missed it
+            os.killpg(proc.pid, signal.SIGKILL)
         try:
             code = proc.wait(timeout=timeout)
         except subprocess.TimeoutExpired:

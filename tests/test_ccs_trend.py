@@ -25,8 +25,12 @@ def test_every_configuration_changes_only_its_own_switches_and_pairs_share_one_c
         changed = {k for k in set(lo) | set(base) if lo.get(k) != base.get(k)} - {"state", "out"}
         assert changed == {k for k in cfg if k not in ct.COMPACT_KEYS and cfg[k] != base.get(k)}
         assert all(k in DEFAULTS for k in lo)  # every key is a declared disintegration parameter
-    # the base is the code's defaults, stopped on the thickness (the front-face maximum comes before it)
-    assert {k: v for k, v in base.items() if k not in ("state", "out", "resume")} == {"stop_measure": "thickness"}
+    # the base is the code's defaults with the model front, stopped on the thickness (the front-face maximum first)
+    assert {k: v for k, v in base.items() if k not in ("state", "out", "resume")} == {
+        "liquid_mode": "model",
+        "stop_measure": "thickness",
+    }
+    assert runs["power_law_PH101_CCS2"]["liquid_mode"] == "power_law"  # not the base again
 
 
 def _series(t_peak, hold_to, n=400):

@@ -110,3 +110,34 @@ def test_yade_batch_jobs_end_when_yade_batch_is_killed(tmp_path):
         for p in alive:
             p.kill()
     assert not (tmp_path / "a" / "manifest.json").exists()
+
+
+@pytest.mark.yade
+def test_a_driver_interrupted_with_jobs_queued_in_its_thread_pool_starts_none_of_them(tmp_path):
+    """SIGTERM to a driver whose pool still holds jobs: the running YADE ends and no queued one starts (before, the
+    pool went on to the next job after the signal)."""
+    import signal
+    import subprocess
+    import sys
+    import time
+
+    (tmp_path / "sleep.py").write_text("import time\ntime.sleep(60)\n")
+    driver = tmp_path / "driver.py"
+    driver.write_text(
+        "import sys\nfrom concurrent.futures import ThreadPoolExecutor\nfrom pathlib import Path\n"
+        f"sys.path.insert(0, {str(ROOT)!r})\n"
+        "from launch.process import interrupt_on_signals, run_script\n"
+        "interrupt_on_signals()\n"
+        f"root = Path({str(tmp_path)!r})\n"
+        "with ThreadPoolExecutor(max_workers=1) as pool:\n"
+        "    list(pool.map(lambda k: run_script(str(root / 'sleep.py'), {}, root / f'job{k}'), range(3)))\n"
+    )
+    proc = subprocess.Popen([sys.executable, str(driver)], stderr=subprocess.PIPE, text=True)
+    deadline = time.time() + 60
+    while not (tmp_path / "job0" / "yade.out").exists() and time.time() < deadline:
+        time.sleep(0.2)
+    time.sleep(2.0)
+    proc.send_signal(signal.SIGTERM)
+    _, err = proc.communicate(timeout=30)
+    assert proc.returncode == 130, err
+    assert not (tmp_path / "job1").exists() and not (tmp_path / "job2").exists()
