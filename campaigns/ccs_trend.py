@@ -18,7 +18,7 @@ and reports T*_max(8 %) / T*_max(2 %) for every configuration and every measure 
 ``thesis_quasistatic``
     Every switch at the thesis's value except the scheme.
 ``small_quasistatic`` / ``small_realtime``
-    The scheme switch: the thesis's configuration on a smaller tablet (:data:`SMALL_SCALE`) with the
+    The scheme switch: the thesis's configuration on a smaller, thinner tablet (:data:`SMALL_SCALE`) with the
     quasi-static scheme and with the thesis's real-time scheme (1e5-step updates, its damping and 3/(4 r)
     mass scaling).  Real time costs about 0.4 ms per DEM step at 200 spheres here, 3.5e7 steps per 35 s,
     so the pair is compared on the small tablet with both schemes, as the issue allows.
@@ -65,10 +65,16 @@ STUDY_SCALE = 0.1
 area scales with the count).  On the 0.1-scale PH101 + 5 % CCS bench tablet the model-front maximum came at
 20.3 s, against 20.0 s at 0.33 scale (``make bench-speed-scan``, validation table), at a third of the cost."""
 SMALL_SCALE = 0.02
-"""The real-time pair's tablet: about 220-250 spheres (``small_*``), die radius 0.14 mm."""
+"""The real-time pair's tablet: the counts of 0.02 of Table 5.4 (about 220-250 spheres) in a die of
+:data:`SMALL_DIE_RADIUS`, so about 0.3 mm thick (``small_*``)."""
+SMALL_DIE_RADIUS = 0.25e-3
+"""At 0.02 scale the default die (0.14 mm radius, 1.8 D50) makes a column 3.5 times as tall as it is wide: measured,
+the PH101 + 8 % CCS one never settled after ejection (voxel porosity 0.99 at 157,000 relaxation steps) and the
+2 % one read 24 % in a box of 0.5 D50 shrink.  A 0.25 mm radius, as the 150-sphere test compacts, gives a flat
+tablet."""
 SMALL_SHRINK_D50 = 0.5
-"""Voxel-box shrink of the small tablet, per face in D50: the thesis's 2 D50 exceed its 0.14 mm die radius (the
-box would be empty); 0.5 as the 150-sphere test compacts."""
+"""Voxel-box shrink of the small tablet, per face in D50: the thesis's 2 D50 would leave too small a box; 0.5 as
+the 150-sphere test compacts."""
 SEED = 1
 
 SWITCHES = {
@@ -114,7 +120,7 @@ COMPACT_KEYS = ("scale", "dem_params")
 
 def compact_name(formulation: str, scale: float, dem_params: str) -> str:
     return f"compact_{formulation}_scale{scale:g}_{dem_params}" + (
-        f"_shrink{SMALL_SHRINK_D50:g}" if scale == SMALL_SCALE else ""
+        f"_r{SMALL_DIE_RADIUS * 1e6:.0f}um_shrink{SMALL_SHRINK_D50:g}" if scale == SMALL_SCALE else ""
     )
 
 
@@ -134,7 +140,7 @@ def compaction_plan(workdir: Path = WORKDIR) -> dict:
                 "resume": True,
             }
             if scale == SMALL_SCALE:
-                plan[name]["voxel_box_shrink_d50"] = SMALL_SHRINK_D50
+                plan[name].update(voxel_box_shrink_d50=SMALL_SHRINK_D50, die_radius=SMALL_DIE_RADIUS)
     return plan
 
 

@@ -20,7 +20,8 @@ def test_every_configuration_changes_only_its_own_switches_and_pairs_share_one_c
         assert {k for k in c_lo if c_lo[k] != c_hi[k]} == {"formulation", "out"}
         assert c_lo["scale"] == cfg.get("scale", ct.STUDY_SCALE) and c_lo["seed"] == ct.SEED
         assert c_lo["dem_params"] == cfg.get("dem_params", "thesis")
-        assert ("voxel_box_shrink_d50" in c_lo) == (c_lo["scale"] == ct.SMALL_SCALE)  # the thesis's 2 D50 otherwise
+        small = c_lo["scale"] == ct.SMALL_SCALE  # its own die and box; the thesis's otherwise
+        assert ("voxel_box_shrink_d50" in c_lo) == small and ("die_radius" in c_lo) == small
         # against the base: exactly the configuration's disintegration switches
         changed = {k for k in set(lo) | set(base) if lo.get(k) != base.get(k)} - {"state", "out"}
         assert changed == {k for k in cfg if k not in ct.COMPACT_KEYS and cfg[k] != base.get(k)}
