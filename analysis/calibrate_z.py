@@ -70,6 +70,24 @@ def compact_pore_state(folder) -> dict:
     }
 
 
+def calibrate_on_compact(t, depth, state: dict, window_depth: float | None = None):
+    """:func:`liquid.penetration.calibrate_z` on a compact's pore state (:func:`compact_pore_state`) with the
+    liquid of ``params/liquid.toml``; ``window_depth`` [m] defaults to ``front_model.initial_porosity_depth``."""
+    liq = params.load_liquid()
+    w = liq.water.values
+    return calibrate_z(
+        t,
+        depth,
+        eps0=state["eps0"],
+        r_c=state["r_c"],
+        r_p0=state["r_p0"],
+        surface_tension=w["surface_tension"],
+        contact_angle=w["contact_angle"],
+        viscosity=w["viscosity"],
+        window_depth=liq.front_model.initial_porosity_depth if window_depth is None else window_depth,
+    )
+
+
 def _toml_text(curve, compact, state, zfit: ZFit, plaw) -> str:
     lo, hi = zfit.z_interval
     return "\n".join(
@@ -111,19 +129,8 @@ def main(argv=None) -> int:
     try:
         t, depth = read_curve(args.curve)
         state = compact_pore_state(args.compact)
-        water = params.load_liquid().water.values
         window = params.load_liquid().front_model.initial_porosity_depth
-        zfit = calibrate_z(
-            t,
-            depth,
-            eps0=state["eps0"],
-            r_c=state["r_c"],
-            r_p0=state["r_p0"],
-            surface_tension=water["surface_tension"],
-            contact_angle=water["contact_angle"],
-            viscosity=water["viscosity"],
-            window_depth=window,
-        )
+        zfit = calibrate_on_compact(t, depth, state, window)
         plaw = fit_power_law(t, depth)
     except (ParameterError, ValueError) as exc:
         print(f"error: {exc}", file=sys.stderr)

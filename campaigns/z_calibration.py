@@ -19,8 +19,7 @@ import numpy as np
 import pandas as pd
 
 import params
-from analysis.calibrate_z import compact_pore_state
-from liquid.penetration import calibrate_z
+from analysis.calibrate_z import calibrate_on_compact, compact_pore_state
 from runfolder.files import PROJECT_ROOT, write_csv
 from runfolder.manifest import finished_manifest
 
@@ -48,7 +47,6 @@ def compacts(root: Path = PROJECT_ROOT) -> list[Path]:
 
 def table(root: Path = PROJECT_ROOT) -> pd.DataFrame:
     liq = params.load_liquid()
-    w = liq.water.values
     window = liq.front_model.initial_porosity_depth
     rows = []
     for folder in compacts(root):
@@ -60,16 +58,8 @@ def table(root: Path = PROJECT_ROOT) -> pd.DataFrame:
         law = liq.power_law[st["formulation"]]
         t = np.linspace(0.0, (1e-3 / law.a) ** (1.0 / law.b), 121)[1:]
         depth = law.a * t**law.b
-        kw = dict(
-            eps0=st["eps0"],
-            r_c=st["r_c"],
-            r_p0=st["r_p0"],
-            surface_tension=w["surface_tension"],
-            contact_angle=w["contact_angle"],
-            viscosity=w["viscosity"],
-        )
-        fit = calibrate_z(t, depth, window_depth=window, **kw)
-        whole = calibrate_z(t, depth, window_depth=math.inf, **kw)
+        fit = calibrate_on_compact(t, depth, st, window)
+        whole = calibrate_on_compact(t, depth, st, math.inf)
         z_thesis = liq.z_calibrated[st["formulation"]].values["z"]
         rows.append(
             {

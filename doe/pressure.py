@@ -1,35 +1,11 @@
-"""Target porosity -> compaction pressure.
+"""Target porosity -> compaction pressure for DoE points: the formulation-family prior.
 
-Choice
-------
-A DoE point asks for an initial porosity ``eps0``; ``compact.py`` takes a pressure.
-Two pieces are combined:
-
-1. **A Heckel relation as the prior**, ``ln(1/eps) = k P + A`` (Heckel 1961, the usual
-   pressure-porosity relation of pharmaceutical powders), fitted per formulation family
-   to measured DEM compactions (a CSV: ``formulation, pressure_MPa,
-   simulated_porosity_pct[, particles]``; by default ``docs/validation/compaction.csv``).
-   Pure PH101 gets its own ``k`` and ``A`` (with three or more pressures: the Heckel line
-   through the two measured pressures bracketing the target, since the data bend in
-   Heckel coordinates; else a least-squares fit); a PH101/CCS formulation with two or more
-   pressures the same, with one measured pressure PH101's slope ``k`` and its own
-   intercept ``A`` through its point; a formulation without data uses PH101's relation.
-   Where the CSV has a formulation at several scales, the rows whose particle count is
-   closest to the DoE's tablet are used.
-2. **A safeguarded secant search on the point's own compactions** (``method =
-   "search"``, the default): the first compaction runs at the prior's pressure; the second
-   shifts the prior's intercept through the first result (same ``k``); later ones are
-   secant steps in ``(P, ln 1/eps)`` inside the bracket found so far, falling back to
-   geometric bisection when a step leaves the bracket.  The search stops when the porosity
-   is within ``tolerance`` (default 0.5 percentage points) of the target or after
-   ``max_compactions``; the compaction closest to the target becomes the point's tablet,
-   so nothing is compacted twice.  ``method = "relation"`` runs the prior's pressure once.
-
-Why: the porosity at a pressure depends on the tablet scale (the wall zone of a
-200-sphere die is most of it), so a relation fitted at one scale is only a starting
-point at another; ``ln(1/eps)`` is close to linear in ``P`` over 100-400 MPa at every
-scale measured here, so the secant converges in one or two extra compactions.
-The accuracies measured are in ``docs/doe.md``.
+The Heckel relation, its fit and the safeguarded secant search are
+:mod:`compaction.pressure_search` (its docstring gives the method and why).  This module adds what
+only the DoE needs: the prior per formulation family (:func:`family_relation`; pure PH101 its own
+relation, a PH101/CCS formulation its own or PH101's slope through its point, a formulation without
+data PH101's; rows of the tablet scale closest to the DoE's) and the porosity a point targets
+(:func:`porosity_of`).  The accuracies measured are in ``docs/doe.md``.
 """
 
 from __future__ import annotations

@@ -777,12 +777,18 @@ def _user_material(path: Path, name: str, raw, warnings: list) -> Material:
     return _material(path, name, {k: v for k, v in raw.items() if k != "swelling"})
 
 
-def _z_from_file(path: Path, ref_raw, files: dict) -> Record:
+def _calibration_table(path: Path, key: str, ref_raw, files: dict, table: str):
+    """The file a formulation file's ``liquid.<key>`` names (relative to it), hashed into ``files``, and its
+    ``[table]``."""
     ref = (path.parent / str(ref_raw)).resolve()
     if not ref.is_file():
-        fail(path, "liquid.z_file", ref_raw, f"no such file ({ref})", "a .z.toml of python -m analysis.calibrate_z")
+        fail(path, f"liquid.{key}", ref_raw, f"no such file ({ref})", "a .z.toml of python -m analysis.calibrate_z")
     files[str(ref)] = _sha256(ref)
-    z = _read(ref).get("z", {})
+    return ref, _read(ref).get(table, {})
+
+
+def _z_from_file(path: Path, ref_raw, files: dict) -> Record:
+    ref, z = _calibration_table(path, "z_file", ref_raw, files, "z")
     if not isinstance(z, dict) or not isinstance(z.get("value"), (int, float)) or not z["value"] > 0:
         fail(ref, "z.value", z.get("value") if isinstance(z, dict) else z, "no positive z", "a calibrate_z output")
     src = f"{ref.name}: section 6.3.1 calibration of {z.get('curve', '?')} on {z.get('compact', '?')}"
@@ -791,11 +797,7 @@ def _z_from_file(path: Path, ref_raw, files: dict) -> Record:
 
 def _power_law_from_file(path: Path, ref_raw, files: dict) -> Record:
     """``L = a t^b`` fitted to a measured curve by ``python -m analysis.calibrate_z`` (its ``[power_law]``)."""
-    ref = (path.parent / str(ref_raw)).resolve()
-    if not ref.is_file():
-        fail(path, "liquid.power_law_file", ref_raw, f"no such file ({ref})", "a .z.toml of analysis.calibrate_z")
-    files[str(ref)] = _sha256(ref)
-    pl = _read(ref).get("power_law", {})
+    ref, pl = _calibration_table(path, "power_law_file", ref_raw, files, "power_law")
     ok = isinstance(pl, dict) and all(isinstance(pl.get(k), (int, float)) and pl[k] > 0 for k in ("a", "b"))
     if not ok:
         fail(ref, "power_law", pl, "no positive a and b", "the [power_law] table python -m analysis.calibrate_z writes")
