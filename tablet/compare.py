@@ -82,12 +82,17 @@ def compare(plans: list[Plan], out, jobs: int = 1, log=print) -> pd.DataFrame:
     names = [p.name for p in plans]
     if len(set(names)) != len(names):
         raise ValueError(f"two files name the same formulation: {names}")
+
+    def one(pl):  # the YADE stages only: the report draws with matplotlib, which is not thread-safe
+        return run_formulation(pl, log=lambda m, n=pl.name: log(f"[{n}] {m}"), report=False)
+
     with ThreadPoolExecutor(max_workers=jobs) as pool:
-        mans = list(pool.map(lambda pl: run_formulation(pl, log=lambda m, n=pl.name: log(f"[{n}] {m}")), plans))
+        mans = list(pool.map(one, plans))
+    from analysis.report import build_report  # after the pool: one report of all, drawn in this thread
+
     table = rank([ranking_row(pl, man) for pl, man in zip(plans, mans)])
     write_csv(out / "ranking.csv", table)
     write_text(out / "ranking.md", markdown(table))
-    from analysis.report import build_report
 
     note = (
         "Ranked by the time of the front-face swelling maximum t_max in seconds (confirmed maxima first): T* = t D / "
@@ -97,5 +102,5 @@ def compare(plans: list[Plan], out, jobs: int = 1, log=print) -> pd.DataFrame:
     report = build_report(
         [Path(pl.disintegration["out"]) for pl in plans], out=out / "report.html", lead=("Ranking", table, note)
     )
-    log(f"ranking: {out / 'ranking.csv'}; report: {report}")
+    log(f"ranking: {out / 'ranking.csv'}; report (every formulation's runs, ranking first): {report}")
     return table
