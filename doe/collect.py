@@ -117,6 +117,16 @@ def point_row(out: Path, point, released_times=()) -> dict:
         "status": st.get("state", "queued"),
         "eps0_target_pct": 100 * f["eps0"],
         "c_ccs_pct": 100 * f["c_ccs"],
+        # the general factors (doe.spec): the disintegrant, its share, the whole blend
+        **(
+            {
+                "disintegrant": f["disintegrant"],
+                "disintegrant_pct": 100 * f["c_dis"],
+                "components": "; ".join(f"{m} {100 * v:g} %" for m, v in info["components"].items()),
+            }
+            if "c_dis" in f
+            else {}
+        ),
         "scheme": f.get("scheme", (point.jobs[1].params.get("scheme", "") if len(point.jobs) > 1 else "")),
         "seed": f.get("seed", point.jobs[0].params.get("seed")),
         "formulation": info["formulation"],

@@ -64,7 +64,7 @@ def _mean_by_levels(df, value):
     return g.c_ccs_pct.to_numpy(), g.eps0_target_pct.to_numpy(), g[value].to_numpy(float)
 
 
-def figure_6_10(results, path, title: str = "", method: str = "auto", n: int = 101):
+def figure_6_10(results, path, title: str = "", method: str = "auto", n: int = 101, xlabel: str = "$c_{CCS}$ [%w/w]"):
     """Draw the two maps of Figure 6.10 from a results table; write the PNG and the gridded values.
 
     Parameters
@@ -146,7 +146,7 @@ def figure_6_10(results, path, title: str = "", method: str = "auto", n: int = 1
             ax.text(0.5, 0.5, "no completed point has this value", ha="center", va="center", transform=ax.transAxes)
         if len(failed):
             ax.scatter(failed.c_ccs_pct, failed.eps0_target_pct, marker="x", c="r", s=60, zorder=4, clip_on=False)
-        ax.set_xlabel("$c_{CCS}$ [%w/w]")
+        ax.set_xlabel(xlabel)
         ax.set_ylabel(r"$\epsilon_0$ [%]")
         ax.set_title(label)
         px, py = 0.08 * (xi[-1] - xi[0]), 0.08 * (yi[-1] - yi[0])
@@ -174,6 +174,17 @@ def maps_for_sweep(out, results=None, method: str = "auto") -> list[Path]:
 
     out = Path(out)
     df = pd.read_csv(results or out / "results.csv")
+    if "disintegrant" in df:  # the general factors: one pair of maps per disintegrant, over its share
+        return [
+            figure_6_10(
+                df[df.disintegrant == d].assign(c_ccs_pct=df.disintegrant_pct),
+                out / f"fig_6_10_{d}.png",
+                title=f"vDoE {out.name} ({d})",
+                method=method,
+                xlabel=f"$c_{{{d}}}$ [%w/w]",
+            )
+            for d in df.disintegrant.dropna().unique()
+        ]
     schemes = [s for s in df.scheme.dropna().unique() if str(s)] if "scheme" in df else []
     if len(schemes) <= 1:
         label = f" ({schemes[0]})" if schemes else ""

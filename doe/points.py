@@ -76,8 +76,13 @@ def _pct(x: float) -> str:
 
 
 def point_id(factors: dict, varying=("scheme", "seed")) -> str:
-    """Folder name of a point, e.g. ``e15_c5`` (``_quasistatic``, ``_s2`` when scheme / seed vary)."""
-    s = f"e{_pct(factors['eps0'])}_c{_pct(factors['c_ccs'])}"
+    """Folder name of a point, e.g. ``e15_c5`` (``_quasistatic``, ``_s2`` when scheme / seed vary); a blend of
+    the general factors ``e15_SSG-5_PH102-10``."""
+    if "c_dis" in factors:
+        s = f"e{_pct(factors['eps0'])}_{factors['disintegrant']}-{_pct(factors['c_dis'])}"
+        s += "".join(f"_{k[5:]}-{_pct(v)}" for k, v in factors.items() if k.startswith("frac_"))
+    else:
+        s = f"e{_pct(factors['eps0'])}_c{_pct(factors['c_ccs'])}"
     if "scheme" in factors and "scheme" in varying:
         s += f"_{factors['scheme']}"
     if "seed" in factors and "seed" in varying:
@@ -130,6 +135,43 @@ def _split_counts(weights: dict, total: int) -> dict:
     return out
 
 
+def blend(levels: dict) -> dict:
+    """Mass fractions [-] of a point of the general factors: the disintegrant, the ``fraction_pct`` materials,
+    and the main material with the rest (components at 0 left out)."""
+    comp = {levels["disintegrant"]: levels["c_dis"]}
+    comp.update({k[5:]: v for k, v in levels.items() if k.startswith("frac_")})
+    comp = {m: v for m, v in comp.items() if v > 0}
+    comp[levels["main"]] = 1.0 - sum(comp.values())
+    return comp
+
+
+def blend_file(name: str, comp: dict, eps0: float, z: float | None, z_source: str) -> str:
+    """A formulation file (docs/formulations.md) of a DoE blend: components, the target porosity, its z."""
+    parts = ", ".join(f'"{m}" = {100 * v:.10g}' for m, v in comp.items())
+    text = (
+        f'# Written by the DoE for one point (doe/points.py).\n[formulation]\nname = "{name}"\n'
+        f"components = {{ {parts} }}\n"
+        f'porosity = {{ value = {100 * eps0:.10g}, unit = "%", source = "DoE target" }}\n'
+    )
+    if z is not None:
+        text += f'[liquid]\nz = {{ value = {z:.10g}, unit = "1", source = "{z_source}" }}\n'
+    return text
+
+
+def blend_counts(comp: dict, eps0: float, scale: float = 1.0, total: int | None = None) -> dict:
+    """:func:`particle_counts` of a blend of library materials."""
+    import compaction
+    import params
+
+    mats = params.load_materials()
+    full = compaction.particle_counts(
+        comp, {m: mats[m].true_density for m in comp}, {m: params.dem_d50(m) / 2 for m in comp}, eps0
+    )
+    if total is not None:
+        return _split_counts(full, total)
+    return {m: max(1, int(round(n * scale))) for m, n in full.items()}
+
+
 def particle_counts(formulation: str, eps0: float, scale: float = 1.0, total: int | None = None) -> dict:
     """Spheres per material of a DoE tablet: the Table 5.4 rule at ``eps0`` (Appendix A.2), scaled.
 
@@ -163,21 +205,45 @@ def particle_counts(formulation: str, eps0: float, scale: float = 1.0, total: in
 def expand(spec) -> list[Point]:
     """All points of the full-factorial design of ``spec``, in a fixed order (eps0, c_ccs, scheme, seed)."""
     f = spec.factors
-    names = [k for k in ("eps0", "c_ccs", "scheme", "seed") if k in f]
+    fracs = sorted(k for k in f if k.startswith("frac_"))
+    names = [k for k in ("eps0", "c_ccs", "disintegrant", "c_dis", *fracs, "main", "scheme", "seed") if k in f]
     points = []
     for combo in itertools.product(*(f[k] for k in names)):
         levels = dict(zip(names, combo))
-        eps0, c = levels["eps0"], levels["c_ccs"]
-        form = formulation_for(c, eps0)
-        counts = particle_counts(form, eps0, spec.scale, spec.particles)
+        eps0 = levels["eps0"]
+        generated = "c_dis" in levels
+        if generated:  # a blend of the general factors: a formulation file written into the point's folder
+            mix = blend(levels)
+            c = mix.get("CCS", 0.0)
+            levels["c_ccs"] = c  # the CCS content (0 for another disintegrant), as Table 6.3's factor
+            pid = point_id(levels, [k for k in ("scheme", "seed") if k in f and len(f[k]) > 1])
+            form = f"doe_{pid}"
+            counts = blend_counts(mix, eps0, spec.scale, spec.particles)
+            comp = {"formulation_file": "formulation.toml", "n_particles": counts}
+            covered = set(mix) <= {"PH101", "CCS"} and levels["main"] == "PH101"
+            if spec.z["source"] != "given" and not covered:
+                raise ValueError(
+                    f"point {pid}: no z regression or table covers {'/'.join(sorted(mix))} (z.source = "
+                    f"{spec.z['source']!r})"
+                )
+        else:
+            c = levels["c_ccs"]
+            form = formulation_for(c, eps0)
+            counts = particle_counts(form, eps0, spec.scale, spec.particles)
+            comp = {"formulation": form, "n_particles": counts}
         seed = levels.get("seed", spec.seed)
-        comp = {"formulation": form, "n_particles": counts, "seed": seed, "threads": spec.threads}
+        comp.update(seed=seed, threads=spec.threads)
         if spec.die_radius is not None:
             comp["die_radius"] = spec.die_radius
         else:
             comp["scale"] = spec.scale
         comp.update(spec.compaction)
-        rel = pr.family_relation(form, spec.pressure["prior"], sum(counts.values()), target=eps0)
+        rel = pr.family_relation(
+            form if not generated else formulation_for(0.0, eps0),  # a blend: PH101's relation, as without data
+            spec.pressure["prior"],
+            sum(counts.values()),
+            target=eps0,
+        )
         search = {
             "target": eps0,
             "tolerance": spec.pressure["tolerance"],
@@ -198,6 +264,10 @@ def expand(spec) -> list[Point]:
             "pressure_prior_Pa": float(rel.pressure_for(eps0)),
             "pressure_relation": rel.source,
         }
+        if generated:
+            # z goes to the disintegration job as given, not into the file: a spec's new z then reruns only that job
+            info["formulation_toml"] = blend_file(form, mix, eps0, None, z_method)
+            info["components"] = {m: round(v, 10) for m, v in mix.items()}
         if "disintegration" in spec.stages:
             dis = dict(spec.disintegration)
             dis.update({"z": z, "z_source": "given", "threads": spec.threads})

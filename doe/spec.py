@@ -50,7 +50,7 @@ from .points import expand, formulation_for
 
 DOE_DIR = PROJECT_ROOT / "params" / "doe"
 
-FACTORS = ("eps0_pct", "c_ccs_pct", "scheme", "seed")
+FACTORS = ("eps0_pct", "c_ccs_pct", "disintegrant", "disintegrant_pct", "fraction_pct", "scheme", "seed")
 """Factors a DoE may vary (the first two are required)."""
 SCHEMES = ("quasistatic", "realtime")
 PRESSURE_METHODS = ("search", "relation")
@@ -260,7 +260,18 @@ def load_spec(path) -> DoESpec:
         raise ParameterError(f"{path}: file not found") from None
     except tomllib.TOMLDecodeError as exc:
         raise ParameterError(f"{path}: not valid TOML: {exc}") from None
-    tables = ("doe", "factors", "tablet", "pressure", "z", "compaction", "disintegration", "results", "run")
+    tables = (
+        "doe",
+        "factors",
+        "formulation",
+        "tablet",
+        "pressure",
+        "z",
+        "compaction",
+        "disintegration",
+        "results",
+        "run",
+    )
     _unknown(path, data, tables, "<top>")
 
     doe = _table(path, data, "doe", required=True)
@@ -277,21 +288,78 @@ def load_spec(path) -> DoESpec:
 
     fac = _table(path, data, "factors", required=True)
     _unknown(path, fac, FACTORS, "factors")
-    for k in ("eps0_pct", "c_ccs_pct"):
-        if k not in fac:
-            fail(path, f"factors.{k}", None, "missing required factor", "a list of levels in %")
+    if "eps0_pct" not in fac:
+        fail(path, "factors.eps0_pct", None, "missing required factor", "a list of levels in %")
+    general = [k for k in ("disintegrant", "disintegrant_pct", "fraction_pct") if k in fac]
+    if "c_ccs_pct" in fac and general:
+        fail(
+            path,
+            f"factors.{general[0]}",
+            fac[general[0]],
+            "given with c_ccs_pct (Table 6.3's PH101/CCS levels)",
+            "c_ccs_pct alone, or disintegrant = [...] with disintegrant_pct (and fraction_pct)",
+        )
+    if "c_ccs_pct" not in fac and "disintegrant_pct" not in fac:
+        fail(path, "factors.c_ccs_pct", None, "missing required factor", "c_ccs_pct, or disintegrant_pct, in %")
     factors = {
         "eps0": tuple(
             x / 100
             for x in _levels(path, "factors.eps0_pct", fac["eps0_pct"], lambda k, x: _number(path, k, x, 1.0, 60.0))
-        ),
-        "c_ccs": tuple(
-            x / 100
-            for x in _levels(
-                path, "factors.c_ccs_pct", fac["c_ccs_pct"], lambda k, x: _number(path, k, x, 0.0, 100.0, hi_open=True)
-            )
-        ),
+        )
     }
+    level_key = "c_ccs_pct" if "c_ccs_pct" in fac else "disintegrant_pct"
+    factors["c_ccs" if level_key == "c_ccs_pct" else "c_dis"] = tuple(
+        x / 100
+        for x in _levels(
+            path, f"factors.{level_key}", fac[level_key], lambda k, x: _number(path, k, x, 0.0, 100.0, hi_open=True)
+        )
+    )
+    form_tab = _table(path, data, "formulation")
+    _unknown(path, form_tab, ("main",), "formulation")
+    if general:
+        import params
+
+        library = params.load_materials()
+        names = sorted(library)
+        main = _text(path, "formulation.main", form_tab.get("main", "PH101"), names)
+        factors["disintegrant"] = _levels(
+            path, "factors.disintegrant", fac.get("disintegrant", ["CCS"]), lambda k, x: _text(path, k, x, names)
+        )
+        fr = fac.get("fraction_pct", {})
+        if not isinstance(fr, dict):
+            fail(path, "factors.fraction_pct", fr, "expected a table", "{MATERIAL = [levels in %], ...}")
+        for m, levels in fr.items():
+            if m not in library or m == main or m in factors["disintegrant"]:
+                fail(
+                    path,
+                    f"factors.fraction_pct.{m}",
+                    levels,
+                    "not a further library material of the blend",
+                    f"one of {names} other than the main material and the disintegrants",
+                )
+            factors[f"frac_{m}"] = tuple(
+                x / 100
+                for x in _levels(
+                    path,
+                    f"factors.fraction_pct.{m}",
+                    levels,
+                    lambda k, x: _number(path, k, x, 0.0, 100.0, hi_open=True),
+                )
+            )
+        most = max(factors["c_dis"]) + sum(max(v) for k, v in factors.items() if k.startswith("frac_"))
+        if not most < 1.0:
+            fail(
+                path,
+                "factors",
+                f"{100 * most:g} % besides {main}",
+                "leaves no main material at the largest levels",
+                "disintegrant_pct + fraction_pct below 100",
+            )
+        factors["main"] = (main,)
+    elif form_tab:
+        fail(
+            path, "formulation.main", form_tab.get("main"), "only with disintegrant_pct", "leave it out with c_ccs_pct"
+        )
     if "scheme" in fac:
         factors["scheme"] = _levels(path, "factors.scheme", fac["scheme"], lambda k, x: _text(path, k, x, SCHEMES))
     if "seed" in fac:
@@ -475,7 +543,7 @@ def _check_points(spec: DoESpec) -> None:
     from . import zfactor
 
     path = spec.path
-    for c in spec.factors["c_ccs"]:
+    for c in spec.factors.get("c_ccs", ()):
         try:
             formulation_for(c, spec.factors["eps0"][0])
         except ParameterError as exc:
@@ -487,7 +555,7 @@ def _check_points(spec: DoESpec) -> None:
                 "CCS contents of the formulations in params/formulations.toml",
             )
     for eps in spec.factors["eps0"]:
-        for c in spec.factors["c_ccs"]:
+        for c in spec.factors.get("c_ccs", ()):
             try:
                 zfactor.resolve(spec.z["source"], eps, c, spec.z["value"])
             except (ParameterError, ValueError) as exc:
@@ -498,15 +566,29 @@ def _check_points(spec: DoESpec) -> None:
                     f"no z for eps0 = {100 * eps:g} %, c_CCS = {100 * c:g} %: {exc}",
                     f"one of {list(Z_SOURCES)} that covers every point",
                 )
-    points = expand(spec)
+    try:
+        points = expand(spec)
+    except ValueError as exc:  # a point whose blend no z source covers
+        fail(path, "z.source", spec.z["source"], str(exc), "'given' (with z.value) for blends the regressions miss")
+    import tempfile
+
+    import params
     from compaction.config import validate
 
     for p in points:
-        comp = p.jobs[0].params
+        comp = dict(p.jobs[0].params)
         try:
             lo, hi = spec.pressure["bounds"]
-            validate({**comp, "pressure": min(max(p.info["pressure_prior_Pa"], lo), hi), "out": "x"}, source=str(path))
+            with tempfile.TemporaryDirectory() as tmp:
+                if "formulation_toml" in p.info:  # a generated blend: check it as the point will write it
+                    ff = Path(tmp) / "formulation.toml"
+                    ff.write_text(p.info["formulation_toml"])
+                    comp["formulation_file"] = str(ff)
+                pressure = min(max(p.info["pressure_prior_Pa"], lo), hi)
+                validate({**comp, "pressure": pressure, "out": "x"}, source=str(path))
+                params.clear_formulation_file()
         except ParameterError as exc:
+            params.clear_formulation_file()
             raise ParameterError(f"{path}: [compaction] for point {p.id}: {exc}") from None
     _check_disintegration(spec)
 

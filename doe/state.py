@@ -104,6 +104,8 @@ class PointRun:
             params = dict(job.params)
             for key, dep in job.needs.items():
                 params[key] = str(self.accepted[dep])
+            if "formulation_file" in params and not Path(params["formulation_file"]).is_absolute():
+                params["formulation_file"] = str(self.dir / params["formulation_file"])  # a blend's, in the point
             if job.search is None:
                 task = self._task(job, job.name, params)
                 if reusable(task.out, params) is not None:

@@ -142,6 +142,8 @@ def prepare(spec, out) -> list[Point]:
         d = out / "points" / p.id
         d.mkdir(parents=True, exist_ok=True)
         write_json(d / "point.json", p.as_dict())
+        if "formulation_toml" in p.info:  # a blend of the general factors (doe.points.blend_file)
+            write_text(d / "formulation.toml", p.info["formulation_toml"])
     return points
 
 

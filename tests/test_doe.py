@@ -638,3 +638,40 @@ def test_a_second_sweep_into_a_folder_a_live_sweep_holds_is_refused(tmp_path):
     assert not (out / "points").exists()  # nothing of the second sweep was written
     res = run_sweep(spec, out, backend="local", workers=2, runner=FakeRunner(), quiet=True)
     assert len(res["done"]) == 4 and not (out / ".lock").exists()
+
+
+BLENDS = ROOT / "params" / "doe" / "blends_tiny.toml"
+
+
+def test_the_general_factors_expand_to_blends_with_their_own_formulation_files():
+    from doe.points import expand
+
+    spec = load_spec(BLENDS)
+    pts = {p.id: p for p in expand(spec)}
+    assert sorted(pts) == ["e18_CCS-5_PH102-0", "e18_CCS-5_PH102-10", "e18_SSG-5_PH102-0", "e18_SSG-5_PH102-10"]
+    p = pts["e18_SSG-5_PH102-10"]
+    assert p.info["components"] == {"SSG": 0.05, "PH102": 0.1, "PH101": 0.85}
+    assert p.jobs[0].params["formulation_file"] == "formulation.toml" and "formulation" not in p.jobs[0].params
+    assert 'components = { "SSG" = 5, "PH102" = 10, "PH101" = 85 }' in p.info["formulation_toml"]
+    assert p.factors["c_ccs"] == 0.0 and pts["e18_CCS-5_PH102-0"].factors["c_ccs"] == pytest.approx(0.05)
+    assert p.jobs[1].params["z"] == 0.005 and p.jobs[1].params["z_source"] == "given"
+    assert load_spec(TINY).factors.keys() == {"eps0", "c_ccs"}  # Table 6.3's specs are untouched
+
+
+@pytest.mark.parametrize(
+    "patch, key, fragment",
+    [
+        (("eps0_pct = [18]", "eps0_pct = [18]\nc_ccs_pct = [5]"), "factors.disintegrant", "given with c_ccs_pct"),
+        (('disintegrant = ["CCS", "SSG"]', 'disintegrant = ["CCS", "XYZ"]'), "factors.disintegrant[1]", "XYZ"),
+        (("fraction_pct = { PH102 = [0, 10] }", "fraction_pct = { PH102 = [0, 96] }"), "factors", "no main material"),
+        (("fraction_pct = { PH102 = [0, 10] }", "fraction_pct = { SSG = [0, 10] }"), "factors.fraction_pct.SSG", ""),
+        (('source = "given"\nvalue = 0.005', 'source = "regression"'), "z.source", "no z regression or table covers"),
+    ],
+)
+def test_general_factor_errors_name_the_key(tmp_path, patch, key, fragment):
+    text = BLENDS.read_text()
+    assert patch[0] in text
+    p = write_spec(tmp_path, text.replace(*patch))
+    with pytest.raises(ParameterError) as exc:
+        load_spec(p)
+    assert f"{key} = " in str(exc.value) and fragment in str(exc.value) and "allowed" in str(exc.value)

@@ -234,3 +234,37 @@ def test_a_dask_worker_killed_mid_point_takes_its_yade_process_with_it(tmp_path)
     finally:
         proc.send_signal(signal.SIGINT)
         proc.wait(timeout=60)
+
+
+def test_a_doe_over_the_disintegrant_and_a_second_filler_runs_blends_from_their_own_formulation_files(tmp_path):
+    """The general factors (issue 21): CCS or SSG at 5 %, with 0 or 10 % PH102; each point writes its blend's
+    formulation file, compacts and swells it, and the results and maps are per disintegrant."""
+    import pandas as pd
+
+    from doe.__main__ import main as doe_main
+
+    out = tmp_path / "blends"
+    assert (
+        doe_main(
+            [
+                "run",
+                str(ROOT / "params" / "doe" / "blends_tiny.toml"),
+                "--backend",
+                "local",
+                "--out",
+                str(out),
+                "--quiet",
+            ]
+        )
+        == 0
+    )
+    res = pd.read_csv(out / "results.csv")
+    assert sorted(res.point) == ["e18_CCS-5_PH102-0", "e18_CCS-5_PH102-10", "e18_SSG-5_PH102-0", "e18_SSG-5_PH102-10"]
+    assert (res.status == "done").all(), res[["point", "status"]]
+    ssg = res[res.disintegrant == "SSG"]
+    assert (ssg.c_ccs_pct == 0).all() and (ssg.disintegrant_pct == 5).all()
+    assert "PH102 10 %" in res.set_index("point").loc["e18_SSG-5_PH102-10", "components"]
+    man = finished_manifest(out / "points" / "e18_SSG-5_PH102-10" / "compaction_1")
+    assert man["parameters"]["formulation"] == "doe_e18_SSG-5_PH102-10"
+    assert set(man["results"]["particles"]) == {"PH101", "PH102", "SSG"}
+    assert (out / "fig_6_10_CCS.png").exists() and (out / "fig_6_10_SSG.png").exists()
