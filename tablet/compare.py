@@ -51,7 +51,12 @@ def ranking_row(pl: Plan, man: dict) -> dict:
         "time_to_50pct_released_s": "never" if t50 is None else round(t50, 2),
         "eps0_pct": round(100 * r["eps0"], 2),
         "z": p.get("z") if p["liquid_mode"] == "model" else math.nan,
-        "z_source": p.get("z_source") if p["liquid_mode"] == "model" else "-",
+        # "calibrated" reads Table 6.4 or, for a formulation file, the z the file gives (params.use_formulation_file)
+        "z_source": (
+            ("formulation file" if man.get("formulation_file") and p.get("z_source") == "calibrated" else p["z_source"])
+            if p["liquid_mode"] == "model"
+            else "-"
+        ),
         "liquid_mode": p["liquid_mode"],
         "stop_reason": r["stop_reason"],
         "particles": int(sum(r["particles"].values())),
