@@ -112,6 +112,9 @@ CONFIGS = {
 """Configuration -> what differs from the base (in :data:`CONFIGS` order: the order they are run in).
 ``scale`` and ``dem_params`` pick the compact; the rest are disintegration parameters."""
 
+RATIO_BAND = 0.10
+"""|ratio - 1| within which the section calls the two tablets unordered."""
+
 BASE_DISINTEGRATION = {"liquid_mode": "model", "stop_measure": "thickness", "resume": True}
 """The base's disintegration parameters beyond the code's defaults: the chapter-6 model front (Fig. 6.10; the
 driver's default front is the power law) and the stop on the thickness."""
@@ -331,14 +334,23 @@ def section(workdir: Path = WORKDIR, pore_cells_csv: Path = SECTIONS / "pore_cel
     if len(r):
         parts.append("T*_max(8 %) / T*_max(2 %) by configuration and measure:\n")
         parts.append(md_table(r, {"t_star_max_2pct": ".4g", "t_star_max_8pct": ".4g", "wetted_at_t_max_8pct": ".3g"}))
-        above = r[r.ratio_8_to_2 > 1]
-        parts.append(
-            "\nRatio above 1 (8 % slower, the thesis's direction): "
-            + (
-                ", ".join(f"{a.configuration} / {a.measure} ({a.ratio_8_to_2:.2f})" for a in above.itertuples())
-                if len(above)
-                else "none of the finished configurations"
+
+        def named(sub):
+            return (
+                ", ".join(f"{a.configuration} / {a.measure} ({a.ratio_8_to_2:.2f})" for a in sub.itertuples()) or "none"
             )
+
+        band = RATIO_BAND
+        parts.append(
+            f"\nOrder of the two tablets, with a band of +-{100 * band:.0f} % counted as no order (about three times "
+            "the "
+            "3.5 % a 2 % change of the DEM step moved T*_max by on a 0.1-scale CCS tablet; the band was set after the "
+            "first two configurations had finished): 8 % slower, the thesis's direction: "
+            + named(r[r.ratio_8_to_2 > 1 + band])
+            + "; no order: "
+            + named(r[(r.ratio_8_to_2 >= 1 - band) & (r.ratio_8_to_2 <= 1 + band)])
+            + "; 8 % faster: "
+            + named(r[r.ratio_8_to_2 < 1 - band])
             + ".\n"
         )
         shown = df[[c for c in COLUMNS if c not in ("triangulation", "git_commit")]]
