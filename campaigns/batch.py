@@ -27,6 +27,7 @@ import os
 import sys
 from pathlib import Path
 
+import params
 from params.batch_table import TableError, read_table, table_rows
 
 PROJECT_ROOT = Path(__file__).resolve().parent.parent
@@ -154,6 +155,8 @@ def check_table(table, script) -> int:
         except ParameterError as exc:
             msg = str(exc)
             raise TableError(msg if msg.startswith(("compaction", "disintegration")) else f"{source}: {msg}") from None
+        finally:  # each row's formulation file is laid over the library for its own check only
+            params.clear_formulation_file()
     return len(rows)
 
 

@@ -137,3 +137,20 @@ def test_a_relative_path_that_climbs_out_is_refused_and_an_absolute_one_is_taken
     assert check_table(inside, COMPACT) == 1
     absolute = table(tmp_path, f"description formulation out\na 'PH101_e22' '{tmp_path.parent}/y'\n", "abs.table")
     assert check_table(absolute, COMPACT) == 1
+
+
+def test_rows_with_different_formulation_files_are_each_checked_on_their_own(tmp_path):
+    from campaigns.batch import check_table
+
+    files = []
+    for name, comps in (("A", "PH101 = 95, SSG = 5"), ("B", "PH101 = 95, CCS = 5")):
+        f = tmp_path / f"{name}.toml"
+        f.write_text(
+            f"[formulation]\ncomponents = {{ {comps} }}\n"
+            'pressure = { value = 150, unit = "MPa", source = "t" }\nporosity = { value = 15, unit = "%", source = "t" }\n'
+        )
+        files.append(f)
+    table = tmp_path / "t.table"
+    rows = "".join(f"{f.stem} '{f}' '{tmp_path / ('out_' + f.stem)}'\n" for f in files)
+    table.write_text("description formulation_file out\n" + rows)
+    assert check_table(table, ROOT / "yade_scripts" / "compact.py") == 2
