@@ -147,7 +147,8 @@ def test_rows_with_different_formulation_files_are_each_checked_on_their_own(tmp
         f = tmp_path / f"{name}.toml"
         f.write_text(
             f"[formulation]\ncomponents = {{ {comps} }}\n"
-            'pressure = { value = 150, unit = "MPa", source = "t" }\nporosity = { value = 15, unit = "%", source = "t" }\n'
+            'pressure = { value = 150, unit = "MPa", source = "t" }\n'
+            'porosity = { value = 15, unit = "%", source = "t" }\n'
         )
         files.append(f)
     table = tmp_path / "t.table"
