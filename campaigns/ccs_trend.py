@@ -253,10 +253,11 @@ COLUMNS = [
 def table(workdir: Path = WORKDIR) -> tuple[pd.DataFrame, list[str]]:
     """One row per finished run and measure (:data:`COLUMNS`), and the names of the runs not finished."""
     rows, missing = [], []
+    plan = disintegration_plan(workdir)
     for cname, cfg in CONFIGS.items():
         for f in FORMULATIONS:
             name = f"{cname}_{f}"
-            p = disintegration_plan(workdir)[name]
+            p = plan[name]
             run = Path(p["out"])
             man = finished_with(run, _reusable(p))
             if man is None:
