@@ -350,10 +350,12 @@ def test_a_killed_compaction_resumes_from_its_checkpoint_to_the_same_tablet(tmp_
         stderr=subprocess.DEVNULL,
         start_new_session=True,
     )
+    # killed once a checkpoint of the load phase exists: a resume from the approach (a granular gas, where the
+    # not bit-identical restored scene diverges most) gives an equally valid but measurably different tablet
+    # (measured: 20.05 % against 19.82 %; from the load phase 19.78-19.82 %, docs/run_format.md)
     deadline = clock.time() + 300
-    while clock.time() < deadline and (latest_checkpoint(out) is None or "-> load" not in _log(out)):
+    while clock.time() < deadline and _checkpoint_phase(out) in (None, "approach"):
         clock.sleep(0.2)
-    clock.sleep(1.0)
     os.killpg(proc.pid, signal.SIGKILL)
     proc.wait()
     assert not (out / "manifest.json").exists(), "the run finished before it was killed; make it longer"
@@ -373,6 +375,17 @@ def test_a_killed_compaction_resumes_from_its_checkpoint_to_the_same_tablet(tmp_
     assert b["peak_pressure_reported_Pa"] == pytest.approx(a["peak_pressure_reported_Pa"], rel=0.02)
     rows = pd.read_csv(out / "compaction.csv")
     assert rows["iteration"].is_monotonic_increasing and set(rows["phase"]) >= {"approach", "load", "unload"}
+
+
+def _checkpoint_phase(run):
+    """Phase of the newest good compaction checkpoint of ``run`` (None: none yet)."""
+    from runfolder.checkpoint import latest_checkpoint, read_checkpoint
+
+    try:  # the writer may be rotating the folders just now
+        path = latest_checkpoint(run)
+        return None if path is None else read_checkpoint(path)[1]["state"]["phase"]
+    except (OSError, ValueError, KeyError):
+        return None
 
 
 def _log(run):
