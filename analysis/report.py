@@ -158,7 +158,7 @@ def key_numbers_table(summaries: dict) -> str:
         row = {"quantity": text, "unit": unit}
         for name, s in summaries.items():
             v = s.get(key)
-            row[name] = "never" if v is None and key == "time_to_50pct_released_s" else v
+            row[name] = "never" if v is None and key in ("time_to_50pct_released_s", "disintegration_time_s") else v
         rows.append(row)
     return table_html(pd.DataFrame(rows), float_fmt="{:.4g}")
 

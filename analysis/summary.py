@@ -19,6 +19,12 @@ key                        meaning
                            between updates [s]; ``None`` if it never does
 ``released_fraction_final`` last released fraction [-]
 ``released_fraction_at_<t>s`` released fraction at each requested time (interpolated; ``None`` past the run)
+``disintegration_time_s``  first time the largest fragment holds less than ``disintegrated_below`` (10 %) of the
+                           dry mass (break-up, ``disintegration.bonds``), interpolated [s]; ``None`` if never
+``time_to_50pct_carried_away_s`` first time half the dry mass has been carried away [s]; ``None`` if never
+``largest_fragment_mass_fraction_final`` the largest fragment's share of the dry mass at the end [-]
+``carried_away_fraction_final`` dry mass carried away by the end [-] (``detach = "fragments"``)
+``fragments_carried_away`` how many fragments were carried away
 ``min_ps_ratio``           minimum over the snapshots of PS/PS0 of the pores up to 0.2 mm behind the
                            front (Fig. 5.12b, Fig. 6.10b) [-]; ``None`` without triangulation cells
 ``min_ps_ratio_time_s``    when that minimum occurred [s]
@@ -37,6 +43,7 @@ from pathlib import Path
 import numpy as np
 
 from measures.curves import MAX_REL_TOL, swelling_maximum
+from measures.fragments import first_time_below
 from runfolder import runs
 
 KEY_NUMBERS = {
@@ -44,6 +51,8 @@ KEY_NUMBERS = {
     "t_star_max": ("T*_max (normalised time of maximum swelling, Eq. 5.14)", "-"),
     "t_max_s": ("time of maximum swelling", "s"),
     "time_to_50pct_released_s": ("time to 50 % released", "s"),
+    "disintegration_time_s": ("disintegration time (largest fragment below 10 % of the mass)", "s"),
+    "largest_fragment_mass_fraction_final": ("largest fragment at the end (share of the mass)", "-"),
     "min_ps_ratio": ("minimum PS/PS0 behind the front (0.2 mm band)", "-"),
     "released_fraction_final": ("released fraction at the end", "-"),
     "swelling_max_m": ("maximum swelling", "m"),
@@ -136,6 +145,11 @@ def run_summary(run, released_at_s=(), ps_ratio=True, options=None) -> dict:
         t_star_max = float(np.interp(t_max, t, ts["t_star"].to_numpy(float)))
     rel = ts["released_fraction"].to_numpy(float) if "released_fraction" in ts else np.full(len(t), np.nan)
 
+    def column(name):
+        return ts[name].to_numpy(float) if name in ts else np.full(len(t), np.nan)
+
+    largest, away = column("largest_fragment_mass_fraction"), column("carried_away_fraction")
+    below = float(par.get("disintegrated_below", 0.1))
     out = {
         "name": run.name,
         "formulation": par.get("formulation") or comp.get("formulation"),
@@ -146,6 +160,14 @@ def run_summary(run, released_at_s=(), ps_ratio=True, options=None) -> dict:
         "swelling_max_m": _finite_or_none(s_max),
         "time_to_50pct_released_s": crossing_time(t, rel, 0.5),
         "released_fraction_final": _first_finite(rel[::-1]),
+        # break-up: the crossing of the largest fragment's mass share down through disintegrated_below
+        "disintegration_time_s": _finite_or_none(first_time_below(t, largest, below)),
+        "time_to_50pct_carried_away_s": crossing_time(t, away, 0.5) if np.isfinite(away).any() else None,
+        "largest_fragment_mass_fraction_final": _first_finite(largest[::-1]),
+        "carried_away_fraction_final": _first_finite(away[::-1]),
+        "fragments_carried_away": int(ts["fragments_carried_away"].iloc[-1])
+        if "fragments_carried_away" in ts and len(ts)
+        else None,
         "t_end_s": _finite_or_none(t[-1] if len(t) else None),
         "stop_reason": res.get("stop_reason"),
         "min_ps_ratio": None,

@@ -135,6 +135,21 @@ linear springs of stiffness ``kp`` with friction and no adhesion or plasticity
 the compact's tooling material (the main material's contact parameters).  ``stop_measure = "holder"``
 stops on the holder signal.
 
+Break-up (opt-in)
+-----------------
+``wet_bonds = 1`` turns on the wet-bond model of :mod:`disintegration.bonds`: the compaction's
+bonds weaken once wetted (their Luding adhesion ``kc`` relaxes to ``wet_bond_factor`` of its dry
+value with the time constant ``wet_bond_time``), contacts made during the disintegration do not
+stick, and a bond pulled apart (Luding's own criterion: the overlap falls below zero) stays broken.
+Both numbers are assumed (the thesis measured no wet bond strength): see the break-up study in
+``docs/validation.md``.  ``detach = "fragments"`` (the default with the model) carries every fragment
+no longer held to the largest one - by a bond with strength left or a pressed contact - away: its
+spheres are parked apart outside the domain, frozen at the size they left with, and recorded in
+``fragments.csv``.  The disintegration time is the first time the largest fragment holds less than
+``disintegrated_below`` (10 %) of the dry mass, the "no firm core" end point; ``stop =
+"disintegrated"`` ends the run there.  With ``wet_bonds = 0`` and ``detach = "none"`` (the default)
+nothing of this runs and every result is as before; the break-up columns are measured either way.
+
 Stopping, resuming, extending
 -----------------------------
 ``stop = "max"`` ends a run once the swelling maximum has passed
@@ -170,7 +185,8 @@ SCHEMES = ("quasistatic", "realtime")
 LIQUID_MODES = ("power_law", "model")
 Z_SOURCES = ("calibrated", "regression", "given")
 FW_POLICIES = ("initial", "each_update")
-STOPS = ("max", "end_time")
+STOPS = ("max", "end_time", "disintegrated")
+DETACH = ("none", "fragments")
 STOP_MEASURES = ("front_face", "thickness", "holder")
 HOLDERS = ("none", "front", "back")
 WETTED_POROSITY = ("cells", "voxel")
@@ -215,7 +231,13 @@ PARAMETERS = Declaration(
     ),
     fw_thesis_rules=Param(False, F, doc="f_w with the appendix script's rules instead of the plain cap-area rule"),
     end_time=Param(60.0, N, 0.0, 1e5, lo_open=True, unit="s", doc="physical time at which the run ends at the latest"),
-    stop=Param("max", C, choices=STOPS, doc="end once the swelling maximum has passed, or at end_time"),
+    stop=Param(
+        "max",
+        C,
+        choices=STOPS,
+        doc="end once the swelling maximum has passed, at end_time, or once disintegrated (largest fragment below "
+        "disintegrated_below)",
+    ),
     stop_measure=Param(
         "front_face", C, choices=STOP_MEASURES, doc="swelling the stop rule follows (holder: needs a holder)"
     ),
@@ -293,6 +315,28 @@ PARAMETERS = Declaration(
     ),
     domain_margin=Param(10.0, N, 0.5, 100.0, doc="domain around the tablet, in tablet sizes"),
     vtk=Param(True, F, doc="write VTK files of the snapshots"),
+    wet_bonds=Param(False, F, doc="wet-bond model: wetted compaction bonds weaken and break for good (Break-up)"),
+    wet_bond_factor=Param(
+        0.0, N, 0.0, 1.0, doc="wet-bond model: adhesion of a fully wetted bond over its dry value (assumed, see study)"
+    ),
+    wet_bond_time=Param(
+        1.0, N, 0.0, 1e4, unit="s", doc="wet-bond model: time constant of the weakening (assumed, see study)"
+    ),
+    detach=Param(
+        None,
+        C,
+        choices=DETACH,
+        doc="fragments no longer held to the largest one are carried away (default: 'fragments' with wet_bonds)",
+    ),
+    disintegrated_below=Param(
+        0.1,
+        N,
+        0.0,
+        1.0,
+        lo_open=True,
+        hi_open=True,
+        doc="disintegration time: the largest fragment's mass fraction falls below this",
+    ),
 )
 """Every parameter of a disintegration run, declared once (``None`` defaults: taken from ``params/``
 or the compaction run)."""
@@ -503,6 +547,7 @@ def _validate(raw: dict) -> DisintegrationConfig:
             "voxel_box_shrink_d50": shrink,
             "cells_every": cells_every,
             "snapshot_times": tuple(sorted(float(t) for t in snaps)),
+            "detach": p["detach"] if p["detach"] is not None else ("fragments" if p["wet_bonds"] else "none"),
         }
     )
     if cfg.dt_min > cfg.dt_max:
@@ -515,6 +560,13 @@ def _validate(raw: dict) -> DisintegrationConfig:
             "holder",
             "'front_face' or 'thickness' without a holder (or give holder = 'front' / 'back')",
             "no holder to measure against",
+        )
+    if cfg.stop == "disintegrated" and cfg.detach == "none":
+        _err(
+            "stop",
+            "disintegrated",
+            "'max' or 'end_time' with detach = 'none' (or detach = 'fragments', which wet_bonds = 1 implies)",
+            "a tablet whose fragments are not carried away is never measured as disintegrated",
         )
     return cfg
 
@@ -543,7 +595,7 @@ RESUME_MAY_CHANGE = frozenset(
 when it stops, what it writes and on how many threads.  Everything else defines what the run computes."""
 
 
-PREDATES = {"porosity_box": "thesis", "growth_steps": 0, "growth_chunk": 25}
+PREDATES = {"porosity_box": "thesis", "growth_steps": 0, "growth_chunk": 25, "detach": "none"}
 """What the code did before a parameter existed: a checkpoint without the key ran with this value."""
 
 

@@ -36,13 +36,14 @@ from pathlib import Path
 
 import numpy as np
 import pandas as pd
+from scipy.spatial import QhullError
 
 import params
 from liquid.cells import pore_cells as triangulate
 from liquid.front import FrontIntegrator, PowerLaw
 from liquid.pores import FrontPoreState, PoreSampling, wetted_porosity
 from measures.curves import normalised_time, swelling_maximum
-from measures.fragments import fragment_summary
+from measures.fragments import first_time_below, fragment_summary, mass_fractions
 from measures.probes import probe_displacement, probe_height, select_probes, still_attached
 from measures.voxels import box_outside_fraction, porosity_inside_cylinder
 from params import ParameterError
@@ -54,6 +55,7 @@ from runfolder.progress import ProgressLog
 from runfolder.vtk import write_collection, write_particles
 from swelling.surface import available_surface_fraction
 
+from .bonds import BondLedger, holding_pairs, pair_keys, wet_factor
 from .config import RESUME_MAY_CHANGE, SCHEME_REVISION, resume_conflicts, validate
 from .engine import Engine
 from .front_adapters import ModelFront, PowerLawFront
@@ -351,6 +353,7 @@ class DisintegrationRun:
                 log(f"sample holder against the {cfg.holder} face at z = {self.holder_z * 1e6:.1f} um")
         if resumed:
             self.holder_z = float(meta.get("holder_z", math.nan))
+        self._setup_break_up(engine, resumed)
         self.formulation_file = params.active_formulation_file()  # a user's file, activated by validate()
         for w in self.formulation_file.warnings if self.formulation_file else ():
             log(f"WARNING: {w}")
@@ -433,6 +436,96 @@ class DisintegrationRun:
         self.t_front_bottom = self.front.law.time_to_depth(self.h0) if cfg.liquid_mode == "power_law" else math.nan
         self.t_expected = self._expected_end(self.t_front_bottom)
 
+    def _setup_break_up(self, engine, resumed):
+        """The wet-bond model's ledger of the compaction's bonds, and the fragments carried away so far."""
+        cfg, meta, arrays = self.cfg, self.meta, self.arrays
+        self.parked = arrays["parked"].astype(bool) if resumed and "parked" in arrays else np.zeros(self.n, bool)
+        self.fragment_rows = list(meta.get("fragments", [])) if resumed else []
+        self.park_x = float(meta["park_x"]) if resumed and meta.get("park_x") is not None else math.nan
+        self.bonds_intact = (math.nan, 0)
+        self.ledger = None
+        if not cfg.wet_bonds:
+            return
+        if resumed:
+            self.ledger = BondLedger.from_state(arrays)
+        else:
+            pairs, kc, _ = engine.bonds()
+            self.ledger = BondLedger(self.n, pairs, kc)  # every contact of the compact is a bond
+            engine.no_new_adhesion()
+        n_bonds = int(np.count_nonzero(self.ledger.kc0 > 0))
+        self.log(
+            f"wet bonds: {n_bonds} bonds of the compaction (mean kc0 {self.ledger.kc0.mean():.4g} N/m); a wetted one "
+            f"weakens to {cfg.wet_bond_factor:g} of kc0 with time constant {cfg.wet_bond_time:g} s; contacts made "
+            "from now on do not stick and a broken bond stays broken"
+            + ("; fragments no longer held to the tablet are carried away" if cfg.detach == "fragments" else "")
+        )
+
+    def _weaken_bonds(self):
+        """Wet-bond model: each bond's adhesion ``min(w_i, w_j) kc0`` at the current time (disintegration.bonds)."""
+        if self.ledger is None:
+            return
+        with self._timed("bonds"):
+            cfg = self.cfg
+            pairs, kc_now, _ = self.engine.bonds()
+            w = wet_factor(self.front.time, self.swell.swell_start, cfg.wet_bond_factor, cfg.wet_bond_time)
+            kc = self.ledger.strength(pairs, kc_now, w)
+            self.engine.set_adhesion(kc)
+            self.bonds_intact = self.ledger.intact(pairs, kc)
+
+    def _detach(self):
+        """``detach = "fragments"``: every fragment no longer held to the largest one (by dry mass) is carried
+        away - its spheres parked apart, outside the domain, frozen at their size - and recorded.  Held: by a
+        bond with strength left or a pressed contact (:func:`disintegration.bonds.holding_pairs`)."""
+        if self.cfg.detach != "fragments":
+            return 0
+        with self._timed("detach"):
+            engine = self.engine
+            pairs, kc, pressed = engine.bonds()
+            if self.ledger is not None:
+                self.bonds_intact = self.ledger.intact(pairs, kc)
+            # the largest fragment by the dry mass still here (a parked sphere may outweigh a late remnant)
+            frag = fragment_summary(
+                self.n, holding_pairs(self.n, pairs, kc, pressed), volumes=self.phys_mass0 * ~self.parked
+            )
+            gone = ~frag["in_largest"] & ~self.parked
+            if not gone.any():
+                return 0
+            pos, rad = engine.positions(), engine.radii()
+            labels = frag["labels"]
+            total = float(self.phys_mass0.sum())
+            for lab in np.unique(labels[gone]):
+                members = np.flatnonzero((labels == lab) & gone)
+                self.fragment_rows.append(
+                    {
+                        "fragment": len(self.fragment_rows),
+                        "update": self.counters["update"],
+                        "time_s": self.front.time,
+                        "particles": int(members.size),
+                        "dry_mass_kg": float(self.phys_mass0[members].sum()),
+                        "mass_fraction": float(self.phys_mass0[members].sum() / total),
+                        **{
+                            f"particles_{m}": int((self.mat_index[members] == k).sum())
+                            for k, m in enumerate(self.material_names)
+                        },
+                    }
+                )
+            idx = np.flatnonzero(gone)
+            spacing = 3.0 * float(rad.max())  # parked radii stay as they are (_apply_radii)
+            if not math.isfinite(self.park_x):
+                self.park_x = float(self.domain_hi[0]) + self.size0
+            xs = self.park_x + spacing * np.arange(idx.size)
+            self.park_x = float(xs[-1] + spacing)
+            where = np.column_stack([xs, np.full(idx.size, float(self.domain_hi[1]) + self.size0), pos[idx, 2]])
+            engine.park(idx, where)
+            self.parked[idx] = True
+            n_new = int(np.unique(labels[gone]).size)
+            self.log(
+                f"{n_new} fragment(s) carried away ({idx.size} spheres, "
+                f"{100 * self.phys_mass0[idx].sum() / total:.2f} % of the mass); "
+                f"{100 * self.phys_mass0[self.parked].sum() / total:.1f} % carried away so far"
+            )
+            return n_new
+
     def _mass_scale_factor(self, radii):
         """Density scaling of the scheme: the thesis's 3/(4 r) per particle (r in m), or one explicit factor."""
         if self.cfg.rt_density_scale is not None:
@@ -486,7 +579,13 @@ class DisintegrationRun:
         """Pore cells of the connected tablet (liquid/cells.py) whose centre lies within its
         particle centres' extent (thesis filter)."""
         with self._timed("cells"):
-            cells = triangulate(pos[in_tab], rad[in_tab])
+            empty = (np.zeros((0, 3)), np.zeros(0), np.zeros(0), np.zeros(0))
+            if np.count_nonzero(in_tab) < 5:  # a tablet broken down to a few spheres has no pore space to speak of
+                return empty
+            try:
+                cells = triangulate(pos[in_tab], rad[in_tab])
+            except QhullError:  # the remnant is flat (one layer of spheres)
+                return empty
             c = cells.centre
             inside = np.all((c >= pos[in_tab].min(axis=0)) & (c <= pos[in_tab].max(axis=0)), axis=1)
             cells = cells.select(inside)
@@ -519,8 +618,9 @@ class DisintegrationRun:
             n_cells = int(c.shape[0])
             keep = cr < rules.max_pore_radius
             mean_pore = float(cr[keep].mean()) if np.any(keep) else math.nan
-            self.r_c = self.pore_state.update(c[:, 2], cr, self.z_top, front.depth)
-            eps_cells = wetted_porosity(c[:, 2], cp, cr, self.z_top, front.depth, self.eps0, rules)
+            if n_cells:  # none: the tablet broke down to a remnant without pores; the pore state stays as it was
+                self.r_c = self.pore_state.update(c[:, 2], cr, self.z_top, front.depth)
+                eps_cells = wetted_porosity(c[:, 2], cp, cr, self.z_top, front.depth, self.eps0, rules)
         if cfg.liquid_mode == "model":
             if cfg.wetted_porosity == "voxel":
                 self.eps_wet = (
@@ -528,9 +628,9 @@ class DisintegrationRun:
                     if front.depth <= rules.initial_porosity_depth or not math.isfinite(eps_wetv)
                     else eps_wetv
                 )
-            else:
+            elif math.isfinite(eps_cells):
                 self.eps_wet = eps_cells
-            if not math.isfinite(self.r_c):
+            if not math.isfinite(self.r_c) and n_cells:
                 keep = cells[1] < rules.max_pore_radius
                 self.r_c = self.pore_state.r_c = float(cells[1][keep].mean())
         # face heights: the start height plus the mean displacement of the probes still attached (measures.probes)
@@ -580,6 +680,20 @@ class DisintegrationRun:
             **{f"released_fraction_{m}": v for m, v in zip(self.material_names, frag["released_fraction_by_material"])},
             "largest_fragment_fraction": frag["largest_fraction"],
             "fragments": frag["fragments"],
+            # break-up (disintegration.bonds): by dry mass; carried away = detach = 'fragments'
+            "largest_fragment_mass_fraction": self._largest_mass_fraction(frag["labels"]),
+            "carried_away_fraction": float(self.phys_mass0[self.parked].sum() / self.phys_mass0.sum())
+            if self.n
+            else 0.0,
+            **{
+                f"carried_away_fraction_{m}": float(
+                    self.phys_mass0[self.parked & (self.mat_index == k)].sum()
+                    / max(self.phys_mass0[self.mat_index == k].sum(), 1e-300)
+                )
+                for k, m in enumerate(self.material_names)
+            },
+            "fragments_carried_away": len(self.fragment_rows),
+            "bonds_intact_fraction": self.bonds_intact[0] / self.bonds_intact[1] if self.bonds_intact[1] else math.nan,
             "force_mean_N": float(fmag.mean()),
             "force_max_N": float(fmag.max()),
             "dem_steps": counters["dem_steps"],
@@ -591,6 +705,14 @@ class DisintegrationRun:
             "wall_s": self._wall(),
         }
         return row, frag, cells
+
+    def _largest_mass_fraction(self, labels):
+        """The largest fragment's share of the tablet's dry mass (fragments carried away not counted as
+        candidates: each is recorded in fragments.csv)."""
+        if not self.n:
+            return math.nan
+        here = self.phys_mass0 * ~self.parked
+        return float(mass_fractions(labels, here).max(initial=0.0) * here.sum() / self.phys_mass0.sum())
 
     def _check_speeds(self, vel):
         vmax = float(np.linalg.norm(vel, axis=1).max()) if len(vel) else 0.0
@@ -612,7 +734,7 @@ class DisintegrationRun:
             raise InvalidSimulation("NaN in particle positions or radii")
         if cfg.scheme == "realtime":  # the quasi-static relaxation checks speeds before it stops the packing
             self._check_speeds(self.engine.velocities())
-        out = np.any((pos < self.domain_lo) | (pos > self.domain_hi), axis=1)
+        out = np.any((pos < self.domain_lo) | (pos > self.domain_hi), axis=1) & ~self.parked
         if np.any(out):
             free = np.bincount(np.asarray(pairs, dtype=np.int64).ravel(), minlength=self.n) == 0
             if np.any(out & ~free):
@@ -646,8 +768,21 @@ class DisintegrationRun:
             swell_start_s=swell.swell_start,
             f_w=swell.f_w,
             in_largest_fragment=frag["in_largest"],
+            carried_away=self.parked,
             contact_pair=pairs,
         )
+        if self.ledger is not None:  # the wet-bond model's view of the contacts (disintegration.bonds)
+            bp, kc, pressed = engine.bonds()
+            keys = pair_keys(bp, self.n)
+            pos = np.minimum(np.searchsorted(self.ledger.keys, keys), max(self.ledger.keys.size - 1, 0))
+            was = (self.ledger.keys[pos] == keys) if self.ledger.keys.size else np.zeros(keys.size, bool)
+            data.update(
+                bond_pair=bp,
+                bond_kc_N_m=kc,
+                bond_compaction_pair=was,  # a pair the compaction bonded (broken since if its kc is 0)
+                bond_kc0_N_m=np.where(was, self.ledger.kc0[pos] if self.ledger.keys.size else 0.0, 0.0),
+                bond_pressed=pressed,
+            )
         if cells is not None:
             data.update(cell_centre_m=cells[0], cell_radius_m=cells[1], cell_porosity=cells[2], cell_volume_m3=cells[3])
         name = f"snap_{k:04d}.npz"
@@ -667,6 +802,7 @@ class DisintegrationRun:
                     "material_index": self.mat_index.astype(np.int64),
                     "f_w": swell.f_w,
                     "in_largest_fragment": frag["in_largest"],
+                    "carried_away": self.parked,
                     "velocity_m_s": engine.velocities(),
                 },
                 {"material_names": self.material_names},
@@ -676,6 +812,15 @@ class DisintegrationRun:
                 [(r["time_s"], f"particles_{r['snapshot']:04d}.vtp") for r in self.snap_rows],
             )
         write_csv(self.out / "snapshots" / "index.csv", pd.DataFrame(self.snap_rows))
+
+    def _write_fragments(self):
+        """``fragments.csv``: one row per fragment carried away (only with detach = 'fragments')."""
+        if self.cfg.detach != "fragments":
+            return
+        cols = ["fragment", "update", "time_s", "particles", "dry_mass_kg", "mass_fraction"] + [
+            f"particles_{m}" for m in self.material_names
+        ]
+        write_csv(self.out / "fragments.csv", pd.DataFrame(self.fragment_rows, columns=cols))
 
     def _finish_rows(self):
         df = pd.DataFrame(self.rows)
@@ -714,6 +859,8 @@ class DisintegrationRun:
             "git_commits": self.commits,
             "scheme_revisions": self.revisions,
             "parameters": self.cfg.as_dict(),
+            "fragments": self.fragment_rows,
+            "park_x": self.park_x if math.isfinite(self.park_x) else None,
         }
         arrays = {
             "radius0_m": swell.r0,
@@ -725,7 +872,9 @@ class DisintegrationRun:
             "probe_z0_back_m": self.probe_z0_back,
             "probe_lost_front": self.probe_lost_front,
             "probe_lost_back": self.probe_lost_back,
+            "parked": self.parked,
             **swell.state(),
+            **(self.ledger.state() if self.ledger is not None else {}),
         }
         write_checkpoint(self.out, self.engine.save_state, arrays, meta, pd.DataFrame(self.rows))
 
@@ -737,6 +886,8 @@ class DisintegrationRun:
             self._apply_radii(new_r)
 
     def _apply_radii(self, new_r):
+        if self.parked.any():  # a fragment carried away keeps the size it left with
+            new_r = np.where(self.parked, self.engine.radii(), new_r)
         f = new_r / self.engine.radii()
         idx = np.flatnonzero(f != 1.0)
         if self.equal_mass:
@@ -855,7 +1006,8 @@ class DisintegrationRun:
         stop = cfg.stop == "max" and self.stop_rule.update(
             front.time, measured if math.isfinite(measured) else 0.0, front_done
         )
-        done = stop or front.time >= cfg.end_time - 1e-12
+        broken_up = cfg.stop == "disintegrated" and row["largest_fragment_mass_fraction"] < cfg.disintegrated_below
+        done = stop or broken_up or front.time >= cfg.end_time - 1e-12
         if snap or done:
             with self._timed("snapshot"):
                 self._write_snapshot(pos, rad, pairs, self.engine.body_forces(), frag, cells)
@@ -863,6 +1015,7 @@ class DisintegrationRun:
         if snap or done or counters["update"] % cfg.checkpoint_every == 0:  # rewriting it every update grows as rows^2
             with self._timed("timeseries"):
                 write_csv(self.out / "timeseries.csv", self._finish_rows())
+                self._write_fragments()
         if cfg.liquid_mode == "model":
             if not front_done:
                 self.t_front_bottom = front.time + front.time_for_advance(
@@ -885,6 +1038,11 @@ class DisintegrationRun:
             f"wet {100 * row['wetted_fraction']:5.1f} % "
             f"swelling {row['swelling_m'] * 1e6:7.2f} um released {100 * row['released_fraction']:5.2f} % "
             + (
+                f"largest fragment {100 * row['largest_fragment_mass_fraction']:5.1f} % "
+                if cfg.detach == "fragments"
+                else ""
+            )
+            + (
                 f"relax {row['relax_steps']:5d} steps"
                 if cfg.scheme == "quasistatic"
                 else f"{row['relax_steps']} DEM steps"
@@ -892,7 +1050,11 @@ class DisintegrationRun:
             1.0 if done else frac,
             eta_s=eta,
         )
-        return ((self.stop_what + " maximum passed") if stop else "end_time reached") if done else None
+        if not done:
+            return None
+        if broken_up:
+            return f"disintegrated (largest fragment below {100 * cfg.disintegrated_below:g} % of the mass)"
+        return (self.stop_what + " maximum passed") if stop else "end_time reached"
 
     def _step(self):
         """One update: advance the front and the swelling, apply the radii, relax (or run) the DEM."""
@@ -925,6 +1087,7 @@ class DisintegrationRun:
             n = self._grow(target) if cfg.growth_steps > 0 else 0
             self._set_radii(target)
             self._update_time_step()
+            self._weaken_bonds()
             n += self._relax()
         else:
             n = cfg.update_steps
@@ -934,6 +1097,7 @@ class DisintegrationRun:
             swell.advance(t_old, front.time)  # particles wetted earlier grow from their start
             self._wet_new(pos, t_old)  # newly wetted ones start now (thesis)
             self._set_radii(swell.radii())
+            self._weaken_bonds()
         counters["dem_steps"] += n
         counters["relax_steps_last"] = n
 
@@ -973,6 +1137,7 @@ class DisintegrationRun:
                 )
             while stop_reason is None:
                 self._step()
+                self._detach()
                 pos, rad, pairs, fn, _ = self._geometry()
                 self._check_valid(pos, rad, pairs)
                 stop_reason = self._record_update(pos, rad, pairs, fn)
@@ -992,6 +1157,7 @@ class DisintegrationRun:
         cfg, counters, engine = self.cfg, self.counters, self.engine
         df = self._finish_rows()
         write_csv(self.out / "timeseries.csv", df)
+        self._write_fragments()
         t = df["time_s"].to_numpy()
         s = df["swelling_m"].fillna(0.0).to_numpy()
         t_max, s_max = swelling_maximum(t, s, cfg.stop_rel_tol)
@@ -1002,6 +1168,13 @@ class DisintegrationRun:
         t_max_g = swelling_maximum(t, g, cfg.stop_rel_tol)[0] if np.isfinite(g).sum() >= 2 else math.nan
         rel = df["released_fraction"].to_numpy()
         t50 = float(t[np.argmax(rel >= 0.5)]) if np.any(rel >= 0.5) else None
+
+        def column(name):  # rows of segments written before a column existed have NaN there
+            return df[name].to_numpy(dtype=float) if name in df else np.full(len(df), np.nan)
+
+        largest, away = column("largest_fragment_mass_fraction"), column("carried_away_fraction")
+        t_dis = first_time_below(t, largest, cfg.disintegrated_below)
+        t_away50 = first_time_below(t, 1.0 - away, 0.5)
         wall = self._wall()
         dem_counted = wall - counters.get("dem_wall_uncounted_s", 0.0)  # the wall time over which DEM time was counted
         results = {
@@ -1026,6 +1199,15 @@ class DisintegrationRun:
             "holder_signal_max_m": float(np.nanmax(g)) if np.isfinite(g).any() else math.nan,
             "released_fraction_final": float(rel[-1]),
             "time_to_50pct_released_s": t50,
+            # break-up (disintegration.bonds, docs/run_format.md): None where it did not happen in the run
+            "disintegration_time_s": None if math.isnan(t_dis) else t_dis,
+            "t_star_disintegration": None if math.isnan(t_dis) else float(normalised_time(t_dis, self.d_main, self.h0)),
+            "disintegrated_below": cfg.disintegrated_below,
+            "time_to_50pct_carried_away_s": None if math.isnan(t_away50) else t_away50,
+            "largest_fragment_mass_fraction_final": float(largest[-1]),
+            "carried_away_fraction_final": float(away[-1]),
+            "fragments_carried_away": len(self.fragment_rows),
+            "bonds_intact_fraction_final": float(column("bonds_intact_fraction")[-1]),
             "stop_reason": stop_reason,
             "updates": counters["update"],
             "particles": {m: int((self.mat_index == k).sum()) for k, m in enumerate(self.material_names)},
@@ -1088,7 +1270,12 @@ class DisintegrationRun:
             f"done ({stop_reason}): t_max = {t_max:.3g} s, T*_max = {results['t_star_max']:.4g} "
             f"(thickness: {t_max_h:.3g} s, "
             f"{results['t_star_max_thickness']:.4g}), released {100 * results['released_fraction_final']:.1f} %, "
-            f"{counters['dem_steps']} DEM steps, {wall:.1f} s wall "
+            + (
+                f"disintegration time {t_dis:.3g} s, carried away {100 * away[-1]:.1f} %, "
+                if cfg.detach == "fragments"
+                else ""
+            )
+            + f"{counters['dem_steps']} DEM steps, {wall:.1f} s wall "
             f"({100 * counters.get('dem_wall_s', 0.0) / max(dem_counted, 1e-9):.0f} % of "
             + (f"the {dem_counted:.0f} s where DEM time was counted" if dem_counted < wall else "it")
             + " in DEM)",

@@ -87,5 +87,21 @@ class Engine(Protocol):
         are above it (a holder under the back face), -1: below it (against the front face).  Part of the
         saved state."""
 
+    # ---- the wet-bond model and the removal of fragments (disintegration.bonds; off by default)
+    def bonds(self):
+        """Real sphere-sphere contacts as the wet-bond model sees them: ``(pairs (M, 2), kc (M,) [N/m] the
+        adhesion stiffness each has now, pressed (M,) bool: overlap above the plastic overlap)``; the engine
+        remembers them for :meth:`set_adhesion`."""
+
+    def set_adhesion(self, kc: np.ndarray) -> None:
+        """Set the adhesion stiffness [N/m] of the contacts of the last :meth:`bonds` call, in its order."""
+
+    def no_new_adhesion(self) -> None:
+        """Contacts made from now on do not stick (adhesion stiffness 0); part of the saved state."""
+
+    def park(self, idx: np.ndarray, positions: np.ndarray) -> None:
+        """Move the spheres ``idx`` to ``positions`` (K, 3) [m], stop and freeze them there (a fragment
+        carried away)."""
+
     def save_state(self, path) -> None:
         """Save the scene to ``path`` (atomically), so that the adapter can load it to resume."""

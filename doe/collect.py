@@ -10,7 +10,8 @@ Columns (one row per point, failed and unfinished points included with their sta
   ``porosity_voxel_pct``, ``tablet_height_mm``, ``tablet_radius_mm``;
 - disintegration (``manifest.json`` results, ``docs/run_format.md``): ``eps0_run_pct``,
   ``h0_mm``, ``t_max_s`` (time to maximum swelling), ``t_star_max``, ``swelling_max_um``,
-  ``released_fraction_final``, ``time_to_50pct_released_s``, ``stop_reason``,
+  ``released_fraction_final``, ``time_to_50pct_released_s``, ``disintegration_time_s``,
+  ``time_to_50pct_carried_away_s``, ``largest_fragment_mass_fraction_final`` (break-up), ``stop_reason``,
   ``released_fraction_at_<t>s`` for the spec's ``released_times_s``;
 - pores: ``min_ps_over_ps0`` (minimum pore size ratio PS/PS0 of the pores up to 0.2 mm behind
   the front, Figure 6.10b) and ``min_ps_time_s`` from :func:`analysis.summary.run_summary`,
@@ -171,6 +172,10 @@ def point_row(out: Path, point, released_times=()) -> dict:
         "swelling_max_m": ("swelling_max_um", 1e6),
         "released_fraction_final": ("released_fraction_final", 1),
         "time_to_50pct_released_s": ("time_to_50pct_released_s", 1),
+        # break-up (wet-bond model): NaN for runs before it or where it did not happen
+        "disintegration_time_s": ("disintegration_time_s", 1),
+        "time_to_50pct_carried_away_s": ("time_to_50pct_carried_away_s", 1),
+        "largest_fragment_mass_fraction_final": ("largest_fragment_mass_fraction_final", 1),
     }
     res = dman["results"] if dman else {}
     for src, (col, fac) in keys.items():

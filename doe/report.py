@@ -38,6 +38,7 @@ SUMMARY_COLUMNS = [
     "min_ps_over_ps0",
     "released_fraction_final",
     "time_to_50pct_released_s",
+    "disintegration_time_s",
     "stop_reason",
     "wall_s",
 ]

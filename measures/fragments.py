@@ -1,4 +1,5 @@
-"""Break-up of the tablet: fragments of the contact graph, released particles (issue 4/5 outputs).
+"""Break-up of the tablet: fragments of the contact graph, released particles, fragment masses and the
+disintegration time (the one definition the driver and the analysis share).
 
 A *fragment* is a connected component of the graph whose nodes are particles
 and whose edges are real contacts; the *tablet* is the largest fragment; a
@@ -70,3 +71,38 @@ def fragment_summary(n, pairs, material_index=None, n_materials=None, volumes=No
 def fragment_size_distribution(labels):
     """Sizes (particle counts) of all fragments, largest first."""
     return np.sort(np.bincount(np.asarray(labels)))[::-1]
+
+
+def mass_fractions(labels, mass):
+    """Mass of each fragment over the total, largest first.
+
+    Parameters
+    ----------
+    labels : (N,) array_like of int
+        Fragment label of each particle (:func:`measures.fragments.fragment_labels`).
+    mass : (N,) array_like
+        Particle masses [kg] (any consistent weight).
+
+    Returns
+    -------
+    ndarray
+        Fractions [-] summing to 1 (empty for no particles).
+    """
+    m = np.asarray(mass, dtype=float)
+    if m.size == 0:
+        return np.zeros(0)
+    sizes = np.bincount(np.asarray(labels), weights=m)
+    return np.sort(sizes[sizes > 0])[::-1] / m.sum()
+
+
+def first_time_below(t, values, threshold):
+    """First time [s] at which ``values`` is below ``threshold`` (NaN if never), linearly interpolated
+    between the two rows around the crossing."""
+    t, v = np.asarray(t, dtype=float), np.asarray(values, dtype=float)
+    below = np.flatnonzero(np.isfinite(v) & (v < threshold))
+    if below.size == 0:
+        return float("nan")
+    k = int(below[0])
+    if k == 0 or not np.isfinite(v[k - 1]) or v[k - 1] == v[k]:
+        return float(t[k])
+    return float(t[k - 1] + (t[k] - t[k - 1]) * (v[k - 1] - threshold) / (v[k - 1] - v[k]))

@@ -27,6 +27,8 @@ RANKING_COLUMNS = [
     "maximum_confirmed",
     "swelling_max_um",
     "time_to_50pct_released_s",
+    "disintegration_time_s",
+    "largest_fragment_final_pct",
     "eps0_pct",
     "z",
     "z_source",
@@ -49,6 +51,11 @@ def ranking_row(pl: Plan, man: dict) -> dict:
         "maximum_confirmed": "maximum passed" in str(r["stop_reason"]),
         "swelling_max_um": round(1e6 * r["swelling_max_m"], 2),
         "time_to_50pct_released_s": "never" if t50 is None else round(t50, 2),
+        # break-up (wet_bonds = 1 in [run.disintegration]): when the largest fragment fell below 10 % of the mass
+        "disintegration_time_s": _disintegration(r, p),
+        "largest_fragment_final_pct": round(100 * r["largest_fragment_mass_fraction_final"], 1)
+        if r.get("largest_fragment_mass_fraction_final") is not None
+        else math.nan,
         "eps0_pct": round(100 * r["eps0"], 2),
         "z": p.get("z") if p["liquid_mode"] == "model" else math.nan,
         # "calibrated" reads Table 6.4 or, for a formulation file, the z the file gives (params.use_formulation_file)
@@ -65,9 +72,26 @@ def ranking_row(pl: Plan, man: dict) -> dict:
     }
 
 
+def _disintegration(r: dict, p: dict):
+    """The disintegration time [s] for the ranking: a number, "never" (the model was on, no break-up in the run)
+    or "-" (the wet-bond model was off: no break-up is simulated)."""
+    if not p.get("wet_bonds"):
+        return "-"
+    t = r.get("disintegration_time_s")
+    return "never" if t is None else round(t, 2)
+
+
 def rank(rows: list[dict]) -> pd.DataFrame:
-    """Confirmed maxima first, each group by ``t_max_s`` (earliest first)."""
+    """By the disintegration time when every formulation ran the wet-bond model (disintegrated ones first,
+    earliest first); otherwise confirmed swelling maxima first, each group by ``t_max_s`` (earliest first)."""
     df = pd.DataFrame(rows)
+    times = df["disintegration_time_s"] if "disintegration_time_s" in df else pd.Series(["-"] * len(df))
+    if len(df) and not (times == "-").any():
+        num = pd.to_numeric(times, errors="coerce")
+        df = df.assign(_never=num.isna(), _t=num.fillna(math.inf))
+        df = df.sort_values(["_never", "_t", "t_max_s"]).drop(columns=["_never", "_t"]).reset_index(drop=True)
+        df.insert(0, "rank", range(1, len(df) + 1))
+        return df[RANKING_COLUMNS]
     df = df.sort_values(["maximum_confirmed", "t_max_s"], ascending=[False, True]).reset_index(drop=True)
     df.insert(0, "rank", range(1, len(df) + 1))
     return df[RANKING_COLUMNS]
@@ -99,10 +123,17 @@ def compare(plans: list[Plan], out, jobs: int = 1, log=print) -> pd.DataFrame:
     write_csv(out / "ranking.csv", table)
     write_text(out / "ranking.md", markdown(table))
 
+    by_break_up = len(table) and not (table["disintegration_time_s"] == "-").any()
     note = (
-        "Ranked by the time of the front-face swelling maximum t_max in seconds (confirmed maxima first): T* = t D / "
-        "H0^2 is scaled by each formulation's main material's D (d_for_t_star_um2_s) and its own H0, so T* of two "
-        "formulations are not on one scale. Warnings: what each formulation file did not give and what was used."
+        (
+            "Ranked by the disintegration time (the largest fragment below 10 % of the mass; wet-bond model, whose "
+            "wet factor and time constant are assumed, docs/validation.md), those that disintegrated first. "
+            if by_break_up
+            else "Ranked by the time of the front-face swelling maximum t_max in seconds (confirmed maxima first). "
+        )
+        + "T* = t D / H0^2 is scaled by each formulation's main material's D (d_for_t_star_um2_s) and its own H0, so "
+        "T* of two formulations are not on one scale. Warnings: what each formulation file did not give and what "
+        "was used."
     )
     report = build_report(
         [Path(pl.disintegration["out"]) for pl in plans], out=out / "report.html", lead=("Ranking", table, note)

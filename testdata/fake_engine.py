@@ -48,6 +48,9 @@ class FakeEngine:
         Raise :class:`Interrupted` at this call of :meth:`run` (1-based).
     nan_at_run : int, optional
         From this call of :meth:`run` on, the positions are NaN.
+    kc0 : float
+        Adhesion stiffness [N/m] of a contact when it is made (the wet-bond calls report and set it; the
+        caricature DEM does not use it).
     """
 
     version = "fake-engine 1"
@@ -63,6 +66,7 @@ class FakeEngine:
         relax_scale=150.0,
         interrupt_at_run=None,
         nan_at_run=None,
+        kc0=1.0,
     ):
         self.pos = np.asarray(positions, float).copy()
         self.rad = np.asarray(radii, float).copy()
@@ -77,6 +81,10 @@ class FakeEngine:
         self.runs = 0
         self.steps = 0
         self.interrupt_at_run, self.nan_at_run = interrupt_at_run, nan_at_run
+        self.kc0 = float(kc0)
+        self.adhesion = {}  # pair key -> kc [N/m] of the contacts, as the wet-bond model sets them
+        self.sticky = True  # new contacts get kc0 (False after no_new_adhesion)
+        self._bond_keys = np.zeros(0, np.int64)
         self._ref = None  # (dry positions, mean dry radius, bottom centre) of the affine expansion
         self.holder = None  # (z, sense) of a sample holder: the expanded tablet is shifted to stay on its side
         self._set_reference()
@@ -104,6 +112,10 @@ class FakeEngine:
                 dt=np.array(self.dt),
                 ub=np.array(self.ub),
                 holder=np.array(self.holder if self.holder else (np.nan, 0.0)),
+                adhesion_keys=np.array(sorted(self.adhesion), dtype=np.int64),
+                adhesion=np.array([self.adhesion[k] for k in sorted(self.adhesion)], dtype=float),
+                sticky=np.array(self.sticky),
+                steps=np.array(self.steps),
             ),
             compressed=False,
         )
@@ -116,6 +128,9 @@ class FakeEngine:
         eng.mass, eng.inert, eng.frozen = d["mass"], d["inert"], d["frozen"].astype(bool)
         eng._ref = (d["ref_pos"], float(d["ref_r"]), d["ref_c"])
         eng.dt, eng.ub = float(d["dt"]), float(d["ub"])
+        if "adhesion_keys" in d:
+            eng.adhesion = {int(k): float(v) for k, v in zip(d["adhesion_keys"], d["adhesion"])}
+            eng.sticky, eng.steps = bool(d["sticky"]), int(d["steps"])
         if "holder" in d and np.isfinite(d["holder"][0]):
             eng.holder = (float(d["holder"][0]), int(d["holder"][1]))
         return eng
@@ -235,6 +250,35 @@ class FakeEngine:
 
     def add_holder(self, z, sense):
         self.holder = (float(z), int(sense))
+
+    # --------------------------------------------------------------------- wet bonds, fragments
+    def bonds(self):
+        pairs, _ = self._pairs()
+        keys = np.minimum(pairs[:, 0], pairs[:, 1]) * self.rad.size + np.maximum(pairs[:, 0], pairs[:, 1])
+        live = set(int(k) for k in keys)
+        for k in [k for k in self.adhesion if k not in live]:  # separated: the contact is gone (YADE erases it)
+            del self.adhesion[k]
+        for k in keys:  # a new contact (or one touching again) gets what the materials give
+            self.adhesion.setdefault(int(k), self.kc0 if self.sticky else 0.0)
+        self._bond_keys = keys
+        kc = np.array([self.adhesion[int(k)] for k in keys], dtype=float)
+        return pairs, kc, np.ones(len(keys), bool)  # the caricature has no plastic overlap: all pressed
+
+    def set_adhesion(self, kc):
+        if len(kc) != len(self._bond_keys):
+            raise ValueError(f"{len(kc)} adhesion values for the {len(self._bond_keys)} contacts of the last bonds()")
+        for k, v in zip(self._bond_keys, kc):
+            self.adhesion[int(k)] = float(v)
+
+    def no_new_adhesion(self):
+        self.sticky = False
+
+    def park(self, idx, positions):
+        idx = np.asarray(idx, np.int64)
+        self.pos[idx] = positions
+        self._ref[0][idx] = positions  # the affine expansion leaves frozen spheres where they are
+        self.vel[idx] = 0.0
+        self.frozen[idx] = True
 
 
 def fcc_packing(radius=1e-4, tablet_radius=6e-4, height=5e-4, overlap=0.02, minor_every=0):

@@ -520,3 +520,61 @@ def test_a_front_holder_keeps_the_wetted_face_back_and_the_back_face_carries_the
     np.testing.assert_allclose(
         held["holder_signal_m"], held["back_probe_z_m"].iloc[0] - held["back_probe_z_m"], rtol=0, atol=1e-12
     )
+
+
+def test_with_wet_bonds_a_tiny_tablet_breaks_into_fragments_whose_masses_add_up_and_bonds_do_not_heal(
+    compact, tmp_path
+):
+    """Issue 22: the wet-bond model on YADE's Luding contacts (disintegration/bonds.py)."""
+    res, out = disintegrate(
+        compact,
+        tmp_path,
+        wet_bonds=1,
+        wet_bond_factor=0.0,
+        wet_bond_time=0.5,
+        stop="disintegrated",
+        end_time=10.0,
+        snapshot_interval=0.5,
+    )
+    assert res.returncode == 0, res.stdout_path.read_text()[-3000:]
+    r = load_manifest(out, required=True)["results"]
+    assert r["stop_reason"].startswith("disintegrated") and 0 < r["disintegration_time_s"] < 10.0
+    assert r["largest_fragment_mass_fraction_final"] < 0.1
+    ts = pd.read_csv(out / "timeseries.csv")
+    frags = pd.read_csv(out / "fragments.csv")
+    assert len(frags) >= 2
+    # every update after t = 0 measures after the removal: the tablet and what was carried away are the whole
+    after = ts.iloc[1:]
+    np.testing.assert_allclose(after["largest_fragment_mass_fraction"] + after["carried_away_fraction"], 1.0, atol=1e-9)
+    last = snapshots(out)[-1]
+    dry = last["mass_kg"] / (last["radius_m"] / last["radius0_m"]) ** 3
+    away = last["carried_away"]
+    assert frags["particles"].sum() == away.sum()
+    assert frags["dry_mass_kg"].sum() == pytest.approx(dry[away].sum(), rel=1e-9)
+    assert frags["mass_fraction"].sum() == pytest.approx(r["carried_away_fraction_final"], rel=1e-9)
+    # the parked spheres touch nothing
+    assert not np.isin(np.flatnonzero(away), last["contact_pair"]).any()
+    # bonds only weaken, and the compaction's bonds only get fewer
+    for snap in snapshots(out):
+        assert np.all(snap["bond_kc_N_m"] <= snap["bond_kc0_N_m"] + 1e-12 * snap["bond_kc0_N_m"])
+        assert np.all(snap["bond_kc_N_m"][~snap["bond_compaction_pair"]] == 0.0)  # contacts made since never stick
+    intact = ts["bonds_intact_fraction"].dropna().to_numpy()
+    assert intact[0] > 0.9 and np.all(np.diff(intact) <= 0) and intact[-1] < intact[0]
+
+
+def test_a_broken_wet_bond_does_not_heal_when_its_spheres_touch_again(compact, tmp_path):
+    """With a wet factor above 0, a compaction pair whose contact has no adhesion can only be one that broke
+    and touched again (YADE made its physics afresh, from materials without adhesion)."""
+    res, out = disintegrate(
+        compact, tmp_path, wet_bonds=1, wet_bond_factor=0.3, wet_bond_time=0.5, end_time=3.0, snapshot_interval=0.25
+    )
+    assert res.returncode == 0, res.stdout_path.read_text()[-3000:]
+    healed_again, kept = 0, 0
+    for snap in snapshots(out):
+        was, kc, kc0 = snap["bond_compaction_pair"], snap["bond_kc_N_m"], snap["bond_kc0_N_m"]
+        ratio = kc[was] / kc0[was]
+        healed_again += int(np.count_nonzero(ratio == 0.0))  # broken, in contact again, no adhesion
+        kept += int(np.count_nonzero(ratio > 0))
+        # nothing between: a bond is either intact (at least the wet factor) or broken for good
+        assert np.all((ratio == 0.0) | (ratio >= 0.3 - 1e-12))
+    assert healed_again > 0 and kept > 0

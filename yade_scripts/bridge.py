@@ -108,6 +108,24 @@ def _real_contacts(ids, index, fields):
     return k[keep], values
 
 
+def bond_contacts(ids, index):
+    """Real sphere-sphere contacts for the wet-bond model: index pairs into ``ids`` (M, 2), their Luding
+    adhesion stiffness ``kc`` (M,) [N/m], whether each is pressed beyond its plastic overlap
+    (``penetrationDepth > DeltNull``: a compressive elastic force, M), and their ``LudingPhys`` objects
+    (to set ``kc`` on)."""
+    inter = O.interactions.all(True)
+    if not inter:
+        return np.zeros((0, 2), dtype=np.int64), np.zeros(0), np.zeros(0, bool), []
+    id12 = np.array([(i.id1, i.id2) for i in inter], dtype=np.int64)
+    k = np.where(id12 < index.size, index[np.minimum(id12, index.size - 1)], -1)
+    keep = np.flatnonzero((k >= 0).all(axis=1))
+    chosen = [inter[int(j)] for j in keep]
+    phys = [i.phys for i in chosen]
+    kc = np.array([p.kc for p in phys], dtype=float)
+    pressed = np.array([i.geom.penetrationDepth > i.phys.DeltNull for i in chosen], dtype=bool)
+    return k[keep].reshape(-1, 2), kc, pressed, phys
+
+
 def contact_pairs_forces(ids=None, index=None):
     """Real sphere-sphere contacts: index pairs into ``ids`` and normal forces [N]
     (a lighter :func:`contact_arrays`)."""

@@ -23,7 +23,15 @@ from yade.wrapper import (
     Sphere,
 )
 
-from yade_scripts.bridge import Spheres, contact_arrays, force_collider_rerun, save_state, sphere_ids, vector_rows
+from yade_scripts.bridge import (
+    Spheres,
+    bond_contacts,
+    contact_arrays,
+    force_collider_rerun,
+    save_state,
+    sphere_ids,
+    vector_rows,
+)
 
 
 def load_scene(state_file: str, fresh: bool) -> None:
@@ -144,6 +152,33 @@ class YadeEngine:
         st.vel = (0, 0, 0)
         st.angVel = (0, 0, 0)
         return True
+
+    def bonds(self):
+        pairs, kc, pressed, self._bond_phys = bond_contacts(self.ids, self.sph.index)
+        return pairs, kc, pressed
+
+    def set_adhesion(self, kc):
+        if len(kc) != len(self._bond_phys):
+            raise ValueError(f"{len(kc)} adhesion values for the {len(self._bond_phys)} contacts of the last bonds()")
+        for ph, k in zip(self._bond_phys, kc):
+            ph.kc = float(k)
+
+    def no_new_adhesion(self):
+        # Ip2_LudingMat_LudingMat_LudingPhys copies the materials' kc into each new contact (2/(1/a+1/b), 0 if both
+        # are 0); contacts that exist already keep their own kc
+        for m in {id(O.bodies[int(i)].material): O.bodies[int(i)].material for i in self.ids}.values():
+            m.kc = 0.0
+
+    def park(self, idx, positions):
+        for j, k in enumerate(idx):
+            # its contacts go now: left alone they would stay real until the next step's geometry
+            for i in list(O.interactions.withBody(int(self.ids[int(k)]))):
+                O.interactions.erase(i.id1, i.id2)
+            st = self.sph.states[int(k)]
+            st.pos = tuple(float(v) for v in positions[j])
+            st.blockedDOFs = "xyzXYZ"
+            st.vel = (0, 0, 0)
+            st.angVel = (0, 0, 0)
 
     def add_holder(self, z, sense):
         # the compact's tooling material (its punches'); sphere-wall Luding contacts are linear springs of kp

@@ -1,0 +1,175 @@
+"""Wet bonds: the compaction's adhesive bonds weaken where the liquid has reached them, and break for good.
+
+The thesis's DEM keeps the Luding adhesion of the compact for the whole disintegration, so its tablets
+swell but never come apart (section 5.4 names "a different contact model for describing the swelling and
+tablet break-up process" as the model's main missing piece).  This module is the opt-in wet-bond model
+(``wet_bonds = 1``, issue 22): pure functions of arrays, applied by the driver through the engine.
+
+The model
+---------
+- **Bonds are made by compaction.**  Every sphere-sphere contact of the compact at the start of the
+  disintegration is a bond with the Luding adhesion stiffness ``kc0`` it was made with (the
+  ``LudingPhys.kc`` of the contact).  A contact made during the disintegration does not stick
+  (``kc = 0``): solid bridges and the plastic flattening that make MCC bonds form under compaction
+  pressure (thesis section 1.2), not between particles pushed together in the liquid (assumed).
+- **Wetting weakens them.**  A wetted particle's bond factor relaxes from 1 to ``wet_bond_factor``
+  with the time constant ``wet_bond_time`` after the front passed its centre::
+
+      w_i(t) = w_wet + (1 - w_wet) exp(-(t - t_i) / tau)      (t >= t_i; 1 before)
+
+  A bond between spheres i and j is as wet as the wetter of the two, ``w_ij = min(w_i, w_j)``, and has
+  ``kc = w_ij kc0``.  Luding's tensile limit is ``kc k2 delta_0 / (k2 + kc)`` (``delta_0`` the plastic
+  overlap), so it falls with ``kc``; the plastic overlap itself (the contact's flattening) is kept.
+- **A broken bond stays broken.**  The break criterion is Luding's own: the pair separates (overlap
+  below zero) and YADE erases the contact's physics.  If the two touch again, the new contact is one
+  made during the disintegration (YADE builds its physics afresh from the materials, whose ``kc`` is 0
+  from the start on): it repels and rubs but does not stick.  A bond is therefore recognised by its
+  pair *and* its adhesion left (``kc`` > 0 now), so a pair that broke and touched again between two
+  updates is not taken for the old bond.  (YADE's ``Interaction.iterBorn`` cannot tell: it is the step
+  the collider first saw the two bounding boxes overlap, and 0 for contacts read from a saved state.)
+
+Nothing here is calibrated: the thesis measured no wet bond strength, so ``wet_bond_factor`` and
+``wet_bond_time`` are "assumed, see study" (``docs/validation.md``, break-up study).
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+
+def wet_factor(t, wet_start, wet_value, time_constant):
+    """Bond factor of each particle at time ``t`` [s].
+
+    Parameters
+    ----------
+    t : float
+        Physical time [s].
+    wet_start : (N,) array_like
+        Time the front passed each particle's centre [s]; ``inf`` or NaN for dry particles.
+    wet_value : float
+        Factor a fully wetted bond tends to, ``w_wet`` in [0, 1] [-].
+    time_constant : float
+        ``tau`` [s] of the relaxation from 1 to ``w_wet``; 0 weakens at once.
+
+    Returns
+    -------
+    (N,) ndarray
+        ``w_i`` in [``w_wet``, 1]: 1 for dry particles.
+    """
+    ts = np.asarray(wet_start, dtype=float)
+    age = t - ts
+    wet = np.isfinite(ts) & (age >= 0.0)
+    out = np.ones(ts.shape)
+    if time_constant <= 0.0:
+        out[wet] = wet_value
+    else:
+        out[wet] = wet_value + (1.0 - wet_value) * np.exp(-age[wet] / time_constant)
+    return out
+
+
+def pair_keys(pairs, n):
+    """One int64 key per unordered pair ``(i, j)`` of ``n`` particles: ``min * n + max``."""
+    p = np.asarray(pairs, dtype=np.int64).reshape(-1, 2)
+    return np.minimum(p[:, 0], p[:, 1]) * np.int64(n) + np.maximum(p[:, 0], p[:, 1])
+
+
+class BondLedger:
+    """The compaction's bonds (pair keys and their dry ``kc0``) and the strength each current contact gets.
+
+    Parameters
+    ----------
+    n : int
+        Number of spheres.
+    pairs : (M, 2) array_like
+        Sphere index pairs of the bonds (the compact's contacts at the start).
+    kc0 : (M,) array_like
+        Their adhesion stiffness [N/m] as made by the compaction.
+    """
+
+    def __init__(self, n, pairs, kc0):
+        self.n = int(n)
+        keys = pair_keys(pairs, n)
+        order = np.argsort(keys)
+        self.keys = keys[order]
+        self.kc0 = np.asarray(kc0, dtype=float).reshape(-1)[order]
+        if np.any(self.kc0 < 0) or not np.all(np.isfinite(self.kc0)):
+            raise ValueError("kc0 must be finite and >= 0")
+
+    def dry_strength(self, pairs, kc):
+        """``kc0`` [N/m] of each current contact: its bond's, or 0 for a contact that is not a bond
+        (a pair never bonded, or one whose adhesion is gone: broken and touching again, or weakened to 0).
+
+        Parameters
+        ----------
+        pairs : (M, 2) array_like
+            Current contacts (sphere indices).
+        kc : (M,) array_like
+            Their adhesion stiffness now [N/m].
+        """
+        keys = pair_keys(pairs, self.n)
+        if self.keys.size == 0:
+            return np.zeros(keys.size)
+        pos = np.minimum(np.searchsorted(self.keys, keys), self.keys.size - 1)
+        bonded = (self.keys[pos] == keys) & (np.asarray(kc, dtype=float) > 0.0)
+        return np.where(bonded, self.kc0[pos], 0.0)
+
+    def strength(self, pairs, kc, w):
+        """Adhesion stiffness [N/m] of each current contact: ``min(w_i, w_j) kc0``, 0 where not a bond.
+
+        Parameters
+        ----------
+        pairs : (M, 2) array_like
+            Current contacts (sphere indices).
+        kc : (M,) array_like
+            Their adhesion stiffness now [N/m] (0: not a bond any more).
+        w : (N,) array_like
+            Bond factor of each sphere (:func:`wet_factor`).
+        """
+        p = np.asarray(pairs, dtype=np.int64).reshape(-1, 2)
+        w = np.asarray(w, dtype=float)
+        return self.dry_strength(p, kc) * np.minimum(w[p[:, 0]], w[p[:, 1]])
+
+    def intact(self, pairs, kc):
+        """How many of the compaction's bonds still hold (in contact, adhesion left), of how many."""
+        return int(np.count_nonzero(self.dry_strength(pairs, kc) > 0)), int(np.count_nonzero(self.kc0 > 0))
+
+    def state(self) -> dict:
+        """Arrays for a checkpoint (:meth:`from_state` restores)."""
+        return {
+            "bond_keys": self.keys,
+            "bond_kc0_N_m": self.kc0,
+            "bond_n": np.array(self.n),
+        }
+
+    @classmethod
+    def from_state(cls, arrays: dict) -> BondLedger:
+        n = int(arrays["bond_n"])
+        keys = np.asarray(arrays["bond_keys"], dtype=np.int64)
+        pairs = np.stack([keys // n, keys % n], axis=1)
+        return cls(n, pairs, arrays["bond_kc0_N_m"])
+
+
+def holding_pairs(n, bond_pairs, kc, pressed):
+    """The contacts that hold two particles together: a bond with strength left (``kc`` > 0) or a contact
+    pressed beyond its plastic overlap (a compressive elastic force).  A particle that only touches,
+    with neither, is loose: the flow carries it away.
+
+    Parameters
+    ----------
+    n : int
+        Number of particles.
+    bond_pairs : (M, 2) array_like
+        Contacts (sphere indices).
+    kc : (M,) array_like
+        Their adhesion stiffness now [N/m].
+    pressed : (M,) array_like of bool
+        Overlap above the plastic overlap.
+
+    Returns
+    -------
+    (K, 2) ndarray
+        The holding pairs.
+    """
+    p = np.asarray(bond_pairs, dtype=np.int64).reshape(-1, 2)
+    keep = (np.asarray(kc, dtype=float) > 0.0) | np.asarray(pressed, dtype=bool)
+    return p[keep]

@@ -1,0 +1,216 @@
+"""Break-up (issue 22): the wet-bond model (disintegration/bonds.py) and the removal of fragments in the
+disintegration loop, against the fake engine; the YADE side is in tests/test_disintegration_yade.py."""
+
+import math
+
+import numpy as np
+import pandas as pd
+import pytest
+
+from disintegration.bonds import BondLedger, holding_pairs, pair_keys, wet_factor
+from disintegration.driver import EXIT_DONE, DisintegrationRun
+from measures.fragments import first_time_below, mass_fractions
+from params import ParameterError
+from runfolder.manifest import load_manifest
+from testdata.fake_engine import FakeEngine, fcc_packing, write_compaction_folder
+
+# ----------------------------------------------------------------------------- the model, pure
+
+
+def test_the_wet_factor_relaxes_from_one_to_the_wet_value_with_its_time_constant():
+    start = np.array([np.nan, 0.0, 1.0, 3.0])  # dry, wetted at 0 s, 1 s, and later than now
+    w = wet_factor(2.0, start, 0.2, 1.0)
+    assert w[0] == 1.0 and w[3] == 1.0
+    assert w[1] == pytest.approx(0.2 + 0.8 * math.exp(-2.0))
+    assert w[2] == pytest.approx(0.2 + 0.8 * math.exp(-1.0))  # one time constant: 1/e of the way left
+    assert np.all(wet_factor(2.0, start, 0.2, 0.0)[1:3] == 0.2)  # tau = 0: at once
+    assert wet_factor(1e6, start, 0.0, 1.0)[1] == 0.0
+
+
+def test_a_bond_is_as_wet_as_its_wetter_sphere_and_only_the_compactions_intact_contacts_are_bonds():
+    ledger = BondLedger(5, [(0, 1), (2, 1), (3, 4)], [10.0, 20.0, 30.0])
+    w = np.array([1.0, 0.5, 0.25, 1.0, 1.0])
+    pairs = np.array([(1, 0), (1, 2), (3, 4), (0, 2)])  # either order; (0, 2) was never bonded
+    kc_now = np.array([10.0, 4.0, 0.0, 0.0])  # (3, 4) broke and touched again: its new contact has no adhesion
+    assert np.allclose(ledger.strength(pairs, kc_now, w), [5.0, 5.0, 0.0, 0.0])
+    assert ledger.intact(pairs, kc_now) == (2, 3)
+    again = BondLedger.from_state(ledger.state())
+    assert np.array_equal(again.keys, ledger.keys) and np.array_equal(again.kc0, ledger.kc0)
+    assert np.allclose(again.strength(pairs, kc_now, w), [5.0, 5.0, 0.0, 0.0])
+    assert np.array_equal(pair_keys([(2, 1)], 5), pair_keys([(1, 2)], 5))
+    empty = BondLedger(3, np.zeros((0, 2)), np.zeros(0))
+    assert np.all(empty.strength([(0, 1)], [1.0], np.ones(3)) == 0.0)
+    with pytest.raises(ValueError):
+        BondLedger(3, [(0, 1)], [-1.0])
+
+
+def test_a_particle_is_held_by_a_bond_with_strength_or_a_pressed_contact_not_by_touching():
+    pairs = np.array([(0, 1), (1, 2), (2, 3)])
+    held = holding_pairs(4, pairs, kc=[0.0, 1.0, 0.0], pressed=[True, False, False])
+    assert held.tolist() == [[0, 1], [1, 2]]  # 3 only touches 2: loose
+
+
+def test_fragment_masses_add_up_and_the_crossing_time_is_interpolated():
+    f = mass_fractions([0, 0, 1, 2, 2, 2], [1.0, 1.0, 2.0, 1.0, 1.0, 4.0])
+    assert np.allclose(f, [0.6, 0.2, 0.2]) and f.sum() == pytest.approx(1.0)
+    assert first_time_below([0, 1, 2, 3], [1.0, 0.8, 0.0, 0.0], 0.4) == pytest.approx(1.5)
+    assert math.isnan(first_time_below([0, 1], [1.0, 0.9], 0.1))
+    assert first_time_below([0, 1], [0.05, 0.0], 0.1) == 0.0
+
+
+# ----------------------------------------------------------------------------- the loop, fake engine
+
+
+@pytest.fixture(scope="module")
+def packing():
+    return fcc_packing(radius=40e-6, tablet_radius=250e-6, height=260e-6, minor_every=7)
+
+
+@pytest.fixture()
+def compact(tmp_path, packing):
+    return write_compaction_folder(tmp_path / "compact", *packing)
+
+
+class SplittingEngine(FakeEngine):
+    """The fake engine, whose top layer of spheres moves off sideways, as one piece, at its ``split_at_run``-th
+    DEM call (a fragment breaking off the tablet)."""
+
+    split_at_run = 6
+
+    def run(self, steps):
+        super().run(steps)
+        if self.runs == self.split_at_run:
+            p0 = self._ref[0]
+            top = p0[:, 2] > p0[:, 2].max() - 1e-6
+            p0[top, 0] += 3.0 * float(np.ptp(p0[:, 0]))
+            self.pos[top] = p0[top]
+
+
+def start(compact, out, engine_cls=FakeEngine, **raw):
+    run = DisintegrationRun(
+        dict(dict(state=str(compact), out=str(out), voxel_resolution=50, vtk=False, threads=1), **raw), "test"
+    )
+    scene = run.open()
+    engine = engine_cls.load(scene.state_file)
+    return engine, run.execute(engine)
+
+
+def test_with_the_model_on_wetted_bonds_get_the_wet_factor_and_new_contacts_do_not_stick(compact, tmp_path):
+    out = tmp_path / "run"
+    engine, code = start(
+        compact, out, wet_bonds=1, wet_bond_factor=0.3, wet_bond_time=0.5, stop="end_time", end_time=2.0
+    )
+    assert code == EXIT_DONE
+    assert not engine.sticky  # no_new_adhesion was called
+    snap = np.load(out / pd.read_csv(out / "snapshots" / "index.csv")["file"].iloc[-1])
+    w = wet_factor(float(snap["time_s"]), snap["swell_start_s"], 0.3, 0.5)
+    pairs, kc, kc0 = snap["bond_pair"], snap["bond_kc_N_m"], snap["bond_kc0_N_m"]
+    was = snap["bond_compaction_pair"]
+    assert np.allclose(kc0[was], 1.0) and np.all(kc0[~was] == 0.0)  # the fake engine's kc0
+    bonded = was & (kc > 0)  # the rest of the compaction pairs broke and touched again
+    assert bonded.any()
+    # the final snapshot is taken after the last relaxation: kc as set before it, at that update's time
+    assert np.allclose(kc[bonded], np.minimum(w[pairs[bonded, 0]], w[pairs[bonded, 1]]), rtol=1e-12)
+    assert np.all(kc[~was] == 0.0)
+    man = load_manifest(out, required=True)
+    assert man["parameters"]["detach"] == "fragments"  # implied by the model
+    ts = pd.read_csv(out / "timeseries.csv")
+    intact = ts["bonds_intact_fraction"].dropna().to_numpy()
+    assert intact.size and np.all(np.diff(intact) <= 0)  # bonds break; none heals
+
+
+def test_a_fragment_that_breaks_off_is_carried_away_and_the_masses_add_up(compact, tmp_path):
+    out = tmp_path / "run"
+    engine, code = start(compact, out, SplittingEngine, detach="fragments", stop="end_time", end_time=2.0)
+    assert code == EXIT_DONE
+    frags = pd.read_csv(out / "fragments.csv")
+    p0 = FakeEngine.load(compact / "state.yade.gz").pos
+    n_top = int((p0[:, 2] > p0[:, 2].max() - 1e-6).sum())
+    # the fake DEM's affine expansion also opens contacts of the less swollen spheres: singles come off too
+    top_piece = frags[frags["particles"] == n_top]
+    assert len(top_piece) == 1 and (frags.drop(top_piece.index)["particles"] < n_top).all()
+    assert (frags["particles"] == frags[[c for c in frags if c.startswith("particles_")]].sum(axis=1)).all()
+    ts = pd.read_csv(out / "timeseries.csv")
+    last = ts.iloc[-1]
+    # dry mass: the tablet's share and the carried-away fragment's make the whole
+    assert last["largest_fragment_mass_fraction"] + last["carried_away_fraction"] == pytest.approx(1.0, abs=1e-12)
+    assert last["carried_away_fraction"] == pytest.approx(frags["mass_fraction"].sum(), rel=1e-12)
+    # the parked spheres are frozen apart (no contacts), outside the domain, and no longer swell
+    snap = np.load(out / pd.read_csv(out / "snapshots" / "index.csv")["file"].iloc[-1])
+    away = snap["carried_away"]
+    top = p0[:, 2] > p0[:, 2].max() - 1e-6
+    assert away[top].all() and away.sum() == frags["particles"].sum() and engine.frozen[away].all()
+    assert not np.isin(np.flatnonzero(away), snap["contact_pair"]).any()
+    res = load_manifest(out, required=True)["results"]
+    assert res["fragments_carried_away"] == len(frags)
+    assert res["carried_away_fraction_final"] == last["carried_away_fraction"]
+    assert res["disintegration_time_s"] is None  # the tablet keeps most of its mass
+
+
+def test_a_run_stops_once_disintegrated_and_reports_the_time(compact, tmp_path):
+    class Crumbling(FakeEngine):  # every sphere moves apart from every other at the 4th DEM call
+        def run(self, steps):
+            super().run(steps)
+            if self.runs == 4:
+                self._ref[0][:] = self._ref[0] * 10.0
+                self.pos[:] = self._ref[0]
+
+    out = tmp_path / "run"
+    _, code = start(compact, out, Crumbling, detach="fragments", stop="disintegrated", end_time=50.0)
+    assert code == EXIT_DONE
+    res = load_manifest(out, required=True)["results"]
+    ts = pd.read_csv(out / "timeseries.csv")
+    assert res["stop_reason"].startswith("disintegrated")
+    assert ts["largest_fragment_mass_fraction"].iloc[-1] < 0.1 <= ts["largest_fragment_mass_fraction"].iloc[-2]
+    assert ts["time_s"].iloc[-2] < res["disintegration_time_s"] <= ts["time_s"].iloc[-1]
+    assert res["time_to_50pct_carried_away_s"] <= ts["time_s"].iloc[-1]
+
+
+def test_with_the_model_off_nothing_is_carried_away_and_a_disintegration_stop_is_refused(compact, tmp_path):
+    out = tmp_path / "run"
+    engine, code = start(compact, out, SplittingEngine, stop="end_time", end_time=1.0)
+    assert code == EXIT_DONE and engine.sticky and not engine.frozen.any()
+    assert not (out / "fragments.csv").exists()
+    ts = pd.read_csv(out / "timeseries.csv")
+    assert (ts["carried_away_fraction"] == 0).all() and ts["bonds_intact_fraction"].isna().all()
+    with pytest.raises(ParameterError, match="stop = 'disintegrated'"):
+        DisintegrationRun(dict(state=str(compact), out=str(tmp_path / "x"), stop="disintegrated"), "test")
+
+
+def test_a_resumed_break_up_run_keeps_its_ledger_and_its_fragments(compact, tmp_path):
+    from testdata.fake_engine import Interrupted
+
+    class SplitThenKilled(SplittingEngine):  # killed after the split: the resumed run has a fragment to carry on
+        def run(self, steps):
+            if self.runs == self.split_at_run + 100:  # a few updates (of about 20 DEM calls each) later
+                raise Interrupted("killed")
+            super().run(steps)
+
+    whole = tmp_path / "whole"
+    start(compact, whole, SplittingEngine, wet_bonds=1, stop="end_time", end_time=1.5, checkpoint_every=1)
+    cut = tmp_path / "cut"
+    with pytest.raises(Interrupted):
+        start(compact, cut, SplitThenKilled, wet_bonds=1, stop="end_time", end_time=1.5, checkpoint_every=1)
+    _, code = start(compact, cut, FakeEngine, wet_bonds=1, stop="end_time", end_time=1.5, checkpoint_every=1, resume=1)
+    assert code == EXIT_DONE
+    assert "resumed from" in (cut / "log.txt").read_text()
+    a, b = pd.read_csv(whole / "fragments.csv"), pd.read_csv(cut / "fragments.csv")
+    pd.testing.assert_frame_equal(a, b)
+    ta, tb = pd.read_csv(whole / "timeseries.csv"), pd.read_csv(cut / "timeseries.csv")
+    cols = ["time_s", "largest_fragment_mass_fraction", "carried_away_fraction", "bonds_intact_fraction"]
+    pd.testing.assert_frame_equal(ta[cols], tb[cols])
+
+
+def test_a_ranking_of_formulations_run_with_the_wet_bond_model_goes_by_the_disintegration_time():
+    from tablet.compare import RANKING_COLUMNS, rank
+
+    def row(name, t_max, t_dis, confirmed=True):
+        r = dict.fromkeys([c for c in RANKING_COLUMNS if c != "rank"], "")
+        r.update(formulation=name, t_max_s=t_max, maximum_confirmed=confirmed, disintegration_time_s=t_dis)
+        return r
+
+    broken = rank([row("slow", 5.0, 40.0), row("never", 1.0, "never"), row("fast", 9.0, 12.5)])
+    assert list(broken["formulation"]) == ["fast", "slow", "never"] and list(broken["rank"]) == [1, 2, 3]
+    # one without the model: no break-up to compare, so the swelling maximum ranks, as before
+    mixed = rank([row("a", 5.0, 40.0), row("b", 3.0, "-"), row("c", 1.0, 2.0, confirmed=False)])
+    assert list(mixed["formulation"]) == ["b", "a", "c"]
