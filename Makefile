@@ -31,6 +31,7 @@ help:
 	@echo "make bench-compaction-scale / bench-disintegration-scale - compaction / disintegration cost (and memory) at thesis scale"
 	@echo "make validate-compaction / validate-disintegration - Table 5.3 formulations against the thesis (docs/validation.md)"
 	@echo "make validate-ccs-trend - the disintegrant-trend decomposition, one ingredient at a time (docs/validation.md)"
+	@echo "make validate-break-up - the wet-bond model: break-up study, convergence and cost (docs/validation.md)"
 	@echo "make validate-z-calibration - z fitted to the penetration curves on our compacts, against Table 6.4"
 	@echo "make validate - the pure-model part of docs/validation.md; validate-schemes - its schemes section from finished bench runs"
 	@echo "make doe-tiny - 2 x 2 tiny DoE on a local Dask cluster; doe-thesis - the thesis DoE (days here)"
@@ -157,6 +158,13 @@ validate-disintegration: venv
 # REPORT=1 only writes the section from the finished runs.
 validate-ccs-trend: venv
 	$(PY) -m campaigns.ccs_trend $(if $(REPORT),report,run) $(if $(ONLY),--only $(ONLY)) $(if $(JOBS),--jobs $(JOBS))
+
+.PHONY: validate-break-up
+# The break-up study (issue 22): the wet-bond model on the six validation formulations at 0.1 scale under three
+# assumed settings, and its convergence and cost on a 300-sphere tablet (hours here; resumable, reuses finished
+# runs). ONLY=<substring> runs a subset; REPORT=1 only writes the section from the finished runs.
+validate-break-up: venv
+	$(PY) -m campaigns.break_up $(if $(REPORT),report,run) $(if $(ONLY),--only $(ONLY))
 
 .PHONY: validate-z-calibration
 # z of the chapter-6 front calibrated to the Table 5.6 curves on the finished compacts, against Table 6.4 (seconds)

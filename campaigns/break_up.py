@@ -1,0 +1,366 @@
+"""The break-up study (issue 22): the wet-bond model on the validation formulations, its convergence and cost.
+
+The wet-bond model (:mod:`disintegration.bonds`) has two numbers the thesis never measured: the wet
+factor (the adhesion a fully wetted compaction bond keeps, over its dry Luding ``kc``) and the time
+constant of the weakening.  This campaign runs the validation formulations - PH101 at 10, 15 and 22 %
+porosity, PH101 + 2, 5 and 8 % CCS - under a few settings of the two (:data:`SETTINGS`, chosen before any
+run, none per formulation), each to its disintegration (the largest fragment below 10 % of the mass) or
+``END_TIME``, and reports the disintegration time, the time to 50 % carried away, the largest fragment at
+the end and T*_max, and the ranking each setting gives.
+
+What it is compared with (qualitatively, the thesis cites it; section 6.4): disintegration time against
+CCS content has a minimum around 5-6 % (slower below 3 % and above 6 %), immediate-release tablets
+disintegrate within minutes, and more porous tablets take up the liquid faster.
+
+The convergence check of the quasi-static scheme with the model on (half every macro-step bound, half
+the relaxation tolerance; 5 % on the disintegration time) and the cost against the model off (DEM steps
+and wall time per physical second over the same window) run on a small tablet (:data:`SMALL`).
+
+``python -m campaigns.break_up run`` runs what is missing (resumable), ``report`` writes
+``docs/validation/break_up.csv``, ``break_up_convergence.csv`` and the section from the finished runs,
+listing the pending ones.  ``make validate-break-up``.
+"""
+
+from __future__ import annotations
+
+import argparse
+import math
+import sys
+from pathlib import Path
+
+import numpy as np
+import pandas as pd
+
+from disintegration.config import DEFAULTS
+from launch.process import interrupt_on_signals, run_script
+from runfolder.files import PROJECT_ROOT, write_csv
+from runfolder.lock import RunFolderBusy, owned
+from runfolder.manifest import finished_with
+
+from .sections import SECTIONS, md_table, write_section
+
+WORKDIR = PROJECT_ROOT / "runs" / "break_up"
+CSV = SECTIONS / "break_up.csv"
+CONVERGENCE_CSV = SECTIONS / "break_up_convergence.csv"
+FORMULATIONS = ("PH101_e10", "PH101_e15", "PH101_e22", "PH101_CCS2", "PH101_CCS5", "PH101_CCS8")
+SCALE, SEED = 0.1, 1
+"""The study's tablets: the ccs_trend campaign's scale and seed (1,083-1,214 spheres for the CCS blends)."""
+END_TIME = 90.0
+"""Physical time [s] a run stops at if it has not disintegrated (the front needs about 20 s through these
+tablets; the thesis's experiments of chapter 5 ran 60-120 s)."""
+SETTINGS = {
+    "w0_tau0.5": {"wet_bond_factor": 0.0, "wet_bond_time": 0.5},
+    "w0_tau5": {"wet_bond_factor": 0.0, "wet_bond_time": 5.0},
+    "w0.3_tau0.5": {"wet_bond_factor": 0.3, "wet_bond_time": 0.5},
+}
+"""Wet factor x time constant, chosen before any run: bonds that dissolve quickly or slowly (a fraction of
+a PH101 particle's swelling time, r^2/D ~ 3 s, and a few of them), and bonds that keep 30 %."""
+BASE = {
+    "liquid_mode": "model",
+    "wet_bonds": True,
+    "stop": "disintegrated",
+    "end_time": END_TIME,
+    "snapshot_interval": 5.0,
+    "resume": True,
+}
+SMALL = {"formulation": "PH101_CCS8", "n_particles": {"PH101": 280, "CCS": 20}, "die_radius": 0.25e-3, "seed": 5}
+"""The convergence tablet: 300 spheres of PH101 + 8 % CCS by count in a 0.25 mm die (as the YADE tests')."""
+SMALL_SETTING = "w0_tau0.5"
+
+
+def compact_name(formulation: str) -> str:
+    return f"compact_{formulation}_scale{SCALE:g}_thesis"
+
+
+def compaction_plan(workdir: Path = WORKDIR) -> dict:
+    plan = {
+        compact_name(f): {
+            "formulation": f,
+            "scale": SCALE,
+            "seed": SEED,
+            "dem_params": "thesis",
+            "out": str(workdir / compact_name(f)),
+        }
+        for f in FORMULATIONS
+    }
+    plan["compact_small"] = dict(
+        SMALL, voxel_box_shrink_d50=0.5, curve_voxel_resolution=0, out=str(workdir / "compact_small")
+    )
+    return {k: dict(v, resume=True) for k, v in plan.items()}
+
+
+def _halved(what: str) -> dict:
+    """The convergence check's parameters (disintegration.config ``halved``): every macro-step bound, or
+    the relaxation tolerance, halved from the defaults."""
+    if what == "step":
+        return {k: DEFAULTS[k] / 2 for k in ("radius_step", "radius_step_minor", "front_step_d50", "dt_max", "dt_min")}
+    return {"relax_tol": DEFAULTS["relax_tol"] / 2}
+
+
+def disintegration_plan(workdir: Path = WORKDIR) -> dict:
+    """Run name -> disintegrate.py parameters, in run order: the small tablet's convergence runs (cheap), the
+    first setting over every formulation, then the other settings."""
+    plan = {}
+    small = dict(BASE, **SETTINGS[SMALL_SETTING], state=str(workdir / "compact_small"), end_time=30.0)
+    plan["small"] = dict(small, out=str(workdir / "small"))
+    plan["small_half_step"] = dict(small, **_halved("step"), out=str(workdir / "small_half_step"))
+    plan["small_half_tol"] = dict(small, **_halved("tol"), out=str(workdir / "small_half_tol"))
+
+    def study(setting):
+        for f in FORMULATIONS:
+            plan[f"{setting}_{f}"] = dict(
+                BASE, **SETTINGS[setting], state=str(workdir / compact_name(f)), out=str(workdir / f"{setting}_{f}")
+            )
+
+    for s in SETTINGS:
+        study(s)
+    return plan
+
+
+def off_plan(workdir: Path, t_end: float) -> dict:
+    """The cost reference: the small tablet with the model off, to the model-on run's disintegration time."""
+    return {
+        "small_off": dict(
+            BASE,
+            wet_bonds=False,
+            detach="none",
+            stop="end_time",
+            end_time=round(t_end, 3),
+            state=str(workdir / "compact_small"),
+            out=str(workdir / "small_off"),
+        )
+    }
+
+
+def _reusable(p: dict) -> dict:
+    return {k: v for k, v in p.items() if k != "resume"}
+
+
+def _finished(p: dict):
+    return finished_with(Path(p["out"]), _reusable(p))
+
+
+def run_all(workdir: Path = WORKDIR, only: str | None = None, threads: int = 1) -> list[str]:
+    """Run the missing compactions and disintegrations one at a time; returns the runs still missing."""
+
+    def one(script, name, p):
+        if _finished(p) is not None or (only and only not in name):
+            return
+        if script == "disintegrate.py" and finished_with(Path(p["state"]), {}) is None:
+            print(f"{name}: its compact {p['state']} is not finished; skipped", flush=True)
+            return
+        print(f"[break_up] running {name}", flush=True)
+        res = run_script(script, dict(p, threads=threads), workdir / f"{name}.job", threads=threads)
+        if res.returncode != 0:
+            print(f"{name} failed (exit {res.returncode}); see {res.stdout_path}", flush=True)
+
+    for name, p in compaction_plan(workdir).items():
+        one("compact.py", name, p)
+    plan = disintegration_plan(workdir)
+    for name, p in plan.items():
+        one("disintegrate.py", name, p)
+        if name == "small" and _finished(p) is not None:
+            t = _finished(p)["results"].get("disintegration_time_s")
+            if t:
+                ref = off_plan(workdir, t)
+                plan.update(ref)
+                one("disintegrate.py", "small_off", ref["small_off"])
+    return [n for n, p in plan.items() if _finished(p) is None]
+
+
+# --------------------------------------------------------------------------- tables
+
+COLUMNS = [
+    "setting",
+    "formulation",
+    "wet_bond_factor",
+    "wet_bond_time_s",
+    "disintegration_time_s",
+    "t_star_disintegration",
+    "time_to_50pct_carried_away_s",
+    "largest_fragment_final_pct",
+    "fragments_carried_away",
+    "t_max_s",
+    "t_star_max",
+    "eps0_pct",
+    "stop_reason",
+    "dem_steps",
+    "wall_s",
+    "particles",
+    "git_commit",
+]
+
+
+def _row(name: str, man: dict) -> dict:
+    r, p = man["results"], man["parameters"]
+    nan = math.nan
+    return {
+        "run": name,
+        "wet_bond_factor": p.get("wet_bond_factor"),
+        "wet_bond_time_s": p.get("wet_bond_time"),
+        "disintegration_time_s": r.get("disintegration_time_s") if r.get("disintegration_time_s") is not None else nan,
+        "t_star_disintegration": r.get("t_star_disintegration") if r.get("t_star_disintegration") is not None else nan,
+        "time_to_50pct_carried_away_s": r.get("time_to_50pct_carried_away_s")
+        if r.get("time_to_50pct_carried_away_s") is not None
+        else nan,
+        "largest_fragment_final_pct": 100 * r.get("largest_fragment_mass_fraction_final", nan),
+        "fragments_carried_away": r.get("fragments_carried_away"),
+        "t_max_s": r.get("t_max_s"),
+        "t_star_max": r.get("t_star_max"),
+        "eps0_pct": 100 * r.get("eps0", nan),
+        "stop_reason": r.get("stop_reason"),
+        "dem_steps": man.get("dem_steps"),
+        "wall_s": round(float(man.get("wall_s", nan)), 1),
+        "particles": int(sum(r.get("particles", {}).values())),
+        "git_commit": man.get("git_commit"),
+    }
+
+
+def table(workdir: Path = WORKDIR) -> tuple[pd.DataFrame, list[str]]:
+    """The study table (setting x formulation) from the finished runs, and the names still pending."""
+    rows, pending = [], []
+    for name, p in disintegration_plan(workdir).items():
+        if name.startswith("small"):
+            continue
+        man = _finished(p)
+        if man is None:
+            pending.append(name)
+            continue
+        setting, form = name.split("_PH101", 1)
+        rows.append(dict(_row(name, man), setting=setting, formulation="PH101" + form))
+    df = pd.DataFrame(rows, columns=COLUMNS + ["run"])
+    return df[COLUMNS], pending
+
+
+def convergence(workdir: Path = WORKDIR) -> tuple[pd.DataFrame, list[str]]:
+    """The small tablet: default, half step, half tolerance, and the model off to the same time."""
+    plan = disintegration_plan(workdir)
+    small = _finished(plan["small"])
+    names = ["small", "small_half_step", "small_half_tol"]
+    if small is not None and small["results"].get("disintegration_time_s"):
+        plan.update(off_plan(workdir, small["results"]["disintegration_time_s"]))
+        names.append("small_off")
+    rows, pending = [], []
+    for name in names + (["small_off"] if "small_off" not in names else []):
+        p = plan.get(name)
+        man = _finished(p) if p else None
+        if man is None:
+            pending.append(name)
+            continue
+        ts = pd.read_csv(Path(p["out"]) / "timeseries.csv")
+        t_end = float(ts["time_s"].iloc[-1])
+        row = _row(name, man)
+        row.update(
+            t_end_s=t_end,
+            dem_steps_per_s=man["dem_steps"] / t_end if t_end > 0 else math.nan,
+            wall_s_per_s=float(man["wall_s"]) / t_end if t_end > 0 else math.nan,
+        )
+        rows.append(row)
+    df = pd.DataFrame(rows)
+    if len(df) and "small" in set(df["run"]):
+        ref = df.set_index("run").loc["small"]
+        df["disintegration_time_vs_default_pct"] = 100 * (
+            df["disintegration_time_s"] / ref["disintegration_time_s"] - 1
+        )
+    return df, pending
+
+
+def ranking_text(df: pd.DataFrame) -> list[str]:
+    """One line per setting: the formulations from the fastest to disintegrate to the slowest."""
+    lines = []
+    for setting, g in df.groupby("setting", sort=False):
+        g = g.sort_values("disintegration_time_s", na_position="last")
+        parts = [
+            f"{f} {t:.1f} s" if np.isfinite(t) else f"{f} never (by {END_TIME:g} s)"
+            for f, t in zip(g["formulation"], g["disintegration_time_s"])
+        ]
+        lines.append(f"- `{setting}`: " + " < ".join(parts))
+    return lines
+
+
+def section(workdir: Path = WORKDIR) -> str:
+    df, pending = table(workdir)
+    conv, conv_pending = convergence(workdir)
+    write_csv(CSV, df)
+    write_csv(CONVERGENCE_CSV, conv)
+    lines = [
+        "## Break-up: the wet-bond model (issue 22)",
+        "",
+        "`make validate-break-up` (`campaigns/break_up.py`); opt-in model `wet_bonds = 1` "
+        "(`disintegration/bonds.py`, parameters in `disintegration/config.py`). The wet factor and its time "
+        "constant are **assumed** (the thesis measured no wet bond strength); the settings were fixed before any "
+        f"run, none per formulation. Tablets: {SCALE:g} scale, seed {SEED}, thesis Luding set, model front with "
+        f"Table 6.4 z, each run to its disintegration (largest fragment below 10 % of the dry mass) or "
+        f"{END_TIME:g} s. Table: `docs/validation/break_up.csv`.",
+        "",
+    ]
+    if len(df):
+        show = df.drop(columns=["git_commit", "wet_bond_factor", "wet_bond_time_s"])
+        lines += [md_table(show), "", "Ranking by disintegration time (fastest first):", ""] + ranking_text(df) + [""]
+    else:
+        lines += ["No study run has finished yet.", ""]
+    if pending:
+        lines += [
+            f"Pending (not finished when this section was written; the same command resumes them): "
+            f"{', '.join(pending)}.",
+            "",
+        ]
+    lines += [
+        "### Convergence and cost (small tablet)",
+        "",
+        f"{sum(SMALL['n_particles'].values())} spheres of {SMALL['formulation']} in a "
+        f"{SMALL['die_radius'] * 1e3:g} mm die, setting `{SMALL_SETTING}`: the default, every macro-step bound "
+        "halved, the relaxation tolerance halved (criterion: the disintegration time within 5 %), and the model "
+        "off to the same physical time (the cost per physical second). "
+        "Table: `docs/validation/break_up_convergence.csv`.",
+        "",
+    ]
+    if len(conv):
+        cols = [
+            c
+            for c in (
+                "run",
+                "disintegration_time_s",
+                "disintegration_time_vs_default_pct",
+                "largest_fragment_final_pct",
+                "t_end_s",
+                "dem_steps",
+                "dem_steps_per_s",
+                "wall_s",
+                "wall_s_per_s",
+            )
+            if c in conv
+        ]
+        lines += [md_table(conv[cols]), ""]
+    if conv_pending:
+        lines += [f"Pending: {', '.join(conv_pending)}.", ""]
+    return "\n".join(lines)
+
+
+def main(argv=None) -> int:
+    interrupt_on_signals()
+    ap = argparse.ArgumentParser(prog="python -m campaigns.break_up", description=__doc__.splitlines()[0])
+    ap.add_argument("what", choices=["run", "report", "plan"])
+    ap.add_argument("--workdir", type=Path, default=WORKDIR)
+    ap.add_argument("--only", default=None, help="run only the runs whose name contains this")
+    ap.add_argument("--threads", type=int, default=1)
+    args = ap.parse_args(argv)
+    if args.what == "plan":
+        for name, p in disintegration_plan(args.workdir).items():
+            print(name, {k: v for k, v in p.items() if k not in ("out", "resume", "state")})
+        return 0
+    if args.what == "run":
+        args.workdir.mkdir(parents=True, exist_ok=True)
+        try:
+            with owned(args.workdir, "break_up campaign"):
+                missing = run_all(args.workdir, args.only, args.threads)
+        except RunFolderBusy as exc:
+            print(f"error: {exc}", file=sys.stderr)
+            return 2
+        print(f"{len(missing)} runs still missing: {', '.join(missing) or '-'}")
+    print(f"wrote {write_section('break_up', section(args.workdir))}")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
