@@ -214,3 +214,26 @@ def test_a_ranking_of_formulations_run_with_the_wet_bond_model_goes_by_the_disin
     # one without the model: no break-up to compare, so the swelling maximum ranks, as before
     mixed = rank([row("a", 5.0, 40.0), row("b", 3.0, "-"), row("c", 1.0, 2.0, confirmed=False)])
     assert list(mixed["formulation"]) == ["b", "a", "c"]
+
+
+def test_the_break_up_study_plan_fixes_its_settings_and_halves_what_the_convergence_check_halves(tmp_path):
+    from campaigns import break_up
+    from disintegration.config import DEFAULTS
+
+    plan = break_up.disintegration_plan(tmp_path)
+    study = {n: p for n, p in plan.items() if not n.startswith("small")}
+    assert len(study) == len(break_up.SETTINGS) * len(break_up.FORMULATIONS)
+    for p in study.values():  # one setting for every formulation: nothing chosen per formulation
+        assert p["wet_bonds"] and p["stop"] == "disintegrated"
+        assert {k: p[k] for k in ("wet_bond_factor", "wet_bond_time")} in break_up.SETTINGS.values()
+    # the half-step and half-tolerance runs are the config's own convergence variants of the defaults
+    from types import SimpleNamespace
+
+    from disintegration import config
+
+    defaults = SimpleNamespace(**DEFAULTS, as_dict=lambda: dict(DEFAULTS))
+    for name, what in (("small_half_step", "step"), ("small_half_tol", "tol")):
+        halved = config._halved(defaults, what)
+        changed = {k for k in halved if halved[k] != DEFAULTS[k]}
+        assert changed and all(plan[name][k] == halved[k] for k in changed)
+        assert {k for k in plan[name] if plan[name][k] != plan["small"].get(k)} - {"out"} == changed
