@@ -774,13 +774,13 @@ class DisintegrationRun:
         if self.ledger is not None:  # the wet-bond model's view of the contacts (disintegration.bonds)
             bp, kc, pressed = engine.bonds()
             keys = pair_keys(bp, self.n)
-            pos = np.minimum(np.searchsorted(self.ledger.keys, keys), max(self.ledger.keys.size - 1, 0))
-            was = (self.ledger.keys[pos] == keys) if self.ledger.keys.size else np.zeros(keys.size, bool)
+            at = np.minimum(np.searchsorted(self.ledger.keys, keys), max(self.ledger.keys.size - 1, 0))
+            was = (self.ledger.keys[at] == keys) if self.ledger.keys.size else np.zeros(keys.size, bool)
             data.update(
                 bond_pair=bp,
                 bond_kc_N_m=kc,
                 bond_compaction_pair=was,  # a pair the compaction bonded (broken since if its kc is 0)
-                bond_kc0_N_m=np.where(was, self.ledger.kc0[pos] if self.ledger.keys.size else 0.0, 0.0),
+                bond_kc0_N_m=np.where(was, self.ledger.kc0[at] if self.ledger.keys.size else 0.0, 0.0),
                 bond_pressed=pressed,
             )
         if cells is not None:

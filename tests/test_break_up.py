@@ -98,10 +98,12 @@ def start(compact, out, engine_cls=FakeEngine, **raw):
 def test_with_the_model_on_wetted_bonds_get_the_wet_factor_and_new_contacts_do_not_stick(compact, tmp_path):
     out = tmp_path / "run"
     engine, code = start(
-        compact, out, wet_bonds=1, wet_bond_factor=0.3, wet_bond_time=0.5, stop="end_time", end_time=2.0
+        compact, out, wet_bonds=1, wet_bond_factor=0.3, wet_bond_time=0.5, stop="end_time", end_time=2.0, vtk=True
     )
     assert code == EXIT_DONE
     assert not engine.sticky  # no_new_adhesion was called
+    vtp = sorted((out / "vtk").glob("particles_*.vtp"))
+    assert vtp and 'Name="carried_away"' in vtp[-1].read_text()  # VTK of every snapshot, the new flag with it
     snap = np.load(out / pd.read_csv(out / "snapshots" / "index.csv")["file"].iloc[-1])
     w = wet_factor(float(snap["time_s"]), snap["swell_start_s"], 0.3, 0.5)
     pairs, kc, kc0 = snap["bond_pair"], snap["bond_kc_N_m"], snap["bond_kc0_N_m"]
