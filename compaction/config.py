@@ -57,6 +57,12 @@ SCHEDULES = ("fast", "thesis")
 PSDS = ("thesis", "measured")
 STATE_FORMATS = (".xml", ".xml.bz2", ".yade.gz", ".yade")
 SOURCE = "readParamsFromTable / yade-batch table"
+MIN_SOLID_HEIGHT_D50 = 2.0
+"""Thinnest bed compaction accepts: its solid, compressed to zero porosity, at least this many main-material D50
+high (about four layers of spheres).  Chosen as a rule, not measured: 600 spheres of PH101 + 5 % CCS in the default
+1 mm die are 0.6 D50 (less than one layer); the punches' first touch reached the target force within 50 DEM steps
+at 100 and at 160 MPa, the "tablet" fell apart at ejection and the relaxation ran into its 200,000-step cap.  The
+demo tablet is 2.3 D50, the test tablets 3-5."""
 
 
 N, INT, C, F, V = "number", "integer", "choice", "flag", "value"
@@ -77,7 +83,14 @@ PARAMETERS = Declaration(
         1.0, N, 0.0, 1.0, lo_open=True, doc="particle count relative to the thesis's (the die area scales with it)"
     ),
     die_radius=Param(
-        None, N, 0.0, 1e-2, lo_open=True, unit="m", doc="die radius (default: params/dem.toml's, times sqrt(scale))"
+        None,
+        N,
+        0.0,
+        1e-2,
+        lo_open=True,
+        unit="m",
+        doc="die radius (default: params/dem.toml's times sqrt(scale), or with n_particles times the square root of "
+        "their total over the thesis rule's count: the thesis's tablet height either way)",
     ),
     sim_height=Param(
         None,
@@ -246,8 +259,7 @@ def _validate(raw: dict) -> CompactionConfig:
             )
     scale = p["scale"]
     die_radius = p["die_radius"]
-    if die_radius is None:
-        die_radius = dem.die.radius * math.sqrt(scale)
+    n_given = p["n_particles"] if isinstance(p["n_particles"], dict) else None
     sim_height = p["sim_height"]
     if sim_height is not None and sim_height > dem.die.height / 2:
         _err("sim_height", sim_height, Range(0.0, dem.die.height / 2, lo_open=True).text())
@@ -276,13 +288,29 @@ def _validate(raw: dict) -> CompactionConfig:
                 f"a dict of positive integers for {sorted(form.components)}",
                 "bad particle counts",
             )
+    if die_radius is None:  # the die area follows the particle count, so that the tablet keeps the thesis's height
+        if n_given:
+            rule = sum(run_counts(p["formulation"], 1.0)[0].values())
+            die_radius = dem.die.radius * math.sqrt(sum(n_given.values()) / rule)
+        else:
+            die_radius = dem.die.radius * math.sqrt(scale)
+    h_s = nominal_solid_height(p["formulation"], scale, die_radius, n_particles)
+    d50 = params.main_d50(p["formulation"])
+    if h_s < MIN_SOLID_HEIGHT_D50 * d50:
+        _err(
+            "die_radius" if p["die_radius"] is not None else "n_particles",
+            p["die_radius"] if p["die_radius"] is not None else n_particles,
+            f"a die radius of at most {die_radius * math.sqrt(h_s / (MIN_SOLID_HEIGHT_D50 * d50)) * 1e6:.0f} um for "
+            f"these particles (or more particles): at least {MIN_SOLID_HEIGHT_D50:g} D50 of solid height",
+            f"the bed would be {h_s * 1e6:.0f} um of solid ({h_s / d50:.2g} D50 = {d50 * 1e6:.0f} um) in a die of "
+            f"radius {die_radius * 1e6:.0f} um: a layer of spheres, not a tablet",
+        )
     max_i, load_i = p["max_inertial_number"], p["load_inertial_number"]
     if load_i > max_i:
         _err(
             "load_inertial_number", load_i, f"(0, max_inertial_number = {max_i:g}]", "above the allowed inertial number"
         )
     convention = p["pressure_convention"]
-    h_s = nominal_solid_height(p["formulation"], scale, die_radius, n_particles)
     load_speed = p["load_speed"]
     if load_speed is None:
         load_speed = (
@@ -307,7 +335,6 @@ def _validate(raw: dict) -> CompactionConfig:
             "0 (off) or an integer in [50, 2000] (YADE's voxelPorosity refuses fewer than 50)",
         )
     shrink = dem.porosity.box_shrink_d50 if p["voxel_box_shrink_d50"] is None else p["voxel_box_shrink_d50"]
-    d50 = params.main_d50(p["formulation"])
     if shrink * d50 >= die_radius:  # the voxel box (the tablet's extent shrunk per face) would be empty: NaN porosities
         _err(
             "voxel_box_shrink_d50",

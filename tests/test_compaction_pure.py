@@ -259,3 +259,21 @@ def test_a_die_too_narrow_for_the_voxel_box_is_refused_before_compaction():
     ):
         config.validate({"formulation": "PH101_CCS2", "scale": 0.02})
     assert config.validate({"formulation": "PH101_CCS2", "scale": 0.02, "voxel_box_shrink_d50": 0.5})
+
+
+def test_a_bed_thinner_than_two_d50_is_refused_and_a_count_without_a_die_gets_the_thesis_height():
+    """Issue 19: 600 spheres in the default 1 mm die were 0.6 D50 of solid - a layer, not a tablet - and never
+    settled after ejection at any pressure."""
+
+    counts = {"PH101": 570, "CCS": 30}
+    with pytest.raises(ParameterError, match=r"die_radius = 0.001: the bed would be 48 um of solid \(0.6 D50"):
+        config.validate({"formulation": "PH101_CCS5", "n_particles": counts, "die_radius": 1e-3})
+    own = config.validate({"formulation": "PH101_CCS5", "n_particles": counts})
+    thesis = config.validate({"formulation": "PH101_CCS5"})
+    rule = sum(config.run_counts("PH101_CCS5", 1.0)[0].values())
+    assert own.die_radius == pytest.approx(thesis.die_radius * math.sqrt(600 / rule))
+    assert own.solid_height == pytest.approx(thesis.solid_height, rel=0.1)  # the count's rounding per material
+    # scale keeps its own rule (the die area scales with it)
+    assert config.validate({"formulation": "PH101_CCS5", "scale": 0.1}).die_radius == pytest.approx(
+        thesis.die_radius * math.sqrt(0.1)
+    )
