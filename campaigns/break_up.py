@@ -178,6 +178,7 @@ COLUMNS = [
     "disintegration_time_s",
     "t_star_disintegration",
     "time_to_50pct_carried_away_s",
+    "time_to_50pct_released_s",
     "largest_fragment_final_pct",
     "fragments_carried_away",
     "t_max_s",
@@ -202,6 +203,9 @@ def _row(name: str, man: dict) -> dict:
         "t_star_disintegration": r.get("t_star_disintegration") if r.get("t_star_disintegration") is not None else nan,
         "time_to_50pct_carried_away_s": r.get("time_to_50pct_carried_away_s")
         if r.get("time_to_50pct_carried_away_s") is not None
+        else nan,
+        "time_to_50pct_released_s": r.get("time_to_50pct_released_s")
+        if r.get("time_to_50pct_released_s") is not None
         else nan,
         "largest_fragment_final_pct": 100 * r.get("largest_fragment_mass_fraction_final", nan),
         "fragments_carried_away": r.get("fragments_carried_away"),
