@@ -157,7 +157,7 @@ def run_all(workdir: Path = WORKDIR, only: str | None = None, threads: int = 1) 
     for name, p in compaction_plan(workdir).items():
         one("compact.py", name, p)
     plan = disintegration_plan(workdir)
-    for name, p in plan.items():
+    for name, p in list(plan.items()):
         one("disintegrate.py", name, p)
         if name == "small" and _finished(p) is not None:
             t = _finished(p)["results"].get("disintegration_time_s")
