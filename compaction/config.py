@@ -57,12 +57,12 @@ SCHEDULES = ("fast", "thesis")
 PSDS = ("thesis", "measured")
 STATE_FORMATS = (".xml", ".xml.bz2", ".yade.gz", ".yade")
 SOURCE = "readParamsFromTable / yade-batch table"
-MIN_SOLID_HEIGHT_D50 = 2.0
+MIN_SOLID_HEIGHT_D50 = 1.0
 """Thinnest bed compaction accepts: its solid, compressed to zero porosity, at least this many main-material D50
-high (about four layers of spheres).  Chosen as a rule, not measured: 600 spheres of PH101 + 5 % CCS in the default
-1 mm die are 0.6 D50 (less than one layer); the punches' first touch reached the target force within 50 DEM steps
-at 100 and at 160 MPa, the "tablet" fell apart at ejection and the relaxation ran into its 200,000-step cap.  The
-demo tablet is 2.3 D50, the test tablets 3-5."""
+high (about two layers of spheres).  A rule, not a measurement: 600 spheres of PH101 + 5 % CCS in the default 1 mm
+die are 0.6 D50 (less than one layer); the punches' first touch reached the target force within 50 DEM steps at
+100 and at 160 MPa, the "tablet" fell apart at ejection and the relaxation ran into its 200,000-step cap.  The
+smallest test tablets (120 spheres in a 0.25 mm die) are 2.0 D50 and compact well, the demo tablet 2.3."""
 
 
 N, INT, C, F, V = "number", "integer", "choice", "flag", "value"

@@ -261,7 +261,7 @@ def test_a_die_too_narrow_for_the_voxel_box_is_refused_before_compaction():
     assert config.validate({"formulation": "PH101_CCS2", "scale": 0.02, "voxel_box_shrink_d50": 0.5})
 
 
-def test_a_bed_thinner_than_two_d50_is_refused_and_a_count_without_a_die_gets_the_thesis_height():
+def test_a_bed_thinner_than_one_d50_is_refused_and_a_count_without_a_die_gets_the_thesis_height():
     """Issue 19: 600 spheres in the default 1 mm die were 0.6 D50 of solid - a layer, not a tablet - and never
     settled after ejection at any pressure."""
 
