@@ -20,3 +20,19 @@ def pytest_collection_modifyitems(config, items):
     for item in items:
         if "yade" in item.keywords:
             item.add_marker(pytest.mark.skip(reason="yade not installed (run `make test`, which installs it)"))
+
+
+@pytest.fixture
+def cmdline():
+    """``cmdline(proc)``: a psutil process's command line as one string, or "" for a process that ended (or
+    became a zombie) since it was listed: children are listed and then read, and a child may go in between."""
+
+    def read(proc) -> str:
+        import psutil
+
+        try:
+            return " ".join(proc.cmdline())
+        except (psutil.NoSuchProcess, psutil.ZombieProcess, psutil.AccessDenied):
+            return ""
+
+    return read

@@ -73,7 +73,7 @@ def test_bin_yade_batch_checks_runs_and_logs_under_runs_on_loopback_only(tmp_pat
 
 
 @pytest.mark.yade
-def test_yade_batch_jobs_end_when_yade_batch_is_killed(tmp_path):
+def test_yade_batch_jobs_end_when_yade_batch_is_killed(tmp_path, cmdline):
     """yade-batch starts its jobs with os.system: SIGKILLed, it used to leave them running (parent 1).  Through
     the launcher each job watches its yade-batch and ends within about a second of it."""
     import signal
@@ -95,7 +95,7 @@ def test_yade_batch_jobs_end_when_yade_batch_is_killed(tmp_path):
     batch = psutil.Process(proc.pid)
     jobs = []
     for _ in range(300):
-        jobs = [c for c in batch.children(recursive=True) if "-x" in c.cmdline() and "yade" in " ".join(c.cmdline())]
+        jobs = [c for c in batch.children(recursive=True) if " -x " in f" {cmdline(c)} " and "yade" in cmdline(c)]
         if len(jobs) == 2:
             break
         time.sleep(0.2)

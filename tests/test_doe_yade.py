@@ -141,7 +141,7 @@ def test_tiny_2x2_doe_on_a_dask_local_cluster_fails_one_point_and_resumes(tmp_pa
 @pytest.mark.yade
 @pytest.mark.parametrize("backend, sig", [("local", "SIGINT"), ("yade-batch", "SIGTERM")])
 def test_a_signal_ends_the_sweep_and_its_yade_processes_within_seconds_and_the_same_command_resumes(
-    tmp_path, backend, sig
+    tmp_path, backend, sig, cmdline
 ):
     """Ctrl-C (SIGINT) or SIGTERM to ``python -m doe run`` while points run: exit 130, no YADE process left,
     the running points queued again (``interrupted``); the same command then completes."""
@@ -177,11 +177,11 @@ def test_a_signal_ends_the_sweep_and_its_yade_processes_within_seconds_and_the_s
     proc = subprocess.Popen(cmd, cwd=ROOT, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
     me = psutil.Process(proc.pid)
     deadline = time.time() + 120
-    while time.time() < deadline and not any("yade" in " ".join(c.cmdline()) for c in me.children(recursive=True)):
+    while time.time() < deadline and not any("yade" in cmdline(c) for c in me.children(recursive=True)):
         time.sleep(0.2)
     time.sleep(2.0)  # YADE is running the points
     kids = me.children(recursive=True)
-    assert any("yade" in " ".join(c.cmdline()) for c in kids), "no YADE process started"
+    assert any("yade" in cmdline(c) for c in kids), "no YADE process started"
     proc.send_signal(getattr(signal, sig))
     text, _ = proc.communicate(timeout=60)  # a guard against a hang, not a measurement (docs/reliability.md)
     assert proc.returncode == 130, text[-3000:]  # interrupted, not run to the end: its points were still running
@@ -198,7 +198,7 @@ def test_a_signal_ends_the_sweep_and_its_yade_processes_within_seconds_and_the_s
 
 
 @pytest.mark.yade
-def test_a_dask_worker_killed_mid_point_takes_its_yade_process_with_it(tmp_path):
+def test_a_dask_worker_killed_mid_point_takes_its_yade_process_with_it(tmp_path, cmdline):
     """Issue 23: a Dask worker killed (SIGKILL) while its point runs used to leave the YADE child running (parent
     1) while Dask reran the point into the same folder. The child dies with the worker (PR_SET_PDEATHSIG), and a
     rerun into that folder could not mix with it anyway (run-folder lock)."""
@@ -222,7 +222,7 @@ def test_a_dask_worker_killed_mid_point_takes_its_yade_process_with_it(tmp_path)
         yade = None
         deadline = time.time() + 120
         while yade is None and time.time() < deadline:
-            kids = [c for c in me.children(recursive=True) if "loopback.py" in " ".join(c.cmdline())]
+            kids = [c for c in me.children(recursive=True) if "loopback.py" in cmdline(c)]
             yade = kids[0] if kids else None
             time.sleep(0.2)
         assert yade is not None, "no YADE process started"
