@@ -105,6 +105,11 @@ def disintegration_plan(workdir: Path = WORKDIR) -> dict:
     plan["small"] = dict(small, out=str(workdir / "small"))
     plan["small_half_step"] = dict(small, **_halved("step"), out=str(workdir / "small_half_step"))
     plan["small_half_tol"] = dict(small, **_halved("tol"), out=str(workdir / "small_half_tol"))
+    # added after the half-step run missed the 5 % criterion (+8.0 %): a quarter step, to see whether the step
+    # converges, and a 2 % shorter DEM step, the spread of the chaotic path itself (as in the speed study)
+    quarter = {k: v / 2 for k, v in _halved("step").items()}
+    plan["small_quarter_step"] = dict(small, **quarter, out=str(workdir / "small_quarter_step"))
+    plan["small_dt_safety_0.44"] = dict(small, dt_safety=0.44, out=str(workdir / "small_dt_safety_0.44"))
 
     def study(setting):
         for f in FORMULATIONS:
@@ -240,7 +245,7 @@ def convergence(workdir: Path = WORKDIR) -> tuple[pd.DataFrame, list[str]]:
     """The small tablet: default, half step, half tolerance, and the model off to the same time."""
     plan = disintegration_plan(workdir)
     small = _finished(plan["small"])
-    names = ["small", "small_half_step", "small_half_tol"]
+    names = ["small", "small_half_step", "small_half_tol", "small_quarter_step", "small_dt_safety_0.44"]
     if small is not None and small["results"].get("disintegration_time_s"):
         plan.update(off_plan(workdir, small["results"]["disintegration_time_s"]))
         names.append("small_off")
