@@ -23,7 +23,6 @@ listing the pending ones.  ``make validate-break-up``.
 
 from __future__ import annotations
 
-import argparse
 import math
 import sys
 from pathlib import Path
@@ -32,12 +31,11 @@ import numpy as np
 import pandas as pd
 
 from disintegration.config import DEFAULTS
-from launch.process import interrupt_on_signals, run_script
 from runfolder.files import PROJECT_ROOT, write_csv
-from runfolder.lock import RunFolderBusy, owned
-from runfolder.manifest import finished_with
 
-from .sections import SECTIONS, md_table, write_section
+from . import plans
+from .plans import finished, run_one
+from .sections import SECTIONS, md_table
 
 WORKDIR = PROJECT_ROOT / "runs" / "break_up"
 CSV = SECTIONS / "break_up.csv"
@@ -137,40 +135,24 @@ def off_plan(workdir: Path, t_end: float) -> dict:
     }
 
 
-def _reusable(p: dict) -> dict:
-    return {k: v for k, v in p.items() if k != "resume"}
-
-
-def _finished(p: dict):
-    return finished_with(Path(p["out"]), _reusable(p))
-
-
 def run_all(workdir: Path = WORKDIR, only: str | None = None, threads: int = 1) -> list[str]:
     """Run the missing compactions and disintegrations one at a time; returns the runs still missing."""
 
     def one(script, name, p):
-        if _finished(p) is not None or (only and only not in name):
-            return
-        if script == "disintegrate.py" and finished_with(Path(p["state"]), {}) is None:
-            print(f"{name}: its compact {p['state']} is not finished; skipped", flush=True)
-            return
-        print(f"[break_up] running {name}", flush=True)
-        res = run_script(script, dict(p, threads=threads), workdir / f"{name}.job", threads=threads)
-        if res.returncode != 0:
-            print(f"{name} failed (exit {res.returncode}); see {res.stdout_path}", flush=True)
+        run_one("break_up", script, name, p, workdir, threads, only)
 
     for name, p in compaction_plan(workdir).items():
         one("compact.py", name, p)
     plan = disintegration_plan(workdir)
     for name, p in list(plan.items()):
         one("disintegrate.py", name, p)
-        if name == "small" and _finished(p) is not None:
-            t = _finished(p)["results"].get("disintegration_time_s")
+        if name == "small" and finished(p) is not None:
+            t = finished(p)["results"].get("disintegration_time_s")
             if t:
                 ref = off_plan(workdir, t)
                 plan.update(ref)
                 one("disintegrate.py", "small_off", ref["small_off"])
-    return [n for n, p in plan.items() if _finished(p) is None]
+    return [n for n, p in plan.items() if finished(p) is None]
 
 
 # --------------------------------------------------------------------------- tables
@@ -231,7 +213,7 @@ def table(workdir: Path = WORKDIR) -> tuple[pd.DataFrame, list[str]]:
     for name, p in disintegration_plan(workdir).items():
         if name.startswith("small"):
             continue
-        man = _finished(p)
+        man = finished(p)
         if man is None:
             pending.append(name)
             continue
@@ -244,7 +226,7 @@ def table(workdir: Path = WORKDIR) -> tuple[pd.DataFrame, list[str]]:
 def convergence(workdir: Path = WORKDIR) -> tuple[pd.DataFrame, list[str]]:
     """The small tablet: default, half step, half tolerance, and the model off to the same time."""
     plan = disintegration_plan(workdir)
-    small = _finished(plan["small"])
+    small = finished(plan["small"])
     names = ["small", "small_half_step", "small_half_tol", "small_quarter_step", "small_dt_safety_0.44"]
     if small is not None and small["results"].get("disintegration_time_s"):
         plan.update(off_plan(workdir, small["results"]["disintegration_time_s"]))
@@ -252,7 +234,7 @@ def convergence(workdir: Path = WORKDIR) -> tuple[pd.DataFrame, list[str]]:
     rows, pending = [], []
     for name in names + (["small_off"] if "small_off" not in names else []):
         p = plan.get(name)
-        man = _finished(p) if p else None
+        man = finished(p) if p else None
         if man is None:
             pending.append(name)
             continue
@@ -347,28 +329,7 @@ def section(workdir: Path = WORKDIR) -> str:
 
 
 def main(argv=None) -> int:
-    interrupt_on_signals()
-    ap = argparse.ArgumentParser(prog="python -m campaigns.break_up", description=__doc__.splitlines()[0])
-    ap.add_argument("what", choices=["run", "report", "plan"])
-    ap.add_argument("--workdir", type=Path, default=WORKDIR)
-    ap.add_argument("--only", default=None, help="run only the runs whose name contains this")
-    ap.add_argument("--threads", type=int, default=1)
-    args = ap.parse_args(argv)
-    if args.what == "plan":
-        for name, p in disintegration_plan(args.workdir).items():
-            print(name, {k: v for k, v in p.items() if k not in ("out", "resume", "state")})
-        return 0
-    if args.what == "run":
-        args.workdir.mkdir(parents=True, exist_ok=True)
-        try:
-            with owned(args.workdir, "break_up campaign"):
-                missing = run_all(args.workdir, args.only, args.threads)
-        except RunFolderBusy as exc:
-            print(f"error: {exc}", file=sys.stderr)
-            return 2
-        print(f"{len(missing)} runs still missing: {', '.join(missing) or '-'}")
-    print(f"wrote {write_section('break_up', section(args.workdir))}")
-    return 0
+    return plans.main("break_up", __doc__, WORKDIR, disintegration_plan, run_all, section, argv)
 
 
 if __name__ == "__main__":

@@ -39,7 +39,6 @@ and the section from the finished runs, listing the pending ones.
 
 from __future__ import annotations
 
-import argparse
 import math
 import sys
 from concurrent.futures import ThreadPoolExecutor
@@ -49,13 +48,13 @@ import numpy as np
 import pandas as pd
 
 from disintegration.macro import MEASURE_COLUMNS, StopRule, replay_stop
-from launch.process import interrupt_on_signals, run_script
 from measures.curves import normalised_time, swelling_maximum
 from runfolder.files import PROJECT_ROOT, write_csv
-from runfolder.lock import RunFolderBusy, owned
 from runfolder.manifest import finished_with
 
-from .sections import SECTIONS, md_table, write_section
+from . import plans
+from .plans import finished, reusable, run_one
+from .sections import SECTIONS, md_table
 
 WORKDIR = PROJECT_ROOT / "runs" / "ccs_trend"
 CSV = SECTIONS / "ccs_trend.csv"
@@ -164,11 +163,6 @@ def disintegration_plan(workdir: Path = WORKDIR) -> dict:
     return plan
 
 
-def _reusable(p: dict) -> dict:
-    """The parameters a finished run must carry to be reused (the flags that only say how to start it left out)."""
-    return {k: v for k, v in p.items() if k not in ("resume",)}
-
-
 def run_all(workdir: Path = WORKDIR, only: str | None = None, jobs: int = 1, threads: int = 1) -> list[str]:
     """Run the missing compactions, then the missing disintegrations (``jobs`` at a time, in plan order);
     returns the runs still missing.  ``only``: run only names containing it."""
@@ -176,22 +170,14 @@ def run_all(workdir: Path = WORKDIR, only: str | None = None, jobs: int = 1, thr
     runs = disintegration_plan(workdir)
 
     def one(script, name, p):
-        if finished_with(Path(p["out"]), _reusable(p)) is not None or (only and only not in name):
-            return
-        if script == "disintegrate.py" and finished_with(Path(p["state"]), {}) is None:
-            print(f"{name}: its compact {p['state']} is not finished; skipped", flush=True)
-            return
-        print(f"[ccs_trend] running {name}", flush=True)
-        res = run_script(script, dict(p, threads=threads), workdir / f"{name}.job", threads=threads)
-        if res.returncode != 0:
-            print(f"{name} failed (exit {res.returncode}); see {res.stdout_path}", flush=True)
+        run_one("ccs_trend", script, name, p, workdir, threads, only)
 
     needed = {Path(p["state"]).name for n, p in runs.items() if not only or only in n}
     with ThreadPoolExecutor(max_workers=jobs) as pool:
         list(pool.map(lambda kv: one("compact.py", *kv), [kv for kv in comp.items() if kv[0] in needed]))
     with ThreadPoolExecutor(max_workers=jobs) as pool:
         list(pool.map(lambda kv: one("disintegrate.py", *kv), runs.items()))
-    return [n for n, p in runs.items() if finished_with(Path(p["out"]), _reusable(p)) is None]
+    return [n for n, p in runs.items() if finished(p) is None]
 
 
 # --------------------------------------------------------------------------- the table
@@ -259,7 +245,7 @@ def table(workdir: Path = WORKDIR) -> tuple[pd.DataFrame, list[str]]:
             name = f"{cname}_{f}"
             p = plan[name]
             run = Path(p["out"])
-            man = finished_with(run, _reusable(p))
+            man = finished_with(run, reusable(p))
             if man is None:
                 missing.append(name)
                 continue
@@ -392,29 +378,7 @@ def _triangulation_text(path: Path) -> str:
 
 
 def main(argv=None) -> int:
-    interrupt_on_signals()
-    ap = argparse.ArgumentParser(prog="python -m campaigns.ccs_trend", description=__doc__.splitlines()[0])
-    ap.add_argument("what", choices=["run", "report", "plan"])
-    ap.add_argument("--workdir", type=Path, default=WORKDIR)
-    ap.add_argument("--only", default=None, help="run only the runs whose name contains this")
-    ap.add_argument("--jobs", type=int, default=1, help="runs at a time (each on --threads YADE threads)")
-    ap.add_argument("--threads", type=int, default=1)
-    args = ap.parse_args(argv)
-    if args.what == "plan":
-        for name, p in disintegration_plan(args.workdir).items():
-            print(name, {k: v for k, v in p.items() if k not in ("out", "resume")})
-        return 0
-    if args.what == "run":
-        args.workdir.mkdir(parents=True, exist_ok=True)
-        try:
-            with owned(args.workdir, "ccs_trend campaign"):
-                missing = run_all(args.workdir, args.only, args.jobs, args.threads)
-        except RunFolderBusy as exc:
-            print(f"error: {exc}", file=sys.stderr)
-            return 2
-        print(f"{len(missing)} runs still missing: {', '.join(missing) or '-'}")
-    print(f"wrote {write_section('ccs_trend', section(args.workdir))}")
-    return 0
+    return plans.main("ccs_trend", __doc__, WORKDIR, disintegration_plan, run_all, section, argv, jobs=True)
 
 
 if __name__ == "__main__":

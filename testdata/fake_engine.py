@@ -319,3 +319,8 @@ def write_compaction_folder(path, positions, radii, labels, formulation="PH101_C
         },
     )
     return path
+
+
+def fake_compact(path):
+    """The loop tests' compaction folder: a small FCC tablet (40 um spheres, every 7th a CCS one) at ``path``."""
+    return write_compaction_folder(path, *fcc_packing(radius=40e-6, tablet_radius=250e-6, height=260e-6, minor_every=7))

@@ -12,7 +12,7 @@ from disintegration.driver import EXIT_DONE, DisintegrationRun
 from measures.fragments import first_time_below, mass_fractions
 from params import ParameterError
 from runfolder.manifest import load_manifest
-from testdata.fake_engine import FakeEngine, fcc_packing, write_compaction_folder
+from testdata.fake_engine import FakeEngine, fake_compact
 
 # ----------------------------------------------------------------------------- the model, pure
 
@@ -61,14 +61,9 @@ def test_fragment_masses_add_up_and_the_crossing_time_is_interpolated():
 # ----------------------------------------------------------------------------- the loop, fake engine
 
 
-@pytest.fixture(scope="module")
-def packing():
-    return fcc_packing(radius=40e-6, tablet_radius=250e-6, height=260e-6, minor_every=7)
-
-
 @pytest.fixture()
-def compact(tmp_path, packing):
-    return write_compaction_folder(tmp_path / "compact", *packing)
+def compact(tmp_path):
+    return fake_compact(tmp_path / "compact")
 
 
 class SplittingEngine(FakeEngine):

@@ -1,0 +1,74 @@
+"""What the run-plan campaigns (``ccs_trend``, ``break_up``) share: reuse of finished runs, one run of a plan,
+and the ``run | report | plan`` command line.
+
+A plan maps a run name to the parameters of its script (``out`` its folder, ``state`` a disintegration's
+compact, ``resume`` so that an interrupted run continues).  A finished run whose manifest carries the same
+parameters is reused, never rerun (:func:`runfolder.manifest.finished_with`).
+"""
+
+from __future__ import annotations
+
+import argparse
+import sys
+from pathlib import Path
+
+from launch.process import interrupt_on_signals, run_script
+from runfolder.lock import RunFolderBusy, owned
+from runfolder.manifest import finished_with
+
+from .sections import write_section
+
+
+def reusable(p: dict) -> dict:
+    """The parameters a finished run must carry to be reused (the flags that only say how to start it left out)."""
+    return {k: v for k, v in p.items() if k not in ("resume",)}
+
+
+def finished(p: dict):
+    """The manifest of the finished run of plan entry ``p``, or None."""
+    return finished_with(Path(p["out"]), reusable(p))
+
+
+def run_one(tag: str, script: str, name: str, p: dict, workdir: Path, threads: int, only: str | None) -> None:
+    """Run plan entry ``p`` with ``script`` unless it is finished or ``only`` leaves it out; a disintegration
+    waits for its compact.  A failure is reported, not raised (the campaign goes on with the next run)."""
+    if finished(p) is not None or (only and only not in name):
+        return
+    if script == "disintegrate.py" and finished_with(Path(p["state"]), {}) is None:
+        print(f"{name}: its compact {p['state']} is not finished; skipped", flush=True)
+        return
+    print(f"[{tag}] running {name}", flush=True)
+    res = run_script(script, dict(p, threads=threads), workdir / f"{name}.job", threads=threads)
+    if res.returncode != 0:
+        print(f"{name} failed (exit {res.returncode}); see {res.stdout_path}", flush=True)
+
+
+def main(tag: str, doc: str, workdir: Path, plan, run_all, section, argv=None, jobs: bool = False) -> int:
+    """``python -m campaigns.<tag> run|report|plan``: ``plan(workdir)`` lists the disintegrations, ``run_all(workdir,
+    only, threads[, jobs])`` runs what is missing and returns the names still missing, ``section(workdir)`` is
+    the markdown written to ``docs/validation/<tag>.md``."""
+    interrupt_on_signals()
+    ap = argparse.ArgumentParser(prog=f"python -m campaigns.{tag}", description=doc.splitlines()[0])
+    ap.add_argument("what", choices=["run", "report", "plan"])
+    ap.add_argument("--workdir", type=Path, default=workdir)
+    ap.add_argument("--only", default=None, help="run only the runs whose name contains this")
+    if jobs:
+        ap.add_argument("--jobs", type=int, default=1, help="runs at a time (each on --threads YADE threads)")
+    ap.add_argument("--threads", type=int, default=1)
+    args = ap.parse_args(argv)
+    if args.what == "plan":
+        for name, p in plan(args.workdir).items():
+            print(name, {k: v for k, v in p.items() if k not in ("out", "resume", "state")})
+        return 0
+    if args.what == "run":
+        args.workdir.mkdir(parents=True, exist_ok=True)
+        try:
+            with owned(args.workdir, f"{tag} campaign"):
+                extra = {"jobs": args.jobs} if jobs else {}
+                missing = run_all(args.workdir, only=args.only, threads=args.threads, **extra)
+        except RunFolderBusy as exc:
+            print(f"error: {exc}", file=sys.stderr)
+            return 2
+        print(f"{len(missing)} runs still missing: {', '.join(missing) or '-'}")
+    print(f"wrote {write_section(tag, section(args.workdir))}")
+    return 0
