@@ -411,6 +411,26 @@ def released_fraction(series: dict, out) -> Path:
     return _finish(fig, out)
 
 
+def break_up(ts: pd.DataFrame, carried: pd.DataFrame, out) -> Path:
+    """Break-up over time: the largest fragment's and the carried-away share of the dry mass (lines), and every
+    fragment carried away as a dot at the time it went, by its share of the mass (right axis)."""
+    plt = _plt()
+    fig, ax = plt.subplots(figsize=(6, 4))
+    t = _col(ts, "time_s")
+    ax.plot(t, _col(ts, "largest_fragment_mass_fraction"), label="largest fragment")
+    ax.plot(t, _col(ts, "carried_away_fraction"), label="carried away")
+    ax.axhline(0.1, color="grey", lw=0.8, ls="--", label="disintegrated below")
+    ax.set(xlabel="t [s]", ylabel="share of the dry mass [-]", title="Break-up of the tablet", ylim=(0, 1.02))
+    ax.grid(alpha=0.3)
+    if len(carried):
+        ax2 = ax.twinx()
+        ax2.scatter(carried["time_s"], carried["mass_fraction"], s=8, color="k", alpha=0.5, label="fragments")
+        ax2.set_yscale("log")
+        ax2.set_ylabel("fragment carried away: share of the mass [-]")
+    ax.legend(fontsize=7, loc="center left")
+    return _finish(fig, out)
+
+
 def fragment_sizes(frag: pd.DataFrame, out) -> Path:
     """Fragment-size distribution per snapshot: number of fragments of at least a given size, coloured by time."""
     plt = _plt()

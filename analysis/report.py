@@ -259,6 +259,15 @@ def run_figures(run, analysis, out_dir=None, skip=()) -> list[tuple[str, Path, s
             lambda p: figures.released_fraction({name: ts}, p),
         ),
         (
+            "break_up",
+            "Break-up",
+            "The largest fragment's and the carried-away share of the dry mass; each dot a fragment carried away "
+            "(fragments.csv; detach = 'fragments', the wet-bond model's default). The disintegration time is the "
+            "first time the largest fragment is below 10 % of the mass.",
+            (run / "fragments.csv").is_file() and "largest_fragment_mass_fraction" in ts,
+            lambda p: figures.break_up(ts, pd.read_csv(run / "fragments.csv"), p),
+        ),
+        (
             "fragments",
             "Fragment sizes",
             "Fragments of the contact graph at each snapshot (released particles are fragments of size 1).",

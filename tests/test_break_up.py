@@ -142,6 +142,11 @@ def test_a_fragment_that_breaks_off_is_carried_away_and_the_masses_add_up(compac
     assert res["fragments_carried_away"] == len(frags)
     assert res["carried_away_fraction_final"] == last["carried_away_fraction"]
     assert res["disintegration_time_s"] is None  # the tablet keeps most of its mass
+    # the report draws the break-up from the time series and fragments.csv
+    from analysis.report import build_report
+
+    html = build_report([out], out=tmp_path / "report.html").read_text()
+    assert "Break-up" in html and (out / "analysis" / "fig_break_up.png").is_file()
 
 
 def test_a_run_stops_once_disintegrated_and_reports_the_time(compact, tmp_path):
