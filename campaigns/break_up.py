@@ -108,6 +108,11 @@ def disintegration_plan(workdir: Path = WORKDIR) -> dict:
     quarter = {k: v / 2 for k, v in _halved("step").items()}
     plan["small_quarter_step"] = dict(small, **quarter, out=str(workdir / "small_quarter_step"))
     plan["small_dt_safety_0.44"] = dict(small, dt_safety=0.44, out=str(workdir / "small_dt_safety_0.44"))
+    # added after the half step moved the time by +8 % and the shorter DEM step by -0.7 %: radius jumps that the
+    # relaxation overshoots break weakened bonds for good, so growth inside the relaxation (continuation)
+    grow = {"growth_steps": 100}
+    plan["small_growth"] = dict(small, **grow, out=str(workdir / "small_growth"))
+    plan["small_growth_half_step"] = dict(small, **grow, **_halved("step"), out=str(workdir / "small_growth_half_step"))
 
     def study(setting):
         for f in FORMULATIONS:
@@ -227,7 +232,15 @@ def convergence(workdir: Path = WORKDIR) -> tuple[pd.DataFrame, list[str]]:
     """The small tablet: default, half step, half tolerance, and the model off to the same time."""
     plan = disintegration_plan(workdir)
     small = finished(plan["small"])
-    names = ["small", "small_half_step", "small_half_tol", "small_quarter_step", "small_dt_safety_0.44"]
+    names = [
+        "small",
+        "small_half_step",
+        "small_half_tol",
+        "small_quarter_step",
+        "small_dt_safety_0.44",
+        "small_growth",
+        "small_growth_half_step",
+    ]
     if small is not None and small["results"].get("disintegration_time_s"):
         plan.update(off_plan(workdir, small["results"]["disintegration_time_s"]))
         names.append("small_off")
