@@ -269,6 +269,50 @@ def convergence(workdir: Path = WORKDIR) -> tuple[pd.DataFrame, list[str]]:
     return df, pending
 
 
+def trend_text(df: pd.DataFrame) -> list[str]:
+    """Per setting, what the literature the thesis cites says against what the runs give (only where every
+    formulation of a series has finished): the CCS series' minimum at 5 %, and faster with more porosity."""
+    lines = []
+    for setting, g in df.groupby("setting", sort=False):
+        t = dict(zip(g["formulation"], g["disintegration_time_s"]))
+
+        def show(names):
+            return ", ".join(f"{n} {t[n]:.1f} s" if np.isfinite(t[n]) else f"{n} never" for n in names)
+
+        ccs = ["PH101_CCS2", "PH101_CCS5", "PH101_CCS8"]
+        if all(n in t for n in ccs):
+            a, b, c = (t[n] if np.isfinite(t[n]) else math.inf for n in ccs)
+            verdict = "a minimum at 5 %, as the literature" if b < min(a, c) else "no minimum at 5 %"
+            lines.append(f"- `{setting}`, CCS 2/5/8 %: {show(ccs)}: {verdict}.")
+        por = ["PH101_e22", "PH101_e15", "PH101_e10"]
+        if all(n in t for n in por):
+            a, b, c = (t[n] if np.isfinite(t[n]) else math.inf for n in por)
+            verdict = (
+                "faster with more porosity"
+                if a < b < c
+                else "not in the order of the porosity"
+                if any(np.isfinite([a, b, c]))
+                else "none disintegrated"
+            )
+            lines.append(f"- `{setting}`, PH101 at 22/15/10 % porosity: {show(por)}: {verdict}.")
+    return lines
+
+
+def convergence_text(conv: pd.DataFrame) -> list[str]:
+    """The 5 % criterion on the disintegration time, run by run, against the small tablet's default."""
+    if "disintegration_time_vs_default_pct" not in conv:
+        return []
+    out = []
+    for _, r in conv.iterrows():
+        d = r["disintegration_time_vs_default_pct"]
+        if r["run"] in ("small", "small_off") or not np.isfinite(d):
+            continue
+        out.append(f"`{r['run']}` {d:+.1f} %")
+    if not out:
+        return []
+    return ["Disintegration time against the default: " + ", ".join(out) + " (criterion: within 5 %).", ""]
+
+
 def ranking_text(df: pd.DataFrame) -> list[str]:
     """One line per setting: the formulations from the fastest to disintegrate to the slowest."""
     lines = []
@@ -301,6 +345,9 @@ def section(workdir: Path = WORKDIR) -> str:
     if len(df):
         show = df.drop(columns=["git_commit", "wet_bond_factor", "wet_bond_time_s"])
         lines += [md_table(show), "", "Ranking by disintegration time (fastest first):", ""] + ranking_text(df) + [""]
+        trends = trend_text(df)
+        if trends:
+            lines += ["Against what the thesis cites (section 6.4):", ""] + trends + [""]
     else:
         lines += ["No study run has finished yet.", ""]
     if pending:
@@ -335,7 +382,7 @@ def section(workdir: Path = WORKDIR) -> str:
             )
             if c in conv
         ]
-        lines += [md_table(conv[cols]), ""]
+        lines += [md_table(conv[cols]), ""] + convergence_text(conv)
     if conv_pending:
         lines += [f"Pending: {', '.join(conv_pending)}.", ""]
     return "\n".join(lines)

@@ -239,3 +239,18 @@ def test_the_break_up_study_plan_fixes_its_settings_and_halves_what_the_converge
         changed = {k for k in halved if halved[k] != DEFAULTS[k]}
         assert changed and all(plan[name][k] == halved[k] for k in changed)
         assert {k for k in plan[name] if plan[name][k] != plan["small"].get(k)} - {"out"} == changed
+
+
+def test_the_study_states_the_literature_trends_only_from_what_the_runs_give():
+    from campaigns import break_up
+
+    times = [50.0, 30.0, 20.0, 40.0, 25.0, float("nan")]  # e10, e15, e22, CCS2, CCS5, CCS8 (never)
+    df = pd.DataFrame(
+        {"setting": ["s"] * 6, "formulation": list(break_up.FORMULATIONS), "disintegration_time_s": times}
+    )
+    ccs, por = break_up.trend_text(df)
+    assert "PH101_CCS8 never" in ccs and ccs.endswith("a minimum at 5 %, as the literature.")
+    assert por.endswith("faster with more porosity.")
+    df.loc[df.formulation == "PH101_CCS5", "disintegration_time_s"] = 45.0
+    assert break_up.trend_text(df)[0].endswith("no minimum at 5 %.")
+    assert break_up.trend_text(df.iloc[:4]) == [break_up.trend_text(df)[1]]  # the CCS series incomplete: no claim
