@@ -101,7 +101,7 @@ class Engine(Protocol):
 
     def park(self, idx: np.ndarray, positions: np.ndarray) -> None:
         """Move the spheres ``idx`` to ``positions`` (K, 3) [m], stop and freeze them there (a fragment
-        carried away)."""
+        carried away); from then on the unbalanced force and :meth:`mean_force` leave them out."""
 
     def save_state(self, path) -> None:
         """Save the scene to ``path`` (atomically), so that the adapter can load it to resume."""

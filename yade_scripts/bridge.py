@@ -79,10 +79,13 @@ class Spheres:
         """(N, 3) [m/s]."""
         return vector_rows([s.vel for s in self.states])
 
-    def mean_force(self):
-        """Mean magnitude of the resultant force on these spheres [N] (the numerator of YADE's unbalanced force)."""
-        f = vector_rows([O.forces.f(int(i), True) for i in self.ids])
-        return float(np.linalg.norm(f, axis=1).mean()) if len(f) else 0.0
+    def mean_force(self, skip=None):
+        """Mean magnitude of the resultant force on these spheres [N] (the numerator of YADE's unbalanced force),
+        without those where the boolean mask ``skip`` is set (spheres YADE's unbalanced force skips too)."""
+        f = np.linalg.norm(vector_rows([O.forces.f(int(i), True) for i in self.ids]), axis=1)
+        if skip is not None:
+            f = f[~np.asarray(skip, bool)]
+        return float(f.mean()) if len(f) else 0.0
 
     def stop(self):
         """Set every velocity and angular velocity to zero."""

@@ -7,6 +7,7 @@ spheres that change.
 
 from __future__ import annotations
 
+import numpy as np
 import yade.config
 from yade import O, utils
 from yade.wrapper import (
@@ -70,6 +71,8 @@ class YadeEngine:
         self.ids = sphere_ids()
         self.sph = Spheres(self.ids)
         self.kp_max = max(float(m.kp) for m in O.materials if hasattr(m, "kp"))
+        # parked spheres (fragments carried away) are not dynamic: YADE's unbalanced force and mean_force skip them
+        self.parked = np.array([not O.bodies[int(i)].dynamic for i in self.ids], dtype=bool)
         self.version = yade.config.version
 
     @property
@@ -113,7 +116,7 @@ class YadeEngine:
         return vector_rows([O.forces.f(int(i)) for i in self.ids])
 
     def mean_force(self):
-        return self.sph.mean_force()
+        return self.sph.mean_force(self.parked if self.parked.any() else None)
 
     def unbalanced_force(self):
         return float(utils.unbalancedForce())
@@ -179,6 +182,9 @@ class YadeEngine:
             st.blockedDOFs = "xyzXYZ"
             st.vel = (0, 0, 0)
             st.angVel = (0, 0, 0)
+            # out of the residual of the relaxation: zero-force spheres would dilute YADE's unbalanced force
+            O.bodies[int(self.ids[int(k)])].dynamic = False
+            self.parked[int(k)] = True
 
     def add_holder(self, z, sense):
         # the compact's tooling material (its punches'); sphere-wall Luding contacts are linear springs of kp
