@@ -122,6 +122,9 @@ def disintegration_plan(workdir: Path = WORKDIR) -> dict:
 
     for s in SETTINGS:
         study(s)
+    # added after the quasi-static convergence check failed: the same small tablet in the thesis's real-time scheme,
+    # where a bond breaks by the physical dynamics of the packing, not by the relaxation's (last: about an hour)
+    plan["small_realtime"] = dict(small, scheme="realtime", out=str(workdir / "small_realtime"))
     return plan
 
 
@@ -234,6 +237,7 @@ def convergence(workdir: Path = WORKDIR) -> tuple[pd.DataFrame, list[str]]:
     small = finished(plan["small"])
     names = [
         "small",
+        "small_realtime",
         "small_half_step",
         "small_half_tol",
         "small_quarter_step",
@@ -254,7 +258,9 @@ def convergence(workdir: Path = WORKDIR) -> tuple[pd.DataFrame, list[str]]:
         ts = pd.read_csv(Path(p["out"]) / "timeseries.csv")
         t_end = float(ts["time_s"].iloc[-1])
         row = _row(name, man)
+        phases = man["results"].get("wall_by_phase_s", {})
         row.update(
+            bond_wall_s=phases.get("bonds", 0.0) + phases.get("detach", 0.0),
             t_end_s=t_end,
             dem_steps_per_s=man["dem_steps"] / t_end if t_end > 0 else math.nan,
             wall_s_per_s=float(man["wall_s"]) / t_end if t_end > 0 else math.nan,
@@ -310,7 +316,64 @@ def convergence_text(conv: pd.DataFrame) -> list[str]:
         out.append(f"`{r['run']}` {d:+.1f} %")
     if not out:
         return []
-    return ["Disintegration time against the default: " + ", ".join(out) + " (criterion: within 5 %).", ""]
+    lines = ["Disintegration time against the default: " + ", ".join(out) + " (criterion: within 5 %).", ""]
+    by = conv.set_index("run")
+    if "small_off" in by.index and "small" in by.index:
+        on, off = by.loc["small"], by.loc["small_off"]
+        lines += [
+            f"Cost of the model per physical second (small tablet, to the same {on['t_end_s']:.2f} s): "
+            f"{on['dem_steps_per_s'] / off['dem_steps_per_s']:.2f}x the DEM steps and "
+            f"{on['wall_s_per_s'] / off['wall_s_per_s']:.2f}x the wall time of the model off: its relaxations "
+            "run longer as the tablet loosens; weakening the bonds and finding the fragments took "
+            f"{100 * on['bond_wall_s'] / on['wall_s']:.1f} % of the wall time.",
+            "",
+        ]
+    d = by["disintegration_time_vs_default_pct"]
+    checks = [r for r in ("small_half_step", "small_half_tol") if r in d and np.isfinite(d[r])]
+    if len(checks) == 2:
+        bad = [r for r in checks if abs(d[r]) > 5.0]
+        lines += [
+            (
+                "The convergence check holds: half step and half tolerance within 5 %."
+                if not bad
+                else f"The convergence check does not hold ({', '.join(f'`{r}` {d[r]:+.1f} %' for r in bad)})."
+            )
+            + (
+                f" Smaller steps move it further (`small_quarter_step` {d['small_quarter_step']:+.1f} %): the "
+                "disintegration time is set by the macro step, not converged."
+                if "small_quarter_step" in d and np.isfinite(d["small_quarter_step"]) and d["small_quarter_step"] > 5.0
+                else ""
+            ),
+            "",
+        ]
+    return lines
+
+
+def lead_text(conv: pd.DataFrame) -> list[str]:
+    """What the model can and cannot rank, from the small tablet's convergence runs (empty until they ran)."""
+    d = conv.set_index("run")["disintegration_time_vs_default_pct"] if "run" in conv and len(conv) else {}
+    if "small_half_step" not in d or "small_quarter_step" not in d:
+        return []
+    half, quarter = float(d["small_half_step"]), float(d["small_quarter_step"])
+    if abs(half) <= 5.0 and abs(quarter) <= 5.0:
+        return [
+            "**What it can rank.** On the small tablet the disintegration time is converged in the macro step "
+            f"(half {half:+.1f} %, quarter {quarter:+.1f} %): differences between formulations larger than that "
+            "are the model's, under the assumed wet factor and time constant.",
+            "",
+        ]
+    return [
+        "**What it cannot rank yet.** On the small tablet the disintegration time moves with the quasi-static "
+        f"macro step (half {half:+.1f} %, quarter {quarter:+.1f} %; growth inside the relaxation moves it later "
+        "still), while a 2 % shorter DEM step and a halved relaxation tolerance move it by about 1 %. Our reading, "
+        "not yet tested: a weakened bond breaks when the pair separates, and in the quasi-static scheme what "
+        "separates them is largely the relaxation's overshoot after each radius jump, so the break-up follows the "
+        "numerics. The "
+        "study below is at the default step; its times and rankings are not a prediction until a break criterion "
+        "that does not depend on the relaxation's dynamics (or the real-time scheme, `small_realtime`) is shown "
+        "to converge. With the model off nothing changes, and swelling results keep their own convergence.",
+        "",
+    ]
 
 
 def ranking_text(df: pd.DataFrame) -> list[str]:
@@ -341,7 +404,7 @@ def section(workdir: Path = WORKDIR) -> str:
         f"Table 6.4 z, each run to its disintegration (largest fragment below 10 % of the dry mass) or "
         f"{END_TIME:g} s. Table: `docs/validation/break_up.csv`.",
         "",
-    ]
+    ] + lead_text(conv)
     if len(df):
         show = df.drop(columns=["git_commit", "wet_bond_factor", "wet_bond_time_s"])
         lines += [md_table(show), "", "Ranking by disintegration time (fastest first):", ""] + ranking_text(df) + [""]
