@@ -95,6 +95,14 @@ class BondLedger:
         if np.any(self.kc0 < 0) or not np.all(np.isfinite(self.kc0)):
             raise ValueError("kc0 must be finite and >= 0")
 
+    def compaction_kc0(self, pairs):
+        """``kc0`` [N/m] of each pair's compaction bond, whether it still holds or not (0: never bonded)."""
+        keys = pair_keys(pairs, self.n)
+        if self.keys.size == 0:
+            return np.zeros(keys.size)
+        at = np.minimum(np.searchsorted(self.keys, keys), self.keys.size - 1)
+        return np.where(self.keys[at] == keys, self.kc0[at], 0.0)
+
     def dry_strength(self, pairs, kc):
         """``kc0`` [N/m] of each current contact: its bond's, or 0 for a contact that is not a bond
         (a pair never bonded, or one whose adhesion is gone: broken and touching again, or weakened to 0).
@@ -106,12 +114,7 @@ class BondLedger:
         kc : (M,) array_like
             Their adhesion stiffness now [N/m].
         """
-        keys = pair_keys(pairs, self.n)
-        if self.keys.size == 0:
-            return np.zeros(keys.size)
-        pos = np.minimum(np.searchsorted(self.keys, keys), self.keys.size - 1)
-        bonded = (self.keys[pos] == keys) & (np.asarray(kc, dtype=float) > 0.0)
-        return np.where(bonded, self.kc0[pos], 0.0)
+        return np.where(np.asarray(kc, dtype=float) > 0.0, self.compaction_kc0(pairs), 0.0)
 
     def strength(self, pairs, kc, w):
         """Adhesion stiffness [N/m] of each current contact: ``min(w_i, w_j) kc0``, 0 where not a bond.

@@ -43,7 +43,7 @@ from liquid.cells import pore_cells as triangulate
 from liquid.front import FrontIntegrator, PowerLaw
 from liquid.pores import FrontPoreState, PoreSampling, wetted_porosity
 from measures.curves import normalised_time, swelling_maximum
-from measures.fragments import first_time_below, fragment_summary, mass_fractions
+from measures.fragments import first_time_below, fragment_summary
 from measures.probes import probe_displacement, probe_height, select_probes, still_attached
 from measures.voxels import box_outside_fraction, porosity_inside_cylinder
 from params import ParameterError
@@ -55,7 +55,7 @@ from runfolder.progress import ProgressLog
 from runfolder.vtk import write_collection, write_particles
 from swelling.surface import available_surface_fraction
 
-from .bonds import BondLedger, holding_pairs, pair_keys, wet_factor
+from .bonds import BondLedger, holding_pairs, wet_factor
 from .config import RESUME_MAY_CHANGE, SCHEME_REVISION, resume_conflicts, validate
 from .engine import Engine
 from .front_adapters import ModelFront, PowerLawFront
@@ -712,7 +712,7 @@ class DisintegrationRun:
         if not self.n:
             return math.nan
         here = self.phys_mass0 * ~self.parked
-        return float(mass_fractions(labels, here).max(initial=0.0) * here.sum() / self.phys_mass0.sum())
+        return float(np.bincount(labels, weights=here).max(initial=0.0) / self.phys_mass0.sum())
 
     def _check_speeds(self, vel):
         vmax = float(np.linalg.norm(vel, axis=1).max()) if len(vel) else 0.0
@@ -773,14 +773,12 @@ class DisintegrationRun:
         )
         if self.ledger is not None:  # the wet-bond model's view of the contacts (disintegration.bonds)
             bp, kc, pressed = engine.bonds()
-            keys = pair_keys(bp, self.n)
-            at = np.minimum(np.searchsorted(self.ledger.keys, keys), max(self.ledger.keys.size - 1, 0))
-            was = (self.ledger.keys[at] == keys) if self.ledger.keys.size else np.zeros(keys.size, bool)
+            kc0 = self.ledger.compaction_kc0(bp)
             data.update(
                 bond_pair=bp,
                 bond_kc_N_m=kc,
-                bond_compaction_pair=was,  # a pair the compaction bonded (broken since if its kc is 0)
-                bond_kc0_N_m=np.where(was, self.ledger.kc0[at] if self.ledger.keys.size else 0.0, 0.0),
+                bond_compaction_pair=kc0 > 0,  # a pair the compaction bonded (broken since if its kc is 0)
+                bond_kc0_N_m=kc0,
                 bond_pressed=pressed,
             )
         if cells is not None:
