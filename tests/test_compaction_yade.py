@@ -350,11 +350,16 @@ def test_a_killed_compaction_resumes_from_its_checkpoint_to_the_same_tablet(tmp_
         stderr=subprocess.DEVNULL,
         start_new_session=True,
     )
-    # killed once a checkpoint of the load phase exists: a resume from the approach (a granular gas, where the
-    # not bit-identical restored scene diverges most) gives an equally valid but measurably different tablet
-    # (measured: 20.05 % against 19.82 %; from the load phase 19.78-19.82 %, docs/run_format.md)
+    # killed once a checkpoint of a bed that carries load exists: a resume while the fill is still loose (the
+    # approach, or the first steps of the load) gives an equally valid but measurably different tablet, because the
+    # not bit-identical restored scene diverges most in a granular gas (measured: 20.05 % from the approach, 20.41 %
+    # from step 1,100 at 0 MPa; from steps 1,600-3,900 at 4-65 MPa 19.78-19.82 %, against 19.82 %; docs/run_format.md).
+    # The 10 % of the target was chosen after the 1,100-step case failed in CI.
+    from compaction.config import validate
+
+    target = validate(dict(p, out=str(out))).pressure
     deadline = clock.time() + 300
-    while clock.time() < deadline and _checkpoint_phase(out) in (None, "approach"):
+    while clock.time() < deadline and _checkpoint_pressure(out) < 0.1 * target:
         clock.sleep(0.2)
     os.killpg(proc.pid, signal.SIGKILL)
     proc.wait()
@@ -377,15 +382,15 @@ def test_a_killed_compaction_resumes_from_its_checkpoint_to_the_same_tablet(tmp_
     assert rows["iteration"].is_monotonic_increasing and set(rows["phase"]) >= {"approach", "load", "unload"}
 
 
-def _checkpoint_phase(run):
-    """Phase of the newest good compaction checkpoint of ``run`` (None: none yet)."""
+def _checkpoint_pressure(run):
+    """Peak pressure [Pa] the newest good compaction checkpoint of ``run`` had seen (0: no checkpoint yet)."""
     from runfolder.checkpoint import latest_checkpoint, read_checkpoint
 
     try:  # the writer may be rotating the folders just now
         path = latest_checkpoint(run)
-        return None if path is None else read_checkpoint(path)[1]["state"]["phase"]
+        return 0.0 if path is None else float(read_checkpoint(path)[1]["state"]["p_peak"])
     except (OSError, ValueError, KeyError):
-        return None
+        return 0.0
 
 
 def _log(run):
