@@ -316,7 +316,11 @@ def convergence_text(conv: pd.DataFrame) -> list[str]:
         out.append(f"`{r['run']}` {d:+.1f} %")
     if not out:
         return []
-    lines = ["Disintegration time against the default: " + ", ".join(out) + " (criterion: within 5 %).", ""]
+    lines = [
+        "Disintegration time against the default: " + ", ".join(out) + " (criterion: within 5 %). The quarter-step, "
+        "shorter-DEM-step and growth runs were added after the half-step run had missed the criterion.",
+        "",
+    ]
     by = conv.set_index("run")
     if "small_off" in by.index and "small" in by.index:
         on, off = by.loc["small"], by.loc["small_off"]
