@@ -34,6 +34,8 @@ Nothing here is calibrated: the thesis measured no wet bond strength, so ``wet_b
 
 from __future__ import annotations
 
+from typing import NamedTuple
+
 import numpy as np
 
 
@@ -152,27 +154,86 @@ class BondLedger:
         return cls(n, pairs, arrays["bond_kc0_N_m"])
 
 
-def holding_pairs(n, bond_pairs, kc, pressed):
-    """The contacts that hold two particles together: a bond with strength left (``kc`` > 0) or a contact
-    pressed beyond its plastic overlap (a compressive elastic force).  A particle that only touches,
-    with neither, is loose: the flow carries it away.
+class BondContacts(NamedTuple):
+    """The real sphere-sphere contacts as the wet-bond model sees them (what an engine's ``bonds()`` returns).
+
+    Attributes
+    ----------
+    pairs : (M, 2) ndarray of int
+        Sphere indices.
+    kc : (M,) ndarray
+        Luding adhesion stiffness now [N/m] (0: no adhesion, not a bond or not one any more).
+    k2 : (M,) ndarray
+        Luding unloading stiffness [N/m].
+    delta0 : (M,) ndarray
+        Plastic (force-free) overlap [m], Luding's ``delta_0`` (YADE's ``DeltNull``).
+    overlap : (M,) ndarray
+        Overlap [m].
+    fn : (M,) ndarray
+        Normal force [N], positive in compression.
+    """
+
+    pairs: np.ndarray
+    kc: np.ndarray
+    k2: np.ndarray
+    delta0: np.ndarray
+    overlap: np.ndarray
+    fn: np.ndarray
+
+    @property
+    def pressed(self) -> np.ndarray:
+        """Overlap above the plastic overlap: a compressive elastic force (the first hold rule's test)."""
+        return self.overlap > self.delta0
+
+
+def tensile_strength(kc, k2, delta0):
+    """Largest tensile force [N] a Luding contact can carry: where the unloading branch
+    ``k2 (delta - delta_0)`` meets the adhesive branch ``-kc delta`` (Luding 2008, Eq. 6; YADE's
+    ``Law2_ScGeom_LudingPhys_Basic``), ``kc k2 delta_0 / (k2 + kc)``; 0 without adhesion.
 
     Parameters
     ----------
-    n : int
-        Number of particles.
-    bond_pairs : (M, 2) array_like
-        Contacts (sphere indices).
-    kc : (M,) array_like
-        Their adhesion stiffness now [N/m].
-    pressed : (M,) array_like of bool
-        Overlap above the plastic overlap.
+    kc, k2 : array_like
+        Adhesion and unloading stiffness [N/m].
+    delta0 : array_like
+        Plastic overlap [m].
+    """
+    kc, k2, d0 = (np.asarray(a, dtype=float) for a in (kc, k2, delta0))
+    den = k2 + kc
+    return np.where((kc > 0) & (den > 0), kc * k2 * np.maximum(d0, 0.0) / np.where(den > 0, den, 1.0), 0.0)
+
+
+def drag_force(viscosity, diameter, speed):
+    """Stokes drag [N] of a liquid of ``viscosity`` [Pa s] flowing at ``speed`` [m/s] past a sphere of
+    ``diameter`` [m]: ``3 pi mu d v``."""
+    return 3.0 * np.pi * viscosity * diameter * speed
+
+
+def holding_pairs(contacts: BondContacts, hold_force=None):
+    """The contacts that hold two particles together.  A particle held by none of its contacts is loose:
+    the flow carries it away.
+
+    Parameters
+    ----------
+    contacts : BondContacts
+        The current contacts.
+    hold_force : float or None
+        ``None``: the first rule (``hold_rule = "pressed"``): a bond with adhesion left (``kc`` > 0) or a
+        contact pressed beyond its plastic overlap holds, whatever the forces.  A force [N]: the rule
+        ``"force"``: a bond whose :func:`tensile_strength` is at least ``hold_force``, or a contact that
+        carries at least ``hold_force`` in compression, holds; a contact within the force-free band of
+        Luding's law (overlap between 0 and about ``delta_0``) or with a bond weaker than the flow's pull
+        does not.
 
     Returns
     -------
     (K, 2) ndarray
         The holding pairs.
     """
-    p = np.asarray(bond_pairs, dtype=np.int64).reshape(-1, 2)
-    keep = (np.asarray(kc, dtype=float) > 0.0) | np.asarray(pressed, dtype=bool)
+    p = np.asarray(contacts.pairs, dtype=np.int64).reshape(-1, 2)
+    if hold_force is None:
+        keep = (np.asarray(contacts.kc, dtype=float) > 0.0) | np.asarray(contacts.pressed, dtype=bool)
+    else:
+        strong = tensile_strength(contacts.kc, contacts.k2, contacts.delta0) >= hold_force
+        keep = strong | (np.asarray(contacts.fn, dtype=float) >= hold_force)
     return p[keep]

@@ -187,6 +187,10 @@ Z_SOURCES = ("calibrated", "regression", "given")
 FW_POLICIES = ("initial", "each_update")
 STOPS = ("max", "end_time", "disintegrated")
 DETACH = ("none", "fragments")
+HOLD_RULES = ("force", "pressed")
+BASKET_SPEED = 0.055
+"""Mean speed [m/s] of the basket of the pharmacopoeia disintegration test through its liquid: 29-32 cycles
+per minute over a 53-57 mm stroke (USP <701>, Ph. Eur. 2.9.1), up and down: 2 x 55 mm x 30 / 60 s."""
 STOP_MEASURES = ("front_face", "thickness", "holder")
 HOLDERS = ("none", "front", "back")
 WETTED_POROSITY = ("cells", "voxel")
@@ -327,6 +331,29 @@ PARAMETERS = Declaration(
         C,
         choices=DETACH,
         doc="fragments no longer held to the largest one are carried away (default: 'fragments' with wet_bonds)",
+    ),
+    hold_rule=Param(
+        None,
+        C,
+        choices=HOLD_RULES,
+        doc="what holds a fragment to the tablet (default with wet_bonds: 'force'; 'pressed' is the first rule)",
+    ),
+    hold_force=Param(
+        None,
+        N,
+        0.0,
+        1.0,
+        unit="N",
+        doc="hold_rule 'force': force a contact must carry (default: the flow's drag on a D50 sphere, or the "
+        "relaxation's force resolution where larger)",
+    ),
+    flow_speed=Param(
+        BASKET_SPEED,
+        N,
+        0.0,
+        10.0,
+        unit="m/s",
+        doc="hold_rule 'force': speed of the liquid past the tablet for the drag (default: the pharmacopoeia basket)",
     ),
     disintegrated_below=Param(
         0.1,
@@ -548,6 +575,9 @@ def _validate(raw: dict) -> DisintegrationConfig:
             "cells_every": cells_every,
             "snapshot_times": tuple(sorted(float(t) for t in snaps)),
             "detach": p["detach"] if p["detach"] is not None else ("fragments" if p["wet_bonds"] else "none"),
+            "hold_rule": p["hold_rule"]
+            if p["hold_rule"] is not None or not (p["wet_bonds"] or p["detach"] == "fragments")
+            else "force",
         }
     )
     if cfg.dt_min > cfg.dt_max:
@@ -595,8 +625,16 @@ RESUME_MAY_CHANGE = frozenset(
 when it stops, what it writes and on how many threads.  Everything else defines what the run computes."""
 
 
-PREDATES = {"porosity_box": "thesis", "growth_steps": 0, "growth_chunk": 25, "detach": "none"}
-"""What the code did before a parameter existed: a checkpoint without the key ran with this value."""
+PREDATES = {
+    "porosity_box": "thesis",
+    "growth_steps": 0,
+    "growth_chunk": 25,
+    "detach": "none",
+    # the wet-bond model's first rule; without the model no rule applies
+    "hold_rule": lambda previous: "pressed" if previous.get("detach") == "fragments" else None,
+}
+"""What the code did before a parameter existed: a checkpoint without the key ran with this value (a callable
+gets the checkpoint's parameters)."""
 
 
 def resume_conflicts(previous: dict, current: dict) -> list[tuple[str, object, object]]:
@@ -613,7 +651,8 @@ def resume_conflicts(previous: dict, current: dict) -> list[tuple[str, object, o
     out = []
     for key in sorted((set(previous) | set(current)) - RESUME_MAY_CHANGE):
         default = DEFAULTS.get(key)
-        a, b = previous.get(key, PREDATES.get(key, default)), current.get(key, default)
+        before = PREDATES.get(key, default)
+        a, b = previous.get(key, before(previous) if callable(before) else before), current.get(key, default)
         if key in ("state", "state_file") and a is not None and b is not None:
             a, b = str(Path(a).resolve()), str(Path(b).resolve())
         if isinstance(a, (list, tuple)) and isinstance(b, (list, tuple)):

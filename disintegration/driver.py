@@ -55,7 +55,7 @@ from runfolder.progress import ProgressLog
 from runfolder.vtk import write_collection, write_particles
 from swelling.surface import available_surface_fraction
 
-from .bonds import BondLedger, holding_pairs, wet_factor
+from .bonds import BondLedger, drag_force, holding_pairs, tensile_strength, wet_factor
 from .config import RESUME_MAY_CHANGE, SCHEME_REVISION, resume_conflicts, validate
 from .engine import Engine
 from .front_adapters import ModelFront, PowerLawFront
@@ -443,14 +443,15 @@ class DisintegrationRun:
         self.fragment_rows = list(meta.get("fragments", [])) if resumed else []
         self.park_x = float(meta["park_x"]) if resumed and meta.get("park_x") is not None else math.nan
         self.bonds_intact = (math.nan, 0)
+        self.hold_force = None  # hold_rule "force": set once the compact's mean contact force is known (_hold_force)
         self.ledger = None
         if not cfg.wet_bonds:
             return
         if resumed:
             self.ledger = BondLedger.from_state(arrays)
         else:
-            pairs, kc, _ = engine.bonds()
-            self.ledger = BondLedger(self.n, pairs, kc)  # every contact of the compact is a bond
+            c = engine.bonds()
+            self.ledger = BondLedger(self.n, c.pairs, c.kc)  # every contact of the compact is a bond
             engine.no_new_adhesion()
         n_bonds = int(np.count_nonzero(self.ledger.kc0 > 0))
         self.log(
@@ -460,32 +461,54 @@ class DisintegrationRun:
             + ("; fragments no longer held to the tablet are carried away" if cfg.detach == "fragments" else "")
         )
 
+    def _hold_force(self):
+        """``hold_rule = "force"``: the force [N] a contact must carry, or a bond hold, to keep a particle on the
+        tablet, and what it is; ``(None, "")`` for the first rule or without break-up.  Default: the larger of
+        the flow's Stokes drag on a D50 sphere at ``flow_speed`` and the relaxation's force resolution
+        ``relax_tol x relax_force_floor x`` the compact's mean contact force (a smaller force is not resolved)."""
+        cfg = self.cfg
+        if cfg.hold_rule != "force":
+            return None, ""
+        if cfg.hold_force is not None:
+            return float(cfg.hold_force), "hold_force as given"
+        drag = float(drag_force(self.liq.water.viscosity, self.d50, cfg.flow_speed))
+        resolution = cfg.relax_tol * cfg.relax_force_floor * self.force_ref_n
+        if drag >= resolution:
+            return drag, f"the drag of the liquid at {cfg.flow_speed:g} m/s on a D50 sphere"
+        return resolution, (
+            f"the relaxation's force resolution, relax_tol x relax_force_floor x {self.force_ref_n:.3g} N; "
+            f"the drag at {cfg.flow_speed:g} m/s on a D50 sphere, {drag:.3g} N, is below it"
+        )
+
     def _weaken_bonds(self):
         """Wet-bond model: each bond's adhesion ``min(w_i, w_j) kc0`` at the current time (disintegration.bonds)."""
         if self.ledger is None:
             return
         with self._timed("bonds"):
             cfg = self.cfg
-            pairs, kc_now, _ = self.engine.bonds()
+            c = self.engine.bonds()
             w = wet_factor(self.front.time, self.swell.swell_start, cfg.wet_bond_factor, cfg.wet_bond_time)
-            kc = self.ledger.strength(pairs, kc_now, w)
+            kc = self.ledger.strength(c.pairs, c.kc, w)
+            if self.hold_force is not None:
+                # hold_rule "force": a bond too weak to hold a particle against the flow is broken, for good
+                kc[tensile_strength(kc, c.k2, c.delta0) < self.hold_force] = 0.0
             self.engine.set_adhesion(kc)
-            self.bonds_intact = self.ledger.intact(pairs, kc)
+            self.bonds_intact = self.ledger.intact(c.pairs, kc)
 
     def _detach(self):
         """``detach = "fragments"``: every fragment no longer held to the largest one (by dry mass) is carried
-        away - its spheres parked apart, outside the domain, frozen at their size - and recorded.  Held: by a
-        bond with strength left or a pressed contact (:func:`disintegration.bonds.holding_pairs`)."""
+        away - its spheres parked apart, outside the domain, frozen at their size - and recorded.  Held: as
+        ``hold_rule`` says (:func:`disintegration.bonds.holding_pairs`)."""
         if self.cfg.detach != "fragments":
             return 0
         with self._timed("detach"):
             engine = self.engine
-            pairs, kc, pressed = engine.bonds()
+            c = engine.bonds()
             if self.ledger is not None:
-                self.bonds_intact = self.ledger.intact(pairs, kc)
+                self.bonds_intact = self.ledger.intact(c.pairs, c.kc)
             # the largest fragment by the dry mass still here (a parked sphere may outweigh a late remnant)
             frag = fragment_summary(
-                self.n, holding_pairs(self.n, pairs, kc, pressed), volumes=self.phys_mass0 * ~self.parked
+                self.n, holding_pairs(c, self.hold_force), volumes=self.phys_mass0 * ~self.parked
             )
             gone = ~frag["in_largest"] & ~self.parked
             if not gone.any():
@@ -772,14 +795,16 @@ class DisintegrationRun:
             contact_pair=pairs,
         )
         if self.ledger is not None:  # the wet-bond model's view of the contacts (disintegration.bonds)
-            bp, kc, pressed = engine.bonds()
-            kc0 = self.ledger.compaction_kc0(bp)
+            c = engine.bonds()
+            kc0 = self.ledger.compaction_kc0(c.pairs)
             data.update(
-                bond_pair=bp,
-                bond_kc_N_m=kc,
+                bond_pair=c.pairs,
+                bond_kc_N_m=c.kc,
                 bond_compaction_pair=kc0 > 0,  # a pair the compaction bonded (broken since if its kc is 0)
                 bond_kc0_N_m=kc0,
-                bond_pressed=pressed,
+                bond_pressed=c.pressed,
+                bond_normal_force_N=c.fn,
+                bond_tensile_strength_N=tensile_strength(c.kc, c.k2, c.delta0),
             )
         if cells is not None:
             data.update(cell_centre_m=cells[0], cell_radius_m=cells[1], cell_porosity=cells[2], cell_volume_m3=cells[3])
@@ -1128,6 +1153,9 @@ class DisintegrationRun:
             # force scale of the relaxation floor: the mean contact force of the compact at t = 0
             # (kept in the time series)
             self.force_ref_n = float(self.rows[0]["force_mean_N"])
+            self.hold_force, hold_basis = self._hold_force()
+            if hold_basis:
+                log(f"fragments: held by a bond or a compressive contact of at least {self.hold_force:.3g} N ({hold_basis})")
             if cfg.scheme == "quasistatic" and cfg.relax_force_floor > 0:
                 log(
                     f"relaxation: unbalanced force < {cfg.relax_tol:g}, or mean residual force < {cfg.relax_tol:g} x "
@@ -1206,6 +1234,7 @@ class DisintegrationRun:
             "carried_away_fraction_final": float(away[-1]),
             "fragments_carried_away": len(self.fragment_rows),
             "bonds_intact_fraction_final": float(column("bonds_intact_fraction")[-1]),
+            "hold_force_N": self.hold_force,  # hold_rule "force" (None: the first rule, or no break-up)
             "stop_reason": stop_reason,
             "updates": counters["update"],
             "particles": {m: int((self.mat_index == k).sum()) for k, m in enumerate(self.material_names)},

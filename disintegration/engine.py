@@ -89,9 +89,9 @@ class Engine(Protocol):
 
     # ---- the wet-bond model and the removal of fragments (disintegration.bonds; off by default)
     def bonds(self):
-        """Real sphere-sphere contacts as the wet-bond model sees them: ``(pairs (M, 2), kc (M,) [N/m] the
-        adhesion stiffness each has now, pressed (M,) bool: overlap above the plastic overlap)``; the engine
-        remembers them for :meth:`set_adhesion`."""
+        """Real sphere-sphere contacts as the wet-bond model sees them (:class:`disintegration.bonds.BondContacts`:
+        pairs, Luding ``kc`` and ``k2``, plastic overlap, overlap, normal force); the engine remembers them for
+        :meth:`set_adhesion`."""
 
     def set_adhesion(self, kc: np.ndarray) -> None:
         """Set the adhesion stiffness [N/m] of the contacts of the last :meth:`bonds` call, in its order."""

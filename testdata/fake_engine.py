@@ -20,6 +20,7 @@ from pathlib import Path
 import numpy as np
 from scipy.spatial import cKDTree
 
+from disintegration.bonds import BondContacts
 from runfolder.files import write_json, write_npz
 
 
@@ -50,7 +51,7 @@ class FakeEngine:
         From this call of :meth:`run` on, the positions are NaN.
     kc0 : float
         Adhesion stiffness [N/m] of a contact when it is made (the wet-bond calls report and set it; the
-        caricature DEM does not use it).
+        caricature DEM does not use it; 0.1 k_n, the ratio kc / k1 of Table 5.5).
     """
 
     version = "fake-engine 1"
@@ -66,7 +67,7 @@ class FakeEngine:
         relax_scale=150.0,
         interrupt_at_run=None,
         nan_at_run=None,
-        kc0=1.0,
+        kc0=100.0,
     ):
         self.pos = np.asarray(positions, float).copy()
         self.rad = np.asarray(radii, float).copy()
@@ -253,7 +254,7 @@ class FakeEngine:
 
     # --------------------------------------------------------------------- wet bonds, fragments
     def bonds(self):
-        pairs, _ = self._pairs()
+        pairs, overlap = self._pairs()
         keys = np.minimum(pairs[:, 0], pairs[:, 1]) * self.rad.size + np.maximum(pairs[:, 0], pairs[:, 1])
         live = set(int(k) for k in keys)
         for k in [k for k in self.adhesion if k not in live]:  # separated: the contact is gone (YADE erases it)
@@ -262,7 +263,10 @@ class FakeEngine:
             self.adhesion.setdefault(int(k), self.kc0 if self.sticky else 0.0)
         self._bond_keys = keys
         kc = np.array([self.adhesion[int(k)] for k in keys], dtype=float)
-        return pairs, kc, np.ones(len(keys), bool)  # the caricature has no plastic overlap: all pressed
+        # the caricature's springs are linear (k_n); a bond's strength takes half the overlap as its plastic one,
+        # so every contact is pressed beyond it
+        k2 = np.full(len(keys), self.k_n)
+        return BondContacts(pairs, kc, k2, 0.5 * overlap, overlap, self.k_n * overlap)
 
     def set_adhesion(self, kc):
         if len(kc) != len(self._bond_keys):

@@ -7,7 +7,15 @@ import numpy as np
 import pandas as pd
 import pytest
 
-from disintegration.bonds import BondLedger, holding_pairs, pair_keys, wet_factor
+from disintegration.bonds import (
+    BondContacts,
+    BondLedger,
+    drag_force,
+    holding_pairs,
+    pair_keys,
+    tensile_strength,
+    wet_factor,
+)
 from disintegration.driver import EXIT_DONE, DisintegrationRun
 from measures.fragments import first_time_below, mass_fractions
 from params import ParameterError
@@ -44,10 +52,41 @@ def test_a_bond_is_as_wet_as_its_wetter_sphere_and_only_the_compactions_intact_c
         BondLedger(3, [(0, 1)], [-1.0])
 
 
-def test_a_particle_is_held_by_a_bond_with_strength_or_a_pressed_contact_not_by_touching():
-    pairs = np.array([(0, 1), (1, 2), (2, 3)])
-    held = holding_pairs(4, pairs, kc=[0.0, 1.0, 0.0], pressed=[True, False, False])
-    assert held.tolist() == [[0, 1], [1, 2]]  # 3 only touches 2: loose
+def _contacts(kc, fn, overlap=None, delta0=None):
+    n = len(kc)
+    return BondContacts(
+        np.array([(k, k + 1) for k in range(n)]),
+        np.asarray(kc, float),
+        np.full(n, 100.0),  # k2 [N/m]
+        np.full(n, 0.01) if delta0 is None else np.asarray(delta0, float),
+        np.full(n, 0.02) if overlap is None else np.asarray(overlap, float),
+        np.asarray(fn, float),
+    )
+
+
+def test_the_first_rule_holds_by_a_bond_with_adhesion_left_or_a_pressed_contact_not_by_touching():
+    c = _contacts(kc=[0.0, 1.0, 0.0], fn=[0.0, 0.0, 0.0], overlap=[0.02, 0.005, 0.005])
+    assert holding_pairs(c).tolist() == [[0, 1], [1, 2]]  # 3 only touches 2 (overlap below delta0): loose
+
+
+def test_luding_tensile_strength_is_where_the_unloading_branch_meets_the_adhesive_one():
+    kc, k2, d0 = 30.0, 100.0, 0.01
+    f = tensile_strength(kc, k2, d0)
+    delta = f / kc  # on the adhesive branch -kc delta ...
+    assert k2 * (delta - d0) == pytest.approx(-f)  # ... and on the unloading branch k2 (delta - delta0)
+    assert np.all(tensile_strength([0.0, 1.0], [100.0, 100.0], [0.01, 0.0]) == 0.0)  # no adhesion, no flattening
+
+
+def test_the_force_rule_holds_by_a_bond_or_a_compressive_force_at_least_the_hold_force():
+    # strengths kc k2 d0 / (k2 + kc) with k2 = 100 N/m, d0 = 0.01 m: 0.5 N for kc = 100, 0.0099 N for kc = 1
+    c = _contacts(kc=[100.0, 1.0, 0.0, 0.0], fn=[0.0, 0.0, 0.2, 0.01])
+    assert holding_pairs(c, hold_force=0.1).tolist() == [[0, 1], [2, 3]]
+    assert holding_pairs(c, hold_force=0.005).tolist() == [[0, 1], [1, 2], [2, 3], [3, 4]]
+    assert holding_pairs(c, hold_force=1.0).tolist() == []
+
+
+def test_the_drag_is_stokes_law():
+    assert drag_force(1e-3, 1e-4, 0.1) == pytest.approx(3 * math.pi * 1e-3 * 1e-4 * 0.1)
 
 
 def test_fragment_masses_add_up_and_the_crossing_time_is_interpolated():
@@ -103,11 +142,11 @@ def test_with_the_model_on_wetted_bonds_get_the_wet_factor_and_new_contacts_do_n
     w = wet_factor(float(snap["time_s"]), snap["swell_start_s"], 0.3, 0.5)
     pairs, kc, kc0 = snap["bond_pair"], snap["bond_kc_N_m"], snap["bond_kc0_N_m"]
     was = snap["bond_compaction_pair"]
-    assert np.allclose(kc0[was], 1.0) and np.all(kc0[~was] == 0.0)  # the fake engine's kc0
+    assert np.allclose(kc0[was], 100.0) and np.all(kc0[~was] == 0.0)  # the fake engine's kc0
     bonded = was & (kc > 0)  # the rest of the compaction pairs broke and touched again
     assert bonded.any()
     # the final snapshot is taken after the last relaxation: kc as set before it, at that update's time
-    assert np.allclose(kc[bonded], np.minimum(w[pairs[bonded, 0]], w[pairs[bonded, 1]]), rtol=1e-12)
+    assert np.allclose(kc[bonded], 100.0 * np.minimum(w[pairs[bonded, 0]], w[pairs[bonded, 1]]), rtol=1e-12)
     assert np.all(kc[~was] == 0.0)
     man = load_manifest(out, required=True)
     assert man["parameters"]["detach"] == "fragments"  # implied by the model

@@ -13,6 +13,7 @@ from yade import O, utils
 from yade.wrapper import Sphere
 
 from compaction.control import cylinder_porosity
+from disintegration.bonds import BondContacts
 from measures.fragments import fragment_summary
 from measures.voxels import box_outside_fraction, porosity_inside_cylinder
 from runfolder.files import atomic_path, write_npz
@@ -112,21 +113,24 @@ def _real_contacts(ids, index, fields):
 
 
 def bond_contacts(ids, index):
-    """Real sphere-sphere contacts for the wet-bond model: index pairs into ``ids`` (M, 2), their Luding
-    adhesion stiffness ``kc`` (M,) [N/m], whether each is pressed beyond its plastic overlap
-    (``penetrationDepth > DeltNull``: a compressive elastic force, M), and their ``LudingPhys`` objects
-    (to set ``kc`` on)."""
+    """Real sphere-sphere contacts for the wet-bond model: a :class:`disintegration.bonds.BondContacts` of index
+    pairs into ``ids`` with each contact's Luding ``kc`` and ``k2`` [N/m], plastic overlap ``DeltNull`` and
+    overlap [m] and normal force [N] (positive in compression), and the contacts' ``LudingPhys`` objects (to
+    set ``kc`` on)."""
     inter = O.interactions.all(True)
     if not inter:
-        return np.zeros((0, 2), dtype=np.int64), np.zeros(0), np.zeros(0, bool), []
+        z = np.zeros(0)
+        return BondContacts(np.zeros((0, 2), dtype=np.int64), z, z, z, z, z), []
     id12 = np.array([(i.id1, i.id2) for i in inter], dtype=np.int64)
     k = np.where(id12 < index.size, index[np.minimum(id12, index.size - 1)], -1)
     keep = np.flatnonzero((k >= 0).all(axis=1))
     chosen = [inter[int(j)] for j in keep]
     phys = [i.phys for i in chosen]
-    kc = np.array([p.kc for p in phys], dtype=float)
-    pressed = np.array([i.geom.penetrationDepth > i.phys.DeltNull for i in chosen], dtype=bool)
-    return k[keep].reshape(-1, 2), kc, pressed, phys
+    v = np.array(
+        [(p.kc, p.k2, p.DeltNull, i.geom.penetrationDepth, p.normalForce.dot(i.geom.normal)) for i, p in zip(chosen, phys)],
+        dtype=float,
+    ).reshape(-1, 5)
+    return BondContacts(k[keep].reshape(-1, 2), v[:, 0], v[:, 1], v[:, 2], v[:, 3], v[:, 4]), phys
 
 
 def contact_pairs_forces(ids=None, index=None):

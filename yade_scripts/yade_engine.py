@@ -157,8 +157,8 @@ class YadeEngine:
         return True
 
     def bonds(self):
-        pairs, kc, pressed, self._bond_phys = bond_contacts(self.ids, self.sph.index)
-        return pairs, kc, pressed
+        contacts, self._bond_phys = bond_contacts(self.ids, self.sph.index)
+        return contacts
 
     def set_adhesion(self, kc):
         if len(kc) != len(self._bond_phys):
