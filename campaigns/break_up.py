@@ -96,8 +96,12 @@ def _halved(what: str) -> dict:
 
 
 def disintegration_plan(workdir: Path = WORKDIR) -> dict:
-    """Run name -> disintegrate.py parameters, in run order: the small tablet's convergence runs (cheap), the
-    first setting over every formulation, then the other settings."""
+    """Run name -> disintegrate.py parameters, in run order.
+
+    First the runs of the first hold rule (``hold_rule = "pressed"``, the model's first version): the small
+    tablet's convergence runs and the first setting over every formulation, kept as they finished (its
+    convergence check failed, so its other settings were not run).  Then the force rule (the default since),
+    prefixed ``force_``: the small tablet's convergence runs, then every setting over every formulation."""
     plan = {}
     small = dict(BASE, **SETTINGS[SMALL_SETTING], state=str(workdir / "compact_small"), end_time=30.0)
     plan["small"] = dict(small, out=str(workdir / "small"))
@@ -114,14 +118,24 @@ def disintegration_plan(workdir: Path = WORKDIR) -> dict:
     plan["small_growth"] = dict(small, **grow, out=str(workdir / "small_growth"))
     plan["small_growth_half_step"] = dict(small, **grow, **_halved("step"), out=str(workdir / "small_growth_half_step"))
 
-    def study(setting):
+    def study(prefix, setting, extra):
         for f in FORMULATIONS:
-            plan[f"{setting}_{f}"] = dict(
-                BASE, **SETTINGS[setting], state=str(workdir / compact_name(f)), out=str(workdir / f"{setting}_{f}")
+            name = f"{prefix}{setting}_{f}"
+            plan[name] = dict(
+                BASE, **SETTINGS[setting], **extra, state=str(workdir / compact_name(f)), out=str(workdir / name)
             )
 
+    study("", SMALL_SETTING, {})
+    # the force rule (added after the first rule's convergence check failed): a fragment is held by a bond as
+    # strong as the hold force or a contact pressed that hard, so a bond's break no longer waits for the pair to
+    # drift apart in the force-free band of Luding's law, where the relaxation's dynamics decide
+    force = dict(small, hold_rule="force")
+    plan["force_small"] = dict(force, out=str(workdir / "force_small"))
+    plan["force_small_half_step"] = dict(force, **_halved("step"), out=str(workdir / "force_small_half_step"))
+    plan["force_small_half_tol"] = dict(force, **_halved("tol"), out=str(workdir / "force_small_half_tol"))
+    plan["force_small_quarter_step"] = dict(force, **quarter, out=str(workdir / "force_small_quarter_step"))
     for s in SETTINGS:
-        study(s)
+        study("force_", s, {"hold_rule": "force"})
     # added after the quasi-static convergence check failed: the same small tablet in the thesis's real-time scheme,
     # where a bond breaks by the physical dynamics of the packing, not by the relaxation's (last: about an hour)
     plan["small_realtime"] = dict(small, scheme="realtime", out=str(workdir / "small_realtime"))
