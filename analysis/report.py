@@ -499,6 +499,7 @@ def build_report(run_dirs, out=None, options: AnalysisOptions = AnalysisOptions(
         parts = [
             note_html(f"WARNING: {damaged}; this report shows what is there.") if damaged else "",
             *(note_html(f"WARNING (formulation file): {w}") for w in ff_warnings),
+            *(note_html(f"WARNING: {w}") for w in (man or {}).get("warnings") or []),
             head,
         ]
         parts.append(_figure_block(figs, base, embed))

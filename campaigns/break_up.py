@@ -142,19 +142,23 @@ def disintegration_plan(workdir: Path = WORKDIR) -> dict:
     return plan
 
 
-def off_plan(workdir: Path, t_end: float) -> dict:
-    """The cost reference: the small tablet with the model off, to the model-on run's disintegration time."""
+def off_plan(workdir: Path, t_end: float, name: str = "small_off") -> dict:
+    """The cost reference: the small tablet with the model off, to a model-on run's disintegration time."""
     return {
-        "small_off": dict(
+        name: dict(
             BASE,
             wet_bonds=False,
             detach="none",
             stop="end_time",
             end_time=round(t_end, 3),
             state=str(workdir / "compact_small"),
-            out=str(workdir / "small_off"),
+            out=str(workdir / name),
         )
     }
+
+
+RULES = {"pressed": "", "force": "force_"}
+"""Hold rule -> prefix of its run names."""
 
 
 def run_all(workdir: Path = WORKDIR, only: str | None = None, threads: int = 1) -> list[str]:
@@ -168,18 +172,19 @@ def run_all(workdir: Path = WORKDIR, only: str | None = None, threads: int = 1) 
     plan = disintegration_plan(workdir)
     for name, p in list(plan.items()):
         one("disintegrate.py", name, p)
-        if name == "small" and finished(p) is not None:
+        if name in ("small", "force_small") and finished(p) is not None:
             t = finished(p)["results"].get("disintegration_time_s")
             if t:
-                ref = off_plan(workdir, t)
+                ref = off_plan(workdir, t, f"{name}_off")
                 plan.update(ref)
-                one("disintegrate.py", "small_off", ref["small_off"])
+                one("disintegrate.py", f"{name}_off", ref[f"{name}_off"])
     return [n for n, p in plan.items() if finished(p) is None]
 
 
 # --------------------------------------------------------------------------- tables
 
 COLUMNS = [
+    "hold_rule",
     "setting",
     "formulation",
     "wet_bond_factor",
@@ -206,6 +211,7 @@ def _row(name: str, man: dict) -> dict:
     nan = math.nan
     return {
         "run": name,
+        "hold_rule": p.get("hold_rule", "pressed"),
         "wet_bond_factor": p.get("wet_bond_factor"),
         "wet_bond_time_s": p.get("wet_bond_time"),
         "disintegration_time_s": r.get("disintegration_time_s") if r.get("disintegration_time_s") is not None else nan,
@@ -233,7 +239,7 @@ def table(workdir: Path = WORKDIR) -> tuple[pd.DataFrame, list[str]]:
     """The study table (setting x formulation) from the finished runs, and the names still pending."""
     rows, pending = [], []
     for name, p in disintegration_plan(workdir).items():
-        if name.startswith("small"):
+        if "small" in name:
             continue
         man = finished(p)
         if man is None:
@@ -245,48 +251,52 @@ def table(workdir: Path = WORKDIR) -> tuple[pd.DataFrame, list[str]]:
     return df[COLUMNS], pending
 
 
+CONVERGENCE_RUNS = (
+    "small",
+    "small_realtime",
+    "small_half_step",
+    "small_half_tol",
+    "small_quarter_step",
+    "small_dt_safety_0.44",
+    "small_growth",
+    "small_growth_half_step",
+)
+
+
 def convergence(workdir: Path = WORKDIR) -> tuple[pd.DataFrame, list[str]]:
-    """The small tablet: default, half step, half tolerance, and the model off to the same time."""
+    """The small tablet under each hold rule: default, half step, half tolerance (and the other variants), and the
+    model off to the same time; each rule's runs against its own default."""
     plan = disintegration_plan(workdir)
-    small = finished(plan["small"])
-    names = [
-        "small",
-        "small_realtime",
-        "small_half_step",
-        "small_half_tol",
-        "small_quarter_step",
-        "small_dt_safety_0.44",
-        "small_growth",
-        "small_growth_half_step",
-    ]
-    if small is not None and small["results"].get("disintegration_time_s"):
-        plan.update(off_plan(workdir, small["results"]["disintegration_time_s"]))
-        names.append("small_off")
     rows, pending = [], []
-    for name in names + (["small_off"] if "small_off" not in names else []):
-        p = plan.get(name)
-        man = finished(p) if p else None
-        if man is None:
-            pending.append(name)
-            continue
-        ts = pd.read_csv(Path(p["out"]) / "timeseries.csv")
-        t_end = float(ts["time_s"].iloc[-1])
-        row = _row(name, man)
-        phases = man["results"].get("wall_by_phase_s", {})
-        row.update(
-            bond_wall_s=phases.get("bonds", 0.0) + phases.get("detach", 0.0),
-            t_end_s=t_end,
-            dem_steps_per_s=man["dem_steps"] / t_end if t_end > 0 else math.nan,
-            wall_s_per_s=float(man["wall_s"]) / t_end if t_end > 0 else math.nan,
-        )
-        rows.append(row)
-    df = pd.DataFrame(rows)
-    if len(df) and "small" in set(df["run"]):
-        ref = df.set_index("run").loc["small"]
-        df["disintegration_time_vs_default_pct"] = 100 * (
-            df["disintegration_time_s"] / ref["disintegration_time_s"] - 1
-        )
-    return df, pending
+    for rule, prefix in RULES.items():
+        names = [prefix + n for n in CONVERGENCE_RUNS if prefix + n in plan]
+        small = finished(plan[prefix + "small"])
+        if small is not None and small["results"].get("disintegration_time_s"):
+            plan.update(off_plan(workdir, small["results"]["disintegration_time_s"], f"{prefix}small_off"))
+        names.append(f"{prefix}small_off")
+        ref = math.nan
+        for name in names:
+            p = plan.get(name)
+            man = finished(p) if p else None
+            if man is None:
+                pending.append(name)
+                continue
+            ts = pd.read_csv(Path(p["out"]) / "timeseries.csv")
+            t_end = float(ts["time_s"].iloc[-1])
+            row = _row(name, man)
+            phases = man["results"].get("wall_by_phase_s", {})
+            row.update(
+                hold_rule=rule,
+                bond_wall_s=phases.get("bonds", 0.0) + phases.get("detach", 0.0),
+                t_end_s=t_end,
+                dem_steps_per_s=man["dem_steps"] / t_end if t_end > 0 else math.nan,
+                wall_s_per_s=float(man["wall_s"]) / t_end if t_end > 0 else math.nan,
+            )
+            if name == prefix + "small":
+                ref = row["disintegration_time_s"]
+            row["disintegration_time_vs_default_pct"] = 100 * (row["disintegration_time_s"] / ref - 1)
+            rows.append(row)
+    return pd.DataFrame(rows), pending
 
 
 def trend_text(df: pd.DataFrame) -> list[str]:
@@ -318,80 +328,106 @@ def trend_text(df: pd.DataFrame) -> list[str]:
     return lines
 
 
-def convergence_text(conv: pd.DataFrame) -> list[str]:
-    """The 5 % criterion on the disintegration time, run by run, against the small tablet's default."""
-    if "disintegration_time_vs_default_pct" not in conv:
+def _rule_text(conv: pd.DataFrame, rule: str) -> list[str]:
+    """One hold rule's convergence verdict and cost, from its small-tablet runs."""
+    prefix = RULES[rule]
+    g = conv[conv["hold_rule"] == rule] if len(conv) else conv
+    if not len(g):
         return []
-    out = []
-    for _, r in conv.iterrows():
-        d = r["disintegration_time_vs_default_pct"]
-        if r["run"] in ("small", "small_off") or not np.isfinite(d):
-            continue
-        out.append(f"`{r['run']}` {d:+.1f} %")
-    if not out:
-        return []
-    lines = [
-        "Disintegration time against the default: " + ", ".join(out) + " (criterion: within 5 %). The quarter-step, "
-        "shorter-DEM-step and growth runs were added after the half-step run had missed the criterion.",
-        "",
-    ]
-    by = conv.set_index("run")
-    if "small_off" in by.index and "small" in by.index:
-        on, off = by.loc["small"], by.loc["small_off"]
-        lines += [
-            f"Cost of the model per physical second (small tablet, to the same {on['t_end_s']:.2f} s): "
-            f"{on['dem_steps_per_s'] / off['dem_steps_per_s']:.2f}x the DEM steps and "
-            f"{on['wall_s_per_s'] / off['wall_s_per_s']:.2f}x the wall time of the model off: its relaxations "
-            "run longer as the tablet loosens; weakening the bonds and finding the fragments took "
-            f"{100 * on['bond_wall_s'] / on['wall_s']:.1f} % of the wall time.",
-            "",
-        ]
+    by = g.set_index("run")
     d = by["disintegration_time_vs_default_pct"]
-    checks = [r for r in ("small_half_step", "small_half_tol") if r in d and np.isfinite(d[r])]
-    if len(checks) == 2:
+    moved = [
+        f"`{r}` {d[r]:+.1f} %"
+        for r in by.index
+        if r not in (prefix + "small", prefix + "small_off") and np.isfinite(d[r])
+    ]
+    lines = []
+    if moved:
+        lines.append(
+            f"Hold rule `{rule}`, disintegration time against its default ({by.loc[prefix + 'small', 'disintegration_time_s']:.2f} s): "
+            + ", ".join(moved)
+            + " (criterion: within 5 %)."
+            + (
+                " The quarter-step, shorter-DEM-step and growth runs were added after the half-step run had missed "
+                "the criterion."
+                if rule == "pressed"
+                else ""
+            )
+        )
+    checks = [prefix + r for r in ("small_half_step", "small_half_tol")]
+    if all(r in d and np.isfinite(d[r]) for r in checks):
         bad = [r for r in checks if abs(d[r]) > 5.0]
-        lines += [
+        q = prefix + "small_quarter_step"
+        lines.append(
             (
                 "The convergence check holds: half step and half tolerance within 5 %."
                 if not bad
                 else f"The convergence check does not hold ({', '.join(f'`{r}` {d[r]:+.1f} %' for r in bad)})."
             )
             + (
-                f" Smaller steps move it further (`small_quarter_step` {d['small_quarter_step']:+.1f} %): the "
-                "disintegration time is set by the macro step, not converged."
-                if "small_quarter_step" in d and np.isfinite(d["small_quarter_step"]) and d["small_quarter_step"] > 5.0
+                f" Smaller steps move it further (`{q}` {d[q]:+.1f} %): the disintegration time is set by the macro "
+                "step, not converged."
+                if bad and q in d and np.isfinite(d[q]) and abs(d[q]) > abs(d[prefix + "small_half_step"])
                 else ""
-            ),
-            "",
-        ]
-    return lines
+            )
+        )
+    off = prefix + "small_off"
+    if off in by.index and prefix + "small" in by.index:
+        on, ref = by.loc[prefix + "small"], by.loc[off]
+        lines.append(
+            f"Cost of the model per physical second (to the same {on['t_end_s']:.2f} s): "
+            f"{on['dem_steps_per_s'] / ref['dem_steps_per_s']:.2f}x the DEM steps and "
+            f"{on['wall_s_per_s'] / ref['wall_s_per_s']:.2f}x the wall time of the model off; weakening the bonds "
+            f"and finding the fragments took {100 * on['bond_wall_s'] / on['wall_s']:.1f} % of the wall time."
+        )
+    return lines + [""] if lines else []
+
+
+def convergence_text(conv: pd.DataFrame) -> list[str]:
+    """The 5 % criterion on the disintegration time and the cost, per hold rule."""
+    if "disintegration_time_vs_default_pct" not in conv:
+        return []
+    return [line for rule in RULES for line in _rule_text(conv, rule)]
+
+
+def converged(conv: pd.DataFrame, rule: str):
+    """Whether ``rule``'s half step and half tolerance are both within 5 % (None: not both finished)."""
+    if not len(conv) or "run" not in conv:
+        return None
+    d = conv.set_index("run")["disintegration_time_vs_default_pct"]
+    checks = [RULES[rule] + r for r in ("small_half_step", "small_half_tol")]
+    if not all(r in d and np.isfinite(d[r]) for r in checks):
+        return None
+    return all(abs(d[r]) <= 5.0 for r in checks)
 
 
 def lead_text(conv: pd.DataFrame) -> list[str]:
     """What the model can and cannot rank, from the small tablet's convergence runs (empty until they ran)."""
-    d = conv.set_index("run")["disintegration_time_vs_default_pct"] if "run" in conv and len(conv) else {}
-    if "small_half_step" not in d or "small_quarter_step" not in d:
+    first, force = converged(conv, "pressed"), converged(conv, "force")
+    if force is None and first is None:
         return []
-    half, quarter = float(d["small_half_step"]), float(d["small_quarter_step"])
-    if abs(half) <= 5.0 and abs(quarter) <= 5.0:
-        return [
-            "**What it can rank.** On the small tablet the disintegration time is converged in the macro step "
-            f"(half {half:+.1f} %, quarter {quarter:+.1f} %): differences between formulations larger than that "
-            "are the model's, under the assumed wet factor and time constant.",
-            "",
-        ]
-    return [
-        "**What it cannot rank yet.** On the small tablet the disintegration time moves with the quasi-static "
-        f"macro step (half {half:+.1f} %, quarter {quarter:+.1f} %; growth inside the relaxation moves it later "
-        "still), while a 2 % shorter DEM step and a halved relaxation tolerance move it by about 1 %. Our reading, "
-        "not yet tested: a weakened bond breaks when the pair separates, and in the quasi-static scheme what "
-        "separates them is largely the relaxation's overshoot after each radius jump, so the break-up follows the "
-        "numerics. The "
-        "study below is at the default step; its times and rankings are not a prediction until a break criterion "
-        "that does not depend on the relaxation's dynamics (or the real-time scheme, `small_realtime`) is shown "
-        "to converge. With the model off nothing changes, and swelling results keep their own convergence.",
-        "",
-    ]
+    out = []
+    if first is False:
+        out.append(
+            "**The first hold rule** (`hold_rule = \"pressed\"`: a bond holds while it has any adhesion, a contact "
+            "while its overlap exceeds its plastic overlap) **is not converged in the macro step**: a weakened bond "
+            "broke when its pair drifted apart through Luding's force-free band (overlap between 0 and about the "
+            "plastic overlap), where the relaxation's dynamics, not the forces, decide. Its study runs below "
+            "(`w0_tau0.5`) are kept for the record; they are not predictions."
+        )
+    if force is True:
+        out.append(
+            "**The force rule** (`hold_rule = \"force\"`, the default: a bond holds while its Luding tensile "
+            "strength is at least the hold force, a contact while it carries that much in compression) **passes "
+            "the convergence check** on the small tablet: differences between formulations larger than its "
+            "spread are the model's, under the assumed wet factor and time constant."
+        )
+    elif force is False:
+        out.append(
+            "**The force rule** (`hold_rule = \"force\"`) **does not pass the convergence check either** "
+            "(see below): its times are not predictions."
+        )
+    return [" ".join(out), ""] if out else []
 
 
 def ranking_text(df: pd.DataFrame) -> list[str]:
@@ -441,9 +477,9 @@ def section(workdir: Path = WORKDIR) -> str:
         "### Convergence and cost (small tablet)",
         "",
         f"{sum(SMALL['n_particles'].values())} spheres of {SMALL['formulation']} in a "
-        f"{SMALL['die_radius'] * 1e3:g} mm die, setting `{SMALL_SETTING}`: the default, every macro-step bound "
-        "halved, the relaxation tolerance halved (criterion: the disintegration time within 5 %), and the model "
-        "off to the same physical time (the cost per physical second). "
+        f"{SMALL['die_radius'] * 1e3:g} mm die, setting `{SMALL_SETTING}`, under each hold rule: the default, every "
+        "macro-step bound halved, the relaxation tolerance halved (criterion: the disintegration time within 5 %), "
+        "and the model off to the same physical time (the cost per physical second). "
         "Table: `docs/validation/break_up_convergence.csv`.",
         "",
     ]
@@ -452,6 +488,7 @@ def section(workdir: Path = WORKDIR) -> str:
             c
             for c in (
                 "run",
+                "hold_rule",
                 "disintegration_time_s",
                 "disintegration_time_vs_default_pct",
                 "largest_fragment_final_pct",

@@ -479,6 +479,37 @@ def z_for(formulation: str, z_source: str, porosity: float) -> float:
     return float(regressions.z_exponent_method(porosity, float(regressions.z_ccs(c))))
 
 
+def z_regression_warnings(formulation: str, porosity: float) -> list[str]:
+    """What a user should know of a ``z`` from the section 6.3.1 regressions (``z_source = "regression"``): that it
+    is a regression, not a calibration on the formulation's own penetration curve, and where it is extrapolated
+    beyond the porosities and CCS contents of the Table 6.4 tablets it was fitted on.
+
+    Parameters
+    ----------
+    formulation : str
+        Formulation name (library or the active formulation file).
+    porosity : float
+        Initial porosity [-] the regression is evaluated at.
+    """
+    liq = params.load_liquid()
+    fitted = [params.load_formulation(n) for n in liq.z_calibrated if n.startswith("PH101")]
+    eps = [f.experimental_porosity for f in fitted if set(f.components) == {"PH101"}]
+    ccs = [float(f.components["CCS"]) for f in fitted if "CCS" in f.components]
+    c = float(params.load_formulation(formulation).components.get("CCS", 0.0))
+    out = [f"{formulation}: z from the section 6.3.1 regression, not calibrated on its own penetration curve"]
+    if eps and not min(eps) <= porosity <= max(eps):
+        out.append(
+            f"{formulation}: z regression extrapolated to porosity {100 * porosity:.1f} % "
+            f"(fitted on {100 * min(eps):.0f}-{100 * max(eps):.0f} %)"
+        )
+    if c > 0 and ccs and not min(ccs) <= c <= max(ccs):
+        out.append(
+            f"{formulation}: z regression extrapolated to {100 * c:g} % CCS (fitted on "
+            f"{100 * min(ccs):g}-{100 * max(ccs):g} %)"
+        )
+    return out
+
+
 def validate(raw: dict, source: str = SOURCE) -> DisintegrationConfig:
     """Check every parameter; errors are prefixed with ``disintegration parameters (source)``."""
     try:

@@ -56,7 +56,7 @@ from runfolder.vtk import write_collection, write_particles
 from swelling.surface import available_surface_fraction
 
 from .bonds import BondLedger, drag_force, holding_pairs, tensile_strength, wet_factor
-from .config import RESUME_MAY_CHANGE, SCHEME_REVISION, resume_conflicts, validate
+from .config import RESUME_MAY_CHANGE, SCHEME_REVISION, resume_conflicts, validate, z_regression_warnings
 from .engine import Engine
 from .front_adapters import ModelFront, PowerLawFront
 from .macro import (
@@ -356,6 +356,14 @@ class DisintegrationRun:
         self._setup_break_up(engine, resumed)
         self.formulation_file = params.active_formulation_file()  # a user's file, activated by validate()
         for w in self.formulation_file.warnings if self.formulation_file else ():
+            log(f"WARNING: {w}")
+        # the run's own warnings, in the log, the manifest, the report and a comparison's ranking
+        self.warnings = (
+            z_regression_warnings(cfg.formulation, params.load_formulation(cfg.formulation).experimental_porosity)
+            if cfg.liquid_mode == "model" and cfg.z_source == "regression"
+            else []
+        )
+        for w in self.warnings:
             log(f"WARNING: {w}")
         if engine.threads != cfg.threads:
             log(
@@ -1268,6 +1276,7 @@ class DisintegrationRun:
                 "yade_version": engine.version,
                 "results": results,
                 "material_names": self.material_names,
+                "warnings": list(self.warnings),
                 **(
                     {
                         "formulation_file": {

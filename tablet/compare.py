@@ -67,7 +67,7 @@ def ranking_row(pl: Plan, man: dict) -> dict:
         "liquid_mode": p["liquid_mode"],
         "stop_reason": r["stop_reason"],
         "particles": int(sum(r["particles"].values())),
-        "warnings": "; ".join((man.get("formulation_file") or {}).get("warnings", [])),
+        "warnings": "; ".join([*(man.get("formulation_file") or {}).get("warnings", []), *man.get("warnings", [])]),
         "file": str(pl.file),
     }
 

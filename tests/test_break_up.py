@@ -155,6 +155,36 @@ def test_with_the_model_on_wetted_bonds_get_the_wet_factor_and_new_contacts_do_n
     assert intact.size and np.all(np.diff(intact) <= 0)  # bonds break; none heals
 
 
+def test_the_force_rule_breaks_a_bond_for_good_once_it_is_weaker_than_the_hold_force(compact, tmp_path):
+    out = tmp_path / "run"
+    # the fake's bonds: kc0 = 100 N/m, k2 = 1000 N/m, delta0 half the overlap; a strength between the two forces
+    probe = FakeEngine.load(compact / "state.yade.gz").bonds()
+    strength0 = tensile_strength(probe.kc, probe.k2, probe.delta0)
+    hold = float(np.median(strength0)) / 4
+    engine, code = start(
+        compact, out, wet_bonds=1, wet_bond_factor=0.0, wet_bond_time=0.5, hold_force=hold, stop="end_time",
+        end_time=2.0, snapshot_interval=0.5,
+    )
+    assert code == EXIT_DONE
+    man = load_manifest(out, required=True)
+    assert man["parameters"]["hold_rule"] == "force" and man["results"]["hold_force_N"] == hold
+    assert "hold_force as given" in (out / "log.txt").read_text()
+    snaps = pd.read_csv(out / "snapshots" / "index.csv")
+    broken, n_broken = set(), []
+    for f in snaps["file"]:
+        snap = np.load(out / f)
+        kc, s = snap["bond_kc_N_m"], snap["bond_tensile_strength_N"]
+        # no contact keeps adhesion below the hold force: it was set to 0 (broken)
+        assert np.all((kc == 0) | (s >= hold * (1 - 1e-12)))
+        keys = pair_keys(snap["bond_pair"], len(snap["swell_start_s"]))
+        now = set(keys[snap["bond_compaction_pair"] & (kc == 0)].tolist())
+        # a broken bond stays broken: none of the earlier ones has adhesion again while its spheres touch
+        assert not (broken & set(keys[kc > 0].tolist()))
+        broken |= now
+        n_broken.append(len(now))
+    assert n_broken[0] == 0 and max(n_broken) > 0  # dry at t = 0; the weakening broke some
+
+
 def test_a_fragment_that_breaks_off_is_carried_away_and_the_masses_add_up(compact, tmp_path):
     out = tmp_path / "run"
     engine, code = start(compact, out, SplittingEngine, detach="fragments", stop="end_time", end_time=2.0)
@@ -262,22 +292,27 @@ def test_the_break_up_study_plan_fixes_its_settings_and_halves_what_the_converge
     from disintegration.config import DEFAULTS
 
     plan = break_up.disintegration_plan(tmp_path)
-    study = {n: p for n, p in plan.items() if not n.startswith("small")}
+    study = {n: p for n, p in plan.items() if n.startswith("force_w")}
     assert len(study) == len(break_up.SETTINGS) * len(break_up.FORMULATIONS)
     for p in study.values():  # one setting for every formulation: nothing chosen per formulation
-        assert p["wet_bonds"] and p["stop"] == "disintegrated"
+        assert p["wet_bonds"] and p["stop"] == "disintegrated" and p["hold_rule"] == "force"
         assert {k: p[k] for k in ("wet_bond_factor", "wet_bond_time")} in break_up.SETTINGS.values()
+    # the first rule's runs, as they finished: no hold_rule given (their manifests predate it)
+    first = {n: p for n, p in plan.items() if not n.startswith("force_")}
+    assert all("hold_rule" not in p for p in first.values())
     # the half-step and half-tolerance runs are the config's own convergence variants of the defaults
     from types import SimpleNamespace
 
     from disintegration import config
 
     defaults = SimpleNamespace(**DEFAULTS, as_dict=lambda: dict(DEFAULTS))
-    for name, what in (("small_half_step", "step"), ("small_half_tol", "tol")):
-        halved = config._halved(defaults, what)
-        changed = {k for k in halved if halved[k] != DEFAULTS[k]}
-        assert changed and all(plan[name][k] == halved[k] for k in changed)
-        assert {k for k in plan[name] if plan[name][k] != plan["small"].get(k)} - {"out"} == changed
+    for prefix in ("", "force_"):
+        for name, what in ((f"{prefix}small_half_step", "step"), (f"{prefix}small_half_tol", "tol")):
+            halved = config._halved(defaults, what)
+            changed = {k for k in halved if halved[k] != DEFAULTS[k]}
+            assert changed and all(plan[name][k] == halved[k] for k in changed)
+            base = plan[f"{prefix}small"]
+            assert {k for k in plan[name] if plan[name][k] != base.get(k)} - {"out"} == changed
 
 
 def test_the_study_states_the_literature_trends_only_from_what_the_runs_give():

@@ -199,6 +199,25 @@ def test_the_model_front_advances_on_the_pore_cells_of_the_packing(compact, tmp_
     assert man["parameters"]["z"] == pytest.approx(0.00522)  # Table 6.4, PH101 + 5 % CCS
 
 
+def test_a_z_from_the_regressions_is_a_warning_in_log_and_manifest_and_says_where_it_is_extrapolated(
+    compact, tmp_path
+):
+    from disintegration.config import z_regression_warnings
+
+    out = tmp_path / "run"
+    _, code = start(compact, out, liquid_mode="model", z_source="regression", stop="end_time", end_time=0.2)
+    assert code == EXIT_DONE
+    man = load_manifest(out)
+    assert man["warnings"] and "section 6.3.1 regression" in man["warnings"][0]
+    assert all(f"WARNING: {w}" in (out / "log.txt").read_text() for w in man["warnings"])
+    calibrated = tmp_path / "calibrated"
+    start(compact, calibrated, liquid_mode="model", stop="end_time", end_time=0.2)
+    assert load_manifest(calibrated)["warnings"] == []  # Table 6.4's own z: nothing to warn of
+    # the regressions were fitted on Table 6.4's tablets: PH101 at 10-22 % porosity, 2-8 % CCS
+    assert len(z_regression_warnings("PH101_CCS5", 0.15)) == 1
+    assert "extrapolated to porosity 5.0 %" in z_regression_warnings("PH101_e10", 0.05)[1]
+
+
 @pytest.mark.parametrize("face", ["front", "back"])
 def test_a_holder_is_recorded_and_its_signal_is_the_opposite_face_moving_away(compact, tmp_path, face):
     out = tmp_path / f"held_{face}"
