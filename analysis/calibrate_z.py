@@ -3,6 +3,7 @@
 Usage::
 
     python -m analysis.calibrate_z curve.csv --compact runs/my_compact [--out my.z.toml]
+    python -m tablet calibrate-z curve.csv my.toml --out runs/my     (compacts the file's tablet first)
 
 The thesis's calibration (section 6.3.1) finds the ``z`` for which the model front reproduces the
 measured penetration of a formulation.  The model needs the pore state of the formulation's compact:
@@ -120,6 +121,31 @@ def _toml_text(curve, compact, state, zfit: ZFit, plaw) -> str:
     )
 
 
+def calibrate(curve: Path, compact: Path, out: Path | None = None) -> str:
+    """Fit ``z`` and the power law to the penetration ``curve`` (CSV) on the pore state of the finished compaction
+    run ``compact``; write both to ``out`` (default ``<curve>.z.toml``) atomically and return the report's text.
+    Raises :class:`params.ParameterError` or ``ValueError`` for a curve or compact it cannot use."""
+    t, depth = read_curve(curve)
+    state = compact_pore_state(compact)
+    window = params.load_liquid().front_model.initial_porosity_depth
+    zfit = calibrate_on_compact(t, depth, state, window)
+    plaw = fit_power_law(t, depth)
+    out = out or Path(curve).with_suffix(".z.toml")
+    write_text(out, _toml_text(curve, compact, state, zfit, plaw))
+    lo, hi = zfit.z_interval
+    return (
+        f"z = {zfit.z:.4g} (95 % {lo:.4g} - {hi:.4g}) from {zfit.points_in_window} points with L <= "
+        f"{1e3 * window:g} mm; model against the window: RMSE {1e6 * zfit.rmse_window_m:.3g} um; against the whole "
+        f"curve (to {1e3 * zfit.max_depth_m:.3g} mm): RMSE {1e6 * zfit.rmse_whole_m:.3g} um "
+        f"({100 * zfit.rmse_whole_relative:.1f} % of the deepest point)\n"
+        f"pore state of {compact}: eps0 = {100 * state['eps0']:.2f} %, r_c = {1e6 * state['r_c']:.3g} um, "
+        f"r_p0 = {1e6 * state['r_p0']:.3g} um\n"
+        f"power law: L = {1e3 * plaw.a:.4g} mm s^-b t^{plaw.b:.4g} (a {1e3 * plaw.a_interval[0]:.4g} - "
+        f"{1e3 * plaw.a_interval[1]:.4g}, b {plaw.b_interval[0]:.4g} - {plaw.b_interval[1]:.4g}), "
+        f"RMSE {1e6 * plaw.rmse:.3g} um\nwrote {out}"
+    )
+
+
 def main(argv=None) -> int:
     ap = argparse.ArgumentParser(prog="python -m analysis.calibrate_z", description=__doc__.splitlines()[0])
     ap.add_argument("curve", type=Path, help="CSV with time_s|time_min and depth_m|depth_mm|depth_um columns")
@@ -127,28 +153,10 @@ def main(argv=None) -> int:
     ap.add_argument("--out", type=Path, default=None, help="TOML to write (default: <curve>.z.toml)")
     args = ap.parse_args(argv)
     try:
-        t, depth = read_curve(args.curve)
-        state = compact_pore_state(args.compact)
-        window = params.load_liquid().front_model.initial_porosity_depth
-        zfit = calibrate_on_compact(t, depth, state, window)
-        plaw = fit_power_law(t, depth)
+        print(calibrate(args.curve, args.compact, args.out))
     except (ParameterError, ValueError) as exc:
         print(f"error: {exc}", file=sys.stderr)
         return 2
-    out = args.out or args.curve.with_suffix(".z.toml")
-    write_text(out, _toml_text(args.curve, args.compact, state, zfit, plaw))
-    lo, hi = zfit.z_interval
-    print(
-        f"z = {zfit.z:.4g} (95 % {lo:.4g} - {hi:.4g}) from {zfit.points_in_window} points with L <= "
-        f"{1e3 * window:g} mm; model against the window: RMSE {1e6 * zfit.rmse_window_m:.3g} um; against the whole "
-        f"curve (to {1e3 * zfit.max_depth_m:.3g} mm): RMSE {1e6 * zfit.rmse_whole_m:.3g} um "
-        f"({100 * zfit.rmse_whole_relative:.1f} % of the deepest point)\n"
-        f"pore state of {args.compact}: eps0 = {100 * state['eps0']:.2f} %, r_c = {1e6 * state['r_c']:.3g} um, "
-        f"r_p0 = {1e6 * state['r_p0']:.3g} um\n"
-        f"power law: L = {1e3 * plaw.a:.4g} mm s^-b t^{plaw.b:.4g} (a {1e3 * plaw.a_interval[0]:.4g} - "
-        f"{1e3 * plaw.a_interval[1]:.4g}, b {plaw.b_interval[0]:.4g} - {plaw.b_interval[1]:.4g}), "
-        f"RMSE {1e6 * plaw.rmse:.3g} um\nwrote {out}"
-    )
     return 0
 
 

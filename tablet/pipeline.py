@@ -94,19 +94,21 @@ class Plan:
     relation: HeckelRelation | None = field(default=None, compare=False)
 
 
-def plan(file, out, overrides: dict | None = None) -> Plan:
+def plan(file, out, overrides: dict | None = None, compaction_only: bool = False) -> Plan:
     """Check a formulation file and its run settings; raises :class:`params.ParameterError` before anything runs.
 
     ``overrides`` (the command line's) take precedence over the file's ``[run]`` table.  The file is laid over
-    the library only while it is checked (each YADE process lays it over its own).
+    the library only while it is checked (each YADE process lays it over its own).  ``compaction_only``: only
+    the compaction is planned and checked (``disintegration`` is empty), for a file that has no liquid front
+    yet - the ``calibrate-z`` command makes one from a measured curve.
     """
     try:
-        return _plan(file, out, overrides)
+        return _plan(file, out, overrides, compaction_only)
     finally:
         params.clear_formulation_file()
 
 
-def _plan(file, out, overrides):
+def _plan(file, out, overrides, compaction_only=False):
     ff = params.load_formulation_file(file)
     comp, dis = split_run_settings(ff.path, {**dict(ff.run), **(overrides or {})})
     out = Path(out).resolve()
@@ -122,8 +124,10 @@ def _plan(file, out, overrides):
         compaction_config.validate(dict(comp))  # the whole compaction, with the file laid over the library
     except ParameterError as exc:
         raise ParameterError(f"{ff.path} [run]: {exc}") from None
-    liq = params.load_liquid()
     name = ff.formulation.name
+    if compaction_only:
+        return Plan(ff.path, name, out, comp, {}, tuple(ff.warnings), dict(ff.files), target, relation)
+    liq = params.load_liquid()
     mode = dis.get("liquid_mode") or ("power_law" if name in liq.power_law else "model")
     dis["liquid_mode"] = mode
     warnings = list(ff.warnings)
@@ -160,6 +164,18 @@ def _stage(script: str, p: dict, files: dict, log, rerun: bool = False) -> tuple
     if res.returncode != 0:
         raise RuntimeError(f"{script} failed (exit {res.returncode}); see {res.stdout_path} and {folder / 'log.txt'}")
     return load_manifest(folder, required=True), True
+
+
+def compact_formulation(pl: Plan, log=print) -> Path:
+    """Run (or reuse) the compaction of a :class:`Plan` (searching the pressure where the file gives a target
+    porosity only); the compaction run folder."""
+    pl.out.mkdir(parents=True, exist_ok=True)
+    for w in pl.warnings:
+        log(f"WARNING: {w}")
+    if pl.target_porosity is None:
+        _stage("compact.py", pl.compaction, pl.files, log)
+        return Path(pl.compaction["out"])
+    return Path(search_pressure(pl, log)[0])
 
 
 def run_formulation(pl: Plan, log=print, report: bool = True) -> dict:

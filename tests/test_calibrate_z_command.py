@@ -49,7 +49,10 @@ def test_the_command_recovers_the_z_of_a_model_curve_on_the_compacts_pore_state(
     assert out["z"]["interval_95"][0] <= out["z"]["value"] <= out["z"]["interval_95"][1]
     assert out["z"]["window_depth_mm"] == 0.25 and out["z"]["formulation"] == "PH101_e15"
     assert 0.4 < out["power_law"]["b"] < 0.6  # a model curve at fixed pores grows as t^0.5
-    assert "z = 0.005" in capsys.readouterr().out
+    text = capsys.readouterr().out
+    lo, hi = out["z"]["interval_95"]
+    assert f"z = {out['z']['value']:.4g} (95 % {lo:.4g} - {hi:.4g})" in text and text.startswith("z = 0.005")
+    assert "against the whole curve" in text and "RMSE" in text and "power law: L = " in text
 
 
 def test_a_folder_that_is_not_a_finished_compaction_is_one_error(tmp_path, capsys):

@@ -96,3 +96,32 @@ def test_a_file_with_a_target_porosity_only_gets_the_pressure_searched(tmp_path,
     assert dis["parameters"]["state"] == best.folder  # the try closest to the target became the tablet
     log = capsys.readouterr().out
     assert "pressure search" in log and "prior: PH101 in compaction.csv" in log
+
+
+def test_calibrate_z_refuses_a_curve_it_cannot_use_before_compacting(tmp_path, capsys):
+    p = blend(tmp_path, "NOZ", "PH101 = 95, SSG = 5", "{ PH101 = 100, SSG = 10 }", liquid="")
+    curve = tmp_path / "curve.csv"
+    curve.write_text("time,depth\n0,0\n1,0.1\n")
+    assert main(["calibrate-z", str(curve), str(p), "--out", str(tmp_path / "out")]) == 2
+    assert "curve.csv" in capsys.readouterr().err and not (tmp_path / "out").exists()
+
+
+@pytest.mark.yade
+def test_calibrate_z_compacts_a_file_without_a_front_and_fits_z_to_the_users_curve(tmp_path, capsys):
+    import numpy as np
+    import tomllib
+
+    p = blend(tmp_path, "NOZ", "PH101 = 95, SSG = 5", "{ PH101 = 100, SSG = 10 }", liquid="")
+    curve = tmp_path / "curve.csv"
+    t = np.linspace(0.5, 30.0, 40)
+    pd.DataFrame({"time_s": t, "depth_mm": 0.19 * t**0.73}).to_csv(curve, index=False)
+    out = tmp_path / "out"
+    assert main(["calibrate-z", str(curve), str(p), "--out", str(out)]) == 0
+    text = capsys.readouterr().out
+    fit = tomllib.loads((tmp_path / "curve.z.toml").read_text())
+    lo, hi = fit["z"]["interval_95"]
+    assert lo <= fit["z"]["value"] <= hi and fit["z"]["value"] > 0
+    assert fit["power_law"]["b"] == pytest.approx(0.73, rel=1e-3)  # a noiseless power law is recovered
+    assert f"z = {fit['z']['value']:.4g} (95 % {lo:.4g} - {hi:.4g})" in text and "RMSE" in text
+    assert str(out / "compact") in text  # the pore state is the file's own compact's
+    assert (out / "compact" / "manifest.json").exists()
