@@ -379,6 +379,16 @@ def luding_parameters(dem_params: str, material: str, path: str | Path | None = 
     Raises :class:`ParameterError` for an unknown set name, or a material the calibrated set has no entry for.
     """
     dem = load_dem(path)
+    own = _ACTIVE[0].luding.get(material) if _ACTIVE and path is None else None
+    if own:  # the active formulation file's own values for this material, over the named set
+        base = _luding_set(dem, dem_params, material, path)
+        values = dict(base.values, **{k: q.value for k, q in own.items()})
+        sources = dict(base.sources, **{k: q.source for k, q in own.items()})
+        return Record(base.name, MappingProxyType(values), MappingProxyType(sources), base.sd, base.units)
+    return _luding_set(dem, dem_params, material, path)
+
+
+def _luding_set(dem, dem_params: str, material: str, path) -> Record:
     if dem_params == "thesis":
         return dem.luding
     if dem_params == "calibrated":
@@ -664,7 +674,13 @@ USER_DEM_SCHEMA = {
     "friction_angle": Field("angle", lo=0.0, hi=math.pi / 2, required=False),
     "dem_d50": positive("length", required=False),
     "r_rel_fuzz": _frac(lo=0.0, hi=1.0, hi_open=True, required=False),
+    # the material's own Luding contact law (Table 5.5's keys); what is not given is the set's (dem_params)
+    "k1": positive("stiffness", required=False),
+    "kp": positive("stiffness", required=False),
+    "kc_over_k1": _frac(lo=0.0, required=False),
+    "phi_f": _frac(lo=0.0, hi=1.0, lo_open=True, required=False),
 }
+USER_LUDING_KEYS = ("k1", "kp", "kc_over_k1", "phi_f")
 DEFAULT_DEM_MATERIAL = "PH101"
 """Whose DEM data a material without its own takes (friction angle, size spread): the thesis fitted its one
 Luding set and measured its angle of repose for PH101 (Table 5.5)."""
@@ -689,6 +705,9 @@ class FormulationFile:
         ``dem_d50``, ``r_rel_fuzz`` of the materials the library has no ``[psd.<material>]`` for.
     power_law, z : Mapping[str, Record]
         The formulation's front (``a``, ``b``; ``z``, ``rmse``), if the file gives it.
+    luding : Mapping[str, Mapping[str, Quantity]]
+        Per material, the Luding parameters the file gives (``k1``, ``kp``, ``kc_over_k1``, ``phi_f``), laid over
+        the named set by :func:`luding_parameters`.
     warnings : tuple of str
         What was not given and what was used instead; written to logs, manifests and reports.
     run : Mapping
@@ -705,6 +724,7 @@ class FormulationFile:
     z: Mapping
     warnings: tuple
     run: Mapping = field(default_factory=lambda: MappingProxyType({}))
+    luding: Mapping = field(default_factory=lambda: MappingProxyType({}))
 
 
 _ACTIVE: list = []  # the formulation file laid over the library (at most one per process)
@@ -860,7 +880,7 @@ def load_formulation_file(path) -> FormulationFile:
             fail(path, f"dem.{m}", "...", "not a component of the formulation", f"one of {sorted(comps)}")
     dem_lib = _dem_cached(DEM_FILE)
     ref_mat, ref_psd = library[DEFAULT_DEM_MATERIAL], dem_lib.psd[DEFAULT_DEM_MATERIAL]
-    psd = {}
+    psd, luding = {}, {}
     for m in comps:
         d = parse_table(path, f"dem.{m}", dem_raw.get(m, {}), USER_DEM_SCHEMA)
         mat = materials[m]
@@ -890,9 +910,18 @@ def load_formulation_file(path) -> FormulationFile:
                 f"psd.{m}",
                 {"dem_d50": Quantity(d50, str(path), unit="m"), "r_rel_fuzz": Quantity(fuzz, str(path), unit="1")},
             )
-        if m not in THESIS_DEM_MATERIALS:
+        own_luding = {k: d[k] for k in USER_LUDING_KEYS if d[k] is not None}
+        if own_luding:
+            luding[m] = MappingProxyType(own_luding)
+        missing = [k for k in USER_LUDING_KEYS if k not in own_luding]
+        if m not in THESIS_DEM_MATERIALS and len(missing) == len(USER_LUDING_KEYS):
             warnings.append(
                 f"DEM parameters of {m} not calibrated: {DEFAULT_DEM_MATERIAL}'s Luding set (Table 5.5) used"
+            )
+        elif m not in THESIS_DEM_MATERIALS and missing:
+            warnings.append(
+                f"DEM parameters of {m}: {', '.join(own_luding)} from the file; {', '.join(missing)} "
+                f"{DEFAULT_DEM_MATERIAL}'s (Table 5.5)"
             )
     liq = data.get("liquid", {})
     _no_unknown(path, liq, {"power_law", "power_law_file", "z", "z_file"}, "liquid.")
@@ -932,6 +961,7 @@ def load_formulation_file(path) -> FormulationFile:
         z=MappingProxyType(z),
         warnings=tuple(warnings),
         run=MappingProxyType(dict(run)),
+        luding=MappingProxyType(luding),
     )
 
 

@@ -57,6 +57,35 @@ def test_an_active_file_is_seen_by_every_library_lookup_and_leaves_the_library_a
     assert "PH101_SSG5" not in params.load_formulations() and params.load_materials()["SSG"].friction_angle is None
 
 
+def test_a_materials_own_luding_parameters_replace_the_sets_for_that_material_only(tmp_path):
+    from compaction import config as compaction_config
+
+    text = HEAD.format(comps="PH101 = 95, SSG = 5") + (
+        '[dem.SSG]\nk1 = { value = 5000, unit = "N/m", source = "my nanoindentation" }\n'
+        'kp = { value = 60000, unit = "N/m", source = "my nanoindentation" }\n'
+    )
+    f = write(tmp_path, text)
+    ff = params.load_formulation_file(f)
+    text_w = " | ".join(ff.warnings)
+    assert "DEM parameters of SSG: k1, kp from the file; kc_over_k1, phi_f PH101's (Table 5.5)" in text_w
+    assert "DEM parameters of SSG not calibrated" not in text_w
+    params.use_formulation_file(f)
+    ssg, ph101 = params.luding_parameters("thesis", "SSG"), params.luding_parameters("thesis", "PH101")
+    assert (ssg.k1, ssg.kp) == (5000.0, 60000.0) and ssg.sources["k1"] == "my nanoindentation"
+    assert ssg.phi_f == ph101.phi_f and (ph101.k1, ph101.kp) == (1e4, 1.4e5)  # the rest, and PH101, the set's
+    cfg = compaction_config.validate({"formulation": ff.formulation.name, "scale": 0.1})
+    assert cfg.luding["SSG"]["k1"] == 5000.0 and cfg.luding["SSG"]["kc"] == pytest.approx(0.1 * 5000.0)
+    assert cfg.luding["PH101"]["k1"] == 1e4
+    params.clear_formulation_file()
+    assert params.luding_parameters("thesis", "SSG").k1 == 1e4  # the library is left alone
+    bad = write(tmp_path, HEAD.format(comps="PH101 = 95, SSG = 5") + '[dem.SSG]\nk1 = { value = -1, unit = "N/m" }\n', "bad.toml")
+    with pytest.raises(ParameterError, match="dem.SSG.k1"):
+        params.load_formulation_file(bad)
+    params.use_formulation_file(write(tmp_path, text.replace("60000", "4000"), "inverted.toml"))
+    with pytest.raises(ParameterError, match="k1 < kp"):
+        compaction_config.validate({"formulation": "inverted", "scale": 0.1})
+
+
 def test_a_changed_file_is_refused_where_a_run_expects_the_one_it_used(tmp_path):
     p = write(tmp_path, HEAD.format(comps="PH101 = 95, CCS = 5"))
     used = dict(params.load_formulation_file(p).files)
