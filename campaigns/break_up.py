@@ -134,6 +134,13 @@ def disintegration_plan(workdir: Path = WORKDIR) -> dict:
     plan["force_small_half_step"] = dict(force, **_halved("step"), out=str(workdir / "force_small_half_step"))
     plan["force_small_half_tol"] = dict(force, **_halved("tol"), out=str(workdir / "force_small_half_tol"))
     plan["force_small_quarter_step"] = dict(force, **quarter, out=str(workdir / "force_small_quarter_step"))
+    # added after the force rule's half step moved the time by +11 % with the front 5-7 % behind at 1-3 s, before
+    # anything broke: the same with the Table 5.6 power-law front, which does not depend on the packing's pores
+    # (nor on the fragments carried away), to separate the model front's step dependence from the break-up's
+    pl = dict(force, liquid_mode="power_law")
+    plan["force_small_pl"] = dict(pl, out=str(workdir / "force_small_pl"))
+    plan["force_small_pl_half_step"] = dict(pl, **_halved("step"), out=str(workdir / "force_small_pl_half_step"))
+    plan["force_small_pl_half_tol"] = dict(pl, **_halved("tol"), out=str(workdir / "force_small_pl_half_tol"))
     for s in SETTINGS:
         study("force_", s, {"hold_rule": "force"})
     # added after the quasi-static convergence check failed: the same small tablet in the thesis's real-time scheme,
