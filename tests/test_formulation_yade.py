@@ -1,7 +1,9 @@
 """User formulation files outside the repository, end to end on tiny tablets: compaction, disintegration, report."""
 
 import json
+from pathlib import Path
 
+import numpy as np
 import pandas as pd
 import pytest
 
@@ -95,3 +97,39 @@ def test_a_changed_formulation_file_stops_the_disintegration_of_its_compact(tmp_
     assert res.returncode == 2
     assert "changed since the run that used it" in res.stdout_path.read_text()
     assert json.loads((comp / "manifest.json").read_text())["formulation_file"]["sha256"]
+
+
+REFERENCE = Path(__file__).resolve().parent / "data" / "thesis_tiny_disintegration_466f9e7.csv"
+"""A thesis formulation's tiny compaction and model-front disintegration by commit 466f9e7, the last before
+formulation files (issue 21): the library path must give the same numbers since."""
+
+
+def test_a_thesis_formulation_gives_the_results_it_gave_before_formulation_files(tmp_path):
+    comp = {
+        "formulation": "PH101_CCS5",
+        "n_particles": {"PH101": 190, "CCS": 30},
+        "die_radius": 0.25e-3,
+        "seed": 7,
+        "voxel_box_shrink_d50": 0.5,
+        "curve_voxel_resolution": 0,
+        "out": str(tmp_path / "compact"),
+    }
+    res = run_script("compact.py", comp, tmp_path / "cjob")
+    assert res.returncode == 0, res.stdout_path.read_text()[-2000:]
+    dis = {
+        "state": str(tmp_path / "compact"),
+        "out": str(tmp_path / "dis"),
+        "liquid_mode": "model",
+        "stop": "end_time",
+        "end_time": 0.3,
+        "voxel_resolution": 50,
+        "vtk": False,
+    }
+    res = run_script("disintegrate.py", dis, tmp_path / "djob")
+    assert res.returncode == 0, res.stdout_path.read_text()[-2000:]
+    ref, new = pd.read_csv(REFERENCE), pd.read_csv(tmp_path / "dis" / "timeseries.csv")
+    assert len(new) == len(ref) == 17
+    compared = [c for c in ref.columns if c != "wall_s"]
+    assert {"front_depth_m", "swelling_m", "thickness_swelling_m", "r_c_m", "dem_steps"} <= set(compared)
+    for c in compared:  # one thread, the same YADE build: bit for bit
+        assert np.array_equal(new[c].to_numpy(), ref[c].to_numpy(), equal_nan=True), c
