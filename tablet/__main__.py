@@ -46,6 +46,8 @@ def main(argv=None) -> int:
         s.add_argument("--end-time", type=float, default=None, help="latest physical time of the swelling [s]")
         if name == "compare":
             s.add_argument("--jobs", type=int, default=1, help="formulations at a time")
+            s.add_argument("--backend", choices=["local", "dask"], default="local", help="threads here, or Dask")
+            s.add_argument("--scheduler", default=None, help="Dask scheduler address (default: a local cluster)")
     s = sub.add_parser("calibrate-z")
     s.add_argument("curve", type=Path, help="measured penetration curve (CSV, units in the header)")
     s.add_argument("files", nargs=1, type=Path, help="formulation file (TOML)")
@@ -73,7 +75,8 @@ def main(argv=None) -> int:
                 f"{1e6 * r['swelling_max_m']:.1f} um ({r['stop_reason']})"
             )
         else:
-            print(compare(plans, args.out, args.jobs).to_string(index=False))
+            table = compare(plans, args.out, args.jobs, backend=args.backend, scheduler=args.scheduler)
+            print(table.to_string(index=False))
     except (RuntimeError, ValueError) as exc:
         print(f"error: {exc}", file=sys.stderr)
         return 1

@@ -104,19 +104,51 @@ def markdown(df: pd.DataFrame) -> str:
     return "\n".join(lines + ["| " + " | ".join(c) + " |" for c in cells]) + "\n"
 
 
-def compare(plans: list[Plan], out, jobs: int = 1, log=print) -> pd.DataFrame:
-    """Run every plan (``jobs`` at a time), rank them, write ``ranking.csv`` and one comparison report."""
+def _stages(pl: Plan) -> dict:
+    """The YADE stages of one plan (no report), logged with its name: what a thread or a Dask worker runs."""
+    return run_formulation(pl, log=lambda m: print(f"[{pl.name}] {m}", flush=True), report=False)
+
+
+def _run_dask(plans: list[Plan], jobs: int, scheduler: str | None, log) -> list[dict]:
+    """Each plan a Dask task: on a local cluster of ``jobs`` single-thread workers bound to 127.0.0.1, or on the
+    cluster at ``scheduler`` (whose workers see the same files; docs/doe.md)."""
+    from distributed import Client
+
+    from doe.backends import local_cluster
+
+    cluster = None if scheduler else local_cluster(jobs)
+    client = Client(scheduler, timeout="30s") if scheduler else Client(cluster)
+    try:
+        log(f"[dask] scheduler {client.scheduler.address}")
+        futures = [client.submit(_stages, pl, key=f"tablet-{pl.name}", pure=False, retries=0) for pl in plans]
+        return client.gather(futures)
+    finally:
+        client.close()
+        if cluster is not None:
+            cluster.close()
+
+
+def compare(
+    plans: list[Plan], out, jobs: int = 1, log=print, backend: str = "local", scheduler: str | None = None
+) -> pd.DataFrame:
+    """Run every plan (``jobs`` at a time: threads here, or Dask workers with ``backend = "dask"``), rank them,
+    write ``ranking.csv`` and one comparison report."""
     out = Path(out)
     out.mkdir(parents=True, exist_ok=True)
     names = [p.name for p in plans]
     if len(set(names)) != len(names):
         raise ValueError(f"two files name the same formulation: {names}")
+    if backend not in ("local", "dask"):
+        raise ValueError(f"backend = {backend!r}; allowed: 'local' or 'dask'")
 
     def one(pl):  # the YADE stages only: the report draws with matplotlib, which is not thread-safe
         return run_formulation(pl, log=lambda m, n=pl.name: log(f"[{n}] {m}"), report=False)
 
-    with ThreadPoolExecutor(max_workers=jobs) as pool:
-        mans = list(pool.map(one, plans))
+    if backend == "dask":
+        mans = _run_dask(plans, jobs, scheduler, log)
+    else:
+        with ThreadPoolExecutor(max_workers=jobs) as pool:
+            mans = list(pool.map(one, plans))
     from analysis.report import build_report  # after the pool: one report of all, drawn in this thread
 
     table = rank([ranking_row(pl, man) for pl, man in zip(plans, mans)])

@@ -30,8 +30,8 @@ ALLOWED = {
     "doe": GROUND | PHYSICS | {"launch", "compaction", "disintegration", "analysis"},
     "campaigns": GROUND | PHYSICS | {"launch", "compaction", "disintegration", "analysis", "doe"},
     # one formulation file through the pipeline, and a comparison of several
-    "tablet": GROUND | PHYSICS | {"launch", "compaction", "disintegration", "analysis"},
-    "testdata": GROUND | PHYSICS,
+    "tablet": GROUND | PHYSICS | {"launch", "compaction", "disintegration", "analysis", "doe"},
+    "testdata": GROUND | PHYSICS | {"disintegration"},  # the fake engine returns the Engine protocol's types
     # the YADE side: thin scripts over the pure modules (never launch, analysis, doe or campaigns)
     "yade_scripts": GROUND | PHYSICS | {"compaction", "disintegration", "yade_scripts"},
     "benchmarks": GROUND

@@ -64,7 +64,9 @@ def test_compare_runs_each_file_and_ranks_them_in_one_report(tmp_path, capsys):
     a = blend(tmp_path, "T_SSG5", "PH101 = 95, SSG = 5", "{ PH101 = 120, SSG = 15 }")
     b = blend(tmp_path, "T_CCS5", "PH101 = 95, CCS = 5", "{ PH101 = 120, CCS = 20 }")
     out = tmp_path / "cmp"
-    assert main(["compare", str(a), str(b), "--out", str(out)]) == 0
+    # the two formulations as Dask tasks on a local (loopback) cluster of two workers
+    assert main(["compare", str(a), str(b), "--out", str(out), "--backend", "dask", "--jobs", "2"]) == 0
+    assert "[dask] scheduler tcp://127.0.0.1:" in capsys.readouterr().out
     table = pd.read_csv(out / "ranking.csv")
     assert list(table["rank"]) == [1, 2] and set(table.formulation) == {"T_SSG5", "T_CCS5"}
     assert table.t_max_s.notna().all() and (table.d_for_t_star_um2_s > 0).all()
