@@ -228,6 +228,7 @@ COLUMNS = [
     "wetted_at_t_max",
     "released_fraction",
     "eps0_pct",
+    "eps0_box_pct",
     "stop_reason",
     "dem_steps",
     "wall_s",
@@ -272,6 +273,7 @@ def table(workdir: Path = WORKDIR) -> tuple[pd.DataFrame, list[str]]:
                         **{k: (round(v, 5) if isinstance(v, float) else v) for k, v in m.items()},
                         "released_fraction": round(res["released_fraction_final"], 4),
                         "eps0_pct": round(100 * res["eps0"], 2),
+                        "eps0_box_pct": round(100 * res.get("eps0_box", math.nan), 2),
                         "stop_reason": res["stop_reason"],
                         "dem_steps": man["dem_steps"],
                         "wall_s": round(man["wall_s"], 1),
@@ -343,6 +345,7 @@ def section(workdir: Path = WORKDIR, pore_cells_csv: Path = SECTIONS / "pore_cel
         shown = df[[c for c in COLUMNS if c not in ("triangulation", "git_commit")]]
         parts.append("\nEvery run and measure:\n")
         parts.append(md_table(shown))
+    parts.append(_box_text(df))
     parts.append("\n" + _triangulation_text(pore_cells_csv))
     if missing:
         parts.append(
@@ -352,6 +355,28 @@ def section(workdir: Path = WORKDIR, pore_cells_csv: Path = SECTIONS / "pore_cel
             + ".\n"
         )
     return "\n".join(parts)
+
+
+def _box_text(df: pd.DataFrame) -> str:
+    """Whether the thesis's voxel box (``porosity_box = "thesis"``) gave these compacts another initial porosity
+    than the in-cylinder one at all: at a small scale the box, shrunk by ``voxel_box_shrink_d50`` per face, can
+    lie wholly inside the tablet's cylinder."""
+    base = df[(df.configuration == "base") & df.eps0_box_pct.notna()].drop_duplicates("formulation")
+    if not len(base):
+        return ""
+    same = bool((base.eps0_box_pct == base.eps0_pct).all())
+    values = ", ".join(f"{r.formulation} {r.eps0_pct:.2f} % / {r.eps0_box_pct:.2f} %" for r in base.itertuples())
+    return (
+        f"\nThe third ingredient at this scale: initial porosity inside the cylinder / in the thesis's box: {values}. "
+        + (
+            "The same: the box, shrunk by 2 D50 per face, lies inside the tablet's cylinder, so `box_thesis` does not "
+            "test the box's empty corners in eps0 on these compacts (at the thesis's scale it does: "
+            "`docs/validation.md`, validation section). What differs from `base` comes from the wetted zone's box "
+            "during the run, or from the code between the two runs' commits (`git_commit` in the CSV).\n"
+            if same
+            else "They differ, so `box_thesis` tests the box's corners.\n"
+        )
+    )
 
 
 def _triangulation_text(path: Path) -> str:
