@@ -141,6 +141,13 @@ def disintegration_plan(workdir: Path = WORKDIR) -> dict:
     plan["force_small_pl"] = dict(pl, out=str(workdir / "force_small_pl"))
     plan["force_small_pl_half_step"] = dict(pl, **_halved("step"), out=str(workdir / "force_small_pl_half_step"))
     plan["force_small_pl_half_tol"] = dict(pl, **_halved("tol"), out=str(workdir / "force_small_pl_half_tol"))
+    # and the model front without break-up (model off) at the default and the half step, to the same 6.2 s: how
+    # much of the half step's later front is the front's own step dependence on this 300-sphere tablet
+    off = dict(BASE, wet_bonds=False, detach="none", stop="end_time", end_time=6.2, state=small["state"])
+    plan["force_small_front_off"] = dict(off, out=str(workdir / "force_small_front_off"))
+    plan["force_small_front_off_half_step"] = dict(
+        off, **_halved("step"), out=str(workdir / "force_small_front_off_half_step")
+    )
     for s in SETTINGS:
         study("force_", s, {"hold_rule": "force"})
     # added after the quasi-static convergence check failed: the same small tablet in the thesis's real-time scheme,
