@@ -176,3 +176,44 @@ def test_profiles_stay_on_the_tablet_when_the_front_has_gone_through(tmp_path, m
     monkeypatch.setattr(figures, "_finish", keep)
     figures.porosity_profiles(prof, tmp_path / "p.png")
     assert captured["ylim"] == pytest.approx((0.05, 0.30))
+
+
+def test_ps_ratio_panels_keep_the_tablets_heights_when_the_front_has_gone_through(tmp_path, monkeypatch):
+    import matplotlib
+
+    matplotlib.use("Agg")
+    from analysis import figures
+
+    pores = pd.DataFrame(
+        {
+            "time_s": [2.0, 2.0, 9.0, 9.0],
+            "z_m": [0.05e-3, 0.30e-3, 0.06e-3, 0.31e-3],
+            "ratio": [1.0, 0.9, 0.8, 0.7],
+            "z_front_m": [0.2e-3, 0.2e-3, -3.2e-3, -3.2e-3],  # the second front 3.5 mm below the top
+        }
+    )
+    captured = {}
+    orig = figures._finish
+
+    def keep(fig, out):
+        captured["xlim"] = [ax.get_xlim() for ax in fig.axes]
+        captured["vlines"] = [len(ax.lines) for ax in fig.axes]
+        return orig(fig, out)
+
+    monkeypatch.setattr(figures, "_finish", keep)
+    figures.ps_ratio_vs_height(pores, pd.DataFrame(), tmp_path / "ps.png")
+    assert captured["xlim"][0] == pytest.approx((0.05, 0.30)) and captured["xlim"][1] == pytest.approx((0.06, 0.31))
+    assert captured["vlines"][0] == captured["vlines"][1] + 1  # the front drawn while in the tablet, not after
+
+
+def test_a_compaction_without_a_recorded_profile_says_its_panels_are_empty(two_runs, tmp_path):
+    src = two_runs[0].compaction_path
+    run = tmp_path / src.name
+    shutil.copytree(src, run)
+    table = pd.read_csv(run / "compaction.csv")
+    table["pressure_reported_Pa"] = float("nan")
+    table.to_csv(run / "compaction.csv", index=False)
+    text = report.build_report([run], out=tmp_path / "c.html").read_text()  # (its checksum no longer matches)
+    assert "no compression profile was recorded in compaction.csv: the panels below are empty" in text
+    full = report.build_report([src], out=tmp_path / "full.html").read_text()
+    assert "no compression profile was recorded" not in full

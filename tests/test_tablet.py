@@ -127,3 +127,40 @@ def test_calibrate_z_compacts_a_file_without_a_front_and_fits_z_to_the_users_cur
     assert f"z = {fit['z']['value']:.4g} (95 % {lo:.4g} - {hi:.4g})" in text and "RMSE" in text
     assert str(out / "compact") in text  # the pore state is the file's own compact's
     assert (out / "compact" / "manifest.json").exists()
+
+
+@pytest.mark.yade
+def test_an_interrupted_stage_is_resumed_by_the_same_command(tmp_path, capsys):
+    import os
+    import signal
+    import subprocess
+    import sys
+    import time
+
+    p = blend(tmp_path, "T_RESUME", "PH101 = 95, CCS = 5", "{ PH101 = 120, CCS = 20 }")
+    p.write_text(p.read_text().replace("end_time = 0.6", "end_time = 1.5"))
+    out = tmp_path / "r"
+    cmd = [sys.executable, "-m", "tablet", "run", str(p), "--out", str(out)]
+    proc = subprocess.Popen(cmd, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL, start_new_session=True)
+    try:
+        deadline = time.time() + 300
+        while not (out / "disintegrate" / "checkpoint").is_dir() and time.time() < deadline:
+            time.sleep(0.5)
+        assert (out / "disintegrate" / "checkpoint").is_dir(), "no disintegration checkpoint within 300 s"
+        os.killpg(proc.pid, signal.SIGTERM)  # Ctrl-C / SIGTERM: the YADE child ends first (interrupt_on_signals)
+        proc.wait(timeout=120)
+    finally:
+        if proc.poll() is None:
+            os.killpg(proc.pid, signal.SIGKILL)
+    assert not (out / "disintegrate" / "manifest.json").exists()
+    capsys.readouterr()
+    assert main(["run", str(p), "--out", str(out)]) == 0
+    log = capsys.readouterr().out
+    assert "compact: finished run reused" in log and "disintegrate: resuming disintegrate.py" in log
+    from runfolder.manifest import load_manifest
+
+    man = load_manifest(out / "disintegrate", required=True)
+    text = (out / "disintegrate" / "log.txt").read_text()
+    assert "starting from the compact" not in text  # it went on from the checkpoint
+    ts = pd.read_csv(out / "disintegrate" / "timeseries.csv")
+    assert ts.time_s.is_monotonic_increasing and ts["update"].is_unique and ts.time_s.iloc[-1] == pytest.approx(1.5)
