@@ -40,6 +40,7 @@ from .sections import SECTIONS, md_table
 WORKDIR = PROJECT_ROOT / "runs" / "break_up"
 CSV = SECTIONS / "break_up.csv"
 CONVERGENCE_CSV = SECTIONS / "break_up_convergence.csv"
+DIAGNOSTICS_CSV = SECTIONS / "break_up_diagnostics.csv"
 FORMULATIONS = ("PH101_e10", "PH101_e15", "PH101_e22", "PH101_CCS2", "PH101_CCS5", "PH101_CCS8")
 SCALE, SEED = 0.1, 1
 """The study's tablets: the ccs_trend campaign's scale and seed (1,083-1,214 spheres for the CCS blends)."""
@@ -313,6 +314,88 @@ def convergence(workdir: Path = WORKDIR) -> tuple[pd.DataFrame, list[str]]:
     return pd.DataFrame(rows), pending
 
 
+DIAGNOSTICS = (
+    "force_small",
+    "force_small_half_step",
+    "force_small_quarter_step",
+    "force_small_pl",
+    "force_small_pl_half_step",
+    "force_small_pl_half_tol",
+    "force_small_front_off",
+    "force_small_front_off_half_step",
+)
+"""The small tablet's runs that separate the model front's step dependence from the break-up's (added after the
+force rule's half step): the power-law front, and the model front with the model off."""
+FRONT_TIMES = (1.0, 2.0, 3.0, 4.0)
+
+
+def diagnostics(workdir: Path = WORKDIR) -> pd.DataFrame:
+    """Per finished diagnostic run: front, disintegration time against its default, and the front depth and
+    wetted-zone porosity at :data:`FRONT_TIMES`."""
+    plan, rows = disintegration_plan(workdir), []
+    for name in DIAGNOSTICS:
+        man = finished(plan[name])
+        if man is None:
+            continue
+        ts = pd.read_csv(Path(plan[name]["out"]) / "timeseries.csv")
+        t = ts["time_s"].to_numpy()
+        row = {
+            "run": name,
+            "front": man["parameters"]["liquid_mode"],
+            "wet_bonds": bool(man["parameters"].get("wet_bonds")),
+            "disintegration_time_s": man["results"].get("disintegration_time_s") or math.nan,
+        }
+        for x in FRONT_TIMES:
+            inside = x <= t[-1]
+            row[f"front_um_at_{x:g}s"] = round(1e6 * float(np.interp(x, t, ts["front_depth_m"])), 1) if inside else math.nan
+            row[f"eps_wetted_at_{x:g}s"] = round(float(np.interp(x, t, ts["eps_wetted"])), 3) if inside else math.nan
+        rows.append(row)
+    df = pd.DataFrame(rows)
+    if len(df):
+        ref = {"model": "force_small", "power_law": "force_small_pl"}
+        by = df.set_index("run")["disintegration_time_s"]
+        df["disintegration_time_vs_default_pct"] = [
+            100 * (r.disintegration_time_s / by[ref[r.front]] - 1) if ref.get(r.front) in by.index else math.nan
+            for r in df.itertuples()
+        ]
+    return df
+
+
+def diagnostics_text(diag: pd.DataFrame) -> list[str]:
+    """What the diagnostic runs show, computed from them (empty until the pairs it compares have finished)."""
+    by = diag.set_index("run")
+    out = []
+    d = by["disintegration_time_vs_default_pct"]
+    pl = [r for r in ("force_small_pl_half_step", "force_small_pl_half_tol") if r in d.index and np.isfinite(d[r])]
+    if len(pl) == 2:
+        ok = all(abs(d[r]) <= 5.0 for r in pl)
+        out.append(
+            "With the power-law front the convergence check "
+            + ("holds" if ok else "does not hold")
+            + f" (half step {d['force_small_pl_half_step']:+.1f} %, half tolerance {d['force_small_pl_half_tol']:+.1f} %)"
+            + (
+                ": the break-up itself converges in the macro step; what moves the model-front runs is the front."
+                if ok
+                else ": the break-up's own step dependence, not only the front's."
+            )
+        )
+    if {"force_small", "force_small_front_off"} <= set(by.index):
+        a, b = by.loc["force_small"], by.loc["force_small_front_off"]
+        out.append(
+            f"The break-up speeds the model front up: at 3 s it is {a['front_um_at_3s']:.0f} um deep with the model "
+            f"(wetted-zone porosity {a['eps_wetted_at_3s']:.3f}) against {b['front_um_at_3s']:.0f} um without it "
+            f"({b['eps_wetted_at_3s']:.3f}): the pores left by the fragments carried away raise Eq. 6.3's porosity "
+            "ahead of the front, so the front and the break-up feed each other."
+        )
+    if {"force_small_front_off", "force_small_front_off_half_step"} <= set(by.index):
+        a, b = by.loc["force_small_front_off"], by.loc["force_small_front_off_half_step"]
+        out.append(
+            f"Without break-up the model front moves with the step by {100 * (b['front_um_at_3s'] / a['front_um_at_3s'] - 1):+.1f} % "
+            f"at 3 s ({a['front_um_at_3s']:.0f} against {b['front_um_at_3s']:.0f} um)."
+        )
+    return [" ".join(out), ""] if out else []
+
+
 def trend_text(df: pd.DataFrame) -> list[str]:
     """Per setting, what the literature the thesis cites says against what the runs give (only where every
     formulation of a series has finished): the CCS series' minimum at 5 %, and faster with more porosity."""
@@ -517,6 +600,20 @@ def section(workdir: Path = WORKDIR) -> str:
         lines += [md_table(conv[cols]), ""] + convergence_text(conv)
     if conv_pending:
         lines += [f"Pending: {', '.join(conv_pending)}.", ""]
+    diag = diagnostics(workdir)
+    if len(diag):
+        write_csv(DIAGNOSTICS_CSV, diag)
+        lines += [
+            "### Where the step dependence comes from (small tablet, force rule)",
+            "",
+            "Added after the force rule's half step had moved the disintegration time by more than 5 %: the same "
+            "tablet with the Table 5.6 power-law front (which does not depend on the packing's pores, nor on the "
+            "fragments carried away), and the model front with the model off. Front depth and wetted-zone porosity "
+            "(Eq. 6.3's eps) at 1-4 s. Table: `docs/validation/break_up_diagnostics.csv`.",
+            "",
+            md_table(diag),
+            "",
+        ] + diagnostics_text(diag)
     return "\n".join(lines)
 
 
