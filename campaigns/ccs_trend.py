@@ -98,6 +98,9 @@ CONFIGS = {
     "box_thesis": {"porosity_box": "thesis"},
     "wetted_voxel": {"wetted_porosity": "voxel"},
     "calibrated": {"dem_params": "calibrated"},
+    # moved before the thesis-scheme rows (session of 2026-12-18, order only): the measure of the flow cell and
+    # the TPI, cheap, before the rows that take hours
+    "holder_back": {"holder": "back", "stop_measure": "holder"},
     "thesis_quasistatic": {"fw_thesis_rules": True, "porosity_box": "thesis"},
     "small_quasistatic": {"fw_thesis_rules": True, "porosity_box": "thesis", "scale": SMALL_SCALE},
     "small_realtime": {
@@ -106,7 +109,6 @@ CONFIGS = {
         "scheme": "realtime",
         "scale": SMALL_SCALE,
     },
-    "holder_back": {"holder": "back", "stop_measure": "holder"},
 }
 """Configuration -> what differs from the base (in :data:`CONFIGS` order: the order they are run in).
 ``scale`` and ``dem_params`` pick the compact; the rest are disintegration parameters."""
