@@ -62,19 +62,20 @@ def test_a_blend_without_a_z_for_the_model_front_is_refused_before_compaction(tm
 @pytest.mark.yade
 def test_compare_runs_each_file_and_ranks_them_in_one_report(tmp_path, capsys):
     a = blend(tmp_path, "T_SSG5", "PH101 = 95, SSG = 5", "{ PH101 = 120, SSG = 15 }")
-    b = blend(tmp_path, "T_CCS5", "PH101 = 95, CCS = 5", "{ PH101 = 120, CCS = 20 }")
+    b = blend(tmp_path, "T_LHPC5", "PH102 = 95, L-HPC = 5", "{ PH102 = 60, L-HPC = 12 }")
     out = tmp_path / "cmp"
     # the two formulations as Dask tasks on a local (loopback) cluster of two workers
     assert main(["compare", str(a), str(b), "--out", str(out), "--backend", "dask", "--jobs", "2"]) == 0
     assert "[dask] scheduler tcp://127.0.0.1:" in capsys.readouterr().out
     table = pd.read_csv(out / "ranking.csv")
-    assert list(table["rank"]) == [1, 2] and set(table.formulation) == {"T_SSG5", "T_CCS5"}
+    assert list(table["rank"]) == [1, 2] and set(table.formulation) == {"T_SSG5", "T_LHPC5"}
     assert table.t_max_s.notna().all() and (table.d_for_t_star_um2_s > 0).all()
     ssg = table.set_index("formulation").loc["T_SSG5"]
     assert "DEM parameters of SSG not calibrated" in ssg.warnings
     assert (out / "ranking.md").read_text().startswith("| rank | formulation | t_max_s |")
     html = (out / "report.html").read_text()
-    assert "Ranking" in html and "T_SSG5" in html and "T_CCS5" in html
+    assert "Ranking" in html and "T_SSG5" in html and "T_LHPC5" in html
+    assert "DEM parameters of L-HPC not calibrated" in table.set_index("formulation").loc["T_LHPC5"].warnings
     capsys.readouterr()
     assert main(["compare", str(a), str(b), "--out", str(out)]) == 0  # everything reused
     assert capsys.readouterr().out.count("finished run reused") == 4
