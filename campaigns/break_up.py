@@ -149,6 +149,13 @@ def disintegration_plan(workdir: Path = WORKDIR) -> dict:
     plan["force_small_front_off_half_step"] = dict(
         off, **_halved("step"), out=str(workdir / "force_small_front_off_half_step")
     )
+    # the static rule (added after the force rule's half step moved the time by +11 % and by +8 % with the power-law
+    # front): intact bonds keep their dry law in the DEM and break where the relaxed packing's tension exceeds their
+    # wet strength, so a break no longer follows the relaxation's transient overshoot after a radius jump
+    static = dict(small, hold_rule="static")
+    plan["static_small"] = dict(static, out=str(workdir / "static_small"))
+    plan["static_small_half_step"] = dict(static, **_halved("step"), out=str(workdir / "static_small_half_step"))
+    plan["static_small_half_tol"] = dict(static, **_halved("tol"), out=str(workdir / "static_small_half_tol"))
     for s in SETTINGS:
         study("force_", s, {"hold_rule": "force"})
     # added after the quasi-static convergence check failed: the same small tablet in the thesis's real-time scheme,
@@ -172,7 +179,7 @@ def off_plan(workdir: Path, t_end: float, name: str = "small_off") -> dict:
     }
 
 
-RULES = {"pressed": "", "force": "force_"}
+RULES = {"pressed": "", "force": "force_", "static": "static_"}
 """Hold rule -> prefix of its run names."""
 
 

@@ -187,7 +187,7 @@ Z_SOURCES = ("calibrated", "regression", "given")
 FW_POLICIES = ("initial", "each_update")
 STOPS = ("max", "end_time", "disintegrated")
 DETACH = ("none", "fragments")
-HOLD_RULES = ("force", "pressed")
+HOLD_RULES = ("force", "pressed", "static")
 BASKET_SPEED = 0.055
 """Mean speed [m/s] of the basket of the pharmacopoeia disintegration test through its liquid: 29-32 cycles
 per minute over a 53-57 mm stroke (USP <701>, Ph. Eur. 2.9.1), up and down: 2 x 55 mm x 30 / 60 s."""
@@ -336,7 +336,12 @@ PARAMETERS = Declaration(
         None,
         C,
         choices=HOLD_RULES,
-        doc="what holds a fragment to the tablet (default with wet_bonds: 'force'; 'pressed' is the first rule)",
+        doc="what holds a fragment to the tablet and breaks a bond (default with wet_bonds: 'force'; 'pressed' is the "
+        "first rule; 'static': bonds keep their dry law and break where the relaxed packing's tension exceeds "
+        "their wet strength)",
+    ),
+    break_cascade_max=Param(
+        50, INT, 1, 10000, doc="hold_rule 'static': relaxations after breaks within one update at most"
     ),
     hold_force=Param(
         None,
@@ -621,6 +626,13 @@ def _validate(raw: dict) -> DisintegrationConfig:
             "holder",
             "'front_face' or 'thickness' without a holder (or give holder = 'front' / 'back')",
             "no holder to measure against",
+        )
+    if cfg.hold_rule == "static" and cfg.scheme != "quasistatic":
+        _err(
+            "hold_rule",
+            "static",
+            "'force' or 'pressed' with scheme = 'realtime'",
+            "the static rule breaks bonds on relaxed packings, which only the quasi-static scheme has",
         )
     if cfg.stop == "disintegrated" and cfg.detach == "none":
         _err(

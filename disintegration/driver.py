@@ -475,7 +475,7 @@ class DisintegrationRun:
         the flow's Stokes drag on a D50 sphere at ``flow_speed`` and the relaxation's force resolution
         ``relax_tol x relax_force_floor x`` the compact's mean contact force (a smaller force is not resolved)."""
         cfg = self.cfg
-        if cfg.hold_rule != "force":
+        if cfg.hold_rule not in ("force", "static"):
             return None, ""
         if cfg.hold_force is not None:
             return float(cfg.hold_force), "hold_force as given"
@@ -498,10 +498,37 @@ class DisintegrationRun:
             w = wet_factor(self.front.time, self.swell.swell_start, cfg.wet_bond_factor, cfg.wet_bond_time)
             kc = self.ledger.strength(c.pairs, c.kc, w)
             if self.hold_force is not None:
-                # hold_rule "force": a bond too weak to hold a particle against the flow is broken, for good
+                # a bond too weak to hold a particle against the flow is broken, for good
                 kc[tensile_strength(kc, c.k2, c.delta0) < self.hold_force] = 0.0
+            if cfg.hold_rule == "static":  # an intact bond keeps its dry law in the DEM; its wetness is its strength
+                kc = np.where(kc > 0, self.ledger.dry_strength(c.pairs, c.kc), 0.0)
             self.engine.set_adhesion(kc)
             self.bonds_intact = self.ledger.intact(c.pairs, kc)
+
+    def _break_cascade(self):
+        """``hold_rule = "static"``: on the relaxed packing, every intact bond whose tension exceeds its wet strength
+        (:func:`disintegration.bonds.tensile_strength` of ``min(w_i, w_j) kc0``) breaks for good; the packing is
+        relaxed again, until no bond breaks (at most ``break_cascade_max`` times).  The DEM steps it took."""
+        cfg = self.cfg
+        if self.ledger is None or cfg.hold_rule != "static":
+            return 0
+        n = 0
+        w = wet_factor(self.front.time, self.swell.swell_start, cfg.wet_bond_factor, cfg.wet_bond_time)
+        for k in range(cfg.break_cascade_max):
+            with self._timed("bonds"):
+                c = self.engine.bonds()
+                kc0 = self.ledger.dry_strength(c.pairs, c.kc)
+                p = np.asarray(c.pairs, dtype=np.int64).reshape(-1, 2)
+                wet = kc0 * np.minimum(w[p[:, 0]], w[p[:, 1]])
+                broken = (kc0 > 0) & (-c.fn > tensile_strength(wet, c.k2, c.delta0))
+                if not broken.any():
+                    break
+                self.engine.set_adhesion(np.where(broken, 0.0, c.kc))
+                self.counters["static_breaks"] = self.counters.get("static_breaks", 0) + int(broken.sum())
+            n += self._relax()
+        else:
+            self.log(f"WARNING: bonds still breaking after break_cascade_max = {cfg.break_cascade_max} relaxations")
+        return n
 
     def _detach(self):
         """``detach = "fragments"``: every fragment no longer held to the largest one (by dry mass) is carried
@@ -1120,6 +1147,7 @@ class DisintegrationRun:
             self._update_time_step()
             self._weaken_bonds()
             n += self._relax()
+            n += self._break_cascade()
         else:
             n = cfg.update_steps
             self._run_dem(n)
@@ -1242,7 +1270,8 @@ class DisintegrationRun:
             "carried_away_fraction_final": float(away[-1]),
             "fragments_carried_away": len(self.fragment_rows),
             "bonds_intact_fraction_final": float(column("bonds_intact_fraction")[-1]),
-            "hold_force_N": self.hold_force,  # hold_rule "force" (None: the first rule, or no break-up)
+            "hold_force_N": self.hold_force,  # hold_rule "force" or "static" (None: the first rule, or no break-up)
+            "bonds_broken_by_static_tension": int(counters.get("static_breaks", 0)),  # hold_rule "static"
             "stop_reason": stop_reason,
             "updates": counters["update"],
             "particles": {m: int((self.mat_index == k).sum()) for k, m in enumerate(self.material_names)},
