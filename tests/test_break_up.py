@@ -185,6 +185,58 @@ def test_the_force_rule_breaks_a_bond_for_good_once_it_is_weaker_than_the_hold_f
     assert n_broken[0] == 0 and max(n_broken) > 0  # dry at t = 0; the weakening broke some
 
 
+class TensionEngine(FakeEngine):
+    """The fake engine whose top layer's contacts carry a tension (negative normal force) of ``pull`` [N]: the
+    pull of a swelling neighbour, in the caricature."""
+
+    pull = 0.0
+
+    def bonds(self):
+        c = super().bonds()
+        p0 = self._ref[0]
+        top = p0[:, 2] > p0[:, 2].max() - 1e-6
+        fn = np.where(top[c.pairs[:, 0]] | top[c.pairs[:, 1]], -self.pull, c.fn)
+        return c._replace(fn=fn)
+
+
+def test_the_static_rule_keeps_the_dry_law_and_breaks_a_bond_once_its_tension_exceeds_its_wet_strength(
+    compact, tmp_path
+):
+    probe = FakeEngine.load(compact / "state.yade.gz").bonds()
+    strength0 = float(np.median(tensile_strength(probe.kc, probe.k2, probe.delta0)))
+    TensionEngine.pull = 0.5 * strength0  # held while the bond keeps half its dry strength, broken after
+    out = tmp_path / "run"
+    engine, code = start(
+        compact, out, TensionEngine, wet_bonds=1, wet_bond_factor=0.0, wet_bond_time=0.5, hold_rule="static",
+        hold_force=1e-12, stop="end_time", end_time=2.0, snapshot_interval=0.5,
+    )
+    assert code == EXIT_DONE
+    man = load_manifest(out, required=True)
+    assert man["results"]["bonds_broken_by_static_tension"] > 0
+    snaps = pd.read_csv(out / "snapshots" / "index.csv")
+    for f in snaps["file"]:
+        snap = np.load(out / f)
+        kc, was = snap["bond_kc_N_m"], snap["bond_compaction_pair"]
+        # an intact bond has its dry kc0 (the DEM keeps the dry law): the wet factor acts on the strength only
+        assert np.all((kc[was] == 0.0) | (kc[was] == snap["bond_kc0_N_m"][was]))
+    # an intact bond under the pull still had a wet strength (w kc0 in Luding's limit) of at least the pull
+    checked = 0
+    for f in snaps["file"]:
+        snap = np.load(out / f)
+        kc, kc0, p = snap["bond_kc_N_m"], snap["bond_kc0_N_m"], snap["bond_pair"]
+        w = wet_factor(float(snap["time_s"]), snap["swell_start_s"], 0.0, 0.5)
+        k2 = 1000.0  # the fake's k_n
+        intact = snap["bond_compaction_pair"] & (kc > 0)
+        delta0 = snap["bond_tensile_strength_N"][intact] * (k2 + kc0[intact]) / (kc0[intact] * k2)
+        wet = tensile_strength(kc0[intact] * np.minimum(w[p[intact, 0]], w[p[intact, 1]]), k2, delta0)
+        pulled = snap["bond_normal_force_N"][intact] < 0
+        assert np.all(wet[pulled] >= TensionEngine.pull * (1 - 1e-9))
+        checked += int(pulled.sum())
+    assert checked > 0
+    with pytest.raises(ParameterError, match="hold_rule = 'static'"):
+        start(compact, tmp_path / "rt", wet_bonds=1, hold_rule="static", scheme="realtime")
+
+
 def test_a_fragment_that_breaks_off_is_carried_away_and_the_masses_add_up(compact, tmp_path):
     out = tmp_path / "run"
     engine, code = start(compact, out, SplittingEngine, detach="fragments", stop="end_time", end_time=2.0)
