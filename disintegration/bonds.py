@@ -20,8 +20,10 @@ The model
   A bond between spheres i and j is as wet as the wetter of the two, ``w_ij = min(w_i, w_j)``, and has
   ``kc = w_ij kc0``.  Luding's tensile limit is ``kc k2 delta_0 / (k2 + kc)`` (``delta_0`` the plastic
   overlap), so it falls with ``kc``; the plastic overlap itself (the contact's flattening) is kept.
-- **A broken bond stays broken.**  The break criterion is Luding's own: the pair separates (overlap
-  below zero) and YADE erases the contact's physics.  If the two touch again, the new contact is one
+- **A broken bond stays broken.**  What breaks it is the ``hold_rule`` (:func:`holding_pairs`;
+  ``disintegration/config.py``): its strength falling below the hold force, the relaxed packing pulling on
+  it harder than its wet strength (``"static"``), or the pair separating (overlap below zero: Luding's own
+  criterion, YADE erases the contact's physics).  If the two touch again, the new contact is one
   made during the disintegration (YADE builds its physics afresh from the materials, whose ``kc`` is 0
   from the start on): it repels and rubs but does not stick.  A bond is therefore recognised by its
   pair *and* its adhesion left (``kc`` > 0 now), so a pair that broke and touched again between two

@@ -140,12 +140,20 @@ Break-up (opt-in)
 ``wet_bonds = 1`` turns on the wet-bond model of :mod:`disintegration.bonds`: the compaction's
 bonds weaken once wetted (their Luding adhesion ``kc`` relaxes to ``wet_bond_factor`` of its dry
 value with the time constant ``wet_bond_time``), contacts made during the disintegration do not
-stick, and a bond pulled apart (Luding's own criterion: the overlap falls below zero) stays broken.
-Both numbers are assumed (the thesis measured no wet bond strength): see the break-up study in
-``docs/validation.md``.  ``detach = "fragments"`` (the default with the model) carries every fragment
-no longer held to the largest one - by a bond with strength left or a pressed contact - away: its
-spheres are parked apart outside the domain, frozen at the size they left with, and recorded in
-``fragments.csv``.  The disintegration time is the first time the largest fragment holds less than
+stick, and a broken bond stays broken.  Both numbers are assumed (the thesis measured no wet bond
+strength): see the break-up study in ``docs/validation.md``.  ``detach = "fragments"`` (the default
+with the model) carries every fragment no longer held to the largest one away: its spheres are parked
+apart outside the domain, frozen at the size they left with, and recorded in ``fragments.csv``.
+``hold_rule`` says what holds and what breaks (:func:`disintegration.bonds.holding_pairs`):
+``"force"`` (default) - a bond holds while its Luding tensile strength is at least ``hold_force``,
+and breaks once it is not; a contact holds while it carries ``hold_force`` in compression; the DEM
+uses the weakened ``kc``, and a pair pulled apart breaks by Luding's own law.  ``"static"`` - intact
+bonds keep their dry ``kc`` in the DEM and break where the *relaxed* packing pulls on them harder
+than their wet strength, the breaks cascading through further relaxations within the update.
+``"pressed"`` - the model's first rule (any adhesion left, or an overlap above the plastic one,
+holds).  ``hold_force`` defaults to the larger of the Stokes drag of the liquid at ``flow_speed``
+(the pharmacopoeia basket, 55 mm/s) on a D50 sphere and the relaxation's force resolution
+(``relax_tol x relax_force_floor x`` the compact's mean contact force).  The disintegration time is the first time the largest fragment holds less than
 ``disintegrated_below`` (10 %) of the dry mass, the "no firm core" end point; ``stop =
 "disintegrated"`` ends the run there.  With ``wet_bonds = 0`` and ``detach = "none"`` (the default)
 nothing of this runs and every result is as before; the break-up columns are measured either way.
