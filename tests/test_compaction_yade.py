@@ -195,13 +195,10 @@ def test_thesis_parameters_reproduce_the_stored_compact_bit_for_bit(tmp_path):
     """
     from launch.process import run_script
 
+    from testdata.tiny_compact import THESIS_TINY
+
     p = {
-        "formulation": "PH101_CCS5",
-        "n_particles": {"PH101": 190, "CCS": 30},
-        "die_radius": 0.25e-3,
-        "seed": 7,
-        "voxel_box_shrink_d50": 0.5,
-        "curve_voxel_resolution": 0,
+        **THESIS_TINY,
         "out": str(tmp_path / "run"),
         # the numerics the reference was made with (the defaults until issue 19): the test is about the materials
         "dt_safety": 0.3,

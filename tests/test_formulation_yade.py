@@ -10,6 +10,7 @@ import pytest
 from analysis.report import build_report
 from launch.process import run_script
 from runfolder.manifest import load_manifest
+from testdata.tiny_compact import THESIS_TINY
 
 pytestmark = pytest.mark.yade
 
@@ -105,15 +106,7 @@ formulation files (issue 21): the library path must give the same numbers since.
 
 
 def test_a_thesis_formulation_gives_the_results_it_gave_before_formulation_files(tmp_path):
-    comp = {
-        "formulation": "PH101_CCS5",
-        "n_particles": {"PH101": 190, "CCS": 30},
-        "die_radius": 0.25e-3,
-        "seed": 7,
-        "voxel_box_shrink_d50": 0.5,
-        "curve_voxel_resolution": 0,
-        "out": str(tmp_path / "compact"),
-    }
+    comp = dict(THESIS_TINY, out=str(tmp_path / "compact"))
     res = run_script("compact.py", comp, tmp_path / "cjob")
     assert res.returncode == 0, res.stdout_path.read_text()[-2000:]
     dis = {
