@@ -157,6 +157,8 @@ def disintegration_plan(workdir: Path = WORKDIR) -> dict:
     plan["static_small_half_step"] = dict(static, **_halved("step"), out=str(workdir / "static_small_half_step"))
     plan["static_small_half_tol"] = dict(static, **_halved("tol"), out=str(workdir / "static_small_half_tol"))
     for s in SETTINGS:
+        study("static_", s, {"hold_rule": "static"})
+    for s in SETTINGS:
         study("force_", s, {"hold_rule": "force"})
     # added after the quasi-static convergence check failed: the same small tablet in the thesis's real-time scheme,
     # where a bond breaks by the physical dynamics of the packing, not by the relaxation's (last: about an hour)

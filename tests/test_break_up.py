@@ -344,13 +344,14 @@ def test_the_break_up_study_plan_fixes_its_settings_and_halves_what_the_converge
     from disintegration.config import DEFAULTS
 
     plan = break_up.disintegration_plan(tmp_path)
-    study = {n: p for n, p in plan.items() if n.startswith("force_w")}
-    assert len(study) == len(break_up.SETTINGS) * len(break_up.FORMULATIONS)
-    for p in study.values():  # one setting for every formulation: nothing chosen per formulation
-        assert p["wet_bonds"] and p["stop"] == "disintegrated" and p["hold_rule"] == "force"
-        assert {k: p[k] for k in ("wet_bond_factor", "wet_bond_time")} in break_up.SETTINGS.values()
+    for rule in ("force", "static"):
+        study = {n: p for n, p in plan.items() if n.startswith(f"{rule}_w")}
+        assert len(study) == len(break_up.SETTINGS) * len(break_up.FORMULATIONS)
+        for p in study.values():  # one setting for every formulation: nothing chosen per formulation
+            assert p["wet_bonds"] and p["stop"] == "disintegrated" and p["hold_rule"] == rule
+            assert {k: p[k] for k in ("wet_bond_factor", "wet_bond_time")} in break_up.SETTINGS.values()
     # the first rule's runs, as they finished: no hold_rule given (their manifests predate it)
-    first = {n: p for n, p in plan.items() if not n.startswith("force_")}
+    first = {n: p for n, p in plan.items() if not n.startswith(("force_", "static_"))}
     assert all("hold_rule" not in p for p in first.values())
     # the half-step and half-tolerance runs are the config's own convergence variants of the defaults
     from types import SimpleNamespace
@@ -358,7 +359,7 @@ def test_the_break_up_study_plan_fixes_its_settings_and_halves_what_the_converge
     from disintegration import config
 
     defaults = SimpleNamespace(**DEFAULTS, as_dict=lambda: dict(DEFAULTS))
-    for prefix in ("", "force_"):
+    for prefix in ("", "force_", "static_"):
         for name, what in ((f"{prefix}small_half_step", "step"), (f"{prefix}small_half_tol", "tol")):
             halved = config._halved(defaults, what)
             changed = {k for k in halved if halved[k] != DEFAULTS[k]}
