@@ -507,31 +507,38 @@ def converged(conv: pd.DataFrame, rule: str):
     return all(abs(d[r]) <= 5.0 for r in checks)
 
 
+RULE_TEXT = {
+    "pressed": "`hold_rule = \"pressed\"`, the first rule: a bond holds while it has any adhesion, a contact while "
+    "its overlap exceeds its plastic overlap",
+    "force": "`hold_rule = \"force\"`: a bond holds while its Luding tensile strength is at least the hold force, "
+    "a contact while it carries that much in compression; the DEM uses the weakened adhesion",
+    "static": "`hold_rule = \"static\"`: intact bonds keep their dry law in the DEM and break where the relaxed "
+    "packing pulls on them harder than their wet strength",
+}
+
+
 def lead_text(conv: pd.DataFrame) -> list[str]:
     """What the model can and cannot rank, from the small tablet's convergence runs (empty until they ran)."""
-    first, force = converged(conv, "pressed"), converged(conv, "force")
-    if force is None and first is None:
-        return []
     out = []
-    if first is False:
+    for rule, text in RULE_TEXT.items():
+        ok = converged(conv, rule)
+        if ok is None:
+            continue
         out.append(
-            "**The first hold rule** (`hold_rule = \"pressed\"`: a bond holds while it has any adhesion, a contact "
-            "while its overlap exceeds its plastic overlap) **is not converged in the macro step**: a weakened bond "
-            "broke when its pair drifted apart through Luding's force-free band (overlap between 0 and about the "
-            "plastic overlap), where the relaxation's dynamics, not the forces, decide. Its study runs below "
-            "(`w0_tau0.5`) are kept for the record; they are not predictions."
+            f"**{rule}** ({text}): "
+            + (
+                "**the convergence check holds** on the small tablet (half step and half tolerance within 5 %): "
+                "differences between formulations larger than that are the model's, under the assumed wet factor "
+                "and time constant."
+                if ok
+                else "**not converged in the macro step**: its times are not predictions."
+            )
         )
-    if force is True:
+    if converged(conv, "pressed") is False:
         out.append(
-            "**The force rule** (`hold_rule = \"force\"`, the default: a bond holds while its Luding tensile "
-            "strength is at least the hold force, a contact while it carries that much in compression) **passes "
-            "the convergence check** on the small tablet: differences between formulations larger than its "
-            "spread are the model's, under the assumed wet factor and time constant."
-        )
-    elif force is False:
-        out.append(
-            "**The force rule** (`hold_rule = \"force\"`) **does not pass the convergence check either** "
-            "(see below): its times are not predictions."
+            "With the first two rules a weakened bond broke when the relaxation's transient, after each radius "
+            "jump, pulled the pair apart or through Luding's force-free band, so smaller steps broke fewer bonds; "
+            "the diagnostic runs below show it with the power-law front too."
         )
     return [" ".join(out), ""] if out else []
 

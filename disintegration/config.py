@@ -149,7 +149,10 @@ apart outside the domain, frozen at the size they left with, and recorded in ``f
 and breaks once it is not; a contact holds while it carries ``hold_force`` in compression; the DEM
 uses the weakened ``kc``, and a pair pulled apart breaks by Luding's own law.  ``"static"`` - intact
 bonds keep their dry ``kc`` in the DEM and break where the *relaxed* packing pulls on them harder
-than their wet strength, the breaks cascading through further relaxations within the update.
+than their wet strength, the breaks cascading through further relaxations within the update, or
+where their wet strength falls below the drag (``hold_force`` if given): that threshold is physics,
+so it does not move with the relaxation's tolerance; the resolution only bounds which compressive
+contacts hold.
 ``"pressed"`` - the model's first rule (any adhesion left, or an overlap above the plastic one,
 holds).  ``hold_force`` defaults to the larger of the Stokes drag of the liquid at ``flow_speed``
 (the pharmacopoeia basket, 55 mm/s) on a D50 sphere and the relaxation's force resolution

@@ -451,7 +451,8 @@ class DisintegrationRun:
         self.fragment_rows = list(meta.get("fragments", [])) if resumed else []
         self.park_x = float(meta["park_x"]) if resumed and meta.get("park_x") is not None else math.nan
         self.bonds_intact = (math.nan, 0)
-        self.hold_force = None  # hold_rule "force": set once the compact's mean contact force is known (_hold_force)
+        self.hold_force = None  # hold_rule "force"/"static": set once the compact's mean contact force is known
+        self.bond_hold_force = None  # the strength below which a bond breaks (_hold_force)
         self.ledger = None
         if not cfg.wet_bonds:
             return
@@ -497,9 +498,9 @@ class DisintegrationRun:
             c = self.engine.bonds()
             w = wet_factor(self.front.time, self.swell.swell_start, cfg.wet_bond_factor, cfg.wet_bond_time)
             kc = self.ledger.strength(c.pairs, c.kc, w)
-            if self.hold_force is not None:
+            if self.bond_hold_force is not None:
                 # a bond too weak to hold a particle against the flow is broken, for good
-                kc[tensile_strength(kc, c.k2, c.delta0) < self.hold_force] = 0.0
+                kc[tensile_strength(kc, c.k2, c.delta0) < self.bond_hold_force] = 0.0
             if cfg.hold_rule == "static":  # an intact bond keeps its dry law in the DEM; its wetness is its strength
                 kc = np.where(kc > 0, self.ledger.dry_strength(c.pairs, c.kc), 0.0)
             self.engine.set_adhesion(kc)
@@ -1190,8 +1191,18 @@ class DisintegrationRun:
             # (kept in the time series)
             self.force_ref_n = float(self.rows[0]["force_mean_N"])
             self.hold_force, hold_basis = self._hold_force()
+            self.bond_hold_force = self.hold_force
             if hold_basis:
                 log(f"fragments: held by a bond or a compressive contact of at least {self.hold_force:.3g} N ({hold_basis})")
+            if cfg.hold_rule == "static":
+                # a bond's strength is physics, not numerics: it breaks below the flow's pull (the drag), whatever
+                # force the relaxation resolves; the resolution only bounds which compressive contacts count
+                self.bond_hold_force = (
+                    float(cfg.hold_force)
+                    if cfg.hold_force is not None
+                    else float(drag_force(self.liq.water.viscosity, self.d50, cfg.flow_speed))
+                )
+                log(f"static rule: a bond breaks once its wet strength is below {self.bond_hold_force:.3g} N")
             if cfg.scheme == "quasistatic" and cfg.relax_force_floor > 0:
                 log(
                     f"relaxation: unbalanced force < {cfg.relax_tol:g}, or mean residual force < {cfg.relax_tol:g} x "
@@ -1271,6 +1282,7 @@ class DisintegrationRun:
             "fragments_carried_away": len(self.fragment_rows),
             "bonds_intact_fraction_final": float(column("bonds_intact_fraction")[-1]),
             "hold_force_N": self.hold_force,  # hold_rule "force" or "static" (None: the first rule, or no break-up)
+            "bond_hold_force_N": self.bond_hold_force,  # the strength below which a bond breaks
             "bonds_broken_by_static_tension": int(counters.get("static_breaks", 0)),  # hold_rule "static"
             "stop_reason": stop_reason,
             "updates": counters["update"],
