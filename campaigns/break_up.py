@@ -156,10 +156,9 @@ def disintegration_plan(workdir: Path = WORKDIR) -> dict:
     plan["static_small"] = dict(static, out=str(workdir / "static_small"))
     plan["static_small_half_step"] = dict(static, **_halved("step"), out=str(workdir / "static_small_half_step"))
     plan["static_small_half_tol"] = dict(static, **_halved("tol"), out=str(workdir / "static_small_half_tol"))
+    # the study: the static rule's every setting (the force rule's convergence check failed before its study ran)
     for s in SETTINGS:
         study("static_", s, {"hold_rule": "static"})
-    for s in SETTINGS:
-        study("force_", s, {"hold_rule": "force"})
     # added after the quasi-static convergence check failed: the same small tablet in the thesis's real-time scheme,
     # where a bond breaks by the physical dynamics of the packing, not by the relaxation's (last: about an hour)
     plan["small_realtime"] = dict(small, scheme="realtime", out=str(workdir / "small_realtime"))
@@ -196,7 +195,7 @@ def run_all(workdir: Path = WORKDIR, only: str | None = None, threads: int = 1) 
     plan = disintegration_plan(workdir)
     for name, p in list(plan.items()):
         one("disintegrate.py", name, p)
-        if name in ("small", "force_small") and finished(p) is not None:
+        if name in {f"{prefix}small" for prefix in RULES.values()} and finished(p) is not None:
             t = finished(p)["results"].get("disintegration_time_s")
             if t:
                 ref = off_plan(workdir, t, f"{name}_off")

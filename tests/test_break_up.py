@@ -344,7 +344,8 @@ def test_the_break_up_study_plan_fixes_its_settings_and_halves_what_the_converge
     from disintegration.config import DEFAULTS
 
     plan = break_up.disintegration_plan(tmp_path)
-    for rule in ("force", "static"):
+    assert not any(n.startswith("force_w") for n in plan)  # the force rule failed its check before a study
+    for rule in ("static",):
         study = {n: p for n, p in plan.items() if n.startswith(f"{rule}_w")}
         assert len(study) == len(break_up.SETTINGS) * len(break_up.FORMULATIONS)
         for p in study.values():  # one setting for every formulation: nothing chosen per formulation
