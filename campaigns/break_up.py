@@ -156,6 +156,10 @@ def disintegration_plan(workdir: Path = WORKDIR) -> dict:
     plan["static_small"] = dict(static, out=str(workdir / "static_small"))
     plan["static_small_half_step"] = dict(static, **_halved("step"), out=str(workdir / "static_small_half_step"))
     plan["static_small_half_tol"] = dict(static, **_halved("tol"), out=str(workdir / "static_small_half_tol"))
+    # added after the static rule's half step (-5.4 %) and half tolerance (-9.4 %) missed the criterion: the same run
+    # with a DEM step 2 % shorter and 2 % longer, the spread of the path itself on this 300-sphere tablet
+    for dts in (0.44, 0.46):
+        plan[f"static_small_dt_safety_{dts:g}"] = dict(static, dt_safety=dts, out=str(workdir / f"static_small_dt_safety_{dts:g}"))
     # the study: the static rule's every setting (the force rule's convergence check failed before its study ran)
     for s in SETTINGS:
         study("static_", s, {"hold_rule": "static"})
@@ -281,6 +285,7 @@ CONVERGENCE_RUNS = (
     "small_half_tol",
     "small_quarter_step",
     "small_dt_safety_0.44",
+    "small_dt_safety_0.46",
     "small_growth",
     "small_growth_half_step",
 )
