@@ -159,7 +159,9 @@ def disintegration_plan(workdir: Path = WORKDIR) -> dict:
     # added after the static rule's half step (-5.4 %) and half tolerance (-9.4 %) missed the criterion: the same run
     # with a DEM step 2 % shorter and 2 % longer, the spread of the path itself on this 300-sphere tablet
     for dts in (0.44, 0.46):
-        plan[f"static_small_dt_safety_{dts:g}"] = dict(static, dt_safety=dts, out=str(workdir / f"static_small_dt_safety_{dts:g}"))
+        plan[f"static_small_dt_safety_{dts:g}"] = dict(
+            static, dt_safety=dts, out=str(workdir / f"static_small_dt_safety_{dts:g}")
+        )
     # the study: the static rule's every setting (the force rule's convergence check failed before its study ran)
     for s in SETTINGS:
         study("static_", s, {"hold_rule": "static"})
@@ -360,7 +362,9 @@ def diagnostics(workdir: Path = WORKDIR) -> pd.DataFrame:
         }
         for x in FRONT_TIMES:
             inside = x <= t[-1]
-            row[f"front_um_at_{x:g}s"] = round(1e6 * float(np.interp(x, t, ts["front_depth_m"])), 1) if inside else math.nan
+            row[f"front_um_at_{x:g}s"] = (
+                round(1e6 * float(np.interp(x, t, ts["front_depth_m"])), 1) if inside else math.nan
+            )
             row[f"eps_wetted_at_{x:g}s"] = round(float(np.interp(x, t, ts["eps_wetted"])), 3) if inside else math.nan
         rows.append(row)
     df = pd.DataFrame(rows)
@@ -385,7 +389,8 @@ def diagnostics_text(diag: pd.DataFrame) -> list[str]:
         out.append(
             "With the power-law front the convergence check "
             + ("holds" if ok else "does not hold")
-            + f" (half step {d['force_small_pl_half_step']:+.1f} %, half tolerance {d['force_small_pl_half_tol']:+.1f} %)"
+            + f" (half step {d['force_small_pl_half_step']:+.1f} %, "
+            + f"half tolerance {d['force_small_pl_half_tol']:+.1f} %)"
             + (
                 ": the break-up itself converges in the macro step; what moves the model-front runs is the front."
                 if ok
@@ -403,7 +408,8 @@ def diagnostics_text(diag: pd.DataFrame) -> list[str]:
     if {"force_small_front_off", "force_small_front_off_half_step"} <= set(by.index):
         a, b = by.loc["force_small_front_off"], by.loc["force_small_front_off_half_step"]
         out.append(
-            f"Without break-up the model front moves with the step by {100 * (b['front_um_at_3s'] / a['front_um_at_3s'] - 1):+.1f} % "
+            "Without break-up the model front moves with the step by "
+            f"{100 * (b['front_um_at_3s'] / a['front_um_at_3s'] - 1):+.1f} % "
             f"at 3 s ({a['front_um_at_3s']:.0f} against {b['front_um_at_3s']:.0f} um)."
         )
     return [" ".join(out), ""] if out else []
@@ -454,7 +460,8 @@ def _rule_text(conv: pd.DataFrame, rule: str) -> list[str]:
     lines = []
     if moved:
         lines.append(
-            f"Hold rule `{rule}`, disintegration time against its default ({by.loc[prefix + 'small', 'disintegration_time_s']:.2f} s): "
+            f"Hold rule `{rule}`, disintegration time against its default "
+            f"({by.loc[prefix + 'small', 'disintegration_time_s']:.2f} s): "
             + ", ".join(moved)
             + " (criterion: within 5 %)."
             + (
@@ -512,11 +519,11 @@ def converged(conv: pd.DataFrame, rule: str):
 
 
 RULE_TEXT = {
-    "pressed": "`hold_rule = \"pressed\"`, the first rule: a bond holds while it has any adhesion, a contact while "
+    "pressed": '`hold_rule = "pressed"`, the first rule: a bond holds while it has any adhesion, a contact while '
     "its overlap exceeds its plastic overlap",
-    "force": "`hold_rule = \"force\"`: a bond holds while its Luding tensile strength is at least the hold force, "
+    "force": '`hold_rule = "force"`: a bond holds while its Luding tensile strength is at least the hold force, '
     "a contact while it carries that much in compression; the DEM uses the weakened adhesion",
-    "static": "`hold_rule = \"static\"`: intact bonds keep their dry law in the DEM and break where the relaxed "
+    "static": '`hold_rule = "static"`: intact bonds keep their dry law in the DEM and break where the relaxed '
     "packing pulls on them harder than their wet strength",
 }
 

@@ -156,10 +156,11 @@ contacts hold.
 ``"pressed"`` - the model's first rule (any adhesion left, or an overlap above the plastic one,
 holds).  ``hold_force`` defaults to the larger of the Stokes drag of the liquid at ``flow_speed``
 (the pharmacopoeia basket, 55 mm/s) on a D50 sphere and the relaxation's force resolution
-(``relax_tol x relax_force_floor x`` the compact's mean contact force).  The disintegration time is the first time the largest fragment holds less than
-``disintegrated_below`` (10 %) of the dry mass, the "no firm core" end point; ``stop =
-"disintegrated"`` ends the run there.  With ``wet_bonds = 0`` and ``detach = "none"`` (the default)
-nothing of this runs and every result is as before; the break-up columns are measured either way.
+(``relax_tol x relax_force_floor x`` the compact's mean contact force).  The disintegration time is
+the first time the largest fragment holds less than ``disintegrated_below`` (10 %) of the dry mass,
+the "no firm core" end point; ``stop = "disintegrated"`` ends the run there.  With ``wet_bonds = 0``
+and ``detach = "none"`` (the default) nothing of this runs and every result is as before; the break-up
+columns are measured either way.
 
 Stopping, resuming, extending
 -----------------------------

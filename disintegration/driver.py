@@ -543,9 +543,7 @@ class DisintegrationRun:
             if self.ledger is not None:
                 self.bonds_intact = self.ledger.intact(c.pairs, c.kc)
             # the largest fragment by the dry mass still here (a parked sphere may outweigh a late remnant)
-            frag = fragment_summary(
-                self.n, holding_pairs(c, self.hold_force), volumes=self.phys_mass0 * ~self.parked
-            )
+            frag = fragment_summary(self.n, holding_pairs(c, self.hold_force), volumes=self.phys_mass0 * ~self.parked)
             gone = ~frag["in_largest"] & ~self.parked
             if not gone.any():
                 return 0
@@ -1193,7 +1191,10 @@ class DisintegrationRun:
             self.hold_force, hold_basis = self._hold_force()
             self.bond_hold_force = self.hold_force
             if hold_basis:
-                log(f"fragments: held by a bond or a compressive contact of at least {self.hold_force:.3g} N ({hold_basis})")
+                log(
+                    f"fragments: held by a bond or a compressive contact of at least {self.hold_force:.3g} N "
+                    f"({hold_basis})"
+                )
             if cfg.hold_rule == "static":
                 # a bond's strength is physics, not numerics: it breaks below the flow's pull (the drag), whatever
                 # force the relaxation resolves; the resolution only bounds which compressive contacts count

@@ -162,8 +162,15 @@ def test_the_force_rule_breaks_a_bond_for_good_once_it_is_weaker_than_the_hold_f
     strength0 = tensile_strength(probe.kc, probe.k2, probe.delta0)
     hold = float(np.median(strength0)) / 4
     engine, code = start(
-        compact, out, wet_bonds=1, wet_bond_factor=0.0, wet_bond_time=0.5, hold_force=hold, stop="end_time",
-        end_time=2.0, snapshot_interval=0.5,
+        compact,
+        out,
+        wet_bonds=1,
+        wet_bond_factor=0.0,
+        wet_bond_time=0.5,
+        hold_force=hold,
+        stop="end_time",
+        end_time=2.0,
+        snapshot_interval=0.5,
     )
     assert code == EXIT_DONE
     man = load_manifest(out, required=True)
@@ -207,8 +214,17 @@ def test_the_static_rule_keeps_the_dry_law_and_breaks_a_bond_once_its_tension_ex
     TensionEngine.pull = 0.5 * strength0  # held while the bond keeps half its dry strength, broken after
     out = tmp_path / "run"
     engine, code = start(
-        compact, out, TensionEngine, wet_bonds=1, wet_bond_factor=0.0, wet_bond_time=0.5, hold_rule="static",
-        hold_force=1e-12, stop="end_time", end_time=2.0, snapshot_interval=0.5,
+        compact,
+        out,
+        TensionEngine,
+        wet_bonds=1,
+        wet_bond_factor=0.0,
+        wet_bond_time=0.5,
+        hold_rule="static",
+        hold_force=1e-12,
+        stop="end_time",
+        end_time=2.0,
+        snapshot_interval=0.5,
     )
     assert code == EXIT_DONE
     man = load_manifest(out, required=True)

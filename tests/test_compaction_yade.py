@@ -194,7 +194,6 @@ def test_thesis_parameters_reproduce_the_stored_compact_bit_for_bit(tmp_path):
     stored reference was made with Debian's yade 2023.02a, the version `make` installs.
     """
     from launch.process import run_script
-
     from testdata.tiny_compact import THESIS_TINY
 
     p = {

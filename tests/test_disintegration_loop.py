@@ -199,9 +199,7 @@ def test_the_model_front_advances_on_the_pore_cells_of_the_packing(compact, tmp_
     assert man["parameters"]["z"] == pytest.approx(0.00522)  # Table 6.4, PH101 + 5 % CCS
 
 
-def test_a_z_from_the_regressions_is_a_warning_in_log_and_manifest_and_says_where_it_is_extrapolated(
-    compact, tmp_path
-):
+def test_a_z_from_the_regressions_is_a_warning_in_log_and_manifest_and_says_where_it_is_extrapolated(compact, tmp_path):
     from disintegration.config import z_regression_warnings
 
     out = tmp_path / "run"

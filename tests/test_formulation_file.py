@@ -78,7 +78,11 @@ def test_a_materials_own_luding_parameters_replace_the_sets_for_that_material_on
     assert cfg.luding["PH101"]["k1"] == 1e4
     params.clear_formulation_file()
     assert params.luding_parameters("thesis", "SSG").k1 == 1e4  # the library is left alone
-    bad = write(tmp_path, HEAD.format(comps="PH101 = 95, SSG = 5") + '[dem.SSG]\nk1 = { value = -1, unit = "N/m" }\n', "bad.toml")
+    bad = write(
+        tmp_path,
+        HEAD.format(comps="PH101 = 95, SSG = 5") + '[dem.SSG]\nk1 = { value = -1, unit = "N/m" }\n',
+        "bad.toml",
+    )
     with pytest.raises(ParameterError, match="dem.SSG.k1"):
         params.load_formulation_file(bad)
     params.use_formulation_file(write(tmp_path, text.replace("60000", "4000"), "inverted.toml"))

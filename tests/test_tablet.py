@@ -111,8 +111,9 @@ def test_calibrate_z_refuses_a_curve_it_cannot_use_before_compacting(tmp_path, c
 
 @pytest.mark.yade
 def test_calibrate_z_compacts_a_file_without_a_front_and_fits_z_to_the_users_curve(tmp_path, capsys):
-    import numpy as np
     import tomllib
+
+    import numpy as np
 
     p = blend(tmp_path, "NOZ", "PH101 = 95, SSG = 5", "{ PH101 = 100, SSG = 10 }", liquid="")
     curve = tmp_path / "curve.csv"
@@ -160,7 +161,7 @@ def test_an_interrupted_stage_is_resumed_by_the_same_command(tmp_path, capsys):
     assert "compact: finished run reused" in log and "disintegrate: resuming disintegrate.py" in log
     from runfolder.manifest import load_manifest
 
-    man = load_manifest(out / "disintegrate", required=True)
+    assert load_manifest(out / "disintegrate", required=True)["results"]["stop_reason"] == "end_time reached"
     text = (out / "disintegrate" / "log.txt").read_text()
     assert "starting from the compact" not in text  # it went on from the checkpoint
     ts = pd.read_csv(out / "disintegrate" / "timeseries.csv")

@@ -127,7 +127,10 @@ def bond_contacts(ids, index):
     chosen = [inter[int(j)] for j in keep]
     phys = [i.phys for i in chosen]
     v = np.array(
-        [(p.kc, p.k2, p.DeltNull, i.geom.penetrationDepth, p.normalForce.dot(i.geom.normal)) for i, p in zip(chosen, phys)],
+        [
+            (p.kc, p.k2, p.DeltNull, i.geom.penetrationDepth, p.normalForce.dot(i.geom.normal))
+            for i, p in zip(chosen, phys)
+        ],
         dtype=float,
     ).reshape(-1, 5)
     return BondContacts(k[keep].reshape(-1, 2), v[:, 0], v[:, 1], v[:, 2], v[:, 3], v[:, 4]), phys
