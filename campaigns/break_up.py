@@ -547,9 +547,10 @@ def lead_text(conv: pd.DataFrame) -> list[str]:
         )
     if converged(conv, "pressed") is False:
         out.append(
-            "With the first two rules a weakened bond broke when the relaxation's transient, after each radius "
-            "jump, pulled the pair apart or through Luding's force-free band, so smaller steps broke fewer bonds; "
-            "the diagnostic runs below show it with the power-law front too."
+            "Our reading, not proven: with the first two rules a weakened bond broke when the relaxation's "
+            "transient after each radius jump pulled the pair apart, so smaller steps broke fewer bonds (the "
+            "power-law front, below, moves with the step too, so the front is not the cause); the static rule "
+            "breaks bonds on relaxed packings only, and moves with the step and the tolerance the other way."
         )
     return [" ".join(out), ""] if out else []
 
