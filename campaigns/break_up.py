@@ -488,6 +488,21 @@ def _rule_text(conv: pd.DataFrame, rule: str) -> list[str]:
                 else ""
             )
         )
+    noise = [prefix + f"small_dt_safety_{v}" for v in ("0.44", "0.46")]
+    noise = [r for r in noise if r in d.index and np.isfinite(d[r])]
+    if noise and all(r in d and np.isfinite(d[r]) for r in checks):
+        spread = max(abs(d[r]) for r in noise)
+        worst = max(abs(d[r]) for r in checks)
+        lines.append(
+            f"A 2 % change of the DEM step, which is no convergence parameter, moved it by up to {spread:.1f} % "
+            f"({', '.join(f'`{r}` {d[r]:+.1f} %' for r in noise)}): the path's own spread on this tablet. "
+            + (
+                "The check's misses are within it: on a tablet this small the 5 % criterion cannot tell "
+                "convergence from the spread; a larger tablet or replicates would."
+                if worst <= spread
+                else f"The check's largest miss ({worst:.1f} %) is beyond it."
+            )
+        )
     off = prefix + "small_off"
     if off in by.index and prefix + "small" in by.index:
         on, ref = by.loc[prefix + "small"], by.loc[off]
