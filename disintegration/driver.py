@@ -452,7 +452,7 @@ class DisintegrationRun:
         self.park_x = float(meta["park_x"]) if resumed and meta.get("park_x") is not None else math.nan
         self.bonds_intact = (math.nan, 0)
         self.hold_force = None  # hold_rule "force"/"static": set once the compact's mean contact force is known
-        self.bond_hold_force = None  # the strength below which a bond breaks (_hold_force)
+        self.bond_hold_force = None  # the strength below which a bond breaks (_hold_forces)
         self.ledger = None
         if not cfg.wet_bonds:
             return
@@ -470,23 +470,31 @@ class DisintegrationRun:
             + ("; fragments no longer held to the tablet are carried away" if cfg.detach == "fragments" else "")
         )
 
-    def _hold_force(self):
-        """``hold_rule = "force"``: the force [N] a contact must carry, or a bond hold, to keep a particle on the
-        tablet, and what it is; ``(None, "")`` for the first rule or without break-up.  Default: the larger of
-        the flow's Stokes drag on a D50 sphere at ``flow_speed`` and the relaxation's force resolution
-        ``relax_tol x relax_force_floor x`` the compact's mean contact force (a smaller force is not resolved)."""
+    def _hold_forces(self):
+        """``hold_rule = "force"`` or ``"static"``: the compressive force [N] a contact must carry to hold a particle
+        on the tablet, the strength [N] below which a bond breaks, and what they are; ``(None, None, "")`` for the
+        first rule or without break-up.  Default: the flow's Stokes drag on a D50 sphere at ``flow_speed``, and for
+        the compressive force (and the force rule's bonds) the relaxation's force resolution ``relax_tol x
+        relax_force_floor x`` the compact's mean contact force where that is larger (a smaller force is not
+        resolved).  The static rule's bond threshold is the drag alone: a bond's strength is physics, not numerics.
+        """
         cfg = self.cfg
         if cfg.hold_rule not in ("force", "static"):
-            return None, ""
+            return None, None, ""
         if cfg.hold_force is not None:
-            return float(cfg.hold_force), "hold_force as given"
+            return float(cfg.hold_force), float(cfg.hold_force), "hold_force as given"
         drag = float(drag_force(self.liq.water.viscosity, self.d50, cfg.flow_speed))
         resolution = cfg.relax_tol * cfg.relax_force_floor * self.force_ref_n
+        bond = drag if cfg.hold_rule == "static" else max(drag, resolution)
         if drag >= resolution:
-            return drag, f"the drag of the liquid at {cfg.flow_speed:g} m/s on a D50 sphere"
-        return resolution, (
-            f"the relaxation's force resolution, relax_tol x relax_force_floor x {self.force_ref_n:.3g} N; "
-            f"the drag at {cfg.flow_speed:g} m/s on a D50 sphere, {drag:.3g} N, is below it"
+            return drag, bond, f"the drag of the liquid at {cfg.flow_speed:g} m/s on a D50 sphere"
+        return (
+            resolution,
+            bond,
+            (
+                f"the relaxation's force resolution, relax_tol x relax_force_floor x {self.force_ref_n:.3g} N; "
+                f"the drag at {cfg.flow_speed:g} m/s on a D50 sphere, {drag:.3g} N, is below it"
+            ),
         )
 
     def _weaken_bonds(self):
@@ -515,7 +523,7 @@ class DisintegrationRun:
             return 0
         n = 0
         w = wet_factor(self.front.time, self.swell.swell_start, cfg.wet_bond_factor, cfg.wet_bond_time)
-        for k in range(cfg.break_cascade_max):
+        for _ in range(cfg.break_cascade_max):
             with self._timed("bonds"):
                 c = self.engine.bonds()
                 kc0 = self.ledger.dry_strength(c.pairs, c.kc)
@@ -1188,22 +1196,12 @@ class DisintegrationRun:
             # force scale of the relaxation floor: the mean contact force of the compact at t = 0
             # (kept in the time series)
             self.force_ref_n = float(self.rows[0]["force_mean_N"])
-            self.hold_force, hold_basis = self._hold_force()
-            self.bond_hold_force = self.hold_force
+            self.hold_force, self.bond_hold_force, hold_basis = self._hold_forces()
             if hold_basis:
                 log(
                     f"fragments: held by a bond or a compressive contact of at least {self.hold_force:.3g} N "
-                    f"({hold_basis})"
+                    f"({hold_basis}); a bond breaks once its wet strength is below {self.bond_hold_force:.3g} N"
                 )
-            if cfg.hold_rule == "static":
-                # a bond's strength is physics, not numerics: it breaks below the flow's pull (the drag), whatever
-                # force the relaxation resolves; the resolution only bounds which compressive contacts count
-                self.bond_hold_force = (
-                    float(cfg.hold_force)
-                    if cfg.hold_force is not None
-                    else float(drag_force(self.liq.water.viscosity, self.d50, cfg.flow_speed))
-                )
-                log(f"static rule: a bond breaks once its wet strength is below {self.bond_hold_force:.3g} N")
             if cfg.scheme == "quasistatic" and cfg.relax_force_floor > 0:
                 log(
                     f"relaxation: unbalanced force < {cfg.relax_tol:g}, or mean residual force < {cfg.relax_tol:g} x "
