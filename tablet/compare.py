@@ -104,9 +104,10 @@ def markdown(df: pd.DataFrame) -> str:
     return "\n".join(lines + ["| " + " | ".join(c) + " |" for c in cells]) + "\n"
 
 
-def _stages(pl: Plan) -> dict:
-    """The YADE stages of one plan (no report), logged with its name: what a thread or a Dask worker runs."""
-    return run_formulation(pl, log=lambda m: print(f"[{pl.name}] {m}", flush=True), report=False)
+def _stages(pl: Plan, log=print) -> dict:
+    """The YADE stages of one plan (no report: the report draws with matplotlib, which is not thread-safe), logged
+    with its name: what a thread or a Dask worker runs."""
+    return run_formulation(pl, log=lambda m: log(f"[{pl.name}] {m}"), report=False)
 
 
 def _run_dask(plans: list[Plan], jobs: int, scheduler: str | None, log) -> list[dict]:
@@ -141,14 +142,11 @@ def compare(
     if backend not in ("local", "dask"):
         raise ValueError(f"backend = {backend!r}; allowed: 'local' or 'dask'")
 
-    def one(pl):  # the YADE stages only: the report draws with matplotlib, which is not thread-safe
-        return run_formulation(pl, log=lambda m, n=pl.name: log(f"[{n}] {m}"), report=False)
-
     if backend == "dask":
         mans = _run_dask(plans, jobs, scheduler, log)
     else:
         with ThreadPoolExecutor(max_workers=jobs) as pool:
-            mans = list(pool.map(one, plans))
+            mans = list(pool.map(lambda pl: _stages(pl, log), plans))
     from analysis.report import build_report  # after the pool: one report of all, drawn in this thread
 
     table = rank([ranking_row(pl, man) for pl, man in zip(plans, mans)])
