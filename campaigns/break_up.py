@@ -495,7 +495,8 @@ def _rule_text(conv: pd.DataFrame, rule: str) -> list[str]:
         worst = max(abs(d[r]) for r in checks)
         lines.append(
             f"A 2 % change of the DEM step, which is no convergence parameter, moved it by up to {spread:.1f} % "
-            f"({', '.join(f'`{r}` {d[r]:+.1f} %' for r in noise)}): the path's own spread on this tablet. "
+            f"({', '.join(f'`{r}` {d[r]:+.1f} %' for r in noise)}): the path's own spread on this tablet"
+            + (" (these runs were added after the check had failed). " if rule == "static" else ". ")
             + (
                 "The check's misses are within it: on a tablet this small the 5 % criterion cannot tell "
                 "convergence from the spread; a larger tablet or replicates would."
