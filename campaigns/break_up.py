@@ -65,6 +65,21 @@ BASE = {
 SMALL = {"formulation": "PH101_CCS8", "n_particles": {"PH101": 280, "CCS": 20}, "die_radius": 0.25e-3, "seed": 5}
 """The convergence tablet: 300 spheres of PH101 + 8 % CCS by count in a 0.25 mm die (as the YADE tests')."""
 SMALL_SETTING = "w0_tau0.5"
+REPLICATE_SEEDS = (6, 7, 8)
+"""Further packings of the small tablet (its fill seed) for the static rule's convergence check, added after the
+check on seed 5 missed by about that tablet's own spread and fixed before any of their runs.  The criterion, also
+fixed before them: the mean over the four seeds of each run's change against its own seed's default within 5 %,
+with its standard error beside it; where the mean is within 5 % but not two standard errors from it, the check is
+reported as undecided at this number of seeds."""
+
+
+def small_compact_name(seed: int) -> str:
+    return "compact_small" if seed == SMALL["seed"] else f"compact_small_seed{seed}"
+
+
+def replicate_name(seed: int, variant: str = "") -> str:
+    """The static rule's small-tablet run of fill seed ``seed`` (``variant``: "", "_half_step", "_half_tol")."""
+    return f"static_small{variant}" if seed == SMALL["seed"] else f"static_small_seed{seed}{variant}"
 
 
 def compact_name(formulation: str) -> str:
@@ -82,9 +97,9 @@ def compaction_plan(workdir: Path = WORKDIR) -> dict:
         }
         for f in FORMULATIONS
     }
-    plan["compact_small"] = dict(
-        SMALL, voxel_box_shrink_d50=0.5, curve_voxel_resolution=0, out=str(workdir / "compact_small")
-    )
+    for seed in (SMALL["seed"],) + REPLICATE_SEEDS:
+        name = small_compact_name(seed)
+        plan[name] = dict(SMALL, seed=seed, voxel_box_shrink_d50=0.5, curve_voxel_resolution=0, out=str(workdir / name))
     return {k: dict(v, resume=True) for k, v in plan.items()}
 
 
@@ -162,6 +177,13 @@ def disintegration_plan(workdir: Path = WORKDIR) -> dict:
         plan[f"static_small_dt_safety_{dts:g}"] = dict(
             static, dt_safety=dts, out=str(workdir / f"static_small_dt_safety_{dts:g}")
         )
+    # the static rule's default, half step and half tolerance on further packings (REPLICATE_SEEDS: added after the
+    # checks above were within the path's own spread)
+    for seed in REPLICATE_SEEDS:
+        rep = dict(static, state=str(workdir / small_compact_name(seed)))
+        for variant, extra in (("", {}), ("_half_step", _halved("step")), ("_half_tol", _halved("tol"))):
+            name = replicate_name(seed, variant)
+            plan[name] = dict(rep, **extra, out=str(workdir / name))
     # the study: the static rule's every setting (the force rule's convergence check failed before its study ran)
     for s in SETTINGS:
         study("static_", s, {"hold_rule": "static"})
