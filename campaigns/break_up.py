@@ -556,6 +556,71 @@ def converged(conv: pd.DataFrame, rule: str):
     return all(abs(d[r]) <= 5.0 for r in checks)
 
 
+REPLICATES_CSV = SECTIONS / "break_up_replicates.csv"
+VARIANTS = {"half_step": "_half_step", "half_tol": "_half_tol"}
+
+
+def replicates(workdir: Path = WORKDIR) -> tuple[pd.DataFrame, list[str]]:
+    """The static rule's convergence runs per fill seed of the small tablet (:data:`REPLICATE_SEEDS` and
+    ``SMALL``'s): each seed's default disintegration time and each variant's change against it [%]."""
+    plan, rows, pending = disintegration_plan(workdir), [], []
+    for seed in (SMALL["seed"],) + REPLICATE_SEEDS:
+        row = {"seed": seed}
+        names = {"default": replicate_name(seed)} | {v: replicate_name(seed, s) for v, s in VARIANTS.items()}
+        times = {}
+        for v, name in names.items():
+            man = finished(plan[name])
+            if man is None:
+                pending.append(name)
+            t = (man["results"].get("disintegration_time_s") if man else None) or math.nan
+            times[v] = t
+            row[f"{v}_disintegration_time_s"] = t
+        for v in VARIANTS:
+            row[f"{v}_vs_default_pct"] = 100 * (times[v] / times["default"] - 1)
+        rows.append(row)
+    return pd.DataFrame(rows), pending
+
+
+def replicate_verdict(changes, limit: float = 5.0) -> tuple[str, float, float]:
+    """The ensemble criterion of :data:`REPLICATE_SEEDS` on one variant's per-seed changes [%]: ("holds" | "fails"
+    | "undecided", mean, standard error of the mean).  Holds if the mean is within ``limit`` and two standard
+    errors from it, fails if the mean is beyond it, undecided otherwise (or with fewer than two seeds)."""
+    x = np.asarray([c for c in changes if np.isfinite(c)], dtype=float)
+    if len(x) < 2:
+        return "undecided", float(x.mean()) if len(x) else math.nan, math.nan
+    mean, se = float(x.mean()), float(x.std(ddof=1) / math.sqrt(len(x)))
+    if abs(mean) > limit:
+        return "fails", mean, se
+    return ("holds" if abs(mean) + 2 * se <= limit else "undecided"), mean, se
+
+
+def replicates_text(rep: pd.DataFrame, pending: list[str]) -> list[str]:
+    """The ensemble verdict per variant once every seed's runs have finished (before: what is pending)."""
+    if pending or not len(rep):
+        return [f"Pending: {', '.join(pending)}.", ""] if pending else []
+    parts = []
+    for v in VARIANTS:
+        verdict, mean, se = replicate_verdict(rep[f"{v}_vs_default_pct"])
+        parts.append(f"{v.replace('_', ' ')} {mean:+.1f} % +- {se:.1f} % (standard error): {verdict}")
+    t = rep["default_disintegration_time_s"]
+    return [
+        f"Over the {len(rep)} packings the default's disintegration time is {t.mean():.2f} s (standard deviation "
+        f"{t.std(ddof=1):.2f} s between packings). Mean change against each packing's own default: "
+        + "; ".join(parts)
+        + " (criterion fixed before these runs: the mean within 5 % and two standard errors from it).",
+        "",
+    ]
+
+
+def ensemble_converged(workdir: Path = WORKDIR):
+    """Whether the static rule's check holds over the packings (True), fails or is undecided (False); None while
+    runs are pending."""
+    rep, pending = replicates(workdir)
+    if pending or not len(rep):
+        return None
+    return all(replicate_verdict(rep[f"{v}_vs_default_pct"])[0] == "holds" for v in VARIANTS)
+
+
 RULE_TEXT = {
     "pressed": '`hold_rule = "pressed"`, the first rule: a bond holds while it has any adhesion, a contact while '
     "its overlap exceeds its plastic overlap",
@@ -566,23 +631,36 @@ RULE_TEXT = {
 }
 
 
-def lead_text(conv: pd.DataFrame) -> list[str]:
-    """What the model can and cannot rank, from the small tablet's convergence runs (empty until they ran)."""
+def lead_text(conv: pd.DataFrame, ensemble=None) -> list[str]:
+    """What the model can and cannot rank, from the small tablet's convergence runs (empty until they ran);
+    ``ensemble`` (:func:`ensemble_converged`) decides the static rule once its replicate packings have run."""
     out = []
     for rule, text in RULE_TEXT.items():
         ok = converged(conv, rule)
         if ok is None:
             continue
-        out.append(
-            f"**{rule}** ({text}): "
-            + (
+        if rule == "static" and ensemble is not None:
+            verdict = (
+                "**the convergence check holds over four packings** of the small tablet (the mean change of half "
+                "step and half tolerance within 5 %, two standard errors from it): differences between "
+                "formulations larger than that are the model's, under the assumed wet factor and time constant."
+                if ensemble
+                else "**not shown converged over four packings** (below): its times are not predictions."
+            )
+        elif ok:
+            verdict = (
                 "**the convergence check holds** on the small tablet (half step and half tolerance within 5 %): "
                 "differences between formulations larger than that are the model's, under the assumed wet factor "
                 "and time constant."
-                if ok
-                else "**not converged in the macro step**: its times are not predictions."
             )
-        )
+        elif rule == "static":
+            verdict = (
+                "**not converged on one packing**, by about that packing's own spread; further packings decide "
+                "(below, pending)."
+            )
+        else:
+            verdict = "**not converged in the macro step**: its times are not predictions."
+        out.append(f"**{rule}** ({text}): " + verdict)
     if converged(conv, "pressed") is False:
         out.append(
             "Our reading, not proven: with the first two rules a weakened bond broke when the relaxation's "
@@ -609,6 +687,7 @@ def ranking_text(df: pd.DataFrame) -> list[str]:
 def section(workdir: Path = WORKDIR) -> str:
     df, pending = table(workdir)
     conv, conv_pending = convergence(workdir)
+    ensemble = ensemble_converged(workdir)
     write_csv(CSV, df)
     write_csv(CONVERGENCE_CSV, conv)
     lines = [
@@ -621,7 +700,7 @@ def section(workdir: Path = WORKDIR) -> str:
         f"Table 6.4 z, each run to its disintegration (largest fragment below 10 % of the dry mass) or "
         f"{END_TIME:g} s. Table: `docs/validation/break_up.csv`.",
         "",
-    ] + lead_text(conv)
+    ] + lead_text(conv, ensemble)
     if len(df):
         show = df.drop(columns=["git_commit", "wet_bond_factor", "wet_bond_time_s"])
         lines += [md_table(show), "", "Ranking by disintegration time (fastest first):", ""] + ranking_text(df) + [""]
@@ -666,6 +745,19 @@ def section(workdir: Path = WORKDIR) -> str:
         lines += [md_table(conv[cols]), ""] + convergence_text(conv)
     if conv_pending:
         lines += [f"Pending: {', '.join(conv_pending)}.", ""]
+    rep, rep_pending = replicates(workdir)
+    write_csv(REPLICATES_CSV, rep)
+    lines += [
+        "### The static rule over four packings of the small tablet",
+        "",
+        f"Added after the static rule's check on seed {SMALL['seed']} was within the path's own spread: the same "
+        f"tablet filled with seeds {', '.join(map(str, REPLICATE_SEEDS))} (fixed before their runs), each with its "
+        "default, half step and half tolerance; changes are against each packing's own default. "
+        "Table: `docs/validation/break_up_replicates.csv`.",
+        "",
+        md_table(rep),
+        "",
+    ] + replicates_text(rep, rep_pending)
     diag = diagnostics(workdir)
     if len(diag):
         write_csv(DIAGNOSTICS_CSV, diag)

@@ -398,3 +398,28 @@ def test_the_study_states_the_literature_trends_only_from_what_the_runs_give():
     df.loc[df.formulation == "PH101_CCS5", "disintegration_time_s"] = 45.0
     assert break_up.trend_text(df)[0].endswith("no minimum at 5 %.")
     assert break_up.trend_text(df.iloc[:4]) == [break_up.trend_text(df)[1]]  # the CCS series incomplete: no claim
+
+
+def test_the_replicate_criterion_holds_fails_or_is_undecided_as_fixed_before_the_runs():
+    from pathlib import Path
+
+    from campaigns import break_up
+
+    verdict, mean, se = break_up.replicate_verdict([1.0, -2.0, 3.0, 0.0])
+    assert verdict == "holds" and mean == pytest.approx(0.5) and se == pytest.approx(1.0408, rel=1e-3)
+    assert break_up.replicate_verdict([-6.0, -7.0, -5.5, -6.5])[0] == "fails"
+    # a mean within 5 % but scattered: not two standard errors from the limit
+    assert break_up.replicate_verdict([-9.0, 6.0, -8.0, 3.0])[0] == "undecided"
+    assert break_up.replicate_verdict([1.0, float("nan")])[0] == "undecided"  # one seed is no ensemble
+    # every replicate run is the static default, half step or half tolerance of its own seed's compact
+    plan = break_up.disintegration_plan(Path("/nonexistent"))
+    for seed in break_up.REPLICATE_SEEDS:
+        base = plan[break_up.replicate_name(seed)]
+        assert base["hold_rule"] == "static" and base["state"].endswith(break_up.small_compact_name(seed))
+        for suffix, ref in (("_half_step", "static_small_half_step"), ("_half_tol", "static_small_half_tol")):
+            p = plan[break_up.replicate_name(seed, suffix)]
+            assert {k: v for k, v in p.items() if k not in ("out", "state")} == {
+                k: v for k, v in plan[ref].items() if k not in ("out", "state")
+            }
+    comp = break_up.compaction_plan(Path("/nonexistent"))
+    assert {comp[break_up.small_compact_name(s)]["seed"] for s in (5,) + break_up.REPLICATE_SEEDS} == {5, 6, 7, 8}
