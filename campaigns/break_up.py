@@ -67,7 +67,7 @@ SMALL = {"formulation": "PH101_CCS8", "n_particles": {"PH101": 280, "CCS": 20}, 
 SMALL_SETTING = "w0_tau0.5"
 REPLICATE_SEEDS = (6, 7, 8)
 """Further packings of the small tablet (its fill seed) for the static rule's convergence check, added after the
-check on seed 5 missed by about that tablet's own spread and fixed before any of their runs.  The criterion, also
+check on seed 5 missed by amounts comparable to that tablet's own spread and fixed before any of their runs.  The criterion, also
 fixed before them: the mean over the four seeds of each run's change against its own seed's default within 5 %,
 with its standard error beside it; where the mean is within 5 % but not two standard errors from it, the check is
 reported as undecided at this number of seeds."""
@@ -655,8 +655,8 @@ def lead_text(conv: pd.DataFrame, ensemble=None) -> list[str]:
             )
         elif rule == "static":
             verdict = (
-                "**not converged on one packing**, by about that packing's own spread; further packings decide "
-                "(below, pending)."
+                "**not converged on one packing**, by misses comparable to that packing's own spread (below); "
+                "further packings decide (pending until their runs finish)."
             )
         else:
             verdict = "**not converged in the macro step**: its times are not predictions."
@@ -750,7 +750,8 @@ def section(workdir: Path = WORKDIR) -> str:
     lines += [
         "### The static rule over four packings of the small tablet",
         "",
-        f"Added after the static rule's check on seed {SMALL['seed']} was within the path's own spread: the same "
+        f"Added after the static rule's check on seed {SMALL['seed']} missed by amounts comparable to the path's own "
+        "spread: the same "
         f"tablet filled with seeds {', '.join(map(str, REPLICATE_SEEDS))} (fixed before their runs), each with its "
         "default, half step and half tolerance; changes are against each packing's own default. "
         "Table: `docs/validation/break_up_replicates.csv`.",
