@@ -67,10 +67,10 @@ SMALL = {"formulation": "PH101_CCS8", "n_particles": {"PH101": 280, "CCS": 20}, 
 SMALL_SETTING = "w0_tau0.5"
 REPLICATE_SEEDS = (6, 7, 8)
 """Further packings of the small tablet (its fill seed) for the static rule's convergence check, added after the
-check on seed 5 missed by amounts comparable to that tablet's own spread and fixed before any of their runs.  The criterion, also
-fixed before them: the mean over the four seeds of each run's change against its own seed's default within 5 %,
-with its standard error beside it; where the mean is within 5 % but not two standard errors from it, the check is
-reported as undecided at this number of seeds."""
+check on seed 5 missed by amounts comparable to that tablet's own spread, and fixed before any of their runs.
+The criterion, also fixed before them: the mean over the four seeds of each run's change against its own
+seed's default within 5 %, with its standard error beside it; where the mean is within 5 % but not two
+standard errors from it, the check is reported as undecided at this number of seeds."""
 
 
 def small_compact_name(seed: int) -> str:
