@@ -148,9 +148,15 @@ validate-compaction: venv
 
 .PHONY: validate-disintegration
 # Disintegration validation (hours: 13 runs of 3,000-11,000 spheres to the swelling maximum; resumable, reuses
-# finished runs): needs the compacts of validate-compaction. ONLY=<substring> runs a subset.
+# finished runs): needs the compacts of validate-compaction (with the same DEM=). ONLY=<substring> runs a subset.
+# DEM=calibrated: the re-run of issue 20 part 2 on the calibrated compacts with the flow cell's sample holder
+# (14 runs, a day or more here; JOBS=2 runs two reduced-scale runs at a time; REPORT=1 only writes the section).
 validate-disintegration: venv
+ifeq ($(DEM),calibrated)
+	$(PY) -m campaigns.disintegration_calibrated $(if $(REPORT),report,run) $(if $(ONLY),--only $(ONLY)) $(if $(JOBS),--jobs $(JOBS))
+else
 	$(PY) -m campaigns.validation disintegration $(if $(ONLY),--only $(ONLY))
+endif
 
 .PHONY: validate-ccs-trend
 # The disintegrant-trend decomposition (issue 20; days here: 22 runs of 220-1,250 spheres, two in the thesis's real

@@ -12,7 +12,7 @@ from runfolder.files import PROJECT_ROOT, write_text
 
 DOCS = PROJECT_ROOT / "docs"
 SECTIONS = DOCS / "validation"
-ORDER = ["foundation", "compaction", "compaction_calibrated", "disintegration", "schemes"]
+ORDER = ["foundation", "compaction", "compaction_calibrated", "disintegration", "disintegration_calibrated", "schemes"]
 
 
 def md_table(df: pd.DataFrame, floatfmt: dict | None = None) -> str:

@@ -1,0 +1,258 @@
+"""The disintegration validation re-run on calibrated compacts and the experiment's measure (issue 20, part 2).
+
+The configuration, fixed before any of its runs, and why (``docs/decisions.md``, issue 20):
+
+compacts
+    The calibrated Luding set (``make validate-compaction DEM=calibrated``): its porosity inside the tablet
+    matches Table 5.8, where the thesis set's compacts are 2-4 points too dense inside the cylinder.
+measure
+    The sample holder against the wetted front face (``holder = "front"``) and its signal, the back face's
+    displacement away from it: what the flow cell's TPI measures (section 5.2.2, "the front face swelling
+    lifts the tablet off the sample holder").  The runs stop on it; the front-face and two-face thickness
+    maxima of the same runs are reported beside it.
+the rest
+    The code's defaults, each the physically right one of its pair in part 1 (the decomposition): the
+    quasi-static scheme, converged and the fastest available (its real-time partner is part 1's last row);
+    the porosity inside the cylinder (the thesis's box counts the die's empty corners as pore); the
+    geometric cap-area ``f_w`` rule (the appendix's rules are its code's, with their quirks); the wetted
+    porosity of the chapter-6 model's own pore cells, SciPy's Delaunay of the centres (within 2-6 % of the
+    regular triangulation's radii, ``make bench-pore-cells``).  No alternative in part 1 turned the CCS
+    ratio towards the thesis's 2, so none is chosen, or left out, for its ratio.
+
+Runs: every Table 5.3 formulation with the Table 5.6 power-law front and the chapter-6 model front (Table
+6.4 z) on its reduced-scale calibrated compact, and PH101 15 % and PH101 + 8 % CCS at thesis scale with the
+power-law front (the experiment's own front, as the thesis-parameter thesis-scale run).  Each runs to its
+confirmed holder-signal maximum or :data:`END_TIME`; a run that ends unconfirmed is listed as such.
+
+``python -m campaigns.disintegration_calibrated run`` (``make validate-disintegration DEM=calibrated``) runs
+what is missing (resumable; ``--jobs 2`` runs two reduced-scale runs at a time), ``report`` writes
+``docs/validation/disintegration_calibrated.csv`` and the section, beside the thesis-parameter runs of
+``docs/validation/disintegration.csv``.
+"""
+
+from __future__ import annotations
+
+import sys
+from concurrent.futures import ThreadPoolExecutor
+from pathlib import Path
+
+import numpy as np
+import pandas as pd
+
+import params
+from disintegration.macro import MEASURE_COLUMNS
+from runfolder.files import PROJECT_ROOT, write_csv
+
+from . import plans
+from .ccs_trend import measure_maximum
+from .compaction_validation import FULL_SCALE, REDUCED_SCALE, WORKDIRS
+from .plans import finished, run_one
+from .sections import SECTIONS, md_table
+
+WORKDIR = PROJECT_ROOT / "runs" / "validation_disintegration_calibrated"
+COMPACTS = WORKDIRS["calibrated"]
+CSV = SECTIONS / "disintegration_calibrated.csv"
+THESIS_CSV = SECTIONS / "disintegration.csv"
+"""The thesis-parameter validation runs (``make validate-disintegration``): front face, no holder."""
+END_TIME = 120.0
+"""Physical time [s] a run stops at without a confirmed maximum (the thesis's chapter-5 experiments ran 60-120 s;
+the slowest thesis-parameter maximum, PH101 10 % with the model front, came at 59 s)."""
+CONFIG = {"holder": "front", "stop_measure": "holder", "end_time": END_TIME, "resume": True}
+"""What every run sets beyond the code's defaults (see the module docstring for why)."""
+FRONTS = ("power_law", "model")
+FULL_SCALE_FRONT = "power_law"
+MEASURES = tuple(MEASURE_COLUMNS)
+COLUMNS = [
+    "formulation",
+    "c_ccs_pct",
+    "eps0_pct",
+    "liquid_mode",
+    "particles",
+    "t_max_s",
+    "t_star_max",
+    "released_fraction",
+    "dem_steps",
+    "wall_s",
+    "dem_params",
+    "measure",
+    "holder",
+    "confirmed",
+    "swelling_max_um",
+    "wetted_at_t_max",
+    "scale",
+    "stop_reason",
+    "git_commit",
+]
+"""The thesis-parameter table's columns, then dem_params, measure and holder (the issue's), then the rest."""
+
+
+def run_name(formulation: str, front: str, full: bool = False) -> str:
+    return f"{formulation}_{front}_" + ("full" if full else f"scale{REDUCED_SCALE}")
+
+
+def disintegration_plan(workdir: Path = WORKDIR, compacts: Path = COMPACTS) -> dict:
+    """Run name -> disintegrate.py parameters: the reduced-scale runs first, then thesis scale (2 threads)."""
+    plan = {}
+    for f in params.load_formulations():
+        for front in FRONTS:
+            plan[run_name(f, front)] = {"state": str(compacts / f"{f}_scale{REDUCED_SCALE}"), "liquid_mode": front}
+    for f in FULL_SCALE["calibrated"]:
+        plan[run_name(f, FULL_SCALE_FRONT, True)] = {
+            "state": str(compacts / f"{f}_full"),
+            "liquid_mode": FULL_SCALE_FRONT,
+        }
+    return {n: dict(CONFIG, **p, out=str(workdir / n)) for n, p in plan.items()}
+
+
+def run_all(workdir: Path = WORKDIR, only: str | None = None, jobs: int = 1, threads: int = 1) -> list[str]:
+    """The missing reduced-scale runs ``jobs`` at a time, then the thesis-scale ones one at a time on two
+    threads; returns the runs still missing.  The compacts come from ``make validate-compaction DEM=calibrated``."""
+    plan = disintegration_plan(workdir)
+    reduced = [(n, p) for n, p in plan.items() if not n.endswith("_full")]
+    with ThreadPoolExecutor(max_workers=jobs) as pool:
+        list(
+            pool.map(
+                lambda kv: run_one("disintegration_calibrated", "disintegrate.py", *kv, workdir, threads, only), reduced
+            )
+        )
+    for n, p in plan.items():
+        if n.endswith("_full"):
+            run_one("disintegration_calibrated", "disintegrate.py", n, p, workdir, max(threads, 2), only)
+    return [n for n, p in plan.items() if finished(p) is None]
+
+
+# --------------------------------------------------------------------------- tables
+
+
+def table(workdir: Path = WORKDIR) -> tuple[pd.DataFrame, list[str]]:
+    """One row per finished run and measure (:data:`COLUMNS` and ``run``), and the runs not finished."""
+    forms = params.load_formulations()
+    rows, missing = [], []
+    for name, p in disintegration_plan(workdir).items():
+        man = finished(p)
+        if man is None:
+            missing.append(name)
+            continue
+        par, res = man["parameters"], man["results"]
+        ts = pd.read_csv(Path(p["out"]) / "timeseries.csv")
+        f = man["compaction"]["formulation"]
+        for measure in MEASURES:
+            m = measure_maximum(ts, measure, par, res)
+            if m is None:
+                continue
+            rows.append(
+                {
+                    "formulation": f,
+                    "c_ccs_pct": round(100 * forms[f].c_ccs, 1),
+                    "eps0_pct": round(100 * res["eps0"], 2),
+                    "liquid_mode": par["liquid_mode"],
+                    "particles": int(sum(res["particles"].values())),
+                    **{k: (round(v, 5) if isinstance(v, float) else v) for k, v in m.items()},
+                    "released_fraction": round(res["released_fraction_final"], 4),
+                    "dem_steps": man["dem_steps"],
+                    "wall_s": round(man["wall_s"], 1),
+                    "dem_params": man["compaction"].get("dem_params", "thesis"),
+                    "measure": measure,
+                    "holder": par.get("holder", "none"),
+                    "scale": 1.0 if name.endswith("_full") else REDUCED_SCALE,
+                    "stop_reason": res["stop_reason"],
+                    "git_commit": man["git_commit"][:12],
+                    "run": name,
+                }
+            )
+    return pd.DataFrame(rows, columns=COLUMNS + ["run"]), missing
+
+
+def thesis_parameter_rows(path: Path = THESIS_CSV) -> pd.DataFrame:
+    """The thesis-parameter validation runs as rows of this table's shape (front face, no holder)."""
+    if not path.exists():
+        return pd.DataFrame(columns=COLUMNS)
+    df = pd.read_csv(path)
+    df = df.assign(
+        dem_params="thesis",
+        measure="front_face",
+        holder="none",
+        scale=np.where(df["particles"] > 8000, 1.0, REDUCED_SCALE),
+    )
+    return df
+
+
+def trends(df: pd.DataFrame, dem_params: str, measure: str) -> list[str]:
+    """The thesis's two trends on one set's reduced-scale runs and one measure, per front: the porosity
+    ordering T*_max(10 %) > T*_max(15 %) > T*_max(22 %) and T*_max(8 % CCS) / T*_max(2 % CCS) (thesis: about 2)."""
+    out = []
+    sub = df[(df["dem_params"] == dem_params) & (df["measure"] == measure) & (df["scale"] < 1)]
+    for front in FRONTS:
+        by = sub[sub["liquid_mode"] == front].set_index("formulation")
+        label = f"`{dem_params}`, {measure}, {front}"
+        conf = by["confirmed"] if "confirmed" in by else pd.Series(True, index=by.index)
+
+        def show(name):
+            star = "" if bool(conf.get(name, True)) else "*"
+            return f"{name}{star} {by.loc[name, 't_star_max']:.4g}"
+
+        por = [f for f in ("PH101_e10", "PH101_e15", "PH101_e22") if f in by.index]
+        if len(por) == 3:
+            v = [float(by.loc[f, "t_star_max"]) for f in por]
+            verdict = "holds" if v[0] > v[1] > v[2] else "does NOT hold"
+            out.append(f"- {label}: T*_max " + " > ".join(show(f) for f in por) + f" expected: {verdict}.")
+        if {"PH101_CCS2", "PH101_CCS8"} <= set(by.index):
+            r = float(by.loc["PH101_CCS8", "t_star_max"]) / float(by.loc["PH101_CCS2", "t_star_max"])
+            out.append(
+                f"- {label}: T*_max(CCS 8 %) / T*_max(CCS 2 %) = {r:.2f} ({show('PH101_CCS8')}, "
+                f"{show('PH101_CCS2')}; thesis: about 2)."
+            )
+    return out
+
+
+def section(workdir: Path = WORKDIR) -> str:
+    df, missing = table(workdir)
+    write_csv(CSV, df)
+    lines = [
+        "## Disintegration on calibrated compacts, measured as the flow cell does (issue 20, part 2)",
+        "",
+        "Generated by `make validate-disintegration DEM=calibrated` (`python -m campaigns.disintegration_calibrated "
+        "run`, then `report`): every Table 5.3 formulation with both fronts on its calibrated compact at "
+        f"{REDUCED_SCALE:g} of Table 5.4's counts, and PH101 15 % and PH101 + 8 % CCS at thesis scale with the "
+        "power-law front; a rigid sample holder against the wetted front face, the runs stopped on its signal "
+        "(the back face's displacement, what the TPI sees); every other switch the code's default. Why this "
+        "configuration, fixed before the runs: `campaigns/disintegration_calibrated.py` and `docs/decisions.md`. "
+        "`confirmed`: the run's stop rule, replayed on that measure, would have stopped inside the run (`*` below: "
+        f"not confirmed by {END_TIME:g} s, the largest value inside the run). Table: "
+        "`docs/validation/disintegration_calibrated.csv`; the thesis-parameter runs (front face, no holder) are "
+        "`docs/validation/disintegration.csv`.",
+        "",
+    ]
+    if len(df):
+        show = df[df["measure"] == "holder"].drop(columns=["git_commit", "run", "holder", "dem_params"])
+        lines += ["Holder signal (the experiment's measure):", "", md_table(show), ""]
+        lines += ["The thesis's trends (reduced scale), against the thesis-parameter runs:", ""]
+        thesis = thesis_parameter_rows()
+        lines += trends(df, "calibrated", "holder") + trends(df, "calibrated", "front_face")
+        lines += trends(df, "calibrated", "thickness") + trends(thesis, "thesis", "front_face") + [""]
+        unconfirmed = sorted({r for r, c in zip(df["run"], df["confirmed"]) if not c})
+        if unconfirmed:
+            lines += [
+                "Maxima not confirmed inside their run (per measure in the CSV): " + ", ".join(unconfirmed) + ".",
+                "",
+            ]
+    else:
+        lines += ["No run has finished yet.", ""]
+    if missing:
+        lines += [
+            "Pending (not finished when this section was written; the same command resumes them): "
+            + ", ".join(missing)
+            + ".",
+            "",
+        ]
+    return "\n".join(lines)
+
+
+def main(argv=None) -> int:
+    return plans.main(
+        "disintegration_calibrated", __doc__, WORKDIR, disintegration_plan, run_all, section, argv, jobs=True
+    )
+
+
+if __name__ == "__main__":
+    sys.exit(main())

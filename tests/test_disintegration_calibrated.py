@@ -1,0 +1,86 @@
+"""The calibrated validation re-run's plan, table and trends (campaigns/disintegration_calibrated.py), without YADE."""
+
+from pathlib import Path
+
+import numpy as np
+import pandas as pd
+import pytest
+
+import params
+from campaigns import compaction_validation as cv
+from campaigns import disintegration_calibrated as dc
+from disintegration.config import DEFAULTS
+
+
+def test_every_run_has_one_configuration_on_its_calibrated_compact(tmp_path):
+    plan = dc.disintegration_plan(tmp_path, compacts=tmp_path / "compacts")
+    forms = params.load_formulations()
+    assert len(plan) == 2 * len(forms) + len(cv.FULL_SCALE["calibrated"])
+    compacts = cv.plan("calibrated")  # every state is a compaction of the calibrated set's plan
+    for name, p in plan.items():
+        assert all(k in DEFAULTS for k in p)  # declared disintegration parameters only
+        assert Path(p["state"]).name in compacts and compacts[Path(p["state"]).name]["dem_params"] == "calibrated"
+        assert p["out"] == str(tmp_path / name)
+        # the same switches everywhere: the flow cell's holder, stopped on its signal; nothing per formulation
+        assert {k: v for k, v in p.items() if k not in ("state", "out", "liquid_mode")} == dc.CONFIG
+    reduced = [p for n, p in plan.items() if not n.endswith("_full")]
+    assert sorted(p["liquid_mode"] for p in reduced) == sorted(list(dc.FRONTS) * len(forms))
+    assert [n for n in plan if n.endswith("_full")] == [f"{f}_power_law_full" for f in cv.FULL_SCALE["calibrated"]]
+    assert list(plan)[-len(cv.FULL_SCALE["calibrated"]) :] == [n for n in plan if n.endswith("_full")]  # hours: last
+
+
+def _run(tmp_path, name, t_peak, holder=True):
+    t = np.linspace(0.0, 40.0, 401)
+    s = 1e-4 * np.where(t < t_peak, t / t_peak, 1.0 - 0.1 * (t - t_peak) / 40.0)
+    ts = {"time_s": t, "swelling_m": 0.5 * s, "thickness_swelling_m": s, "front_depth_m": np.minimum(t * 1e-4, 1e-3)}
+    ts["wetted_fraction"] = np.minimum(t / 10.0, 1.0)
+    if holder:
+        ts["holder_signal_m"] = s
+    out = tmp_path / name
+    out.mkdir()
+    pd.DataFrame(ts).to_csv(out / "timeseries.csv", index=False)
+    return {
+        "parameters": {"liquid_mode": "model", "holder": "front", "stop_rel_tol": 0.01, "stop_hold": 0.5},
+        "results": {
+            "h0_m": 1e-3,
+            "stop_min_hold_s": 1.0,
+            "diffusivity_for_t_star_m2_s": 1e-10,
+            "eps0": 0.15,
+            "particles": {"PH101": 900, "CCS": 100},
+            "released_fraction_final": 0.001,
+            "stop_reason": "holder signal maximum passed",
+        },
+        "compaction": {"formulation": name.split("_model")[0], "dem_params": "calibrated"},
+        "dem_steps": 1000,
+        "wall_s": 10.0,
+        "git_commit": "0123456789abcdef",
+    }
+
+
+def test_the_table_has_a_row_per_run_and_measure_and_the_trends_come_from_it(tmp_path, monkeypatch):
+    peaks = {"PH101_CCS2": 10.0, "PH101_CCS8": 20.0, "PH101_e10": 30.0, "PH101_e15": 20.0, "PH101_e22": 12.0}
+    name = {f: dc.run_name(f, "model") for f in list(peaks) + ["PH101_CCS5"]}
+    mans = {name[f]: _run(tmp_path, name[f], t) for f, t in peaks.items()}
+    mans[name["PH101_CCS5"]] = _run(tmp_path, name["PH101_CCS5"], 15.0, holder=False)
+    monkeypatch.setattr(dc, "finished", lambda p: mans.get(Path(p["out"]).name))
+    df, missing = dc.table(tmp_path)
+    # front face, thickness and holder signal of every finished run; no holder row for a run without its signal
+    assert len(df) == 3 * len(peaks) + 2 and set(df[df.formulation == "PH101_CCS5"].measure) == {
+        "front_face",
+        "thickness",
+    }
+    assert set(missing) == set(dc.disintegration_plan(tmp_path)) - set(mans)
+    assert list(df.columns[:10]) == pd.read_csv(dc.THESIS_CSV).columns.tolist()  # today's columns first
+    row = df[(df.formulation == "PH101_CCS8") & (df.measure == "holder")].iloc[0]
+    assert row.dem_params == "calibrated" and row.holder == "front" and row.c_ccs_pct == 8.0 and row.confirmed
+    assert row.t_max_s == pytest.approx(20.0, abs=0.2)
+    lines = dc.trends(df, "calibrated", "holder")
+    assert len(lines) == 2 and "expected: holds." in lines[0]  # 30 > 20 > 12 s; the power-law runs: none
+    h = df[df.measure == "holder"].set_index("formulation")["t_star_max"]
+    assert f"= {h['PH101_CCS8'] / h['PH101_CCS2']:.2f} " in lines[1] and 1.9 < h["PH101_CCS8"] / h["PH101_CCS2"] <= 2.0
+
+
+def test_the_thesis_parameter_rows_are_front_face_without_holder():
+    th = dc.thesis_parameter_rows()
+    assert len(th) and set(th["measure"]) == {"front_face"} and set(th["holder"]) == {"none"}
+    assert set(th.loc[th.particles > 8000, "scale"]) == {1.0}
