@@ -28,6 +28,7 @@ help:
 	@echo "make bench-stop-rule - when other stop rules would have ended the finished runs, and whether early (seconds)"
 	@echo "make bench-pore-cells - pore cells of the validation compacts: Delaunay of the centres vs the regular triangulation (seconds)"
 	@echo "make bench-minor-step - macro-step bound of the fast-swelling disintegrant particles (docs/validation/minor_step.csv)"
+	@echo "make bench-step-call - a relaxation chunk by O.run(n, True) against n O.step() calls, three tablet sizes (~15 min)"
 	@echo "make bench-compaction-scale / bench-disintegration-scale - compaction / disintegration cost (and memory) at thesis scale"
 	@echo "make validate-compaction / validate-disintegration - Table 5.3 formulations against the thesis (docs/validation.md)"
 	@echo "make validate-ccs-trend - the disintegrant-trend decomposition, one ingredient at a time (docs/validation.md)"
@@ -132,6 +133,12 @@ bench-stop-rule: venv
 # triangulation (docs/validation/pore_cells_triangulation.csv).
 bench-pore-cells: venv
 	$(PY) -m benchmarks.pore_cells_regular
+
+.PHONY: bench-step-call
+# Benchmark (~15 min, mostly the 0.33-scale compaction; FULL=1 adds thesis scale): the cost of YADE's O.run wait
+# against O.step on the relaxation's chunks (docs/validation/step_call.csv).
+bench-step-call: venv
+	$(PY) -m benchmarks.step_call $(if $(FULL),--full)
 
 .PHONY: bench-minor-step
 # Benchmark (~15 min): macro-step bound of the fast-swelling CCS particles (docs/validation/minor_step.csv).

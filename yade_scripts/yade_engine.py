@@ -122,7 +122,12 @@ class YadeEngine:
         return float(utils.unbalancedForce())
 
     def run(self, steps):
-        O.run(int(steps), True)
+        """``steps`` DEM steps, in this thread.  ``O.run(n, True)`` returns only at a tick of YADE's wait loop,
+        about 40 ms here (``make bench-step-call``), which on a small tablet is most of a 25-step relaxation
+        chunk; ``O.step()`` runs the same engines synchronously, step for step the same."""
+        step = O.step
+        for _ in range(int(steps)):
+            step()
 
     def set_mass(self, mass, inertia):
         for k, st in enumerate(self.sph.states):
