@@ -71,6 +71,18 @@ check on seed 5 missed by amounts comparable to that tablet's own spread, and fi
 The criterion, also fixed before them: the mean over the four seeds of each run's change against its own
 seed's default within 5 %, with its standard error beside it; where the mean is within 5 % but not two
 standard errors from it, the check is reported as undecided at this number of seeds."""
+MORE_SEEDS = (9, 10, 11, 12)
+"""Four packings more, added after the four-packing check was undecided for the half tolerance (the criterion's
+answer to that is more packings); how many was chosen then, before their runs.  The verdict is reported over
+the first four (as fixed) and over all eight."""
+QUARTER_TOL = {"relax_tol": DEFAULTS["relax_tol"] / 4}
+"""A diagnostic on every packing, added after the half tolerance moved three of the first four by +5 to +6 %:
+whether the disintegration time settles as the relaxation tolerance goes to zero (not part of the verdict)."""
+VARIANT_RUNS = {"half_step": "_half_step", "half_tol": "_half_tol", "quarter_tol": "_quarter_tol"}
+
+
+def seeds_of_the_small_tablet() -> tuple[int, ...]:
+    return (SMALL["seed"],) + REPLICATE_SEEDS + MORE_SEEDS
 
 
 def small_compact_name(seed: int) -> str:
@@ -78,7 +90,7 @@ def small_compact_name(seed: int) -> str:
 
 
 def replicate_name(seed: int, variant: str = "") -> str:
-    """The static rule's small-tablet run of fill seed ``seed`` (``variant``: "", "_half_step", "_half_tol")."""
+    """The static rule's small-tablet run of fill seed ``seed`` (``variant``: "" or a :data:`VARIANT_RUNS` suffix)."""
     return f"static_small{variant}" if seed == SMALL["seed"] else f"static_small_seed{seed}{variant}"
 
 
@@ -97,7 +109,7 @@ def compaction_plan(workdir: Path = WORKDIR) -> dict:
         }
         for f in FORMULATIONS
     }
-    for seed in (SMALL["seed"],) + REPLICATE_SEEDS:
+    for seed in seeds_of_the_small_tablet():
         name = small_compact_name(seed)
         plan[name] = dict(SMALL, seed=seed, voxel_box_shrink_d50=0.5, curve_voxel_resolution=0, out=str(workdir / name))
     return {k: dict(v, resume=True) for k, v in plan.items()}
@@ -179,11 +191,14 @@ def disintegration_plan(workdir: Path = WORKDIR) -> dict:
         )
     # the static rule's default, half step and half tolerance on further packings (REPLICATE_SEEDS: added after the
     # checks above were within the path's own spread)
-    for seed in REPLICATE_SEEDS:
+    for seed in REPLICATE_SEEDS + MORE_SEEDS:
         rep = dict(static, state=str(workdir / small_compact_name(seed)))
         for variant, extra in (("", {}), ("_half_step", _halved("step")), ("_half_tol", _halved("tol"))):
             name = replicate_name(seed, variant)
             plan[name] = dict(rep, **extra, out=str(workdir / name))
+    for seed in seeds_of_the_small_tablet():  # the quarter-tolerance diagnostic (QUARTER_TOL)
+        name = replicate_name(seed, "_quarter_tol")
+        plan[name] = dict(static, state=str(workdir / small_compact_name(seed)), **QUARTER_TOL, out=str(workdir / name))
     # the study: the static rule's every setting (the force rule's convergence check failed before its study ran)
     for s in SETTINGS:
         study("static_", s, {"hold_rule": "static"})
@@ -561,12 +576,12 @@ VARIANTS = {"half_step": "_half_step", "half_tol": "_half_tol"}
 
 
 def replicates(workdir: Path = WORKDIR) -> tuple[pd.DataFrame, list[str]]:
-    """The static rule's convergence runs per fill seed of the small tablet (:data:`REPLICATE_SEEDS` and
-    ``SMALL``'s): each seed's default disintegration time and each variant's change against it [%]."""
+    """The static rule's convergence runs per fill seed of the small tablet (:func:`seeds_of_the_small_tablet`):
+    each seed's default disintegration time and each variant's (:data:`VARIANT_RUNS`) change against it [%]."""
     plan, rows, pending = disintegration_plan(workdir), [], []
-    for seed in (SMALL["seed"],) + REPLICATE_SEEDS:
+    for seed in seeds_of_the_small_tablet():
         row = {"seed": seed}
-        names = {"default": replicate_name(seed)} | {v: replicate_name(seed, s) for v, s in VARIANTS.items()}
+        names = {"default": replicate_name(seed)} | {v: replicate_name(seed, s) for v, s in VARIANT_RUNS.items()}
         times = {}
         for v, name in names.items():
             man = finished(plan[name])
@@ -575,7 +590,7 @@ def replicates(workdir: Path = WORKDIR) -> tuple[pd.DataFrame, list[str]]:
             t = (man["results"].get("disintegration_time_s") if man else None) or math.nan
             times[v] = t
             row[f"{v}_disintegration_time_s"] = t
-        for v in VARIANTS:
+        for v in VARIANT_RUNS:
             row[f"{v}_vs_default_pct"] = 100 * (times[v] / times["default"] - 1)
         rows.append(row)
     return pd.DataFrame(rows), pending
@@ -595,28 +610,52 @@ def replicate_verdict(changes, limit: float = 5.0) -> tuple[str, float, float]:
 
 
 def replicates_text(rep: pd.DataFrame, pending: list[str]) -> list[str]:
-    """The ensemble verdict per variant once every seed's runs have finished (before: what is pending)."""
-    if pending or not len(rep):
-        return [f"Pending: {', '.join(pending)}.", ""] if pending else []
-    parts = []
-    for v in VARIANTS:
-        verdict, mean, se = replicate_verdict(rep[f"{v}_vs_default_pct"])
-        parts.append(f"{v.replace('_', ' ')} {mean:+.1f} % +- {se:.1f} % (standard error): {verdict}")
-    t = rep["default_disintegration_time_s"]
-    return [
-        f"Over the {len(rep)} packings the default's disintegration time is {t.mean():.2f} s (standard deviation "
-        f"{t.std(ddof=1):.2f} s between packings). Mean change against each packing's own default: "
-        + "; ".join(parts)
-        + " (criterion fixed before these runs: the mean within 5 % and two standard errors from it).",
-        "",
-    ]
+    """The ensemble verdict per variant over the first four packings (as fixed) and over every finished one, and
+    the quarter-tolerance diagnostic; what is pending."""
+    out = []
+    first = rep[rep["seed"].isin((SMALL["seed"],) + REPLICATE_SEEDS)]
+    for label, sub in (("the first four packings", first), (f"all {len(rep)} packings", rep)):
+        if label != "the first four packings" and len(sub) == len(first):
+            continue
+        done = sub.dropna(subset=[f"{v}_vs_default_pct" for v in VARIANTS])
+        if len(done) < len(sub):
+            continue
+        parts = []
+        for v in VARIANTS:
+            verdict, mean, se = replicate_verdict(done[f"{v}_vs_default_pct"])
+            parts.append(f"{v.replace('_', ' ')} {mean:+.1f} % +- {se:.1f} % (standard error): **{verdict}**")
+        t = done["default_disintegration_time_s"]
+        out.append(
+            f"Over {label} the default's disintegration time is {t.mean():.2f} s (standard deviation "
+            f"{t.std(ddof=1):.2f} s between packings); mean change against each packing's own default: "
+            + "; ".join(parts)
+            + "."
+        )
+    q = rep["quarter_tol_vs_default_pct"].dropna()
+    h = rep.loc[q.index, "half_tol_vs_default_pct"]
+    if len(q) == len(rep):
+        se = q.std(ddof=1) / math.sqrt(len(q))
+        out.append(
+            f"Quarter tolerance (diagnostic): {q.mean():+.1f} % +- {se:.1f} % against the default, against "
+            f"{h.mean():+.1f} % at half tolerance on the same packings (a further {q.mean() - h.mean():+.1f} % "
+            "from half to quarter)."
+        )
+    out.append(
+        "Criterion, fixed before the runs: the mean within 5 % and two standard errors from it; undecided if the mean "
+        "is within 5 % but not two standard errors from it."
+    )
+    lines = [" ".join(out), ""]
+    if pending:
+        lines += [f"Pending: {', '.join(pending)}.", ""]
+    return lines
 
 
 def ensemble_converged(workdir: Path = WORKDIR):
-    """Whether the static rule's check holds over the packings (True), fails or is undecided (False); None while
-    runs are pending."""
+    """Whether the static rule's check holds over every packing (True) or fails or is undecided (False); None while
+    its runs are pending."""
     rep, pending = replicates(workdir)
-    if pending or not len(rep):
+    checks = [replicate_name(s, VARIANT_RUNS[v]) for s in seeds_of_the_small_tablet() for v in VARIANTS]
+    if any(n in pending for n in checks) or not len(rep):
         return None
     return all(replicate_verdict(rep[f"{v}_vs_default_pct"])[0] == "holds" for v in VARIANTS)
 
@@ -748,12 +787,14 @@ def section(workdir: Path = WORKDIR) -> str:
     rep, rep_pending = replicates(workdir)
     write_csv(REPLICATES_CSV, rep)
     lines += [
-        "### The static rule over four packings of the small tablet",
+        "### The static rule over further packings of the small tablet",
         "",
         f"Added after the static rule's check on seed {SMALL['seed']} missed by amounts comparable to the path's own "
         "spread: the same "
         f"tablet filled with seeds {', '.join(map(str, REPLICATE_SEEDS))} (fixed before their runs), each with its "
-        "default, half step and half tolerance; changes are against each packing's own default. "
+        "default, half step and half tolerance; changes are against each packing's own default. Seeds "
+        f"{', '.join(map(str, MORE_SEEDS))} were added after the first four left the half tolerance undecided, and "
+        "the quarter tolerance on every packing after the half tolerance had moved three of them by +5 to +6 %. "
         "Table: `docs/validation/break_up_replicates.csv`.",
         "",
         md_table(rep),
