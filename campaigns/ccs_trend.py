@@ -210,6 +210,16 @@ def measure_maximum(ts: pd.DataFrame, measure: str, par: dict, res: dict) -> dic
     }
 
 
+def measure_maxima(run: Path, man: dict):
+    """(measure, :func:`measure_maximum`) for every measure the finished run in ``run`` (manifest ``man``) has,
+    the maximum's floats rounded to 5 significant decimals for the tables."""
+    ts = pd.read_csv(Path(run) / "timeseries.csv")
+    for measure in MEASURE_COLUMNS:
+        m = measure_maximum(ts, measure, man["parameters"], man["results"])
+        if m is not None:
+            yield measure, {k: (round(v, 5) if isinstance(v, float) else v) for k, v in m.items()}
+
+
 COLUMNS = [
     "configuration",
     "formulation",
@@ -253,11 +263,7 @@ def table(workdir: Path = WORKDIR) -> tuple[pd.DataFrame, list[str]]:
                 missing.append(name)
                 continue
             par, res = man["parameters"], man["results"]
-            ts = pd.read_csv(run / "timeseries.csv")
-            for measure in MEASURE_COLUMNS:
-                m = measure_maximum(ts, measure, par, res)
-                if m is None:
-                    continue
+            for measure, m in measure_maxima(run, man):
                 rows.append(
                     {
                         "configuration": cname,
@@ -272,7 +278,7 @@ def table(workdir: Path = WORKDIR) -> tuple[pd.DataFrame, list[str]]:
                         "liquid_mode": par["liquid_mode"],
                         "triangulation": "delaunay" if par["liquid_mode"] == "model" else "-",
                         "scale": cfg.get("scale", STUDY_SCALE),
-                        **{k: (round(v, 5) if isinstance(v, float) else v) for k, v in m.items()},
+                        **m,
                         "released_fraction": round(res["released_fraction_final"], 4),
                         "eps0_pct": round(100 * res["eps0"], 2),
                         "eps0_box_pct": round(100 * res.get("eps0_box", math.nan), 2),

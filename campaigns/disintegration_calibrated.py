@@ -40,14 +40,14 @@ import numpy as np
 import pandas as pd
 
 import params
-from disintegration.macro import MEASURE_COLUMNS
 from runfolder.files import PROJECT_ROOT, write_csv
 
 from . import plans
-from .ccs_trend import measure_maximum
+from .ccs_trend import measure_maxima
 from .compaction_validation import FULL_SCALE, REDUCED_SCALE, WORKDIRS
 from .plans import finished, run_one
 from .sections import SECTIONS, md_table
+from .validation import DISINTEGRATION_COLUMNS
 
 WORKDIR = PROJECT_ROOT / "runs" / "validation_disintegration_calibrated"
 COMPACTS = WORKDIRS["calibrated"]
@@ -61,18 +61,7 @@ CONFIG = {"holder": "front", "stop_measure": "holder", "end_time": END_TIME, "re
 """What every run sets beyond the code's defaults (see the module docstring for why)."""
 FRONTS = ("power_law", "model")
 FULL_SCALE_FRONT = "power_law"
-MEASURES = tuple(MEASURE_COLUMNS)
-COLUMNS = [
-    "formulation",
-    "c_ccs_pct",
-    "eps0_pct",
-    "liquid_mode",
-    "particles",
-    "t_max_s",
-    "t_star_max",
-    "released_fraction",
-    "dem_steps",
-    "wall_s",
+COLUMNS = DISINTEGRATION_COLUMNS + [
     "dem_params",
     "measure",
     "holder",
@@ -134,12 +123,8 @@ def table(workdir: Path = WORKDIR) -> tuple[pd.DataFrame, list[str]]:
             missing.append(name)
             continue
         par, res = man["parameters"], man["results"]
-        ts = pd.read_csv(Path(p["out"]) / "timeseries.csv")
         f = man["compaction"]["formulation"]
-        for measure in MEASURES:
-            m = measure_maximum(ts, measure, par, res)
-            if m is None:
-                continue
+        for measure, m in measure_maxima(p["out"], man):
             rows.append(
                 {
                     "formulation": f,
@@ -147,7 +132,7 @@ def table(workdir: Path = WORKDIR) -> tuple[pd.DataFrame, list[str]]:
                     "eps0_pct": round(100 * res["eps0"], 2),
                     "liquid_mode": par["liquid_mode"],
                     "particles": int(sum(res["particles"].values())),
-                    **{k: (round(v, 5) if isinstance(v, float) else v) for k, v in m.items()},
+                    **m,
                     "released_fraction": round(res["released_fraction_final"], 4),
                     "dem_steps": man["dem_steps"],
                     "wall_s": round(man["wall_s"], 1),
