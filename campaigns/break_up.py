@@ -78,7 +78,17 @@ the first four (as fixed) and over all eight."""
 QUARTER_TOL = {"relax_tol": DEFAULTS["relax_tol"] / 4}
 """A diagnostic on every packing, added after the half tolerance moved three of the first four by +5 to +6 %:
 whether the disintegration time settles as the relaxation tolerance goes to zero (not part of the verdict)."""
-VARIANT_RUNS = {"half_step": "_half_step", "half_tol": "_half_tol", "quarter_tol": "_quarter_tol"}
+TIGHTER_CHECK = {"default": "_half_tol", "half_step": "_half_tol_half_step", "half_tol": "_quarter_tol"}
+"""The same check at half the relaxation tolerance (added after the eight-packing check left the half tolerance
+undecided with seven of eight packings moved +3 to +7 %, so chosen after seeing results): the half-tolerance runs
+are its default, the quarter-tolerance runs its half tolerance, and each packing gets a run with every macro-step
+bound halved at that tolerance; the same criterion."""
+VARIANT_RUNS = {
+    "half_step": "_half_step",
+    "half_tol": "_half_tol",
+    "quarter_tol": "_quarter_tol",
+    "half_tol_half_step": "_half_tol_half_step",
+}
 
 
 def seeds_of_the_small_tablet() -> tuple[int, ...]:
@@ -199,6 +209,10 @@ def disintegration_plan(workdir: Path = WORKDIR) -> dict:
     for seed in seeds_of_the_small_tablet():  # the quarter-tolerance diagnostic (QUARTER_TOL)
         name = replicate_name(seed, "_quarter_tol")
         plan[name] = dict(static, state=str(workdir / small_compact_name(seed)), **QUARTER_TOL, out=str(workdir / name))
+    for seed in seeds_of_the_small_tablet():  # the check at half the tolerance (TIGHTER_CHECK)
+        name = replicate_name(seed, TIGHTER_CHECK["half_step"])
+        extra = dict(_halved("step"), **_halved("tol"))
+        plan[name] = dict(static, state=str(workdir / small_compact_name(seed)), **extra, out=str(workdir / name))
     # the study: the static rule's every setting (the force rule's convergence check failed before its study ran)
     for s in SETTINGS:
         study("static_", s, {"hold_rule": "static"})
