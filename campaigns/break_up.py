@@ -34,7 +34,7 @@ from disintegration.config import DEFAULTS
 from runfolder.files import PROJECT_ROOT, write_csv
 
 from . import plans
-from .plans import finished, run_one
+from .plans import Record, finished, run_one
 from .sections import SECTIONS, md_table
 
 WORKDIR = PROJECT_ROOT / "runs" / "break_up"
@@ -315,17 +315,23 @@ def _row(name: str, man: dict) -> dict:
     }
 
 
-def table(workdir: Path = WORKDIR) -> tuple[pd.DataFrame, list[str]]:
-    """The study table (setting x formulation) from the finished runs, and the names still pending."""
+def table(workdir: Path = WORKDIR, record: Record | None = None) -> tuple[pd.DataFrame, list[str]]:
+    """The study table (setting x formulation) from the finished runs or, where a run's folder is gone, the
+    ``record`` (default: the committed table), and the names still pending."""
+    record = record or Record(CSV, ("setting", "formulation"), measured="dem_steps")
     rows, pending = [], []
     for name, p in disintegration_plan(workdir).items():
         if "small" in name:
             continue
+        setting, form = name.split("_PH101", 1)
         man = finished(p)
         if man is None:
-            pending.append(name)
+            kept = record.get((setting, "PH101" + form))
+            if kept is None:
+                pending.append(name)
+            else:
+                rows.append(dict(kept, run=name))
             continue
-        setting, form = name.split("_PH101", 1)
         rows.append(dict(_row(name, man), setting=setting, formulation="PH101" + form))
     df = pd.DataFrame(rows, columns=COLUMNS + ["run"])
     return df[COLUMNS], pending
@@ -344,9 +350,11 @@ CONVERGENCE_RUNS = (
 )
 
 
-def convergence(workdir: Path = WORKDIR) -> tuple[pd.DataFrame, list[str]]:
+def convergence(workdir: Path = WORKDIR, record: Record | None = None) -> tuple[pd.DataFrame, list[str]]:
     """The small tablet under each hold rule: default, half step, half tolerance (and the other variants), and the
-    model off to the same time; each rule's runs against its own default."""
+    model off to the same time; each rule's runs against its own default (rows of runs whose folders are gone
+    from ``record``, default the committed table)."""
+    record = record or Record(CONVERGENCE_CSV, "run", measured="dem_steps")
     plan = disintegration_plan(workdir)
     rows, pending = [], []
     for rule, prefix in RULES.items():
@@ -360,7 +368,15 @@ def convergence(workdir: Path = WORKDIR) -> tuple[pd.DataFrame, list[str]]:
             p = plan.get(name)
             man = finished(p) if p else None
             if man is None:
-                pending.append(name)
+                kept = record.get(name)
+                if kept is None:
+                    pending.append(name)
+                    continue
+                row = dict(kept)
+                if name == prefix + "small":
+                    ref = row["disintegration_time_s"]
+                row["disintegration_time_vs_default_pct"] = 100 * (row["disintegration_time_s"] / ref - 1)
+                rows.append(row)
                 continue
             ts = pd.read_csv(Path(p["out"]) / "timeseries.csv")
             t_end = float(ts["time_s"].iloc[-1])
@@ -395,13 +411,17 @@ force rule's half step): the power-law front, and the model front with the model
 FRONT_TIMES = (1.0, 2.0, 3.0, 4.0)
 
 
-def diagnostics(workdir: Path = WORKDIR) -> pd.DataFrame:
-    """Per finished diagnostic run: front, disintegration time against its default, and the front depth and
-    wetted-zone porosity at :data:`FRONT_TIMES`."""
+def diagnostics(workdir: Path = WORKDIR, record: Record | None = None) -> pd.DataFrame:
+    """Per finished diagnostic run (or recorded one, ``record``, default the committed table): front,
+    disintegration time against its default, and the front depth and wetted-zone porosity at :data:`FRONT_TIMES`."""
+    record = record or Record(DIAGNOSTICS_CSV, "run", measured="front")
     plan, rows = disintegration_plan(workdir), []
     for name in DIAGNOSTICS:
         man = finished(plan[name])
         if man is None:
+            kept = record.get(name)
+            if kept is not None:
+                rows.append({k: v for k, v in kept.items() if k != "disintegration_time_vs_default_pct"})
             continue
         ts = pd.read_csv(Path(plan[name]["out"]) / "timeseries.csv")
         t = ts["time_s"].to_numpy()
@@ -589,9 +609,11 @@ REPLICATES_CSV = SECTIONS / "break_up_replicates.csv"
 VARIANTS = {"half_step": "_half_step", "half_tol": "_half_tol"}
 
 
-def replicates(workdir: Path = WORKDIR) -> tuple[pd.DataFrame, list[str]]:
+def replicates(workdir: Path = WORKDIR, record: Record | None = None) -> tuple[pd.DataFrame, list[str]]:
     """The static rule's convergence runs per fill seed of the small tablet (:func:`seeds_of_the_small_tablet`):
-    each seed's default disintegration time and each variant's (:data:`VARIANT_RUNS`) change against it [%]."""
+    each seed's default disintegration time and each variant's (:data:`VARIANT_RUNS`) change against it [%];
+    a run whose folder is gone is taken from ``record`` (default: the committed table)."""
+    record = record or Record(REPLICATES_CSV, "seed")
     plan, rows, pending = disintegration_plan(workdir), [], []
     for seed in seeds_of_the_small_tablet():
         row = {"seed": seed}
@@ -599,15 +621,27 @@ def replicates(workdir: Path = WORKDIR) -> tuple[pd.DataFrame, list[str]]:
         times = {}
         for v, name in names.items():
             man = finished(plan[name])
-            if man is None:
-                pending.append(name)
             t = (man["results"].get("disintegration_time_s") if man else None) or math.nan
+            if man is None:
+                kept = (record.rows.get(seed) or {}).get(f"{v}_disintegration_time_s")
+                if kept is not None and np.isfinite(kept):
+                    record.get(seed)
+                    t = float(kept)
+                else:
+                    pending.append(name)
             times[v] = t
             row[f"{v}_disintegration_time_s"] = t
         for v in VARIANT_RUNS:
             row[f"{v}_vs_default_pct"] = 100 * (times[v] / times["default"] - 1)
+        base = times[_variant(TIGHTER_CHECK["default"])]
+        for v in VARIANTS:
+            row[f"tighter_{v}_vs_its_default_pct"] = 100 * (times[_variant(TIGHTER_CHECK[v])] / base - 1)
         rows.append(row)
     return pd.DataFrame(rows), pending
+
+
+def _variant(suffix: str) -> str:
+    return {s: v for v, s in VARIANT_RUNS.items()}[suffix]
 
 
 def replicate_verdict(changes, limit: float = 5.0) -> tuple[str, float, float]:
@@ -645,6 +679,18 @@ def replicates_text(rep: pd.DataFrame, pending: list[str]) -> list[str]:
             + "; ".join(parts)
             + "."
         )
+    tight = rep.dropna(subset=[f"tighter_{v}_vs_its_default_pct" for v in VARIANTS])
+    if len(tight) == len(rep) and len(rep):
+        parts = []
+        for v in VARIANTS:
+            verdict, mean, se = replicate_verdict(tight[f"tighter_{v}_vs_its_default_pct"])
+            parts.append(f"{v.replace('_', ' ')} {mean:+.1f} % +- {se:.1f} %: **{verdict}**")
+        t = tight["half_tol_disintegration_time_s"]
+        out.append(
+            f"The same check at half the tolerance ({DEFAULTS['relax_tol'] / 2:g}; chosen after seeing the check "
+            f"above, so said to be so) over all {len(tight)} packings: its default's disintegration time "
+            f"{t.mean():.2f} s (standard deviation {t.std(ddof=1):.2f} s); " + "; ".join(parts) + "."
+        )
     q = rep["quarter_tol_vs_default_pct"].dropna()
     h = rep.loc[q.index, "half_tol_vs_default_pct"]
     if len(q) == len(rep):
@@ -664,14 +710,16 @@ def replicates_text(rep: pd.DataFrame, pending: list[str]) -> list[str]:
     return lines
 
 
-def ensemble_converged(workdir: Path = WORKDIR):
+def ensemble_converged(workdir: Path = WORKDIR, tighter: bool = False):
     """Whether the static rule's check holds over every packing (True) or fails or is undecided (False); None while
-    its runs are pending."""
+    its runs are pending.  ``tighter``: the same check at half the tolerance (:data:`TIGHTER_CHECK`)."""
     rep, pending = replicates(workdir)
-    checks = [replicate_name(s, VARIANT_RUNS[v]) for s in seeds_of_the_small_tablet() for v in VARIANTS]
+    suffixes = TIGHTER_CHECK.values() if tighter else [VARIANT_RUNS[v] for v in VARIANTS]
+    checks = [replicate_name(s, x) for s in seeds_of_the_small_tablet() for x in suffixes]
     if any(n in pending for n in checks) or not len(rep):
         return None
-    return all(replicate_verdict(rep[f"{v}_vs_default_pct"])[0] == "holds" for v in VARIANTS)
+    col = "tighter_{}_vs_its_default_pct" if tighter else "{}_vs_default_pct"
+    return all(replicate_verdict(rep[col.format(v)])[0] == "holds" for v in VARIANTS)
 
 
 RULE_TEXT = {
@@ -684,22 +732,31 @@ RULE_TEXT = {
 }
 
 
-def lead_text(conv: pd.DataFrame, ensemble=None) -> list[str]:
+def lead_text(conv: pd.DataFrame, ensemble=None, tighter=None) -> list[str]:
     """What the model can and cannot rank, from the small tablet's convergence runs (empty until they ran);
-    ``ensemble`` (:func:`ensemble_converged`) decides the static rule once its replicate packings have run."""
+    ``ensemble`` (:func:`ensemble_converged`) decides the static rule once its replicate packings have run,
+    ``tighter`` the same check at half the tolerance."""
+    n = len(seeds_of_the_small_tablet())
     out = []
     for rule, text in RULE_TEXT.items():
         ok = converged(conv, rule)
         if ok is None:
             continue
         if rule == "static" and ensemble is not None:
-            verdict = (
-                "**the convergence check holds over four packings** of the small tablet (the mean change of half "
-                "step and half tolerance within 5 %, two standard errors from it): differences between "
-                "formulations larger than that are the model's, under the assumed wet factor and time constant."
-                if ensemble
-                else "**not shown converged over four packings** (below): its times are not predictions."
-            )
+            if ensemble:
+                verdict = (
+                    f"**the convergence check holds over {n} packings** of the small tablet (the mean change of "
+                    "half step and half tolerance within 5 %, two standard errors from it): differences between "
+                    "formulations larger than that are the model's, under the assumed wet factor and time constant."
+                )
+            elif tighter:
+                verdict = (
+                    f"at the default tolerance **not shown converged over {n} packings**; at half the tolerance "
+                    f"({DEFAULTS['relax_tol'] / 2:g}, chosen after seeing that) **the check holds** (below): times "
+                    "measured at that tolerance are the model's, those of the study below at the default are not."
+                )
+            else:
+                verdict = f"**not shown converged over {n} packings** (below): its times are not predictions."
         elif ok:
             verdict = (
                 "**the convergence check holds** on the small tablet (half step and half tolerance within 5 %): "
@@ -738,9 +795,16 @@ def ranking_text(df: pd.DataFrame) -> list[str]:
 
 
 def section(workdir: Path = WORKDIR) -> str:
-    df, pending = table(workdir)
-    conv, conv_pending = convergence(workdir)
+    records = {
+        "study": Record(CSV, ("setting", "formulation"), measured="dem_steps"),
+        "convergence": Record(CONVERGENCE_CSV, "run", measured="dem_steps"),
+        "replicates": Record(REPLICATES_CSV, "seed"),
+        "diagnostics": Record(DIAGNOSTICS_CSV, "run", measured="front"),
+    }
+    df, pending = table(workdir, records["study"])
+    conv, conv_pending = convergence(workdir, records["convergence"])
     ensemble = ensemble_converged(workdir)
+    tighter = ensemble_converged(workdir, tighter=True)
     write_csv(CSV, df)
     write_csv(CONVERGENCE_CSV, conv)
     lines = [
@@ -753,7 +817,8 @@ def section(workdir: Path = WORKDIR) -> str:
         f"Table 6.4 z, each run to its disintegration (largest fragment below 10 % of the dry mass) or "
         f"{END_TIME:g} s. Table: `docs/validation/break_up.csv`.",
         "",
-    ] + lead_text(conv, ensemble)
+    ] + lead_text(conv, ensemble, tighter)
+    lines += records["study"].text("study rows")
     if len(df):
         show = df.drop(columns=["git_commit", "wet_bond_factor", "wet_bond_time_s"])
         lines += [md_table(show), "", "Ranking by disintegration time (fastest first):", ""] + ranking_text(df) + [""]
@@ -795,39 +860,47 @@ def section(workdir: Path = WORKDIR) -> str:
             )
             if c in conv
         ]
-        lines += [md_table(conv[cols]), ""] + convergence_text(conv)
+        lines += [md_table(conv[cols]), ""] + records["convergence"].text("runs") + convergence_text(conv)
     if conv_pending:
         lines += [f"Pending: {', '.join(conv_pending)}.", ""]
-    rep, rep_pending = replicates(workdir)
+    rep, rep_pending = replicates(workdir, records["replicates"])
     write_csv(REPLICATES_CSV, rep)
-    lines += [
-        "### The static rule over further packings of the small tablet",
-        "",
-        f"Added after the static rule's check on seed {SMALL['seed']} missed by amounts comparable to the path's own "
-        "spread: the same "
-        f"tablet filled with seeds {', '.join(map(str, REPLICATE_SEEDS))} (fixed before their runs), each with its "
-        "default, half step and half tolerance; changes are against each packing's own default. Seeds "
-        f"{', '.join(map(str, MORE_SEEDS))} were added after the first four left the half tolerance undecided, and "
-        "the quarter tolerance on every packing after the half tolerance had moved three of them by +5 to +6 %. "
-        "Table: `docs/validation/break_up_replicates.csv`.",
-        "",
-        md_table(rep),
-        "",
-    ] + replicates_text(rep, rep_pending)
-    diag = diagnostics(workdir)
+    lines += (
+        [
+            "### The static rule over further packings of the small tablet",
+            "",
+            f"Added after the static rule's check on seed {SMALL['seed']} missed by amounts comparable to the path's own "
+            "spread: the same "
+            f"tablet filled with seeds {', '.join(map(str, REPLICATE_SEEDS))} (fixed before their runs), each with its "
+            "default, half step and half tolerance; changes are against each packing's own default. Seeds "
+            f"{', '.join(map(str, MORE_SEEDS))} were added after the first four left the half tolerance undecided, and "
+            "the quarter tolerance on every packing after the half tolerance had moved three of them by +5 to +6 %. "
+            "Table: `docs/validation/break_up_replicates.csv`.",
+            "",
+            md_table(rep),
+            "",
+        ]
+        + records["replicates"].text("packings' rows (in part)")
+        + replicates_text(rep, rep_pending)
+    )
+    diag = diagnostics(workdir, records["diagnostics"])
     if len(diag):
         write_csv(DIAGNOSTICS_CSV, diag)
-        lines += [
-            "### Where the step dependence comes from (small tablet, force rule)",
-            "",
-            "Added after the force rule's half step had moved the disintegration time by more than 5 %: the same "
-            "tablet with the Table 5.6 power-law front (which does not depend on the packing's pores, nor on the "
-            "fragments carried away), and the model front with the model off. Front depth and wetted-zone porosity "
-            "(Eq. 6.3's eps) at 1-4 s. Table: `docs/validation/break_up_diagnostics.csv`.",
-            "",
-            md_table(diag),
-            "",
-        ] + diagnostics_text(diag)
+        lines += (
+            [
+                "### Where the step dependence comes from (small tablet, force rule)",
+                "",
+                "Added after the force rule's half step had moved the disintegration time by more than 5 %: the same "
+                "tablet with the Table 5.6 power-law front (which does not depend on the packing's pores, nor on the "
+                "fragments carried away), and the model front with the model off. Front depth and wetted-zone porosity "
+                "(Eq. 6.3's eps) at 1-4 s. Table: `docs/validation/break_up_diagnostics.csv`.",
+                "",
+                md_table(diag),
+                "",
+            ]
+            + records["diagnostics"].text("runs")
+            + diagnostics_text(diag)
+        )
     return "\n".join(lines)
 
 

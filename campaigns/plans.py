@@ -9,8 +9,11 @@ parameters is reused, never rerun (:func:`runfolder.manifest.finished_with`).
 from __future__ import annotations
 
 import argparse
+import math
 import sys
 from pathlib import Path
+
+import pandas as pd
 
 from launch.process import interrupt_on_signals, run_script
 from runfolder.lock import RunFolderBusy, owned
@@ -27,6 +30,64 @@ def reusable(p: dict) -> dict:
 def finished(p: dict):
     """The manifest of the finished run of plan entry ``p``, or None."""
     return finished_with(Path(p["out"]), reusable(p))
+
+
+class Record:
+    """A campaign's committed table read back by key: the record of finished runs whose folders are gone.
+
+    Run folders live in ``runs/``, which git ignores and a new machine does not have; the tables in
+    ``docs/validation/`` are committed.  A table function takes a run's row from its folder when the run is
+    finished there and from the record otherwise, so that regenerating a section on a new machine keeps what was
+    measured (each row's ``git_commit`` says where) instead of calling it pending.  :attr:`used` lists the keys
+    taken from the record, for the section to say so.
+
+    Parameters
+    ----------
+    csv : Path
+        The committed table (absent: an empty record).
+    key : str or tuple of str
+        The column(s) that name a row.
+    measured : str
+        A column that is empty in rows whose run had not finished when the table was written; such rows are not
+        part of the record.
+    """
+
+    def __init__(self, csv: Path, key, measured: str | None = None):
+        self.key = (key,) if isinstance(key, str) else tuple(key)
+        self.used: list = []
+        self.rows: dict = {}
+        if Path(csv).is_file():
+            df = pd.read_csv(csv)
+            if not set(self.key) <= set(df.columns):  # a table of an older layout names no rows this way
+                return
+            for row in df.to_dict("records"):
+                if measured and not _present(row.get(measured)):
+                    continue
+                self.rows[self._k(tuple(row[k] for k in self.key))] = row
+
+    def _k(self, k):
+        return k[0] if len(self.key) == 1 else k
+
+    def get(self, k) -> dict | None:
+        """The recorded row named ``k`` (a value, or a tuple for a multi-column key), noted in :attr:`used`."""
+        row = self.rows.get(k)
+        if row is not None and k not in self.used:
+            self.used.append(k)
+        return row
+
+    def text(self, what: str = "rows") -> list[str]:
+        """A sentence for the section when rows came from the record (empty otherwise)."""
+        if not self.used:
+            return []
+        return [
+            f"{len(self.used)} {what} are kept from the committed table: their run folders are not on this machine "
+            "(`runs/` is not in git), so their numbers are those measured at the commit in their `git_commit`.",
+            "",
+        ]
+
+
+def _present(v) -> bool:
+    return v is not None and not (isinstance(v, float) and math.isnan(v)) and v != ""
 
 
 def run_one(tag: str, script: str, name: str, p: dict, workdir: Path, threads: int, only: str | None) -> None:

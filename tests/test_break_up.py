@@ -423,3 +423,33 @@ def test_the_replicate_criterion_holds_fails_or_is_undecided_as_fixed_before_the
             }
     comp = break_up.compaction_plan(Path("/nonexistent"))
     assert {comp[break_up.small_compact_name(s)]["seed"] for s in (5,) + break_up.REPLICATE_SEEDS} == {5, 6, 7, 8}
+
+
+def test_a_section_regenerated_without_the_run_folders_keeps_the_committed_rows_and_says_so(tmp_path):
+    from campaigns import break_up
+    from campaigns.plans import Record
+
+    csv = tmp_path / "break_up.csv"
+    rows = [
+        {"hold_rule": "static", "setting": "static_w0_tau5", "formulation": "PH101_e15", "dem_steps": 157201},
+        {"hold_rule": "static", "setting": "static_w0_tau5", "formulation": "PH101_e22", "dem_steps": 135826},
+        # a row written while its run was still going: no measurement, so not part of the record
+        {"hold_rule": "static", "setting": "static_w0_tau5", "formulation": "PH101_e10", "dem_steps": math.nan},
+    ]
+    pd.DataFrame(rows).assign(disintegration_time_s=[71.0, 66.8, math.nan]).to_csv(csv, index=False)
+    record = Record(csv, ("setting", "formulation"), measured="dem_steps")
+    df, pending = break_up.table(tmp_path / "empty", record)
+    assert df.set_index("formulation")["disintegration_time_s"].to_dict() == {"PH101_e15": 71.0, "PH101_e22": 66.8}
+    assert "static_w0_tau5_PH101_e10" in pending and "static_w0_tau5_PH101_e15" not in pending
+    assert sorted(record.used) == [("static_w0_tau5", "PH101_e15"), ("static_w0_tau5", "PH101_e22")]
+    assert record.text("study rows")[0].startswith("2 study rows are kept from the committed table")
+    assert Record(tmp_path / "absent.csv", "run").rows == {} and Record(csv, "run").text() == []
+    # per-packing cells: a recorded time stands in for a run whose folder is gone, an empty one stays pending
+    rep_csv = tmp_path / "replicates.csv"
+    pd.DataFrame(
+        {"seed": [5], "default_disintegration_time_s": [10.0], "half_tol_disintegration_time_s": [9.0]}
+    ).to_csv(rep_csv, index=False)
+    rep, rep_pending = break_up.replicates(tmp_path / "empty", Record(rep_csv, "seed"))
+    first = rep.set_index("seed").loc[5]
+    assert first["half_tol_vs_default_pct"] == pytest.approx(-10.0) and math.isnan(first["half_step_vs_default_pct"])
+    assert "static_small_half_step" in rep_pending and "static_small" not in rep_pending
