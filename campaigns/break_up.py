@@ -327,10 +327,9 @@ def table(workdir: Path = WORKDIR, record: Record | None = None) -> tuple[pd.Dat
         man = finished(p)
         if man is None:
             kept = record.get((setting, "PH101" + form))
-            if kept is None:
+            if not kept:
                 pending.append(name)
-            else:
-                rows.append(dict(kept, run=name))
+            rows += [dict(r, run=name) for r in kept]
             continue
         rows.append(dict(_row(name, man), setting=setting, formulation="PH101" + form))
     df = pd.DataFrame(rows, columns=COLUMNS + ["run"])
@@ -369,10 +368,10 @@ def convergence(workdir: Path = WORKDIR, record: Record | None = None) -> tuple[
             man = finished(p) if p else None
             if man is None:
                 kept = record.get(name)
-                if kept is None:
+                if not kept:
                     pending.append(name)
                     continue
-                row = dict(kept)
+                row = kept[0]
                 if name == prefix + "small":
                     ref = row["disintegration_time_s"]
                 row["disintegration_time_vs_default_pct"] = 100 * (row["disintegration_time_s"] / ref - 1)
@@ -419,9 +418,8 @@ def diagnostics(workdir: Path = WORKDIR, record: Record | None = None) -> pd.Dat
     for name in DIAGNOSTICS:
         man = finished(plan[name])
         if man is None:
-            kept = record.get(name)
-            if kept is not None:
-                rows.append({k: v for k, v in kept.items() if k != "disintegration_time_vs_default_pct"})
+            for r in record.get(name):
+                rows.append({k: v for k, v in r.items() if k != "disintegration_time_vs_default_pct"})
             continue
         ts = pd.read_csv(Path(plan[name]["out"]) / "timeseries.csv")
         t = ts["time_s"].to_numpy()
@@ -623,7 +621,7 @@ def replicates(workdir: Path = WORKDIR, record: Record | None = None) -> tuple[p
             man = finished(plan[name])
             t = (man["results"].get("disintegration_time_s") if man else None) or math.nan
             if man is None:
-                kept = (record.rows.get(seed) or {}).get(f"{v}_disintegration_time_s")
+                kept = (record.rows.get(seed) or [{}])[0].get(f"{v}_disintegration_time_s")
                 if kept is not None and np.isfinite(kept):
                     record.get(seed)
                     t = float(kept)
@@ -865,24 +863,18 @@ def section(workdir: Path = WORKDIR) -> str:
         lines += [f"Pending: {', '.join(conv_pending)}.", ""]
     rep, rep_pending = replicates(workdir, records["replicates"])
     write_csv(REPLICATES_CSV, rep)
-    lines += (
-        [
-            "### The static rule over further packings of the small tablet",
-            "",
-            f"Added after the static rule's check on seed {SMALL['seed']} missed by amounts comparable to the path's own "
-            "spread: the same "
-            f"tablet filled with seeds {', '.join(map(str, REPLICATE_SEEDS))} (fixed before their runs), each with its "
-            "default, half step and half tolerance; changes are against each packing's own default. Seeds "
-            f"{', '.join(map(str, MORE_SEEDS))} were added after the first four left the half tolerance undecided, and "
-            "the quarter tolerance on every packing after the half tolerance had moved three of them by +5 to +6 %. "
-            "Table: `docs/validation/break_up_replicates.csv`.",
-            "",
-            md_table(rep),
-            "",
-        ]
-        + records["replicates"].text("packings' rows (in part)")
-        + replicates_text(rep, rep_pending)
+    intro = (
+        f"Added after the static rule's check on seed {SMALL['seed']} missed by amounts comparable to the path's "
+        f"own spread: the same tablet filled with seeds {', '.join(map(str, REPLICATE_SEEDS))} (fixed before their "
+        "runs), each with its default, half step and half tolerance; changes are against each packing's own "
+        f"default. Seeds {', '.join(map(str, MORE_SEEDS))} were added after the first four left the half tolerance "
+        "undecided, the quarter tolerance on every packing after the half tolerance had moved three of them by +5 "
+        "to +6 %, and the check at half the tolerance (`tighter_` columns: the half-tolerance run as the default, "
+        "the quarter tolerance and a half step at half tolerance as its variants) after all eight had left the half "
+        "tolerance undecided. Table: `docs/validation/break_up_replicates.csv`."
     )
+    lines += ["### The static rule over further packings of the small tablet", "", intro, "", md_table(rep), ""]
+    lines += records["replicates"].text("packings' rows (in part)") + replicates_text(rep, rep_pending)
     diag = diagnostics(workdir, records["diagnostics"])
     if len(diag):
         write_csv(DIAGNOSTICS_CSV, diag)

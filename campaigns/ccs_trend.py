@@ -53,7 +53,7 @@ from runfolder.files import PROJECT_ROOT, write_csv
 from runfolder.manifest import finished_with
 
 from . import plans
-from .plans import finished, reusable, run_one
+from .plans import Record, finished, reusable, run_one
 from .sections import SECTIONS, md_table
 
 WORKDIR = PROJECT_ROOT / "runs" / "ccs_trend"
@@ -249,8 +249,10 @@ COLUMNS = [
 ]
 
 
-def table(workdir: Path = WORKDIR) -> tuple[pd.DataFrame, list[str]]:
-    """One row per finished run and measure (:data:`COLUMNS`), and the names of the runs not finished."""
+def table(workdir: Path = WORKDIR, record: Record | None = None) -> tuple[pd.DataFrame, list[str]]:
+    """One row per finished run and measure (:data:`COLUMNS`; a run whose folder is gone from ``record``,
+    default the committed table), and the names of the runs not finished."""
+    record = record or Record(CSV, ("configuration", "formulation"), measured="dem_steps")
     rows, missing = [], []
     plan = disintegration_plan(workdir)
     for cname, cfg in CONFIGS.items():
@@ -260,7 +262,10 @@ def table(workdir: Path = WORKDIR) -> tuple[pd.DataFrame, list[str]]:
             run = Path(p["out"])
             man = finished_with(run, reusable(p))
             if man is None:
-                missing.append(name)
+                kept = record.get((cname, f))
+                if not kept:
+                    missing.append(name)
+                rows += kept
                 continue
             par, res = man["parameters"], man["results"]
             for measure, m in measure_maxima(run, man):

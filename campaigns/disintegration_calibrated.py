@@ -45,7 +45,7 @@ from runfolder.files import PROJECT_ROOT, write_csv
 from . import plans
 from .ccs_trend import measure_maxima
 from .compaction_validation import FULL_SCALE, REDUCED_SCALE, WORKDIRS
-from .plans import finished, run_one
+from .plans import Record, finished, run_one
 from .sections import SECTIONS, md_table
 from .validation import DISINTEGRATION_COLUMNS
 
@@ -113,14 +113,19 @@ def run_all(workdir: Path = WORKDIR, only: str | None = None, jobs: int = 1, thr
 # --------------------------------------------------------------------------- tables
 
 
-def table(workdir: Path = WORKDIR) -> tuple[pd.DataFrame, list[str]]:
-    """One row per finished run and measure (:data:`COLUMNS` and ``run``), and the runs not finished."""
+def table(workdir: Path = WORKDIR, record: Record | None = None) -> tuple[pd.DataFrame, list[str]]:
+    """One row per finished run and measure (:data:`COLUMNS` and ``run``; a run whose folder is gone from
+    ``record``, default the committed table), and the runs not finished."""
+    record = record or Record(CSV, "run", measured="dem_steps")
     forms = params.load_formulations()
     rows, missing = [], []
     for name, p in disintegration_plan(workdir).items():
         man = finished(p)
         if man is None:
-            missing.append(name)
+            kept = record.get(name)
+            if not kept:
+                missing.append(name)
+            rows += kept
             continue
         par, res = man["parameters"], man["results"]
         f = man["compaction"]["formulation"]

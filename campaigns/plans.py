@@ -46,7 +46,7 @@ class Record:
     csv : Path
         The committed table (absent: an empty record).
     key : str or tuple of str
-        The column(s) that name a row.
+        The column(s) that name a run (a run may have several rows, one per measure).
     measured : str
         A column that is empty in rows whose run had not finished when the table was written; such rows are not
         part of the record.
@@ -57,23 +57,24 @@ class Record:
         self.used: list = []
         self.rows: dict = {}
         if Path(csv).is_file():
-            df = pd.read_csv(csv)
+            df = pd.read_csv(csv, float_precision="round_trip")
             if not set(self.key) <= set(df.columns):  # a table of an older layout names no rows this way
                 return
             for row in df.to_dict("records"):
                 if measured and not _present(row.get(measured)):
                     continue
-                self.rows[self._k(tuple(row[k] for k in self.key))] = row
+                self.rows.setdefault(self._k(tuple(row[k] for k in self.key)), []).append(row)
 
     def _k(self, k):
         return k[0] if len(self.key) == 1 else k
 
-    def get(self, k) -> dict | None:
-        """The recorded row named ``k`` (a value, or a tuple for a multi-column key), noted in :attr:`used`."""
-        row = self.rows.get(k)
-        if row is not None and k not in self.used:
+    def get(self, k) -> list[dict]:
+        """The recorded rows of run ``k`` (a value, or a tuple for a multi-column key; empty if none), noted in
+        :attr:`used`."""
+        rows = self.rows.get(k, [])
+        if rows and k not in self.used:
             self.used.append(k)
-        return row
+        return [dict(r) for r in rows]
 
     def text(self, what: str = "rows") -> list[str]:
         """A sentence for the section when rows came from the record (empty otherwise)."""

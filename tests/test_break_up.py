@@ -453,3 +453,14 @@ def test_a_section_regenerated_without_the_run_folders_keeps_the_committed_rows_
     first = rep.set_index("seed").loc[5]
     assert first["half_tol_vs_default_pct"] == pytest.approx(-10.0) and math.isnan(first["half_step_vs_default_pct"])
     assert "static_small_half_step" in rep_pending and "static_small" not in rep_pending
+    # a run with one row per measure keeps all of them (the calibrated validation table)
+    from campaigns import disintegration_calibrated as dc
+
+    cal = tmp_path / "calibrated.csv"
+    name = dc.run_name("PH101_CCS2", "model")
+    pd.DataFrame({"run": [name, name], "measure": ["front_face", "holder"], "dem_steps": [10, 10]}).to_csv(
+        cal, index=False
+    )
+    df, missing = dc.table(tmp_path / "empty", Record(cal, "run", measured="dem_steps"))
+    assert list(df["measure"]) == ["front_face", "holder"] and name not in missing
+    assert len(missing) == len(dc.disintegration_plan(tmp_path / "empty")) - 1
