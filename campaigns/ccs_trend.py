@@ -320,7 +320,8 @@ def ratios(df: pd.DataFrame) -> pd.DataFrame:
 
 
 def section(workdir: Path = WORKDIR, pore_cells_csv: Path = SECTIONS / "pore_cells_triangulation.csv") -> str:
-    df, missing = table(workdir)
+    record = Record(CSV, ("configuration", "formulation"), measured="dem_steps")
+    df, missing = table(workdir, record)
     write_csv(CSV, df)
     r = ratios(df)
     parts = [
@@ -332,7 +333,7 @@ def section(workdir: Path = WORKDIR, pore_cells_csv: Path = SECTIONS / "pore_cel
         "earlier front-face maximum is confirmed in the same run). `confirmed`: the run's own stop rule, replayed on "
         "that measure's series, would have stopped inside the run. Every row of every measure in "
         "`docs/validation/ccs_trend.csv`. The thesis: T*_max(8 %) / T*_max(2 %) about 2 (Fig. 6.10, section 6.4).\n",
-    ]
+    ] + [t + "\n" for t in record.text("runs") if t]
     if len(r):
         parts.append("T*_max(8 %) / T*_max(2 %) by configuration and measure:\n")
         parts.append(md_table(r, {"t_star_max_2pct": ".4g", "t_star_max_8pct": ".4g", "wetted_at_t_max_8pct": ".3g"}))

@@ -196,7 +196,8 @@ def trends(df: pd.DataFrame, dem_params: str, measure: str) -> list[str]:
 
 
 def section(workdir: Path = WORKDIR) -> str:
-    df, missing = table(workdir)
+    record = Record(CSV, "run", measured="dem_steps")
+    df, missing = table(workdir, record)
     write_csv(CSV, df)
     lines = [
         "## Disintegration on calibrated compacts, measured as the flow cell does (issue 20, part 2)",
@@ -213,6 +214,7 @@ def section(workdir: Path = WORKDIR) -> str:
         "`docs/validation/disintegration.csv`.",
         "",
     ]
+    lines += record.text("runs")
     if len(df):
         show = df[df["measure"] == "holder"].drop(columns=["git_commit", "run", "holder", "dem_params"])
         lines += ["Holder signal (the experiment's measure):", "", md_table(show), ""]
