@@ -51,8 +51,14 @@ from runfolder.checkpoint import latest_checkpoint
 from runfolder.files import PROJECT_ROOT, write_csv
 from runfolder.manifest import finished_with, load_manifest
 
-FORMULATIONS = ("PH101_CCS5", "PH101_e15")
+FORMULATIONS = ("PH101_e15", "PH101_CCS5")
+"""Run order: PH101 15 % first, whose pair (baseline and default) fits in a 3-hour session on the 2 cores here;
+PH101 + 5 % CCS's baseline disintegration alone was 5.2 h to t = 9.7 s of about 30 s (its fast-swelling CCS
+particles bound the macro step)."""
 WORKDIR = PROJECT_ROOT / "runs" / "bench_end_to_end"
+PROFILES_CSV = SECTIONS / "end_to_end_profiles.csv"
+"""The profiles of unfinished disintegration stages as last written (formulation, stage, profile, load_1min):
+kept for a stage whose run folder is gone."""
 
 BASELINE = {
     "compaction": {
@@ -370,16 +376,35 @@ def main(argv=None) -> int:
         same = previous[(previous["formulation"] == form) & (previous["stage"] == name)] if len(previous) else []
         return float(same["load_1min"].iloc[-1]) if len(same) else math.nan  # as measured when it ran
 
+    profiles = pd.read_csv(PROFILES_CSV) if PROFILES_CSV.exists() else pd.DataFrame()
+
     def publish(measured: dict):
         """The CSV and the section from every finished stage (after each stage, so a stopped bench keeps them)."""
-        rows, pending, notes = [], [], []
+        rows, pending, notes, so_far_rows = [], [], [], []
         for form, name, script, p, folder, _ in plan:
             if _finished(folder, p) is None:
+                kept = (
+                    previous[(previous["formulation"] == form) & (previous["stage"] == name)] if len(previous) else []
+                )
+                if len(kept):  # measured before on a machine whose run folders are gone: the committed row stands
+                    rows.append(kept.iloc[-1].to_dict())
+                    notes.append(f"{form}, {name}: kept from the committed table (its run folder is not here).")
+                    continue
                 pending.append(f"{form}/{name}")
                 so_far = pending_profile(folder) if script == "disintegrate.py" else None
                 if so_far:
-                    load = os.getloadavg()[0]
-                    notes.append(f"{form}, {name} (pending), profile {so_far} (1-minute load {load:.2f} when written).")
+                    load = round(os.getloadavg()[0], 2)
+                    mine = [{"formulation": form, "stage": name, "profile": so_far, "load_1min": load}]
+                elif len(profiles):  # its folder is gone: the profile as last written
+                    mine = profiles[(profiles["formulation"] == form) & (profiles["stage"] == name)].to_dict("records")
+                else:
+                    mine = []
+                so_far_rows += mine
+                notes += [
+                    f"{form}, {name} (pending), profile {r['profile']} (1-minute load {r['load_1min']:.2f} "
+                    "when written)."
+                    for r in mine
+                ]
                 continue
             if script == "disintegrate.py":
                 man = load_manifest(folder, required=True)
@@ -396,6 +421,8 @@ def main(argv=None) -> int:
         table = pd.DataFrame(rows)
         if len(table):
             write_csv(SECTIONS / "end_to_end.csv", table)
+        if so_far_rows:
+            write_csv(PROFILES_CSV, pd.DataFrame(so_far_rows))
         text = section(table, acc, pending, skipped_default, notes)
         print(f"wrote {write_section('end_to_end', text)}", flush=True)
 
