@@ -241,15 +241,28 @@ RULES = {"pressed": "", "force": "force_", "static": "static_"}
 """Hold rule -> prefix of its run names."""
 
 
+def recorded_runs(workdir: Path = WORKDIR) -> set[str]:
+    """The plan's runs not finished in ``workdir`` whose rows are in the committed tables (not re-run)."""
+    plan = disintegration_plan(workdir)
+    pending = set(table(workdir)[1]) | set(convergence(workdir)[1]) | set(replicates(workdir)[1])
+    kept = set(diagnostics(workdir)["run"]) if len(diagnostics(workdir)) else set()
+    pending |= {n for n in DIAGNOSTICS if n not in kept}
+    return {n for n, p in plan.items() if finished(p) is None and n not in pending}
+
+
 def run_all(workdir: Path = WORKDIR, only: str | None = None, threads: int = 1) -> list[str]:
     """Run the missing compactions and disintegrations one at a time; returns the runs still missing."""
 
-    def one(script, name, p):
-        run_one("break_up", script, name, p, workdir, threads, only)
-
-    for name, p in compaction_plan(workdir).items():
-        one("compact.py", name, p)
     plan = disintegration_plan(workdir)
+    recorded = recorded_runs(workdir)
+
+    def one(script, name, p):
+        run_one("break_up", script, name, p, workdir, threads, only, recorded)
+
+    needed = {Path(p["state"]).name for n, p in plan.items() if (only in n if only else n not in recorded)}
+    for name, p in compaction_plan(workdir).items():
+        if name in needed:
+            one("compact.py", name, p)
     for name, p in list(plan.items()):
         one("disintegrate.py", name, p)
         if name in {f"{prefix}small" for prefix in RULES.values()} and finished(p) is not None:

@@ -170,11 +170,12 @@ def run_all(workdir: Path = WORKDIR, only: str | None = None, jobs: int = 1, thr
     returns the runs still missing.  ``only``: run only names containing it."""
     comp = compaction_plan(workdir)
     runs = disintegration_plan(workdir)
+    recorded = {n for n, p in runs.items() if finished(p) is None} - set(table(workdir)[1])
 
     def one(script, name, p):
-        run_one("ccs_trend", script, name, p, workdir, threads, only)
+        run_one("ccs_trend", script, name, p, workdir, threads, only, recorded)
 
-    needed = {Path(p["state"]).name for n, p in runs.items() if not only or only in n}
+    needed = {Path(p["state"]).name for n, p in runs.items() if (only in n if only else n not in recorded)}
     with ThreadPoolExecutor(max_workers=jobs) as pool:
         list(pool.map(lambda kv: one("compact.py", *kv), [kv for kv in comp.items() if kv[0] in needed]))
     with ThreadPoolExecutor(max_workers=jobs) as pool:

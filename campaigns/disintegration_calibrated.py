@@ -97,16 +97,17 @@ def run_all(workdir: Path = WORKDIR, only: str | None = None, jobs: int = 1, thr
     """The missing reduced-scale runs ``jobs`` at a time, then the thesis-scale ones one at a time on two
     threads; returns the runs still missing.  The compacts come from ``make validate-compaction DEM=calibrated``."""
     plan = disintegration_plan(workdir)
+    recorded = {n for n, p in plan.items() if finished(p) is None} - set(table(workdir)[1])
     reduced = [(n, p) for n, p in plan.items() if not n.endswith("_full")]
+
+    def one(name, p, threads):
+        run_one("disintegration_calibrated", "disintegrate.py", name, p, workdir, threads, only, recorded)
+
     with ThreadPoolExecutor(max_workers=jobs) as pool:
-        list(
-            pool.map(
-                lambda kv: run_one("disintegration_calibrated", "disintegrate.py", *kv, workdir, threads, only), reduced
-            )
-        )
+        list(pool.map(lambda kv: one(*kv, threads), reduced))
     for n, p in plan.items():
         if n.endswith("_full"):
-            run_one("disintegration_calibrated", "disintegrate.py", n, p, workdir, max(threads, 2), only)
+            one(n, p, max(threads, 2))
     return [n for n, p in plan.items() if finished(p) is None]
 
 

@@ -91,10 +91,13 @@ def _present(v) -> bool:
     return v is not None and not (isinstance(v, float) and math.isnan(v)) and v != ""
 
 
-def run_one(tag: str, script: str, name: str, p: dict, workdir: Path, threads: int, only: str | None) -> None:
+def run_one(
+    tag: str, script: str, name: str, p: dict, workdir: Path, threads: int, only: str | None, recorded=()
+) -> None:
     """Run plan entry ``p`` with ``script`` unless it is finished or ``only`` leaves it out; a disintegration
-    waits for its compact.  A failure is reported, not raised (the campaign goes on with the next run)."""
-    if finished(p) is not None or (only and only not in name):
+    waits for its compact.  A run in ``recorded`` (its rows are in the committed table, its folder gone) is not
+    re-run unless ``only`` names it.  A failure is reported, not raised (the campaign goes on with the next run)."""
+    if finished(p) is not None or (only and only not in name) or (name in recorded and not only):
         return
     if script == "disintegrate.py" and finished_with(Path(p["state"]), {}) is None:
         print(f"{name}: its compact {p['state']} is not finished; skipped", flush=True)

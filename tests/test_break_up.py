@@ -425,7 +425,7 @@ def test_the_replicate_criterion_holds_fails_or_is_undecided_as_fixed_before_the
     assert {comp[break_up.small_compact_name(s)]["seed"] for s in (5,) + break_up.REPLICATE_SEEDS} == {5, 6, 7, 8}
 
 
-def test_a_section_regenerated_without_the_run_folders_keeps_the_committed_rows_and_says_so(tmp_path):
+def test_a_section_regenerated_without_the_run_folders_keeps_the_committed_rows_and_says_so(tmp_path, capsys):
     from campaigns import break_up
     from campaigns.plans import Record
 
@@ -464,3 +464,11 @@ def test_a_section_regenerated_without_the_run_folders_keeps_the_committed_rows_
     df, missing = dc.table(tmp_path / "empty", Record(cal, "run", measured="dem_steps"))
     assert list(df["measure"]) == ["front_face", "holder"] and name not in missing
     assert len(missing) == len(dc.disintegration_plan(tmp_path / "empty")) - 1
+    # a recorded run is not re-run by the campaign, unless named
+    from campaigns.plans import run_one
+
+    p = {"out": str(tmp_path / "a"), "state": str(tmp_path / "no_compact")}
+    run_one("t", "disintegrate.py", "a", p, tmp_path, 1, None, recorded={"a"})
+    assert capsys.readouterr().out == ""
+    run_one("t", "disintegrate.py", "a", p, tmp_path, 1, "a", recorded={"a"})
+    assert "its compact" in capsys.readouterr().out
