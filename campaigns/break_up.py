@@ -679,28 +679,13 @@ def replicates_text(rep: pd.DataFrame, pending: list[str]) -> list[str]:
         done = sub.dropna(subset=[f"{v}_vs_default_pct" for v in VARIANTS])
         if len(done) < len(sub):
             continue
-        parts = []
-        for v in VARIANTS:
-            verdict, mean, se = replicate_verdict(done[f"{v}_vs_default_pct"])
-            parts.append(f"{v.replace('_', ' ')} {mean:+.1f} % +- {se:.1f} % (standard error): **{verdict}**")
-        t = done["default_disintegration_time_s"]
-        out.append(
-            f"Over {label} the default's disintegration time is {t.mean():.2f} s (standard deviation "
-            f"{t.std(ddof=1):.2f} s between packings); mean change against each packing's own default: "
-            + "; ".join(parts)
-            + "."
-        )
+        out.append(f"Over {label}: " + _verdicts(done, "default_disintegration_time_s", "{}_vs_default_pct"))
     tight = rep.dropna(subset=[f"tighter_{v}_vs_its_default_pct" for v in VARIANTS])
     if len(tight) == len(rep) and len(rep):
-        parts = []
-        for v in VARIANTS:
-            verdict, mean, se = replicate_verdict(tight[f"tighter_{v}_vs_its_default_pct"])
-            parts.append(f"{v.replace('_', ' ')} {mean:+.1f} % +- {se:.1f} %: **{verdict}**")
-        t = tight["half_tol_disintegration_time_s"]
         out.append(
             f"The same check at half the tolerance ({DEFAULTS['relax_tol'] / 2:g}; chosen after seeing the check "
-            f"above, so said to be so) over all {len(tight)} packings: its default's disintegration time "
-            f"{t.mean():.2f} s (standard deviation {t.std(ddof=1):.2f} s); " + "; ".join(parts) + "."
+            f"above, so said to be so) over all {len(tight)} packings: "
+            + _verdicts(tight, "half_tol_disintegration_time_s", "tighter_{}_vs_its_default_pct")
         )
     q = rep["quarter_tol_vs_default_pct"].dropna()
     h = rep.loc[q.index, "half_tol_vs_default_pct"]
@@ -719,6 +704,19 @@ def replicates_text(rep: pd.DataFrame, pending: list[str]) -> list[str]:
     if pending:
         lines += [f"Pending: {', '.join(pending)}.", ""]
     return lines
+
+
+def _verdicts(done: pd.DataFrame, default_col: str, change_col: str) -> str:
+    """The default's mean time and spread over the packings of ``done``, and each variant's ensemble verdict."""
+    parts = []
+    for v in VARIANTS:
+        verdict, mean, se = replicate_verdict(done[change_col.format(v)])
+        parts.append(f"{v.replace('_', ' ')} {mean:+.1f} % +- {se:.1f} % (standard error): **{verdict}**")
+    t = done[default_col]
+    return (
+        f"the default's disintegration time is {t.mean():.2f} s (standard deviation {t.std(ddof=1):.2f} s between "
+        "packings); mean change against each packing's own default: " + "; ".join(parts) + "."
+    )
 
 
 def ensemble_converged(workdir: Path = WORKDIR, tighter: bool = False):
