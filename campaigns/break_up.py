@@ -83,6 +83,8 @@ TIGHTER_CHECK = {"default": "_half_tol", "half_step": "_half_tol_half_step", "ha
 undecided with seven of eight packings moved +3 to +7 %, so chosen after seeing results): the half-tolerance runs
 are its default, the quarter-tolerance runs its half tolerance, and each packing gets a run with every macro-step
 bound halved at that tolerance; the same criterion."""
+TIGHTER_PREFIX = "static_tol{:g}_".format(DEFAULTS["relax_tol"] / 2)
+"""Run-name prefix of the study at the tighter check's tolerance."""
 VARIANT_RUNS = {
     "half_step": "_half_step",
     "half_tol": "_half_tol",
@@ -216,6 +218,10 @@ def disintegration_plan(workdir: Path = WORKDIR) -> dict:
     # the study: the static rule's every setting (the force rule's convergence check failed before its study ran)
     for s in SETTINGS:
         study("static_", s, {"hold_rule": "static"})
+    # the study again at half the tolerance (TIGHTER_CHECK), planned with that check, before its verdict; the
+    # campaign runs these only once the check at that tolerance holds (:func:`tighter_study_wanted`)
+    for s in SETTINGS:
+        study(TIGHTER_PREFIX, s, {"hold_rule": "static", **_halved("tol")})
     # added after the quasi-static convergence check failed: the same small tablet in the thesis's real-time scheme,
     # where a bond breaks by the physical dynamics of the packing, not by the relaxation's (last: about an hour)
     plan["small_realtime"] = dict(small, scheme="realtime", out=str(workdir / "small_realtime"))
@@ -241,12 +247,28 @@ RULES = {"pressed": "", "force": "force_", "static": "static_"}
 """Hold rule -> prefix of its run names."""
 
 
+def tighter_study_wanted(workdir: Path = WORKDIR) -> bool:
+    """Whether the study at the tighter check's tolerance is to run: once that check holds over every packing."""
+    return ensemble_converged(workdir, tighter=True) is True
+
+
+def _not_wanted(workdir: Path) -> set[str]:
+    """Study runs not to run (nor to list as pending): the tighter study's until its check holds; once it holds,
+    the static study's runs at the default tolerance that had not run (superseded)."""
+    plan = disintegration_plan(workdir)
+    tighter = {n for n in plan if n.startswith(TIGHTER_PREFIX)}
+    if not tighter_study_wanted(workdir):
+        return tighter
+    return {f"static_{s}_{f}" for s in SETTINGS for f in FORMULATIONS}
+
+
 def recorded_runs(workdir: Path = WORKDIR) -> set[str]:
     """The plan's runs not finished in ``workdir`` whose rows are in the committed tables (not re-run)."""
     plan = disintegration_plan(workdir)
     pending = set(table(workdir)[1]) | set(convergence(workdir)[1]) | set(replicates(workdir)[1])
     kept = set(diagnostics(workdir)["run"]) if len(diagnostics(workdir)) else set()
     pending |= {n for n in DIAGNOSTICS if n not in kept}
+    pending |= _not_wanted(workdir)
     return {n for n, p in plan.items() if finished(p) is None and n not in pending}
 
 
@@ -255,6 +277,9 @@ def run_all(workdir: Path = WORKDIR, only: str | None = None, threads: int = 1) 
 
     plan = disintegration_plan(workdir)
     recorded = recorded_runs(workdir)
+
+    skip = _not_wanted(workdir)
+    plan = {n: p for n, p in plan.items() if n not in skip or finished(p) is not None}
 
     def one(script, name, p):
         run_one("break_up", script, name, p, workdir, threads, only, recorded)
@@ -333,8 +358,9 @@ def table(workdir: Path = WORKDIR, record: Record | None = None) -> tuple[pd.Dat
     ``record`` (default: the committed table), and the names still pending."""
     record = record or Record(CSV, ("setting", "formulation"), measured="dem_steps")
     rows, pending = [], []
+    skip = _not_wanted(workdir)
     for name, p in disintegration_plan(workdir).items():
-        if "small" in name:
+        if "small" in name or (name in skip and finished(p) is None):
             continue
         setting, form = name.split("_PH101", 1)
         man = finished(p)
