@@ -24,6 +24,8 @@ from launch.process import run_script
 from runfolder.files import PROJECT_ROOT, write_csv
 from runfolder.manifest import finished_with
 
+from .sections import SECTIONS
+
 REDUCED_SCALE = 0.33
 """Share of Table 5.4's particle counts at the reduced validation scale (3,100-4,000 spheres, die radius 0.57 mm)."""
 FULL_SCALE = {"thesis": ("PH101_e15",), "calibrated": ("PH101_e15", "PH101_CCS8")}
@@ -84,14 +86,19 @@ def run_plan(dem_params: str, workdir: Path | None = None, jobs: int = 2, reuse_
     return [k for k, v in plan(dem_params).items() if finished_with(workdir / k, v) is None]
 
 
-def table(dem_params: str, workdir: Path | None = None) -> pd.DataFrame:
-    """One row per finished validation compaction of the set (:data:`COLUMNS`, plus ``run``)."""
+def table(dem_params: str, workdir: Path | None = None, record=None) -> pd.DataFrame:
+    """One row per finished validation compaction of the set (:data:`COLUMNS`, plus ``run``); a compaction whose
+    folder is gone is taken from ``record`` (default: the set's committed table, :class:`campaigns.plans.Record`)."""
+    from .plans import Record
+
     workdir = Path(workdir or WORKDIRS[dem_params])
+    record = record or Record(SECTIONS / f"compaction_{dem_params}.csv", ("formulation", "scale"), "dem_steps")
     forms = params.load_formulations()
     rows = []
     for name, p in plan(dem_params).items():
         man = finished_with(workdir / name, p)
         if man is None:
+            rows += [dict(r, run=name, settled=None) for r in record.get((p["formulation"], float(p["scale"])))]
             continue
         r = dict(man["results"])
         remeasure = workdir / name / "remeasure.json"
@@ -157,7 +164,7 @@ def section(dem_params: str, workdir: Path | None = None, missing: list | None =
     """Markdown of the section ``compaction_<set>`` (writes ``docs/validation/compaction_<set>.csv``)."""
     from measures.voxels import voxel_box_corner_fraction
 
-    from .sections import SECTIONS, md_table
+    from .sections import md_table
 
     df = table(dem_params, workdir)
     write_csv(SECTIONS / f"compaction_{dem_params}.csv", df[COLUMNS])
@@ -215,7 +222,7 @@ def calibration_text(calibration: Path = CALIBRATION) -> str:
     """How the calibrated set was found, from the calibration's own outputs (copied to docs/validation/ first)."""
     import shutil
 
-    from .sections import SECTIONS, md_table
+    from .sections import md_table
 
     for src, dst in (
         ("calibration.json", "luding_calibration.json"),
