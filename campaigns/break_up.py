@@ -75,7 +75,15 @@ MORE_SEEDS = (9, 10, 11, 12)
 """Four packings more, added after the four-packing check was undecided for the half tolerance (the criterion's
 answer to that is more packings); how many was chosen then, before their runs.  The verdict is reported over
 the first four (as fixed) and over all eight."""
-QUARTER_TOL = {"relax_tol": DEFAULTS["relax_tol"] / 4}
+
+
+def _tied(relax_tol: float) -> dict:
+    """A relaxation tolerance with the hold threshold following it, as before ``hold_force_fraction`` existed
+    (the runs planned then keep what they ran: :data:`disintegration.config.PREDATES`)."""
+    return {"relax_tol": relax_tol, "hold_force_fraction": relax_tol * DEFAULTS["relax_force_floor"]}
+
+
+QUARTER_TOL = _tied(DEFAULTS["relax_tol"] / 4)
 """A diagnostic on every packing, added after the half tolerance moved three of the first four by +5 to +6 %:
 whether the disintegration time settles as the relaxation tolerance goes to zero (not part of the verdict)."""
 TIGHTER_CHECK = {"default": "_half_tol", "half_step": "_half_tol_half_step", "half_tol": "_quarter_tol"}
@@ -85,12 +93,29 @@ are its default, the quarter-tolerance runs its half tolerance, and each packing
 bound halved at that tolerance; the same criterion."""
 TIGHTER_PREFIX = "static_tol{:g}_".format(DEFAULTS["relax_tol"] / 2)
 """Run-name prefix of the study at the tighter check's tolerance."""
+FIXED_HOLD = "_half_tol_fixed_hold"
+"""The half tolerance with the hold threshold fixed at its default (``hold_force_fraction``, 0.004 of the mean
+contact force), on every packing: added after the checks above showed each halving of the tolerance moving the
+time by +3.5 and +4.5 % with no sign of settling, and the hold threshold (the relaxation's force resolution, 190
+times the drag on this tablet) halving with it; so chosen after seeing results.  The threshold became a
+parameter of its own, at the value every default-tolerance run had used, so the default runs (and the study's)
+are unchanged; this check separates the relaxation's accuracy from the threshold's value."""
 VARIANT_RUNS = {
     "half_step": "_half_step",
     "half_tol": "_half_tol",
     "quarter_tol": "_quarter_tol",
     "half_tol_half_step": "_half_tol_half_step",
+    "fixed_half_tol": FIXED_HOLD,
 }
+CHECKS = {
+    "tied": {"half_step": "_half_step", "half_tol": "_half_tol"},
+    "tighter": TIGHTER_CHECK,
+    "fixed": {"half_step": "_half_step", "half_tol": FIXED_HOLD},
+}
+"""The ensemble checks on the packings, each (default, half step, half tolerance) by run suffix (default: ""):
+``tied`` as first run (the hold threshold followed the tolerance), ``tighter`` the same at half the tolerance
+(:data:`TIGHTER_CHECK`), ``fixed`` with the hold threshold fixed (:data:`FIXED_HOLD`), the check of the
+default since."""
 
 
 def seeds_of_the_small_tablet() -> tuple[int, ...]:
@@ -132,7 +157,9 @@ def _halved(what: str) -> dict:
     the relaxation tolerance, halved from the defaults."""
     if what == "step":
         return {k: DEFAULTS[k] / 2 for k in ("radius_step", "radius_step_minor", "front_step_d50", "dt_max", "dt_min")}
-    return {"relax_tol": DEFAULTS["relax_tol"] / 2}
+    if what == "tol_fixed":  # the hold threshold stays at its default (FIXED_HOLD)
+        return {"relax_tol": DEFAULTS["relax_tol"] / 2}
+    return _tied(DEFAULTS["relax_tol"] / 2)
 
 
 def disintegration_plan(workdir: Path = WORKDIR) -> dict:
@@ -215,6 +242,10 @@ def disintegration_plan(workdir: Path = WORKDIR) -> dict:
         name = replicate_name(seed, TIGHTER_CHECK["half_step"])
         extra = dict(_halved("step"), **_halved("tol"))
         plan[name] = dict(static, state=str(workdir / small_compact_name(seed)), **extra, out=str(workdir / name))
+    for seed in seeds_of_the_small_tablet():  # the half tolerance with the hold threshold fixed (FIXED_HOLD)
+        name = replicate_name(seed, FIXED_HOLD)
+        extra = _halved("tol_fixed")
+        plan[name] = dict(static, state=str(workdir / small_compact_name(seed)), **extra, out=str(workdir / name))
     # the study: the static rule's every setting (the force rule's convergence check failed before its study ran)
     for s in SETTINGS:
         study("static_", s, {"hold_rule": "static"})
@@ -249,7 +280,7 @@ RULES = {"pressed": "", "force": "force_", "static": "static_"}
 
 def tighter_study_wanted(workdir: Path = WORKDIR) -> bool:
     """Whether the study at the tighter check's tolerance is to run: once that check holds over every packing."""
-    return ensemble_converged(workdir, tighter=True) is True
+    return ensemble_converged(workdir, check="tighter") is True and ensemble_converged(workdir, "fixed") is not True
 
 
 def _not_wanted(workdir: Path) -> set[str]:
@@ -670,15 +701,22 @@ def replicates(workdir: Path = WORKDIR, record: Record | None = None) -> tuple[p
             row[f"{v}_disintegration_time_s"] = t
         for v in VARIANT_RUNS:
             row[f"{v}_vs_default_pct"] = 100 * (times[v] / times["default"] - 1)
-        base = times[_variant(TIGHTER_CHECK["default"])]
-        for v in VARIANTS:
-            row[f"tighter_{v}_vs_its_default_pct"] = 100 * (times[_variant(TIGHTER_CHECK[v])] / base - 1)
+        for check, runs in CHECKS.items():
+            if check != "tied":  # the tied check is the *_vs_default_pct columns
+                base = times[_variant(runs.get("default", ""))]
+                for v in VARIANTS:
+                    row[_check_column(check).format(v)] = 100 * (times[_variant(runs[v])] / base - 1)
         rows.append(row)
     return pd.DataFrame(rows), pending
 
 
 def _variant(suffix: str) -> str:
-    return {s: v for v, s in VARIANT_RUNS.items()}[suffix]
+    return {s: v for v, s in VARIANT_RUNS.items()}[suffix] if suffix else "default"
+
+
+def _check_column(check: str) -> str:
+    """The replicates table's column (``.format(variant)``) of a check's change against its own default [%]."""
+    return "{}_vs_default_pct" if check == "tied" else check + "_{}_vs_its_default_pct"
 
 
 def replicate_verdict(changes, limit: float = 5.0) -> tuple[str, float, float]:
@@ -706,13 +744,18 @@ def replicates_text(rep: pd.DataFrame, pending: list[str]) -> list[str]:
         if len(done) < len(sub):
             continue
         out.append(f"Over {label}: " + _verdicts(done, "default_disintegration_time_s", "{}_vs_default_pct"))
-    tight = rep.dropna(subset=[f"tighter_{v}_vs_its_default_pct" for v in VARIANTS])
-    if len(tight) == len(rep) and len(rep):
-        out.append(
-            f"The same check at half the tolerance ({DEFAULTS['relax_tol'] / 2:g}; chosen after seeing the check "
-            f"above, so said to be so) over all {len(tight)} packings: "
-            + _verdicts(tight, "half_tol_disintegration_time_s", "tighter_{}_vs_its_default_pct")
-        )
+    intro = {
+        "tighter": f"The same check at half the tolerance ({DEFAULTS['relax_tol'] / 2:g}; chosen after seeing the "
+        "check above, so said to be so)",
+        "fixed": "With the hold threshold fixed at its default (`hold_force_fraction` "
+        f"{DEFAULTS['hold_force_fraction']:g} of the mean contact force; chosen after seeing the two checks above, "
+        "so said to be so)",
+    }
+    for check, text in intro.items():
+        done = rep.dropna(subset=[_check_column(check).format(v) for v in VARIANTS])
+        if len(done) == len(rep) and len(rep):
+            default = _variant(CHECKS[check].get("default", "")) + "_disintegration_time_s"
+            out.append(f"{text} over all {len(done)} packings: " + _verdicts(done, default, _check_column(check)))
     q = rep["quarter_tol_vs_default_pct"].dropna()
     h = rep.loc[q.index, "half_tol_vs_default_pct"]
     if len(q) == len(rep):
@@ -745,16 +788,14 @@ def _verdicts(done: pd.DataFrame, default_col: str, change_col: str) -> str:
     )
 
 
-def ensemble_converged(workdir: Path = WORKDIR, tighter: bool = False):
-    """Whether the static rule's check holds over every packing (True) or fails or is undecided (False); None while
-    its runs are pending.  ``tighter``: the same check at half the tolerance (:data:`TIGHTER_CHECK`)."""
+def ensemble_converged(workdir: Path = WORKDIR, check: str = "tied"):
+    """Whether the static rule's ensemble check (:data:`CHECKS`) holds over every packing (True) or fails or is
+    undecided (False); None while its runs are pending."""
     rep, pending = replicates(workdir)
-    suffixes = TIGHTER_CHECK.values() if tighter else [VARIANT_RUNS[v] for v in VARIANTS]
-    checks = [replicate_name(s, x) for s in seeds_of_the_small_tablet() for x in suffixes]
-    if any(n in pending for n in checks) or not len(rep):
+    runs = [replicate_name(s, x) for s in seeds_of_the_small_tablet() for x in CHECKS[check].values()]
+    if any(n in pending for n in runs) or not len(rep):
         return None
-    col = "tighter_{}_vs_its_default_pct" if tighter else "{}_vs_default_pct"
-    return all(replicate_verdict(rep[col.format(v)])[0] == "holds" for v in VARIANTS)
+    return all(replicate_verdict(rep[_check_column(check).format(v)])[0] == "holds" for v in VARIANTS)
 
 
 RULE_TEXT = {
@@ -767,31 +808,32 @@ RULE_TEXT = {
 }
 
 
-def lead_text(conv: pd.DataFrame, ensemble=None, tighter=None) -> list[str]:
+def lead_text(conv: pd.DataFrame, checks: dict | None = None) -> list[str]:
     """What the model can and cannot rank, from the small tablet's convergence runs (empty until they ran);
-    ``ensemble`` (:func:`ensemble_converged`) decides the static rule once its replicate packings have run,
-    ``tighter`` the same check at half the tolerance."""
+    ``checks`` (check -> :func:`ensemble_converged`) decide the static rule once its packings have run."""
     n = len(seeds_of_the_small_tablet())
+    checks = checks or {}
     out = []
     for rule, text in RULE_TEXT.items():
         ok = converged(conv, rule)
         if ok is None:
             continue
-        if rule == "static" and ensemble is not None:
-            if ensemble:
-                verdict = (
-                    f"**the convergence check holds over {n} packings** of the small tablet (the mean change of "
-                    "half step and half tolerance within 5 %, two standard errors from it): differences between "
-                    "formulations larger than that are the model's, under the assumed wet factor and time constant."
-                )
-            elif tighter:
-                verdict = (
-                    f"at the default tolerance **not shown converged over {n} packings**; at half the tolerance "
-                    f"({DEFAULTS['relax_tol'] / 2:g}, chosen after seeing that) **the check holds** (below): times "
-                    "measured at that tolerance are the model's, those of the study below at the default are not."
-                )
-            else:
-                verdict = f"**not shown converged over {n} packings** (below): its times are not predictions."
+        if rule == "static" and checks.get("fixed") is not None:
+            verdict = (
+                f"**the convergence check holds over {n} packings** with the hold threshold fixed "
+                f"(`hold_force_fraction`, assumed; below): differences between formulations larger than 5 % are "
+                "the model's, under the assumed wet factor, time constant and hold threshold."
+                if checks["fixed"]
+                else f"**not shown converged over {n} packings**, even with the hold threshold fixed (below): its "
+                "times are not predictions."
+            )
+        elif rule == "static" and checks.get("tied") is not None:
+            verdict = (
+                f"**the convergence check holds over {n} packings** of the small tablet (the mean change of half "
+                "step and half tolerance within 5 %, two standard errors from it)."
+                if checks["tied"]
+                else f"**not shown converged over {n} packings** (below); with the hold threshold fixed: pending."
+            )
         elif ok:
             verdict = (
                 "**the convergence check holds** on the small tablet (half step and half tolerance within 5 %): "
@@ -838,8 +880,7 @@ def section(workdir: Path = WORKDIR) -> str:
     }
     df, pending = table(workdir, records["study"])
     conv, conv_pending = convergence(workdir, records["convergence"])
-    ensemble = ensemble_converged(workdir)
-    tighter = ensemble_converged(workdir, tighter=True)
+    checks = {c: ensemble_converged(workdir, c) for c in CHECKS}
     write_csv(CSV, df)
     write_csv(CONVERGENCE_CSV, conv)
     lines = [
@@ -852,7 +893,7 @@ def section(workdir: Path = WORKDIR) -> str:
         f"Table 6.4 z, each run to its disintegration (largest fragment below 10 % of the dry mass) or "
         f"{END_TIME:g} s. Table: `docs/validation/break_up.csv`.",
         "",
-    ] + lead_text(conv, ensemble, tighter)
+    ] + lead_text(conv, checks)
     lines += records["study"].text("study rows")
     if len(df):
         show = df.drop(columns=["git_commit", "wet_bond_factor", "wet_bond_time_s"])

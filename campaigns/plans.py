@@ -15,9 +15,10 @@ from pathlib import Path
 
 import pandas as pd
 
+from disintegration.config import PREDATES
 from launch.process import interrupt_on_signals, run_script
 from runfolder.lock import RunFolderBusy, owned
-from runfolder.manifest import finished_with
+from runfolder.manifest import finished_with, load_manifest, same_parameters
 
 from .sections import write_section
 
@@ -28,8 +29,17 @@ def reusable(p: dict) -> dict:
 
 
 def finished(p: dict):
-    """The manifest of the finished run of plan entry ``p``, or None."""
-    return finished_with(Path(p["out"]), reusable(p))
+    """The manifest of the finished run of plan entry ``p``, or None.  A parameter the run's manifest does not
+    record (the run predates it) matches where the plan asks for what the code did before it existed
+    (:data:`disintegration.config.PREDATES`)."""
+    want = reusable(p)
+    have = load_manifest(Path(p["out"])).get("parameters") or {}
+    for k, before in PREDATES.items():
+        if k in want and have and k not in have:
+            then = before(have) if callable(before) else before
+            if same_parameters({"k": then}, {"k": want[k]}):
+                del want[k]
+    return finished_with(Path(p["out"]), want)
 
 
 class Record:

@@ -155,8 +155,10 @@ so it does not move with the relaxation's tolerance; the resolution only bounds 
 contacts hold.
 ``"pressed"`` - the model's first rule (any adhesion left, or an overlap above the plastic one,
 holds).  ``hold_force`` defaults to the larger of the Stokes drag of the liquid at ``flow_speed``
-(the pharmacopoeia basket, 55 mm/s) on a D50 sphere and the relaxation's force resolution
-(``relax_tol x relax_force_floor x`` the compact's mean contact force).  The disintegration time is
+(the pharmacopoeia basket, 55 mm/s) on a D50 sphere and ``hold_force_fraction`` (0.004, assumed) of the
+compact's mean contact force: the default relaxation's force resolution (``relax_tol x relax_force_floor``),
+fixed so that the threshold does not move with the tolerance; a ``relax_tol`` whose resolution exceeds it is
+refused.  The disintegration time is
 the first time the largest fragment holds less than ``disintegrated_below`` (10 %) of the dry mass,
 the "no firm core" end point; ``stop = "disintegrated"`` ends the run there.  With ``wet_bonds = 0``
 and ``detach = "none"`` (the default) nothing of this runs and every result is as before; the break-up
@@ -361,8 +363,18 @@ PARAMETERS = Declaration(
         0.0,
         1.0,
         unit="N",
-        doc="hold_rule 'force': force a contact must carry (default: the flow's drag on a D50 sphere, or the "
-        "relaxation's force resolution where larger)",
+        doc="hold_rule 'force': force a contact must carry (default: the flow's drag on a D50 sphere, or "
+        "hold_force_fraction of the compact's mean contact force where larger)",
+    ),
+    hold_force_fraction=Param(
+        0.004,
+        N,
+        0.0,
+        1.0,
+        lo_open=True,
+        doc="hold_rule 'force'/'static': a compressive contact holds only above this fraction of the compact's mean "
+        "contact force (where larger than the drag); assumed: the default relaxation's force resolution, fixed so "
+        "that it does not move with relax_tol",
     ),
     flow_speed=Param(
         BASKET_SPEED,
@@ -646,6 +658,19 @@ def _validate(raw: dict) -> DisintegrationConfig:
             "'force' or 'pressed' with scheme = 'realtime'",
             "the static rule breaks bonds on relaxed packings, which only the quasi-static scheme has",
         )
+    resolution = cfg.relax_tol * cfg.relax_force_floor
+    if (
+        cfg.hold_rule in ("force", "static")
+        and cfg.hold_force is None
+        and resolution > cfg.hold_force_fraction * (1 + 1e-9)
+    ):
+        _err(
+            "hold_force_fraction",
+            cfg.hold_force_fraction,
+            f"at least the relaxation's force resolution relax_tol x relax_force_floor = {resolution:g} (or a "
+            "smaller relax_tol)",
+            "a hold threshold below what the relaxation resolves would be set by the relaxation's residual",
+        )
     if cfg.stop == "disintegrated" and cfg.detach == "none":
         _err(
             "stop",
@@ -687,6 +712,8 @@ PREDATES = {
     "detach": "none",
     # the wet-bond model's first rule; without the model no rule applies
     "hold_rule": lambda previous: "pressed" if previous.get("detach") == "fragments" else None,
+    # the hold threshold followed the relaxation's force resolution before it was a parameter of its own
+    "hold_force_fraction": lambda previous: previous.get("relax_tol", 0.04) * previous.get("relax_force_floor", 0.1),
 }
 """What the code did before a parameter existed: a checkpoint without the key ran with this value (a callable
 gets the checkpoint's parameters)."""

@@ -474,9 +474,10 @@ class DisintegrationRun:
         """``hold_rule = "force"`` or ``"static"``: the compressive force [N] a contact must carry to hold a particle
         on the tablet, the strength [N] below which a bond breaks, and what they are; ``(None, None, "")`` for the
         first rule or without break-up.  Default: the flow's Stokes drag on a D50 sphere at ``flow_speed``, and for
-        the compressive force (and the force rule's bonds) the relaxation's force resolution ``relax_tol x
-        relax_force_floor x`` the compact's mean contact force where that is larger (a smaller force is not
-        resolved).  The static rule's bond threshold is the drag alone: a bond's strength is physics, not numerics.
+        the compressive force (and the force rule's bonds) ``hold_force_fraction x`` the compact's mean contact
+        force where that is larger (a force below the relaxation's resolution is not resolved; the fraction is the
+        default resolution, fixed, so that the threshold does not move with ``relax_tol``).  The static rule's
+        bond threshold is the drag alone: a bond's strength is physics, not numerics.
         """
         cfg = self.cfg
         if cfg.hold_rule not in ("force", "static"):
@@ -484,7 +485,7 @@ class DisintegrationRun:
         if cfg.hold_force is not None:
             return float(cfg.hold_force), float(cfg.hold_force), "hold_force as given"
         drag = float(drag_force(self.liq.water.viscosity, self.d50, cfg.flow_speed))
-        resolution = cfg.relax_tol * cfg.relax_force_floor * self.force_ref_n
+        resolution = cfg.hold_force_fraction * self.force_ref_n
         bond = drag if cfg.hold_rule == "static" else max(drag, resolution)
         if drag >= resolution:
             return drag, bond, f"the drag of the liquid at {cfg.flow_speed:g} m/s on a D50 sphere"
@@ -492,7 +493,8 @@ class DisintegrationRun:
             resolution,
             bond,
             (
-                f"the relaxation's force resolution, relax_tol x relax_force_floor x {self.force_ref_n:.3g} N; "
+                f"hold_force_fraction x the compact's mean contact force, {cfg.hold_force_fraction:g} x "
+                f"{self.force_ref_n:.3g} N; "
                 f"the drag at {cfg.flow_speed:g} m/s on a D50 sphere, {drag:.3g} N, is below it"
             ),
         )

@@ -382,7 +382,18 @@ def test_the_break_up_study_plan_fixes_its_settings_and_halves_what_the_converge
             changed = {k for k in halved if halved[k] != DEFAULTS[k]}
             assert changed and all(plan[name][k] == halved[k] for k in changed)
             base = plan[f"{prefix}small"]
-            assert {k for k in plan[name] if plan[name][k] != base.get(k)} - {"out"} == changed
+            # the half tolerance as first run: the hold threshold followed it (hold_force_fraction, tied)
+            tied = {"hold_force_fraction"} if what == "tol" else set()
+            assert {k for k in plan[name] if plan[name][k] != base.get(k)} - {"out"} == changed | tied
+            if tied:
+                assert plan[name]["hold_force_fraction"] == halved["relax_tol"] * DEFAULTS["relax_force_floor"]
+    # the check of the default since: the config's own half tolerance, the threshold at its default
+    fixed = plan[break_up.replicate_name(5, break_up.FIXED_HOLD)]
+    halved = config._halved(defaults, "tol")
+    assert {k for k in fixed if fixed[k] != plan["static_small"].get(k)} - {"out"} == {"relax_tol"}
+    assert (
+        fixed["relax_tol"] == halved["relax_tol"] and halved["hold_force_fraction"] == DEFAULTS["hold_force_fraction"]
+    )
 
 
 def test_the_study_states_the_literature_trends_only_from_what_the_runs_give():

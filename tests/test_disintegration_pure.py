@@ -373,3 +373,23 @@ def test_the_remaining_wall_time_counts_the_steps_left_at_their_longest():
 
     assert remaining_wall_s(5.0, 25.0, 0.1, 0.5) == pytest.approx(100.0)  # 200 steps of 0.5 s
     assert remaining_wall_s(25.0, 25.0, 0.1, 0.5) == 0.0 and remaining_wall_s(30.0, 25.0, 0.1, 0.5) == 0.0
+
+
+def test_the_hold_threshold_is_its_own_parameter_and_a_coarser_relaxation_than_it_resolves_is_refused(compact_folder):
+    from disintegration.config import resume_conflicts
+
+    wet = validate({"state": str(compact_folder), "wet_bonds": 1}, source="t").as_dict()
+    # the default threshold is what every default-tolerance run used: the relaxation's force resolution
+    assert wet["hold_force_fraction"] == pytest.approx(wet["relax_tol"] * wet["relax_force_floor"], rel=1e-12)
+    # halving the tolerance leaves it where it is
+    half = validate({"state": str(compact_folder), "wet_bonds": 1, "relax_tol": 0.02}, source="t").as_dict()
+    assert half["hold_force_fraction"] == wet["hold_force_fraction"]
+    with pytest.raises(ParameterError, match=r"hold_force_fraction = 0\.004.*relax_tol x relax_force_floor = 0\.008"):
+        validate({"state": str(compact_folder), "wet_bonds": 1, "relax_tol": 0.08}, source="t")
+    # without break-up, or with the first rule, the threshold is not used and any tolerance goes
+    validate({"state": str(compact_folder), "relax_tol": 0.08}, source="t")
+    validate({"state": str(compact_folder), "wet_bonds": 1, "hold_rule": "pressed", "relax_tol": 0.08}, source="t")
+    # a checkpoint from before the parameter ran with the threshold following its tolerance
+    pre = {k: v for k, v in half.items() if k != "hold_force_fraction"}
+    assert resume_conflicts(pre, half) == [("hold_force_fraction", pytest.approx(0.002), 0.004)]
+    assert resume_conflicts(pre, dict(half, hold_force_fraction=0.02 * 0.1)) == []
