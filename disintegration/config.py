@@ -151,8 +151,8 @@ uses the weakened ``kc``, and a pair pulled apart breaks by Luding's own law.  `
 bonds keep their dry ``kc`` in the DEM and break where the *relaxed* packing pulls on them harder
 than their wet strength, the breaks cascading through further relaxations within the update, or
 where their wet strength falls below the drag (``hold_force`` if given): that threshold is physics,
-so it does not move with the relaxation's tolerance; the resolution only bounds which compressive
-contacts hold.
+so it does not move with the relaxation's tolerance; ``hold_force_fraction`` only bounds which
+compressive contacts hold.
 ``"pressed"`` - the model's first rule (any adhesion left, or an overlap above the plastic one,
 holds).  ``hold_force`` defaults to the larger of the Stokes drag of the liquid at ``flow_speed``
 (the pharmacopoeia basket, 55 mm/s) on a D50 sphere and ``hold_force_fraction`` (0.004, assumed) of the
