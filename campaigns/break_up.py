@@ -118,8 +118,21 @@ CHECKS = {
 default since."""
 
 
+FIXED_SEEDS = tuple(range(13, 21))
+"""Eight packings more for the check with the hold threshold fixed (:data:`FIXED_HOLD`; sixteen in all), each with
+its default, half step and fixed-threshold half tolerance: added after three of that check's first eight packings
+had finished (-7.5, +5.7, +3.5 %); with about 5 % between packings, eight decide only a mean within about 1 %.  How
+many was chosen then, before their runs."""
+
+
 def seeds_of_the_small_tablet() -> tuple[int, ...]:
+    """The packings of the first checks (tied, tighter, quarter tolerance)."""
     return (SMALL["seed"],) + REPLICATE_SEEDS + MORE_SEEDS
+
+
+def packings(check: str = "tied") -> tuple[int, ...]:
+    """The packings of one ensemble check (:data:`CHECKS`)."""
+    return seeds_of_the_small_tablet() + (FIXED_SEEDS if check == "fixed" else ())
 
 
 def small_compact_name(seed: int) -> str:
@@ -146,7 +159,7 @@ def compaction_plan(workdir: Path = WORKDIR) -> dict:
         }
         for f in FORMULATIONS
     }
-    for seed in seeds_of_the_small_tablet():
+    for seed in packings("fixed"):
         name = small_compact_name(seed)
         plan[name] = dict(SMALL, seed=seed, voxel_box_shrink_d50=0.5, curve_voxel_resolution=0, out=str(workdir / name))
     return {k: dict(v, resume=True) for k, v in plan.items()}
@@ -242,10 +255,11 @@ def disintegration_plan(workdir: Path = WORKDIR) -> dict:
         name = replicate_name(seed, TIGHTER_CHECK["half_step"])
         extra = dict(_halved("step"), **_halved("tol"))
         plan[name] = dict(static, state=str(workdir / small_compact_name(seed)), **extra, out=str(workdir / name))
-    for seed in seeds_of_the_small_tablet():  # the half tolerance with the hold threshold fixed (FIXED_HOLD)
-        name = replicate_name(seed, FIXED_HOLD)
-        extra = _halved("tol_fixed")
-        plan[name] = dict(static, state=str(workdir / small_compact_name(seed)), **extra, out=str(workdir / name))
+    for seed in packings("fixed"):  # the half tolerance with the hold threshold fixed (FIXED_HOLD, FIXED_SEEDS)
+        variants = (("", {}), ("_half_step", _halved("step"))) if seed in FIXED_SEEDS else ()
+        for variant, extra in variants + ((FIXED_HOLD, _halved("tol_fixed")),):
+            name = replicate_name(seed, variant)
+            plan[name] = dict(static, state=str(workdir / small_compact_name(seed)), **extra, out=str(workdir / name))
     # the study: the static rule's every setting (the force rule's convergence check failed before its study ran)
     for s in SETTINGS:
         study("static_", s, {"hold_rule": "static"})
@@ -683,11 +697,14 @@ def replicates(workdir: Path = WORKDIR, record: Record | None = None) -> tuple[p
     a run whose folder is gone is taken from ``record`` (default: the committed table)."""
     record = record or Record(REPLICATES_CSV, "seed")
     plan, rows, pending = disintegration_plan(workdir), [], []
-    for seed in seeds_of_the_small_tablet():
+    for seed in packings("fixed"):
         row = {"seed": seed}
         names = {"default": replicate_name(seed)} | {v: replicate_name(seed, s) for v, s in VARIANT_RUNS.items()}
         times = {}
         for v, name in names.items():
+            if name not in plan:  # a variant this packing does not have (FIXED_SEEDS)
+                times[v] = row[f"{v}_disintegration_time_s"] = math.nan
+                continue
             man = finished(plan[name])
             t = (man["results"].get("disintegration_time_s") if man else None) or math.nan
             if man is None:
@@ -737,6 +754,8 @@ def replicates_text(rep: pd.DataFrame, pending: list[str]) -> list[str]:
     the quarter-tolerance diagnostic; what is pending."""
     out = []
     first = rep[rep["seed"].isin((SMALL["seed"],) + REPLICATE_SEEDS)]
+    full = rep
+    rep = rep[rep["seed"].isin(packings("tied"))]
     for label, sub in (("the first four packings", first), (f"all {len(rep)} packings", rep)):
         if label != "the first four packings" and len(sub) == len(first):
             continue
@@ -752,8 +771,9 @@ def replicates_text(rep: pd.DataFrame, pending: list[str]) -> list[str]:
         "so said to be so)",
     }
     for check, text in intro.items():
-        done = rep.dropna(subset=[_check_column(check).format(v) for v in VARIANTS])
-        if len(done) == len(rep) and len(rep):
+        mine = full[full["seed"].isin(packings(check))]
+        done = mine.dropna(subset=[_check_column(check).format(v) for v in VARIANTS])
+        if len(done) == len(mine) and len(mine):
             default = _variant(CHECKS[check].get("default", "")) + "_disintegration_time_s"
             out.append(f"{text} over all {len(done)} packings: " + _verdicts(done, default, _check_column(check)))
     q = rep["quarter_tol_vs_default_pct"].dropna()
@@ -789,12 +809,13 @@ def _verdicts(done: pd.DataFrame, default_col: str, change_col: str) -> str:
 
 
 def ensemble_converged(workdir: Path = WORKDIR, check: str = "tied"):
-    """Whether the static rule's ensemble check (:data:`CHECKS`) holds over every packing (True) or fails or is
-    undecided (False); None while its runs are pending."""
+    """Whether the static rule's ensemble check (:data:`CHECKS`) holds over its packings (:func:`packings`, True)
+    or fails or is undecided (False); None while its runs are pending."""
     rep, pending = replicates(workdir)
-    runs = [replicate_name(s, x) for s in seeds_of_the_small_tablet() for x in CHECKS[check].values()]
+    runs = [replicate_name(s, x) for s in packings(check) for x in ("", *CHECKS[check].values())]
     if any(n in pending for n in runs) or not len(rep):
         return None
+    rep = rep[rep["seed"].isin(packings(check))]
     return all(replicate_verdict(rep[_check_column(check).format(v)])[0] == "holds" for v in VARIANTS)
 
 
