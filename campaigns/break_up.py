@@ -970,7 +970,10 @@ def section(workdir: Path = WORKDIR) -> str:
         "undecided, the quarter tolerance on every packing after the half tolerance had moved three of them by +5 "
         "to +6 %, and the check at half the tolerance (`tighter_` columns: the half-tolerance run as the default, "
         "the quarter tolerance and a half step at half tolerance as its variants) after all eight had left the half "
-        "tolerance undecided. Table: `docs/validation/break_up_replicates.csv`."
+        "tolerance undecided; then the half tolerance with the hold threshold fixed (`fixed_` columns, "
+        "`hold_force_fraction`) on every packing, after each halving of the tolerance had moved the time on, and "
+        f"seeds {FIXED_SEEDS[0]}-{FIXED_SEEDS[-1]} for that check alone (default, half step, fixed half tolerance) "
+        "after three of its first eight packings had finished. Table: `docs/validation/break_up_replicates.csv`."
     )
     lines += ["### The static rule over further packings of the small tablet", "", intro, "", md_table(rep), ""]
     lines += records["replicates"].text("packings' rows (in part)") + replicates_text(rep, rep_pending)
