@@ -795,6 +795,22 @@ def replicates_text(rep: pd.DataFrame, pending: list[str]) -> list[str]:
     return lines
 
 
+def _fixed_summary(rep: pd.DataFrame) -> str:
+    """The check with the threshold fixed in a clause: each variant's mean change and verdict, and the half
+    tolerance's bound at two standard errors and how many packings moved later."""
+    rep = rep[rep["seed"].isin(packings("fixed"))]
+    parts = []
+    for v in VARIANTS:
+        x = rep[_check_column("fixed").format(v)]
+        verdict, mean, se = replicate_verdict(x)
+        later = int((x > 0).sum())
+        parts.append(
+            f"{v.replace('_', ' ')} {mean:+.1f} +- {se:.1f} % ({verdict}; bound {abs(mean) + 2 * se:.1f} %, "
+            f"{later} of {len(x)} later)"
+        )
+    return "; ".join(parts)
+
+
 def _verdicts(done: pd.DataFrame, default_col: str, change_col: str) -> str:
     """The default's mean time and spread over the packings of ``done``, and each variant's ensemble verdict."""
     parts = []
@@ -829,7 +845,7 @@ RULE_TEXT = {
 }
 
 
-def lead_text(conv: pd.DataFrame, checks: dict | None = None) -> list[str]:
+def lead_text(conv: pd.DataFrame, checks: dict | None = None, fixed_summary: str = "") -> list[str]:
     """What the model can and cannot rank, from the small tablet's convergence runs (empty until they ran);
     ``checks`` (check -> :func:`ensemble_converged`) decide the static rule once its packings have run."""
     n = len(seeds_of_the_small_tablet())
@@ -840,14 +856,21 @@ def lead_text(conv: pd.DataFrame, checks: dict | None = None) -> list[str]:
         if ok is None:
             continue
         if rule == "static" and checks.get("fixed") is not None:
-            verdict = (
-                f"**the convergence check holds over {n} packings** with the hold threshold fixed "
-                f"(`hold_force_fraction`, assumed; below): differences between formulations larger than 5 % are "
-                "the model's, under the assumed wet factor, time constant and hold threshold."
-                if checks["fixed"]
-                else f"**not shown converged over {n} packings**, even with the hold threshold fixed (below): its "
-                "times are not predictions."
-            )
+            nf = len(packings("fixed"))
+            if checks["fixed"]:
+                verdict = (
+                    f"**the convergence check holds over {nf} packings** with the hold threshold fixed "
+                    "(`hold_force_fraction`, assumed; below): differences between formulations larger than 5 % are "
+                    "the model's, under the assumed wet factor, time constant and hold threshold."
+                )
+            else:
+                verdict = (
+                    f"**not shown converged over {nf} packings** with the hold threshold fixed: "
+                    + (fixed_summary or "see below")
+                    + ". Its times carry that much from the relaxation alone: a difference between formulations "
+                    "several times larger is the model's (under the assumed wet factor, time constant and hold "
+                    "threshold), a smaller one is not."
+                )
         elif rule == "static" and checks.get("tied") is not None:
             verdict = (
                 f"**the convergence check holds over {n} packings** of the small tablet (the mean change of half "
@@ -874,7 +897,8 @@ def lead_text(conv: pd.DataFrame, checks: dict | None = None) -> list[str]:
             "Our reading, not proven: with the first two rules a weakened bond broke when the relaxation's "
             "transient after each radius jump pulled the pair apart, so smaller steps broke fewer bonds (the "
             "power-law front, below, moves with the step too, so the front is not the cause); the static rule "
-            "breaks bonds on relaxed packings only, and moves with the step and the tolerance the other way."
+            "breaks bonds on relaxed packings only: its time no longer moves with the step, but a more precise "
+            "relaxation delays it (below)."
         )
     return [" ".join(out), ""] if out else []
 
@@ -902,6 +926,7 @@ def section(workdir: Path = WORKDIR) -> str:
     df, pending = table(workdir, records["study"])
     conv, conv_pending = convergence(workdir, records["convergence"])
     checks = {c: ensemble_converged(workdir, c) for c in CHECKS}
+    fixed_summary = _fixed_summary(replicates(workdir)[0]) if checks["fixed"] is not None else ""
     write_csv(CSV, df)
     write_csv(CONVERGENCE_CSV, conv)
     lines = [
@@ -914,7 +939,7 @@ def section(workdir: Path = WORKDIR) -> str:
         f"Table 6.4 z, each run to its disintegration (largest fragment below 10 % of the dry mass) or "
         f"{END_TIME:g} s. Table: `docs/validation/break_up.csv`.",
         "",
-    ] + lead_text(conv, checks)
+    ] + lead_text(conv, checks, fixed_summary)
     lines += records["study"].text("study rows")
     if len(df):
         show = df.drop(columns=["git_commit", "wet_bond_factor", "wet_bond_time_s"])
