@@ -145,9 +145,10 @@ strength): see the break-up study in ``docs/validation.md``.  ``detach = "fragme
 with the model) carries every fragment no longer held to the largest one away: its spheres are parked
 apart outside the domain, frozen at the size they left with, and recorded in ``fragments.csv``.
 ``hold_rule`` says what holds and what breaks (:func:`disintegration.bonds.holding_pairs`):
-``"force"`` (default) - a bond holds while its Luding tensile strength is at least ``hold_force``,
+``"force"`` (the default in real time) - a bond holds while its Luding tensile strength is at least ``hold_force``,
 and breaks once it is not; a contact holds while it carries ``hold_force`` in compression; the DEM
-uses the weakened ``kc``, and a pair pulled apart breaks by Luding's own law.  ``"static"`` - intact
+uses the weakened ``kc``, and a pair pulled apart breaks by Luding's own law.  ``"static"`` (the
+quasi-static default: the one rule whose time holds in the macro step, see the break-up section) - intact
 bonds keep their dry ``kc`` in the DEM and break where the *relaxed* packing pulls on them harder
 than their wet strength, the breaks cascading through further relaxations within the update, or
 where their wet strength falls below the drag (``hold_force`` if given): that threshold is physics,
@@ -350,7 +351,8 @@ PARAMETERS = Declaration(
         None,
         C,
         choices=HOLD_RULES,
-        doc="what holds a fragment to the tablet and breaks a bond (default with wet_bonds: 'force'; 'pressed' is the "
+        doc="what holds a fragment to the tablet and breaks a bond (default with wet_bonds: 'static', 'force' in real "
+        "time; 'pressed' is the "
         "first rule; 'static': bonds keep their dry law and break where the relaxed packing's tension exceeds "
         "their wet strength)",
     ),
@@ -637,7 +639,7 @@ def _validate(raw: dict) -> DisintegrationConfig:
             "detach": p["detach"] if p["detach"] is not None else ("fragments" if p["wet_bonds"] else "none"),
             "hold_rule": p["hold_rule"]
             if p["hold_rule"] is not None or not (p["wet_bonds"] or p["detach"] == "fragments")
-            else "force",
+            else ("static" if p["scheme"] == "quasistatic" else "force"),
         }
     )
     if cfg.dt_min > cfg.dt_max:

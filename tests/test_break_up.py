@@ -131,8 +131,17 @@ def start(compact, out, engine_cls=FakeEngine, **raw):
 
 def test_with_the_model_on_wetted_bonds_get_the_wet_factor_and_new_contacts_do_not_stick(compact, tmp_path):
     out = tmp_path / "run"
+    # the force rule: the DEM itself uses the weakened adhesion (the static rule keeps the dry law, tested below)
     engine, code = start(
-        compact, out, wet_bonds=1, wet_bond_factor=0.3, wet_bond_time=0.5, stop="end_time", end_time=2.0, vtk=True
+        compact,
+        out,
+        wet_bonds=1,
+        hold_rule="force",
+        wet_bond_factor=0.3,
+        wet_bond_time=0.5,
+        stop="end_time",
+        end_time=2.0,
+        vtk=True,
     )
     assert code == EXIT_DONE
     assert not engine.sticky  # no_new_adhesion was called
@@ -165,6 +174,7 @@ def test_the_force_rule_breaks_a_bond_for_good_once_it_is_weaker_than_the_hold_f
         compact,
         out,
         wet_bonds=1,
+        hold_rule="force",
         wet_bond_factor=0.0,
         wet_bond_time=0.5,
         hold_force=hold,

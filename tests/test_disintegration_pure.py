@@ -285,9 +285,11 @@ def test_resume_may_change_how_long_and_when_to_stop_but_not_the_physics(compact
     assert resume_conflicts(pre, dict(before, porosity_box="thesis")) == []
     # a break-up checkpoint from before hold_rule ran with the first rule; without break-up no rule applied
     wet = validate({"state": str(compact_folder), "wet_bonds": 1}, source="t").as_dict()
-    assert wet["hold_rule"] == "force" and before["hold_rule"] is None
+    assert wet["hold_rule"] == "static" and before["hold_rule"] is None
+    rt = validate({"state": str(compact_folder), "wet_bonds": 1, "scheme": "realtime"}, source="t").as_dict()
+    assert rt["hold_rule"] == "force"  # the static rule needs relaxed packings
     pre_wet = {k: v for k, v in wet.items() if k != "hold_rule"}
-    assert resume_conflicts(pre_wet, wet) == [("hold_rule", "pressed", "force")]
+    assert resume_conflicts(pre_wet, wet) == [("hold_rule", "pressed", "static")]
     assert resume_conflicts(pre_wet, dict(wet, hold_rule="pressed")) == []
     assert resume_conflicts({k: v for k, v in before.items() if k != "hold_rule"}, before) == []
 
