@@ -183,7 +183,9 @@ def disintegration_plan(workdir: Path = WORKDIR) -> dict:
     convergence check failed, so its other settings were not run).  Then the force rule (the default since),
     prefixed ``force_``: the small tablet's convergence runs, then every setting over every formulation."""
     plan = {}
-    small = dict(BASE, **SETTINGS[SMALL_SETTING], state=str(workdir / "compact_small"), end_time=30.0)
+    small = dict(
+        BASE, **SETTINGS[SMALL_SETTING], state=str(workdir / "compact_small"), end_time=30.0, hold_rule="pressed"
+    )
     plan["small"] = dict(small, out=str(workdir / "small"))
     plan["small_half_step"] = dict(small, **_halved("step"), out=str(workdir / "small_half_step"))
     plan["small_half_tol"] = dict(small, **_halved("tol"), out=str(workdir / "small_half_tol"))
@@ -205,7 +207,7 @@ def disintegration_plan(workdir: Path = WORKDIR) -> dict:
                 BASE, **SETTINGS[setting], **extra, state=str(workdir / compact_name(f)), out=str(workdir / name)
             )
 
-    study("", SMALL_SETTING, {})
+    study("", SMALL_SETTING, {"hold_rule": "pressed"})
     # the force rule (added after the first rule's convergence check failed): a fragment is held by a bond as
     # strong as the hold force or a contact pressed that hard, so a bond's break no longer waits for the pair to
     # drift apart in the force-free band of Luding's law, where the relaxation's dynamics decide
@@ -269,7 +271,7 @@ def disintegration_plan(workdir: Path = WORKDIR) -> dict:
         study(TIGHTER_PREFIX, s, {"hold_rule": "static", **_halved("tol")})
     # added after the quasi-static convergence check failed: the same small tablet in the thesis's real-time scheme,
     # where a bond breaks by the physical dynamics of the packing, not by the relaxation's (last: about an hour)
-    plan["small_realtime"] = dict(small, scheme="realtime", out=str(workdir / "small_realtime"))
+    plan["small_realtime"] = dict(small, scheme="realtime", hold_rule="force", out=str(workdir / "small_realtime"))
     return plan
 
 

@@ -377,9 +377,10 @@ def test_the_break_up_study_plan_fixes_its_settings_and_halves_what_the_converge
         for p in study.values():  # one setting for every formulation: nothing chosen per formulation
             assert p["wet_bonds"] and p["stop"] == "disintegrated" and p["hold_rule"] == rule
             assert {k: p[k] for k in ("wet_bond_factor", "wet_bond_time")} in break_up.SETTINGS.values()
-    # the first rule's runs, as they finished: no hold_rule given (their manifests predate it)
-    first = {n: p for n, p in plan.items() if not n.startswith(("force_", "static_"))}
-    assert all("hold_rule" not in p for p in first.values())
+    # the first rule's runs, named (their manifests predate hold_rule: PREDATES reads them as the first rule)
+    first = {n: p for n, p in plan.items() if not n.startswith(("force_", "static_")) and n != "small_realtime"}
+    assert all(p["hold_rule"] == "pressed" for p in first.values())
+    assert plan["small_realtime"]["hold_rule"] == "force"  # the static rule needs relaxed packings
     # the half-step and half-tolerance runs are the config's own convergence variants of the defaults
     from types import SimpleNamespace
 
