@@ -910,11 +910,12 @@ def ranking_text(df: pd.DataFrame) -> list[str]:
     lines = []
     for setting, g in df.groupby("setting", sort=False):
         g = g.sort_values("disintegration_time_s", na_position="last")
-        parts = [
-            f"{f} {t:.1f} s" if np.isfinite(t) else f"{f} never (by {END_TIME:g} s)"
-            for f, t in zip(g["formulation"], g["disintegration_time_s"])
-        ]
-        lines.append(f"- `{setting}`: " + " < ".join(parts))
+        t = g["disintegration_time_s"].to_numpy(dtype=float)
+        done = " < ".join(f"{f} {x:.1f} s" for f, x in zip(g["formulation"], t) if np.isfinite(x))
+        never = ", ".join(f for f, x in zip(g["formulation"], t) if not np.isfinite(x))  # unordered among them
+        lines.append(
+            f"- `{setting}`: " + "; ".join(p for p in (done, never and f"never (by {END_TIME:g} s): {never}") if p)
+        )
     return lines
 
 
