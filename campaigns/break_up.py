@@ -313,7 +313,8 @@ def recorded_runs(workdir: Path = WORKDIR) -> set[str]:
     """The plan's runs not finished in ``workdir`` whose rows are in the committed tables (not re-run)."""
     plan = disintegration_plan(workdir)
     pending = set(table(workdir)[1]) | set(convergence(workdir)[1]) | set(replicates(workdir)[1])
-    kept = set(diagnostics(workdir)["run"]) if len(diagnostics(workdir)) else set()
+    diag = diagnostics(workdir)
+    kept = set(diag["run"]) if len(diag) else set()
     pending |= {n for n in DIAGNOSTICS if n not in kept}
     pending |= _not_wanted(workdir)
     return {n for n, p in plan.items() if finished(p) is None and n not in pending}
@@ -826,10 +827,11 @@ def _verdicts(done: pd.DataFrame, default_col: str, change_col: str) -> str:
     )
 
 
-def ensemble_converged(workdir: Path = WORKDIR, check: str = "tied"):
+def ensemble_converged(workdir: Path = WORKDIR, check: str = "tied", replicated=None):
     """Whether the static rule's ensemble check (:data:`CHECKS`) holds over its packings (:func:`packings`, True)
-    or fails or is undecided (False); None while its runs are pending."""
-    rep, pending = replicates(workdir)
+    or fails or is undecided (False); None while its runs are pending.  ``replicated``: :func:`replicates`'s
+    answer if already at hand."""
+    rep, pending = replicated or replicates(workdir)
     runs = [replicate_name(s, x) for s in packings(check) for x in ("", *CHECKS[check].values())]
     if any(n in pending for n in runs) or not len(rep):
         return None
@@ -928,8 +930,9 @@ def section(workdir: Path = WORKDIR) -> str:
     }
     df, pending = table(workdir, records["study"])
     conv, conv_pending = convergence(workdir, records["convergence"])
-    checks = {c: ensemble_converged(workdir, c) for c in CHECKS}
-    fixed_summary = _fixed_summary(replicates(workdir)[0]) if checks["fixed"] is not None else ""
+    replicated = replicates(workdir, records["replicates"])
+    checks = {c: ensemble_converged(workdir, c, replicated) for c in CHECKS}
+    fixed_summary = _fixed_summary(replicated[0]) if checks["fixed"] is not None else ""
     write_csv(CSV, df)
     write_csv(CONVERGENCE_CSV, conv)
     lines = [
@@ -988,7 +991,7 @@ def section(workdir: Path = WORKDIR) -> str:
         lines += [md_table(conv[cols]), ""] + records["convergence"].text("runs") + convergence_text(conv)
     if conv_pending:
         lines += [f"Pending: {', '.join(conv_pending)}.", ""]
-    rep, rep_pending = replicates(workdir, records["replicates"])
+    rep, rep_pending = replicated
     write_csv(REPLICATES_CSV, rep)
     intro = (
         f"Added after the static rule's check on seed {SMALL['seed']} missed by amounts comparable to the path's "
