@@ -125,6 +125,28 @@ had finished (-7.5, +5.7, +3.5 %); with about 5 % between packings, eight decide
 many was chosen then, before their runs."""
 
 
+LARGER_FORMULATION = "PH101_e15"
+LARGER_SEEDS = (SEED, 2, 3, 4, 5, 6)
+"""The static rule's check on a larger tablet: the study's PH101 15 % tablet (0.1 scale, 1,034 spheres), setting
+:data:`SMALL_SETTING`, filled with these seeds, each with its default, every macro-step bound halved and the
+relaxation tolerance halved (the hold threshold fixed, as in the default since :data:`FIXED_HOLD`); the criterion
+of :data:`REPLICATE_SEEDS`.  Added on 2026-12-18 after the sixteen packings of the 300-sphere tablet had left the
+half tolerance undecided (+3.4 +- 0.9 %, bound 5.1 %): on a tablet three times larger one break-up event is a
+smaller share of the mass, so the spread between packings should be smaller.  The formulation (the cheapest
+middle porosity of the study), the six packings and the criterion were fixed before any of its runs; no packings
+are added after its verdict.  Seed 1's default has the study's parameters but a run of its own."""
+LARGER_CSV = SECTIONS / "break_up_larger.csv"
+
+
+def larger_compact_name(seed: int) -> str:
+    return compact_name(LARGER_FORMULATION) + ("" if seed == SEED else f"_seed{seed}")
+
+
+def larger_name(seed: int, variant: str = "") -> str:
+    """The larger tablet's run of fill seed ``seed`` (``variant``: "", "_half_step" or "_half_tol")."""
+    return f"static_larger_seed{seed}{variant}"
+
+
 def seeds_of_the_small_tablet() -> tuple[int, ...]:
     """The packings of the first checks (tied, tighter, quarter tolerance)."""
     return (SMALL["seed"],) + REPLICATE_SEEDS + MORE_SEEDS
@@ -162,6 +184,9 @@ def compaction_plan(workdir: Path = WORKDIR) -> dict:
     for seed in packings("fixed"):
         name = small_compact_name(seed)
         plan[name] = dict(SMALL, seed=seed, voxel_box_shrink_d50=0.5, curve_voxel_resolution=0, out=str(workdir / name))
+    for seed in LARGER_SEEDS[1:]:
+        name = larger_compact_name(seed)
+        plan[name] = dict(plan[compact_name(LARGER_FORMULATION)], seed=seed, out=str(workdir / name))
     return {k: dict(v, resume=True) for k, v in plan.items()}
 
 
@@ -173,6 +198,10 @@ def _halved(what: str) -> dict:
     if what == "tol_fixed":  # the hold threshold stays at its default (FIXED_HOLD)
         return {"relax_tol": DEFAULTS["relax_tol"] / 2}
     return _tied(DEFAULTS["relax_tol"] / 2)
+
+
+LARGER_VARIANTS = {"": {}, "_half_step": _halved("step"), "_half_tol": _halved("tol_fixed")}
+"""The larger tablet's runs per packing: run-name suffix -> what differs from its default."""
 
 
 def disintegration_plan(workdir: Path = WORKDIR) -> dict:
@@ -262,6 +291,12 @@ def disintegration_plan(workdir: Path = WORKDIR) -> dict:
         for variant, extra in variants + ((FIXED_HOLD, _halved("tol_fixed")),):
             name = replicate_name(seed, variant)
             plan[name] = dict(static, state=str(workdir / small_compact_name(seed)), **extra, out=str(workdir / name))
+    # the check on a larger tablet (LARGER_SEEDS; added after the sixteen packings left the half tolerance undecided)
+    for seed in LARGER_SEEDS:
+        base = dict(BASE, **SETTINGS[SMALL_SETTING], hold_rule="static", state=str(workdir / larger_compact_name(seed)))
+        for variant, extra in LARGER_VARIANTS.items():
+            name = larger_name(seed, variant)
+            plan[name] = dict(base, **extra, out=str(workdir / name))
     # the study: the static rule's every setting (the force rule's convergence check failed before its study ran)
     for s in SETTINGS:
         study("static_", s, {"hold_rule": "static"})
@@ -313,6 +348,7 @@ def recorded_runs(workdir: Path = WORKDIR) -> set[str]:
     """The plan's runs not finished in ``workdir`` whose rows are in the committed tables (not re-run)."""
     plan = disintegration_plan(workdir)
     pending = set(table(workdir)[1]) | set(convergence(workdir)[1]) | set(replicates(workdir)[1])
+    pending |= set(larger(workdir)[1])
     diag = diagnostics(workdir)
     kept = set(diag["run"]) if len(diag) else set()
     pending |= {n for n in DIAGNOSTICS if n not in kept}
@@ -408,7 +444,7 @@ def table(workdir: Path = WORKDIR, record: Record | None = None) -> tuple[pd.Dat
     rows, pending = [], []
     skip = _not_wanted(workdir)
     for name, p in disintegration_plan(workdir).items():
-        if "small" in name or (name in skip and finished(p) is None):
+        if "small" in name or "_larger_" in name or (name in skip and finished(p) is None):
             continue
         setting, form = name.split("_PH101", 1)
         man = finished(p)
@@ -728,6 +764,62 @@ def replicates(workdir: Path = WORKDIR, record: Record | None = None) -> tuple[p
                     row[_check_column(check).format(v)] = 100 * (times[_variant(runs[v])] / base - 1)
         rows.append(row)
     return pd.DataFrame(rows), pending
+
+
+def larger(workdir: Path = WORKDIR, record: Record | None = None) -> tuple[pd.DataFrame, list[str]]:
+    """The check on the larger tablet (:data:`LARGER_SEEDS`): per packing its default disintegration time, the half
+    step's and the half tolerance's, and their changes against it [%]; a run whose folder is gone is taken from
+    ``record`` (default: the committed table), the rest is pending."""
+    record = record or Record(LARGER_CSV, "seed")
+    plan, rows, pending = disintegration_plan(workdir), [], []
+    for seed in LARGER_SEEDS:
+        row, kept = {"seed": seed, "particles": math.nan}, (record.rows.get(seed) or [{}])[0]
+        for variant in LARGER_VARIANTS:
+            col = f"{variant.lstrip('_') or 'default'}_disintegration_time_s"
+            man = finished(plan[larger_name(seed, variant)])
+            t = (man["results"].get("disintegration_time_s") if man else None) or math.nan
+            steps = col.replace("disintegration_time_s", "dem_steps")
+            if man is not None:
+                row["particles"] = int(sum(man["results"].get("particles", {}).values()))
+                row[steps], row["git_commit"] = man.get("dem_steps"), man.get("git_commit")
+            elif kept.get(col) is not None and np.isfinite(kept[col]):
+                record.get(seed)
+                t, row["particles"], row[steps] = float(kept[col]), kept.get("particles"), kept.get(steps)
+                row["git_commit"] = kept.get("git_commit")
+            else:
+                pending.append(larger_name(seed, variant))
+            row[col] = t
+        for v in VARIANTS:
+            row[f"{v}_vs_default_pct"] = 100 * (
+                row[f"{v}_disintegration_time_s"] / row["default_disintegration_time_s"] - 1
+            )
+        rows.append(row)
+    return pd.DataFrame(rows), pending
+
+
+def larger_text(df: pd.DataFrame, pending: list[str]) -> list[str]:
+    """The larger tablet's verdict per variant once every packing has run (the criterion of
+    :func:`replicate_verdict`), and what is pending."""
+    if pending:
+        return [f"Pending: {', '.join(pending)}.", ""]
+    parts = []
+    for v in VARIANTS:
+        x = df[f"{v}_vs_default_pct"]
+        verdict, mean, se = replicate_verdict(x)
+        parts.append(
+            f"{v.replace('_', ' ')} {mean:+.1f} +- {se:.1f} % (**{verdict}**; bound {abs(mean) + 2 * se:.1f} %, "
+            f"{int((x > 0).sum())} of {len(x)} later)"
+        )
+    return [f"Over all {len(df)} packings: " + "; ".join(parts) + ".", ""]
+
+
+def larger_converged(larger_table: tuple[pd.DataFrame, list[str]]):
+    """Whether the larger tablet's check holds for both variants (True), fails or is undecided (False); None while
+    its runs are pending."""
+    df, pending = larger_table
+    if pending or not len(df):
+        return None
+    return all(replicate_verdict(df[f"{v}_vs_default_pct"])[0] == "holds" for v in VARIANTS)
 
 
 def _variant(suffix: str) -> str:
