@@ -941,9 +941,12 @@ RULE_TEXT = {
 }
 
 
-def lead_text(conv: pd.DataFrame, checks: dict | None = None, fixed_summary: str = "") -> list[str]:
+def lead_text(
+    conv: pd.DataFrame, checks: dict | None = None, fixed_summary: str = "", larger_summary: str = ""
+) -> list[str]:
     """What the model can and cannot rank, from the small tablet's convergence runs (empty until they ran);
-    ``checks`` (check -> :func:`ensemble_converged`) decide the static rule once its packings have run."""
+    ``checks`` (check -> :func:`ensemble_converged`, and ``"larger"`` -> :func:`larger_converged`) decide the static
+    rule once its packings have run; the larger tablet's verdict, once it has one, comes first."""
     n = len(seeds_of_the_small_tablet())
     checks = checks or {}
     out = []
@@ -951,7 +954,27 @@ def lead_text(conv: pd.DataFrame, checks: dict | None = None, fixed_summary: str
         ok = converged(conv, rule)
         if ok is None:
             continue
-        if rule == "static" and checks.get("fixed") is not None:
+        if rule == "static" and checks.get("larger") is not None:
+            small = (
+                f"on the 300-sphere tablet, {len(packings('fixed'))} packings: {fixed_summary}" if fixed_summary else ""
+            )
+            tablet = f"the larger tablet ({LARGER_FORMULATION}, {SCALE:g} scale, {len(LARGER_SEEDS)} packings)"
+            if checks["larger"]:
+                verdict = (
+                    f"**the convergence check holds on {tablet}**: {larger_summary}"
+                    + (f" ({small})" if small else "")
+                    + ". Differences between formulations larger than 5 % are the model's, under the assumed wet "
+                    "factor, time constant and hold threshold."
+                )
+            else:
+                verdict = (
+                    f"**not shown converged on {tablet}** either: {larger_summary}"
+                    + (f" ({small})" if small else "")
+                    + ". Its times carry that much from the relaxation alone: a difference between formulations "
+                    "several times larger is the model's (under the assumed wet factor, time constant and hold "
+                    "threshold), a smaller one is not."
+                )
+        elif rule == "static" and checks.get("fixed") is not None:
             nf = len(packings("fixed"))
             if checks["fixed"]:
                 verdict = (
@@ -1019,12 +1042,16 @@ def section(workdir: Path = WORKDIR) -> str:
         "convergence": Record(CONVERGENCE_CSV, "run", measured="dem_steps"),
         "replicates": Record(REPLICATES_CSV, "seed"),
         "diagnostics": Record(DIAGNOSTICS_CSV, "run", measured="front"),
+        "larger": Record(LARGER_CSV, "seed"),
     }
     df, pending = table(workdir, records["study"])
     conv, conv_pending = convergence(workdir, records["convergence"])
     replicated = replicates(workdir, records["replicates"])
     checks = {c: ensemble_converged(workdir, c, replicated) for c in CHECKS}
     fixed_summary = _fixed_summary(replicated[0]) if checks["fixed"] is not None else ""
+    bigger = larger(workdir, records["larger"])
+    checks["larger"] = larger_converged(bigger)
+    larger_summary = larger_text(*bigger)[0].removeprefix(f"Over all {len(LARGER_SEEDS)} packings: ").rstrip(".")
     write_csv(CSV, df)
     write_csv(CONVERGENCE_CSV, conv)
     lines = [
@@ -1037,7 +1064,7 @@ def section(workdir: Path = WORKDIR) -> str:
         f"Table 6.4 z, each run to its disintegration (largest fragment below 10 % of the dry mass) or "
         f"{END_TIME:g} s. Table: `docs/validation/break_up.csv`.",
         "",
-    ] + lead_text(conv, checks, fixed_summary)
+    ] + lead_text(conv, checks, fixed_summary, larger_summary)
     lines += records["study"].text("study rows")
     if len(df):
         show = df.drop(columns=["git_commit", "wet_bond_factor", "wet_bond_time_s"])
@@ -1100,6 +1127,21 @@ def section(workdir: Path = WORKDIR) -> str:
     )
     lines += ["### The static rule over further packings of the small tablet", "", intro, "", md_table(rep), ""]
     lines += records["replicates"].text("packings' rows (in part)") + replicates_text(rep, rep_pending)
+    write_csv(LARGER_CSV, bigger[0])
+    lines += [
+        "### The static rule on a larger tablet",
+        "",
+        f"Added after the sixteen packings of the 300-sphere tablet had left the half tolerance undecided: the study's "
+        f"{LARGER_FORMULATION} tablet ({SCALE:g} scale) filled with seeds {', '.join(map(str, LARGER_SEEDS))}, "
+        f"setting `{SMALL_SETTING}`, each with its default, every macro-step bound halved and the relaxation "
+        "tolerance halved (the hold threshold fixed); changes against each packing's own default, the same "
+        "criterion. Formulation, packings and criterion were fixed before any of its runs, and none are added after "
+        f"its verdict. Seed {SEED}'s default has the study's parameters. Table: `docs/validation/break_up_larger.csv`.",
+        "",
+        md_table(bigger[0]),
+        "",
+    ]
+    lines += records["larger"].text("packings' rows (in part)") + larger_text(*bigger)
     diag = diagnostics(workdir, records["diagnostics"])
     if len(diag):
         write_csv(DIAGNOSTICS_CSV, diag)

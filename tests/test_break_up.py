@@ -494,3 +494,39 @@ def test_a_section_regenerated_without_the_run_folders_keeps_the_committed_rows_
     assert capsys.readouterr().out == ""
     run_one("t", "disintegrate.py", "a", p, tmp_path, 1, "a", recorded={"a"})
     assert "its compact" in capsys.readouterr().out
+
+
+def test_the_larger_tablets_check_runs_each_packings_default_half_step_and_half_tolerance(tmp_path):
+    from campaigns import break_up as b
+    from campaigns.plans import Record
+    from disintegration.config import DEFAULTS
+
+    plan, comp = b.disintegration_plan(tmp_path), b.compaction_plan(tmp_path)
+    study = {k: v for k, v in plan[f"static_{b.SMALL_SETTING}_{b.LARGER_FORMULATION}"].items() if k != "out"}
+    for seed in b.LARGER_SEEDS:
+        default = plan[b.larger_name(seed)]
+        assert {k: v for k, v in default.items() if k not in ("out", "state")} == {
+            k: v for k, v in study.items() if k != "state"
+        }
+        assert default["state"] == str(tmp_path / b.larger_compact_name(seed))
+        assert comp[b.larger_compact_name(seed)]["seed"] == seed
+        half_tol = plan[b.larger_name(seed, "_half_tol")]
+        assert half_tol["relax_tol"] == DEFAULTS["relax_tol"] / 2 and "hold_force_fraction" not in half_tol
+        assert plan[b.larger_name(seed, "_half_step")]["dt_max"] == DEFAULTS["dt_max"] / 2
+    assert plan[b.larger_name(b.SEED)]["state"] == study["state"]  # seed 1 is the study's own compact
+    # the verdict, from recorded times: every packing 2 % later at half step and half tolerance holds
+    csv = tmp_path / "larger.csv"
+    rows = {"seed": list(b.LARGER_SEEDS), "default_disintegration_time_s": [10.0, 11.0, 9.0, 10.5, 9.5, 10.0]}
+    rows["half_step_disintegration_time_s"] = [t * 1.02 for t in rows["default_disintegration_time_s"]]
+    rows["half_tol_disintegration_time_s"] = [
+        t * (1.02 + 0.002 * i) for i, t in enumerate(rows["default_disintegration_time_s"])
+    ]
+    pd.DataFrame(rows).to_csv(csv, index=False)
+    df, pending = b.larger(tmp_path / "empty", Record(csv, "seed"))
+    assert pending == [] and b.larger_converged((df, pending)) is True
+    assert df["half_step_vs_default_pct"].to_numpy() == pytest.approx(2.0)
+    assert "half tol +2.5 +- 0.2 % (**holds**; bound 2.8 %, 6 of 6 later)" in b.larger_text(df, pending)[0]
+    # a packing whose half tolerance is missing is pending, and there is no verdict yet
+    pd.DataFrame(rows).assign(half_tol_disintegration_time_s=[10.2] * 5 + [math.nan]).to_csv(csv, index=False)
+    df, pending = b.larger(tmp_path / "empty", Record(csv, "seed"))
+    assert pending == [b.larger_name(b.LARGER_SEEDS[-1], "_half_tol")] and b.larger_converged((df, pending)) is None
