@@ -292,6 +292,36 @@ def pending_profile(folder: Path) -> str | None:
     return f"at update {c['update']} (t = {t:.3g} s, {c['dem_steps']} DEM steps): " + profile(c, c["wall_before"])
 
 
+def budget_text(rows: pd.DataFrame) -> list[str]:
+    """Per formulation and variant with both stages measured: what the 20-minute target leaves the disintegration
+    after the compaction, in DEM steps at the disintegration's own measured rate, against the DEM steps it took."""
+    out = []
+    for (form, variant), g in rows.assign(variant=rows["stage"].str.split("/").str[0]).groupby(
+        ["formulation", "variant"], sort=False
+    ):
+        by = g.set_index("stage")
+        comp, dis = f"{variant}/compact", f"{variant}/disintegrate"
+        if comp not in by.index or dis not in by.index:
+            continue
+        rate = float(by.at[dis, "dem_steps"]) / float(by.at[dis, "wall_s"])
+        left = TARGET_TOTAL_S - float(by.at[comp, "wall_s"])
+        steps = float(by.at[dis, "dem_steps"])
+        if left <= 0:
+            out.append(f"- {form}, {variant}: the compaction alone took longer than the {TARGET_TOTAL_S} s target.")
+            continue
+        out.append(
+            f"- {form}, {variant}: at the disintegration's measured {rate:.1f} DEM steps per second of wall, the "
+            f"{TARGET_TOTAL_S // 60}-minute target leaves it {left:.0f} s after the compaction, {left * rate:,.0f} DEM "
+            f"steps, against the {steps:,.0f} it took: "
+            + (
+                "met."
+                if steps <= left * rate
+                else f"{steps / (left * rate):.1f}x fewer (or that much cheaper) steps needed."
+            )
+        )
+    return out
+
+
 def section(rows: pd.DataFrame, acc: list, pending: list, skipped_default: bool, notes=()) -> str:
     lines = [
         "## End to end: loose fill to a confirmed swelling maximum at thesis scale (benchmark)",
@@ -333,6 +363,7 @@ def section(rows: pd.DataFrame, acc: list, pending: list, skipped_default: bool,
                     + ("met" if wall <= TARGET_COMPACTION_S else f"NOT met (by {wall - TARGET_COMPACTION_S:.0f} s)")
                 )
         lines.append("")
+        lines += budget_text(rows)
     for a in acc:
         lines.append(
             f"- {a['formulation']}, default on the baseline compact: normalised front-face swelling "

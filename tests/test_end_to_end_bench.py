@@ -56,3 +56,21 @@ def test_while_the_disintegration_numerics_are_the_baselines_the_repeat_on_the_b
     assert e2e.same_disintegration_numerics()
     names = [s[0] for s in e2e.stages("PH101_CCS5", tmp_path, 2, ("baseline", "default"))]
     assert "default/on_baseline_compact" not in names and names[-1] == "baseline/disintegrate"
+
+
+def test_the_budget_line_says_how_many_dem_steps_the_target_leaves_the_disintegration():
+    import pandas as pd
+
+    rows = pd.DataFrame(
+        [
+            {"formulation": "PH101_e15", "stage": "default/compact", "dem_steps": 7000, "wall_s": 300.0},
+            {"formulation": "PH101_e15", "stage": "default/disintegrate", "dem_steps": 90000, "wall_s": 4500.0},
+            {"formulation": "PH101_e15", "stage": "baseline/compact", "dem_steps": 12000, "wall_s": 500.0},
+        ]
+    )
+    (line,) = e2e.budget_text(rows)  # the baseline has no disintegration yet: no line
+    # 20 steps/s; 1200 - 300 = 900 s left = 18,000 steps against 90,000
+    assert "20.0 DEM steps per second" in line and "900 s" in line and "18,000 DEM steps" in line
+    assert line.endswith("5.0x fewer (or that much cheaper) steps needed.")
+    quick = rows.assign(dem_steps=[7000, 10000, 12000], wall_s=[300.0, 400.0, 500.0])
+    assert e2e.budget_text(quick)[0].endswith("met.")
