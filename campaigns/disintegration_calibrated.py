@@ -176,6 +176,10 @@ def trends(df: pd.DataFrame, dem_params: str, measure: str) -> list[str]:
     for front in FRONTS:
         by = sub[sub["liquid_mode"] == front].set_index("formulation")
         label = f"`{dem_params}`, {measure}, {front}"
+        if measure == "front_face" and "holder" in by and (by["holder"] == "front").any():
+            # the holder rests against the wetted face and holds it back: that face's first peak (contact with the
+            # holder) is not a swelling maximum, so its ratio is no trend (CCS2: 2.8 um at 0.23 s, 2026-12-18)
+            label += " (the face the holder holds back: its maximum is not a swelling maximum, so no trend)"
         conf = by["confirmed"] if "confirmed" in by else pd.Series(True, index=by.index)
 
         def show(name):
