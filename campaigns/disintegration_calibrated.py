@@ -214,7 +214,8 @@ def section(workdir: Path = WORKDIR) -> str:
         "(the back face's displacement, what the TPI sees); every other switch the code's default. Why this "
         "configuration, fixed before the runs: `campaigns/disintegration_calibrated.py` and `docs/decisions.md`. "
         "`confirmed`: the run's stop rule, replayed on that measure, would have stopped inside the run (`*` below: "
-        f"not confirmed by {END_TIME:g} s, the largest value inside the run). Table: "
+        f"not confirmed inside the run, which stops on the holder signal or at {END_TIME:g} s; the largest value "
+        "inside it). Table: "
         "`docs/validation/disintegration_calibrated.csv`; the thesis-parameter runs (front face, no holder) are "
         "`docs/validation/disintegration.csv`.",
         "",
