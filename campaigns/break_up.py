@@ -794,7 +794,10 @@ def larger(workdir: Path = WORKDIR, record: Record | None = None) -> tuple[pd.Da
                 row[f"{v}_disintegration_time_s"] / row["default_disintegration_time_s"] - 1
             )
         rows.append(row)
-    return pd.DataFrame(rows), pending
+    cols = ["seed", "particles"] + [f"{v}_disintegration_time_s" for v in ("default", *VARIANTS)]
+    cols += [f"{v}_vs_default_pct" for v in VARIANTS] + [f"{v}_dem_steps" for v in ("default", *VARIANTS)]
+    df = pd.DataFrame(rows)
+    return df[[c for c in cols + ["git_commit"] if c in df]], pending
 
 
 def larger_text(df: pd.DataFrame, pending: list[str]) -> list[str]:
@@ -955,24 +958,26 @@ def lead_text(
         if ok is None:
             continue
         if rule == "static" and checks.get("larger") is not None:
-            small = (
-                f"on the 300-sphere tablet, {len(packings('fixed'))} packings: {fixed_summary}" if fixed_summary else ""
+            tablet = (
+                f"the larger tablet ({LARGER_FORMULATION}, {SCALE:g} scale, {len(LARGER_SEEDS)} packings; planned "
+                "after the 300-sphere tablet's check)"
             )
-            tablet = f"the larger tablet ({LARGER_FORMULATION}, {SCALE:g} scale, {len(LARGER_SEEDS)} packings)"
+            small = (
+                f" On the 300-sphere tablet ({len(packings('fixed'))} packings): {fixed_summary}."
+                if fixed_summary
+                else ""
+            )
             if checks["larger"]:
                 verdict = (
-                    f"**the convergence check holds on {tablet}**: {larger_summary}"
-                    + (f" ({small})" if small else "")
-                    + ". Differences between formulations larger than 5 % are the model's, under the assumed wet "
-                    "factor, time constant and hold threshold."
+                    f"**the convergence check holds on {tablet}**: {larger_summary}.{small} Differences between "
+                    "formulations larger than 5 % are the model's, under the assumed wet factor, time constant and "
+                    "hold threshold; closer ones are not."
                 )
             else:
                 verdict = (
-                    f"**not shown converged on {tablet}** either: {larger_summary}"
-                    + (f" ({small})" if small else "")
-                    + ". Its times carry that much from the relaxation alone: a difference between formulations "
-                    "several times larger is the model's (under the assumed wet factor, time constant and hold "
-                    "threshold), a smaller one is not."
+                    f"**not shown converged on {tablet}** either: {larger_summary}.{small} Its times carry that much "
+                    "from the relaxation alone: a difference between formulations several times larger is the "
+                    "model's (under the assumed wet factor, time constant and hold threshold), a smaller one is not."
                 )
         elif rule == "static" and checks.get("fixed") is not None:
             nf = len(packings("fixed"))

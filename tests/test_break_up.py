@@ -530,3 +530,20 @@ def test_the_larger_tablets_check_runs_each_packings_default_half_step_and_half_
     pd.DataFrame(rows).assign(half_tol_disintegration_time_s=[10.2] * 5 + [math.nan]).to_csv(csv, index=False)
     df, pending = b.larger(tmp_path / "empty", Record(csv, "seed"))
     assert pending == [b.larger_name(b.LARGER_SEEDS[-1], "_half_tol")] and b.larger_converged((df, pending)) is None
+
+
+def test_the_lead_says_what_the_larger_tablet_decides_once_it_has_a_verdict():
+    from campaigns import break_up as b
+
+    conv = pd.DataFrame(
+        {"run": ["static_small_half_step", "static_small_half_tol"], "disintegration_time_vs_default_pct": [0.5, 6.0]}
+    )
+    held = b.lead_text(conv, {"fixed": False, "larger": True}, "SMALL SUMMARY", "LARGER SUMMARY")[0]
+    assert "**the convergence check holds on the larger tablet" in held
+    assert "LARGER SUMMARY. On the 300-sphere tablet (16 packings): SMALL SUMMARY." in held
+    assert "larger than 5 % are the model's" in held
+    missed = b.lead_text(conv, {"fixed": False, "larger": False}, "SMALL SUMMARY", "LARGER SUMMARY")[0]
+    assert "**not shown converged on the larger tablet" in missed
+    # while the larger tablet is pending, the 300-sphere tablet's verdict stands
+    pending = b.lead_text(conv, {"fixed": False, "larger": None}, "SMALL SUMMARY")[0]
+    assert "not shown converged over 16 packings" in pending and "larger tablet" not in pending
