@@ -607,33 +607,82 @@ def diagnostics_text(diag: pd.DataFrame) -> list[str]:
     return [" ".join(out), ""] if out else []
 
 
+RESOLVED = 0.05
+"""Two disintegration times are ordered only if the later is more than this fraction later: the 5 % of the
+convergence check, within which a time is not the model's (issue 22's criterion, fixed before the study)."""
+
+
+def _later(a: float, b: float) -> bool:
+    """Whether ``b`` is resolved later than ``a`` (:data:`RESOLVED`; never-disintegrated is ``inf``)."""
+    return b > a * (1 + RESOLVED)
+
+
+def _ordered(names, t) -> str:
+    """The formulations from the fastest, ``<`` between resolved neighbours and ``~`` between times within
+    :data:`RESOLVED` of each other (never-disintegrated ones last, unordered among themselves)."""
+    done = sorted((x, n) for n, x in ((n, t[n]) for n in names) if np.isfinite(x))
+    out = ""
+    for k, (x, n) in enumerate(done):
+        out += ("" if not k else " < " if _later(done[k - 1][0], x) else " ~ ") + f"{n} {x:.1f} s"
+    never = [n for n in names if not np.isfinite(t[n])]
+    if never:
+        out += ("; " if out else "") + f"never (by {END_TIME:g} s): {', '.join(never)}"
+    return out
+
+
 def trend_text(df: pd.DataFrame) -> list[str]:
     """Per setting, what the literature the thesis cites says against what the runs give (only where every
-    formulation of a series has finished): the CCS series' minimum at 5 %, and faster with more porosity."""
+    formulation of a series has finished), with times within :data:`RESOLVED` of each other not ordered: the CCS
+    series' minimum at 5 %, and faster with more porosity."""
     lines = []
     for setting, g in df.groupby("setting", sort=False):
         t = dict(zip(g["formulation"], g["disintegration_time_s"]))
-
-        def show(names):
-            return ", ".join(f"{n} {t[n]:.1f} s" if np.isfinite(t[n]) else f"{n} never" for n in names)
-
+        inf = {n: (x if np.isfinite(x) else math.inf) for n, x in t.items()}
         ccs = ["PH101_CCS2", "PH101_CCS5", "PH101_CCS8"]
         if all(n in t for n in ccs):
-            a, b, c = (t[n] if np.isfinite(t[n]) else math.inf for n in ccs)
-            verdict = "a minimum at 5 %, as the literature" if b < min(a, c) else "no minimum at 5 %"
-            lines.append(f"- `{setting}`, CCS 2/5/8 %: {show(ccs)}: {verdict}.")
+            a, b, c = (inf[n] for n in ccs)
+            if not np.isfinite(b) and not np.isfinite(a) and not np.isfinite(c):
+                verdict = "none disintegrated"
+            elif _later(b, a) and _later(b, c):
+                verdict = "a minimum at 5 %, as the literature"
+            elif not (_later(a, b) or _later(b, a)) or not (_later(b, c) or _later(c, b)):
+                verdict = "no minimum at 5 % resolved (5 % and a neighbour within 5 % of each other)"
+            else:
+                verdict = "no minimum at 5 %"
+            lines.append(f"- `{setting}`, CCS 2/5/8 %: {_ordered(ccs, t)}: {verdict}.")
         por = ["PH101_e22", "PH101_e15", "PH101_e10"]
         if all(n in t for n in por):
-            a, b, c = (t[n] if np.isfinite(t[n]) else math.inf for n in por)
-            verdict = (
-                "faster with more porosity"
-                if a < b < c
-                else "not in the order of the porosity"
-                if any(np.isfinite([a, b, c]))
-                else "none disintegrated"
-            )
-            lines.append(f"- `{setting}`, PH101 at 22/15/10 % porosity: {show(por)}: {verdict}.")
+            a, b, c = (inf[n] for n in por)
+            if not any(np.isfinite([a, b, c])):
+                verdict = "none disintegrated"
+            elif _later(a, b) and _later(b, c):
+                verdict = "faster with more porosity"
+            else:
+                verdict = "not resolved in the order of the porosity"
+            lines.append(f"- `{setting}`, PH101 at 22/15/10 % porosity: {_ordered(por, t)}: {verdict}.")
     return lines
+
+
+def trend_summary(df: pd.DataFrame, rule: str = "static") -> list[str]:
+    """Over ``rule``'s settings whose two series have finished: in how many the CCS minimum at 5 % and the
+    porosity order come out (:func:`trend_text`), and in how many no tablet disintegrated."""
+    sub = df[df["hold_rule"] == rule]
+    trends = trend_text(sub)
+    settings = [s for s in sub["setting"].unique() if sum(f"`{s}`," in x for x in trends) == 2]
+    if not settings:
+        return []
+    mine = [x for x in trends if any(f"`{s}`," in x for s in settings)]
+    n = len(settings)
+    minimum = sum(x.endswith("a minimum at 5 %, as the literature.") for x in mine)
+    porosity = sum(x.endswith("faster with more porosity.") for x in mine)
+    none = sum(bool(np.isnan(sub[sub["setting"] == s]["disintegration_time_s"].astype(float)).all()) for s in settings)
+    return [
+        f"Over the {n} settings of the `{rule}` rule (the converged one): the literature's CCS minimum at 5 % comes "
+        f"out in {minimum} of {n}, faster with more porosity in {porosity} of {n}, and in {none} of {n} no tablet "
+        f"disintegrated by {END_TIME:g} s. What disintegrates when is set by the assumed wet factor and time "
+        "constant; the model does not predict it without them.",
+        "",
+    ]
 
 
 def _rule_text(conv: pd.DataFrame, rule: str) -> list[str]:
@@ -1028,16 +1077,12 @@ def lead_text(
 
 
 def ranking_text(df: pd.DataFrame) -> list[str]:
-    """One line per setting: the formulations from the fastest to disintegrate to the slowest."""
+    """One line per setting: the formulations from the fastest to disintegrate to the slowest, ``~`` where two
+    neighbours are within :data:`RESOLVED` of each other (not ranked)."""
     lines = []
     for setting, g in df.groupby("setting", sort=False):
-        g = g.sort_values("disintegration_time_s", na_position="last")
-        t = g["disintegration_time_s"].to_numpy(dtype=float)
-        done = " < ".join(f"{f} {x:.1f} s" for f, x in zip(g["formulation"], t) if np.isfinite(x))
-        never = ", ".join(f for f, x in zip(g["formulation"], t) if not np.isfinite(x))  # unordered among them
-        lines.append(
-            f"- `{setting}`: " + "; ".join(p for p in (done, never and f"never (by {END_TIME:g} s): {never}") if p)
-        )
+        t = dict(zip(g["formulation"], g["disintegration_time_s"].astype(float)))
+        lines.append(f"- `{setting}`: " + _ordered(list(t), t))
     return lines
 
 
@@ -1073,10 +1118,20 @@ def section(workdir: Path = WORKDIR) -> str:
     lines += records["study"].text("study rows")
     if len(df):
         show = df.drop(columns=["git_commit", "wet_bond_factor", "wet_bond_time_s"])
-        lines += [md_table(show), "", "Ranking by disintegration time (fastest first):", ""] + ranking_text(df) + [""]
+        lines += (
+            [
+                md_table(show),
+                "",
+                f"Ranking by disintegration time (fastest first; `~`: within {100 * RESOLVED:g} % of each other, "
+                "not ranked):",
+                "",
+            ]
+            + ranking_text(df)
+            + [""]
+        )
         trends = trend_text(df)
         if trends:
-            lines += ["Against what the thesis cites (section 6.4):", ""] + trends + [""]
+            lines += ["Against what the thesis cites (section 6.4):", ""] + trends + [""] + trend_summary(df)
     else:
         lines += ["No study run has finished yet.", ""]
     if pending:

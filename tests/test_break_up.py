@@ -415,11 +415,21 @@ def test_the_study_states_the_literature_trends_only_from_what_the_runs_give():
         {"setting": ["s"] * 6, "formulation": list(break_up.FORMULATIONS), "disintegration_time_s": times}
     )
     ccs, por = break_up.trend_text(df)
-    assert "PH101_CCS8 never" in ccs and ccs.endswith("a minimum at 5 %, as the literature.")
+    assert "never (by 90 s): PH101_CCS8" in ccs and ccs.endswith("a minimum at 5 %, as the literature.")
+    assert "PH101_CCS5 25.0 s < PH101_CCS2 40.0 s" in ccs
     assert por.endswith("faster with more porosity.")
     df.loc[df.formulation == "PH101_CCS5", "disintegration_time_s"] = 45.0
     assert break_up.trend_text(df)[0].endswith("no minimum at 5 %.")
     assert break_up.trend_text(df.iloc[:4]) == [break_up.trend_text(df)[1]]  # the CCS series incomplete: no claim
+    # times within 5 % of each other are not ordered, and no minimum is claimed from them
+    df.loc[df.formulation == "PH101_CCS5", "disintegration_time_s"] = 39.99
+    ccs = break_up.trend_text(df)[0]
+    assert "PH101_CCS5 40.0 s ~ PH101_CCS2 40.0 s" in ccs and ccs.endswith(
+        "(5 % and a neighbour within 5 % of each other)."
+    )
+    assert break_up.ranking_text(df)[0].startswith("- `s`: PH101_e22 20.0 s < PH101_e15 30.0 s < PH101_CCS5 40.0 s ~ ")
+    df["disintegration_time_s"] = float("nan")
+    assert [x.rsplit(": ", 1)[1] for x in break_up.trend_text(df)] == ["none disintegrated."] * 2
 
 
 def test_the_replicate_criterion_holds_fails_or_is_undecided_as_fixed_before_the_runs():
@@ -547,3 +557,20 @@ def test_the_lead_says_what_the_larger_tablet_decides_once_it_has_a_verdict():
     # while the larger tablet is pending, the 300-sphere tablet's verdict stands
     pending = b.lead_text(conv, {"fixed": False, "larger": None}, "SMALL SUMMARY")[0]
     assert "not shown converged over 16 packings" in pending and "larger tablet" not in pending
+
+
+def test_the_study_summary_counts_the_converged_rules_settings_that_give_each_trend():
+    from campaigns import break_up as b
+
+    nan = float("nan")
+    rows = []
+    for setting, times in (("static_a", [50.0, 30.0, 20.0, 40.0, 25.0, 45.0]), ("static_b", [nan] * 6)):
+        rows += [
+            {"hold_rule": "static", "setting": setting, "formulation": f, "disintegration_time_s": t}
+            for f, t in zip(b.FORMULATIONS, times)
+        ]
+    rows.append({"hold_rule": "pressed", "setting": "c", "formulation": "PH101_e10", "disintegration_time_s": 1.0})
+    (line, _) = b.trend_summary(pd.DataFrame(rows))
+    assert line.startswith("Over the 2 settings of the `static` rule (the converged one): the literature's CCS minimum")
+    assert "at 5 % comes out in 1 of 2, faster with more porosity in 1 of 2, and in 1 of 2 no tablet" in line
+    assert b.trend_summary(pd.DataFrame(rows[-1:])) == []
