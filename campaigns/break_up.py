@@ -630,57 +630,65 @@ def _ordered(names, t) -> str:
     return out
 
 
+MINIMUM, POROSITY_ORDER, NONE = "a minimum at 5 %, as the literature", "faster with more porosity", "none disintegrated"
+SERIES = {
+    "CCS 2/5/8 %": ("PH101_CCS2", "PH101_CCS5", "PH101_CCS8"),
+    "PH101 at 22/15/10 % porosity": ("PH101_e22", "PH101_e15", "PH101_e10"),
+}
+"""The two series the literature says something of (section 6.4), by label."""
+
+
+def series_verdict(label: str, t: dict) -> str:
+    """What one series' disintegration times ``t`` (formulation -> s, NaN: never) say against the literature, times
+    within :data:`RESOLVED` of each other not ordered."""
+    a, b, c = (t[n] if np.isfinite(t[n]) else math.inf for n in SERIES[label])
+    if not any(np.isfinite([a, b, c])):
+        return NONE
+    if label.startswith("CCS"):
+        if _later(b, a) and _later(b, c):
+            return MINIMUM
+        if _later(a, b) or _later(c, b):
+            return "no minimum at 5 %"
+        return "no minimum at 5 % resolved (5 % within 5 % of a neighbour)"
+    return POROSITY_ORDER if _later(a, b) and _later(b, c) else "not resolved in the order of the porosity"
+
+
+def _series(df: pd.DataFrame):
+    """(setting, label, times) for every setting's series whose formulations have all finished."""
+    for setting, g in df.groupby("setting", sort=False):
+        t = dict(zip(g["formulation"], g["disintegration_time_s"].astype(float)))
+        for label, names in SERIES.items():
+            if all(n in t for n in names):
+                yield setting, label, t
+
+
 def trend_text(df: pd.DataFrame) -> list[str]:
     """Per setting, what the literature the thesis cites says against what the runs give (only where every
     formulation of a series has finished), with times within :data:`RESOLVED` of each other not ordered: the CCS
     series' minimum at 5 %, and faster with more porosity."""
-    lines = []
-    for setting, g in df.groupby("setting", sort=False):
-        t = dict(zip(g["formulation"], g["disintegration_time_s"]))
-        inf = {n: (x if np.isfinite(x) else math.inf) for n, x in t.items()}
-        ccs = ["PH101_CCS2", "PH101_CCS5", "PH101_CCS8"]
-        if all(n in t for n in ccs):
-            a, b, c = (inf[n] for n in ccs)
-            if not np.isfinite(b) and not np.isfinite(a) and not np.isfinite(c):
-                verdict = "none disintegrated"
-            elif _later(b, a) and _later(b, c):
-                verdict = "a minimum at 5 %, as the literature"
-            elif not (_later(a, b) or _later(b, a)) or not (_later(b, c) or _later(c, b)):
-                verdict = "no minimum at 5 % resolved (5 % and a neighbour within 5 % of each other)"
-            else:
-                verdict = "no minimum at 5 %"
-            lines.append(f"- `{setting}`, CCS 2/5/8 %: {_ordered(ccs, t)}: {verdict}.")
-        por = ["PH101_e22", "PH101_e15", "PH101_e10"]
-        if all(n in t for n in por):
-            a, b, c = (inf[n] for n in por)
-            if not any(np.isfinite([a, b, c])):
-                verdict = "none disintegrated"
-            elif _later(a, b) and _later(b, c):
-                verdict = "faster with more porosity"
-            else:
-                verdict = "not resolved in the order of the porosity"
-            lines.append(f"- `{setting}`, PH101 at 22/15/10 % porosity: {_ordered(por, t)}: {verdict}.")
-    return lines
+    return [
+        f"- `{setting}`, {label}: {_ordered(SERIES[label], t)}: {series_verdict(label, t)}."
+        for setting, label, t in _series(df)
+    ]
 
 
 def trend_summary(df: pd.DataFrame, rule: str = "static") -> list[str]:
     """Over ``rule``'s settings whose two series have finished: in how many the CCS minimum at 5 % and the
-    porosity order come out (:func:`trend_text`), and in how many no tablet disintegrated."""
-    sub = df[df["hold_rule"] == rule]
-    trends = trend_text(sub)
-    settings = [s for s in sub["setting"].unique() if sum(f"`{s}`," in x for x in trends) == 2]
+    porosity order come out (:func:`series_verdict`), and in how many no tablet disintegrated."""
+    verdicts: dict = {}
+    for setting, label, t in _series(df[df["hold_rule"] == rule]):
+        verdicts.setdefault(setting, {})[label] = series_verdict(label, t)
+    settings = [s for s, v in verdicts.items() if len(v) == len(SERIES)]
     if not settings:
         return []
-    mine = [x for x in trends if any(f"`{s}`," in x for s in settings)]
     n = len(settings)
-    minimum = sum(x.endswith("a minimum at 5 %, as the literature.") for x in mine)
-    porosity = sum(x.endswith("faster with more porosity.") for x in mine)
-    none = sum(bool(np.isnan(sub[sub["setting"] == s]["disintegration_time_s"].astype(float)).all()) for s in settings)
+    count = {x: sum(x in verdicts[s].values() for s in settings) for x in (MINIMUM, POROSITY_ORDER)}
+    none = sum(all(v == NONE for v in verdicts[s].values()) for s in settings)
     return [
         f"Over the {n} settings of the `{rule}` rule (the converged one): the literature's CCS minimum at 5 % comes "
-        f"out in {minimum} of {n}, faster with more porosity in {porosity} of {n}, and in {none} of {n} no tablet "
-        f"disintegrated by {END_TIME:g} s. What disintegrates when is set by the assumed wet factor and time "
-        "constant; the model does not predict it without them.",
+        f"out in {count[MINIMUM]} of {n}, faster with more porosity in {count[POROSITY_ORDER]} of {n}, and in {none} "
+        f"of {n} no tablet disintegrated by {END_TIME:g} s. What disintegrates when is set by the assumed wet factor "
+        "and time constant; the model does not predict it without them.",
         "",
     ]
 
@@ -854,6 +862,11 @@ def larger_text(df: pd.DataFrame, pending: list[str]) -> list[str]:
     :func:`replicate_verdict`), and what is pending."""
     if pending:
         return [f"Pending: {', '.join(pending)}.", ""]
+    return [f"Over all {len(df)} packings: {larger_summary(df)}.", ""]
+
+
+def larger_summary(df: pd.DataFrame) -> str:
+    """Each variant's mean change on the larger tablet, its standard error, verdict, bound and how many moved later."""
     parts = []
     for v in VARIANTS:
         x = df[f"{v}_vs_default_pct"]
@@ -862,7 +875,7 @@ def larger_text(df: pd.DataFrame, pending: list[str]) -> list[str]:
             f"{v.replace('_', ' ')} {mean:+.1f} +- {se:.1f} % (**{verdict}**; bound {abs(mean) + 2 * se:.1f} %, "
             f"{int((x > 0).sum())} of {len(x)} later)"
         )
-    return [f"Over all {len(df)} packings: " + "; ".join(parts) + ".", ""]
+    return "; ".join(parts)
 
 
 def larger_converged(larger_table: tuple[pd.DataFrame, list[str]]):
@@ -1101,7 +1114,6 @@ def section(workdir: Path = WORKDIR) -> str:
     fixed_summary = _fixed_summary(replicated[0]) if checks["fixed"] is not None else ""
     bigger = larger(workdir, records["larger"])
     checks["larger"] = larger_converged(bigger)
-    larger_summary = larger_text(*bigger)[0].removeprefix(f"Over all {len(LARGER_SEEDS)} packings: ").rstrip(".")
     write_csv(CSV, df)
     write_csv(CONVERGENCE_CSV, conv)
     lines = [
@@ -1114,7 +1126,7 @@ def section(workdir: Path = WORKDIR) -> str:
         f"Table 6.4 z, each run to its disintegration (largest fragment below 10 % of the dry mass) or "
         f"{END_TIME:g} s. Table: `docs/validation/break_up.csv`.",
         "",
-    ] + lead_text(conv, checks, fixed_summary, larger_summary)
+    ] + lead_text(conv, checks, fixed_summary, larger_summary(bigger[0]) if checks["larger"] is not None else "")
     lines += records["study"].text("study rows")
     if len(df):
         show = df.drop(columns=["git_commit", "wet_bond_factor", "wet_bond_time_s"])

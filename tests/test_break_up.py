@@ -424,9 +424,7 @@ def test_the_study_states_the_literature_trends_only_from_what_the_runs_give():
     # times within 5 % of each other are not ordered, and no minimum is claimed from them
     df.loc[df.formulation == "PH101_CCS5", "disintegration_time_s"] = 39.99
     ccs = break_up.trend_text(df)[0]
-    assert "PH101_CCS5 40.0 s ~ PH101_CCS2 40.0 s" in ccs and ccs.endswith(
-        "(5 % and a neighbour within 5 % of each other)."
-    )
+    assert "PH101_CCS5 40.0 s ~ PH101_CCS2 40.0 s" in ccs and ccs.endswith("(5 % within 5 % of a neighbour).")
     assert break_up.ranking_text(df)[0].startswith("- `s`: PH101_e22 20.0 s < PH101_e15 30.0 s < PH101_CCS5 40.0 s ~ ")
     df["disintegration_time_s"] = float("nan")
     assert [x.rsplit(": ", 1)[1] for x in break_up.trend_text(df)] == ["none disintegrated."] * 2
