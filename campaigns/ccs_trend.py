@@ -32,6 +32,10 @@ of the centres, is decided by ``make bench-pore-cells`` (``docs/validation.md``)
 compact the mean inscribed radius differs by 2-6 % and the cell porosity by 0.2-1.8 %, and the 8 %
 compacts differ from the 2 % ones by less than 3 points of that; it is not run (see the section).
 
+The section ends with a generated conclusion (:func:`conclusion`): each ingredient's ratio against the
+configuration it changes (:data:`INGREDIENTS`, :func:`effects`), which of them turn it to about 2 or into the
+thesis's direction, and what is still pending.
+
 ``python -m campaigns.ccs_trend run`` runs what is missing (one job at a time by default, each resumable:
 an interrupted campaign continues where it stopped), ``report`` writes ``docs/validation/ccs_trend.csv``
 and the section from the finished runs, listing the pending ones.
@@ -115,6 +119,29 @@ CONFIGS = {
 
 RATIO_BAND = 0.10
 """|ratio - 1| within which the section calls the two tablets unordered."""
+ABOUT_TWO = 1.5
+"""A ratio at or above this counts as the thesis's "about 2" in the conclusion (the geometric middle of 1 and 2 is
+1.41; 1.5 rounded up).  Set when the conclusion was written (session of 2026-12-18), after every quasi-static
+row had finished (none above 1.13) and before the real-time pair had."""
+TRANSIENT_WETTED = 0.5
+"""A maximum reached with less of the tablet wetted than this is a contact transient, not the tablet's swelling
+maximum (the wetted face held by the holder: its maximum at 0.1 s); the conclusion leaves such a row out."""
+
+INGREDIENTS = (
+    ("the scheme: the thesis's real time against quasi-static", "small_realtime", "small_quasistatic"),
+    ("f_w: the appendix rules", "fw_thesis_rules", "base"),
+    ("initial porosity: the thesis's box", "box_thesis", "base"),
+    ("wetted porosity: voxels instead of Delaunay-cell solid angles", "wetted_voxel", "base"),
+    ("a sample holder under the back face", "holder_back", "base"),
+    ("a sample holder against the wetted face", "holder_front", "base"),
+    ("compacts: the calibrated Luding set", "calibrated", "base"),
+    ("the front: Table 5.6 power law instead of the chapter-6 model", "power_law", "base"),
+    ("every thesis switch but the scheme", "thesis_quasistatic", "base"),
+    ("the real-time pair's smaller, thinner tablet", "small_quasistatic", "thesis_quasistatic"),
+)
+"""(what changes, configuration, the configuration it is compared with), in the issue's order: each row of the
+conclusion is that configuration's ratio against its reference's on the same measure.  The holder signal is
+compared with the reference's front face, the thesis's measure."""
 
 BASE_DISINTEGRATION = {"liquid_mode": "model", "stop_measure": "thickness", "resume": True}
 """The base's disintegration parameters beyond the code's defaults: the chapter-6 model front (Fig. 6.10; the
@@ -357,6 +384,7 @@ def section(workdir: Path = WORKDIR, pore_cells_csv: Path = SECTIONS / "pore_cel
             + named(r[r.ratio_8_to_2 < 1 - band])
             + ".\n"
         )
+        parts.append(conclusion(r, missing))
         shown = df[[c for c in COLUMNS if c not in ("triangulation", "git_commit")]]
         parts.append("\nEvery run and measure:\n")
         parts.append(md_table(shown))
@@ -370,6 +398,103 @@ def section(workdir: Path = WORKDIR, pore_cells_csv: Path = SECTIONS / "pore_cel
             + ".\n"
         )
     return "\n".join(parts)
+
+
+def effects(r: pd.DataFrame) -> pd.DataFrame:
+    """Each ingredient's ratio against its reference's (:data:`INGREDIENTS`), one row per measure both have.
+
+    Rows whose 8 % maximum is a transient (:data:`TRANSIENT_WETTED`) are left out; ``verdict`` is
+    ``"about 2"`` (ratio >= :data:`ABOUT_TWO`), ``"thesis's direction"`` (above the band, from a reference
+    inside it or below), or ``"no"``.
+    """
+    ok = r[r.wetted_at_t_max_8pct >= TRANSIENT_WETTED].set_index(["configuration", "measure"])
+    out = []
+    for label, cname, ref in INGREDIENTS:
+        for measure in ("front_face", "thickness", "holder"):
+            if (cname, measure) not in ok.index:
+                continue
+            ref_measure = "front_face" if measure == "holder" else measure
+            if (ref, ref_measure) not in ok.index:
+                continue
+            ratio, before = ok.loc[(cname, measure), "ratio_8_to_2"], ok.loc[(ref, ref_measure), "ratio_8_to_2"]
+            if ratio >= ABOUT_TWO:
+                verdict = "about 2"
+            elif ratio > 1 + RATIO_BAND >= before:
+                verdict = "thesis's direction"
+            else:
+                verdict = "no"
+            out.append(
+                {
+                    "ingredient": label,
+                    "configuration": cname,
+                    "reference": ref,
+                    "measure": measure if measure == ref_measure else f"{measure} / {ref_measure}",
+                    "ratio_reference": before,
+                    "ratio": ratio,
+                    "change": round(ratio - before, 3),
+                    "both_confirmed": bool(ok.loc[(cname, measure), "both_confirmed"]),
+                    "verdict": verdict,
+                }
+            )
+    return pd.DataFrame(out)
+
+
+def conclusion(r: pd.DataFrame, missing: list[str]) -> str:
+    """The section's conclusion, from the ratios ``r`` (:func:`ratios`) and the runs still ``missing``."""
+    e = effects(r)
+    if not len(e):
+        return ""
+    table_md = md_table(e.drop(columns=["configuration"]))
+    pending = [lab for lab, c, ref in INGREDIENTS if any(m.startswith((f"{c}_", f"{ref}_")) for m in missing)]
+    two, direction = e[e.verdict == "about 2"], e[e.verdict == "thesis's direction"]
+    scheme = next(lab for lab, c, _ in INGREDIENTS if c == "small_realtime")
+    ok = r[r.wetted_at_t_max_8pct >= TRANSIENT_WETTED]
+    span = f"{ok.ratio_8_to_2.min():.2f} to {ok.ratio_8_to_2.max():.2f}"
+
+    def rows(sub):
+        return "; ".join(
+            f"{a.ingredient}, {a.measure}: {a.ratio_reference:.2f} -> {a.ratio:.2f}" for a in sub.itertuples()
+        )
+
+    parts = [
+        "\n**Conclusion** (generated from the ratios above). Each ingredient against the configuration it changes "
+        f'(the 8 % ratio counts as "about 2" from {ABOUT_TWO:g}, a bound set when this conclusion was written, after '
+        "every quasi-static row and before the real-time pair had finished; maxima reached with less than "
+        f"{100 * TRANSIENT_WETTED:.0f} % of the tablet wetted are transients and left out):\n",
+        table_md,
+    ]
+    if len(two):
+        parts.append(f"\nThe ingredient that turns the ratio to about 2: {rows(two)}.")
+    elif len(direction):
+        parts.append(
+            "\nNo single ingredient turns the ratio to about 2. Into the thesis's direction, short of it: "
+            f"{rows(direction)}."
+        )
+    else:
+        parts.append("\nNo single ingredient turns the ratio from below 1 to about 2, nor into the thesis's direction.")
+    parts.append(
+        f" Over every configuration and measure the ratio lies from {span}, against about 2 in the thesis's DEM and "
+        "experiment (Fig. 6.10)."
+    )
+    if pending:
+        parts.append(" Not measured yet (runs pending): " + "; ".join(pending) + ".")
+    if not len(two):
+        parts.append(
+            " What to trust: the model's ordering by porosity (validation sections); not its ordering by CCS content, "
+            "which no configuration measured here separates from 1 by the thesis's factor, so the experiment's 8 %-"
+            "slower result is the one to trust and the thesis's DEM agreement with it is not reproduced. "
+            + (
+                "The thesis attributes the 8 % tablet's slowness to pores closed by CCS swelling faster than the "
+                "contacts can give way (Sweijen et al. 2020, section 5.3), a dynamic effect only the real-time scheme "
+                "can show; its pair is the test of that."
+                if scheme in pending
+                else "Next hypothesis (not tested): the liquid the swelling particles take up is not taken from the "
+                "front in either front model here (no sink), whereas the thesis puts the 8 % tablet's slowness on "
+                "its liquid uptake (section 5.3); with the experiment's own, slower 8 % front (the power law, Table "
+                "5.6) the 8 % tablet is not slower here either (`power_law` rows)."
+            )
+        )
+    return "\n".join(parts[:2]) + "\n" + "".join(parts[2:]) + "\n"
 
 
 def _box_text(df: pd.DataFrame) -> str:

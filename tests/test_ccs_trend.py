@@ -84,3 +84,76 @@ def test_the_ratio_is_8_over_2_per_configuration_and_measure():
     r = ct.ratios(pd.DataFrame(rows))
     assert len(r) == 1  # a configuration with one formulation finished has no ratio yet
     assert r.iloc[0].ratio_8_to_2 == 2.0 and not r.iloc[0].both_confirmed
+
+
+def _ratio_rows(values):
+    """Ratio rows (:func:`campaigns.ccs_trend.ratios`'s columns) from {(configuration, measure): ratio}; a ratio
+    given as (ratio, wetted) has the 8 % maximum reached with that wetted fraction."""
+    rows = []
+    for (c, m), v in values.items():
+        ratio, wetted = v if isinstance(v, tuple) else (v, 1.0)
+        rows.append(
+            dict(
+                configuration=c,
+                measure=m,
+                t_star_max_2pct=0.01,
+                t_star_max_8pct=0.01 * ratio,
+                ratio_8_to_2=ratio,
+                both_confirmed=True,
+                wetted_at_t_max_8pct=wetted,
+            )
+        )
+    return pd.DataFrame(rows)
+
+
+def test_each_ingredient_is_compared_with_its_own_reference_on_the_same_measure():
+    r = _ratio_rows(
+        {
+            ("base", "front_face"): 0.8,
+            ("base", "thickness"): 1.0,
+            ("calibrated", "thickness"): 1.2,  # into the thesis's direction, short of 2
+            ("holder_front", "front_face"): (0.4, 0.004),  # a transient: left out
+            ("holder_front", "holder"): 1.6,  # compared with the base's front face
+            ("small_quasistatic", "thickness"): 0.9,
+            ("small_realtime", "thickness"): 1.05,  # against small_quasistatic, not the base
+        }
+    )
+    e = ct.effects(r).set_index(["configuration", "measure"])
+    assert ("holder_front", "front_face") not in e.index
+    assert e.loc[("holder_front", "holder / front_face")].ratio_reference == 0.8
+    assert e.loc[("holder_front", "holder / front_face")].verdict == "about 2"
+    assert e.loc[("calibrated", "thickness")].verdict == "thesis's direction"
+    assert e.loc[("calibrated", "thickness")].change == pytest.approx(0.2)
+    sr = e.loc[("small_realtime", "thickness")]
+    assert sr.reference == "small_quasistatic" and sr.ratio_reference == 0.9 and sr.verdict == "no"
+    # small_quasistatic's reference (thesis_quasistatic) has not run: no row, rather than one against the base
+    assert ("small_quasistatic", "thickness") not in e.index
+
+
+def test_a_ratio_already_above_the_band_in_its_reference_is_no_new_direction():
+    r = _ratio_rows({("small_quasistatic", "thickness"): 1.2, ("small_realtime", "thickness"): 1.3})
+    assert ct.effects(r).iloc[0].verdict == "no"
+
+
+@pytest.mark.parametrize(
+    "realtime, missing, says, not_says",
+    [
+        (None, ["small_realtime_PH101_CCS8"], "its pair is the test of that", "Next hypothesis"),
+        (1.0, [], "Next hypothesis", "Not measured yet"),
+        (1.8, [], "The ingredient that turns the ratio to about 2: the scheme", "What to trust"),
+    ],
+)
+def test_the_conclusion_names_the_ingredient_or_the_pending_test_or_the_next_hypothesis(
+    realtime, missing, says, not_says
+):
+    values = {
+        ("base", "thickness"): 1.0,
+        ("thesis_quasistatic", "thickness"): 0.9,
+        ("small_quasistatic", "thickness"): 0.95,
+    }
+    if realtime is not None:
+        values[("small_realtime", "thickness")] = realtime
+    text = ct.conclusion(_ratio_rows(values), missing)
+    assert says in text and not_says not in text
+    assert ("Not measured yet (runs pending): the scheme" in text) == bool(missing)
+    assert "lies from 0.90 to" in text
