@@ -65,6 +65,7 @@ from .macro import (
     ParticleSwelling,
     StopRule,
     choose_interval,
+    expected_end_s,
     relaxation_converged,
     remaining_wall_s,
     stop_measure_series,
@@ -600,12 +601,11 @@ class DisintegrationRun:
         return 3.0 / (4.0 * radii)
 
     def _expected_end(self, t_bottom):
-        """Physical time [s] the progress line counts to: end_time, or with stop = max the stop rule's wait
-        after the front reaches the bottom (t_bottom [s]) plus one swelling time."""
-        cfg = self.cfg
-        if cfg.stop != "max" or not math.isfinite(t_bottom):
-            return cfg.end_time
-        return min(cfg.end_time, (1.0 + cfg.stop_hold) * (t_bottom + self.swell_time_s))
+        """Physical time [s] the progress line counts to (:func:`~disintegration.macro.expected_end_s`): with
+        stop = max the stop rule's wait after the front reaches the bottom (t_bottom [s]) plus one swelling
+        time, or later if the series so far says so."""
+        rule = self.stop_rule if self.cfg.stop == "max" else None
+        return expected_end_s(self.cfg.end_time, t_bottom, self.swell_time_s, rule)
 
     # ------------------------------------------------------------------------------------ measurements
     def _wall(self) -> float:

@@ -223,6 +223,26 @@ class StopRule:
         return time_of_max(np.array(self.t), np.array(self.s), self.rel_tol) if self.t else math.nan
 
 
+def expected_end_s(end_time: float, t_bottom: float, swell_time: float, rule: StopRule | None) -> float:
+    """Physical time [s] a run's progress line counts to.
+
+    Without a stop rule (``stop = "time"``): ``end_time``.  With one: the later of two estimates, at most
+    ``end_time``.  The first is known from the start: the front's arrival at the bottom (``t_bottom`` [s]) plus
+    one particle swelling time (``swell_time`` [s]), waited on by the rule's ``hold``; ``end_time`` while the
+    arrival is unknown.  The second is the earliest the rule can stop on the series so far,
+    ``max((1 + hold) t_max, t_max + min_hold)`` for its running maximum, which moves on while the swelling
+    keeps rising.  Without it a run whose maximum comes long after the first estimate (the thesis's real-time
+    scheme on a thin tablet: the front through in a second, the maximum at 35 s) read 99 % done, ETA 0,
+    for most of its length.
+    """
+    if rule is None:
+        return end_time
+    first = (1.0 + rule.hold) * (t_bottom + swell_time) if math.isfinite(t_bottom) else end_time
+    t_max = rule.t_max
+    earliest = max((1.0 + rule.hold) * t_max, t_max + rule.min_hold) if math.isfinite(t_max) else 0.0
+    return min(end_time, max(first, earliest))
+
+
 def remaining_wall_s(t_now: float, t_end: float, longest_step: float, wall_per_update: float) -> float:
     """Wall time [s] still to go: the remaining physical time in macro steps of the longest length
     (``dt_max``), each costing the recent wall time per update.

@@ -377,6 +377,28 @@ def test_the_remaining_wall_time_counts_the_steps_left_at_their_longest():
     assert remaining_wall_s(25.0, 25.0, 0.1, 0.5) == 0.0 and remaining_wall_s(30.0, 25.0, 0.1, 0.5) == 0.0
 
 
+def test_the_expected_end_moves_on_while_the_swelling_keeps_rising():
+    from disintegration.macro import StopRule, expected_end_s
+
+    rule = StopRule(hold=0.5, rel_tol=0.01, min_hold=2.0)
+    assert expected_end_s(90.0, 1.0, 2.0, None) == 90.0  # stop = "time": the end time
+    assert expected_end_s(90.0, math.nan, 2.0, rule) == 90.0  # the front's arrival not known yet
+    assert expected_end_s(90.0, 1.0, 2.0, rule) == pytest.approx(4.5)  # 1.5 (1 s + 2 s), nothing measured
+    for t in np.arange(0.0, 20.01, 0.5):  # still rising at 20 s: the rule cannot stop before 30 s
+        rule.update(t, t, front_done=True)
+    assert rule.t_max == pytest.approx(20.0)
+    assert expected_end_s(90.0, 1.0, 2.0, rule) == pytest.approx(30.0)
+    assert expected_end_s(25.0, 1.0, 2.0, rule) == 25.0  # never past the end time
+    short = StopRule(hold=0.05, rel_tol=0.01, min_hold=4.0)
+    for t in (0.0, 1.0, 2.0, 3.0):
+        short.update(t, t)
+    assert expected_end_s(90.0, 0.1, 0.1, short) == pytest.approx(7.0)  # t_max + min_hold wins over 1.05 t_max
+    # a maximum that has passed: the earliest stop stays where the rule will stop
+    for t in np.arange(20.5, 29.01, 0.5):
+        rule.update(t, 20.0 - (t - 20.0))
+    assert expected_end_s(90.0, 1.0, 2.0, rule) == pytest.approx(30.0)
+
+
 def test_the_hold_threshold_is_its_own_parameter_and_a_coarser_relaxation_than_it_resolves_is_refused(compact_folder):
     from disintegration.config import resume_conflicts
 
