@@ -34,7 +34,9 @@ compacts differ from the 2 % ones by less than 3 points of that; it is not run (
 
 The section ends with a generated conclusion (:func:`conclusion`): each ingredient's ratio against the
 configuration it changes (:data:`INGREDIENTS`, :func:`effects`), which of them turn it to about 2 or into the
-thesis's direction, and what is still pending.
+thesis's direction, and what is still pending.  Beside it, :func:`pore_closure`: how far the pore radius ahead of the
+front (``r_c``) fell below its start in each finished model-front run and when it was back, the thesis's
+mechanism measured directly.
 
 ``python -m campaigns.ccs_trend run`` runs what is missing (one job at a time by default, each resumable:
 an interrupted campaign continues where it stopped), ``report`` writes ``docs/validation/ccs_trend.csv``
@@ -52,7 +54,7 @@ import numpy as np
 import pandas as pd
 
 from disintegration.macro import MEASURE_COLUMNS, StopRule, replay_stop
-from measures.curves import normalised_time, swelling_maximum
+from measures.curves import deepest_dip, normalised_time, swelling_maximum
 from runfolder.files import PROJECT_ROOT, write_csv
 from runfolder.manifest import finished_with
 
@@ -62,6 +64,7 @@ from .sections import SECTIONS, md_table
 
 WORKDIR = PROJECT_ROOT / "runs" / "ccs_trend"
 CSV = SECTIONS / "ccs_trend.csv"
+CLOSURE_CSV = SECTIONS / "ccs_trend_pore_closure.csv"
 FORMULATIONS = ("PH101_CCS2", "PH101_CCS8")
 STUDY_SCALE = 0.1
 """Share of Table 5.4's counts: about 1,100-1,250 spheres, die radius 0.32 mm, the thesis's thickness (the die
@@ -325,6 +328,119 @@ def table(workdir: Path = WORKDIR, record: Record | None = None) -> tuple[pd.Dat
     return pd.DataFrame(rows, columns=COLUMNS), missing
 
 
+CLOSURE_COLUMNS = [
+    "run",
+    "formulation",
+    "scheme",
+    "holder",
+    "dem_params",
+    "r_c_initial_um",
+    "r_c_min_um",
+    "r_c_min_change_pct",
+    "t_r_c_min_s",
+    "t_r_c_back_s",
+    "t_max_s",
+    "particles",
+    "git_commit",
+]
+"""The pore-closure table: the pore radius ahead of the front (``r_c_m``) at the start, at its deepest fall and
+when it was back (:func:`measures.curves.deepest_dip`), beside the time of the maximum of the run's stop
+measure."""
+
+
+def pore_closure(plan: dict, csv: Path = CLOSURE_CSV) -> pd.DataFrame:
+    """One row per finished model-front run of ``plan`` (run name -> disintegrate.py parameters), with
+    :data:`CLOSURE_COLUMNS`; a run whose folder is gone from the committed ``csv``, a run never recorded not
+    at all (the table began after some run folders were gone).
+
+    The thesis explains the 8 % CCS tablet's slowness by the closure of the pores behind and ahead of the front
+    by fast-swelling CCS (section 5.3: more than 30 % smaller pores for 8 %; Table 6.4's smaller z): ``r_c``
+    is the radius through which the chapter-6 model front flows, so its fall is that closure as the model sees
+    it."""
+    record = Record(csv, "run", measured="r_c_min_um")
+    rows = []
+    for name, p in plan.items():
+        if p.get("liquid_mode") != "model":
+            continue
+        run = Path(p["out"])
+        man = finished_with(run, reusable(p))
+        if man is None:
+            rows += record.get(name)
+            continue
+        par = man["parameters"]
+        ts = pd.read_csv(run / "timeseries.csv")
+        first, low, t_min, t_back = deepest_dip(ts["time_s"], ts["r_c_m"])
+        col = MEASURE_COLUMNS[par["stop_measure"]]
+        t_max, _ = swelling_maximum(
+            ts["time_s"].to_numpy(float), ts[col].fillna(0.0).to_numpy(float), par["stop_rel_tol"]
+        )
+        rows.append(
+            {
+                "run": name,
+                "formulation": man["compaction"]["formulation"],
+                "scheme": par["scheme"],
+                "holder": par.get("holder", "none"),
+                "dem_params": man["compaction"].get("dem_params", "thesis"),
+                "r_c_initial_um": round(1e6 * first, 3),
+                "r_c_min_um": round(1e6 * low, 3),
+                "r_c_min_change_pct": round(100 * (low / first - 1), 1),
+                "t_r_c_min_s": round(t_min, 4),
+                "t_r_c_back_s": round(t_back, 4),
+                "t_max_s": round(float(t_max), 3),
+                "particles": int(sum(man["results"]["particles"].values())),
+                "git_commit": man["git_commit"][:12],
+            }
+        )
+    return pd.DataFrame(rows, columns=CLOSURE_COLUMNS)
+
+
+def closure_pairs(df: pd.DataFrame) -> list:
+    """(8 % row, 2 % row) of the pore-closure table ``df`` for every 8 % CCS run whose 2 % partner (the same run
+    name with the formulation swapped) is in it."""
+    rows = {r.run: r for r in df.itertuples()}
+    pairs = []
+    for hi in rows.values():
+        if hi.formulation == FORMULATIONS[1]:
+            lo = rows.get(hi.run.replace(FORMULATIONS[1], FORMULATIONS[0]))
+            if lo is not None:
+                pairs.append((hi, lo))
+    return pairs
+
+
+def closure_text(df: pd.DataFrame, csv: Path = CLOSURE_CSV, note: str = "") -> str:
+    """The pore-closure table (committed as ``csv``; ``note``: what it leaves out), and for each 2 % / 8 % CCS
+    pair which one's pores closed more ahead of the front, for how long against its time to the maximum."""
+    if not len(df):
+        return ""
+    pairs = []
+    for hi, lo in closure_pairs(df):
+
+        def back(r):
+            if r.r_c_min_change_pct >= 0:
+                return "never below its start"
+            if not math.isfinite(r.t_r_c_back_s):
+                return "not back at its start inside the run"
+            return f"back at its start at {r.t_r_c_back_s:.3g} s ({100 * r.t_r_c_back_s / r.t_max_s:.1f} % of t_max)"
+
+        more = "more" if hi.r_c_min_change_pct < lo.r_c_min_change_pct else "less"
+        pairs.append(
+            f"- `{hi.run}` against `{lo.run}`: the 8 % tablet's pores ahead of the front close {more} "
+            f"({hi.r_c_min_change_pct:+.0f} % at {hi.t_r_c_min_s:.3g} s, {back(hi)}) than the 2 % tablet's "
+            f"({lo.r_c_min_change_pct:+.0f} % at {lo.t_r_c_min_s:.3g} s, {back(lo)}); t_max {hi.t_max_s:.3g} s "
+            f"against {lo.t_max_s:.3g} s."
+        )
+    return (
+        "\nPore closure ahead of the front, the thesis's explanation of the 8 % tablet's slowness (section 5.3: "
+        "more than 30 % smaller pores for 8 % CCS): `r_c`, the pore radius the model front flows through, at the "
+        f"start, at its deepest fall and when it was back, for every finished model-front run{note} "
+        f"(`docs/validation/{csv.name}`):\n\n"
+        + md_table(df.drop(columns=["git_commit"]))
+        + "\n\n"
+        + "\n".join(pairs)
+        + "\n"
+    )
+
+
 def ratios(df: pd.DataFrame) -> pd.DataFrame:
     """T*_max(8 % CCS) / T*_max(2 % CCS) per configuration and measure, with whether both maxima are confirmed."""
     out = []
@@ -352,6 +468,8 @@ def section(workdir: Path = WORKDIR, pore_cells_csv: Path = SECTIONS / "pore_cel
     df, missing = table(workdir, record)
     write_csv(CSV, df)
     r = ratios(df)
+    closure = pore_closure(disintegration_plan(workdir), CLOSURE_CSV)
+    write_csv(CLOSURE_CSV, closure)
     parts = [
         "## The disintegrant effect: decomposition (issue 20, part 1)\n",
         "Generated by `make validate-ccs-trend` (`python -m campaigns.ccs_trend run`, then `report`): one pair of "
@@ -384,11 +502,16 @@ def section(workdir: Path = WORKDIR, pore_cells_csv: Path = SECTIONS / "pore_cel
             + named(r[r.ratio_8_to_2 < 1 - band])
             + ".\n"
         )
-        parts.append(conclusion(r, missing))
+        parts.append(conclusion(r, missing, closure))
         shown = df[[c for c in COLUMNS if c not in ("triangulation", "git_commit")]]
         parts.append("\nEvery run and measure:\n")
         parts.append(md_table(shown))
     parts.append(_box_text(df))
+    parts.append(
+        closure_text(
+            closure, CLOSURE_CSV, " (the table began after the 0.1-scale runs' folders were gone: theirs are not in it)"
+        )
+    )
     parts.append("\n" + _triangulation_text(pore_cells_csv))
     if missing:
         parts.append(
@@ -439,8 +562,9 @@ def effects(r: pd.DataFrame) -> pd.DataFrame:
     return pd.DataFrame(out)
 
 
-def conclusion(r: pd.DataFrame, missing: list[str]) -> str:
-    """The section's conclusion, from the ratios ``r`` (:func:`ratios`) and the runs still ``missing``."""
+def conclusion(r: pd.DataFrame, missing: list[str], closure: pd.DataFrame | None = None) -> str:
+    """The section's conclusion, from the ratios ``r`` (:func:`ratios`), the runs still ``missing`` and the
+    pore-closure table (:func:`pore_closure`)."""
     e = effects(r)
     if not len(e):
         return ""
@@ -478,6 +602,21 @@ def conclusion(r: pd.DataFrame, missing: list[str]) -> str:
     )
     if pending:
         parts.append(" Not measured yet (runs pending): " + "; ".join(pending) + ".")
+    pairs = closure_pairs(closure) if closure is not None and len(closure) else []
+    if pairs:
+        more = sum(hi.r_c_min_change_pct < lo.r_c_min_change_pct for hi, lo in pairs)
+        back = [100 * r.t_r_c_back_s / r.t_max_s for pair in pairs for r in pair if math.isfinite(r.t_r_c_back_s)]
+        parts.append(
+            f" The mechanism the thesis names, pores closing ahead of the front, is measured in {len(pairs)} pair(s) "
+            f"(pore-closure table below): the 8 % tablet's close more in {more} of them"
+            + (
+                f", and every fall is over (the radius back at its start) by {max(back):.0f} % of the run's time to "
+                "the maximum"
+                if len(back) == 2 * len(pairs)
+                else ""
+            )
+            + "."
+        )
     if not len(two):
         parts.append(
             " What to trust: the model's ordering by porosity (validation sections); not its ordering by CCS content, "

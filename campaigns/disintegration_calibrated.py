@@ -43,7 +43,7 @@ import params
 from runfolder.files import PROJECT_ROOT, write_csv
 
 from . import plans
-from .ccs_trend import measure_maxima
+from .ccs_trend import closure_text, measure_maxima, pore_closure
 from .compaction_validation import FULL_SCALE, REDUCED_SCALE, WORKDIRS
 from .plans import Record, finished, run_one
 from .sections import SECTIONS, md_table
@@ -52,6 +52,7 @@ from .validation import DISINTEGRATION_COLUMNS
 WORKDIR = PROJECT_ROOT / "runs" / "validation_disintegration_calibrated"
 COMPACTS = WORKDIRS["calibrated"]
 CSV = SECTIONS / "disintegration_calibrated.csv"
+CLOSURE_CSV = SECTIONS / "disintegration_calibrated_pore_closure.csv"
 THESIS_CSV = SECTIONS / "disintegration.csv"
 """The thesis-parameter validation runs (``make validate-disintegration``): front face, no holder."""
 END_TIME = 120.0
@@ -236,6 +237,10 @@ def section(workdir: Path = WORKDIR) -> str:
             ]
     else:
         lines += ["No run has finished yet.", ""]
+    closure = pore_closure(disintegration_plan(workdir), CLOSURE_CSV)
+    if len(closure):
+        write_csv(CLOSURE_CSV, closure)
+        lines += [closure_text(closure, CLOSURE_CSV)]
     if missing:
         lines += [
             "Pending (not finished when this section was written; the same command resumes them): "

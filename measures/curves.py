@@ -137,6 +137,45 @@ def time_of_max(t, swelling, rel_tol=0.0):
     return float(t[np.argmax(s >= threshold)])
 
 
+def deepest_dip(t, values) -> tuple[float, float, float, float]:
+    """The deepest fall of a series below its first value, and when it came back.
+
+    For the pore radius ahead of the liquid front: the thesis reads a fall of it behind and ahead of the front
+    as closure of the pores by swelling particles (sections 5.3 and 6.4).
+
+    Parameters
+    ----------
+    t : array_like
+        Times, non-decreasing [s].
+    values : array_like
+        The series at those times; non-finite values are skipped.
+
+    Returns
+    -------
+    first, minimum, t_min, t_back : float
+        The first finite value, the smallest, the time of the smallest (first occurrence) and the first time
+        after it at which the series is back at ``first`` or above (``nan`` if it never is, or if the series
+        never fell below ``first``: then ``t_min`` is the first time); all ``nan`` for a series without finite
+        values.
+    """
+    t = np.asarray(t, float)
+    v = np.asarray(values, float)
+    if t.shape != v.shape:
+        raise ValueError(f"t and values must have the same shape, got {t.shape} and {v.shape}")
+    if np.any(np.diff(t) < 0):
+        raise ValueError("t must be non-decreasing")
+    ok = np.isfinite(v)
+    if not ok.any():
+        return (float("nan"),) * 4
+    t, v = t[ok], v[ok]
+    i = int(np.argmin(v))
+    first, low = float(v[0]), float(v[i])
+    if low >= first:
+        return first, first, float(t[0]), float("nan")
+    back = np.flatnonzero(v[i:] >= first)
+    return first, low, float(t[i]), float(t[i + back[0]]) if back.size else float("nan")
+
+
 def rmse(a, b):
     """Root-mean-square difference of two equally sampled curves [unit of the inputs]."""
     a = np.asarray(a, float)

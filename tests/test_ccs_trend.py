@@ -157,3 +157,65 @@ def test_the_conclusion_names_the_ingredient_or_the_pending_test_or_the_next_hyp
     assert says in text and not_says not in text
     assert ("Not measured yet (runs pending): the scheme" in text) == bool(missing)
     assert "lies from 0.90 to" in text
+
+
+def _finished_model_run(folder, formulation, r_c, swelling, t, scheme="quasistatic"):
+    """A finished run folder the campaign's tables read: a time series and a published manifest."""
+    from runfolder.manifest import manifest, publish_manifest
+
+    folder.mkdir(parents=True)
+    pd.DataFrame({"time_s": t, "r_c_m": r_c, "thickness_swelling_m": swelling}).to_csv(
+        folder / "timeseries.csv", index=False
+    )
+    par = {"liquid_mode": "model", "stop_measure": "thickness", "stop_rel_tol": 0.0, "scheme": scheme}
+    man = manifest("disintegration", par, extra={"compaction": {"formulation": formulation}})
+    man["results"] = {"particles": {"PH101": 100, "CCS": 8}}
+    publish_manifest(folder, man)
+    return dict(par, out=str(folder))
+
+
+def test_the_pore_closure_table_reads_r_c_of_finished_model_runs_and_keeps_the_committed_rows(tmp_path):
+    t = np.arange(0.0, 10.0, 0.5)
+    dip = np.where(t < 0.9, 10e-6 * (1 - 0.3 * t), 10e-6)  # -27 % at 0.5 s, back at 1 s
+    plan = {
+        "x_PH101_CCS8": _finished_model_run(tmp_path / "x8", "PH101_CCS8", dip, np.minimum(t, 6.0), t),
+        "x_PH101_CCS2": _finished_model_run(tmp_path / "x2", "PH101_CCS2", np.full(t.size, 8e-6), t, t),
+        "pl_PH101_CCS2": {"liquid_mode": "power_law", "out": str(tmp_path / "none")},  # no pores: not in it
+    }
+    csv = tmp_path / "closure.csv"
+    df = ct.pore_closure(plan, csv)
+    assert list(df.run) == ["x_PH101_CCS8", "x_PH101_CCS2"]
+    hi = df.set_index("run").loc["x_PH101_CCS8"]
+    assert hi.r_c_initial_um == 10.0 and hi.r_c_min_change_pct == pytest.approx(-15.0)
+    assert hi.t_r_c_min_s == 0.5 and hi.t_r_c_back_s == 1.0 and hi.t_max_s == 6.0
+    text = ct.closure_text(df, csv)
+    assert "the 8 % tablet's pores ahead of the front close more (-15 % at 0.5 s, back at its start at 1 s" in text
+    assert "(+0 % at 0 s, never below its start)" in text  # the 2 % never fell
+    # its folder gone, a run's row comes from the committed table; a run never recorded is not made up
+    df.to_csv(csv, index=False)
+    plan["x_PH101_CCS8"]["out"] = str(tmp_path / "gone")
+    plan["x_PH101_CCS2"]["out"] = str(tmp_path / "gone_too")
+    kept = ct.pore_closure(plan, csv)
+    pd.testing.assert_frame_equal(kept, df, check_dtype=False)
+    assert ct.pore_closure({"y_PH101_CCS8": dict(plan["x_PH101_CCS8"])}, csv).empty
+
+
+def test_the_conclusion_says_whether_the_thesis_s_pore_closure_is_there_and_how_long_it_lasts():
+    r = _ratio_rows({("base", "thickness"): 1.0, ("calibrated", "thickness"): 1.05})
+    closure = pd.DataFrame(
+        [
+            dict(
+                run="a_PH101_CCS8", formulation="PH101_CCS8", r_c_min_change_pct=-33.0, t_r_c_back_s=2.0, t_max_s=20.0
+            ),
+            dict(
+                run="a_PH101_CCS2", formulation="PH101_CCS2", r_c_min_change_pct=-17.0, t_r_c_back_s=0.5, t_max_s=25.0
+            ),
+            dict(run="b_PH101_CCS8", formulation="PH101_CCS8", r_c_min_change_pct=-5.0, t_r_c_back_s=1.0, t_max_s=10.0),
+        ]
+    )
+    text = ct.conclusion(r, [], closure)
+    assert "is measured in 1 pair(s)" in text and "close more in 1 of them" in text  # b has no 2 % partner
+    assert "by 10 % of the run's time to the maximum" in text
+    closure.loc[1, "t_r_c_back_s"] = np.nan  # one never back: no claim that every fall is over
+    assert "every fall is over" not in ct.conclusion(r, [], closure)
+    assert "pore-closure" not in ct.conclusion(r, [])

@@ -50,3 +50,15 @@ def test_thickness_swelling_adds_the_back_face_descent():
     assert curves.time_of_max(np.arange(4.0), curves.thickness_swelling(front, back)) == 3.0
     with pytest.raises(ValueError, match="one shape"):
         curves.thickness_swelling([1.0, 2.0], [1.0])
+
+
+def test_the_deepest_dip_below_the_first_value_and_when_the_series_came_back():
+    t = np.arange(8.0)
+    first, low, t_min, t_back = curves.deepest_dip(t, [10.0, 8.0, np.nan, 6.0, 7.0, 9.0, 10.5, 9.0])
+    assert (first, low, t_min, t_back) == (10.0, 6.0, 3.0, 6.0)
+    assert np.isnan(curves.deepest_dip(t[:3], [10.0, 9.0, 9.5])[3])  # never back
+    first, low, t_min, t_back = curves.deepest_dip(t[:3], [1.0, 2.0, 3.0])  # never below its start
+    assert (first, low, t_min) == (1.0, 1.0, 0.0) and np.isnan(t_back)
+    assert all(np.isnan(curves.deepest_dip(t[:2], [np.nan, np.nan])))
+    with pytest.raises(ValueError, match="same shape"):
+        curves.deepest_dip(t, [1.0])
