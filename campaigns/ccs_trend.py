@@ -55,7 +55,7 @@ import pandas as pd
 
 from disintegration.macro import MEASURE_COLUMNS, StopRule, replay_stop
 from measures.curves import deepest_dip, normalised_time, swelling_maximum
-from runfolder.files import PROJECT_ROOT, write_csv
+from runfolder.files import PROJECT_ROOT, save_figure, write_csv
 from runfolder.manifest import finished_with
 
 from . import plans
@@ -65,6 +65,7 @@ from .sections import SECTIONS, md_table
 WORKDIR = PROJECT_ROOT / "runs" / "ccs_trend"
 CSV = SECTIONS / "ccs_trend.csv"
 CLOSURE_CSV = SECTIONS / "ccs_trend_pore_closure.csv"
+FIGURE = SECTIONS / "ccs_trend.png"
 FORMULATIONS = ("PH101_CCS2", "PH101_CCS8")
 STUDY_SCALE = 0.1
 """Share of Table 5.4's counts: about 1,100-1,250 spheres, die radius 0.32 mm, the thesis's thickness (the die
@@ -503,6 +504,8 @@ def section(workdir: Path = WORKDIR, pore_cells_csv: Path = SECTIONS / "pore_cel
             + ".\n"
         )
         parts.append(conclusion(r, missing, closure))
+        if plot(r, FIGURE):
+            parts.append(f"\n![CCS ratio by configuration](validation/{FIGURE.name})\n")
         shown = df[[c for c in COLUMNS if c not in ("triangulation", "git_commit")]]
         parts.append("\nEvery run and measure:\n")
         parts.append(md_table(shown))
@@ -560,6 +563,51 @@ def effects(r: pd.DataFrame) -> pd.DataFrame:
                 }
             )
     return pd.DataFrame(out)
+
+
+MARKERS = {"front_face": "o", "thickness": "s", "holder": "^"}
+
+
+def plot(r: pd.DataFrame, path: Path = FIGURE) -> Path | None:
+    """T*_max(8 %) / T*_max(2 %) per configuration (one marker per measure; transients left out, as in the
+    conclusion) against the band of no order, the "about 2" bound and the thesis's 2."""
+    ok = r[r.wetted_at_t_max_8pct >= TRANSIENT_WETTED]
+    if not len(ok):
+        return None
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    names = list(dict.fromkeys(ok.configuration))
+    fig, ax = plt.subplots(figsize=(6.5, 0.35 * len(names) + 1.6))
+    ax.axvspan(1 - RATIO_BAND, 1 + RATIO_BAND, color="0.9", label=f"no order (+-{100 * RATIO_BAND:.0f} %)")
+    ax.axvline(ABOUT_TWO, color="0.5", ls=":", label=f'"about 2" from {ABOUT_TWO:g}')
+    ax.axvline(2.0, color="k", ls="--", label="thesis, Fig. 6.10")
+    for measure, marker in MARKERS.items():
+        sub = ok[ok.measure == measure]
+        if len(sub):
+            y = [names.index(c) for c in sub.configuration]
+            filled = sub.both_confirmed.to_numpy(bool)
+            ax.scatter(sub.ratio_8_to_2[filled], np.array(y)[filled], marker=marker, label=measure, zorder=3)
+            if (~filled).any():
+                ax.scatter(
+                    sub.ratio_8_to_2[~filled],
+                    np.array(y)[~filled],
+                    marker=marker,
+                    facecolors="none",
+                    edgecolors="k",
+                    zorder=3,
+                    label=f"{measure}, not confirmed",
+                )
+    ax.set_yticks(range(len(names)), names)
+    ax.invert_yaxis()
+    ax.set_xlim(0, 2.3)
+    ax.set_xlabel("T*_max(8 % CCS) / T*_max(2 % CCS)")
+    ax.legend(fontsize=7, loc="upper left", bbox_to_anchor=(1.01, 1.0))
+    save_figure(fig, path)
+    plt.close(fig)
+    return path
 
 
 def conclusion(r: pd.DataFrame, missing: list[str], closure: pd.DataFrame | None = None) -> str:

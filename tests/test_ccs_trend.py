@@ -219,3 +219,10 @@ def test_the_conclusion_says_whether_the_thesis_s_pore_closure_is_there_and_how_
     closure.loc[1, "t_r_c_back_s"] = np.nan  # one never back: no claim that every fall is over
     assert "every fall is over" not in ct.conclusion(r, [], closure)
     assert "pore-closure" not in ct.conclusion(r, [])
+
+
+def test_the_figure_shows_the_ratios_and_is_not_drawn_without_any(tmp_path):
+    r = _ratio_rows({("base", "thickness"): 1.0, ("holder_front", "front_face"): (0.4, 0.004)})
+    assert ct.plot(r, tmp_path / "a.png") == tmp_path / "a.png" and (tmp_path / "a.png").stat().st_size > 1000
+    assert ct.plot(r[r.configuration == "holder_front"], tmp_path / "b.png") is None  # only a transient
+    assert not (tmp_path / "b.png").exists()
