@@ -42,10 +42,11 @@ ALLOWED = {
 
 
 def modules():
-    """(package, module name, path) of every module of the project's packages."""
+    """(package, module name, path) of every module of the project's packages, those of their subpackages too
+    (``campaigns/break_up/plan.py`` is ``campaigns.break_up.plan`` of the package ``campaigns``)."""
     for pkg in ALLOWED:
-        for path in sorted((ROOT / pkg).glob("*.py")):
-            yield pkg, f"{pkg}.{path.stem}", path
+        for path in sorted((ROOT / pkg).rglob("*.py")):
+            yield pkg, ".".join(path.relative_to(ROOT).with_suffix("").parts), path
 
 
 def imports(pkg: str, module: str, path: Path):
@@ -57,8 +58,10 @@ def imports(pkg: str, module: str, path: Path):
                 yield a.name, [], node.lineno
         elif isinstance(node, ast.ImportFrom):
             names = [a.name for a in node.names]
-            if node.level:
-                base = pkg if module.endswith("__init__") or node.level == 1 else pkg.rsplit(".", node.level - 1)[0]
+            if node.level:  # the module's own package, then one up per further dot
+                base = module.rsplit(".", 1)[0]
+                if node.level > 1:
+                    base = base.rsplit(".", node.level - 1)[0]
                 if node.module:
                     yield f"{base}.{node.module}", names, node.lineno
                 else:  # from . import a, b: the modules a, b of the package
@@ -179,3 +182,10 @@ def test_the_checker_sees_a_violation(tmp_path):
         and ("analysis.report", [], 4) in found
     )
     assert "analysis" not in ALLOWED["measures"]
+    # in a subpackage, one dot is the subpackage and two its parent
+    sub = tmp_path / "n.py"
+    sub.write_text("from .plan import x\nfrom ..plans import Record\nfrom .. import sections\n")
+    found = list(imports("campaigns", "campaigns.sub.n", sub))
+    assert ("campaigns.sub.plan", ["x"], 1) in found and ("campaigns.plans", ["Record"], 2) in found
+    assert ("campaigns.sections", [], 3) in found
+    assert ("campaigns", "campaigns.break_up.plan", ROOT / "campaigns" / "break_up" / "plan.py") in list(modules())

@@ -20,7 +20,7 @@ from .plan import (
     packings,
     replicate_name,
 )
-from .tables import VARIANTS, _check_column, replicates
+from .tables import VARIANTS, check_column, replicates
 
 
 def tighter_study_wanted(workdir: Path = WORKDIR) -> bool:
@@ -28,7 +28,7 @@ def tighter_study_wanted(workdir: Path = WORKDIR) -> bool:
     return ensemble_converged(workdir, check="tighter") is True and ensemble_converged(workdir, "fixed") is not True
 
 
-def _not_wanted(workdir: Path) -> set[str]:
+def not_wanted(workdir: Path) -> set[str]:
     """Study runs not to run (nor to list as pending): the tighter study's until its check holds; once it holds,
     the static study's runs at the default tolerance that had not run (superseded)."""
     plan = disintegration_plan(workdir)
@@ -80,4 +80,4 @@ def ensemble_converged(workdir: Path = WORKDIR, check: str = "tied", replicated=
     if any(n in pending for n in runs) or not len(rep):
         return None
     rep = rep[rep["seed"].isin(packings(check))]
-    return all(replicate_verdict(rep[_check_column(check).format(v)])[0] == "holds" for v in VARIANTS)
+    return all(replicate_verdict(rep[check_column(check).format(v)])[0] == "holds" for v in VARIANTS)

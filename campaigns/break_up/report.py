@@ -39,12 +39,12 @@ from .tables import (
     LARGER_CSV,
     REPLICATES_CSV,
     VARIANTS,
-    _check_column,
-    _variant,
+    check_column,
     convergence,
     diagnostics,
     larger,
     replicates,
+    variant_of,
 )
 
 
@@ -208,10 +208,10 @@ def replicates_text(rep: pd.DataFrame, pending: list[str]) -> list[str]:
     }
     for check, text in intro.items():
         mine = full[full["seed"].isin(packings(check))]
-        done = mine.dropna(subset=[_check_column(check).format(v) for v in VARIANTS])
+        done = mine.dropna(subset=[check_column(check).format(v) for v in VARIANTS])
         if len(done) == len(mine) and len(mine):
-            default = _variant(CHECKS[check].get("default", "")) + "_disintegration_time_s"
-            out.append(f"{text} over all {len(done)} packings: " + _verdicts(done, default, _check_column(check)))
+            default = variant_of(CHECKS[check].get("default", "")) + "_disintegration_time_s"
+            out.append(f"{text} over all {len(done)} packings: " + _verdicts(done, default, check_column(check)))
     q = rep["quarter_tol_vs_default_pct"].dropna()
     h = rep.loc[q.index, "half_tol_vs_default_pct"]
     if len(q) == len(rep):
@@ -237,7 +237,7 @@ def _fixed_summary(rep: pd.DataFrame) -> str:
     rep = rep[rep["seed"].isin(packings("fixed"))]
     parts = []
     for v in VARIANTS:
-        x = rep[_check_column("fixed").format(v)]
+        x = rep[check_column("fixed").format(v)]
         verdict, mean, se = replicate_verdict(x)
         later = int((x > 0).sum())
         parts.append(

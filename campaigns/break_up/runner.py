@@ -5,7 +5,7 @@ from __future__ import annotations
 from pathlib import Path
 
 from ..plans import finished, run_one
-from .checks import _not_wanted
+from .checks import not_wanted
 from .plan import RULES, WORKDIR, compaction_plan, disintegration_plan, off_plan
 from .study import table
 from .tables import DIAGNOSTICS, convergence, diagnostics, larger, replicates
@@ -19,7 +19,7 @@ def recorded_runs(workdir: Path = WORKDIR) -> set[str]:
     diag = diagnostics(workdir)
     kept = set(diag["run"]) if len(diag) else set()
     pending |= {n for n in DIAGNOSTICS if n not in kept}
-    pending |= _not_wanted(workdir)
+    pending |= not_wanted(workdir)
     return {n for n, p in plan.items() if finished(p) is None and n not in pending}
 
 
@@ -29,7 +29,7 @@ def run_all(workdir: Path = WORKDIR, only: str | None = None, threads: int = 1) 
     plan = disintegration_plan(workdir)
     recorded = recorded_runs(workdir)
 
-    skip = _not_wanted(workdir)
+    skip = not_wanted(workdir)
     plan = {n: p for n, p in plan.items() if n not in skip or finished(p) is not None}
 
     def one(script, name, p):

@@ -10,9 +10,9 @@ import numpy as np
 import pandas as pd
 
 from ..plans import Record, finished
-from .checks import _not_wanted
+from .checks import not_wanted
 from .plan import END_TIME, WORKDIR, disintegration_plan
-from .tables import COLUMNS, CSV, _row
+from .tables import COLUMNS, CSV, run_row
 
 
 def table(workdir: Path = WORKDIR, record: Record | None = None) -> tuple[pd.DataFrame, list[str]]:
@@ -20,7 +20,7 @@ def table(workdir: Path = WORKDIR, record: Record | None = None) -> tuple[pd.Dat
     ``record`` (default: the committed table), and the names still pending."""
     record = record or Record(CSV, ("setting", "formulation"), measured="dem_steps")
     rows, pending = [], []
-    skip = _not_wanted(workdir)
+    skip = not_wanted(workdir)
     for name, p in disintegration_plan(workdir).items():
         if "small" in name or "_larger_" in name or (name in skip and finished(p) is None):
             continue
@@ -32,7 +32,7 @@ def table(workdir: Path = WORKDIR, record: Record | None = None) -> tuple[pd.Dat
                 pending.append(name)
             rows += [dict(r, run=name) for r in kept]
             continue
-        rows.append(dict(_row(name, man), setting=setting, formulation="PH101" + form))
+        rows.append(dict(run_row(name, man), setting=setting, formulation="PH101" + form))
     df = pd.DataFrame(rows, columns=COLUMNS + ["run"])
     return df[COLUMNS], pending
 

@@ -60,7 +60,7 @@ COLUMNS = [
 ]
 
 
-def _row(name: str, man: dict) -> dict:
+def run_row(name: str, man: dict) -> dict:
     r, p = man["results"], man["parameters"]
     nan = math.nan
     return {
@@ -132,7 +132,7 @@ def convergence(workdir: Path = WORKDIR, record: Record | None = None) -> tuple[
                 continue
             ts = pd.read_csv(Path(p["out"]) / "timeseries.csv")
             t_end = float(ts["time_s"].iloc[-1])
-            row = _row(name, man)
+            row = run_row(name, man)
             phases = man["results"].get("wall_by_phase_s", {})
             row.update(
                 hold_rule=rule,
@@ -237,9 +237,9 @@ def replicates(workdir: Path = WORKDIR, record: Record | None = None) -> tuple[p
             row[f"{v}_vs_default_pct"] = 100 * (times[v] / times["default"] - 1)
         for check, runs in CHECKS.items():
             if check != "tied":  # the tied check is the *_vs_default_pct columns
-                base = times[_variant(runs.get("default", ""))]
+                base = times[variant_of(runs.get("default", ""))]
                 for v in VARIANTS:
-                    row[_check_column(check).format(v)] = 100 * (times[_variant(runs[v])] / base - 1)
+                    row[check_column(check).format(v)] = 100 * (times[variant_of(runs[v])] / base - 1)
         rows.append(row)
     return pd.DataFrame(rows), pending
 
@@ -278,10 +278,10 @@ def larger(workdir: Path = WORKDIR, record: Record | None = None) -> tuple[pd.Da
     return df[[c for c in cols + ["git_commit"] if c in df]], pending
 
 
-def _variant(suffix: str) -> str:
+def variant_of(suffix: str) -> str:
     return {s: v for v, s in VARIANT_RUNS.items()}[suffix] if suffix else "default"
 
 
-def _check_column(check: str) -> str:
+def check_column(check: str) -> str:
     """The replicates table's column (``.format(variant)``) of a check's change against its own default [%]."""
     return "{}_vs_default_pct" if check == "tied" else check + "_{}_vs_its_default_pct"
