@@ -20,12 +20,14 @@ Variants (each with the run's own ``stop_rel_tol`` and ``stop_min_hold``):
 from __future__ import annotations
 
 import argparse
+import os
 import sys
 from pathlib import Path
 
 import numpy as np
 import pandas as pd
 
+from campaigns.plans import Record
 from campaigns.sections import SECTIONS, md_table, write_section
 from disintegration.macro import StopRule, replay_stop, stop_measure_series
 from runfolder.files import PROJECT_ROOT, write_csv
@@ -40,13 +42,17 @@ VARIANTS = {
 
 
 def finished_runs(root: Path) -> list[Path]:
-    """Finished disintegration run folders under ``root`` that stopped on the maximum rule."""
+    """Finished disintegration run folders under ``root`` that stopped on the maximum rule (symbolic links to
+    folders followed: a campaign's ``runs/`` folder may live in another checkout)."""
     out = []
-    for man_path in sorted(Path(root).rglob("manifest.json")):
-        man = finished_manifest(man_path.parent)
+    for folder, dirs, files in os.walk(root, followlinks=True):
+        dirs[:] = sorted(d for d in dirs if not d.startswith("checkpoint"))
+        if "manifest.json" not in files:
+            continue
+        man = finished_manifest(Path(folder))
         if man and man.get("kind") == "disintegration" and (man.get("parameters") or {}).get("stop") == "max":
-            out.append(man_path.parent)
-    return out
+            out.append(Path(folder))
+    return sorted(out)
 
 
 def replay(run: Path, tolerance: float) -> list[dict]:
@@ -82,12 +88,26 @@ def replay(run: Path, tolerance: float) -> list[dict]:
                 t_max_s=round(t_max, 4),
                 same_maximum=bool(abs(t_max - own_t_max) <= tolerance * own_t_max),
                 wall_share=round(float(ts["wall_s"].iloc[k]) / man["wall_s"], 3),
+                dem_steps_share=round(int(ts["dem_steps"].iloc[k]) / man["dem_steps"], 3),
             )
         rows.append(row)
     return rows
 
 
-def section(df: pd.DataFrame, tolerance: float) -> str:
+CSV = SECTIONS / "stop_rule.csv"
+
+
+def table(root: Path, tolerance: float, record: Record | None = None) -> pd.DataFrame:
+    """Every variant's row for every finished run under ``root``, and the committed rows (``record``, default
+    :data:`CSV`) of runs whose folders are not there: a replay on a new machine keeps what was measured."""
+    record = record or Record(CSV, ("run", "variant"), measured="variant")
+    rows = [row for run in finished_runs(root) for row in replay(run, tolerance)]
+    here = {r["run"] for r in rows}
+    kept = [r for key in record.rows if key[0] not in here for r in record.get(key)]
+    return pd.DataFrame(kept + rows)
+
+
+def section(df: pd.DataFrame, tolerance: float, record: Record | None = None) -> str:
     lines = [
         "## Stop rule: when other rules would have stopped the finished runs (benchmark)",
         "",
@@ -99,7 +119,7 @@ def section(df: pd.DataFrame, tolerance: float) -> str:
     ]
     if not len(df):
         return "\n".join(lines + ["No finished run to replay yet.", ""])
-    lines += [md_table(df), ""]
+    lines += (record.text("runs' variant rows") if record else []) + [md_table(df), ""]
     for name in VARIANTS:
         g = df[(df["variant"] == name) & df["stopped"]]
         if len(g):
@@ -116,10 +136,10 @@ def main(argv=None) -> int:
     ap.add_argument("--runs", type=Path, default=PROJECT_ROOT / "runs")
     ap.add_argument("--tolerance", type=float, default=0.02)
     args = ap.parse_args(argv)
-    rows = [row for run in finished_runs(args.runs) for row in replay(run, args.tolerance)]
-    df = pd.DataFrame(rows)
-    write_csv(SECTIONS / "stop_rule.csv", df)
-    print(f"wrote {write_section('stop_rule', section(df, args.tolerance))}")
+    record = Record(CSV, ("run", "variant"), measured="variant")
+    df = table(args.runs, args.tolerance, record)
+    write_csv(CSV, df)
+    print(f"wrote {write_section('stop_rule', section(df, args.tolerance, record))}")
     return 0
 
 
