@@ -65,6 +65,7 @@ from .macro import (
     ParticleSwelling,
     StopRule,
     choose_interval,
+    disintegration_end_s,
     expected_end_s,
     relaxation_converged,
     remaining_wall_s,
@@ -601,11 +602,17 @@ class DisintegrationRun:
         return 3.0 / (4.0 * radii)
 
     def _expected_end(self, t_bottom):
-        """Physical time [s] the progress line counts to (:func:`~disintegration.macro.expected_end_s`): with
-        stop = max the stop rule's wait after the front reaches the bottom (t_bottom [s]) plus one swelling
-        time, or later if the series so far says so."""
-        rule = self.stop_rule if self.cfg.stop == "max" else None
-        return expected_end_s(self.cfg.end_time, t_bottom, self.swell_time_s, rule)
+        """Physical time [s] the progress line counts to: with stop = max the stop rule's wait after the front
+        reaches the bottom (t_bottom [s]) plus one swelling time, or later if the series so far says so
+        (:func:`~disintegration.macro.expected_end_s`); with stop = disintegrated where the largest fragment's
+        recent decline reaches the threshold (:func:`~disintegration.macro.disintegration_end_s`)."""
+        cfg = self.cfg
+        if cfg.stop == "disintegrated" and self.rows:
+            t = [r["time_s"] for r in self.rows[-(ETA_WINDOW + 1) :]]
+            f = [r["largest_fragment_mass_fraction"] for r in self.rows[-(ETA_WINDOW + 1) :]]
+            return disintegration_end_s(t, f, cfg.disintegrated_below, cfg.end_time)
+        rule = self.stop_rule if cfg.stop == "max" else None
+        return expected_end_s(cfg.end_time, t_bottom, self.swell_time_s, rule)
 
     # ------------------------------------------------------------------------------------ measurements
     def _wall(self) -> float:
@@ -1092,7 +1099,7 @@ class DisintegrationRun:
                 self.t_front_bottom = (
                     front.time if not math.isfinite(self.t_front_bottom) else min(self.t_front_bottom, front.time)
                 )
-            self.t_expected = self._expected_end(self.t_front_bottom)
+        self.t_expected = self._expected_end(self.t_front_bottom)  # every update: the series so far move it on
         frac = min(0.99, front.time / self.t_expected) if self.t_expected > 0 else 0.0
         self._recent_walls = (getattr(self, "_recent_walls", []) + [self.clock()])[-(ETA_WINDOW + 1) :]
         eta = ProgressLog.ESTIMATE

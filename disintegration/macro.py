@@ -243,6 +243,25 @@ def expected_end_s(end_time: float, t_bottom: float, swell_time: float, rule: St
     return min(end_time, max(first, earliest))
 
 
+def disintegration_end_s(t, largest, below: float, end_time: float) -> float:
+    """Physical time [s] a ``stop = "disintegrated"`` run's progress line counts to.
+
+    ``end_time`` until the largest fragment's mass fraction (``largest`` at times ``t``, the recent points)
+    has fallen over them; then the time at which that recent fall, continued in a straight line, reaches
+    ``below``, at most ``end_time``.  Counting to ``end_time`` throughout made the ETA of the break-up study's
+    runs (90 s, most disintegrated between 8 and 71 s) 22 times the time left at a quarter of the way (median,
+    ``make bench-eta``).
+    """
+    t = np.asarray(t, float)
+    f = np.asarray(largest, float)
+    ok = np.isfinite(t) & np.isfinite(f)
+    t, f = t[ok], f[ok]
+    if t.size < 2 or not f[-1] < f[0] or not t[-1] > t[0]:
+        return end_time
+    rate = (f[0] - f[-1]) / (t[-1] - t[0])  # fall per second [1/s]
+    return min(end_time, float(t[-1]) + max(float(f[-1]) - below, 0.0) / rate)
+
+
 def remaining_wall_s(t_now: float, t_end: float, longest_step: float, wall_per_update: float) -> float:
     """Wall time [s] still to go: the remaining physical time in macro steps of the longest length
     (``dt_max``), each costing the recent wall time per update.

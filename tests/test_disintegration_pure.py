@@ -399,6 +399,18 @@ def test_the_expected_end_moves_on_while_the_swelling_keeps_rising():
     assert expected_end_s(90.0, 1.0, 2.0, rule) == pytest.approx(30.0)
 
 
+def test_a_break_up_run_counts_to_where_the_largest_fragment_s_recent_fall_reaches_the_threshold():
+    from disintegration.macro import disintegration_end_s
+
+    assert disintegration_end_s([0.0, 1.0, 2.0], [1.0, 1.0, 1.0], 0.1, 90.0) == 90.0  # nothing breaks yet
+    assert disintegration_end_s([5.0], [0.9], 0.1, 90.0) == 90.0  # one point: no rate
+    # 1.0 -> 0.8 over 2 s: 0.1 per s, 0.7 still to fall to 0.1, so at 2 s + 7 s
+    assert disintegration_end_s([0.0, 1.0, 2.0], [1.0, 0.95, 0.8], 0.1, 90.0) == pytest.approx(9.0)
+    assert disintegration_end_s([0.0, 1.0, 2.0], [1.0, 0.95, 0.8], 0.1, 5.0) == 5.0  # never past the end time
+    assert disintegration_end_s([0.0, 1.0, 2.0], [1.0, 0.5, 0.05], 0.1, 90.0) == pytest.approx(2.0)  # below: now
+    assert disintegration_end_s([0.0, 1.0, 2.0], [0.8, 0.9, 0.85], 0.1, 90.0) == 90.0  # not fallen over the window
+
+
 def test_the_hold_threshold_is_its_own_parameter_and_a_coarser_relaxation_than_it_resolves_is_refused(compact_folder):
     from disintegration.config import resume_conflicts
 

@@ -26,3 +26,29 @@ def test_each_mark_compares_the_printed_eta_with_the_wall_time_still_to_go(tmp_p
     assert by_mark[50]["actual_remaining_s"] == pytest.approx(left) and by_mark[50]["eta_over_actual"] == pytest.approx(
         50.0 / left, rel=1e-3
     )
+
+
+def test_the_table_keeps_the_committed_rows_of_runs_whose_folders_are_gone(tmp_path):
+    import pandas as pd
+
+    from benchmarks.eta_accuracy import COLUMNS, table
+    from campaigns.plans import Record
+    from runfolder.manifest import manifest, publish_manifest
+
+    run = tmp_path / "runs" / "elsewhere" / "a"  # reached through a link, as a campaign's runs in another checkout
+    run.mkdir(parents=True)
+    clock = iter(float(t) for t in range(0, 1000))
+    log = ProgressLog(run / "log.txt", clock=lambda: next(clock), echo=False)
+    for k in range(1, 101):
+        log(f"step {k}", k / 100, eta_s=50.0)
+    log.close()
+    publish_manifest(run, dict(manifest("compaction", {}, commit="abc123"), results={}))
+    (tmp_path / "root").mkdir()
+    (tmp_path / "root" / "linked").symlink_to(run.parent, target_is_directory=True)
+    csv = tmp_path / "eta.csv"
+    pd.DataFrame([dict(run="runs/gone", kind="compaction", mark_pct=10, eta_over_actual=2.0)]).to_csv(csv, index=False)
+    record = Record(csv, ("run", "mark_pct"), measured="eta_over_actual")
+    df = table(tmp_path / "root", record)
+    assert list(df.columns) == COLUMNS and df.iloc[0]["run"] == "runs/gone" and record.used == [("runs/gone", 10)]
+    mine = df[df["run"] != "runs/gone"]
+    assert len(mine) == 5 and (mine["git_commit"] == "abc123").all()
