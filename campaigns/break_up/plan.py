@@ -8,11 +8,7 @@ from disintegration.config import DEFAULTS
 from runfolder.files import PROJECT_ROOT
 
 WORKDIR = PROJECT_ROOT / "runs" / "break_up"
-
-
 FORMULATIONS = ("PH101_e10", "PH101_e15", "PH101_e22", "PH101_CCS2", "PH101_CCS5", "PH101_CCS8")
-
-
 SCALE, SEED = 0.1, 1
 """The study's tablets: the ccs_trend campaign's scale and seed (1,083-1,214 spheres for the CCS blends)."""
 
@@ -46,8 +42,6 @@ SMALL = {"formulation": "PH101_CCS8", "n_particles": {"PH101": 280, "CCS": 20}, 
 
 
 SMALL_SETTING = "w0_tau0.5"
-
-
 REPLICATE_SEEDS = (6, 7, 8)
 """Further packings of the small tablet (its fill seed) for the static rule's convergence check, added after the
 check on seed 5 missed by amounts comparable to that tablet's own spread, and fixed before any of their runs.
@@ -121,8 +115,6 @@ many was chosen then, before their runs."""
 
 
 LARGER_FORMULATION = "PH101_e15"
-
-
 LARGER_SEEDS = (SEED, 2, 3, 4, 5, 6)
 """The static rule's check on a larger tablet: the study's PH101 15 % tablet (0.1 scale, 1,034 spheres), setting
 :data:`SMALL_SETTING`, filled with these seeds, each with its default, every macro-step bound halved and the

@@ -26,16 +26,9 @@ from .plan import (
 )
 
 CSV = SECTIONS / "break_up.csv"
-
-
 CONVERGENCE_CSV = SECTIONS / "break_up_convergence.csv"
-
-
 DIAGNOSTICS_CSV = SECTIONS / "break_up_diagnostics.csv"
-
-
 LARGER_CSV = SECTIONS / "break_up_larger.csv"
-
 
 COLUMNS = [
     "hold_rule",
@@ -203,8 +196,6 @@ def diagnostics(workdir: Path = WORKDIR, record: Record | None = None) -> pd.Dat
 
 
 REPLICATES_CSV = SECTIONS / "break_up_replicates.csv"
-
-
 VARIANTS = {"half_step": "_half_step", "half_tol": "_half_tol"}
 
 
