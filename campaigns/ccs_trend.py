@@ -338,6 +338,7 @@ CLOSURE_COLUMNS = [
     "r_c_initial_um",
     "r_c_min_um",
     "r_c_min_change_pct",
+    "ps_over_ps0_min",
     "t_r_c_min_s",
     "t_r_c_back_s",
     "t_max_s",
@@ -346,7 +347,8 @@ CLOSURE_COLUMNS = [
 ]
 """The pore-closure table: the pore radius ahead of the front (``r_c_m``) at the start, at its deepest fall and
 when it was back (:func:`measures.curves.deepest_dip`), beside the time of the maximum of the run's stop
-measure."""
+measure.  ``ps_over_ps0_min`` is the smallest pore-size ratio, the quantity of the thesis's Fig. 6.10(b) (its map of
+the minimum PS/PS0 of the pores at the front, closure "more significant for c_CCS > 5 %")."""
 
 
 def pore_closure(plan: dict, csv: Path = CLOSURE_CSV) -> pd.DataFrame:
@@ -385,6 +387,7 @@ def pore_closure(plan: dict, csv: Path = CLOSURE_CSV) -> pd.DataFrame:
                 "r_c_initial_um": round(1e6 * first, 3),
                 "r_c_min_um": round(1e6 * low, 3),
                 "r_c_min_change_pct": round(100 * (low / first - 1), 1),
+                "ps_over_ps0_min": round(low / first, 3),
                 "t_r_c_min_s": round(t_min, 4),
                 "t_r_c_back_s": round(t_back, 4),
                 "t_max_s": round(float(t_max), 3),
@@ -432,7 +435,8 @@ def closure_text(df: pd.DataFrame, csv: Path = CLOSURE_CSV, note: str = "") -> s
         )
     return (
         "\nPore closure ahead of the front, the thesis's explanation of the 8 % tablet's slowness (section 5.3: "
-        "more than 30 % smaller pores for 8 % CCS): `r_c`, the pore radius the model front flows through, at the "
+        "more than 30 % smaller pores for 8 % CCS; Fig. 6.10(b): the minimum PS/PS0, closure more significant above "
+        "5 % CCS): `r_c`, the pore radius the model front flows through, at the "
         f"start, at its deepest fall and when it was back, for every finished model-front run{note} "
         f"(`docs/validation/{csv.name}`):\n\n"
         + md_table(df.drop(columns=["git_commit"]))
@@ -675,10 +679,11 @@ def conclusion(r: pd.DataFrame, missing: list[str], closure: pd.DataFrame | None
                 "contacts can give way (Sweijen et al. 2020, section 5.3), a dynamic effect only the real-time scheme "
                 "can show; its pair is the test of that."
                 if scheme in pending
-                else "Next hypothesis (not tested): the liquid the swelling particles take up is not taken from the "
-                "front in either front model here (no sink), whereas the thesis puts the 8 % tablet's slowness on "
-                "its liquid uptake (section 5.3); with the experiment's own, slower 8 % front (the power law, Table "
-                "5.6) the 8 % tablet is not slower here either (`power_law` rows)."
+                else "Next hypotheses (not tested): the tablet's size (the thesis's DEM ran Table 5.4's counts, these "
+                "pairs 0.1 and 0.02 of them), and the reading of the thesis's figure (Fig. 6.10 is a map interpolated "
+                "between its runs, section 6.3.4, so its 'about twice' at 15 % is read off the map). Not the front: "
+                "both fronts are fitted to the measured penetration (Table 5.6; Table 6.4's z), which is slower for "
+                "8 % CCS, and with either the 8 % tablet is not slower here (`power_law` and `base` rows)."
             )
         )
     return "\n".join(parts[:2]) + "\n" + "".join(parts[2:]) + "\n"

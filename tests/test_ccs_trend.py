@@ -138,8 +138,8 @@ def test_a_ratio_already_above_the_band_in_its_reference_is_no_new_direction():
 @pytest.mark.parametrize(
     "realtime, missing, says, not_says",
     [
-        (None, ["small_realtime_PH101_CCS8"], "its pair is the test of that", "Next hypothesis"),
-        (1.0, [], "Next hypothesis", "Not measured yet"),
+        (None, ["small_realtime_PH101_CCS8"], "its pair is the test of that", "Next hypotheses"),
+        (1.0, [], "Next hypotheses", "Not measured yet"),
         (1.8, [], "The ingredient that turns the ratio to about 2: the scheme", "What to trust"),
     ],
 )
