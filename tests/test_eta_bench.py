@@ -52,3 +52,27 @@ def test_the_table_keeps_the_committed_rows_of_runs_whose_folders_are_gone(tmp_p
     assert list(df.columns) == COLUMNS and df.iloc[0]["run"] == "runs/gone" and record.used == [("runs/gone", 10)]
     mine = df[df["run"] != "runs/gone"]
     assert len(mine) == 5 and (mine["git_commit"] == "abc123").all()
+
+
+def test_the_break_up_replay_compares_end_time_with_the_fragment_estimate_on_a_finished_series(tmp_path):
+    import numpy as np
+    import pandas as pd
+
+    from benchmarks.eta_accuracy import break_up_replay, replay_text
+    from runfolder.manifest import manifest, publish_manifest
+
+    run = tmp_path / "runs" / "b"
+    run.mkdir(parents=True)
+    t = np.arange(0.0, 20.01, 0.5)
+    largest = np.clip(1.0 - 0.1 * np.maximum(t - 10.0, 0.0), 0.0, 1.0)  # breaks from 10 s, below 0.1 at 19 s
+    (run / "log.txt").write_text("")
+    pd.DataFrame({"time_s": t, "largest_fragment_mass_fraction": largest}).to_csv(run / "timeseries.csv", index=False)
+    par = {"stop": "disintegrated", "end_time": 90.0, "disintegrated_below": 0.1}
+    publish_manifest(run, dict(manifest("disintegration", par), results={}))
+    df = break_up_replay(tmp_path / "runs").set_index("mark_pct")
+    assert list(df.index) == [25, 50, 75, 90]
+    # at 75 % (15 s) the fall of 0.1 per s has 0.4 to go: 19 s predicted, 5 s left of the series' 20 s
+    assert df.loc[75, "estimate_over_actual"] == pytest.approx(4.0 / 5.0)
+    assert df.loc[75, "end_time_over_actual"] == pytest.approx(75.0 / 5.0)
+    assert df.loc[25, "estimate_over_actual"] == df.loc[25, "end_time_over_actual"]  # nothing broken yet
+    assert "at 25 %: " in replay_text(df.reset_index()) and replay_text(df.iloc[:0]) == ""
