@@ -166,3 +166,17 @@ def test_an_interrupted_stage_is_resumed_by_the_same_command(tmp_path, capsys):
     assert "starting from the compact" not in text  # it went on from the checkpoint
     ts = pd.read_csv(out / "disintegrate" / "timeseries.csv")
     assert ts.time_s.is_monotonic_increasing and ts["update"].is_unique and ts.time_s.iloc[-1] == pytest.approx(1.5)
+
+
+def test_the_command_runs_from_the_user_s_own_folder(tmp_path):
+    """A formulator runs ``python -m tablet`` where their formulation files are, not in the checkout."""
+    import os
+    import subprocess
+    import sys
+
+    env = {k: v for k, v in os.environ.items() if k != "PYTHONPATH"}
+    out = subprocess.run(
+        [sys.executable, "-m", "tablet", "--help"], cwd=tmp_path, env=env, capture_output=True, text=True, timeout=120
+    )
+    assert out.returncode == 0, out.stderr
+    assert "usage: python -m tablet" in out.stdout and "compare" in out.stdout
