@@ -216,13 +216,13 @@ def test_progress_of_unfinished_runs_comes_from_their_newest_checkpoint(tmp_path
             "dem_steps": [1, 9000],
         }
     ).to_csv(ck / "timeseries.csv", index=False)
-    text = validation._progress_text(tmp_path, ["PH101_CCS2_power_law_scale0.33", "PH101_CCS8_model_scale0.33"])
+    text = validation.progress_text(tmp_path, ["PH101_CCS2_power_law_scale0.33", "PH101_CCS8_model_scale0.33"])
     assert (
         "PH101_CCS2_power_law_scale0.33 at t = 3.25 s "
         "(update 50, 40 % wetted, front-face swelling 42.0 um, 9000 DEM steps)" in text
     )
     assert "CCS8" not in text  # no checkpoint: nothing to report
-    assert validation._progress_text(tmp_path, []) == ""
+    assert validation.progress_text(tmp_path, []) == ""
 
 
 def test_benches_rerun_runs_of_an_older_scheme_revision(tmp_path):
@@ -260,13 +260,13 @@ def test_thickness_maximum_of_a_run_and_whether_it_is_confirmed(tmp_path):
     pd.DataFrame({"time_s": t, "front_probe_z_m": front, "back_probe_z_m": back}).to_csv(
         tmp_path / "timeseries.csv", index=False
     )
-    t_max, h_max, confirmed = validation._thickness_maximum(tmp_path, 0.0)
+    t_max, h_max, confirmed = validation.thickness_maximum(tmp_path, 0.0)
     assert (t_max, confirmed) == (4.0, True) and h_max == pytest.approx(0.4)
     back[-1] = 0.5  # still thickening at the end
     pd.DataFrame({"time_s": t, "front_probe_z_m": front, "back_probe_z_m": back}).to_csv(
         tmp_path / "timeseries.csv", index=False
     )
-    t_max, h_max, confirmed = validation._thickness_maximum(tmp_path, 0.0)
+    t_max, h_max, confirmed = validation.thickness_maximum(tmp_path, 0.0)
     assert (t_max, confirmed) == (10.0, False) and h_max == pytest.approx(0.75)
 
 
@@ -319,11 +319,11 @@ def test_scale_text_sets_the_thesis_scale_run_beside_the_reduced_one():
         thickness_max_confirmed=False,
         eps0_pct=17.2,
     )
-    text = validation._scale_text(pd.DataFrame([red, full]))
+    text = validation.scale_text(pd.DataFrame([red, full]))
     assert "10344 against 3400 spheres, T*_max 0.0032 against 0.008" in text
     assert "72 % against 100 % wetted" in text and "(not confirmed against confirmed)" in text
     assert "porosity in the thesis's box is 17.2 % against 12.5 % (see the compaction section)" in text
-    assert validation._scale_text(pd.DataFrame([red])) == ""  # no thesis-scale run yet: nothing to say
+    assert validation.scale_text(pd.DataFrame([red])) == ""  # no thesis-scale run yet: nothing to say
 
 
 def test_box_corners_outside_the_tablet_and_eps0_inside_the_cylinder(tmp_path):

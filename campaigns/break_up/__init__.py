@@ -23,8 +23,6 @@ listing the pending ones.  ``make validate-break-up``.
 
 from __future__ import annotations
 
-import sys
-
 from .. import plans
 from .checks import (
     converged,
@@ -188,7 +186,3 @@ __all__ = [
 
 def main(argv=None) -> int:
     return plans.main("break_up", __doc__, WORKDIR, disintegration_plan, run_all, section, argv)
-
-
-if __name__ == "__main__":
-    sys.exit(main())

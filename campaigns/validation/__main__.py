@@ -1,0 +1,7 @@
+"""``python -m campaigns.validation``."""
+
+import sys
+
+from . import main
+
+sys.exit(main())
