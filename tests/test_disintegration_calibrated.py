@@ -70,7 +70,8 @@ def test_the_table_has_a_row_per_run_and_measure_and_the_trends_come_from_it(tmp
         "thickness",
     }
     assert set(missing) == set(dc.disintegration_plan(tmp_path)) - set(mans)
-    assert list(df.columns[:10]) == pd.read_csv(dc.THESIS_CSV).columns.tolist()  # today's columns first
+    today = pd.read_csv(dc.THESIS_CSV).columns.tolist()[: len(dc.DISINTEGRATION_COLUMNS)]
+    assert list(df.columns[: len(today)]) == today == dc.DISINTEGRATION_COLUMNS  # today's columns first
     row = df[(df.formulation == "PH101_CCS8") & (df.measure == "holder")].iloc[0]
     assert row.dem_params == "calibrated" and row.holder == "front" and row.c_ccs_pct == 8.0 and row.confirmed
     assert row.t_max_s == pytest.approx(20.0, abs=0.2)

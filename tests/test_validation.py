@@ -417,3 +417,20 @@ def test_thickness_rerun_text_sets_the_8_pct_rerun_against_the_2_pct_thickness_m
     table.loc[0, "thickness_max_confirmed"] = False  # an unconfirmed 2 % maximum gives no ratio
     assert "thesis: about 2" not in validation.thickness_rerun_text(workdir, table, reruns)
     assert validation.thickness_rerun_text(workdir, table, tmp_path / "none") == ""
+
+
+def test_the_disintegration_section_is_refused_where_its_runs_folders_are_gone_and_nothing_is_written(tmp_path):
+    from campaigns.plans import Record
+
+    csv = tmp_path / "disintegration.csv"
+    pd.DataFrame(
+        [{"run": "PH101_e15_power_law_scale0.33", "formulation": "PH101_e15", "dem_steps": 134776, "t_max_s": 18.6}]
+    ).to_csv(csv, index=False)
+    before = csv.read_bytes()
+    record = Record(csv, "run", measured="dem_steps")
+    table, missing = validation.disintegration_runs(tmp_path / "comp", tmp_path / "dis", reuse_only=True, record=record)
+    assert list(table["run"]) == ["PH101_e15_power_law_scale0.33"] and table.iloc[0]["dem_steps"] == 134776
+    assert "PH101_e15_power_law_scale0.33" not in missing and "PH101_e10_model_scale0.33" in missing
+    with pytest.raises(validation.SectionWouldLose, match="1 of the committed table's runs have no folder"):
+        validation.disintegration_section(tmp_path / "comp", tmp_path / "dis", reuse_only=True, record=record)
+    assert csv.read_bytes() == before

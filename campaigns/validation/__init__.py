@@ -13,6 +13,7 @@ against Tables 6.4 and 6.5.
 from __future__ import annotations
 
 import argparse
+import sys
 from pathlib import Path
 
 import params
@@ -28,9 +29,12 @@ from .compaction_runs import (
     plot_compaction_curves,
 )
 from .disintegration_runs import (
+    CSV,
+    CSV_COLUMNS,
     DISINTEGRATION_COLUMNS,
     DISINTEGRATION_REPORTED,
     THICKNESS_RERUNS,
+    SectionWouldLose,
     disintegration_plan,
     disintegration_runs,
     disintegration_section,
@@ -53,6 +57,9 @@ from .schemes import (
 )
 
 __all__ = [
+    "CSV",
+    "CSV_COLUMNS",
+    "SectionWouldLose",
     "COMPACTION_REDUCED_SCALE",
     "DISINTEGRATION_COLUMNS",
     "DISINTEGRATION_REPORTED",
@@ -112,9 +119,13 @@ def main(argv=None) -> int:
     elif args.section == "compaction":
         print(f"wrote {write_section('compaction', compaction_section(args.workdir, args.jobs, args.reuse_only))}")
     elif args.section == "disintegration":
-        section_text = disintegration_section(
-            args.workdir, args.disintegration_workdir, args.jobs, args.reuse_only, args.only, args.threads
-        )
+        try:
+            section_text = disintegration_section(
+                args.workdir, args.disintegration_workdir, args.jobs, args.reuse_only, args.only, args.threads
+            )
+        except SectionWouldLose as e:
+            print(f"python -m campaigns.validation disintegration: {e}", file=sys.stderr)
+            return 2
         print(f"wrote {write_section('disintegration', section_text)}")
     elif args.section == "schemes":
         print(f"wrote {write_section('schemes', schemes_section())}")

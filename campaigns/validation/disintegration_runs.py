@@ -16,6 +16,7 @@ from measures.voxels import porosity_inside_cylinder, voxel_box_corner_fraction
 from runfolder.files import PROJECT_ROOT, write_csv
 from runfolder.manifest import finished_with, load_manifest
 
+from ..plans import Record
 from ..sections import SECTIONS, md_table
 from .compaction_runs import COMPACTION_REDUCED_SCALE
 
@@ -71,6 +72,12 @@ DISINTEGRATION_REPORTED = [
 """Columns of the docs/validation.md table beyond the CSV's DISINTEGRATION_COLUMNS."""
 
 
+CSV = SECTIONS / "disintegration.csv"
+CSV_COLUMNS = DISINTEGRATION_COLUMNS + DISINTEGRATION_REPORTED + ["run"]
+"""The committed table: every column of the section's, and the run's name (the key of the record of runs whose
+folders are gone, :class:`campaigns.plans.Record`)."""
+
+
 def disintegration_runs(
     compaction_dir: Path,
     workdir: Path,
@@ -78,12 +85,15 @@ def disintegration_runs(
     reuse_only: bool = False,
     only: str | None = None,
     threads: int = 1,
+    record: Record | None = None,
 ):
     """Run (or reuse) the validation disintegrations; returns the table and the names still missing.
 
-    ``only`` (a substring of the run names) restricts what is *run*; the table reports every finished run.
+    ``only`` (a substring of the run names) restricts what is *run*; the table reports every finished run,
+    and a run whose folder is gone from ``record`` (default: the committed table, :data:`CSV`).
     A run whose compact is missing is skipped and listed (``make validate-compaction`` makes them).
     """
+    record = record or Record(CSV, "run", measured="dem_steps")
     from concurrent.futures import ThreadPoolExecutor
 
     from launch.process import run_script
@@ -109,7 +119,10 @@ def disintegration_runs(
     for name, p in plan.items():
         run = Path(p["out"])
         if not finished_with(run, p) is not None:
-            missing.append(name)
+            kept = record.get(name)
+            if not kept:
+                missing.append(name)
+            rows += kept
             continue
         man = load_manifest(run, required=True)
         r = man["results"]
@@ -463,6 +476,10 @@ def progress_text(workdir: Path, missing: list) -> str:
     return (" Checkpoints of the unfinished runs: " + "; ".join(parts) + ".") if parts else ""
 
 
+class SectionWouldLose(RuntimeError):
+    """Regenerating a section here would drop what its committed version holds."""
+
+
 def disintegration_section(
     compaction_dir: Path,
     workdir: Path,
@@ -470,9 +487,20 @@ def disintegration_section(
     reuse_only: bool = False,
     only: str | None = None,
     threads: int = 1,
+    record: Record | None = None,
 ) -> str:
-    table, missing = disintegration_runs(compaction_dir, workdir, jobs, reuse_only, only, threads)
-    write_csv(SECTIONS / "disintegration.csv", table[DISINTEGRATION_COLUMNS])
+    """The section from the finished runs; refused (:class:`SectionWouldLose`) while a run of the committed table
+    (``record``, default :data:`CSV`) has no folder here, since its paragraphs are computed from the folders."""
+    record = record or Record(CSV, "run", measured="dem_steps")
+    table, missing = disintegration_runs(compaction_dir, workdir, jobs, reuse_only, only, threads, record)
+    if record.used:  # checked before anything is written
+        raise SectionWouldLose(
+            f"{len(record.used)} of the committed table's runs have no folder under {workdir} "
+            f"({', '.join(record.used)}): the section's paragraphs computed from the run folders (position of the "
+            "tablet, wetted porosity, the thesis-scale comparison, the thickness rerun) would be lost. Regenerate it "
+            "where the runs are, or run them again (`make validate-disintegration`); nothing was written."
+        )
+    write_csv(CSV, table[CSV_COLUMNS])
     done = f"{len(table)} of {len(table) + len(missing)} planned runs are finished."
     todo = (
         f" Not finished yet (the command runs them, resuming from their checkpoints): {', '.join(missing)}."
