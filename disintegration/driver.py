@@ -608,8 +608,8 @@ class DisintegrationRun:
         recent decline reaches the threshold (:func:`~disintegration.macro.disintegration_end_s`)."""
         cfg = self.cfg
         if cfg.stop == "disintegrated" and self.rows:
-            t = [r["time_s"] for r in self.rows[-(ETA_WINDOW + 1) :]]
-            f = [r["largest_fragment_mass_fraction"] for r in self.rows[-(ETA_WINDOW + 1) :]]
+            recent = self.rows[-(ETA_WINDOW + 1) :]
+            t, f = [r["time_s"] for r in recent], [r["largest_fragment_mass_fraction"] for r in recent]
             return disintegration_end_s(t, f, cfg.disintegrated_below, cfg.end_time)
         rule = self.stop_rule if cfg.stop == "max" else None
         return expected_end_s(cfg.end_time, t_bottom, self.swell_time_s, rule)

@@ -226,7 +226,7 @@ class StopRule:
 def expected_end_s(end_time: float, t_bottom: float, swell_time: float, rule: StopRule | None) -> float:
     """Physical time [s] a run's progress line counts to.
 
-    Without a stop rule (``stop = "time"``): ``end_time``.  With one: the later of two estimates, at most
+    Without a stop rule (``stop = "end_time"``): ``end_time``.  With one: the later of two estimates, at most
     ``end_time``.  The first is known from the start: the front's arrival at the bottom (``t_bottom`` [s]) plus
     one particle swelling time (``swell_time`` [s]), waited on by the rule's ``hold``; ``end_time`` while the
     arrival is unknown.  The second is the earliest the rule can stop on the series so far,
