@@ -416,16 +416,16 @@ def closure_text(df: pd.DataFrame, csv: Path = CLOSURE_CSV, note: str = "") -> s
     pair which one's pores closed more ahead of the front, for how long against its time to the maximum."""
     if not len(df):
         return ""
+
+    def back(r):
+        if r.r_c_min_change_pct >= 0:
+            return "never below its start"
+        if not math.isfinite(r.t_r_c_back_s):
+            return "not back at its start inside the run"
+        return f"back at its start at {r.t_r_c_back_s:.3g} s ({100 * r.t_r_c_back_s / r.t_max_s:.1f} % of t_max)"
+
     pairs = []
     for hi, lo in closure_pairs(df):
-
-        def back(r):
-            if r.r_c_min_change_pct >= 0:
-                return "never below its start"
-            if not math.isfinite(r.t_r_c_back_s):
-                return "not back at its start inside the run"
-            return f"back at its start at {r.t_r_c_back_s:.3g} s ({100 * r.t_r_c_back_s / r.t_max_s:.1f} % of t_max)"
-
         more = "more" if hi.r_c_min_change_pct < lo.r_c_min_change_pct else "less"
         pairs.append(
             f"- `{hi.run}` against `{lo.run}`: the 8 % tablet's pores ahead of the front close {more} "
@@ -606,7 +606,7 @@ def plot(r: pd.DataFrame, path: Path = FIGURE) -> Path | None:
                 )
     ax.set_yticks(range(len(names)), names)
     ax.invert_yaxis()
-    ax.set_xlim(0, 2.3)
+    ax.set_xlim(0, max(2.3, 1.1 * float(ok.ratio_8_to_2.max())))
     ax.set_xlabel("T*_max(8 % CCS) / T*_max(2 % CCS)")
     ax.legend(fontsize=7, loc="upper left", bbox_to_anchor=(1.01, 1.0))
     save_figure(fig, path)
