@@ -12,6 +12,13 @@ from runfolder.files import PROJECT_ROOT, write_text
 
 DOCS = PROJECT_ROOT / "docs"
 SECTIONS = DOCS / "validation"
+
+
+class SectionWouldLose(RuntimeError):
+    """Regenerating a section here would drop what its committed version holds (its runs' folders are not here);
+    raised before anything is written."""
+
+
 ORDER = ["foundation", "compaction", "compaction_calibrated", "disintegration", "disintegration_calibrated", "schemes"]
 
 

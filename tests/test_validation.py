@@ -434,3 +434,13 @@ def test_the_disintegration_section_is_refused_where_its_runs_folders_are_gone_a
     with pytest.raises(validation.SectionWouldLose, match="1 of the committed table's runs have no folder"):
         validation.disintegration_section(tmp_path / "comp", tmp_path / "dis", reuse_only=True, record=record)
     assert csv.read_bytes() == before
+
+
+def test_the_compaction_section_is_refused_where_its_runs_folders_are_gone_and_nothing_is_written(tmp_path):
+    from campaigns.sections import SECTIONS
+
+    committed = SECTIONS / "compaction.csv"
+    before = committed.read_bytes()
+    with pytest.raises(validation.SectionWouldLose, match="of the committed table's compactions have no finished"):
+        validation.compaction_section(tmp_path / "empty", reuse_only=True)
+    assert committed.read_bytes() == before

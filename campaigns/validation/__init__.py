@@ -20,7 +20,7 @@ import params
 from launch.process import interrupt_on_signals
 from runfolder.files import PROJECT_ROOT
 
-from ..sections import assemble, write_section
+from ..sections import SectionWouldLose, assemble, write_section
 from .compaction_runs import (
     COMPACTION_REDUCED_SCALE,
     bench_paragraph,
@@ -34,7 +34,6 @@ from .disintegration_runs import (
     DISINTEGRATION_COLUMNS,
     DISINTEGRATION_REPORTED,
     THICKNESS_RERUNS,
-    SectionWouldLose,
     disintegration_plan,
     disintegration_runs,
     disintegration_section,
@@ -117,7 +116,12 @@ def main(argv=None) -> int:
         missing = cv.run_plan(args.dem_params, jobs=args.jobs, reuse_only=args.reuse_only)
         print(f"wrote {write_section(f'compaction_{args.dem_params}', cv.section(args.dem_params, missing=missing))}")
     elif args.section == "compaction":
-        print(f"wrote {write_section('compaction', compaction_section(args.workdir, args.jobs, args.reuse_only))}")
+        try:
+            text = compaction_section(args.workdir, args.jobs, args.reuse_only)
+        except SectionWouldLose as e:
+            print(f"python -m campaigns.validation compaction: {e}", file=sys.stderr)
+            return 2
+        print(f"wrote {write_section('compaction', text)}")
     elif args.section == "disintegration":
         try:
             section_text = disintegration_section(

@@ -15,7 +15,7 @@ from measures.voxels import porosity_inside_cylinder, voxel_box_corner_fraction
 from runfolder.files import PROJECT_ROOT, write_csv
 from runfolder.manifest import finished_with, load_manifest
 
-from ..sections import SECTIONS, md_table
+from ..sections import SECTIONS, SectionWouldLose, md_table
 
 COMPACTION_REDUCED_SCALE = 0.33  # of the thesis particle counts: 3,100-4,000 particles, die radius 0.57 mm
 
@@ -192,7 +192,20 @@ def _in_die_text(bench_dir: Path = PROJECT_ROOT / "runs" / "bench_compaction") -
 
 
 def compaction_section(workdir: Path, jobs: int = 2, reuse_only: bool = False) -> str:
+    """The section from the finished runs; refused (:class:`~campaigns.sections.SectionWouldLose`) before anything
+    is written while a run of the committed table has no finished folder here (its paragraphs and curves are
+    computed from the folders)."""
     table, missing = compaction_runs(workdir, jobs, reuse_only)
+    committed = SECTIONS / "compaction.csv"
+    if missing and committed.exists():
+        done = set(pd.read_csv(committed)["formulation"])
+        lost = [m for m in missing if m.split(f"_scale{COMPACTION_REDUCED_SCALE}")[0] in done]
+        if lost:
+            raise SectionWouldLose(
+                f"{len(lost)} of the committed table's compactions have no finished folder under {workdir} "
+                f"({', '.join(lost)}): regenerate the section where the runs are, or run them again "
+                "(`make validate-compaction`); nothing was written."
+            )
     write_csv(
         SECTIONS / "compaction.csv",
         table[

@@ -17,7 +17,7 @@ from runfolder.files import PROJECT_ROOT, write_csv
 from runfolder.manifest import finished_with, load_manifest
 
 from ..plans import Record
-from ..sections import SECTIONS, md_table
+from ..sections import SECTIONS, SectionWouldLose, md_table
 from .compaction_runs import COMPACTION_REDUCED_SCALE
 
 DISINTEGRATION_COLUMNS = [
@@ -474,10 +474,6 @@ def progress_text(workdir: Path, missing: list) -> str:
             f"wetted, front-face swelling {1e6 * last.swelling_m:.1f} um, {int(last.dem_steps)} DEM steps)"
         )
     return (" Checkpoints of the unfinished runs: " + "; ".join(parts) + ".") if parts else ""
-
-
-class SectionWouldLose(RuntimeError):
-    """Regenerating a section here would drop what its committed version holds."""
 
 
 def disintegration_section(
