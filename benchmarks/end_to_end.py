@@ -14,6 +14,10 @@ after the other:
    disintegration numerics are the baseline's: it would repeat ``baseline/disintegrate`` exactly, so the
    curve figures are zero by construction and only the compacts' porosity is compared)
 
+and ``reduced/compact``, ``reduced/disintegrate``: the current defaults on a tablet of 0.33 of the counts (the
+die area scales; fill height and thickness stay), the smaller target ``docs/decisions.md`` names as the other way
+to the 20 minutes, its swelling curve measured against the thesis-scale ``default`` on ``T*``
+
 (the baseline's disintegration, by far the longest stage, runs last; ``--stages`` runs only the stages named),
 and writes ``docs/validation/end_to_end.csv`` (one row per stage: DEM steps and wall time in all
 and to ``t_max``, peak memory, ``t_max``, ``T*_max``, the compact's porosity inside the tablet,
@@ -118,6 +122,11 @@ BASELINE = {
 """The numerics of issue 19's starting point (the defaults at commit 9329999), frozen: the baseline
 stays what it was when the defaults change."""
 
+REDUCED = "reduced"
+REDUCED_SCALE = 0.33
+"""The validation's reduced scale (``campaigns.validation.compaction_runs.COMPACTION_REDUCED_SCALE``): 0.33 of
+Table 5.4's counts, die radius 0.57 mm, the same fill height and tablet thickness."""
+
 TARGET_TOTAL_S = 20 * 60
 TARGET_COMPACTION_S = 5 * 60
 ACCURACY = {"swelling_rmse": 0.02, "t_star_max_rel": 0.02, "porosity_pp": 0.3}
@@ -172,15 +181,29 @@ def run_stage(script: str, params: dict, out: Path, threads: int, resumable: boo
 
 
 def stages(formulation: str, workdir: Path, threads: int, variants) -> list[tuple]:
-    """(name, script, parameters, folder, resumable) of every stage, in the order they run."""
+    """(name, script, parameters, folder, resumable) of every stage, in the order they run.
+
+    Besides the two variants, ``reduced`` is the current defaults on a tablet of ``REDUCED_SCALE`` of the
+    counts (same seed, fill height and thickness: the die area scales), the smaller target that
+    ``docs/decisions.md`` names as the alternative to fewer steps; its accuracy is measured against ``default``
+    at thesis scale.
+    """
     out = []
     base = workdir / formulation
-    for v in variants:
-        comp = dict(variant_parameters(v, "compaction"), formulation=formulation, scale=1.0, seed=1, threads=threads)
+    scales = {v: 1.0 for v in variants} | {REDUCED: REDUCED_SCALE}
+    numerics = {v: v for v in variants} | {REDUCED: variants[-1]}  # the defaults (the baseline while they equal it)
+    for v in scales:
+        comp = dict(
+            variant_parameters(numerics[v], "compaction"),
+            formulation=formulation,
+            scale=scales[v],
+            seed=1,
+            threads=threads,
+        )
         out.append((f"{v}/compact", "compact.py", comp, base / v / "compact", True))
-    for v in variants:
+    for v in scales:
         dis = dict(
-            variant_parameters(v, "disintegration"),
+            variant_parameters(numerics[v], "disintegration"),
             state=str(base / v / "compact"),
             liquid_mode="model",
             stop="max",
@@ -265,6 +288,46 @@ def accuracy(workdir: Path, formulation: str) -> dict | None:
     return out
 
 
+def scale_accuracy(workdir: Path, formulation: str, reference: str = "default") -> dict | None:
+    """The reduced tablet against the thesis-scale one (``reference``: the variant whose numerics it shares), the
+    normalised front-face and thickness swelling compared on ``T*`` (the two tablets' ``H0`` differ a little),
+    ``T*_max`` and the compacts' porosity inside the tablet."""
+    full, small = workdir / formulation / reference, workdir / formulation / REDUCED
+    if not all((d / "manifest.json").exists() for d in (full / "disintegrate", small / "disintegrate")):
+        return None
+    a, b = pd.read_csv(full / "disintegrate" / "timeseries.csv"), pd.read_csv(small / "disintegrate" / "timeseries.csv")
+    out = {"formulation": formulation}
+    for col in ("swelling_m", "thickness_swelling_m"):
+        out[f"rmse_{col}"] = float(
+            rmse_on_grid(a["t_star"], normalised_swelling(a[col]), b["t_star"], normalised_swelling(b[col]))
+        )
+    ra, rb = (load_manifest(d / "disintegrate")["results"] for d in (full, small))
+    out["t_star_max_rel"] = rb["t_star_max"] / ra["t_star_max"] - 1.0
+    out["t_star_max_thickness_rel"] = rb["t_star_max_thickness"] / ra["t_star_max_thickness"] - 1.0
+    pa, pb = (load_manifest(d / "compact")["results"]["porosity_in_cylinder_final"] for d in (full, small))
+    out["porosity_pp"] = 100 * (pb - pa)
+    out["released_pct"] = (100 * ra["released_fraction_final"], 100 * rb["released_fraction_final"])
+    return out
+
+
+def scale_accuracy_text(a: dict) -> str:
+    ok = (
+        a["rmse_swelling_m"] <= ACCURACY["swelling_rmse"]
+        and a["rmse_thickness_swelling_m"] <= ACCURACY["swelling_rmse"]
+        and abs(a["t_star_max_rel"]) <= ACCURACY["t_star_max_rel"]
+        and abs(a["porosity_pp"]) <= ACCURACY["porosity_pp"]
+    )
+    return (
+        f"{a['formulation']}, the reduced tablet ({REDUCED_SCALE:g} of the counts) against thesis scale, both on the "
+        f"defaults: normalised front-face swelling {100 * a['rmse_swelling_m']:.2f} % RMSE on T*, thickness "
+        f"{100 * a['rmse_thickness_swelling_m']:.2f} %, T*_max {100 * a['t_star_max_rel']:+.2f} % (thickness maximum "
+        f"{100 * a['t_star_max_thickness_rel']:+.2f} %), compact porosity {a['porosity_pp']:+.2f} points, released "
+        f"{a['released_pct'][1]:.2f} % against {a['released_pct'][0]:.2f} %: "
+        + ("within issue 19's accuracy figures" if ok else "NOT within issue 19's accuracy figures")
+        + f" (2 % RMSE, T*_max 2 %, porosity {ACCURACY['porosity_pp']} points)."
+    )
+
+
 PHASES = ("read", "swelling", "radii", "measure", "cells", "voxels", "fw", "snapshot", "timeseries", "checkpoint")
 
 
@@ -322,14 +385,27 @@ def budget_text(rows: pd.DataFrame) -> list[str]:
     return out
 
 
-def section(rows: pd.DataFrame, acc: list, pending: list, skipped_default: bool, notes=()) -> str:
+def other_formulations(previous: pd.DataFrame, forms) -> tuple[list, list]:
+    """The committed rows of formulations outside this run's plan (``--formulation`` names fewer), kept as they
+    are, and the note that says so: a bench of one formulation does not drop the other's measurements."""
+    others = previous[~previous["formulation"].isin(forms)] if len(previous) else pd.DataFrame()
+    if not len(others):
+        return [], []
+    names = ", ".join(sorted(others["formulation"].unique()))
+    return others.to_dict("records"), [f"Not run this time, rows kept from the committed table: {names}."]
+
+
+def section(rows: pd.DataFrame, acc: list, pending: list, skipped_default: bool, notes=(), scale_acc=()) -> str:
     lines = [
         "## End to end: loose fill to a confirmed swelling maximum at thesis scale (benchmark)",
         "",
         "Generated by `make bench-end-to-end` (`python -m benchmarks.end_to_end`): each formulation at thesis scale "
         "(Table 5.4's counts, seed 1), compaction then the chapter-6 model front to the stop rule, on 2 YADE threads, "
         "one stage after another; `baseline` is the numerics of issue 19's start (frozen in the bench), `default` the "
-        "current defaults. Numbers in `docs/validation/end_to_end.csv`; `load_1min` is the load average when a stage "
+        "current defaults, `reduced` the current defaults on a tablet of "
+        f"{REDUCED_SCALE:g} of the counts (the die area scales; fill height and thickness stay), the smaller target "
+        "that `docs/decisions.md` names as the other way to the 20 minutes. Numbers in "
+        "`docs/validation/end_to_end.csv`; `load_1min` is the load average when a stage "
         f"ended (about 2: the stage's own two threads and nothing else). Targets: {TARGET_TOTAL_S // 60} min in all, "
         f"compaction {TARGET_COMPACTION_S // 60} min.",
         "",
@@ -370,6 +446,8 @@ def section(rows: pd.DataFrame, acc: list, pending: list, skipped_default: bool,
             f"{100 * a['rmse_swelling_m']:.2f} % RMSE, thickness {100 * a['rmse_thickness_swelling_m']:.2f} %, "
             f"T*_max {100 * a['t_star_max_rel']:+.2f} %, compact porosity {a['porosity_pp']:+.2f} points."
         )
+    for a in scale_acc:
+        lines.append("- " + scale_accuracy_text(a))
     for note in notes:
         lines.append(f"- {note}")
     if pending:
@@ -398,10 +476,11 @@ def main(argv=None) -> int:
     )
     args = ap.parse_args(argv)
     forms = args.formulation or list(FORMULATIONS)
+    reported = list(dict.fromkeys([*FORMULATIONS, *forms]))  # the section reports all; ``forms`` are run
     skipped_default = default_equals_baseline()
     variants = ("baseline",) if skipped_default else ("baseline", "default")
     previous = pd.read_csv(SECTIONS / "end_to_end.csv") if (SECTIONS / "end_to_end.csv").exists() else pd.DataFrame()
-    plan = [(form, *stage) for form in forms for stage in stages(form, args.workdir, args.threads, variants)]
+    plan = [(form, *stage) for form in reported for stage in stages(form, args.workdir, args.threads, variants)]
 
     def load_when_run(form, name):
         same = previous[(previous["formulation"] == form) & (previous["stage"] == name)] if len(previous) else []
@@ -448,20 +527,24 @@ def main(argv=None) -> int:
             row = stage_row(form, name, folder)
             row["load_1min"] = measured.get((form, name), load_when_run(form, name))
             rows.append(row)
-        acc = [a for a in (accuracy(args.workdir, f) for f in forms) if a]
+        acc = [a for a in (accuracy(args.workdir, f) for f in reported) if a]
+        scale_acc = [a for a in (scale_accuracy(args.workdir, f, variants[-1]) for f in reported) if a]
+        kept, note = other_formulations(previous, reported)
+        rows = kept + rows
+        notes += note
         table = pd.DataFrame(rows)
         if len(table):
             write_csv(SECTIONS / "end_to_end.csv", table)
         if so_far_rows:
             write_csv(PROFILES_CSV, pd.DataFrame(so_far_rows))
-        text = section(table, acc, pending, skipped_default, notes)
+        text = section(table, acc, pending, skipped_default, notes, scale_acc)
         print(f"wrote {write_section('end_to_end', text)}", flush=True)
 
     measured = {}
     for form, name, script, p, folder, resumable in plan:
         if args.report_only:
             break
-        if args.stages is not None and name not in args.stages:
+        if form not in forms or (args.stages is not None and name not in args.stages):
             continue
         run_stage(script, p, folder, args.threads, resumable)
         measured[(form, name)] = round(os.getloadavg()[0], 2)

@@ -21,17 +21,25 @@ def test_stages_compare_both_variants_on_the_same_loose_fill_and_the_same_compac
     assert names == [
         "baseline/compact",
         "default/compact",
+        "reduced/compact",
         "default/disintegrate",
+        "reduced/disintegrate",
         "default/on_baseline_compact",
         "baseline/disintegrate",  # hours: last
     ]
     params = {s[0]: s[2] for s in plan}
     for v in ("baseline", "default"):  # same counts and seed: the same loose fill
         assert params[f"{v}/compact"]["scale"] == 1.0 and params[f"{v}/compact"]["seed"] == 1
+    # the smaller tablet: the defaults' numerics, same seed, a third of the counts, swollen on its own compact
+    small = params["reduced/compact"]
+    assert small["scale"] == e2e.REDUCED_SCALE < 1 and small["seed"] == 1
+    assert {k: small[k] for k in e2e.BASELINE["compaction"]} == e2e.variant_parameters("default", "compaction")
+    assert params["reduced/disintegrate"]["state"] == str(tmp_path / "PH101_CCS5" / "reduced" / "compact")
+    assert params["reduced/disintegrate"]["radius_step"] == params["default/disintegrate"]["radius_step"]
     assert params["default/on_baseline_compact"]["state"] == str(tmp_path / "PH101_CCS5" / "baseline" / "compact")
     assert params["default/disintegrate"]["state"] == str(tmp_path / "PH101_CCS5" / "default" / "compact")
     disintegrations = [s[2] for s in plan if s[1] == "disintegrate.py"]
-    assert len(disintegrations) == 3 and all(
+    assert len(disintegrations) == 4 and all(
         p["liquid_mode"] == "model" and p["stop"] == "max" for p in disintegrations
     )
 
@@ -74,3 +82,53 @@ def test_the_budget_line_says_how_many_dem_steps_the_target_leaves_the_disintegr
     assert line.endswith("5.0x fewer (or that much cheaper) steps needed.")
     quick = rows.assign(dem_steps=[7000, 10000, 12000], wall_s=[300.0, 400.0, 500.0])
     assert e2e.budget_text(quick)[0].endswith("met.")
+
+
+def _stage(folder, kind, results, series=None):
+    import json
+
+    import pandas as pd
+
+    folder.mkdir(parents=True)
+    (folder / "manifest.json").write_text(json.dumps({"kind": kind, "results": results}))
+    if series is not None:
+        pd.DataFrame(series).to_csv(folder / "timeseries.csv", index=False)
+
+
+def test_the_smaller_tablet_is_measured_against_thesis_scale_on_t_star(tmp_path):
+    import numpy as np
+
+    t = np.linspace(0.0, 1.0, 51)
+    curve = np.sin(np.pi * t / 1.2)  # the same normalised curve, on T*
+    for variant, amplitude, h0_factor, porosity in (("default", 30e-6, 1.0, 0.150), (e2e.REDUCED, 20e-6, 1.1, 0.152)):
+        base = tmp_path / "PH101_e15" / variant
+        _stage(base / "compact", "compaction", {"porosity_in_cylinder_final": porosity})
+        series = {
+            "time_s": t * h0_factor**2,  # a thicker tablet takes longer for the same T*
+            "t_star": t,
+            "swelling_m": amplitude * curve,
+            "thickness_swelling_m": 2 * amplitude * curve,
+        }
+        results = {"t_star_max": 0.6, "t_star_max_thickness": 0.62, "released_fraction_final": 0.001}
+        _stage(base / "disintegrate", "disintegration", results, series)
+    a = e2e.scale_accuracy(tmp_path, "PH101_e15")
+    assert a["rmse_swelling_m"] < 1e-12 and a["rmse_thickness_swelling_m"] < 1e-12  # compared on T*, normalised
+    assert a["t_star_max_rel"] == 0 and abs(a["porosity_pp"] - 0.2) < 1e-9
+    assert "within issue 19's accuracy figures" in e2e.scale_accuracy_text(a)
+    assert e2e.scale_accuracy(tmp_path, "PH101_CCS5") is None  # nothing run: no figures
+
+
+def test_a_bench_of_one_formulation_keeps_the_other_formulations_rows():
+    import pandas as pd
+
+    previous = pd.DataFrame(
+        [
+            {"formulation": "PH101_CCS5", "stage": "baseline/compact", "dem_steps": 12100},
+            {"formulation": "PH101_e15", "stage": "baseline/compact", "dem_steps": 11000},
+        ]
+    )
+    kept, notes = e2e.other_formulations(previous, ["PH101_e15"])
+    assert kept == [{"formulation": "PH101_CCS5", "stage": "baseline/compact", "dem_steps": 12100}]
+    assert notes == ["Not run this time, rows kept from the committed table: PH101_CCS5."]
+    assert e2e.other_formulations(previous, ["PH101_e15", "PH101_CCS5"]) == ([], [])
+    assert e2e.other_formulations(pd.DataFrame(), ["PH101_e15"]) == ([], [])
