@@ -513,6 +513,9 @@ def section(workdir: Path = WORKDIR, pore_cells_csv: Path = SECTIONS / "pore_cel
         shown = df[[c for c in COLUMNS if c not in ("triangulation", "git_commit")]]
         parts.append("\nEvery run and measure:\n")
         parts.append(md_table(shown))
+        parts.append(
+            size_text(size_table(r, SECTIONS / "disintegration.csv", SECTIONS / "disintegration_calibrated.csv"))
+        )
     parts.append(_box_text(df))
     parts.append(
         closure_text(
@@ -528,6 +531,90 @@ def section(workdir: Path = WORKDIR, pore_cells_csv: Path = SECTIONS / "pore_cel
             + ".\n"
         )
     return "\n".join(parts)
+
+
+SIZE_ROWS = {
+    # configuration of this study -> (compacts' Luding set, what else differs from the code's defaults)
+    "small_quasistatic": ("thesis", "every thesis switch but the scheme"),
+    "thesis_quasistatic": ("thesis", "every thesis switch but the scheme"),
+    "base": ("thesis", "the code's defaults"),
+    "calibrated": ("calibrated", "the code's defaults"),
+}
+
+
+def size_table(r: pd.DataFrame, thesis_csv: Path, calibrated_csv: Path) -> pd.DataFrame:
+    """The 8 %/2 % ratio by tablet size, from every campaign that swelled a 2 %/8 % CCS pair quasi-statically with
+    the model front: this study's rows (:data:`SIZE_ROWS`), the thesis-parameter validation (``thesis_csv``,
+    ``docs/validation/disintegration.csv``: front face, and the thickness from its time of maximum) and the
+    calibrated re-run (``calibrated_csv``, ``docs/validation/disintegration_calibrated.csv``: every measure).
+
+    The campaigns differ in more than the size (their switches are named), so the table tests the tablet-size
+    hypothesis only as far as no trend with ``scale`` shows across it.
+    """
+    out = []
+    for row in r.itertuples():
+        if row.configuration in SIZE_ROWS and row.wetted_at_t_max_8pct >= TRANSIENT_WETTED:
+            dem, rest = SIZE_ROWS[row.configuration]
+            scale = SMALL_SCALE if row.configuration.startswith("small") else STUDY_SCALE
+            out.append(
+                (scale, dem, rest, f"ccs_trend {row.configuration}", row.measure, row.ratio_8_to_2, row.both_confirmed)
+            )
+
+    def pair(df, label, dem, rest):
+        for measure, sub in df.groupby("measure", sort=False):
+            by = sub.set_index("formulation")
+            if set(FORMULATIONS) <= set(by.index) and by.at[FORMULATIONS[0], "t_star_max"] > 0:
+                lo, hi = by.loc[FORMULATIONS[0]], by.loc[FORMULATIONS[1]]
+                if hi["wetted_at_t_max"] < TRANSIENT_WETTED:
+                    continue
+                ratio = round(hi["t_star_max"] / lo["t_star_max"], 3)
+                out.append(
+                    (float(lo["scale"]), dem, rest, label, measure, ratio, bool(lo["confirmed"] and hi["confirmed"]))
+                )
+
+    if thesis_csv.exists():
+        d = pd.read_csv(thesis_csv)
+        d = d[(d.liquid_mode == "model") & (d.particles < 5000)].assign(scale=0.33)  # the reduced validation scale
+        front = d.assign(measure="front_face", confirmed=True)
+        # the thickness's T*: its time of maximum on the run's own t -> T* factor (D / H0^2)
+        thick = d.assign(
+            measure="thickness",
+            t_star_max=d.t_max_thickness_s * d.t_star_max / d.t_max_s,
+            confirmed=d.thickness_max_confirmed.astype(bool),
+            wetted_at_t_max=1.0,  # the thickness maximum comes after the front is through in these runs
+        )
+        pair(pd.concat([front, thick]), "validation (thesis parameters)", "thesis", "the defaults of its time")
+    if calibrated_csv.exists():
+        d = pd.read_csv(calibrated_csv)
+        d = d[(d.liquid_mode == "model") & (d.measure != "front_face")]  # the held face's maximum is no swelling's
+        pair(d, "part 2 (calibrated)", "calibrated", "the code's defaults, a holder against the wetted face")
+    cols = ["scale", "dem_params", "switches", "campaign", "measure", "ratio_8_to_2", "both_confirmed"]
+    return pd.DataFrame(out, columns=cols).sort_values(["dem_params", "scale", "campaign"], kind="stable")
+
+
+def size_text(t: pd.DataFrame) -> str:
+    """The tablet-size paragraph: what the ratio does with the scale, from :func:`size_table`."""
+    if not len(t):
+        return ""
+    trend = []
+    for dem, sub in t.groupby("dem_params", sort=False):
+        lo, hi = sub[sub.scale == sub.scale.min()], sub[sub.scale == sub.scale.max()]
+        if sub.scale.nunique() > 1:
+            trend.append(
+                f"{dem} compacts: {lo.ratio_8_to_2.min():.2f}-{lo.ratio_8_to_2.max():.2f} at {lo.scale.iloc[0]:g} of "
+                f"the counts, {hi.ratio_8_to_2.min():.2f}-{hi.ratio_8_to_2.max():.2f} at {hi.scale.iloc[0]:g}"
+            )
+    return (
+        "\nThe tablet's size, from every campaign that swelled this pair quasi-statically with the model front (each "
+        "campaign's other switches named; `both_confirmed` false: a lower bound or the largest value inside the "
+        "run):\n\n"
+        + md_table(t)
+        + "\n\n"
+        + (("By size: " + "; ".join(trend) + ". ") if trend else "")
+        + f"Largest ratio at any measured size {t.ratio_8_to_2.max():.2f}, at most {t.scale.max():g} of Table 5.4's "
+        "counts; no 2 % CCS tablet has been swollen at the thesis's counts, so the size hypothesis is open above "
+        f"{t.scale.max():g}.\n"
+    )
 
 
 def effects(r: pd.DataFrame) -> pd.DataFrame:
@@ -654,6 +741,14 @@ def conclusion(r: pd.DataFrame, missing: list[str], closure: pd.DataFrame | None
     )
     if pending:
         parts.append(" Not measured yet (runs pending): " + "; ".join(pending) + ".")
+    dyn = e[e.ingredient == scheme]
+    if len(dyn):
+        parts.append(
+            " The thesis's dynamic explanation (pores closed by CCS swelling faster than the contacts give way, "
+            "section 5.3), tested with its real-time scheme on the small pair: "
+            + "; ".join(f"{a.measure} {a.ratio_reference:.2f} -> {a.ratio:.2f}" for a in dyn.itertuples())
+            + (", the 8 % tablet relatively faster in real time, not slower." if (dyn.change < 0).all() else ".")
+        )
     pairs = closure_pairs(closure) if closure is not None and len(closure) else []
     if pairs:
         more = sum(hi.r_c_min_change_pct < lo.r_c_min_change_pct for hi, lo in pairs)
@@ -679,9 +774,10 @@ def conclusion(r: pd.DataFrame, missing: list[str], closure: pd.DataFrame | None
                 "contacts can give way (Sweijen et al. 2020, section 5.3), a dynamic effect only the real-time scheme "
                 "can show; its pair is the test of that."
                 if scheme in pending
-                else "Next hypotheses (not tested): the tablet's size (the thesis's DEM ran Table 5.4's counts, these "
-                "pairs 0.1 and 0.02 of them), and the reading of the thesis's figure (Fig. 6.10 is a map interpolated "
-                "between its runs, section 6.3.4, so its 'about twice' at 15 % is read off the map). Not the front: "
+                else "Next hypotheses (not tested): the tablet's size at the thesis's counts (its DEM ran Table "
+                "5.4's counts; every pair here is smaller, size table below), and the reading of the thesis's "
+                "figure (Fig. 6.10 is a map interpolated between its runs, section 6.3.4, so its 'about twice' at "
+                "15 % is read off the map). Not the front: "
                 "both fronts are fitted to the measured penetration (Table 5.6; Table 6.4's z), which is slower for "
                 "8 % CCS, and with either the 8 % tablet is not slower here (`power_law` and `base` rows)."
             )

@@ -157,6 +157,65 @@ def test_the_conclusion_names_the_ingredient_or_the_pending_test_or_the_next_hyp
     assert says in text and not_says not in text
     assert ("Not measured yet (runs pending): the scheme" in text) == bool(missing)
     assert "lies from 0.90 to" in text
+    # the real-time test of the thesis's dynamic explanation is stated with its numbers once it has run
+    assert ("tested with its real-time scheme on the small pair: thickness 0.95 ->" in text) == (realtime is not None)
+
+
+def test_the_scheme_making_the_8_pct_tablet_faster_still_is_said_so():
+    values = {("thesis_quasistatic", "thickness"): 0.9, ("small_quasistatic", "thickness"): 0.95}
+    values[("small_realtime", "thickness")] = 0.82
+    text = ct.conclusion(_ratio_rows(values), [])
+    assert "thickness 0.95 -> 0.82, the 8 % tablet relatively faster in real time, not slower." in text
+
+
+def test_the_size_table_gathers_every_quasi_static_model_front_pair_by_scale(tmp_path):
+    r = _ratio_rows(
+        {
+            ("base", "thickness"): 1.0,
+            ("small_quasistatic", "thickness"): 0.95,
+            ("small_realtime", "thickness"): 0.8,  # another scheme: not a size row
+            ("holder_front", "holder"): 1.2,  # another measure setup: not a size row
+        }
+    )
+    thesis = pd.DataFrame(
+        {
+            "formulation": ["PH101_CCS2", "PH101_CCS8", "PH101_CCS8", "PH101_CCS2"],
+            "liquid_mode": ["model", "model", "power_law", "model"],
+            "particles": [3575, 4008, 4008, 10344],  # the last one at thesis scale: not a 0.33-scale row
+            "t_star_max": [0.01, 0.004, 0.005, 0.003],
+            "t_max_s": [20.0, 10.0, 10.0, 7.0],
+            "t_max_thickness_s": [25.0, 15.0, 15.0, 14.0],
+            "thickness_max_confirmed": [True, False, False, False],
+            "wetted_at_t_max": [1.0, 0.7, 0.7, 0.7],
+        }
+    )
+    thesis.to_csv(tmp_path / "thesis.csv", index=False)
+    calibrated = pd.DataFrame(
+        {
+            "formulation": ["PH101_CCS2", "PH101_CCS8"] * 2,
+            "liquid_mode": "model",
+            "measure": ["holder", "holder", "front_face", "front_face"],  # the held face: left out
+            "t_star_max": [0.007, 0.008, 8e-5, 0.0026],
+            "confirmed": True,
+            "wetted_at_t_max": 1.0,
+            "scale": 0.33,
+        }
+    )
+    calibrated.to_csv(tmp_path / "calibrated.csv", index=False)
+    t = ct.size_table(r, tmp_path / "thesis.csv", tmp_path / "calibrated.csv")
+    got = {(row.campaign, row.measure): (row.scale, row.ratio_8_to_2, row.both_confirmed) for row in t.itertuples()}
+    assert got == {
+        ("ccs_trend base", "thickness"): (0.1, 1.0, True),
+        ("ccs_trend small_quasistatic", "thickness"): (0.02, 0.95, True),
+        ("validation (thesis parameters)", "front_face"): (0.33, 0.4, True),
+        # thickness T* = its time of maximum x the run's T*/t: 15 x 0.0004 / (25 x 0.0005) = 0.48, not confirmed
+        ("validation (thesis parameters)", "thickness"): (0.33, 0.48, False),
+        ("part 2 (calibrated)", "holder"): (0.33, pytest.approx(8 / 7, abs=1e-3), True),
+    }
+    text = ct.size_text(t)
+    assert "thesis compacts: 0.95-0.95 at 0.02 of the counts, 0.40-0.48 at 0.33" in text
+    assert "open above 0.33" in text
+    assert ct.size_text(t.iloc[:0]) == ""
 
 
 def _finished_model_run(folder, formulation, r_c, swelling, t, scheme="quasistatic"):
