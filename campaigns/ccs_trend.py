@@ -543,10 +543,11 @@ SIZE_ROWS = {
 
 
 def size_table(r: pd.DataFrame, thesis_csv: Path, calibrated_csv: Path) -> pd.DataFrame:
-    """The 8 %/2 % ratio by tablet size, from every campaign that swelled a 2 %/8 % CCS pair quasi-statically with
-    the model front: this study's rows (:data:`SIZE_ROWS`), the thesis-parameter validation (``thesis_csv``,
+    """The 8 %/2 % ratio by tablet size, from every campaign that swelled a 2 %/8 % CCS pair quasi-statically:
+    this study's rows (:data:`SIZE_ROWS`, model front), the thesis-parameter validation (``thesis_csv``,
     ``docs/validation/disintegration.csv``: front face, and the thickness from its time of maximum) and the
-    calibrated re-run (``calibrated_csv``, ``docs/validation/disintegration_calibrated.csv``: every measure).
+    calibrated re-run (``calibrated_csv``, ``docs/validation/disintegration_calibrated.csv``: every measure but
+    the held face), each pair of one front and one scale.
 
     The campaigns differ in more than the size (their switches are named), so the table tests the tablet-size
     hypothesis only as far as no trend with ``scale`` shows across it.
@@ -557,24 +558,32 @@ def size_table(r: pd.DataFrame, thesis_csv: Path, calibrated_csv: Path) -> pd.Da
             dem, rest = SIZE_ROWS[row.configuration]
             scale = SMALL_SCALE if row.configuration.startswith("small") else STUDY_SCALE
             out.append(
-                (scale, dem, rest, f"ccs_trend {row.configuration}", row.measure, row.ratio_8_to_2, row.both_confirmed)
+                (
+                    scale,
+                    dem,
+                    rest,
+                    f"ccs_trend {row.configuration}",
+                    "model",
+                    row.measure,
+                    row.ratio_8_to_2,
+                    row.both_confirmed,
+                )
             )
 
     def pair(df, label, dem, rest):
-        for measure, sub in df.groupby("measure", sort=False):
+        for (scale, front, measure), sub in df.groupby(["scale", "liquid_mode", "measure"], sort=False):
             by = sub.set_index("formulation")
             if set(FORMULATIONS) <= set(by.index) and by.at[FORMULATIONS[0], "t_star_max"] > 0:
                 lo, hi = by.loc[FORMULATIONS[0]], by.loc[FORMULATIONS[1]]
                 if hi["wetted_at_t_max"] < TRANSIENT_WETTED:
                     continue
                 ratio = round(hi["t_star_max"] / lo["t_star_max"], 3)
-                out.append(
-                    (float(lo["scale"]), dem, rest, label, measure, ratio, bool(lo["confirmed"] and hi["confirmed"]))
-                )
+                both = bool(lo["confirmed"] and hi["confirmed"])
+                out.append((float(scale), dem, rest, label, front, measure, ratio, both))
 
     if thesis_csv.exists():
         d = pd.read_csv(thesis_csv)
-        d = d[(d.liquid_mode == "model") & (d.particles < 5000)].assign(scale=0.33)  # the reduced validation scale
+        d = d.assign(scale=np.where(d.particles < 5000, 0.33, 1.0))  # the reduced validation scale, or the thesis's
         front = d.assign(measure="front_face", confirmed=True)
         # the thickness's T*: its time of maximum on the run's own t -> T* factor (D / H0^2)
         thick = d.assign(
@@ -586,9 +595,9 @@ def size_table(r: pd.DataFrame, thesis_csv: Path, calibrated_csv: Path) -> pd.Da
         pair(pd.concat([front, thick]), "validation (thesis parameters)", "thesis", "the defaults of its time")
     if calibrated_csv.exists():
         d = pd.read_csv(calibrated_csv)
-        d = d[(d.liquid_mode == "model") & (d.measure != "front_face")]  # the held face's maximum is no swelling's
+        d = d[d.measure != "front_face"]  # the face the holder holds back: its maximum is no swelling maximum
         pair(d, "part 2 (calibrated)", "calibrated", "the code's defaults, a holder against the wetted face")
-    cols = ["scale", "dem_params", "switches", "campaign", "measure", "ratio_8_to_2", "both_confirmed"]
+    cols = ["scale", "dem_params", "switches", "campaign", "front", "measure", "ratio_8_to_2", "both_confirmed"]
     return pd.DataFrame(out, columns=cols).sort_values(["dem_params", "scale", "campaign"], kind="stable")
 
 
@@ -605,7 +614,7 @@ def size_text(t: pd.DataFrame) -> str:
                 f"the counts, {hi.ratio_8_to_2.min():.2f}-{hi.ratio_8_to_2.max():.2f} at {hi.scale.iloc[0]:g}"
             )
     return (
-        "\nThe tablet's size, from every campaign that swelled this pair quasi-statically with the model front (each "
+        "\nThe tablet's size, from every campaign that swelled this pair quasi-statically (each "
         "campaign's other switches named; `both_confirmed` false: a lower bound or the largest value inside the "
         "run):\n\n"
         + md_table(t)

@@ -39,6 +39,12 @@ def md_table(df: pd.DataFrame, floatfmt: dict | None = None) -> str:
     return "\n".join(lines)
 
 
+def and_list(names) -> str:
+    """Names in prose: ``a``, ``a and b``, ``a, b and c``."""
+    names = [str(n) for n in names]
+    return " and ".join(names) if len(names) < 3 else ", ".join(names[:-1]) + " and " + names[-1]
+
+
 def write_section(name: str, markdown: str) -> Path:
     """Write one section and reassemble ``docs/validation.md``."""
     path = write_text(SECTIONS / f"{name}.md", markdown.rstrip() + "\n")

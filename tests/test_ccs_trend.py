@@ -179,14 +179,14 @@ def test_the_size_table_gathers_every_quasi_static_model_front_pair_by_scale(tmp
     )
     thesis = pd.DataFrame(
         {
-            "formulation": ["PH101_CCS2", "PH101_CCS8", "PH101_CCS8", "PH101_CCS2"],
-            "liquid_mode": ["model", "model", "power_law", "model"],
-            "particles": [3575, 4008, 4008, 10344],  # the last one at thesis scale: not a 0.33-scale row
-            "t_star_max": [0.01, 0.004, 0.005, 0.003],
-            "t_max_s": [20.0, 10.0, 10.0, 7.0],
-            "t_max_thickness_s": [25.0, 15.0, 15.0, 14.0],
-            "thickness_max_confirmed": [True, False, False, False],
-            "wetted_at_t_max": [1.0, 0.7, 0.7, 0.7],
+            "formulation": ["PH101_CCS2", "PH101_CCS8", "PH101_CCS8", "PH101_CCS2", "PH101_CCS2"],
+            "liquid_mode": ["model", "model", "power_law", "model", "power_law"],
+            "particles": [3575, 4008, 4008, 10344, 3575],  # the 4th at thesis scale: no partner there
+            "t_star_max": [0.01, 0.004, 0.005, 0.003, 0.01],
+            "t_max_s": [20.0, 10.0, 10.0, 7.0, 20.0],
+            "t_max_thickness_s": [25.0, 15.0, 15.0, 14.0, 25.0],
+            "thickness_max_confirmed": [True, False, False, False, True],
+            "wetted_at_t_max": [1.0, 0.7, 0.7, 0.7, 0.3],  # the 2 % tablet's transient does not count, the 8 %'s does
         }
     )
     thesis.to_csv(tmp_path / "thesis.csv", index=False)
@@ -203,17 +203,22 @@ def test_the_size_table_gathers_every_quasi_static_model_front_pair_by_scale(tmp
     )
     calibrated.to_csv(tmp_path / "calibrated.csv", index=False)
     t = ct.size_table(r, tmp_path / "thesis.csv", tmp_path / "calibrated.csv")
-    got = {(row.campaign, row.measure): (row.scale, row.ratio_8_to_2, row.both_confirmed) for row in t.itertuples()}
+    got = {
+        (row.campaign, row.front, row.measure): (row.scale, row.ratio_8_to_2, row.both_confirmed)
+        for row in t.itertuples()
+    }
     assert got == {
-        ("ccs_trend base", "thickness"): (0.1, 1.0, True),
-        ("ccs_trend small_quasistatic", "thickness"): (0.02, 0.95, True),
-        ("validation (thesis parameters)", "front_face"): (0.33, 0.4, True),
+        ("ccs_trend base", "model", "thickness"): (0.1, 1.0, True),
+        ("ccs_trend small_quasistatic", "model", "thickness"): (0.02, 0.95, True),
+        ("validation (thesis parameters)", "model", "front_face"): (0.33, 0.4, True),
         # thickness T* = its time of maximum x the run's T*/t: 15 x 0.0004 / (25 x 0.0005) = 0.48, not confirmed
-        ("validation (thesis parameters)", "thickness"): (0.33, 0.48, False),
-        ("part 2 (calibrated)", "holder"): (0.33, pytest.approx(8 / 7, abs=1e-3), True),
+        ("validation (thesis parameters)", "model", "thickness"): (0.33, 0.48, False),
+        ("validation (thesis parameters)", "power_law", "front_face"): (0.33, 0.5, True),
+        ("validation (thesis parameters)", "power_law", "thickness"): (0.33, 0.6, False),
+        ("part 2 (calibrated)", "model", "holder"): (0.33, pytest.approx(8 / 7, abs=1e-3), True),
     }
     text = ct.size_text(t)
-    assert "thesis compacts: 0.95-0.95 at 0.02 of the counts, 0.40-0.48 at 0.33" in text
+    assert "thesis compacts: 0.95-0.95 at 0.02 of the counts, 0.40-0.60 at 0.33" in text
     assert "open above 0.33" in text
     assert ct.size_text(t.iloc[:0]) == ""
 

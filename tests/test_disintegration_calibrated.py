@@ -85,3 +85,39 @@ def test_the_thesis_parameter_rows_are_front_face_without_holder():
     th = dc.thesis_parameter_rows()
     assert len(th) and set(th["measure"]) == {"front_face"} and set(th["holder"]) == {"none"}
     assert set(th.loc[th.particles > 8000, "scale"]) == {1.0}
+
+
+def test_the_ccs_ratio_at_thesis_scale_is_its_own_trend_line():
+    import pandas as pd
+
+    from campaigns import disintegration_calibrated as dc
+
+    rows = [
+        {
+            "formulation": f,
+            "liquid_mode": "power_law",
+            "measure": "holder",
+            "dem_params": "calibrated",
+            "holder": "front",
+            "confirmed": True,
+            "scale": scale,
+            "t_star_max": t,
+        }
+        for f, scale, t in (
+            ("PH101_CCS2", 0.33, 0.007),
+            ("PH101_CCS8", 0.33, 0.008),
+            ("PH101_CCS2", 1.0, 0.002),
+            ("PH101_CCS8", 1.0, 0.004),
+        )
+    ]
+    df = pd.DataFrame(rows)
+    (reduced,) = dc.trends(df, "calibrated", "holder")
+    (full,) = dc.trends(df, "calibrated", "holder", full=True)
+    assert "= 1.14" in reduced and "thesis scale" not in reduced
+    assert "`calibrated`, holder, power_law, thesis scale: T*_max(CCS 8 %) / T*_max(CCS 2 %) = 2.00" in full
+
+
+def test_names_in_prose():
+    from campaigns.sections import and_list
+
+    assert and_list(["a"]) == "a" and and_list(["a", "b"]) == "a and b" and and_list("abc") == "a, b and c"
