@@ -60,7 +60,7 @@ from runfolder.manifest import finished_with
 
 from . import plans
 from .plans import Record, finished, reusable, run_one
-from .sections import SECTIONS, md_table
+from .sections import SECTIONS, and_list, md_table
 
 WORKDIR = PROJECT_ROOT / "runs" / "ccs_trend"
 CSV = SECTIONS / "ccs_trend.csv"
@@ -605,6 +605,7 @@ def size_text(t: pd.DataFrame) -> str:
     """The tablet-size paragraph: what the ratio does with the scale, from :func:`size_table`."""
     if not len(t):
         return ""
+    full = t[t.scale >= 1.0]
     trend = []
     for dem, sub in t.groupby("dem_params", sort=False):
         lo, hi = sub[sub.scale == sub.scale.min()], sub[sub.scale == sub.scale.max()]
@@ -620,9 +621,14 @@ def size_text(t: pd.DataFrame) -> str:
         + md_table(t)
         + "\n\n"
         + (("By size: " + "; ".join(trend) + ". ") if trend else "")
-        + f"Largest ratio at any measured size {t.ratio_8_to_2.max():.2f}, at most {t.scale.max():g} of Table 5.4's "
-        "counts; no 2 % CCS tablet has been swollen at the thesis's counts, so the size hypothesis is open above "
-        f"{t.scale.max():g}.\n"
+        + f"Largest ratio at any measured size {t.ratio_8_to_2.max():.2f}"
+        + (
+            f"; at the thesis's counts {full.ratio_8_to_2.min():.2f}-{full.ratio_8_to_2.max():.2f} "
+            f"({and_list(full.campaign.unique())}).\n"
+            if len(full)
+            else f", at most {t.scale.max():g} of Table 5.4's counts; no 2 % CCS tablet has been swollen at the "
+            f"thesis's counts, so the size hypothesis is open above {t.scale.max():g}.\n"
+        )
     )
 
 

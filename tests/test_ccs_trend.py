@@ -220,6 +220,8 @@ def test_the_size_table_gathers_every_quasi_static_model_front_pair_by_scale(tmp
     text = ct.size_text(t)
     assert "thesis compacts: 0.95-0.95 at 0.02 of the counts, 0.40-0.60 at 0.33" in text
     assert "open above 0.33" in text
+    at_full = pd.concat([t, t.iloc[:1].assign(scale=1.0, campaign="part 2 (calibrated)", ratio_8_to_2=1.3)])
+    assert "at the thesis's counts 1.30-1.30 (part 2 (calibrated))." in ct.size_text(at_full)
     assert ct.size_text(t.iloc[:0]) == ""
 
 
