@@ -328,7 +328,19 @@ def scale_accuracy_text(a: dict) -> str:
     )
 
 
-PHASES = ("read", "swelling", "radii", "measure", "cells", "voxels", "fw", "snapshot", "timeseries", "checkpoint")
+PHASES = (
+    "read",
+    "swelling",
+    "radii",
+    "measure",
+    "cells",
+    "voxels",
+    "fw",
+    "snapshot",
+    "timeseries",
+    "checkpoint",
+    "predictor",
+)
 
 
 def profile(counters: dict, wall_s: float) -> str:

@@ -211,6 +211,7 @@ HOLDERS = ("none", "front", "back")
 WETTED_POROSITY = ("cells", "voxel")
 POROSITY_BOXES = ("in_cylinder", "thesis")
 RELAX_MASSES = ("equal", "scaled")
+RELAX_PREDICTORS = ("none", "linear")
 SOURCE = "readParamsFromTable / yade-batch table"
 
 SCHEME_REVISION = {"quasistatic": 3, "realtime": 1}
@@ -324,6 +325,13 @@ PARAMETERS = Declaration(
         0.1, N, 0.0, 1.0, doc="force floor of the relaxation, relative to the compact's mean contact force"
     ),
     relax_mass=Param("scaled", C, choices=RELAX_MASSES, doc="numerical masses of the relaxation"),
+    relax_predictor=Param(
+        "none",
+        C,
+        choices=RELAX_PREDICTORS,
+        doc="quasi-static: move the spheres by one linear solve of the contact network before each relaxation "
+        "(disintegration.predictor; an option under measurement, issue 19)",
+    ),
     dt_safety=Param(0.45, N, 0.0, 1.0, lo_open=True, doc="DEM step as a fraction of sqrt(m_min / kp)"),
     rt_dt=Param(1e-6, N, 0.0, 1e-3, lo_open=True, unit="s", doc="real-time scheme: DEM step (physical time)"),
     update_steps=Param(100000, INT, 1, 1e9, doc="real-time scheme: DEM steps between radius updates"),
@@ -617,6 +625,14 @@ def _validate(raw: dict) -> DisintegrationConfig:
             "1 with liquid_mode = 'model' (the front needs the pores at every update)",
             "inconsistent",
         )
+    if p["relax_predictor"] != "none" and (p["holder"] != "none" or p["scheme"] != "quasistatic"):
+        _err(
+            "relax_predictor",
+            p["relax_predictor"],
+            "'none' with a sample holder or the real-time scheme (the predictor's network has sphere-sphere "
+            "contacts only, and the real-time scheme does not relax)",
+            f"holder = {p['holder']!r}, scheme = {p['scheme']!r}",
+        )
     snaps = p["snapshot_times"]
     if not isinstance(snaps, (list, tuple)) or not all(
         isinstance(t, (int, float)) and not isinstance(t, bool) and 0 <= t for t in snaps
@@ -708,6 +724,7 @@ when it stops, what it writes and on how many threads.  Everything else defines 
 
 
 PREDATES = {
+    "relax_predictor": "none",
     "porosity_box": "thesis",
     "growth_steps": 0,
     "growth_chunk": 25,

@@ -71,6 +71,7 @@ from .macro import (
     remaining_wall_s,
     stop_measure_series,
 )
+from .predictor import equilibrium_displacement
 
 EXIT_DONE, EXIT_OTHER, EXIT_BAD_PARAMETERS, EXIT_INVALID = 0, 1, 2, 3
 ETA_WINDOW = 10
@@ -1004,11 +1005,24 @@ class DisintegrationRun:
             n += cfg.growth_chunk
         return n
 
+    def _predict(self) -> int:
+        """The relaxation's linear predictor (:mod:`disintegration.predictor`): one DEM step gives the forces of the
+        grown packing, one sparse solve of its contact network the displacements that balance them; returns the
+        DEM steps taken (1)."""
+        engine = self.engine
+        self._run_dem(1)
+        t0 = time.perf_counter()
+        pairs, k = engine.contact_stiffness()
+        u = equilibrium_displacement(engine.positions(), pairs, k, engine.body_forces(), engine.radii())
+        engine.displace(u)
+        self.counters["wall_predictor_s"] = self.counters.get("wall_predictor_s", 0.0) + time.perf_counter() - t0
+        return 1
+
     def _relax(self):
         """Quasi-static relaxation: run DEM until the residual force is below relax_tol times
         max(mean contact force, force floor) (macro.relaxation_converged), or the step cap."""
         cfg, counters, engine = self.cfg, self.counters, self.engine
-        n = 0
+        n = self._predict() if cfg.relax_predictor == "linear" else 0
         floor = cfg.relax_force_floor * self.force_ref_n
         while n < cfg.relax_max_steps:
             self._run_dem(cfg.relax_chunk)

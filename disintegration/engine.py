@@ -87,6 +87,14 @@ class Engine(Protocol):
         are above it (a holder under the back face), -1: below it (against the front face).  Part of the
         saved state."""
 
+    # ---- the relaxation's linear predictor (disintegration.predictor; off by default: relax_predictor)
+    def contact_stiffness(self):
+        """Real sphere-sphere contacts and the tangent normal stiffness of each: ``(pairs (M, 2), k (M,) [N/m])``
+        (:func:`disintegration.predictor.luding_tangent_stiffness` of the contacts' Luding state)."""
+
+    def displace(self, u: np.ndarray) -> None:
+        """Move every sphere by ``u`` (N, 3) [m] and stop it (velocities zero)."""
+
     # ---- the wet-bond model and the removal of fragments (disintegration.bonds; off by default)
     def bonds(self):
         """Real sphere-sphere contacts as the wet-bond model sees them (:class:`disintegration.bonds.BondContacts`:

@@ -177,6 +177,15 @@ class FakeEngine:
             points = a + n * (ra - 0.5 * overlap)[:, None]
         return pairs, fn, points
 
+    def contact_stiffness(self):
+        pairs, _ = self._pairs()
+        return pairs, np.full(len(pairs), float(self.k_n))
+
+    def displace(self, u):
+        self.displaced = getattr(self, "displaced", 0) + 1
+        self.pos[~self.frozen] += np.asarray(u, float)[~self.frozen]
+        self.vel[:] = 0.0
+
     def body_forces(self):
         pairs, fn, _ = self.contacts()
         f = np.zeros_like(self.pos)

@@ -273,3 +273,45 @@ def test_vtk_snapshots_carry_what_the_driver_knows_and_a_collection_with_physica
     names = last.find("./PolyData/FieldData/Array[@Name='material_names']").text.split()
     assert names == list(snap["material_names"])
     assert values("swelling_ratio").max() > 1.0 and 0 < values("wetted").mean() <= 1
+
+
+class Displaced(FakeEngine):
+    """A fake engine that keeps the displacements the predictor asked for."""
+
+    moves: list = []
+
+    def displace(self, u):
+        Displaced.moves.append(np.asarray(u, float).copy())
+        super().displace(u)
+
+
+def test_the_linear_predictor_moves_the_spheres_once_before_every_relaxation(compact, tmp_path):
+    Displaced.moves = []
+    out = tmp_path / "run"
+    run = DisintegrationRun(
+        dict(
+            state=str(compact),
+            out=str(out),
+            voxel_resolution=50,
+            vtk=False,
+            threads=1,
+            relax_predictor="linear",
+            stop="end_time",
+            end_time=4.0,
+            snapshot_interval=5.0,
+        ),
+        "test",
+    )
+    scene = run.open()
+    assert run.execute(Displaced.load(scene.state_file)) == EXIT_DONE
+    ts = pd.read_csv(out / "timeseries.csv")
+    updates = int((ts["update"] > 0).sum())
+    assert len(Displaced.moves) == updates > 0  # one solve per quasi-static update
+    assert any(np.abs(u).max() > 0 for u in Displaced.moves)  # grown spheres in contact: moved
+    assert load_manifest(out)["parameters"]["relax_predictor"] == "linear"
+
+
+@pytest.mark.parametrize("other", [{"holder": "front"}, {"scheme": "realtime"}])
+def test_the_predictor_is_refused_where_its_network_does_not_hold(compact, tmp_path, other):
+    with pytest.raises(ParameterError, match="relax_predictor"):
+        start(compact, tmp_path / "run", relax_predictor="linear", **other)

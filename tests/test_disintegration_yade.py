@@ -578,3 +578,24 @@ def test_a_broken_wet_bond_does_not_heal_when_its_spheres_touch_again(compact, t
         # nothing between: a bond is either intact (at least the wet factor) or broken for good
         assert np.all((ratio == 0.0) | (ratio >= 0.3 - 1e-12))
     assert healed_again > 0 and kept > 0
+
+
+def test_the_linear_predictor_reaches_the_same_relaxed_packing_as_plain_relaxation(compact, quasistatic, tmp_path):
+    """relax_predictor = linear (disintegration.predictor) inside YADE: the same convergence test ends every
+    relaxation, so the relaxed packing matches the plain relaxation's within the relaxation's own resolution."""
+    res, out = disintegrate(compact, tmp_path, end_time=0.4, snapshot_interval=0.2, relax_predictor="linear")
+    assert res.returncode == 0, res.stdout_path.read_text()[-3000:]
+    a, b = pd.read_csv(quasistatic / "timeseries.csv"), pd.read_csv(out / "timeseries.csv")
+    assert list(a["time_s"]) == list(b["time_s"])
+    assert b["relax_capped"].iloc[-1] == 0  # every relaxation met its criterion
+    tol = load_manifest(out)["parameters"]["relax_tol"]
+    floored = b["relax_floored"].diff().fillna(b["relax_floored"]) > 0
+    assert ((b["unbalanced_force"] < tol) | floored).iloc[1:].all()
+    # the same swelling and contacts' force scale, within what the tolerance leaves
+    end_a, end_b = snapshots(quasistatic)[-1], snapshots(out)[-1]
+    # the swelling is the ODE's; a sphere the front reaches a little earlier or later (the packings differ within
+    # the tolerance) is a little ahead or behind: 4e-4 of the radius at most here
+    np.testing.assert_allclose(end_b["radius_m"], end_a["radius_m"], rtol=2e-3)
+    shift = np.linalg.norm(end_b["position_m"] - end_a["position_m"], axis=1)
+    assert np.median(shift) < 0.05 * np.median(end_a["radius_m"])
+    assert load_manifest(out)["results"]["wall_by_phase_s"]["predictor"] > 0

@@ -136,6 +136,18 @@ def bond_contacts(ids, index):
     return BondContacts(k[keep].reshape(-1, 2), v[:, 0], v[:, 1], v[:, 2], v[:, 3], v[:, 4]), phys
 
 
+def luding_contacts(ids, index):
+    """Real sphere-sphere contacts: index pairs into ``ids`` and each contact's Luding ``k1``, ``k2``, ``kc``
+    [N/m], plastic overlap ``DeltNull`` [m] and overlap [m], as columns (M, 5)."""
+
+    def row(i):
+        p = i.phys
+        return (p.k1, p.k2, p.kc, p.DeltNull, i.geom.penetrationDepth)
+
+    pairs, v = _real_contacts(ids, index, row)
+    return pairs.reshape(-1, 2), v.reshape(-1, 5)
+
+
 def contact_pairs_forces(ids=None, index=None):
     """Real sphere-sphere contacts: index pairs into ``ids`` and normal forces [N]
     (a lighter :func:`contact_arrays`)."""

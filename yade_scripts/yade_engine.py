@@ -24,11 +24,13 @@ from yade.wrapper import (
     Sphere,
 )
 
+from disintegration.predictor import luding_tangent_stiffness
 from yade_scripts.bridge import (
     Spheres,
     bond_contacts,
     contact_arrays,
     force_collider_rerun,
+    luding_contacts,
     save_state,
     sphere_ids,
     vector_rows,
@@ -160,6 +162,16 @@ class YadeEngine:
         st.vel = (0, 0, 0)
         st.angVel = (0, 0, 0)
         return True
+
+    def contact_stiffness(self):
+        pairs, v = luding_contacts(self.ids, self.sph.index)
+        return pairs, luding_tangent_stiffness(*v.T)
+
+    def displace(self, u):
+        for st, d in zip(self.sph.states, np.asarray(u, float)):
+            p = st.pos
+            st.pos = (p[0] + d[0], p[1] + d[1], p[2] + d[2])
+        self.sph.stop()
 
     def bonds(self):
         contacts, self._bond_phys = bond_contacts(self.ids, self.sph.index)
