@@ -74,6 +74,19 @@ CANDIDATES = {
         "dt_min": 1.25e-4,
         "relax_tol": 0.08,
     },
+    # the relaxation's linear predictor (disintegration.predictor): one sparse solve of the contact network
+    # before each relaxation (probe on the 0.02-scale CCS 2 %/8 % pair: 2.3-2.7x fewer DEM steps; docs/decisions.md)
+    "predictor": {"relax_predictor": "linear"},
+    # ... its convergence checks: every macro-step bound halved, and the tolerance halved
+    "predictor_half_step": {
+        "relax_predictor": "linear",
+        "radius_step": 0.005,
+        "radius_step_minor": 0.02,
+        "front_step_d50": 0.125,
+        "dt_max": 0.05,
+        "dt_min": 1.25e-4,
+    },
+    "predictor_half_tol": {"relax_predictor": "linear", "relax_tol": 0.02},
     # the baseline with a DEM step 2 % shorter: how far a negligible change of the path moves the curves
     # (the noise floor the candidates are judged against)
     "noise_dt_safety": {"dt_safety": 0.44},
