@@ -87,6 +87,9 @@ CANDIDATES = {
         "dt_min": 1.25e-4,
     },
     "predictor_half_tol": {"relax_predictor": "linear", "relax_tol": 0.02},
+    # with the predictor many relaxations end at their first convergence test (the probe: 26 steps): tested
+    # every 10 steps instead of 25, the same criterion at a finer granularity
+    "predictor_chunk10": {"relax_predictor": "linear", "relax_chunk": 10, "relax_min_steps": 10},
     # the baseline with a DEM step 2 % shorter: how far a negligible change of the path moves the curves
     # (the noise floor the candidates are judged against)
     "noise_dt_safety": {"dt_safety": 0.44},
