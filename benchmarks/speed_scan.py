@@ -90,6 +90,9 @@ CANDIDATES = {
     # with the predictor many relaxations end at their first convergence test (the probe: 26 steps): tested
     # every 10 steps instead of 25, the same criterion at a finer granularity
     "predictor_chunk10": {"relax_predictor": "linear", "relax_chunk": 10, "relax_min_steps": 10},
+    # the predictor's network with the contacts' tangential springs (added after `predictor` had moved the
+    # front-face curve by 3 % RMSE here: sliding surface spheres were held by the shift alone)
+    "predictor_shear": {"relax_predictor": "linear_shear"},
     # the baseline with a DEM step 2 % shorter: how far a negligible change of the path moves the curves
     # (the noise floor the candidates are judged against)
     "noise_dt_safety": {"dt_safety": 0.44},

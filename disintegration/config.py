@@ -211,7 +211,7 @@ HOLDERS = ("none", "front", "back")
 WETTED_POROSITY = ("cells", "voxel")
 POROSITY_BOXES = ("in_cylinder", "thesis")
 RELAX_MASSES = ("equal", "scaled")
-RELAX_PREDICTORS = ("none", "linear")
+RELAX_PREDICTORS = ("none", "linear", "linear_shear")
 SOURCE = "readParamsFromTable / yade-batch table"
 
 SCHEME_REVISION = {"quasistatic": 3, "realtime": 1}

@@ -1012,8 +1012,11 @@ class DisintegrationRun:
         engine = self.engine
         self._run_dem(1)
         t0 = time.perf_counter()
-        pairs, k = engine.contact_stiffness()
-        u = equilibrium_displacement(engine.positions(), pairs, k, engine.body_forces(), engine.radii())
+        pairs, k, ks = engine.contact_stiffness()
+        shear = ks if self.cfg.relax_predictor == "linear_shear" else None
+        u = equilibrium_displacement(
+            engine.positions(), pairs, k, engine.body_forces(), engine.radii(), shear_stiffness=shear
+        )
         engine.displace(u)
         self.counters["wall_predictor_s"] = self.counters.get("wall_predictor_s", 0.0) + time.perf_counter() - t0
         return 1
@@ -1022,7 +1025,7 @@ class DisintegrationRun:
         """Quasi-static relaxation: run DEM until the residual force is below relax_tol times
         max(mean contact force, force floor) (macro.relaxation_converged), or the step cap."""
         cfg, counters, engine = self.cfg, self.counters, self.engine
-        n = self._predict() if cfg.relax_predictor == "linear" else 0
+        n = self._predict() if cfg.relax_predictor != "none" else 0
         floor = cfg.relax_force_floor * self.force_ref_n
         while n < cfg.relax_max_steps:
             self._run_dem(cfg.relax_chunk)

@@ -89,8 +89,9 @@ class Engine(Protocol):
 
     # ---- the relaxation's linear predictor (disintegration.predictor; off by default: relax_predictor)
     def contact_stiffness(self):
-        """Real sphere-sphere contacts and the tangent normal stiffness of each: ``(pairs (M, 2), k (M,) [N/m])``
-        (:func:`disintegration.predictor.luding_tangent_stiffness` of the contacts' Luding state)."""
+        """Real sphere-sphere contacts, the tangent normal stiffness of each and its shear stiffness:
+        ``(pairs (M, 2), k (M,) [N/m], ks (M,) [N/m])`` (:func:`disintegration.predictor.luding_tangent_stiffness`
+        of the contacts' Luding state; ``ks`` the Luding shear stiffness)."""
 
     def displace(self, u: np.ndarray) -> None:
         """Move every sphere by ``u`` (N, 3) [m] and stop it (velocities zero)."""

@@ -14,7 +14,9 @@ The relaxation's own convergence test is unchanged, so the predictor changes the
 not the criterion a relaxed packing meets.  An option (``relax_predictor``), measured before it is a
 default.
 
-Normal springs alone leave mechanisms (rigid motion of the floating tablet, spheres held by fewer than
+With the contacts' tangential stiffness (``ks``) the network also carries shear (``relax_predictor =
+"linear_shear"``; added after the normal-only predictor's 0.1-scale scan had moved the front-face curve by 3 %
+RMSE). Normal springs alone leave mechanisms (rigid motion of the floating tablet, spheres held by fewer than
 four contacts, sliding): a diagonal shift of ``shift`` times each sphere's own stiffness (and a tiny
 one for spheres without contacts) keeps ``K`` regular and those modes' displacements small, and each
 displacement is capped at ``max_step`` times the sphere's radius.
@@ -54,8 +56,9 @@ def luding_tangent_stiffness(k1, k2, kc, delta_null, overlap):
     return np.where(elastic >= k1 * d, k1, np.where(elastic > -kc * d, k2, 0.0))
 
 
-def network_matrix(positions, pairs, stiffness, shift=1e-3):
-    """The linearised normal-spring network's stiffness matrix (3N x 3N, CSC) [N/m].
+def network_matrix(positions, pairs, stiffness, shift=1e-3, shear_stiffness=None):
+    """The linearised spring network's stiffness matrix (3N x 3N, CSC) [N/m]: per contact the block
+    ``k_n n n^T + k_t (I - n n^T)`` (normal springs, and tangential springs where ``shear_stiffness`` is given).
 
     Parameters
     ----------
@@ -68,6 +71,9 @@ def network_matrix(positions, pairs, stiffness, shift=1e-3):
     shift : float
         Diagonal shift, relative to each sphere's own stiffness (the trace of its diagonal block / 3) [-];
         spheres without contacts get ``shift`` times the mean contact stiffness.
+    shear_stiffness : (M,) array_like, optional
+        Tangential stiffness of each contact [N/m] (Luding ``ks``); without it sliding is a mechanism of the
+        network, held only by the shift.
     """
     x = np.asarray(positions, float)
     pairs = np.asarray(pairs, dtype=np.int64).reshape(-1, 2)
@@ -75,7 +81,10 @@ def network_matrix(positions, pairs, stiffness, shift=1e-3):
     n_sph = len(x)
     d = x[pairs[:, 1]] - x[pairs[:, 0]]
     n = d / np.maximum(np.linalg.norm(d, axis=1), 1e-300)[:, None]
-    block = k[:, None, None] * n[:, :, None] * n[:, None, :]  # (M, 3, 3)
+    nn = n[:, :, None] * n[:, None, :]
+    block = k[:, None, None] * nn  # (M, 3, 3)
+    if shear_stiffness is not None:
+        block = block + np.asarray(shear_stiffness, float)[:, None, None] * (np.eye(3)[None] - nn)
     i, j = pairs[:, 0], pairs[:, 1]
     a = np.arange(3)
     rows, cols, vals = [], [], []
@@ -95,7 +104,9 @@ def network_matrix(positions, pairs, stiffness, shift=1e-3):
     return m.tocsc()
 
 
-def equilibrium_displacement(positions, pairs, stiffness, forces, radii, shift=1e-3, max_step=0.1):
+def equilibrium_displacement(
+    positions, pairs, stiffness, forces, radii, shift=1e-3, max_step=0.1, shear_stiffness=None
+):
     """Displacements [m] that balance ``forces`` on the linearised network: ``K u = F``, each capped.
 
     Parameters
@@ -112,6 +123,8 @@ def equilibrium_displacement(positions, pairs, stiffness, forces, radii, shift=1
         Diagonal shift (:func:`network_matrix`) [-].
     max_step : float
         Largest displacement of a sphere, relative to its radius [-].
+    shear_stiffness : (M,) array_like, optional
+        Tangential stiffness of each contact [N/m] (:func:`network_matrix`).
 
     Returns
     -------
@@ -121,7 +134,7 @@ def equilibrium_displacement(positions, pairs, stiffness, forces, radii, shift=1
     f = np.asarray(forces, float).reshape(-1, 3)
     if not np.abs(f).max(initial=0.0) > 0:
         return np.zeros_like(f)
-    k_mat = network_matrix(positions, pairs, stiffness, shift)
+    k_mat = network_matrix(positions, pairs, stiffness, shift, shear_stiffness)
     u = spsolve(k_mat, f.ravel()).reshape(-1, 3)
     cap = max_step * np.asarray(radii, float)
     norm = np.linalg.norm(u, axis=1)

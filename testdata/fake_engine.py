@@ -179,7 +179,7 @@ class FakeEngine:
 
     def contact_stiffness(self):
         pairs, _ = self._pairs()
-        return pairs, np.full(len(pairs), float(self.k_n))
+        return pairs, np.full(len(pairs), float(self.k_n)), np.zeros(len(pairs))
 
     def displace(self, u):
         self.displaced = getattr(self, "displaced", 0) + 1

@@ -580,10 +580,13 @@ def test_a_broken_wet_bond_does_not_heal_when_its_spheres_touch_again(compact, t
     assert healed_again > 0 and kept > 0
 
 
-def test_the_linear_predictor_reaches_the_same_relaxed_packing_as_plain_relaxation(compact, quasistatic, tmp_path):
-    """relax_predictor = linear (disintegration.predictor) inside YADE: the same convergence test ends every
+@pytest.mark.parametrize("predictor", ["linear", "linear_shear"])
+def test_the_linear_predictor_reaches_the_same_relaxed_packing_as_plain_relaxation(
+    compact, quasistatic, tmp_path, predictor
+):
+    """relax_predictor (disintegration.predictor) inside YADE: the same convergence test ends every
     relaxation, so the relaxed packing matches the plain relaxation's within the relaxation's own resolution."""
-    res, out = disintegrate(compact, tmp_path, end_time=0.4, snapshot_interval=0.2, relax_predictor="linear")
+    res, out = disintegrate(compact, tmp_path, end_time=0.4, snapshot_interval=0.2, relax_predictor=predictor)
     assert res.returncode == 0, res.stdout_path.read_text()[-3000:]
     a, b = pd.read_csv(quasistatic / "timeseries.csv"), pd.read_csv(out / "timeseries.csv")
     assert list(a["time_s"]) == list(b["time_s"])

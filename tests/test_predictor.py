@@ -64,3 +64,14 @@ def test_no_force_no_move_and_every_move_is_capped():
     f = np.array([[0.0, 1.0e-3, 0.0], [0.0, -1.0e-3, 0.0]])
     u = pr.equilibrium_displacement(x, pairs, k, f, r, shift=1e-6, max_step=0.05)
     assert np.linalg.norm(u, axis=1) == pytest.approx([5e-6, 5e-6])
+
+
+def test_tangential_springs_balance_a_shear_force_that_normal_springs_alone_cannot():
+    x = np.array([[0.0, 0.0, 0.0], [2.0e-4, 0.0, 0.0]])
+    r = np.array([1.0e-4, 1.0e-4])
+    pairs, k, ks = np.array([[0, 1]]), np.array([1.0e4]), np.array([5.0e3])
+    f = np.array([[0.0, 1.0e-3, 0.0], [0.0, -1.0e-3, 0.0]])  # opposite shear forces across the contact
+    u = pr.equilibrium_displacement(x, pairs, k, f, r, shift=1e-9, max_step=1.0, shear_stiffness=ks)
+    # the tangential spring takes it: relative slip 1e-3 / 5e3 = 2e-7 m, shared between the two
+    assert u[0] == pytest.approx([0.0, 1.0e-7, 0.0], abs=1e-13)
+    assert u[1] == pytest.approx([0.0, -1.0e-7, 0.0], abs=1e-13)

@@ -138,14 +138,14 @@ def bond_contacts(ids, index):
 
 def luding_contacts(ids, index):
     """Real sphere-sphere contacts: index pairs into ``ids`` and each contact's Luding ``k1``, ``k2``, ``kc``
-    [N/m], plastic overlap ``DeltNull`` [m] and overlap [m], as columns (M, 5)."""
+    [N/m], plastic overlap ``DeltNull`` [m], overlap [m] and shear stiffness ``ks`` [N/m], as columns (M, 6)."""
 
     def row(i):
         p = i.phys
-        return (p.k1, p.k2, p.kc, p.DeltNull, i.geom.penetrationDepth)
+        return (p.k1, p.k2, p.kc, p.DeltNull, i.geom.penetrationDepth, p.ks)
 
     pairs, v = _real_contacts(ids, index, row)
-    return pairs.reshape(-1, 2), v.reshape(-1, 5)
+    return pairs.reshape(-1, 2), v.reshape(-1, 6)
 
 
 def contact_pairs_forces(ids=None, index=None):

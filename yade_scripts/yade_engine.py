@@ -165,7 +165,7 @@ class YadeEngine:
 
     def contact_stiffness(self):
         pairs, v = luding_contacts(self.ids, self.sph.index)
-        return pairs, luding_tangent_stiffness(*v.T)
+        return pairs, luding_tangent_stiffness(*v[:, :5].T), v[:, 5].copy()
 
     def displace(self, u):
         for st, d in zip(self.sph.states, np.asarray(u, float)):
