@@ -571,15 +571,12 @@ def size_table(r: pd.DataFrame, thesis_csv: Path, calibrated_csv: Path) -> pd.Da
             )
 
     def pair(df, label, dem, rest):
-        for (scale, front, measure), sub in df.groupby(["scale", "liquid_mode", "measure"], sort=False):
-            by = sub.set_index("formulation")
-            if set(FORMULATIONS) <= set(by.index) and by.at[FORMULATIONS[0], "t_star_max"] > 0:
-                lo, hi = by.loc[FORMULATIONS[0]], by.loc[FORMULATIONS[1]]
-                if hi["wetted_at_t_max"] < TRANSIENT_WETTED:
-                    continue
-                ratio = round(hi["t_star_max"] / lo["t_star_max"], 3)
-                both = bool(lo["confirmed"] and hi["confirmed"])
-                out.append((float(scale), dem, rest, label, front, measure, ratio, both))
+        """This study's :func:`ratios`, with (scale, front) as the configuration of each pair."""
+        keyed = df.assign(configuration=[(float(a), f) for a, f in zip(df["scale"], df["liquid_mode"])])
+        for row in ratios(keyed).itertuples():
+            if row.wetted_at_t_max_8pct >= TRANSIENT_WETTED and math.isfinite(row.ratio_8_to_2):
+                scale, front = row.configuration
+                out.append((scale, dem, rest, label, front, row.measure, row.ratio_8_to_2, row.both_confirmed))
 
     if thesis_csv.exists():
         d = pd.read_csv(thesis_csv)
