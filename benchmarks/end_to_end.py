@@ -418,7 +418,8 @@ def section(rows: pd.DataFrame, acc: list, pending: list, skipped_default: bool,
         f"{REDUCED_SCALE:g} of the counts (the die area scales; fill height and thickness stay), the smaller target "
         "that `docs/decisions.md` names as the other way to the 20 minutes. Numbers in "
         "`docs/validation/end_to_end.csv`; `load_1min` is the load average when a stage "
-        f"ended (about 2: the stage's own two threads and nothing else). Targets: {TARGET_TOTAL_S // 60} min in all, "
+        "ended (about 2 is the stage's own two threads; it does not show what ran beside a stage earlier, which "
+        f"`docs/decisions.md` says where it happened). Targets: {TARGET_TOTAL_S // 60} min in all, "
         f"compaction {TARGET_COMPACTION_S // 60} min.",
         "",
     ]
