@@ -30,6 +30,7 @@ from pathlib import Path
 import pandas as pd
 
 from benchmarks.end_to_end import BASELINE, run_stage
+from campaigns.plans import Record
 from campaigns.sections import md_table, write_section
 from launch.process import interrupt_on_signals
 from measures.curves import normalised_swelling, rmse_on_grid, swelling_maximum
@@ -37,6 +38,8 @@ from runfolder.files import PROJECT_ROOT, write_csv
 from runfolder.manifest import load_manifest
 
 FORMULATION = "PH101_CCS5"
+CSV = PROJECT_ROOT / "docs" / "validation" / "speed_scan.csv"
+CHECKS_CSV = PROJECT_ROOT / "docs" / "validation" / "speed_scan_checks.csv"
 
 CANDIDATES = {
     "baseline": {},
@@ -308,7 +311,9 @@ def run(workdir: Path, scale: float, names, jobs: int = 2) -> dict:
         return dict(pool.map(one, names))
 
 
-def summarise(workdir: Path, names) -> pd.DataFrame:
+def summarise(workdir: Path, names, record: Record | None = None) -> pd.DataFrame:
+    """One row per run of ``names``: from its folder when it is finished there, otherwise from ``record`` (the
+    committed table, :class:`campaigns.plans.Record`), so that a new machine's report keeps what was measured."""
     series = {n: pd.read_csv(workdir / n / "timeseries.csv") for n in names if (workdir / n / "manifest.json").exists()}
     mans = {n: load_manifest(workdir / n, required=True) for n in series}
     ref = series.get("baseline")
@@ -351,8 +356,16 @@ def summarise(workdir: Path, names) -> pd.DataFrame:
                 )
         row["git_commit"] = man["git_commit"][:12]
         rows.append(row)
+    record = Record(CSV, "run") if record is None else record
+    for name in names:
+        if name not in series:
+            rows.extend(record.get(name))
     return pd.DataFrame(rows)
 
+
+MEASURED_ELSEWHERE = {"predictor", "predictor_half_step", "predictor_half_tol", "predictor_chunk10", "predictor_shear"}
+"""Candidates measured on 2026-12-18 whose rows never reached the committed table (its report would have dropped
+the rows whose folders were gone; the record of those came after): their figures are in ``docs/decisions.md``."""
 
 CRITERIA = {"rmse": 0.02, "t_star_max_pct": 2.0}
 """Issue 19's accuracy figures against the baseline: normalised curves within 2 % RMSE, T*_max within 2 %."""
@@ -368,7 +381,9 @@ def within(row) -> bool:
     )
 
 
-def section(table: pd.DataFrame, scale: float, pending, workdir: Path) -> str:
+def section(table: pd.DataFrame, scale: float, pending, checks=(), kept=()) -> str:
+    """The speed-scan section: the table, a line per candidate against the criteria, the convergence checks
+    (:func:`convergence_checks`) and ``kept``, the sentences saying which rows came from the committed tables."""
     lines = [
         "## Speed: quasi-static numerics candidates (issue 19, benchmark)",
         "",
@@ -380,8 +395,10 @@ def section(table: pd.DataFrame, scale: float, pending, workdir: Path) -> str:
         "`rmse_*` is the RMSE of the normalised front-face / thickness swelling against the baseline's, "
         "`*_change_pct` the change of the time of maximum, `released_pct` the share of spheres without contacts "
         "at the end (an output of every run and the break-up issue's observable; not one of issue 19's figures). "
-        "Numbers in `docs/validation/speed_scan.csv`.",
+        "Numbers in `docs/validation/speed_scan.csv`, the convergence checks in "
+        "`docs/validation/speed_scan_checks.csv`.",
         "",
+        *kept,
         md_table(table.drop(columns=["git_commit"])),
         "",
     ]
@@ -402,7 +419,7 @@ def section(table: pd.DataFrame, scale: float, pending, workdir: Path) -> str:
             f"spheres than the baseline ({base_rel:.2f} %) is not made the default - a criterion added after these "
             "results had been seen (`docs/decisions.md`, issue 19)."
         )
-    for check in convergence_checks(workdir):
+    for check in checks:
         lines.append(
             f"- convergence check of {check['run']}: {check['check']} - front-face RMSE "
             f"{100 * check['rmse_front_face']:.1f} %, thickness RMSE {100 * check['rmse_thickness']:.1f} %, "
@@ -416,6 +433,14 @@ def section(table: pd.DataFrame, scale: float, pending, workdir: Path) -> str:
             "Pending (not finished when this section was written; `make bench-speed-scan` runs them, resuming "
             "interrupted ones): " + ", ".join(pending) + ".",
         ]
+        elsewhere = [n for n in pending if n in MEASURED_ELSEWHERE]
+        if elsewhere:
+            lines += [
+                "",
+                f"Of these, {', '.join(elsewhere)} were measured on an earlier machine before this table kept the "
+                "rows of runs whose folders are gone; their figures are in `docs/decisions.md` (issue 19) until they "
+                "are run again.",
+            ]
     return "\n".join(lines)
 
 
@@ -439,13 +464,31 @@ def _curve_figures(a: pd.DataFrame, b: pd.DataFrame, ra: dict, rb: dict) -> dict
     return out
 
 
-def convergence_checks(workdir: Path) -> list[dict]:
-    """The half-step and half-tolerance runs (``<name>_half_step``, ``<name>_half_tol``) against ``<name>``."""
+CHECKS = (("_half_step", "every macro-step bound halved"), ("_half_tol", "relax_tol halved"))
+CHECK_COLUMNS = [
+    "run",
+    "check",
+    "rmse_front_face",
+    "rmse_thickness",
+    "t_star_max_change_pct",
+    "t_max_thickness_change_pct",
+    "within_5pct",
+    "git_commit",
+]
+
+
+def convergence_checks(workdir: Path, record: Record | None = None) -> list[dict]:
+    """The half-step and half-tolerance runs (``<name>_half_step``, ``<name>_half_tol``) against ``<name>``: from
+    both folders when both are finished, otherwise from ``record`` (the committed checks table)."""
+    record = Record(CHECKS_CSV, ("run", "check")) if record is None else record
     out = []
     for name in CANDIDATES:
-        for suffix, what in (("_half_step", "every macro-step bound halved"), ("_half_tol", "relax_tol halved")):
+        for suffix, what in CHECKS:
             a, b = workdir / name, workdir / f"{name}{suffix}"
-            if name.endswith(("_half_step", "_half_tol")) or not all((d / "manifest.json").exists() for d in (a, b)):
+            if name.endswith(("_half_step", "_half_tol")):
+                continue
+            if not all((d / "manifest.json").exists() for d in (a, b)):
+                out.extend(record.get((name, what)))
                 continue
             fig = _curve_figures(
                 pd.read_csv(a / "timeseries.csv"),
@@ -453,7 +496,7 @@ def convergence_checks(workdir: Path) -> list[dict]:
                 load_manifest(a)["results"],
                 load_manifest(b)["results"],
             )
-            fig.update(run=name, check=what)
+            fig.update(run=name, check=what, git_commit=load_manifest(b)["git_commit"][:12])
             fig["within_5pct"] = (
                 max(fig["rmse_front_face"], fig["rmse_thickness"]) <= 0.05
                 and abs(fig["t_star_max_change_pct"]) <= 5
@@ -478,7 +521,7 @@ def main(argv=None) -> int:
         choices=list(COMPACTION_CANDIDATES),
         help="scan the compaction candidates at thesis scale instead (all if none named)",
     )
-    ap.add_argument("--csv", type=Path, default=PROJECT_ROOT / "docs" / "validation" / "speed_scan.csv")
+    ap.add_argument("--csv", type=Path, default=CSV)
     args = ap.parse_args(argv)
     if args.compaction is not None:
         ctab = compaction_scan(args.workdir / "compaction", args.compaction or list(COMPACTION_CANDIDATES), args.jobs)
@@ -490,13 +533,18 @@ def main(argv=None) -> int:
         return 0
     if not args.report_only:
         run(args.workdir, args.scale, args.runs, args.jobs)
-    table = summarise(args.workdir.resolve(), list(CANDIDATES))
+    record, check_record = Record(args.csv, "run"), Record(CHECKS_CSV, ("run", "check"))
+    table = summarise(args.workdir.resolve(), list(CANDIDATES), record)
     if table.empty:
         print("no finished runs")
         return 1
+    checks = convergence_checks(args.workdir.resolve(), check_record)
     write_csv(args.csv, table)
+    if checks:
+        write_csv(CHECKS_CSV, pd.DataFrame(checks, columns=CHECK_COLUMNS))
+    kept = record.text("runs") + check_record.text("convergence checks")
     pending = [n for n in CANDIDATES if n not in set(table["run"])]
-    write_section("speed_scan", section(table, args.scale, pending, args.workdir.resolve()))
+    write_section("speed_scan", section(table, args.scale, pending, checks, kept))
     with pd.option_context("display.width", 250, "display.max_columns", 40):
         print(table.to_string(index=False))
     print(f"wrote {args.csv}")
