@@ -100,7 +100,9 @@ def table(dem_params: str, workdir: Path | None = None, record=None) -> pd.DataF
     for name, p in plan(dem_params).items():
         man = finished_with(workdir / name, p)
         if man is None:
-            rows += [dict(r, run=name, settled=None) for r in record.get((p["formulation"], float(p["scale"])))]
+            rows += [
+                dict(r, run=name, settled=r.get("settled")) for r in record.get((p["formulation"], float(p["scale"])))
+            ]
             continue
         r = dict(man["results"])
         remeasure = workdir / name / "remeasure.json"
@@ -166,11 +168,15 @@ def section(dem_params: str, workdir: Path | None = None, missing: list | None =
     """Markdown of the section ``compaction_<set>`` (writes ``docs/validation/compaction_<set>.csv``)."""
     from measures.voxels import voxel_box_corner_fraction
 
+    from .plans import Record
     from .sections import md_table
 
-    df = table(dem_params, workdir)
-    write_csv(SECTIONS / f"compaction_{dem_params}.csv", df[COLUMNS])
+    record = Record(SECTIONS / f"compaction_{dem_params}.csv", ("formulation", "scale"), "dem_steps")
+    df = table(dem_params, workdir, record)
+    write_csv(SECTIONS / f"compaction_{dem_params}.csv", df[COLUMNS + ["settled"]])
     thesis = table("thesis") if dem_params != "thesis" else df
+    if dem_params != "thesis" and len(thesis):  # the thesis set's in-tablet readings, for the box paragraph
+        write_csv(SECTIONS / "compaction_thesis.csv", thesis[COLUMNS + ["settled"]])
     ok = within_target(df)
     shown = df[COLUMNS[:1] + ["scale"] + COLUMNS[2:9] + ["particles", "dem_steps", "wall_s", "settled", "git_commit"]]
     fmt = {
@@ -182,7 +188,7 @@ def section(dem_params: str, workdir: Path | None = None, missing: list | None =
         "mean_overlap_over_radius": ".3f",
         "scale": "g",
     }
-    missing = missing if missing is not None else [k for k, v in plan(dem_params).items() if k not in set(df.run)]
+    missing = [k for k in (plan(dem_params) if missing is None else missing) if k not in set(df.run)]
     lines = [
         f"## Compaction inside the tablet with the {dem_params} Luding parameters (Table 5.3 / 5.8)",
         "",
@@ -202,6 +208,7 @@ def section(dem_params: str, workdir: Path | None = None, missing: list | None =
         "over the reduced radius 2 r1 r2 / (r1 + r2) of the relaxed tablet, the length the Luding law's PhiF is "
         "measured in.",
         "",
+        *record.text("compactions"),
         md_table(shown, fmt),
         "",
         (
