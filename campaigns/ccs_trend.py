@@ -514,7 +514,14 @@ def section(workdir: Path = WORKDIR, pore_cells_csv: Path = SECTIONS / "pore_cel
         parts.append("\nEvery run and measure:\n")
         parts.append(md_table(shown))
         parts.append(
-            size_text(size_table(r, SECTIONS / "disintegration.csv", SECTIONS / "disintegration_calibrated.csv"))
+            size_text(
+                size_table(
+                    r,
+                    SECTIONS / "disintegration.csv",
+                    SECTIONS / "disintegration_calibrated.csv",
+                    SECTIONS / "disintegration_thickness_reruns.csv",
+                )
+            )
         )
     parts.append(_box_text(df))
     parts.append(
@@ -542,12 +549,14 @@ SIZE_ROWS = {
 }
 
 
-def size_table(r: pd.DataFrame, thesis_csv: Path, calibrated_csv: Path) -> pd.DataFrame:
+def size_table(r: pd.DataFrame, thesis_csv: Path, calibrated_csv: Path, reruns_csv: Path | None = None) -> pd.DataFrame:
     """The 8 %/2 % ratio by tablet size, from every campaign that swelled a 2 %/8 % CCS pair quasi-statically:
     this study's rows (:data:`SIZE_ROWS`, model front), the thesis-parameter validation (``thesis_csv``,
     ``docs/validation/disintegration.csv``: front face, and the thickness from its time of maximum) and the
     calibrated re-run (``calibrated_csv``, ``docs/validation/disintegration_calibrated.csv``: every measure but
-    the held face), each pair of one front and one scale.
+    the held face), each pair of one front and one scale.  Where the thesis-parameter validation stopped a run
+    before its thickness maximum and ran it again to it (``reruns_csv``,
+    ``docs/validation/disintegration_thickness_reruns.csv``: same compact and front), the thickness is the rerun's.
 
     The campaigns differ in more than the size (their switches are named), so the table tests the tablet-size
     hypothesis only as far as no trend with ``scale`` shows across it.
@@ -589,7 +598,18 @@ def size_table(r: pd.DataFrame, thesis_csv: Path, calibrated_csv: Path) -> pd.Da
             confirmed=d.thickness_max_confirmed.astype(bool),
             wetted_at_t_max=1.0,  # the thickness maximum comes after the front is through in these runs
         )
-        pair(pd.concat([front, thick]), "validation (thesis parameters)", "thesis", "the defaults of its time")
+        rest = "the defaults of its time"
+        pair(front, "validation (thesis parameters)", "thesis", rest)
+        if reruns_csv is not None and Path(reruns_csv).exists():
+            key = ["formulation", "liquid_mode", "particles"]
+            rerun = pd.read_csv(reruns_csv).set_index(key)
+            hit = thick.set_index(key).index.isin(rerun.index)
+            if hit.any():
+                got = rerun.loc[thick.set_index(key).index[hit]]
+                thick.loc[hit, "t_star_max"] = got["t_star_max_thickness"].to_numpy()
+                thick.loc[hit, "confirmed"] = True  # stopped by its own rule on the thickness
+                rest += "; a thickness from its thickness-stopped rerun where there is one"
+        pair(thick, "validation (thesis parameters)", "thesis", rest)
     if calibrated_csv.exists():
         d = pd.read_csv(calibrated_csv)
         d = d[d.measure != "front_face"]  # the face the holder holds back: its maximum is no swelling maximum

@@ -223,6 +223,18 @@ def test_the_size_table_gathers_every_quasi_static_model_front_pair_by_scale(tmp
     at_full = pd.concat([t, t.iloc[:1].assign(scale=1.0, campaign="part 2 (calibrated)", ratio_8_to_2=1.3)])
     assert "at the thesis's counts 1.30-1.30 (part 2 (calibrated))." in ct.size_text(at_full)
     assert ct.size_text(t.iloc[:0]) == ""
+    # the 8 % model-front run ran again to its thickness maximum: the rerun's confirmed T* replaces the lower bound
+    reruns = tmp_path / "reruns.csv"
+    pd.DataFrame(
+        [{"formulation": "PH101_CCS8", "liquid_mode": "model", "particles": 4008, "t_star_max_thickness": 0.009}]
+    ).to_csv(reruns, index=False)
+    t2 = ct.size_table(r, tmp_path / "thesis.csv", tmp_path / "calibrated.csv", reruns)
+    row = t2[(t2.campaign == "validation (thesis parameters)") & (t2.measure == "thickness") & (t2.front == "model")]
+    # 0.009 against the 2 % run's 25 x 0.01 / 20 = 0.0125: 0.72 (the stopped run's lower bound gave 0.48), confirmed
+    assert row[["ratio_8_to_2", "both_confirmed"]].values.tolist() == [[pytest.approx(0.72), True]]
+    assert "thickness-stopped rerun" in row.iloc[0].switches
+    other = t2[(t2.campaign == "validation (thesis parameters)") & (t2.front == "power_law")]
+    assert other.set_index("measure").at["thickness", "both_confirmed"] == False  # noqa: E712 - no rerun of it
 
 
 def _finished_model_run(folder, formulation, r_c, swelling, t, scheme="quasistatic"):

@@ -417,6 +417,26 @@ def test_thickness_rerun_text_sets_the_8_pct_rerun_against_the_2_pct_thickness_m
     table.loc[0, "thickness_max_confirmed"] = False  # an unconfirmed 2 % maximum gives no ratio
     assert "thesis: about 2" not in validation.thickness_rerun_text(workdir, table, reruns)
     assert validation.thickness_rerun_text(workdir, table, tmp_path / "none") == ""
+    # the same rerun as a row of the committed table the size table reads (it outlives the folder)
+    (reruns / "r8" / "manifest.json").write_text(json.dumps(dict(man, git_commit="0123456789abcdef")))
+    rows = validation.thickness_rerun_rows(reruns)
+    assert rows.to_dict("records") == [
+        {
+            "formulation": "PH101_CCS8",
+            "liquid_mode": "model",
+            "particles": 4000,
+            "t_max_thickness_s": 22.9,
+            "t_star_max_thickness": 0.0099,
+            "thickness_swelling_max_um": 270.0,
+            "t_max_s": 16.4,
+            "t_star_max": 0.0071,
+            "swelling_max_um": 162.0,
+            "dem_steps": 425451,
+            "git_commit": "0123456789ab",
+            "run": "r8",
+        }
+    ]
+    assert validation.thickness_rerun_rows(tmp_path / "none").empty
 
 
 def test_the_disintegration_section_is_refused_where_its_runs_folders_are_gone_and_nothing_is_written(tmp_path):

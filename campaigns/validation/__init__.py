@@ -43,6 +43,7 @@ from .disintegration_runs import (
     scale_text,
     thesis_trends,
     thickness_maximum,
+    thickness_rerun_rows,
     thickness_rerun_text,
     wetted_porosity_comparison,
 )
@@ -79,6 +80,7 @@ __all__ = [
     "swelling_capacity_table",
     "thesis_trends",
     "thickness_maximum",
+    "thickness_rerun_rows",
     "thickness_rerun_text",
     "wetted_porosity_comparison",
     "z_tables",

@@ -341,6 +341,54 @@ THICKNESS_RERUNS = PROJECT_ROOT / "runs" / "validation_thickness"
 maximum)."""
 
 
+THICKNESS_RERUNS_CSV = SECTIONS / "disintegration_thickness_reruns.csv"
+"""The finished thickness-stopped reruns, one row each (:func:`thickness_rerun_rows`), for the size table of
+:mod:`campaigns.ccs_trend`; committed, so it outlives the run folders."""
+
+THICKNESS_RERUN_COLUMNS = [
+    "formulation",
+    "liquid_mode",
+    "particles",
+    "t_max_thickness_s",
+    "t_star_max_thickness",
+    "thickness_swelling_max_um",
+    "t_max_s",
+    "t_star_max",
+    "swelling_max_um",
+    "dem_steps",
+    "git_commit",
+    "run",
+]
+
+
+def thickness_rerun_rows(reruns: Path = THICKNESS_RERUNS) -> pd.DataFrame:
+    """One row per finished thickness-stopped rerun in ``reruns`` (:data:`THICKNESS_RERUN_COLUMNS`; SI seconds,
+    micrometres), the thickness maximum confirmed by the rerun's own stop rule."""
+    rows = []
+    for man_path in sorted(reruns.glob("*/manifest.json")) if reruns.exists() else []:
+        man = load_manifest(man_path.parent, required=True)
+        r = man["results"]
+        if man["parameters"].get("stop_measure") != "thickness":
+            continue
+        rows.append(
+            {
+                "formulation": man["compaction"]["formulation"],
+                "liquid_mode": man["parameters"]["liquid_mode"],
+                "particles": int(sum(r["particles"].values())),
+                "t_max_thickness_s": r["t_max_thickness_s"],
+                "t_star_max_thickness": r["t_star_max_thickness"],
+                "thickness_swelling_max_um": round(1e6 * r["thickness_swelling_max_m"], 2),
+                "t_max_s": r["t_max_s"],
+                "t_star_max": r["t_star_max"],
+                "swelling_max_um": round(1e6 * r["swelling_max_m"], 2),
+                "dem_steps": man["dem_steps"],
+                "git_commit": man["git_commit"][:12],
+                "run": man_path.parent.name,
+            }
+        )
+    return pd.DataFrame(rows, columns=THICKNESS_RERUN_COLUMNS)
+
+
 def thickness_rerun_text(workdir: Path, table: pd.DataFrame, reruns: Path = THICKNESS_RERUNS) -> str:
     """The finished thickness-stopped reruns, and for PH101 + 8 % CCS the 8 % / 2 % ratio of thickness T*_max
     against the 2 % run's confirmed thickness maximum (measured; empty without reruns)."""
@@ -497,6 +545,9 @@ def disintegration_section(
             "where the runs are, or run them again (`make validate-disintegration`); nothing was written."
         )
     write_csv(CSV, table[CSV_COLUMNS])
+    reruns = thickness_rerun_rows()
+    if len(reruns):  # kept otherwise: the reruns are not part of the plan, so their folders may be gone
+        write_csv(THICKNESS_RERUNS_CSV, reruns)
     done = f"{len(table)} of {len(table) + len(missing)} planned runs are finished."
     todo = (
         f" Not finished yet (the command runs them, resuming from their checkpoints): {', '.join(missing)}."
