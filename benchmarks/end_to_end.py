@@ -61,8 +61,60 @@ PH101 + 5 % CCS's baseline disintegration alone was 5.2 h to t = 9.7 s of about 
 particles bound the macro step)."""
 WORKDIR = PROJECT_ROOT / "runs" / "bench_end_to_end"
 PROFILES_CSV = SECTIONS / "end_to_end_profiles.csv"
-"""The profiles of unfinished disintegration stages as last written (formulation, stage, profile, load_1min):
-kept for a stage whose run folder is gone."""
+"""The profile of every disintegration stage (formulation, stage, profile, load_1min, finished): of a finished one
+from its manifest, of an unfinished one as last written; kept for a stage whose run folder is gone."""
+
+ACCURACY_CSV = SECTIONS / "end_to_end_accuracy.csv"
+"""The accuracy comparisons (:func:`accuracy`, :func:`scale_accuracy`; one row per formulation and ``comparison``),
+kept for a formulation whose run folders are gone."""
+
+ACCURACY_COLUMNS = [
+    "formulation",
+    "comparison",
+    "rmse_swelling_m",
+    "rmse_thickness_swelling_m",
+    "t_star_max_rel",
+    "t_star_max_thickness_rel",
+    "porosity_pp",
+    "released_pct_reference",
+    "released_pct_candidate",
+]
+
+
+def accuracy_rows(acc: list, scale_acc: list) -> pd.DataFrame:
+    """The comparisons as a tidy table (:data:`ACCURACY_COLUMNS`): ``default_vs_baseline`` and
+    ``reduced_vs_thesis_scale``."""
+    rows = [dict(a, comparison="default_vs_baseline") for a in acc]
+    for a in scale_acc:
+        ref, cand = a["released_pct"]
+        rows.append(
+            dict(
+                {k: v for k, v in a.items() if k != "released_pct"},
+                comparison="reduced_vs_thesis_scale",
+                released_pct_reference=ref,
+                released_pct_candidate=cand,
+            )
+        )
+    return pd.DataFrame(rows, columns=ACCURACY_COLUMNS)
+
+
+def recorded_accuracy(table: pd.DataFrame, formulation: str, comparison: str) -> dict | None:
+    """A comparison of the committed table (:func:`accuracy_rows`) in the form :func:`accuracy` /
+    :func:`scale_accuracy` return it, or None."""
+    if not len(table):
+        return None
+    hit = table[(table["formulation"] == formulation) & (table["comparison"] == comparison)]
+    if not len(hit):
+        return None
+    row = {k: v for k, v in hit.iloc[-1].to_dict().items() if k != "comparison" and not _missing(v)}
+    if comparison == "reduced_vs_thesis_scale":
+        row["released_pct"] = (row.pop("released_pct_reference"), row.pop("released_pct_candidate"))
+    return row
+
+
+def _missing(v) -> bool:
+    return v is None or (isinstance(v, float) and math.isnan(v))
+
 
 BASELINE = {
     "compaction": {
@@ -500,10 +552,19 @@ def main(argv=None) -> int:
         return float(same["load_1min"].iloc[-1]) if len(same) else math.nan  # as measured when it ran
 
     profiles = pd.read_csv(PROFILES_CSV) if PROFILES_CSV.exists() else pd.DataFrame()
+    if len(profiles) and "finished" not in profiles:  # a table of only unfinished stages' profiles
+        profiles["finished"] = False
+    recorded_acc = pd.read_csv(ACCURACY_CSV) if ACCURACY_CSV.exists() else pd.DataFrame()
+
+    def recorded_profiles(form, name, finished):
+        if not len(profiles):
+            return []
+        hit = profiles[(profiles["formulation"] == form) & (profiles["stage"] == name)]
+        return hit[hit["finished"].astype(bool) == finished].to_dict("records")
 
     def publish(measured: dict):
         """The CSV and the section from every finished stage (after each stage, so a stopped bench keeps them)."""
-        rows, pending, notes, so_far_rows = [], [], [], []
+        rows, pending, notes, so_far_rows, kept_stages = [], [], [], [], []
         for form, name, script, p, folder, _ in plan:
             if _finished(folder, p) is None:
                 kept = (
@@ -511,17 +572,19 @@ def main(argv=None) -> int:
                 )
                 if len(kept):  # measured before on a machine whose run folders are gone: the committed row stands
                     rows.append(kept.iloc[-1].to_dict())
-                    notes.append(f"{form}, {name}: kept from the committed table (its run folder is not here).")
+                    kept_stages.append(f"{form}/{name}")
+                    for r in recorded_profiles(form, name, True):
+                        so_far_rows.append(r)
+                        notes.append(f"{form}, {name}: profile {r['profile']} (kept from the committed table).")
                     continue
                 pending.append(f"{form}/{name}")
                 so_far = pending_profile(folder) if script == "disintegrate.py" else None
                 if so_far:
                     load = round(os.getloadavg()[0], 2)
                     mine = [{"formulation": form, "stage": name, "profile": so_far, "load_1min": load}]
-                elif len(profiles):  # its folder is gone: the profile as last written
-                    mine = profiles[(profiles["formulation"] == form) & (profiles["stage"] == name)].to_dict("records")
-                else:
-                    mine = []
+                    mine[0]["finished"] = False
+                else:  # its folder is gone: the profile as last written
+                    mine = recorded_profiles(form, name, False)
                 so_far_rows += mine
                 notes += [
                     f"{form}, {name} (pending), profile {r['profile']} (1-minute load {r['load_1min']:.2f} "
@@ -540,8 +603,37 @@ def main(argv=None) -> int:
             row = stage_row(form, name, folder)
             row["load_1min"] = measured.get((form, name), load_when_run(form, name))
             rows.append(row)
-        acc = [a for a in (accuracy(args.workdir, f) for f in reported) if a]
-        scale_acc = [a for a in (scale_accuracy(args.workdir, f, variants[-1]) for f in reported) if a]
+            if script == "disintegrate.py":
+                so_far_rows.append(
+                    {
+                        "formulation": form,
+                        "stage": name,
+                        "profile": profile(c, man["wall_s"]),
+                        "load_1min": row["load_1min"],
+                        "finished": True,
+                    }
+                )
+        if kept_stages:
+            notes.insert(
+                0,
+                "Kept from the committed table, their run folders not being on this machine (`runs/` is not in "
+                "git): " + ", ".join(f"`{k}`" for k in kept_stages) + ".",
+            )
+        acc = [
+            a
+            for f in reported
+            if (a := accuracy(args.workdir, f) or recorded_accuracy(recorded_acc, f, "default_vs_baseline"))
+        ]
+        scale_acc = [
+            a
+            for f in reported
+            if (
+                a := scale_accuracy(args.workdir, f, variants[-1])
+                or recorded_accuracy(recorded_acc, f, "reduced_vs_thesis_scale")
+            )
+        ]
+        if acc or scale_acc:
+            write_csv(ACCURACY_CSV, accuracy_rows(acc, scale_acc))
         kept, note = other_formulations(previous, reported)
         rows = kept + rows
         notes += note

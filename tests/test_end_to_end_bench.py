@@ -132,3 +132,50 @@ def test_a_bench_of_one_formulation_keeps_the_other_formulations_rows():
     assert notes == ["Not run this time, rows kept from the committed table: PH101_CCS5."]
     assert e2e.other_formulations(previous, ["PH101_e15", "PH101_CCS5"]) == ([], [])
     assert e2e.other_formulations(pd.DataFrame(), ["PH101_e15"]) == ([], [])
+
+
+def test_the_accuracy_comparisons_round_trip_through_their_committed_table(tmp_path):
+    import pandas as pd
+
+    acc = [{"formulation": "PH101_e15", "rmse_swelling_m": 0.01, "rmse_thickness_swelling_m": 0.02}]
+    acc[0].update(t_star_max_rel=0.03, porosity_pp=0.1)
+    scale = [dict(acc[0], t_star_max_thickness_rel=0.4, released_pct=(0.0, 0.5))]
+    path = tmp_path / "acc.csv"
+    e2e.accuracy_rows(acc, scale).to_csv(path, index=False)
+    table = pd.read_csv(path)
+    assert e2e.recorded_accuracy(table, "PH101_e15", "default_vs_baseline") == acc[0]
+    assert e2e.recorded_accuracy(table, "PH101_e15", "reduced_vs_thesis_scale") == scale[0]
+    assert e2e.recorded_accuracy(table, "PH101_CCS5", "default_vs_baseline") is None
+    assert e2e.recorded_accuracy(pd.DataFrame(), "PH101_e15", "default_vs_baseline") is None
+
+
+def test_a_report_on_a_machine_without_the_run_folders_keeps_rows_profiles_and_comparisons(tmp_path, monkeypatch):
+    import pandas as pd
+
+    sections = tmp_path / "docs"
+    sections.mkdir()
+    for name, value in (
+        ("SECTIONS", sections),
+        ("PROFILES_CSV", sections / "p.csv"),
+        ("ACCURACY_CSV", sections / "a.csv"),
+    ):
+        monkeypatch.setattr(e2e, name, value)
+    written = {}
+    monkeypatch.setattr(e2e, "write_section", lambda name, text: written.setdefault(name, text))
+    stage = {"formulation": "PH101_e15", "stage": "default/disintegrate", "dem_steps": 103176, "wall_s": 3951.5}
+    pd.DataFrame([stage]).to_csv(sections / "end_to_end.csv", index=False)
+    profile = {"formulation": "PH101_e15", "stage": "default/disintegrate", "profile": "3951 s wall: DEM 3599 s"}
+    pd.DataFrame([dict(profile, load_1min=1.85, finished=True)]).to_csv(e2e.PROFILES_CSV, index=False)
+    scale = {"formulation": "PH101_e15", "rmse_swelling_m": 0.1059, "rmse_thickness_swelling_m": 0.0391}
+    scale.update(t_star_max_rel=1.4303, t_star_max_thickness_rel=0.3766, porosity_pp=-0.04, released_pct=(0.0, 0.0))
+    e2e.accuracy_rows([], [scale]).to_csv(e2e.ACCURACY_CSV, index=False)
+
+    assert e2e.main(["--report-only", "--workdir", str(tmp_path / "no_runs"), "--formulation", "PH101_e15"]) == 0
+    text = written["end_to_end"]
+    assert "`PH101_e15/default/disintegrate`" in text.split("Kept from the committed table")[1]
+    assert "PH101_e15, default/disintegrate: profile 3951 s wall: DEM 3599 s (kept from the committed table)." in text
+    assert "front-face swelling 10.59 % RMSE on T*" in text and "T*_max +143.03 %" in text
+    # what the report wrote back still holds them, for the next machine
+    assert pd.read_csv(sections / "end_to_end.csv")["dem_steps"].tolist() == [103176]
+    assert pd.read_csv(e2e.ACCURACY_CSV)["comparison"].tolist() == ["reduced_vs_thesis_scale"]
+    assert pd.read_csv(e2e.PROFILES_CSV)["finished"].tolist() == [True]
