@@ -180,7 +180,8 @@ def trends(df: pd.DataFrame, dem_params: str, measure: str, full: bool = False) 
     for front in FRONTS:
         by = sub[sub["liquid_mode"] == front].set_index("formulation")
         label = f"`{dem_params}`, {measure}, {front}" + (", thesis scale" if full else "")
-        if measure == "front_face" and "holder" in by and (by["holder"] == "front").any():
+        held = measure == "front_face" and "holder" in by and (by["holder"] == "front").any()
+        if held:
             # the holder rests against the wetted face and holds it back: that face's first peak (contact with the
             # holder) is not a swelling maximum, so its ratio is no trend (CCS2: 2.8 um at 0.23 s, 2026-12-18)
             label += " (the face the holder holds back: its maximum is not a swelling maximum, so no trend)"
@@ -194,12 +195,15 @@ def trends(df: pd.DataFrame, dem_params: str, measure: str, full: bool = False) 
         if len(por) == 3:
             v = [float(by.loc[f, "t_star_max"]) for f in por]
             verdict = "holds" if v[0] > v[1] > v[2] else "does NOT hold"
-            out.append(f"- {label}: T*_max " + " > ".join(show(f) for f in por) + f" expected: {verdict}.")
+            if held:  # the values, no verdict
+                out.append(f"- {label}: T*_max " + ", ".join(show(f) for f in por) + ".")
+            else:
+                out.append(f"- {label}: T*_max " + " > ".join(show(f) for f in por) + f" expected: {verdict}.")
         if {"PH101_CCS2", "PH101_CCS8"} <= set(by.index):
             r = float(by.loc["PH101_CCS8", "t_star_max"]) / float(by.loc["PH101_CCS2", "t_star_max"])
             out.append(
                 f"- {label}: T*_max(CCS 8 %) / T*_max(CCS 2 %) = {r:.2f} ({show('PH101_CCS8')}, "
-                f"{show('PH101_CCS2')}; thesis: about 2)."
+                f"{show('PH101_CCS2')}" + (")." if held else "; thesis: about 2).")
             )
     return out
 

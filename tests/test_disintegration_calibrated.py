@@ -63,7 +63,7 @@ def test_the_table_has_a_row_per_run_and_measure_and_the_trends_come_from_it(tmp
     mans = {name[f]: _run(tmp_path, name[f], t) for f, t in peaks.items()}
     mans[name["PH101_CCS5"]] = _run(tmp_path, name["PH101_CCS5"], 15.0, holder=False)
     monkeypatch.setattr(dc, "finished", lambda p: mans.get(Path(p["out"]).name))
-    df, missing = dc.table(tmp_path)
+    df, missing = dc.table(tmp_path, dc.Record(tmp_path / "no_record.csv", "run"))  # not the committed table's rows
     # front face, thickness and holder signal of every finished run; no holder row for a run without its signal
     assert len(df) == 3 * len(peaks) + 2 and set(df[df.formulation == "PH101_CCS5"].measure) == {
         "front_face",
@@ -79,6 +79,10 @@ def test_the_table_has_a_row_per_run_and_measure_and_the_trends_come_from_it(tmp
     assert len(lines) == 2 and "expected: holds." in lines[0]  # 30 > 20 > 12 s; the power-law runs: none
     h = df[df.measure == "holder"].set_index("formulation")["t_star_max"]
     assert f"= {h['PH101_CCS8'] / h['PH101_CCS2']:.2f} " in lines[1] and 1.9 < h["PH101_CCS8"] / h["PH101_CCS2"] <= 2.0
+    # the face the holder holds back: its values, but neither a verdict nor the thesis's ratio beside them
+    held = dc.trends(df, "calibrated", "front_face")
+    assert len(held) == 2 and all("so no trend" in line for line in held)
+    assert not any("expected:" in line or "thesis: about 2" in line for line in held)
 
 
 def test_the_thesis_parameter_rows_are_front_face_without_holder():
