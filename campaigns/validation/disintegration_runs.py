@@ -361,15 +361,20 @@ THICKNESS_RERUN_COLUMNS = [
 ]
 
 
+def _thickness_reruns(reruns: Path):
+    """(manifest path, manifest) of every finished run in ``reruns`` that stopped on the thickness."""
+    for man_path in sorted(reruns.glob("*/manifest.json")) if reruns.exists() else []:
+        man = load_manifest(man_path.parent, required=True)
+        if man["parameters"].get("stop_measure") == "thickness":
+            yield man_path, man
+
+
 def thickness_rerun_rows(reruns: Path = THICKNESS_RERUNS) -> pd.DataFrame:
     """One row per finished thickness-stopped rerun in ``reruns`` (:data:`THICKNESS_RERUN_COLUMNS`; SI seconds,
     micrometres), the thickness maximum confirmed by the rerun's own stop rule."""
     rows = []
-    for man_path in sorted(reruns.glob("*/manifest.json")) if reruns.exists() else []:
-        man = load_manifest(man_path.parent, required=True)
+    for man_path, man in _thickness_reruns(reruns):
         r = man["results"]
-        if man["parameters"].get("stop_measure") != "thickness":
-            continue
         rows.append(
             {
                 "formulation": man["compaction"]["formulation"],
@@ -393,11 +398,8 @@ def thickness_rerun_text(workdir: Path, table: pd.DataFrame, reruns: Path = THIC
     """The finished thickness-stopped reruns, and for PH101 + 8 % CCS the 8 % / 2 % ratio of thickness T*_max
     against the 2 % run's confirmed thickness maximum (measured; empty without reruns)."""
     parts = []
-    for man_path in sorted(reruns.glob("*/manifest.json")) if reruns.exists() else []:
-        man = load_manifest(man_path.parent, required=True)
+    for man_path, man in _thickness_reruns(reruns):
         r = man["results"]
-        if man["parameters"].get("stop_measure") != "thickness":
-            continue
         form, mode = man["compaction"]["formulation"], man["parameters"]["liquid_mode"]
         text = (
             f"{form} ({mode} front, {int(sum(r['particles'].values()))} spheres, run again to its thickness maximum: "
