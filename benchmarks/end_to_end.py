@@ -564,7 +564,7 @@ def main(argv=None) -> int:
 
     def publish(measured: dict):
         """The CSV and the section from every finished stage (after each stage, so a stopped bench keeps them)."""
-        rows, pending, notes, so_far_rows, kept_stages = [], [], [], [], []
+        rows, pending, notes, profile_rows, kept_stages = [], [], [], [], []
         for form, name, script, p, folder, _ in plan:
             if _finished(folder, p) is None:
                 kept = (
@@ -574,7 +574,7 @@ def main(argv=None) -> int:
                     rows.append(kept.iloc[-1].to_dict())
                     kept_stages.append(f"{form}/{name}")
                     for r in recorded_profiles(form, name, True):
-                        so_far_rows.append(r)
+                        profile_rows.append(r)
                         notes.append(f"{form}, {name}: profile {r['profile']} (kept from the committed table).")
                     continue
                 pending.append(f"{form}/{name}")
@@ -585,7 +585,7 @@ def main(argv=None) -> int:
                     mine[0]["finished"] = False
                 else:  # its folder is gone: the profile as last written
                     mine = recorded_profiles(form, name, False)
-                so_far_rows += mine
+                profile_rows += mine
                 notes += [
                     f"{form}, {name} (pending), profile {r['profile']} (1-minute load {r['load_1min']:.2f} "
                     "when written)."
@@ -604,7 +604,7 @@ def main(argv=None) -> int:
             row["load_1min"] = measured.get((form, name), load_when_run(form, name))
             rows.append(row)
             if script == "disintegrate.py":
-                so_far_rows.append(
+                profile_rows.append(
                     {
                         "formulation": form,
                         "stage": name,
@@ -640,8 +640,8 @@ def main(argv=None) -> int:
         table = pd.DataFrame(rows)
         if len(table):
             write_csv(SECTIONS / "end_to_end.csv", table)
-        if so_far_rows:
-            write_csv(PROFILES_CSV, pd.DataFrame(so_far_rows))
+        if profile_rows:
+            write_csv(PROFILES_CSV, pd.DataFrame(profile_rows))
         text = section(table, acc, pending, skipped_default, notes, scale_acc)
         print(f"wrote {write_section('end_to_end', text)}", flush=True)
 
