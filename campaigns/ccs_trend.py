@@ -61,6 +61,7 @@ from runfolder.manifest import finished_with
 from . import plans
 from .plans import Record, finished, reusable, run_one
 from .sections import SECTIONS, and_list, md_table
+from .validation.disintegration_runs import THICKNESS_RERUNS_CSV
 
 WORKDIR = PROJECT_ROOT / "runs" / "ccs_trend"
 CSV = SECTIONS / "ccs_trend.csv"
@@ -519,7 +520,7 @@ def section(workdir: Path = WORKDIR, pore_cells_csv: Path = SECTIONS / "pore_cel
                     r,
                     SECTIONS / "disintegration.csv",
                     SECTIONS / "disintegration_calibrated.csv",
-                    SECTIONS / "disintegration_thickness_reruns.csv",
+                    THICKNESS_RERUNS_CSV,
                 )
             )
         )
@@ -603,9 +604,10 @@ def size_table(r: pd.DataFrame, thesis_csv: Path, calibrated_csv: Path, reruns_c
         if reruns_csv is not None and Path(reruns_csv).exists():
             key = ["formulation", "liquid_mode", "particles"]
             rerun = pd.read_csv(reruns_csv).set_index(key)
-            hit = thick.set_index(key).index.isin(rerun.index)
+            runs = thick.set_index(key).index
+            hit = runs.isin(rerun.index)
             if hit.any():
-                got = rerun.loc[thick.set_index(key).index[hit]]
+                got = rerun.loc[runs[hit]]
                 thick.loc[hit, "t_star_max"] = got["t_star_max_thickness"].to_numpy()
                 thick.loc[hit, "confirmed"] = True  # stopped by its own rule on the thickness
                 rest += "; a thickness from its thickness-stopped rerun where there is one"
