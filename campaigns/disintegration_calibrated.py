@@ -24,7 +24,8 @@ Runs: every Table 5.3 formulation with the Table 5.6 power-law front and the cha
 scale with the power-law front (the experiment's own front, as the thesis-parameter thesis-scale run).  The 2 %
 CCS tablet joined the thesis-scale runs after part 1's conclusion had named the tablet's size as the next
 hypothesis: with it the CCS ratio is measured at the thesis's counts.  Each runs to its
-confirmed holder-signal maximum or :data:`END_TIME`; a run that ends unconfirmed is listed as such.
+confirmed holder-signal maximum or :data:`END_TIME`; a run that ends unconfirmed is continued to a later end
+(:data:`EXTENDED_END_TIME`), and one still unconfirmed is listed as such.
 
 ``python -m campaigns.disintegration_calibrated run`` (``make validate-disintegration DEM=calibrated``) runs
 what is missing (resumable; ``--jobs 2`` runs two reduced-scale runs at a time), ``report`` writes
@@ -82,6 +83,14 @@ def run_name(formulation: str, front: str, full: bool = False) -> str:
     return f"{formulation}_{front}_" + ("full" if full else f"scale{REDUCED_SCALE}")
 
 
+EXTENDED_END_TIME = {run_name("PH101_e10", "power_law"): 1.5 * END_TIME}
+"""Runs that reached :data:`END_TIME` with their holder maximum not confirmed -> the later ``end_time`` [s] they
+are continued to from their kept checkpoint (``extend = 1``), as the issue asks ("runs extended until it is").
+The rule, set when the first such run ended (2026-12-22, after seeing only that it ended unconfirmed, its
+maximum at 88.4 s needing about 1.5 x 88.4 = 133 s): half of :data:`END_TIME` more at a time until confirmed;
+the stop rule still ends the run at its confirmation, so the physics does not depend on this number."""
+
+
 def disintegration_plan(workdir: Path = WORKDIR, compacts: Path = COMPACTS) -> dict:
     """Run name -> disintegrate.py parameters: the reduced-scale runs first, then thesis scale (2 threads)."""
     plan = {}
@@ -93,7 +102,10 @@ def disintegration_plan(workdir: Path = WORKDIR, compacts: Path = COMPACTS) -> d
             "state": str(compacts / f"{f}_full"),
             "liquid_mode": FULL_SCALE_FRONT,
         }
-    return {n: dict(CONFIG, **p, out=str(workdir / n)) for n, p in plan.items()}
+    out = {n: dict(CONFIG, **p, out=str(workdir / n)) for n, p in plan.items()}
+    for n, end in EXTENDED_END_TIME.items():
+        out[n] = {k: v for k, v in out[n].items() if k != "resume"} | {"end_time": end, "extend": True}
+    return out
 
 
 def run_all(workdir: Path = WORKDIR, only: str | None = None, jobs: int = 1, threads: int = 1) -> list[str]:
@@ -224,7 +236,9 @@ def section(workdir: Path = WORKDIR) -> str:
         "configuration, fixed before the runs: `campaigns/disintegration_calibrated.py` and `docs/decisions.md`. "
         "`confirmed`: the run's stop rule, replayed on that measure, would have stopped inside the run (`*` below: "
         f"not confirmed inside the run, which stops on the holder signal or at {END_TIME:g} s; the largest value "
-        "inside it). Table: "
+        "inside it). A run that reached the end unconfirmed is continued from its kept checkpoint to a later end ("
+        + ", ".join(f"{n} to {t:g} s" for n, t in EXTENDED_END_TIME.items())
+        + "; the rule is in the campaign's `EXTENDED_END_TIME`). Table: "
         "`docs/validation/disintegration_calibrated.csv`; the thesis-parameter runs (front face, no holder) are "
         "`docs/validation/disintegration.csv`.",
         "",

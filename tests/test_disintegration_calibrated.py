@@ -9,7 +9,7 @@ import pytest
 import params
 from campaigns import compaction_validation as cv
 from campaigns import disintegration_calibrated as dc
-from disintegration.config import DEFAULTS
+from disintegration.config import DEFAULTS, RESUME_MAY_CHANGE
 
 
 def test_every_run_has_one_configuration_on_its_calibrated_compact(tmp_path):
@@ -22,11 +22,31 @@ def test_every_run_has_one_configuration_on_its_calibrated_compact(tmp_path):
         assert Path(p["state"]).name in compacts and compacts[Path(p["state"]).name]["dem_params"] == "calibrated"
         assert p["out"] == str(tmp_path / name)
         # the same switches everywhere: the flow cell's holder, stopped on its signal; nothing per formulation
-        assert {k: v for k, v in p.items() if k not in ("state", "out", "liquid_mode")} == dc.CONFIG
+        # but a later end for a run extended from its checkpoint
+        switches = {k: v for k, v in p.items() if k not in ("state", "out", "liquid_mode")}
+        if name in dc.EXTENDED_END_TIME:
+            extended = {k: v for k, v in dc.CONFIG.items() if k != "resume"}
+            assert switches == dict(extended, end_time=dc.EXTENDED_END_TIME[name], extend=True)
+        else:
+            assert switches == dc.CONFIG
     reduced = [p for n, p in plan.items() if not n.endswith("_full")]
     assert sorted(p["liquid_mode"] for p in reduced) == sorted(list(dc.FRONTS) * len(forms))
     assert [n for n in plan if n.endswith("_full")] == [f"{f}_power_law_full" for f in cv.FULL_SCALE["calibrated"]]
     assert list(plan)[-len(cv.FULL_SCALE["calibrated"]) :] == [n for n in plan if n.endswith("_full")]  # hours: last
+
+
+def test_an_extension_continues_a_finished_run_to_a_later_end_only(tmp_path):
+    plan = dc.disintegration_plan(tmp_path, compacts=tmp_path / "compacts")
+    assert set(dc.EXTENDED_END_TIME) <= set(plan)  # every extended run is a planned one
+    for name, end in dc.EXTENDED_END_TIME.items():
+        assert end > dc.END_TIME  # later than where the run stopped unconfirmed
+        p = plan[name]
+        assert p["extend"] is True and "resume" not in p and p["end_time"] == end  # resume: nothing to do
+        # the parameters a finished run is matched on are the original run's but for the end (which may change
+        # on extend), so the campaign reuses the extended run once it has finished
+        original = dict(dc.CONFIG, state=p["state"], liquid_mode=p["liquid_mode"], out=p["out"])
+        changed = {k for k in set(p) | set(original) if p.get(k) != original.get(k)}
+        assert changed <= RESUME_MAY_CHANGE
 
 
 def _run(tmp_path, name, t_peak, holder=True):
