@@ -220,6 +220,27 @@ def trends(df: pd.DataFrame, dem_params: str, measure: str, full: bool = False) 
     return out
 
 
+def unconfirmed_text(df: pd.DataFrame) -> list[str]:
+    """The maxima not confirmed inside their run, each with why: a run stops when its holder-signal maximum is
+    confirmed (or at its end), so another measure that peaked later is not waited for."""
+    items = []
+    holder_t = df[df["measure"] == "holder"].set_index("run")["t_max_s"]
+    for _, r in df[~df["confirmed"].astype(bool)].sort_values(["run", "measure"]).iterrows():
+        if r["measure"] == "holder" or r["run"] not in holder_t:
+            why = f"the run ended without it: {r['stop_reason']}"
+        elif r["t_max_s"] > holder_t[r["run"]]:
+            why = (
+                f"at {r['t_max_s']:.4g} s, after the holder signal's {holder_t[r['run']]:.4g} s, "
+                "whose confirmation ended the run"
+            )
+        else:
+            why = f"the run ended at the holder signal's confirmation ({r['stop_reason']}) before this measure's"
+        items.append(f"{r['run']} ({r['measure']}: {why})")
+    if not items:
+        return []
+    return ["Maxima not confirmed inside their run: " + "; ".join(items) + ".", ""]
+
+
 def section(workdir: Path = WORKDIR) -> str:
     record = Record(CSV, "run", measured="dem_steps")
     df, missing = table(workdir, record)
@@ -254,12 +275,7 @@ def section(workdir: Path = WORKDIR) -> str:
         at_full = [t for m in ("holder", "thickness") for t in trends(df, "calibrated", m, full=True)]
         if at_full:
             lines += ["At thesis scale:", "", *at_full, ""]
-        unconfirmed = sorted({r for r, c in zip(df["run"], df["confirmed"]) if not c})
-        if unconfirmed:
-            lines += [
-                "Maxima not confirmed inside their run (per measure in the CSV): " + ", ".join(unconfirmed) + ".",
-                "",
-            ]
+        lines += unconfirmed_text(df)
     else:
         lines += ["No run has finished yet.", ""]
     closure = pore_closure(disintegration_plan(workdir), CLOSURE_CSV)

@@ -145,3 +145,20 @@ def test_names_in_prose():
     from campaigns.sections import and_list
 
     assert and_list(["a"]) == "a" and and_list(["a", "b"]) == "a and b" and and_list("abc") == "a, b and c"
+
+
+def test_each_unconfirmed_maximum_is_listed_with_why():
+    rows = [  # (run, measure, t_max_s, confirmed, stop_reason)
+        ("a", "holder", 88.5, True, "holder signal maximum passed"),
+        ("a", "thickness", 88.7, False, "holder signal maximum passed"),  # peaked after the holder signal
+        ("a", "front_face", 1.5, True, "holder signal maximum passed"),
+        ("b", "holder", 90.0, False, "end_time reached"),  # the run's own measure, at the run's end
+        ("c", "holder", 10.0, True, "holder signal maximum passed"),
+        ("c", "thickness", 9.0, True, "holder signal maximum passed"),
+    ]
+    df = pd.DataFrame(rows, columns=["run", "measure", "t_max_s", "confirmed", "stop_reason"])
+    (line, blank) = dc.unconfirmed_text(df)
+    assert blank == "" and line.count("(") == 2 and " c (" not in line
+    assert "a (thickness: at 88.7 s, after the holder signal's 88.5 s, whose confirmation ended the run)" in line
+    assert "b (holder: the run ended without it: end_time reached)" in line
+    assert dc.unconfirmed_text(df[df.run == "c"]) == []
