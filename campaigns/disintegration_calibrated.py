@@ -28,9 +28,9 @@ confirmed holder-signal maximum or :data:`END_TIME`; a run that ends unconfirmed
 (:data:`EXTENDED_END_TIME`), and one still unconfirmed is listed as such.
 
 ``python -m campaigns.disintegration_calibrated run`` (``make validate-disintegration DEM=calibrated``) runs
-what is missing (resumable; ``--jobs 2`` runs two reduced-scale runs at a time), ``report`` writes
-``docs/validation/disintegration_calibrated.csv`` and the section, beside the thesis-parameter runs of
-``docs/validation/disintegration.csv``.
+what is missing (resumable; ``--jobs 2`` runs two at a time, the thesis-scale ones on one thread each),
+``report`` writes ``docs/validation/disintegration_calibrated.csv`` and the section, beside the
+thesis-parameter runs of ``docs/validation/disintegration.csv``.
 """
 
 from __future__ import annotations
@@ -109,8 +109,9 @@ def disintegration_plan(workdir: Path = WORKDIR, compacts: Path = COMPACTS) -> d
 
 
 def run_all(workdir: Path = WORKDIR, only: str | None = None, jobs: int = 1, threads: int = 1) -> list[str]:
-    """The missing reduced-scale runs ``jobs`` at a time, then the thesis-scale ones one at a time on two
-    threads; returns the runs still missing.  The compacts come from ``make validate-compaction DEM=calibrated``."""
+    """The missing reduced-scale runs ``jobs`` at a time, then the thesis-scale ones (the CCS pair first) ``jobs``
+    at a time, or one at a time on two threads if ``jobs`` is 1; returns the runs still missing.  The compacts come
+    from ``make validate-compaction DEM=calibrated``."""
     plan = disintegration_plan(workdir)
     recorded = {n for n, p in plan.items() if finished(p) is None} - set(table(workdir)[1])
     reduced = [(n, p) for n, p in plan.items() if not n.endswith("_full")]
@@ -120,9 +121,12 @@ def run_all(workdir: Path = WORKDIR, only: str | None = None, jobs: int = 1, thr
 
     with ThreadPoolExecutor(max_workers=jobs) as pool:
         list(pool.map(lambda kv: one(*kv, threads), reduced))
-    for n, p in plan.items():
-        if n.endswith("_full"):
-            one(n, p, max(threads, 2))
+    # thesis scale: the CCS pair first (the size hypothesis); with jobs > 1 side by side on `threads` each (a second
+    # thread gives 1.33x, two runs 2x), else one at a time on 2 threads
+    full = sorted((kv for kv in plan.items() if kv[0].endswith("_full")), key=lambda kv: "CCS" not in kv[0])
+    full_threads = threads if jobs > 1 else max(threads, 2)
+    with ThreadPoolExecutor(max_workers=jobs) as pool:
+        list(pool.map(lambda kv: one(*kv, full_threads), full))
     return [n for n, p in plan.items() if finished(p) is None]
 
 

@@ -162,3 +162,24 @@ def test_each_unconfirmed_maximum_is_listed_with_why():
     assert "a (thickness: at 88.7 s, after the holder signal's 88.5 s, whose confirmation ended the run)" in line
     assert "b (holder: the run ended without it: end_time reached)" in line
     assert dc.unconfirmed_text(df[df.run == "c"]) == []
+
+
+def test_the_thesis_scale_runs_come_last_with_the_ccs_pair_first(tmp_path, monkeypatch):
+    calls = []
+    monkeypatch.setattr(
+        dc, "run_one", lambda tag, script, name, p, wd, threads, only, rec: calls.append((name, threads))
+    )
+    monkeypatch.setattr(dc, "finished", lambda p: None)
+    monkeypatch.setattr(dc, "table", lambda wd: (pd.DataFrame(), list(dc.disintegration_plan(wd))))
+    dc.run_all(tmp_path, jobs=1, threads=1)  # one at a time: the thesis-scale runs on 2 threads, in order
+    full = [(n, t) for n, t in calls if n.endswith("_full")]
+    assert [n for n, _ in calls[-len(full) :]] == [n for n, _ in full]  # after every reduced-scale run
+    assert [n for n, _ in full] == [
+        "PH101_CCS2_power_law_full",
+        "PH101_CCS8_power_law_full",
+        "PH101_e15_power_law_full",
+    ]
+    assert {t for _, t in full} == {2} and {t for n, t in calls if not n.endswith("_full")} == {1}
+    calls.clear()
+    dc.run_all(tmp_path, jobs=2, threads=1)  # two at a time: each on one thread
+    assert len(calls) == len(dc.disintegration_plan(tmp_path)) and {t for _, t in calls} == {1}
