@@ -92,7 +92,7 @@ the stop rule still ends the run at its confirmation, so the physics does not de
 
 
 def disintegration_plan(workdir: Path = WORKDIR, compacts: Path = COMPACTS) -> dict:
-    """Run name -> disintegrate.py parameters: the reduced-scale runs first, then thesis scale (2 threads)."""
+    """Run name -> disintegrate.py parameters: the reduced-scale runs first, then thesis scale."""
     plan = {}
     for f in params.load_formulations():
         for front in FRONTS:
