@@ -9,6 +9,7 @@ run's log restarts its clock).  Writes ``docs/validation/eta_accuracy.csv`` and 
 
 from __future__ import annotations
 
+import math
 import os
 import re
 import sys
@@ -19,7 +20,7 @@ import pandas as pd
 
 from campaigns.plans import Record
 from campaigns.sections import SECTIONS, md_table, write_section
-from disintegration.macro import disintegration_end_s
+from disintegration.macro import StopRule, disintegration_end_s, expected_end_s, remaining_wall_s, stop_measure_series
 from runfolder.files import PROJECT_ROOT, write_csv
 from runfolder.manifest import finished_manifest
 
@@ -75,6 +76,35 @@ def run_rows(run: Path, man: dict) -> list[dict]:
 
 
 CSV = SECTIONS / "eta_accuracy.csv"
+MAX_REPLAY_CSV = SECTIONS / "eta_replay_max.csv"
+BREAK_UP_REPLAY_CSV = SECTIONS / "eta_replay_break_up.csv"
+BREAK_UP_LEAD = 'Break-up runs (`stop = "disintegrated"`)'
+
+
+KEPT = " Kept from the committed section: those runs are not on this machine."
+
+
+def kept_break_up_text(old_section: Path, break_up: pd.DataFrame) -> str | None:
+    """The committed break-up sentence, where this machine has neither those runs nor their CSV (the replay was
+    first written before its rows were kept in one); ``None`` where the replay itself can be used."""
+    if not break_up.empty or not old_section.exists():
+        return None
+    for line in old_section.read_text().splitlines():
+        if line.startswith(BREAK_UP_LEAD):
+            return (
+                line.split(KEPT)[0].replace(" finished ones here (", " finished ones of its last run (") + KEPT + "\n"
+            )
+    return None
+
+
+def kept_replay(path: Path, fresh: pd.DataFrame) -> pd.DataFrame:
+    """A replay's rows: written to ``path`` when this machine has its runs, else the committed ones there."""
+    if not fresh.empty:
+        write_csv(path, fresh)
+        return fresh
+    return pd.read_csv(path) if path.exists() else fresh
+
+
 COLUMNS = [
     "run",
     "kind",
@@ -150,6 +180,92 @@ def break_up_replay(root: Path = PROJECT_ROOT / "runs") -> pd.DataFrame:
     return pd.DataFrame(rows, columns=["run", "mark_pct", "end_time_over_actual", "estimate_over_actual"])
 
 
+MAX_REPLAY_MARKS = (0.1, 0.25, 0.5, 0.75, 0.9)
+MAX_REPLAY_COLUMNS = ["run", "mark_pct", "front_through", "before_over_actual", "since_over_actual"]
+
+
+def max_replay(root: Path = PROJECT_ROOT / "runs") -> pd.DataFrame:
+    """The ETA of every finished quasi-static ``stop = "max"`` run under ``root``, replayed from its time series at
+    10, 25, 50, 75 and 90 % of its wall time: what :func:`disintegration.macro.remaining_wall_s` gives with every
+    step left at ``dt_max`` (before) and with the steps kept at their recent length until the front's arrival
+    (since), over the wall time the run really still took.
+
+    The replay uses what the driver had at that update: the stop rule fed with the series so far
+    (:func:`~disintegration.macro.expected_end_s`, one swelling time as the manifest's ``stop_min_hold_s``), the
+    wall time and physical time over the last :data:`REPLAY_WINDOW` updates.  The front's arrival is the first
+    row whose front depth reaches the tablet's height: the power law's arrival within one step, but for the
+    model front it is known here in advance, where the driver extrapolates it.  Resumed runs count (the series'
+    ``wall_s`` adds up the segments) unless their wall time goes backwards."""
+    rows = []
+    for log in logs(root):
+        man = finished_manifest(log.parent)
+        par = (man or {}).get("parameters") or {}
+        if not man or man.get("kind") != "disintegration" or par.get("stop") != "max":
+            continue
+        if par.get("scheme", "quasistatic") != "quasistatic" or not (log.parent / "timeseries.csv").exists():
+            continue
+        res = man["results"]
+        ts = pd.read_csv(log.parent / "timeseries.csv")
+        wall, time = ts["wall_s"].to_numpy(float), ts["time_s"].to_numpy(float)
+        if len(ts) <= 2 * REPLAY_WINDOW or (np.diff(wall) < 0).any():
+            continue
+        h0 = float(res.get("h0_m") or ts["tablet_height_m"].iloc[0])
+        through = ts["front_depth_m"].to_numpy(float) >= h0 * (1.0 - 1e-9)
+        t_bottom = float(time[np.argmax(through)]) if through.any() else math.nan
+        swell = float(res.get("stop_min_hold_s") or 0.0)
+        t_s, s_s = stop_measure_series(
+            ts.to_dict("records"), res.get("stop_measure") or par.get("stop_measure", "front_face")
+        )
+        for q in MAX_REPLAY_MARKS:
+            k = int(np.searchsorted(wall, q * wall[-1]))
+            left = wall[-1] - wall[k] if k < len(wall) else 0.0
+            if k < REPLAY_WINDOW or not left > 0:
+                continue
+            rule = StopRule(par.get("stop_hold", 0.5), par.get("stop_rel_tol", 0.01), swell)
+            for j in range(k + 1):
+                rule.update(t_s[j], s_s[j], bool(through[j]))
+            t_end = expected_end_s(par["end_time"], t_bottom, swell, rule)
+            per = (wall[k] - wall[k - REPLAY_WINDOW]) / REPLAY_WINDOW
+            step = (time[k] - time[k - REPLAY_WINDOW]) / REPLAY_WINDOW
+            dt_max = par.get("dt_max", 0.1)
+            before = remaining_wall_s(time[k], t_end, dt_max, per)
+            since = remaining_wall_s(time[k], t_end, dt_max, per, t_bottom, step)
+            rows.append(
+                {
+                    "run": str(log.parent.relative_to(root)),
+                    "mark_pct": round(100 * q),
+                    "front_through": bool(through[k]),
+                    "before_over_actual": round(before / left, 3),
+                    "since_over_actual": round(since / left, 3),
+                }
+            )
+    return pd.DataFrame(rows, columns=MAX_REPLAY_COLUMNS)
+
+
+def max_replay_text(df: pd.DataFrame, here: bool = True) -> str:
+    """The max-stop replay's medians and ranges per mark in a sentence (empty without such runs); ``here``: the
+    runs are on this machine (else the rows are the committed ones)."""
+    if df.empty:
+        return ""
+    g = df.groupby("mark_pct")
+
+    def at(col):
+        return ", ".join(
+            f"{m} %: {r['median']:.2f} ({r['min']:.2f}-{r['max']:.2f})"
+            for m, r in g[col].agg(["median", "min", "max"]).iterrows()
+        )
+
+    return (
+        f'Runs that stop at the swelling maximum (`stop = "max"`, quasi-static), their ETA replayed from the time '
+        f"series of the {df['run'].nunique()} finished ones {'here' if here else 'of its last run'} (ETA over the "
+        "wall time then really left; median "
+        "and range; `make bench-eta` writes them to `docs/validation/eta_replay_max.csv`). Every step left counted "
+        f"at `dt_max` (before): {at('before_over_actual')}. Steps kept at their recent length until the front's "
+        f"arrival (since): {at('since_over_actual')}. The model front's arrival is taken from the finished series "
+        "here, where the driver extrapolates it.\n"
+    )
+
+
 def replay_text(df: pd.DataFrame) -> str:
     """The replay's medians per mark in a sentence (empty without break-up runs)."""
     if df.empty:
@@ -157,13 +273,20 @@ def replay_text(df: pd.DataFrame) -> str:
     med = df.groupby("mark_pct")[["end_time_over_actual", "estimate_over_actual"]].median()
     marks = ", ".join(f"{m} %: {r.end_time_over_actual:.2f} -> {r.estimate_over_actual:.2f}" for m, r in med.iterrows())
     return (
-        'Break-up runs (`stop = "disintegrated"`), their expected end replayed from the time series of the '
+        BREAK_UP_LEAD + ", their expected end replayed from the time series of the "
         f"{df['run'].nunique()} finished ones here (physical time still to go as predicted, over what was left; "
         f"median): counting to `end_time` (before) -> the largest fragment's recent fall (since) at {marks}.\n"
     )
 
 
-def section(df: pd.DataFrame, record: Record | None = None, replay: pd.DataFrame | None = None) -> str:
+def section(
+    df: pd.DataFrame,
+    record: Record | None = None,
+    replay: pd.DataFrame | None = None,
+    max_rows: pd.DataFrame | None = None,
+    break_up_text: str | None = None,
+    max_here: bool = True,
+) -> str:
     head = (
         "## ETA of the run logs against the time really left (benchmark)\n\n"
         "Generated by `make bench-eta` (`python -m benchmarks.eta_accuracy`): every finished single-segment "
@@ -188,14 +311,21 @@ def section(df: pd.DataFrame, record: Record | None = None, replay: pd.DataFrame
     )
     kept = record.text("runs' rows") if record else []
     table_md = md_table(summary, {"median": ".3g", "min": ".3g", "max": ".3g"})
-    return "\n".join([head, *kept, table_md, "", replay_text(replay if replay is not None else pd.DataFrame())])
+    replays = [break_up_text or replay_text(replay if replay is not None else pd.DataFrame())]
+    replays.append(max_replay_text(max_rows if max_rows is not None else pd.DataFrame(), max_here))
+    return "\n".join([head, *kept, table_md, "", *[r for r in replays if r]])
 
 
 def main(argv=None) -> int:
     record = Record(CSV, ("run", "mark_pct"), measured="eta_over_actual")
     df = table(record=record)
     write_csv(CSV, df)
-    print(f"wrote {write_section('eta_accuracy', section(df, record, break_up_replay()))}")
+    fresh = max_replay()
+    max_rows = kept_replay(MAX_REPLAY_CSV, fresh)
+    break_up = kept_replay(BREAK_UP_REPLAY_CSV, break_up_replay())
+    old_text = kept_break_up_text(SECTIONS / "eta_accuracy.md", break_up)
+    text = section(df, record, break_up, max_rows, old_text, max_here=not fresh.empty)
+    print(f"wrote {write_section('eta_accuracy', text)}")
     return 0
 
 

@@ -1119,11 +1119,13 @@ class DisintegrationRun:
         self.t_expected = self._expected_end(self.t_front_bottom)  # every update: the series so far move it on
         frac = min(0.99, front.time / self.t_expected) if self.t_expected > 0 else 0.0
         self._recent_walls = (getattr(self, "_recent_walls", []) + [self.clock()])[-(ETA_WINDOW + 1) :]
+        self._recent_times = (getattr(self, "_recent_times", []) + [front.time])[-(ETA_WINDOW + 1) :]
         eta = ProgressLog.ESTIMATE
         if len(self._recent_walls) > ETA_WINDOW and not done:
             per_update = (self._recent_walls[-1] - self._recent_walls[0]) / ETA_WINDOW
+            recent_step = (self._recent_times[-1] - self._recent_times[0]) / ETA_WINDOW
             longest = cfg.dt_max if cfg.scheme == "quasistatic" else cfg.update_steps * cfg.rt_dt
-            eta = remaining_wall_s(front.time, self.t_expected, longest, per_update)
+            eta = remaining_wall_s(front.time, self.t_expected, longest, per_update, self.t_front_bottom, recent_step)
         self.log(
             f"update {counters['update']:5d} t = {front.time:8.4f} s L = {front.depth * 1e6:7.1f} um "
             f"wet {100 * row['wetted_fraction']:5.1f} % "

@@ -262,21 +262,55 @@ def disintegration_end_s(t, largest, below: float, end_time: float) -> float:
     return min(end_time, float(t[-1]) + max(float(f[-1]) - below, 0.0) / rate)
 
 
-def remaining_wall_s(t_now: float, t_end: float, longest_step: float, wall_per_update: float) -> float:
-    """Wall time [s] still to go: the remaining physical time in macro steps of the longest length
-    (``dt_max``), each costing the recent wall time per update.
+def remaining_wall_s(
+    t_now: float,
+    t_end: float,
+    longest_step: float,
+    wall_per_update: float,
+    short_until: float = math.nan,
+    recent_step: float = math.nan,
+) -> float:
+    """Wall time [s] still to go: the macro steps left to ``t_end``, each costing the recent wall time per update.
 
-    Early in a run the macro steps are short (fast-swelling particles at their onset) and get longer,
-    so extrapolating the rate since the start (or the recent rate of physical time) overestimates what
-    is left; counting the remaining steps at their longest is a lower bound on their number.  On the
-    two finished runs on the machine when it was chosen (the 400-sphere demo, a 170-sphere model-front
-    run), it gave 0.8-2.1x the true remaining time at 5-90 % of the run, against 3.3-6.4x for the
-    extrapolation since the start (``docs/decisions.md``; the estimator and its 10-update window
-    were chosen after looking at those two runs).
+    While the front is inside the tablet (``t_now`` before ``short_until``, its arrival at the bottom [s]), the
+    steps are bounded by its advance and by the freshly wetted particles' onset, so they stay about as long as
+    the recent ones (``recent_step`` [s], their mean over the same window); from the arrival on they are
+    counted at their longest (``longest_step``, ``dt_max``).  Without an arrival time (or a recent step) every
+    step left counts at its longest, which is a lower bound on their number.
+
+    History: counting every step at its longest was chosen on the two finished runs on the machine at the time
+    (the 400-sphere demo, a 170-sphere model-front run: 0.8-2.1x the true remaining time at 5-90 % of the run,
+    against 3.3-6.4x for the extrapolation since the start).  On the reduced-scale validation runs with CCS (the
+    fast-swelling disintegrant keeps the steps at a tenth of ``dt_max`` while the front wets it) it gave 0.12-0.28x
+    the time left at 10 and 25 % of their wall time; with the short phase, 0.44-0.78x (replayed on the nine
+    finished runs of the calibrated validation, ``make bench-eta``; the short phase was chosen after looking at
+    them, ``docs/decisions.md``).
+
+    Parameters
+    ----------
+    t_now, t_end : float
+        Physical time now and where the progress line counts to [s].
+    longest_step : float
+        Longest macro step [s].
+    wall_per_update : float
+        Recent wall time per update [s].
+    short_until : float, optional
+        Physical time up to which the steps stay as long as the recent ones [s] (NaN: none).
+    recent_step : float, optional
+        Mean physical length of the recent steps [s] (NaN: unknown).
+
+    Returns
+    -------
+    float
+        Wall time [s], 0 when nothing is left or an input is not usable.
     """
     if not (t_end > t_now and longest_step > 0 and wall_per_update >= 0):
         return 0.0
-    return (t_end - t_now) / longest_step * wall_per_update
+    steps = (t_end - t_now) / longest_step
+    if t_now < short_until and 0 < recent_step < longest_step:
+        t_mid = min(short_until, t_end)
+        steps = (t_mid - t_now) / recent_step + (t_end - t_mid) / longest_step
+    return steps * wall_per_update
 
 
 def replay_stop(t, swelling, front_done, rule: StopRule) -> int | None:

@@ -429,3 +429,19 @@ def test_the_hold_threshold_is_its_own_parameter_and_a_coarser_relaxation_than_i
     pre = {k: v for k, v in half.items() if k != "hold_force_fraction"}
     assert resume_conflicts(pre, half) == [("hold_force_fraction", pytest.approx(0.002), 0.004)]
     assert resume_conflicts(pre, dict(half, hold_force_fraction=0.02 * 0.1)) == []
+
+
+def test_the_remaining_wall_time_keeps_the_recent_step_until_the_front_is_through():
+    from disintegration.macro import remaining_wall_s
+
+    # 5 s to the arrival at 0.01 s a step (500 steps), then 10 s at 0.1 s (100 steps), 0.5 s each
+    assert remaining_wall_s(5.0, 20.0, 0.1, 0.5, short_until=10.0, recent_step=0.01) == pytest.approx(300.0)
+    # the expected end before the arrival: all of it at the recent step
+    assert remaining_wall_s(5.0, 8.0, 0.1, 0.5, short_until=10.0, recent_step=0.01) == pytest.approx(150.0)
+    # through already, no arrival known, or no recent step: every step left at its longest
+    longest = remaining_wall_s(12.0, 20.0, 0.1, 0.5)
+    assert remaining_wall_s(12.0, 20.0, 0.1, 0.5, short_until=10.0, recent_step=0.01) == pytest.approx(longest)
+    assert remaining_wall_s(5.0, 20.0, 0.1, 0.5, recent_step=0.01) == pytest.approx(75.0)
+    assert remaining_wall_s(5.0, 20.0, 0.1, 0.5, short_until=10.0) == pytest.approx(75.0)
+    # steps as long as dt_max (the real-time scheme's fixed updates): no change
+    assert remaining_wall_s(5.0, 20.0, 0.1, 0.5, short_until=10.0, recent_step=0.1) == pytest.approx(75.0)

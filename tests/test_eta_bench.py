@@ -76,3 +76,60 @@ def test_the_break_up_replay_compares_end_time_with_the_fragment_estimate_on_a_f
     assert df.loc[75, "end_time_over_actual"] == pytest.approx(75.0 / 5.0)
     assert df.loc[25, "estimate_over_actual"] == df.loc[25, "end_time_over_actual"]  # nothing broken yet
     assert "at 25 %: " in replay_text(df.reset_index()) and replay_text(df.iloc[:0]) == ""
+
+
+def test_the_max_replay_counts_the_short_steps_until_the_front_is_through(tmp_path):
+    import numpy as np
+    import pandas as pd
+
+    from benchmarks.eta_accuracy import max_replay, max_replay_text
+    from runfolder.manifest import manifest, publish_manifest
+
+    run = tmp_path / "runs" / "m"
+    run.mkdir(parents=True)
+    # the front through at 10 s in 0.01 s steps, then 0.1 s steps to the stop at 30 s; 1 s of wall per update
+    t = np.concatenate([np.arange(0.0, 10.0, 0.01), np.arange(10.0, 30.0 + 1e-9, 0.1)])
+    depth = np.minimum(t / 10.0, 1.0) * 1e-3
+    swelling = 1e-6 * np.minimum(t, 20.0)  # rising to 20 s, flat after: t_max 20 s, the stop at 1.5 t_max
+    ts = pd.DataFrame(
+        {
+            "time_s": t,
+            "wall_s": np.arange(t.size, dtype=float),
+            "front_depth_m": depth,
+            "tablet_height_m": 1e-3,
+            "swelling_m": swelling,
+        }
+    )
+    ts.to_csv(run / "timeseries.csv", index=False)
+    (run / "log.txt").write_text("")
+    par = {"stop": "max", "scheme": "quasistatic", "end_time": 120.0, "dt_max": 0.1, "stop_measure": "front_face"}
+    res = {"stop_measure": "front_face", "stop_min_hold_s": 0.0, "h0_m": 1e-3}
+    publish_manifest(run, dict(manifest("disintegration", par), results=res))
+    df = max_replay(tmp_path / "runs").set_index("mark_pct")
+    assert list(df.index) == [10, 25, 50, 75, 90]
+    # at 25 % of the wall (update 300, t = 3 s) the expected end is 1.5 x the arrival: 15 s; left really 900 updates
+    row = df.loc[25]
+    assert not row.front_through
+    assert row.before_over_actual == pytest.approx((15.0 - 3.0) / 0.1 / 900.0, rel=1e-2)
+    assert row.since_over_actual == pytest.approx(((10.0 - 3.0) / 0.01 + 5.0 / 0.1) / 900.0, rel=1e-2)
+    assert df.loc[90].front_through and df.loc[90].before_over_actual == df.loc[90].since_over_actual
+    text = max_replay_text(df.reset_index())
+    assert "of the 1 finished ones" in text and "25 %: " in text and max_replay_text(df.iloc[:0]) == ""
+
+
+def test_a_replay_whose_runs_are_gone_keeps_its_committed_rows_and_sentence(tmp_path):
+    import pandas as pd
+
+    from benchmarks.eta_accuracy import BREAK_UP_LEAD, KEPT, kept_break_up_text, kept_replay
+
+    csv = tmp_path / "replay.csv"
+    fresh = pd.DataFrame({"run": ["a"], "mark_pct": [25]})
+    assert kept_replay(csv, fresh).equals(fresh) and csv.exists()  # runs here: written
+    assert kept_replay(csv, fresh.iloc[:0])["run"].tolist() == ["a"]  # none here: the committed rows
+    old = tmp_path / "section.md"
+    old.write_text(f"## head\n\n{BREAK_UP_LEAD}, ... of the 90 finished ones here (median): 25 %: 4 -> 3.\n")
+    text = kept_break_up_text(old, pd.DataFrame())
+    assert "of its last run (" in text and "ones here" not in text and text.endswith(KEPT + "\n")
+    old.write_text(text)
+    assert kept_break_up_text(old, pd.DataFrame()) == text  # kept again: the same sentence, said once
+    assert kept_break_up_text(old, fresh) is None  # the replay's own rows win
