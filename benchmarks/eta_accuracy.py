@@ -149,18 +149,25 @@ REPLAY_WINDOW = 10
 """Updates the driver's break-up estimate looks back over (``disintegration.driver.ETA_WINDOW``)."""
 
 
+def finished_series(root: Path, stop: str):
+    """``(run, manifest, time series)`` of every finished disintegration under ``root`` whose stop rule is
+    ``stop``; ``run`` is its folder relative to ``root``."""
+    for log in logs(root):
+        man = finished_manifest(log.parent)
+        if not man or man.get("kind") != "disintegration" or (man.get("parameters") or {}).get("stop") != stop:
+            continue
+        if (log.parent / "timeseries.csv").exists():
+            yield str(log.parent.relative_to(root)), man, pd.read_csv(log.parent / "timeseries.csv")
+
+
 def break_up_replay(root: Path = PROJECT_ROOT / "runs") -> pd.DataFrame:
     """The expected end of every finished ``stop = "disintegrated"`` run under ``root``, replayed from its time series
     at 25, 50, 75 and 90 % of its physical time: the physical time still to go that ``end_time`` (the estimate
     before) and :func:`disintegration.macro.disintegration_end_s` (since) predicted, over what was really left.
     Unlike the ETA rows this needs no log of the new estimator: the estimate is a function of the series."""
     rows = []
-    for log in logs(root):
-        man = finished_manifest(log.parent)
-        par = (man or {}).get("parameters") or {}
-        if not man or man.get("kind") != "disintegration" or par.get("stop") != "disintegrated":
-            continue
-        ts = pd.read_csv(log.parent / "timeseries.csv")
+    for run, man, ts in finished_series(root, "disintegrated"):
+        par = man["parameters"]
         t, f = ts["time_s"].to_numpy(float), ts["largest_fragment_mass_fraction"].to_numpy(float)
         for q in REPLAY_MARKS:
             k = max(int(np.searchsorted(t, q * t[-1])), 1)
@@ -171,7 +178,7 @@ def break_up_replay(root: Path = PROJECT_ROOT / "runs") -> pd.DataFrame:
             new = disintegration_end_s(t[window], f[window], par.get("disintegrated_below", 0.1), par["end_time"])
             rows.append(
                 {
-                    "run": str(log.parent.relative_to(root)),
+                    "run": run,
                     "mark_pct": round(100 * q),
                     "end_time_over_actual": round((par["end_time"] - t[k]) / left, 3),
                     "estimate_over_actual": round((new - t[k]) / left, 3),
@@ -197,42 +204,38 @@ def max_replay(root: Path = PROJECT_ROOT / "runs") -> pd.DataFrame:
     model front it is known here in advance, where the driver extrapolates it.  Resumed runs count (the series'
     ``wall_s`` adds up the segments) unless their wall time goes backwards."""
     rows = []
-    for log in logs(root):
-        man = finished_manifest(log.parent)
-        par = (man or {}).get("parameters") or {}
-        if not man or man.get("kind") != "disintegration" or par.get("stop") != "max":
-            continue
-        if par.get("scheme", "quasistatic") != "quasistatic" or not (log.parent / "timeseries.csv").exists():
-            continue
-        res = man["results"]
-        ts = pd.read_csv(log.parent / "timeseries.csv")
+    for run, man, ts in finished_series(root, "max"):
+        par, res = man["parameters"], man["results"]
         wall, time = ts["wall_s"].to_numpy(float), ts["time_s"].to_numpy(float)
-        if len(ts) <= 2 * REPLAY_WINDOW or (np.diff(wall) < 0).any():
+        if (
+            par.get("scheme", "quasistatic") != "quasistatic"
+            or len(ts) <= 2 * REPLAY_WINDOW
+            or (np.diff(wall) < 0).any()
+        ):
             continue
         h0 = float(res.get("h0_m") or ts["tablet_height_m"].iloc[0])
         through = ts["front_depth_m"].to_numpy(float) >= h0 * (1.0 - 1e-9)
         t_bottom = float(time[np.argmax(through)]) if through.any() else math.nan
-        swell = float(res.get("stop_min_hold_s") or 0.0)
-        t_s, s_s = stop_measure_series(
-            ts.to_dict("records"), res.get("stop_measure") or par.get("stop_measure", "front_face")
-        )
+        swell, dt_max = float(res.get("stop_min_hold_s") or 0.0), par.get("dt_max", 0.1)
+        measure = res.get("stop_measure") or par.get("stop_measure", "front_face")
+        t_s, s_s = stop_measure_series(ts.to_dict("records"), measure)
+        rule, fed = StopRule(par.get("stop_hold", 0.5), par.get("stop_rel_tol", 0.01), swell), 0
         for q in MAX_REPLAY_MARKS:
             k = int(np.searchsorted(wall, q * wall[-1]))
             left = wall[-1] - wall[k] if k < len(wall) else 0.0
             if k < REPLAY_WINDOW or not left > 0:
                 continue
-            rule = StopRule(par.get("stop_hold", 0.5), par.get("stop_rel_tol", 0.01), swell)
-            for j in range(k + 1):
+            for j in range(fed, k + 1):  # the rule as the driver had it after update k
                 rule.update(t_s[j], s_s[j], bool(through[j]))
+            fed = k + 1
             t_end = expected_end_s(par["end_time"], t_bottom, swell, rule)
             per = (wall[k] - wall[k - REPLAY_WINDOW]) / REPLAY_WINDOW
             step = (time[k] - time[k - REPLAY_WINDOW]) / REPLAY_WINDOW
-            dt_max = par.get("dt_max", 0.1)
             before = remaining_wall_s(time[k], t_end, dt_max, per)
             since = remaining_wall_s(time[k], t_end, dt_max, per, t_bottom, step)
             rows.append(
                 {
-                    "run": str(log.parent.relative_to(root)),
+                    "run": run,
                     "mark_pct": round(100 * q),
                     "front_through": bool(through[k]),
                     "before_over_actual": round(before / left, 3),
