@@ -10,6 +10,7 @@ function                        thesis figure
 =============================== ============================================================
 :func:`compaction_curve`        Fig. 5.5/5.6 (compression profile)
 :func:`normalised_swelling`     Fig. 5.7 / 6.9 (normalised swelling vs T*)
+:func:`swelling_panels`         Fig. 5.7 / 6.9, one panel per formulation series (any measure)
 :func:`porosity_and_force`      Fig. 5.8 (porosity of tablet and wetted volume; force)
 :func:`pore_size_distributions` Fig. 5.9 (PSDs at 0, half and maximum swelling time)
 :func:`porosity_maps`           Fig. 5.10/5.11 (cumulative porosity maps of the cuboid)
@@ -101,6 +102,57 @@ def normalised_swelling(series: dict, out) -> Path:
     )
     ax.grid(alpha=0.3)
     ax.legend(fontsize=8)
+    return _finish(fig, out)
+
+
+def swelling_panels(panels: dict, out, column: str = "swelling_m", dashed=(), marks: dict | None = None) -> Path:
+    """Swelling divided by its maximum against ``T*``, one panel per group of runs (Fig. 5.7 / 6.9 for a
+    porosity or a disintegrant series side by side).
+
+    Parameters
+    ----------
+    panels : dict
+        ``{panel title: {label: table}}``; a table has ``t_star`` and ``column``.
+    out : path-like
+        PNG to write.
+    column : str
+        The swelling measure [m]: ``swelling_m`` (front face), ``holder_signal_m``, ``thickness_swelling_m``.
+    dashed : collection of str
+        Labels drawn dashed (e.g. the thesis-scale runs).
+    marks : dict, optional
+        ``{panel title: {label: T*_max}}`` marked with a dot on its curve at 1.
+    """
+    plt = _plt()
+    n = max(len(panels), 1)
+    cols = min(n, 2)
+    rows = -(-n // cols)
+    fig, axes = plt.subplots(rows, cols, figsize=(5.5 * cols, 3.8 * rows), squeeze=False)
+    colours = plt.rcParams["axes.prop_cycle"].by_key()["color"]
+    for ax, (title, series) in zip(axes.flat, panels.items()):
+        for k, (label, df) in enumerate(series.items()):
+            s = _col(df, column)
+            if not np.nanmax(s, initial=0) > 0:
+                continue
+            c = colours[k % len(colours)]
+            ax.plot(
+                _col(df, "t_star"),
+                _normalise(np.nan_to_num(s)),
+                color=c,
+                ls="--" if label in dashed else "-",
+                label=label,
+            )
+            mark = (marks or {}).get(title, {}).get(label, np.nan)
+            if np.isfinite(mark):
+                ax.plot([mark], [1.0], "o", color=c, ms=4)
+        ax.set(xlabel="T* = t D / H$_0^2$ [-]", ylabel="normalised swelling [-]", title=title)
+        ax.grid(alpha=0.3)
+        if ax.lines:
+            ax.legend(fontsize=7)
+        else:
+            ax.text(0.5, 0.5, "no swelling run", ha="center", va="center", transform=ax.transAxes)
+    for ax in list(axes.flat)[n:]:
+        ax.set_visible(False)
+    fig.tight_layout()
     return _finish(fig, out)
 
 

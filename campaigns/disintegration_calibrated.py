@@ -56,6 +56,14 @@ WORKDIR = PROJECT_ROOT / "runs" / "validation_disintegration_calibrated"
 COMPACTS = WORKDIRS["calibrated"]
 CSV = SECTIONS / "disintegration_calibrated.csv"
 CLOSURE_CSV = SECTIONS / "disintegration_calibrated_pore_closure.csv"
+CURVES_CSV = SECTIONS / "disintegration_calibrated_curves.csv"
+"""Each finished run's swelling curves, resampled for the figure, so that it is drawn whole on a machine that
+lacks some of the run folders."""
+FIGURE = SECTIONS / "disintegration_calibrated.png"
+CURVE_POINTS = 150
+"""Times per recorded curve, evenly spaced from 0 to the run's end (0.2-0.9 s apart for these runs)."""
+CURVE_COLUMNS = ["run", "t_s", "t_star", "holder_signal_m", "thickness_swelling_m"]
+SERIES = {"porosity": ("PH101_e10", "PH101_e15", "PH101_e22"), "CCS": ("PH101_CCS2", "PH101_CCS5", "PH101_CCS8")}
 THESIS_CSV = SECTIONS / "disintegration.csv"
 """The thesis-parameter validation runs (``make validate-disintegration``): front face, no holder."""
 END_TIME = 120.0
@@ -173,6 +181,52 @@ def table(workdir: Path = WORKDIR, record: Record | None = None) -> tuple[pd.Dat
     return pd.DataFrame(rows, columns=COLUMNS + ["run"]), missing
 
 
+def curves(workdir: Path = WORKDIR, record: Record | None = None) -> pd.DataFrame:
+    """The holder-signal and thickness curves of every finished run (:data:`CURVE_COLUMNS`, :data:`CURVE_POINTS`
+    times each, linearly interpolated in its time series), from its folder, else from the committed
+    :data:`CURVES_CSV`."""
+    record = record or Record(CURVES_CSV, "run")
+    parts = []
+    for name, p in disintegration_plan(workdir).items():
+        if finished(p) is None:
+            kept = record.get(name)
+            if kept:
+                parts.append(pd.DataFrame(kept))
+            continue
+        ts = pd.read_csv(Path(p["out"]) / "timeseries.csv")
+        t = ts["time_s"].to_numpy(float)
+        grid = np.linspace(0.0, t[-1], CURVE_POINTS)
+        cols = {c: np.interp(grid, t, ts[c].to_numpy(float)) for c in CURVE_COLUMNS[2:]}
+        cols = {"t_star": cols["t_star"].round(8), **{c: v.round(10) for c, v in cols.items() if c != "t_star"}}
+        parts.append(pd.DataFrame({"run": name, "t_s": grid.round(4), **cols}))  # to 0.1 ms, 1e-8, 0.1 nm
+    return pd.concat(parts, ignore_index=True)[CURVE_COLUMNS] if parts else pd.DataFrame(columns=CURVE_COLUMNS)
+
+
+def plot(cur: pd.DataFrame, df: pd.DataFrame, path: Path = FIGURE) -> Path | None:
+    """The holder signal over its maximum against T*: the porosity and the CCS series (:data:`SERIES`), one panel
+    each per front, thesis-scale runs dashed, each run's T*_max (holder) marked; ``None`` without curves."""
+    if not len(cur):
+        return None
+    from analysis.figures import swelling_panels
+
+    t_max = df[df["measure"] == "holder"].set_index("run")["t_star_max"]
+    panels, dashed, marks = {}, set(), {}
+    for front in FRONTS:
+        for series, forms in SERIES.items():
+            title = f"{series} series, {front.replace('_', ' ')} front"
+            panels[title], marks[title] = {}, {}
+            for f in forms:
+                for full in (False, True):
+                    name = run_name(f, front, full)
+                    label = f + (", thesis scale" if full else "")
+                    if (cur["run"] == name).any():
+                        panels[title][label] = cur[cur["run"] == name]
+                        marks[title][label] = float(t_max.get(name, np.nan))
+                        if full:
+                            dashed.add(label)
+    return swelling_panels(panels, path, column="holder_signal_m", dashed=dashed, marks=marks)
+
+
 def thesis_parameter_rows(path: Path = THESIS_CSV) -> pd.DataFrame:
     """The thesis-parameter validation runs as rows of this table's shape (front face, no holder)."""
     if not path.exists():
@@ -280,6 +334,24 @@ def section(workdir: Path = WORKDIR) -> str:
         if at_full:
             lines += ["At thesis scale:", "", *at_full, ""]
         lines += unconfirmed_text(df)
+        cur = curves(workdir)
+        write_csv(CURVES_CSV, cur)
+        if plot(cur, df):
+            drawn = set(cur["run"])
+            absent = [r for r in dict.fromkeys(df["run"]) if r not in drawn]
+            lines += [
+                f"![holder signal against T*](validation/{FIGURE.name})",
+                "",
+                "The holder signal over its maximum against T* (dot: T*_max; dashed: thesis scale; curves in "
+                f"`docs/validation/{CURVES_CSV.name}`)"
+                + (
+                    f"; no series recorded for {and_list(absent)} (finished before the curves were kept)"
+                    if absent
+                    else ""
+                )
+                + ".",
+                "",
+            ]
     else:
         lines += ["No run has finished yet.", ""]
     closure = pore_closure(disintegration_plan(workdir), CLOSURE_CSV)

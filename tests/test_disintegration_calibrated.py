@@ -183,3 +183,32 @@ def test_the_thesis_scale_runs_come_last_with_the_ccs_pair_first(tmp_path, monke
     calls.clear()
     dc.run_all(tmp_path, jobs=2, threads=1)  # two at a time: each on one thread
     assert len(calls) == len(dc.disintegration_plan(tmp_path)) and {t for _, t in calls} == {1}
+
+
+def test_the_curves_are_resampled_from_the_folders_and_kept_from_the_record(tmp_path, monkeypatch):
+    import matplotlib
+
+    matplotlib.use("Agg")
+    done = {f: dc.run_name(f, "model") for f in ("PH101_CCS2", "PH101_CCS8")}
+    mans = {n: _run(tmp_path, n, 10.0 if "CCS2" in n else 20.0) for n in done.values()}
+    for n in mans:  # the t_star column of a real series: t D / H0^2
+        ts = pd.read_csv(tmp_path / n / "timeseries.csv")
+        ts.assign(t_star=ts["time_s"] * 1e-10 / 1e-6).to_csv(tmp_path / n / "timeseries.csv", index=False)
+    monkeypatch.setattr(dc, "finished", lambda p: mans.get(Path(p["out"]).name))
+    gone = dc.run_name("PH101_e15", "model")  # finished on another machine: its committed rows
+    rec = tmp_path / "curves.csv"
+    pd.DataFrame({"run": [gone] * 2, "t_s": [0.0, 1.0], "t_star": [0.0, 1e-4], "holder_signal_m": [0.0, 1e-6]}).to_csv(
+        rec, index=False
+    )
+    cur = dc.curves(tmp_path, dc.Record(rec, "run"))
+    assert list(cur.columns) == dc.CURVE_COLUMNS
+    assert cur.groupby("run").size().to_dict() == {**{n: dc.CURVE_POINTS for n in mans}, gone: 2}
+    one = cur[cur["run"] == done["PH101_CCS2"]]
+    assert one["t_s"].iloc[0] == 0.0 and one["t_s"].iloc[-1] == 40.0  # the run's whole length
+    k = 37  # between the series' points: linear in time (the holder signal rises as t / 10 s up to 10 s)
+    # to the recorded precision: 0.1 nm of signal, and 0.1 ms of time at 10 um/s (0.5 nm)
+    assert one["holder_signal_m"].iloc[k] == pytest.approx(1e-5 * one["t_s"].iloc[k], abs=1e-10 + 1e-5 * 5e-5)
+    assert one["t_star"].iloc[k] == pytest.approx(1e-4 * one["t_s"].iloc[k], rel=1e-6)
+    df, _ = dc.table(tmp_path, dc.Record(tmp_path / "no_record.csv", "run"))
+    path = dc.plot(cur, df, tmp_path / "curves.png")
+    assert path.exists() and dc.plot(cur.iloc[:0], df, tmp_path / "none.png") is None

@@ -5,6 +5,7 @@ import re
 import shutil
 import subprocess
 
+import numpy as np
 import pandas as pd
 import pytest
 
@@ -217,3 +218,36 @@ def test_a_compaction_without_a_recorded_profile_says_its_panels_are_empty(two_r
     assert "no compression profile was recorded in compaction.csv: the panels below are empty" in text
     full = report.build_report([src], out=tmp_path / "full.html").read_text()
     assert "no compression profile was recorded" not in full
+
+
+def test_swelling_panels_draw_each_group_normalised_with_its_own_marks(tmp_path, monkeypatch):
+    import matplotlib
+
+    matplotlib.use("Agg")
+    from analysis import figures
+
+    t = np.linspace(0.0, 1.0, 11)
+    a = pd.DataFrame({"t_star": t, "holder_signal_m": 2e-6 * t})
+    b = pd.DataFrame({"t_star": t, "holder_signal_m": 5e-6 * np.minimum(t, 0.5)})
+    dry = pd.DataFrame({"t_star": t, "holder_signal_m": 0.0 * t})  # never swells: left out
+    panels = {"left": {"x": a, "x, thesis scale": b}, "right": {"x": b, "dry": dry}, "third": {"x": a}}
+    marks = {"left": {"x": 1.0}, "right": {"x": 0.5}}  # the same label, a mark per panel
+    captured = {}
+    orig = figures._finish
+
+    def keep(fig, out):
+        captured["axes"] = [
+            [(ln.get_linestyle(), ln.get_xdata().tolist(), ln.get_ydata().tolist()) for ln in ax.lines]
+            for ax in fig.axes
+            if ax.get_visible()
+        ]
+        return orig(fig, out)
+
+    monkeypatch.setattr(figures, "_finish", keep)
+    out = figures.swelling_panels(panels, tmp_path / "s.png", "holder_signal_m", {"x, thesis scale"}, marks)
+    assert out.exists() and len(captured["axes"]) == 3  # the fourth cell of the 2 x 2 grid hidden
+    left, right, third = captured["axes"]
+    assert [ls for ls, _, _ in left] == ["-", "None", "--"]  # curve, its mark, the dashed thesis-scale curve
+    assert left[0][2][-1] == pytest.approx(1.0) and max(left[2][2]) == pytest.approx(1.0)  # each over its max
+    assert left[1][1:] == ([1.0], [1.0]) and right[1][1:] == ([0.5], [1.0])  # each panel's own mark
+    assert len(right) == 2 and len(third) == 1  # the dry run left out; no mark where none is given
