@@ -278,6 +278,31 @@ def trends(df: pd.DataFrame, dem_params: str, measure: str, full: bool = False) 
     return out
 
 
+def _star(row) -> str:
+    """``*`` after a maximum not confirmed inside its run."""
+    return "" if bool(row.get("confirmed", True)) else "*"
+
+
+def size_lines(df: pd.DataFrame) -> list[str]:
+    """T*_max at thesis scale over T*_max at the reduced scale, per formulation, front and measure that has both
+    (holder signal and thickness): the size effect that part 1 named as the next hypothesis, measured directly."""
+    out = []
+    for measure in ("holder", "thickness"):
+        sub = df[df["measure"] == measure]
+        full = sub[sub["scale"] >= 1]
+        for _, f in full.iterrows():
+            red = sub[(sub["scale"] < 1) & (sub["formulation"] == f["formulation"])]
+            red = red[red["liquid_mode"] == f["liquid_mode"]]
+            if len(red):
+                r = red.iloc[0]
+                out.append(
+                    f"- {f['formulation']}, {measure}, {f['liquid_mode']}: T*_max at thesis scale "
+                    f"{f['t_star_max']:.4g}{_star(f)} over {r['t_star_max']:.4g}{_star(r)} at {r['scale']:g} of the "
+                    f"counts = {f['t_star_max'] / r['t_star_max']:.2f}."
+                )
+    return out
+
+
 def unconfirmed_text(df: pd.DataFrame) -> list[str]:
     """The maxima not confirmed inside their run, each with why: a run stops when its holder-signal maximum is
     confirmed (or at its end), so another measure that peaked later is not waited for."""
@@ -331,6 +356,7 @@ def section(workdir: Path = WORKDIR) -> str:
         lines += trends(df, "calibrated", "holder") + trends(df, "calibrated", "front_face")
         lines += trends(df, "calibrated", "thickness") + trends(thesis, "thesis", "front_face") + [""]
         at_full = [t for m in ("holder", "thickness") for t in trends(df, "calibrated", m, full=True)]
+        at_full += size_lines(df)
         if at_full:
             lines += ["At thesis scale:", "", *at_full, ""]
         lines += unconfirmed_text(df)

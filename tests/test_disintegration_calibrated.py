@@ -139,6 +139,13 @@ def test_the_ccs_ratio_at_thesis_scale_is_its_own_trend_line():
     (full,) = dc.trends(df, "calibrated", "holder", full=True)
     assert "= 1.14" in reduced and "thesis scale" not in reduced
     assert "`calibrated`, holder, power_law, thesis scale: T*_max(CCS 8 %) / T*_max(CCS 2 %) = 2.00" in full
+    # the size effect per formulation: thesis scale over reduced, on the same front and measure
+    df.loc[3, "confirmed"] = False
+    assert dc.size_lines(df) == [
+        "- PH101_CCS2, holder, power_law: T*_max at thesis scale 0.002 over 0.007 at 0.33 of the counts = 0.29.",
+        "- PH101_CCS8, holder, power_law: T*_max at thesis scale 0.004* over 0.008 at 0.33 of the counts = 0.50.",
+    ]
+    assert dc.size_lines(df[df["scale"] < 1]) == [] and dc.size_lines(df.assign(liquid_mode="model").iloc[2:]) == []
 
 
 def test_names_in_prose():
