@@ -46,7 +46,7 @@ import params
 from runfolder.files import PROJECT_ROOT, write_csv
 
 from . import plans
-from .ccs_trend import closure_text, measure_maxima, pore_closure
+from .ccs_trend import RATIO_BAND, closure_text, measure_maxima, pore_closure
 from .compaction_validation import FULL_SCALE, REDUCED_SCALE, WORKDIRS
 from .plans import Record, finished, run_one
 from .sections import SECTIONS, and_list, md_table
@@ -278,6 +278,34 @@ def trends(df: pd.DataFrame, dem_params: str, measure: str, full: bool = False) 
     return out
 
 
+def ccs_order_lines(df: pd.DataFrame, measure: str = "holder") -> list[str]:
+    """T*_max of the CCS series (:data:`SERIES`) in order of CCS content, per front at the reduced scale, each step
+    as the ratio to the one before, a ratio within the decomposition's band (``ccs_trend.RATIO_BAND``) counted as
+    no order; and whether T*_max rises beyond the band at every step (the thesis compares 8 % with 2 % only, so
+    this is the order, not a verdict against the thesis).  Only fronts with all three runs."""
+    out = []
+    sub = df[(df["measure"] == measure) & (df["scale"] < 1)]
+    forms = SERIES["CCS"]
+    for front in FRONTS:
+        by = sub[sub["liquid_mode"] == front].set_index("formulation")
+        if not set(forms) <= set(by.index):
+            continue
+        v = [float(by.loc[f, "t_star_max"]) for f in forms]
+        steps = [b / a for a, b in zip(v, v[1:])]
+        kind = ["longer" if r > 1 + RATIO_BAND else "shorter" if r < 1 - RATIO_BAND else "no order" for r in steps]
+        shown = [f"{forms[0]}{_star(by.loc[forms[0]])} {v[0]:.4g}"] + [
+            f"{f}{_star(by.loc[f])} {t:.4g} ({r:.2f}x: {k})" for f, t, r, k in zip(forms[1:], v[1:], steps, kind)
+        ]
+        rises = all(k == "longer" for k in kind)
+        out.append(
+            f"- {measure}, {front}: T*_max "
+            + ", ".join(shown)
+            + (": rises with every step of CCS" if rises else ": does not rise with every step of CCS")
+            + f" (a step within +-{100 * RATIO_BAND:.0f} % counts as no order)."
+        )
+    return out
+
+
 def _star(row) -> str:
     """``*`` after a maximum not confirmed inside its run."""
     return "" if bool(row.get("confirmed", True)) else "*"
@@ -355,6 +383,9 @@ def section(workdir: Path = WORKDIR) -> str:
         thesis = thesis_parameter_rows()
         lines += trends(df, "calibrated", "holder") + trends(df, "calibrated", "front_face")
         lines += trends(df, "calibrated", "thickness") + trends(thesis, "thesis", "front_face") + [""]
+        order = ccs_order_lines(df)
+        if order:
+            lines += ["The CCS series in order of content (reduced scale, calibrated, holder signal):", "", *order, ""]
         at_full = [t for m in ("holder", "thickness") for t in trends(df, "calibrated", m, full=True)]
         at_full += size_lines(df)
         if at_full:

@@ -219,3 +219,30 @@ def test_the_curves_are_resampled_from_the_folders_and_kept_from_the_record(tmp_
     df, _ = dc.table(tmp_path, dc.Record(tmp_path / "no_record.csv", "run"))
     path = dc.plot(cur, df, tmp_path / "curves.png")
     assert path.exists() and dc.plot(cur.iloc[:0], df, tmp_path / "none.png") is None
+
+
+def test_the_ccs_series_is_shown_in_order_of_content_with_each_step_and_whether_it_rises():
+    rows = [
+        {"formulation": f, "liquid_mode": front, "measure": "holder", "scale": 0.33, "t_star_max": t, "confirmed": c}
+        for f, front, t, c in (
+            ("PH101_CCS2", "power_law", 0.007, True),
+            ("PH101_CCS5", "power_law", 0.0084, False),
+            ("PH101_CCS8", "power_law", 0.0105, True),
+            ("PH101_CCS2", "model", 0.007, True),
+            ("PH101_CCS5", "model", 0.0068, True),
+            ("PH101_CCS8", "model", 0.0042, True),
+        )
+    ]
+    df = pd.DataFrame(rows)
+    pl, model = dc.ccs_order_lines(df)
+    band = "(a step within +-10 % counts as no order)."
+    assert pl == (
+        "- holder, power_law: T*_max PH101_CCS2 0.007, PH101_CCS5* 0.0084 (1.20x: longer), PH101_CCS8 0.0105 "
+        f"(1.25x: longer): rises with every step of CCS {band}"
+    )
+    assert model.endswith(
+        f"PH101_CCS5 0.0068 (0.97x: no order), PH101_CCS8 0.0042 (0.62x: shorter): does not rise "
+        f"with every step of CCS {band}"
+    )
+    assert dc.ccs_order_lines(df.drop(index=1)) == [model]  # a front without all three: no line
+    assert dc.ccs_order_lines(df.assign(scale=1.0)) == []  # the reduced scale's series only
