@@ -16,7 +16,7 @@ from pathlib import Path
 import pandas as pd
 
 from disintegration.config import PREDATES
-from launch.process import interrupt_on_signals, run_script
+from launch.process import Interrupted, interrupt_on_signals, interrupted, run_script
 from runfolder.lock import RunFolderBusy, owned
 from runfolder.manifest import finished_with, load_manifest, same_parameters
 
@@ -112,6 +112,8 @@ def run_one(
     if script == "disintegrate.py" and finished_with(Path(p["state"]), {}) is None:
         print(f"{name}: its compact {p['state']} is not finished; skipped", flush=True)
         return
+    if interrupted():  # a queued run after Ctrl-C / SIGTERM: run_script would refuse it, so it is not announced
+        raise Interrupted(f"{name} not started: the campaign was interrupted")
     print(f"[{tag}] running {name}", flush=True)
     res = run_script(script, dict(p, threads=threads), workdir / f"{name}.job", threads=threads)
     if res.returncode != 0:

@@ -37,6 +37,11 @@ class Interrupted(KeyboardInterrupt):
     """The driver was asked to stop (SIGINT or SIGTERM): raised in the threads whose YADE run it ended."""
 
 
+def interrupted() -> bool:
+    """True once a signal caught by :func:`interrupt_on_signals` has asked the driver to stop."""
+    return _INTERRUPTED.is_set()
+
+
 def interrupt_on_signals() -> None:
     """For long drivers: SIGINT (Ctrl-C) and SIGTERM end every YADE process :func:`run_script` is waiting on, in
     any thread, then raise :class:`Interrupted` (a ``KeyboardInterrupt``) in the main thread."""
@@ -184,7 +189,7 @@ def run_script(script: str, params: dict, workdir, threads: int | None = None, t
         YADE's interpreter or the loopback wrapper is missing.
     """
     _check_installed()
-    if _INTERRUPTED.is_set():  # a thread pool's queued job after Ctrl-C / SIGTERM: start nothing new
+    if interrupted():  # a thread pool's queued job after Ctrl-C / SIGTERM: start nothing new
         raise Interrupted(f"{script} not started: the driver was interrupted")
     if threads is None:
         threads = int(params.get("threads", 1))

@@ -504,6 +504,22 @@ def test_a_section_regenerated_without_the_run_folders_keeps_the_committed_rows_
     assert "its compact" in capsys.readouterr().out
 
 
+def test_a_campaign_interrupted_announces_no_run_it_will_not_start(tmp_path, capsys, monkeypatch):
+    import launch.process as lp
+    from campaigns import plans
+
+    monkeypatch.setattr(plans, "finished", lambda p: None)  # not run yet
+    monkeypatch.setattr(plans, "finished_with", lambda state, extra: {"kind": "compaction"})  # its compact is there
+    monkeypatch.setattr(plans, "run_script", lambda *a, **k: pytest.fail("started after the interrupt"))
+    lp._INTERRUPTED.set()  # as the SIGTERM handler of interrupt_on_signals leaves it
+    try:
+        with pytest.raises(lp.Interrupted, match="a not started"):
+            plans.run_one("t", "disintegrate.py", "a", {"out": str(tmp_path / "a"), "state": "c"}, tmp_path, 1, None)
+    finally:
+        lp._INTERRUPTED.clear()
+    assert "running" not in capsys.readouterr().out
+
+
 def test_the_larger_tablets_check_runs_each_packings_default_half_step_and_half_tolerance(tmp_path):
     from campaigns import break_up as b
     from campaigns.plans import Record
