@@ -194,15 +194,16 @@ MAX_REPLAY_COLUMNS = ["run", "mark_pct", "front_through", "before_over_actual", 
 def max_replay(root: Path = PROJECT_ROOT / "runs") -> pd.DataFrame:
     """The ETA of every finished quasi-static ``stop = "max"`` run under ``root``, replayed from its time series at
     10, 25, 50, 75 and 90 % of its wall time: what :func:`disintegration.macro.remaining_wall_s` gives with every
-    step left at ``dt_max`` (before) and with the steps kept at their recent length until the front's arrival
-    (since), over the wall time the run really still took.
+    step left at ``dt_max`` (before) and with the steps kept at their recent length until the front has wetted
+    every particle (since), over the wall time the run really still took.
 
     The replay uses what the driver had at that update: the stop rule fed with the series so far
-    (:func:`~disintegration.macro.expected_end_s`, one swelling time as the manifest's ``stop_min_hold_s``), the
-    wall time and physical time over the last :data:`REPLAY_WINDOW` updates.  The front's arrival is the first
-    row whose front depth reaches the tablet's height: the power law's arrival within one step, but for the
-    model front it is known here in advance, where the driver extrapolates it.  Resumed runs count (the series'
-    ``wall_s`` adds up the segments) unless their wall time goes backwards."""
+    (:func:`~disintegration.macro.expected_end_s`, one swelling time as the manifest's ``stop_min_hold_s``; the
+    front's arrival at the dry height), the wall time and physical time over the last :data:`REPLAY_WINDOW`
+    updates, and the time the front reaches the tablet's height at that update (the driver's ``_t_through``; now,
+    once every particle is wet).  Those arrivals are read off the finished series: the power law's within one
+    step, but for the model front they are known here in advance, where the driver extrapolates them.  Resumed
+    runs count (the series' ``wall_s`` adds up the segments) unless their wall time goes backwards."""
     rows = []
     for run, man, ts in finished_series(root, "max"):
         par, res = man["parameters"], man["results"]
@@ -213,9 +214,11 @@ def max_replay(root: Path = PROJECT_ROOT / "runs") -> pd.DataFrame:
             or (np.diff(wall) < 0).any()
         ):
             continue
-        h0 = float(res.get("h0_m") or ts["tablet_height_m"].iloc[0])
-        through = ts["front_depth_m"].to_numpy(float) >= h0 * (1.0 - 1e-9)
-        t_bottom = float(time[np.argmax(through)]) if through.any() else math.nan
+        depth, height = ts["front_depth_m"].to_numpy(float), ts["tablet_height_m"].to_numpy(float)
+        wet = ts["wetted_fraction"].to_numpy(float) >= 0.999
+        h0 = float(res.get("h0_m") or height[0])
+        through = (depth >= h0 * (1.0 - 1e-9)) | wet  # the stop rule's front_done
+        t_bottom = float(time[np.argmax(depth >= h0 * (1.0 - 1e-9))]) if through.any() else math.nan
         swell, dt_max = float(res.get("stop_min_hold_s") or 0.0), par.get("dt_max", 0.1)
         measure = res.get("stop_measure") or par.get("stop_measure", "front_face")
         t_s, s_s = stop_measure_series(ts.to_dict("records"), measure)
@@ -231,8 +234,10 @@ def max_replay(root: Path = PROJECT_ROOT / "runs") -> pd.DataFrame:
             t_end = expected_end_s(par["end_time"], t_bottom, swell, rule)
             per = (wall[k] - wall[k - REPLAY_WINDOW]) / REPLAY_WINDOW
             step = (time[k] - time[k - REPLAY_WINDOW]) / REPLAY_WINDOW
+            reach = depth >= max(height[k], h0) * (1.0 - 1e-9)
+            t_through = time[k] if wet[k] else float(time[np.argmax(reach)]) if reach.any() else time[-1]
             before = remaining_wall_s(time[k], t_end, dt_max, per)
-            since = remaining_wall_s(time[k], t_end, dt_max, per, t_bottom, step)
+            since = remaining_wall_s(time[k], t_end, dt_max, per, t_through, step)
             rows.append(
                 {
                     "run": run,
@@ -263,9 +268,9 @@ def max_replay_text(df: pd.DataFrame, here: bool = True) -> str:
         f"series of the {df['run'].nunique()} finished ones {'here' if here else 'of its last run'} (ETA over the "
         "wall time then really left; median "
         "and range; `make bench-eta` writes them to `docs/validation/eta_replay_max.csv`). Every step left counted "
-        f"at `dt_max` (before): {at('before_over_actual')}. Steps kept at their recent length until the front's "
-        f"arrival (since): {at('since_over_actual')}. The model front's arrival is taken from the finished series "
-        "here, where the driver extrapolates it.\n"
+        f"at `dt_max` (before): {at('before_over_actual')}. Steps kept at their recent length until the front has "
+        f"wetted every particle, at the bottom of the swollen tablet (since): {at('since_over_actual')}. The model "
+        "front's arrival is taken from the finished series here, where the driver extrapolates it.\n"
     )
 
 

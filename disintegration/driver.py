@@ -602,6 +602,17 @@ class DisintegrationRun:
             return np.full(radii.size, self.cfg.rt_density_scale)
         return 3.0 / (4.0 * radii)
 
+    def _t_through(self, row) -> float:
+        """Physical time [s] at which the front will have wetted every particle: now if it has, else when it reaches
+        the bottom of the tablet as it is now (swollen, so later than the dry height's ``t_front_bottom``); the
+        progress line's ETA counts short steps until then (:func:`~disintegration.macro.remaining_wall_s`)."""
+        front = self.front
+        if row["wetted_fraction"] >= 0.999:
+            return front.time
+        height = row["tablet_height_m"]
+        height = max(height, self.h0) if math.isfinite(height) else self.h0
+        return front.time + front.time_for_advance(max(height - front.depth, 0.0), self.r_c, self.eps_wet)
+
     def _expected_end(self, t_bottom):
         """Physical time [s] the progress line counts to: with stop = max the stop rule's wait after the front
         reaches the bottom (t_bottom [s]) plus one swelling time, or later if the series so far says so
@@ -1125,7 +1136,7 @@ class DisintegrationRun:
             per_update = (self._recent_walls[-1] - self._recent_walls[0]) / ETA_WINDOW
             recent_step = (self._recent_times[-1] - self._recent_times[0]) / ETA_WINDOW
             longest = cfg.dt_max if cfg.scheme == "quasistatic" else cfg.update_steps * cfg.rt_dt
-            eta = remaining_wall_s(front.time, self.t_expected, longest, per_update, self.t_front_bottom, recent_step)
+            eta = remaining_wall_s(front.time, self.t_expected, longest, per_update, self._t_through(row), recent_step)
         self.log(
             f"update {counters['update']:5d} t = {front.time:8.4f} s L = {front.depth * 1e6:7.1f} um "
             f"wet {100 * row['wetted_fraction']:5.1f} % "

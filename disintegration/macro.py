@@ -272,19 +272,20 @@ def remaining_wall_s(
 ) -> float:
     """Wall time [s] still to go: the macro steps left to ``t_end``, each costing the recent wall time per update.
 
-    While the front is inside the tablet (``t_now`` before ``short_until``, its arrival at the bottom [s]), the
-    steps are bounded by its advance and by the freshly wetted particles' onset, so they stay about as long as
-    the recent ones (``recent_step`` [s], their mean over the same window); from the arrival on they are
-    counted at their longest (``longest_step``, ``dt_max``).  Without an arrival time (or a recent step) every
-    step left counts at its longest, which is a lower bound on their number.
+    While the front is still wetting particles (``t_now`` before ``short_until``, when it will have wetted them
+    all [s]: the driver's ``_t_through``, at the bottom of the tablet as swollen so far), the steps are bounded
+    by its advance and by the freshly wetted particles' onset, so they stay about as long as the recent ones
+    (``recent_step`` [s], their mean over the same window); from then on they are counted at their longest
+    (``longest_step``, ``dt_max``).  Without that time (or a recent step) every step left counts at its longest,
+    which is a lower bound on their number.
 
     History: counting every step at its longest was chosen on the two finished runs on the machine at the time
     (the 400-sphere demo, a 170-sphere model-front run: 0.8-2.1x the true remaining time at 5-90 % of the run,
     against 3.3-6.4x for the extrapolation since the start).  On the reduced-scale validation runs with CCS (the
-    fast-swelling disintegrant keeps the steps at a tenth of ``dt_max`` while the front wets it) it gave 0.12-0.28x
-    the time left at 10 and 25 % of their wall time; with the short phase, 0.44-0.78x (replayed on the nine
-    finished runs of the calibrated validation, ``make bench-eta``; the short phase was chosen after looking at
-    them, ``docs/decisions.md``).
+    fast-swelling disintegrant keeps the steps at a tenth of ``dt_max`` while the front wets it) it gave 0.12-0.65x
+    the time left at 10 to 75 % of their wall time; with the short phase, 0.44-1.05x (replayed on the nine
+    finished runs of the calibrated validation, ``make bench-eta``; the short phase and its end were chosen
+    after looking at them, ``docs/decisions.md``).
 
     Parameters
     ----------

@@ -445,3 +445,21 @@ def test_the_remaining_wall_time_keeps_the_recent_step_until_the_front_is_throug
     assert remaining_wall_s(5.0, 20.0, 0.1, 0.5, short_until=10.0) == pytest.approx(75.0)
     # steps as long as dt_max (the real-time scheme's fixed updates): no change
     assert remaining_wall_s(5.0, 20.0, 0.1, 0.5, short_until=10.0, recent_step=0.1) == pytest.approx(75.0)
+
+
+def test_the_front_is_through_when_it_reaches_the_swollen_tablets_bottom_or_has_wetted_every_particle():
+    from types import SimpleNamespace
+
+    from disintegration.driver import DisintegrationRun
+    from disintegration.front_adapters import PowerLawFront
+    from liquid.front import PowerLaw
+
+    front = PowerLawFront(PowerLaw(1e-4, 1.0))  # 0.1 mm/s
+    front.advance(5.0)  # at 0.5 mm
+    run = SimpleNamespace(front=front, h0=1e-3, r_c=math.nan, eps_wet=0.15)
+    through = DisintegrationRun._t_through
+    row = {"wetted_fraction": 0.4, "tablet_height_m": 1.2e-3}
+    assert through(run, row) == pytest.approx(12.0)  # the swollen 1.2 mm, not the dry 1 mm (10 s)
+    assert through(run, dict(row, tablet_height_m=0.9e-3)) == pytest.approx(10.0)  # never before the dry height
+    assert through(run, dict(row, tablet_height_m=math.nan)) == pytest.approx(10.0)
+    assert through(run, dict(row, wetted_fraction=1.0)) == 5.0  # every particle wet: now

@@ -87,16 +87,20 @@ def test_the_max_replay_counts_the_short_steps_until_the_front_is_through(tmp_pa
 
     run = tmp_path / "runs" / "m"
     run.mkdir(parents=True)
-    # the front through at 10 s in 0.01 s steps, then 0.1 s steps to the stop at 30 s; 1 s of wall per update
-    t = np.concatenate([np.arange(0.0, 10.0, 0.01), np.arange(10.0, 30.0 + 1e-9, 0.1)])
-    depth = np.minimum(t / 10.0, 1.0) * 1e-3
+    # the front at 0.1 mm/s; the tablet swells from 1 to 1.2 mm over 12 s, so the front reaches the dry height at
+    # 10 s and has wetted everything at 12 s; 0.01 s steps until then, 0.1 s after, to the stop at 30 s; 1 s of
+    # wall per update
+    t = np.concatenate([np.arange(0.0, 12.0, 0.01), np.arange(12.0, 30.0 + 1e-9, 0.1)])
+    depth = 1e-4 * t
+    height = 1e-3 * (1.0 + 0.2 * np.minimum(t / 12.0, 1.0))
     swelling = 1e-6 * np.minimum(t, 20.0)  # rising to 20 s, flat after: t_max 20 s, the stop at 1.5 t_max
     ts = pd.DataFrame(
         {
             "time_s": t,
             "wall_s": np.arange(t.size, dtype=float),
             "front_depth_m": depth,
-            "tablet_height_m": 1e-3,
+            "tablet_height_m": height,
+            "wetted_fraction": np.minimum(depth / height, 1.0),
             "swelling_m": swelling,
         }
     )
@@ -107,11 +111,17 @@ def test_the_max_replay_counts_the_short_steps_until_the_front_is_through(tmp_pa
     publish_manifest(run, dict(manifest("disintegration", par), results=res))
     df = max_replay(tmp_path / "runs").set_index("mark_pct")
     assert list(df.index) == [10, 25, 50, 75, 90]
-    # at 25 % of the wall (update 300, t = 3 s) the expected end is 1.5 x the arrival: 15 s; left really 900 updates
+    # at 25 % of the wall: the expected end is 1.5 x the dry height's arrival (15 s); the front reaches the tablet's
+    # height of that update (1 mm + 0.2 mm x t_k / 12 s) at 10 x that height in mm
+    k = int(np.searchsorted(ts.wall_s, 0.25 * ts.wall_s.iloc[-1]))
+    t_k, left = t[k], ts.wall_s.iloc[-1] - k
+    t_through = 10.0 * (1.0 + 0.2 * t_k / 12.0)
     row = df.loc[25]
     assert not row.front_through
-    assert row.before_over_actual == pytest.approx((15.0 - 3.0) / 0.1 / 900.0, rel=1e-2)
-    assert row.since_over_actual == pytest.approx(((10.0 - 3.0) / 0.01 + 5.0 / 0.1) / 900.0, rel=1e-2)
+    assert row.before_over_actual == pytest.approx((15.0 - t_k) / 0.1 / left, rel=1e-2)
+    assert row.since_over_actual == pytest.approx(
+        ((t_through - t_k) / 0.01 + (15.0 - t_through) / 0.1) / left, rel=1e-2
+    )
     assert df.loc[90].front_through and df.loc[90].before_over_actual == df.loc[90].since_over_actual
     text = max_replay_text(df.reset_index())
     assert "of the 1 finished ones" in text and "25 %: " in text and max_replay_text(df.iloc[:0]) == ""
