@@ -279,6 +279,14 @@ PARAMETERS = Declaration(
     overwrite=Param(False, F, doc="replace a finished run in out (moved aside to <out>.replaced-<UTC time> first)"),
     keep_checkpoint=Param(True, F, doc="keep the last checkpoint of a finished run (so that it can be extended)"),
     checkpoint_every=Param(50, INT, 1, 1e6, doc="checkpoint every this many updates"),
+    checkpoint_every_s=Param(
+        300.0,
+        N,
+        0.0,
+        1e6,
+        unit="s",
+        doc="checkpoint also once this much wall time has passed since the last (0: by updates only)",
+    ),
     voxel_resolution=Param(100, INT, 50, 1000, doc="voxelPorosity resolution"),
     voxel_box_shrink_d50=Param(
         None, N, 0.0, 10.0, doc="voxel box shrink per face, in main-material D50 (default: the compact's)"
@@ -716,6 +724,7 @@ RESUME_MAY_CHANGE = frozenset(
         "snapshot_times",
         "threads",
         "checkpoint_every",
+        "checkpoint_every_s",
         "vtk",
     }
 )

@@ -917,9 +917,20 @@ class DisintegrationRun:
             )
         return df
 
+    def _checkpoint_due(self) -> bool:
+        """Every ``checkpoint_every`` updates, and once ``checkpoint_every_s`` of wall time has passed since the last
+        checkpoint (or the segment's start): at thesis scale 50 updates are 10-15 minutes on one thread, all of which
+        a killed run would do again."""
+        cfg = self.cfg
+        if self.counters["update"] % cfg.checkpoint_every == 0:
+            return True
+        since = self.clock() - getattr(self, "_checkpoint_clock", self.t_start)
+        return bool(cfg.checkpoint_every_s) and since >= cfg.checkpoint_every_s
+
     def _checkpoint(self):
         with self._timed("checkpoint"):
             self._write_checkpoint()
+        self._checkpoint_clock = self.clock()
 
     def _write_checkpoint(self):
         swell = self.swell
@@ -1252,7 +1263,7 @@ class DisintegrationRun:
                 pos, rad, pairs, fn, _ = self._geometry()
                 self._check_valid(pos, rad, pairs)
                 stop_reason = self._record_update(pos, rad, pairs, fn)
-                if stop_reason or counters["update"] % cfg.checkpoint_every == 0:
+                if stop_reason or self._checkpoint_due():
                     self._checkpoint()
         except InvalidSimulation as exc:
             log(f"FAILED: {exc} at t = {self.front.time:.4g} s; last good checkpoint kept in {self.out / 'checkpoint'}")

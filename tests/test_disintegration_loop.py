@@ -94,6 +94,29 @@ def test_resume_after_a_kill_gives_the_uninterrupted_run(compact, tmp_path):
     assert a["t_max_s"] == b["t_max_s"] and a["updates"] == b["updates"]
 
 
+def test_a_checkpoint_is_also_written_once_its_wall_time_has_passed(compact, tmp_path):
+    """checkpoint_every_s: a run whose updates are slow is checkpointed by wall time too, not only every
+    checkpoint_every updates (here never by count); resumed from such a checkpoint it is the uninterrupted run."""
+    kw = dict(stop="end_time", end_time=6.0, checkpoint_every=1000)
+    import json
+
+    def checkpointed_update(out):
+        return json.loads((latest_checkpoint(out) / "driver.json").read_text())["counters"]["update"]
+
+    with pytest.raises(Interrupted):
+        start(compact, tmp_path / "by_count", engine_kw={"interrupt_at_run": 12}, checkpoint_every_s=0.0, **kw)
+    assert checkpointed_update(tmp_path / "by_count") == 0  # only the start's, by count
+    with pytest.raises(Interrupted):
+        start(compact, tmp_path / "by_wall", engine_kw={"interrupt_at_run": 12}, checkpoint_every_s=1e-6, **kw)
+    assert checkpointed_update(tmp_path / "by_wall") > 0
+    _, code = start(compact, tmp_path / "by_wall", resume=1, checkpoint_every_s=1e-6, **kw)
+    assert code == EXIT_DONE and "resumed from checkpoint" in (tmp_path / "by_wall" / "log.txt").read_text()
+    _, code = start(compact, tmp_path / "whole", **kw)
+    whole = pd.read_csv(tmp_path / "whole" / "timeseries.csv").drop(columns=["wall_s"])
+    cut = pd.read_csv(tmp_path / "by_wall" / "timeseries.csv").drop(columns=["wall_s"])
+    pd.testing.assert_frame_equal(whole, cut, check_exact=False, rtol=1e-12, atol=0)
+
+
 def test_resume_refuses_changed_physics_and_a_finished_run_is_not_rerun(compact, tmp_path):
     kw = dict(stop="end_time", end_time=6.0, checkpoint_every=2)
     with pytest.raises(Interrupted):
