@@ -182,6 +182,7 @@ class DisintegrationRun:
             self.log(note)
         self.clock = clock
         self.t_start = clock()
+        self._checkpoint_clock = self.t_start  # wall clock of the last checkpoint (this segment's start before one)
         self.start_commit = git_commit()  # the code this process runs (HEAD may move before it ends)
         self.comp_man = load_manifest(Path(cfg.state), required=True)
 
@@ -924,8 +925,7 @@ class DisintegrationRun:
         cfg = self.cfg
         if self.counters["update"] % cfg.checkpoint_every == 0:
             return True
-        since = self.clock() - getattr(self, "_checkpoint_clock", self.t_start)
-        return bool(cfg.checkpoint_every_s) and since >= cfg.checkpoint_every_s
+        return bool(cfg.checkpoint_every_s) and self.clock() - self._checkpoint_clock >= cfg.checkpoint_every_s
 
     def _checkpoint(self):
         with self._timed("checkpoint"):
