@@ -1393,8 +1393,13 @@ class DisintegrationRun:
         if not cfg.keep_checkpoint:
             shutil.rmtree(self.out / "checkpoint", ignore_errors=True)
         self.log(
-            f"done ({stop_reason}): t_max = {t_max:.3g} s, T*_max = {results['t_star_max']:.4g} "
-            f"(thickness: {t_max_h:.3g} s, "
+            f"done ({stop_reason}): t_max = {t_max:.3g} s, T*_max = {results['t_star_max']:.4g} (front face; "
+            + (
+                f"holder signal: {results['t_max_holder_s']:.3g} s, {results['t_star_max_holder']:.4g}; "
+                if math.isfinite(results.get("t_star_max_holder") or math.nan)
+                else ""
+            )
+            + f"thickness: {t_max_h:.3g} s, "
             f"{results['t_star_max_thickness']:.4g}), released {100 * results['released_fraction_final']:.1f} %, "
             + (
                 f"disintegration time {t_dis:.3g} s, carried away {100 * away[-1]:.1f} %, "

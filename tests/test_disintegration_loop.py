@@ -250,6 +250,10 @@ def test_a_holder_is_recorded_and_its_signal_is_the_opposite_face_moving_away(co
     assert res["holder_signal_max_m"] == pytest.approx(ts["holder_signal_m"].max())
     t_max = swelling_maximum(ts["time_s"], ts["holder_signal_m"].fillna(0.0), 0.01)[0]
     assert res["t_max_holder_s"] == pytest.approx(t_max)
+    done = (out / "log.txt").read_text().splitlines()[-1]  # the run's end names each measure's maximum
+    assert (
+        f"(front face; holder signal: {res['t_max_holder_s']:.3g} s, {res['t_star_max_holder']:.4g}; thickness" in done
+    )
     # the fake engine's affine swelling splits the tablet within a second: compare while both faces are attached
     ok = ts[["front_probe_z_m", "back_probe_z_m", "holder_signal_m"]].notna().all(axis=1)
     ts = ts[ok]
