@@ -105,7 +105,9 @@ def normalised_swelling(series: dict, out) -> Path:
     return _finish(fig, out)
 
 
-def swelling_panels(panels: dict, out, column: str = "swelling_m", dashed=(), marks: dict | None = None) -> Path:
+def swelling_panels(
+    panels: dict, out, column: str = "swelling_m", dashed=(), marks: dict | None = None, colours: dict | None = None
+) -> Path:
     """Swelling divided by its maximum against ``T*``, one panel per group of runs (Fig. 5.7 / 6.9 for a
     porosity or a disintegrant series side by side).
 
@@ -121,19 +123,22 @@ def swelling_panels(panels: dict, out, column: str = "swelling_m", dashed=(), ma
         Labels drawn dashed (e.g. the thesis-scale runs).
     marks : dict, optional
         ``{panel title: {label: T*_max}}`` marked with a dot on its curve at 1.
+    colours : dict, optional
+        ``{label: colour}``, so that one formulation keeps its colour across panels (default: the colour cycle in
+        each panel's order).
     """
     plt = _plt()
     n = max(len(panels), 1)
     cols = min(n, 2)
     rows = -(-n // cols)
     fig, axes = plt.subplots(rows, cols, figsize=(5.5 * cols, 3.8 * rows), squeeze=False)
-    colours = plt.rcParams["axes.prop_cycle"].by_key()["color"]
+    cycle = plt.rcParams["axes.prop_cycle"].by_key()["color"]
     for ax, (title, series) in zip(axes.flat, panels.items()):
         for k, (label, df) in enumerate(series.items()):
             s = _col(df, column)
             if not np.nanmax(s, initial=0) > 0:
                 continue
-            c = colours[k % len(colours)]
+            c = (colours or {}).get(label, cycle[k % len(cycle)])
             ax.plot(
                 _col(df, "t_star"),
                 _normalise(np.nan_to_num(s)),

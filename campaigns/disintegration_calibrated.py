@@ -210,21 +210,22 @@ def plot(cur: pd.DataFrame, df: pd.DataFrame, path: Path = FIGURE) -> Path | Non
     from analysis.figures import swelling_panels
 
     t_max = df[df["measure"] == "holder"].set_index("run")["t_star_max"]
-    panels, dashed, marks = {}, set(), {}
+    panels, dashed, marks, colours = {}, set(), {}, {}
     for front in FRONTS:
         for series, forms in SERIES.items():
             title = f"{series} series, {front.replace('_', ' ')} front"
             panels[title], marks[title] = {}, {}
-            for f in forms:
+            for i, f in enumerate(forms):
                 for full in (False, True):
                     name = run_name(f, front, full)
                     label = f + (", thesis scale" if full else "")
+                    colours[label] = f"C{i}"  # a formulation's colour in every panel
                     if (cur["run"] == name).any():
                         panels[title][label] = cur[cur["run"] == name]
                         marks[title][label] = float(t_max.get(name, np.nan))
                         if full:
                             dashed.add(label)
-    return swelling_panels(panels, path, column="holder_signal_m", dashed=dashed, marks=marks)
+    return swelling_panels(panels, path, column="holder_signal_m", dashed=dashed, marks=marks, colours=colours)
 
 
 def thesis_parameter_rows(path: Path = THESIS_CSV) -> pd.DataFrame:

@@ -236,6 +236,7 @@ def test_swelling_panels_draw_each_group_normalised_with_its_own_marks(tmp_path,
     orig = figures._finish
 
     def keep(fig, out):
+        captured["colours"] = [[ln.get_color() for ln in ax.lines] for ax in fig.axes if ax.get_visible()]
         captured["axes"] = [
             [(ln.get_linestyle(), ln.get_xdata().tolist(), ln.get_ydata().tolist()) for ln in ax.lines]
             for ax in fig.axes
@@ -244,10 +245,13 @@ def test_swelling_panels_draw_each_group_normalised_with_its_own_marks(tmp_path,
         return orig(fig, out)
 
     monkeypatch.setattr(figures, "_finish", keep)
-    out = figures.swelling_panels(panels, tmp_path / "s.png", "holder_signal_m", {"x, thesis scale"}, marks)
+    out = figures.swelling_panels(
+        panels, tmp_path / "s.png", "holder_signal_m", {"x, thesis scale"}, marks, {"x": "C3"}
+    )
     assert out.exists() and len(captured["axes"]) == 3  # the fourth cell of the 2 x 2 grid hidden
     left, right, third = captured["axes"]
     assert [ls for ls, _, _ in left] == ["-", "None", "--"]  # curve, its mark, the dashed thesis-scale curve
     assert left[0][2][-1] == pytest.approx(1.0) and max(left[2][2]) == pytest.approx(1.0)  # each over its max
     assert left[1][1:] == ([1.0], [1.0]) and right[1][1:] == ([0.5], [1.0])  # each panel's own mark
     assert len(right) == 2 and len(third) == 1  # the dry run left out; no mark where none is given
+    assert captured["colours"][1][0] == captured["colours"][2][0] == "C3"  # "x" keeps its colour in every panel
