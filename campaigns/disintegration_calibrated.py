@@ -61,7 +61,7 @@ CURVES_CSV = SECTIONS / "disintegration_calibrated_curves.csv"
 lacks some of the run folders."""
 FIGURE = SECTIONS / "disintegration_calibrated.png"
 CURVE_POINTS = 150
-"""Times per recorded curve, evenly spaced from 0 to the run's end (0.2-0.9 s apart for these runs)."""
+"""Times per recorded curve, evenly spaced from 0 to the run's end (0.15-0.9 s apart for these runs)."""
 CURVE_COLUMNS = ["run", "t_s", "t_star", "holder_signal_m", "thickness_swelling_m"]
 SERIES = {"porosity": ("PH101_e10", "PH101_e15", "PH101_e22"), "CCS": ("PH101_CCS2", "PH101_CCS5", "PH101_CCS8")}
 THESIS_CSV = SECTIONS / "disintegration.csv"
