@@ -217,8 +217,9 @@ def max_replay(root: Path = PROJECT_ROOT / "runs") -> pd.DataFrame:
         depth, height = ts["front_depth_m"].to_numpy(float), ts["tablet_height_m"].to_numpy(float)
         wet = ts["wetted_fraction"].to_numpy(float) >= 0.999
         h0 = float(res.get("h0_m") or height[0])
-        through = (depth >= h0 * (1.0 - 1e-9)) | wet  # the stop rule's front_done
-        t_bottom = float(time[np.argmax(depth >= h0 * (1.0 - 1e-9))]) if through.any() else math.nan
+        at_h0 = depth >= h0 * (1.0 - 1e-9)
+        through = at_h0 | wet  # the stop rule's front_done
+        t_bottom = float(time[np.argmax(at_h0)]) if at_h0.any() else math.nan
         swell, dt_max = float(res.get("stop_min_hold_s") or 0.0), par.get("dt_max", 0.1)
         measure = res.get("stop_measure") or par.get("stop_measure", "front_face")
         t_s, s_s = stop_measure_series(ts.to_dict("records"), measure)
